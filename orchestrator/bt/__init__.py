@@ -1,0 +1,1 @@
+"""bt (see DESIGN.md)."""

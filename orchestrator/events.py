@@ -1,0 +1,484 @@
+"""Event types: frozen dataclasses in a registry, JSON in and out, schema versions and upcasters.
+
+An event is a fact in the past tense (`GoalAccepted`, `PlanProduced`). Its payload
+holds only JSON values (str, int, float, bool, None, tuples/lists and dicts of
+those); fields annotated as tuples come back as tuples, nested all the way down.
+A payload's shape changes only through a new `schema_version` on the class plus
+an upcaster from the old version; history is never rewritten.
+
+This module knows nothing of the database: the store calls `encode_event` and
+`decode_event`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import typing
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar
+
+from orchestrator.errors import EventDecodingError, EventEncodingError
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """Base of every event type. Subclasses are frozen dataclasses registered with `register`."""
+
+    event_type: ClassVar[str] = "Event"
+    schema_version: ClassVar[int] = 1
+
+
+E = TypeVar("E", bound=type[Event])
+
+Upcaster = Callable[[dict[str, Any]], dict[str, Any]]
+
+
+@dataclass(frozen=True, slots=True)
+class _EventClassInfo:
+    cls: type[Event]
+    field_names: tuple[str, ...]
+    tuple_fields: tuple[str, ...]
+
+
+_REGISTRY: dict[str, _EventClassInfo] = {}
+_UPCASTERS: dict[tuple[str, int], Upcaster] = {}
+
+
+def _is_tuple_annotation(annotation: Any) -> bool:
+    origin = typing.get_origin(annotation)
+    if origin is tuple:
+        return True
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        return any(_is_tuple_annotation(arg) for arg in typing.get_args(annotation))
+    return annotation is tuple
+
+
+def register(cls: E) -> E:
+    """Register an event class under its class name (or its `event_type` if it sets one)."""
+    if not dataclasses.is_dataclass(cls) or not cls.__dataclass_params__.frozen:  # type: ignore[attr-defined]
+        raise TypeError(f"{cls.__name__} must be a frozen dataclass")
+    name = cls.__dict__.get("event_type", cls.__name__)
+    if name == "Event":
+        name = cls.__name__
+    cls.event_type = name
+    if name in _REGISTRY and _REGISTRY[name].cls is not cls:
+        raise TypeError(f"event type {name!r} is registered twice")
+    hints = typing.get_type_hints(cls)
+    fields = dataclasses.fields(cls)
+    _REGISTRY[name] = _EventClassInfo(
+        cls=cls,
+        field_names=tuple(f.name for f in fields),
+        tuple_fields=tuple(f.name for f in fields if _is_tuple_annotation(hints.get(f.name))),
+    )
+    return cls
+
+
+def upcaster(event_type: str, from_version: int) -> Callable[[Upcaster], Upcaster]:
+    """Register a function turning a payload of `from_version` into one of `from_version + 1`."""
+
+    def decorate(fn: Upcaster) -> Upcaster:
+        key = (event_type, from_version)
+        if key in _UPCASTERS:
+            raise TypeError(f"upcaster for {event_type} v{from_version} is registered twice")
+        _UPCASTERS[key] = fn
+        return fn
+
+    return decorate
+
+
+def event_class(event_type: str) -> type[Event] | None:
+    """The registered class for an event type name, or None."""
+    info = _REGISTRY.get(event_type)
+    return info.cls if info else None
+
+
+def registered_event_types() -> list[str]:
+    """Names of all registered event types, sorted."""
+    return sorted(_REGISTRY)
+
+
+def event_payload(event: Event) -> dict[str, Any]:
+    """The event's fields as a plain dict (tuples stay tuples; json encodes them as arrays)."""
+    info = _REGISTRY.get(type(event).event_type)
+    if info is None or info.cls is not type(event):
+        raise EventEncodingError(f"{type(event).__name__} is not a registered event type")
+    return {name: getattr(event, name) for name in info.field_names}
+
+
+def encode_event(event: Event) -> tuple[str, int, str]:
+    """Event type, schema version and JSON text of the payload.
+
+    Raises EventEncodingError naming the field when a value is not JSON-serialisable.
+    """
+    payload = event_payload(event)
+    try:
+        text = json.dumps(payload, allow_nan=False, separators=(",", ":"))
+    except (TypeError, ValueError) as exc:
+        culprit = _first_unserialisable_field(payload)
+        raise EventEncodingError(
+            f"{type(event).event_type}: field {culprit!r} is not JSON-serialisable ({exc})"
+        ) from None
+    return type(event).event_type, type(event).schema_version, text
+
+
+def _first_unserialisable_field(payload: Mapping[str, Any]) -> str:
+    for name, value in payload.items():
+        try:
+            json.dumps(value, allow_nan=False)
+        except (TypeError, ValueError):
+            return name
+    return "?"
+
+
+def _tuplify(value: Any) -> Any:
+    if isinstance(value, list):
+        return tuple(_tuplify(v) for v in value)
+    return value
+
+
+def decode_event(
+    event_type: str, schema_version: int, payload: dict[str, Any], position: int
+) -> Event:
+    """Build the event object from a stored payload, upcasting older schema versions.
+
+    Raises EventDecodingError naming the position for an unknown type or version.
+    """
+    info = _REGISTRY.get(event_type)
+    if info is None:
+        raise EventDecodingError(position, f"unknown event type {event_type!r}")
+    cls = info.cls
+    if schema_version != cls.schema_version:
+        payload = _upcast(event_type, schema_version, cls.schema_version, payload, position)
+    try:
+        if info.tuple_fields:
+            payload = dict(payload)
+            for name in info.tuple_fields:
+                value = payload.get(name)
+                if type(value) is list:
+                    payload[name] = _tuplify(value)
+        return cls(**payload)
+    except TypeError as exc:
+        raise EventDecodingError(
+            position, f"payload does not fit {event_type} v{cls.schema_version}: {exc}"
+        ) from None
+
+
+def _upcast(
+    event_type: str, version: int, target: int, payload: dict[str, Any], position: int
+) -> dict[str, Any]:
+    if version > target:
+        raise EventDecodingError(
+            position,
+            f"{event_type} schema version {version} is newer than this code knows (v{target})",
+        )
+    while version < target:
+        step = _UPCASTERS.get((event_type, version))
+        if step is None:
+            raise EventDecodingError(
+                position, f"no upcaster for {event_type} from schema version {version}"
+            )
+        payload = step(dict(payload))
+        version += 1
+    return payload
+
+
+# ---------------------------------------------------------------------------
+# The event catalogue. Streams: `mission-<id>`, `robot-<id>`, `world`, `system`.
+# Sim time lives in the envelope, not in the payloads.
+# ---------------------------------------------------------------------------
+
+# -- system -----------------------------------------------------------------
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PolicyConfigured(Event):
+    """The retry and recovery policy in force from this point on (main tree of Fig. 2)."""
+
+    name: str = "default"
+    planning_attempts: int = 3
+    replanning_attempts: int = 3
+    global_recovery_attempts: int = 2
+    action_retry_attempts: int = 1
+    tick_period: float = 0.1
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class WorkerStarted(Event):
+    worker_id: str
+    host: str = ""
+    pid: int = 0
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class WorkerHeartbeat(Event):
+    worker_id: str
+    missions: tuple[str, ...] = ()
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class WorkerStopped(Event):
+    worker_id: str
+    reason: str = "shutdown"
+
+
+# -- world ------------------------------------------------------------------
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class WorldLoaded(Event):
+    """A world model (Turtle text) became the initial state of the `world` stream."""
+
+    name: str
+    turtle: str
+    digest: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class ObservationRecorded(Event):
+    """A sensor or simulator observation (pose, battery, inventory seen, ...)."""
+
+    source: str
+    kind: str
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class InventoryChanged(Event):
+    """A component arrived at or left a location."""
+
+    component: str
+    component_type: str
+    location: str | None
+    previous_location: str | None = None
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class RobotStatusChanged(Event):
+    """The agent status of a robot (CandidateForMission / NonCandidateForMission)."""
+
+    robot: str
+    status: str
+    reason: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class OperatorResponded(Event):
+    """A human answered a request (Fig. 14: confirm, partial quantity, change destination, abort)."""
+
+    request_id: str
+    action: str
+    operator: str = "operator"
+    quantity: int | None = None
+    destination: str | None = None
+    note: str = ""
+
+
+# -- missions ---------------------------------------------------------------
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class GoalAccepted(Event):
+    """A goal became a mission. `orders` are dicts with order_id, component_type, destination,
+    quantity, priority, time_constraint (and optionally component)."""
+
+    mission_id: str
+    robot: str
+    orders: tuple[dict[str, Any], ...]
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class OrderAdded(Event):
+    """A new order joined a running mission (case study 4.2)."""
+
+    mission_id: str
+    order: dict[str, Any]
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PlanProduced(Event):
+    """A planner's plan. `actions` are (name, arg, ...) tuples in plan order."""
+
+    mission_id: str
+    plan_id: str
+    actions: tuple[tuple[str, ...], ...]
+    cost: float
+    planner: str
+    planner_version: str
+    wall_time: float
+    input_hash: str
+    problem: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PlanNotFound(Event):
+    mission_id: str
+    planner: str
+    reason: str
+    input_hash: str
+    wall_time: float = 0.0
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PlanningTimedOut(Event):
+    mission_id: str
+    planner: str
+    time_limit: float
+    input_hash: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PlannerCrashed(Event):
+    mission_id: str
+    planner: str
+    exit_code: int
+    detail: str
+    input_hash: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class TreeDispatched(Event):
+    """The BT XML of a plan went to the agent."""
+
+    mission_id: str
+    plan_id: str
+    tree_xml: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class TreeTicked(Event):
+    """A tick that changed node statuses; `idle_ticks` ticks before it changed nothing.
+
+    `transitions` are (node path, from status, to status).
+    """
+
+    mission_id: str
+    tick: int
+    idle_ticks: int
+    transitions: tuple[tuple[str, str, str], ...]
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class ActionStarted(Event):
+    mission_id: str
+    robot: str
+    action: str
+    args: tuple[str, ...]
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class ActionFinished(Event):
+    """An action's result from the robot; `failure_kind` names a class of the failure taxonomy."""
+
+    mission_id: str
+    robot: str
+    action: str
+    args: tuple[str, ...]
+    status: str
+    failure_kind: str | None = None
+    detail: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class FailureDetected(Event):
+    mission_id: str
+    failure_id: str
+    source: str
+    task: tuple[str, ...]
+    symptom: str
+    failure_kind: str | None = None
+    detail: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class FailureDiagnosed(Event):
+    """The failure classified in the ontology with the context of Table 1."""
+
+    mission_id: str
+    failure_id: str
+    failure_class: str
+    taxonomy: tuple[str, ...]
+    narrative: str
+    priority: str
+    time_constraint: str
+    resources: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class RecoveryDecided(Event):
+    """The recovery strategy chosen and the rule that fired; `details` carries candidates etc."""
+
+    mission_id: str
+    failure_id: str
+    strategy: str
+    rule: str
+    excluded_strategies: tuple[str, ...] = ()
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PlanAdapted(Event):
+    """ocra:PlanAdaptation: a new plan replaced the old one (ocra:BetterPlan between them)."""
+
+    mission_id: str
+    old_plan_id: str
+    new_plan_id: str
+    failure_id: str
+    reason: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class HelpRequested(Event):
+    mission_id: str
+    request_id: str
+    reason: str
+    options: tuple[str, ...] = ()
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class GlobalRecoveryPerformed(Event):
+    mission_id: str
+    robot: str
+    action: str
+    attempt: int
+    status: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class MissionCompleted(Event):
+    mission_id: str
+    delivered: tuple[str, ...] = ()
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class MissionAborted(Event):
+    mission_id: str
+    reason: str

@@ -1,0 +1,1 @@
+"""recovery (see DESIGN.md)."""

@@ -1,0 +1,128 @@
+"""The durable event log. `open_store(url)` picks the backend from the URL."""
+
+from __future__ import annotations
+
+import os
+
+import sqlalchemy as sa
+
+from orchestrator.errors import ConfigurationError, StoreUnavailable
+from orchestrator.store.base import (
+    ANY_VERSION,
+    NO_STREAM,
+    EventStore,
+    NewEvent,
+    RecordedEvent,
+    StoreStats,
+)
+
+DEFAULT_DATABASE_URL = "sqlite:///./amrorch.db"
+
+__all__ = [
+    "ANY_VERSION",
+    "NO_STREAM",
+    "DEFAULT_DATABASE_URL",
+    "EventStore",
+    "NewEvent",
+    "RecordedEvent",
+    "StoreStats",
+    "open_store",
+    "resolve_database_url",
+    "display_url",
+]
+
+
+def resolve_database_url(cli_value: str | None = None) -> str:
+    """`--db`, else `AMRORCH_DATABASE_URL`, else `sqlite:///./amrorch.db`."""
+    return cli_value or os.environ.get("AMRORCH_DATABASE_URL") or DEFAULT_DATABASE_URL
+
+
+def display_url(url: str | sa.URL) -> str:
+    """The URL with any password masked, for messages and logs."""
+    try:
+        return sa.make_url(url).render_as_string(hide_password=True)
+    except Exception:  # noqa: BLE001 - a malformed URL is shown as given, minus credentials
+        text = str(url)
+        return text.split("@", 1)[-1] if "@" in text else text
+
+
+def _parse_url(url: str) -> sa.URL:
+    try:
+        parsed = sa.make_url(url)
+    except sa.exc.ArgumentError as exc:
+        raise ConfigurationError(f"invalid database URL {display_url(url)!r}: {exc}") from None
+    if parsed.get_backend_name() == "postgresql" and parsed.get_driver_name() != "psycopg":
+        parsed = parsed.set(drivername="postgresql+psycopg")
+    return parsed
+
+
+def open_store(
+    url: str | None = None,
+    *,
+    upgrade: bool = True,
+    sqlite_synchronous: str | None = None,
+    busy_timeout_ms: int = 30_000,
+    pool_size: int = 5,
+) -> EventStore:
+    """Open the event store at `url`, migrating the schema to head unless `upgrade=False`.
+
+    SQLite URLs may carry `?synchronous=FULL|NORMAL` (default NORMAL, or the
+    AMRORCH_SQLITE_SYNCHRONOUS variable). Raises StoreUnavailable naming the URL
+    (without password) when the database cannot be reached.
+    """
+    from orchestrator.store.sql import SqlEventStore
+
+    raw_url = resolve_database_url(url)
+    parsed = _parse_url(raw_url)
+    shown = display_url(parsed)
+    backend = parsed.get_backend_name()
+    if backend == "sqlite":
+        from orchestrator.store.sqlite import SqliteDialect
+
+        query = dict(parsed.query)
+        synchronous = (
+            sqlite_synchronous
+            or query.pop("synchronous", None)
+            or os.environ.get("AMRORCH_SQLITE_SYNCHRONOUS")
+            or "NORMAL"
+        )
+        parsed = parsed.set(query=query)
+        if parsed.database in (None, "", ":memory:"):
+            raise ConfigurationError(
+                f"{shown}: the event store needs a file database (e.g. sqlite:///./amrorch.db)"
+            )
+        engine = sa.create_engine(
+            parsed, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False}
+        )
+        try:
+            SqliteDialect.configure(engine, synchronous, busy_timeout_ms)
+        except ValueError as exc:
+            raise ConfigurationError(f"{shown}: {exc}") from None
+        dialect = SqliteDialect()
+    elif backend == "postgresql":
+        from orchestrator.store.postgres import PostgresDialect
+
+        engine = sa.create_engine(
+            parsed,
+            pool_size=pool_size,
+            pool_pre_ping=True,
+            connect_args={"connect_timeout": 5},
+        )
+        conninfo = parsed.set(drivername="postgresql").render_as_string(hide_password=False)
+        dialect = PostgresDialect(conninfo)
+    else:
+        raise ConfigurationError(
+            f"unsupported database {shown!r}: use sqlite:///PATH or postgresql://..."
+        )
+    try:
+        with engine.connect() as conn:
+            conn.execute(sa.text("SELECT 1"))
+    except sa.exc.DBAPIError as exc:
+        engine.dispose()
+        reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
+        raise StoreUnavailable(f"cannot connect to {shown}: {reason}") from None
+    if upgrade:
+        from orchestrator.store.migrate import upgrade_schema
+
+        upgrade_schema(engine)
+    return SqlEventStore(engine, dialect, shown)

@@ -1,0 +1,82 @@
+"""PostgreSQL backend (psycopg 3): advisory write lock, LISTEN/NOTIFY for live readers.
+
+Commit order on PostgreSQL is not sequence order, so a plain sequence lets a
+reader see position n+1 committed before n. Every append therefore takes a
+transaction-level advisory lock before it assigns positions; the lock is held
+until commit, and PostgreSQL makes the commit visible before it releases the
+lock, so the next writer's positions always follow a visible predecessor.
+Live readers LISTEN on a channel each append NOTIFYs; polling is the fallback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
+
+import psycopg
+import sqlalchemy as sa
+
+from orchestrator.store.dialect import Dialect
+
+if TYPE_CHECKING:
+    from orchestrator.store.sql import SqlEventStore
+
+#: Advisory lock key of the event store's write lock ("amrorch" in ASCII, truncated).
+WRITE_LOCK_KEY = 0x616D726F7263
+NOTIFY_CHANNEL = "amrorch_events"
+
+
+class PostgresDialect(Dialect):
+    name = "postgresql"
+
+    def __init__(self, conninfo: str) -> None:
+        self._conninfo = conninfo
+        self._local = threading.local()
+        self._listeners: list[psycopg.Connection] = []
+        self._lock = threading.Lock()
+
+    @contextlib.contextmanager
+    def write_transaction(self, engine: sa.Engine) -> Iterator[sa.Connection]:
+        with engine.begin() as conn:
+            conn.execute(sa.text("SELECT pg_advisory_xact_lock(:k)"), {"k": WRITE_LOCK_KEY})
+            yield conn
+
+    def after_append(self, conn: sa.Connection, last_position: int) -> None:
+        conn.execute(
+            sa.text("SELECT pg_notify(:c, :p)"), {"c": NOTIFY_CHANNEL, "p": str(last_position)}
+        )
+
+    def _listener(self) -> tuple[psycopg.Connection, bool]:
+        listener = getattr(self._local, "conn", None)
+        if listener is not None and not listener.closed:
+            return listener, False
+        listener = psycopg.connect(self._conninfo, autocommit=True)
+        listener.execute(f"LISTEN {NOTIFY_CHANNEL}")
+        self._local.conn = listener
+        with self._lock:
+            self._listeners.append(listener)
+        return listener, True
+
+    def wait_for_events(self, store: SqlEventStore, after_position: int, timeout: float) -> None:
+        try:
+            listener, fresh = self._listener()
+        except psycopg.Error:
+            # No LISTEN connection: fall back to one poll interval.
+            threading.Event().wait(min(timeout, 0.2))
+            return
+        if fresh and store.last_position() > after_position:
+            return  # an append committed before LISTEN took effect
+        try:
+            for _ in listener.notifies(timeout=timeout, stop_after=1):
+                break
+        except psycopg.Error:
+            listener.close()
+
+    def close(self) -> None:
+        with self._lock:
+            for listener in self._listeners:
+                with contextlib.suppress(Exception):
+                    listener.close()
+            self._listeners.clear()

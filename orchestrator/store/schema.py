@@ -1,0 +1,56 @@
+"""The tables of the event store as SQLAlchemy Core metadata.
+
+This is the shape the Alembic revisions in `migrations/` create; a test checks
+the two agree. Nothing creates tables from this metadata directly.
+"""
+
+from __future__ import annotations
+
+import sqlalchemy as sa
+from sqlalchemy.dialects.postgresql import JSONB
+
+
+class JsonText(sa.types.TypeDecorator):
+    """JSON held as text we serialise ourselves: TEXT on SQLite, JSONB on PostgreSQL.
+
+    The store binds JSON *text* (already validated by `encode_event`) and reads text
+    back, so payloads are serialised and parsed exactly once on either dialect.
+    """
+
+    impl = sa.Text
+    cache_ok = True
+
+    def load_dialect_impl(self, dialect: sa.Dialect) -> sa.types.TypeEngine:
+        if dialect.name == "postgresql":
+            return dialect.type_descriptor(JSONB())
+        return dialect.type_descriptor(sa.Text())
+
+    def bind_expression(self, bindvalue):  # type: ignore[override]
+        return sa.cast(bindvalue, self)
+
+    def process_bind_param(self, value, dialect):  # type: ignore[override]
+        return value
+
+    def process_result_value(self, value, dialect):  # type: ignore[override]
+        return value
+
+
+metadata = sa.MetaData()
+
+events = sa.Table(
+    "events",
+    metadata,
+    sa.Column("position", sa.BigInteger().with_variant(sa.Integer(), "sqlite"), primary_key=True, autoincrement=False),
+    sa.Column("stream_id", sa.String(200), nullable=False),
+    sa.Column("stream_version", sa.Integer(), nullable=False),
+    sa.Column("event_type", sa.String(100), nullable=False),
+    sa.Column("schema_version", sa.Integer(), nullable=False),
+    sa.Column("payload", JsonText(), nullable=False),
+    sa.Column("metadata", JsonText(), nullable=False),
+    sa.Column("command_id", sa.String(200), nullable=True),
+    sa.Column("sim_time", sa.Float(), nullable=True),
+    sa.Column("recorded_at", sa.Float(), nullable=False),
+    sa.UniqueConstraint("stream_id", "stream_version", name="uq_events_stream_version"),
+    sa.Index("ix_events_command_id", "command_id"),
+    sa.Index("ix_events_event_type", "event_type"),
+)

@@ -1,0 +1,1 @@
+"""Deterministic discrete-event AMR fleet simulator (see DESIGN.md, "Simulator")."""
