@@ -134,12 +134,12 @@ def events_tail(
     try:
         start = max(1, store.last_position() - count + 1)
         if not follow:
-            for recorded in store.read_all(start, decode=True):
+            for recorded in store.read_all(start, decode=False):
                 typer.echo(_format_event(recorded, as_json))
             return
         stop = threading.Event()
         try:
-            for recorded in store.subscribe(start, stop=stop):
+            for recorded in store.subscribe(start, stop=stop, decode=False):
                 typer.echo(_format_event(recorded, as_json))
                 sys.stdout.flush()
         except KeyboardInterrupt:
@@ -158,7 +158,7 @@ def events_show(
     """Print every event of one stream."""
     store = open_store(db)
     try:
-        events = store.read_stream(stream, from_version)
+        events = store.read_stream(stream, from_version, decode=False)
         if not events:
             raise ConfigurationError(f"stream {stream!r} has no events in {store.url_for_display}")
         for recorded in events:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import types
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -39,20 +40,31 @@ Upcaster = Callable[[dict[str, Any]], dict[str, Any]]
 class _EventClassInfo:
     cls: type[Event]
     field_names: tuple[str, ...]
-    tuple_fields: tuple[str, ...]
+    #: (field name, converter from the decoded JSON list) for tuple-typed fields.
+    tuple_fields: tuple[tuple[str, Callable[[list], tuple]], ...]
 
 
 _REGISTRY: dict[str, _EventClassInfo] = {}
 _UPCASTERS: dict[tuple[str, int], Upcaster] = {}
 
 
-def _is_tuple_annotation(annotation: Any) -> bool:
+def _tuple_converter(annotation: Any) -> Callable[[list], tuple] | None:
+    """How to turn a decoded JSON list back into the field's tuple type (None: not a tuple)."""
     origin = typing.get_origin(annotation)
-    if origin is tuple:
-        return True
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-        return any(_is_tuple_annotation(arg) for arg in typing.get_args(annotation))
-    return annotation is tuple
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(annotation):
+            converter = _tuple_converter(arg)
+            if converter is not None:
+                return converter
+        return None
+    if annotation is tuple:
+        return _tuplify
+    if origin is not tuple:
+        return None
+    args = [a for a in typing.get_args(annotation) if a is not Ellipsis]
+    if any(_tuple_converter(a) is not None or a is Any for a in args):
+        return _tuplify
+    return tuple
 
 
 def register(cls: E) -> E:
@@ -67,10 +79,11 @@ def register(cls: E) -> E:
         raise TypeError(f"event type {name!r} is registered twice")
     hints = typing.get_type_hints(cls)
     fields = dataclasses.fields(cls)
+    converters = ((f.name, _tuple_converter(hints.get(f.name))) for f in fields)
     _REGISTRY[name] = _EventClassInfo(
         cls=cls,
         field_names=tuple(f.name for f in fields),
-        tuple_fields=tuple(f.name for f in fields if _is_tuple_annotation(hints.get(f.name))),
+        tuple_fields=tuple((n, c) for n, c in converters if c is not None),
     )
     return cls
 
@@ -138,6 +151,15 @@ def _tuplify(value: Any) -> Any:
     return value
 
 
+def current_decoders() -> dict[str, tuple[type[Event], int, tuple]]:
+    """event_type -> (class, current schema version, tuple-field converters), for fast readers.
+
+    A reader may build `cls(**payload)` itself when the stored schema version is the
+    current one and there are no tuple fields; anything else goes through `decode_event`.
+    """
+    return {name: (i.cls, i.cls.schema_version, i.tuple_fields) for name, i in _REGISTRY.items()}
+
+
 def decode_event(
     event_type: str, schema_version: int, payload: dict[str, Any], position: int
 ) -> Event:
@@ -154,10 +176,10 @@ def decode_event(
     try:
         if info.tuple_fields:
             payload = dict(payload)
-            for name in info.tuple_fields:
+            for name, convert in info.tuple_fields:
                 value = payload.get(name)
                 if type(value) is list:
-                    payload[name] = _tuplify(value)
+                    payload[name] = convert(value)
         return cls(**payload)
     except TypeError as exc:
         raise EventDecodingError(

@@ -105,7 +105,6 @@ def open_store(
         engine = sa.create_engine(
             parsed,
             pool_size=pool_size,
-            pool_pre_ping=True,
             connect_args={"connect_timeout": 5},
         )
         conninfo = parsed.set(drivername="postgresql").render_as_string(hide_password=False)

@@ -11,7 +11,7 @@ import abc
 import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from orchestrator.events import Event
 
@@ -30,9 +30,12 @@ class NewEvent:
     causation_id: int | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class RecordedEvent:
-    """A stored event and its envelope. `event` is None when read with `decode=False`."""
+class RecordedEvent(NamedTuple):
+    """A stored event and its envelope. `event` is None when read with `decode=False`.
+
+    A named tuple rather than a dataclass: reading the log builds one per row, and
+    tuple construction is several times cheaper.
+    """
 
     position: int
     stream_id: str

@@ -1,13 +1,15 @@
-"""What differs between database families: the write lock, change notification, waiting."""
+"""What differs between database families: placeholders, the write lock, change notification, waiting.
+
+The store's hot paths (append, read) run on the driver's cursor of a connection
+checked out of SQLAlchemy's pool: SQLAlchemy's per-statement overhead (~100 µs)
+would otherwise dominate a single-event append. The SQL is the same on both
+families except for what this object supplies.
+"""
 
 from __future__ import annotations
 
 import abc
-import contextlib
-from collections.abc import Iterator
-from typing import TYPE_CHECKING
-
-import sqlalchemy as sa
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from orchestrator.store.sql import SqlEventStore
@@ -17,13 +19,25 @@ class Dialect(abc.ABC):
     """Backend-specific behaviour of `SqlEventStore`."""
 
     name: str
+    #: DBAPI placeholder of the driver ("?" for sqlite3, "%s" for psycopg).
+    placeholder: str
+    #: SQL expression wrapping a placeholder that carries JSON text.
+    json_placeholder: str
 
     @abc.abstractmethod
-    def write_transaction(self, engine: sa.Engine) -> contextlib.AbstractContextManager[sa.Connection]:
-        """A transaction holding the store-wide write lock until it commits or rolls back."""
+    def begin_write(self, cursor: Any) -> None:
+        """Start the append transaction and take the store-wide write lock."""
 
-    def after_append(self, conn: sa.Connection, last_position: int) -> None:
+    def after_append(self, cursor: Any, last_position: int) -> None:
         """Called inside the append transaction after the rows are inserted."""
+
+    @abc.abstractmethod
+    def commit(self, connection: Any, cursor: Any) -> None:
+        """Commit the append transaction."""
+
+    @abc.abstractmethod
+    def rollback(self, connection: Any, cursor: Any) -> None:
+        """Roll the append transaction back."""
 
     @abc.abstractmethod
     def wait_for_events(self, store: SqlEventStore, after_position: int, timeout: float) -> None:
@@ -31,9 +45,3 @@ class Dialect(abc.ABC):
 
     def close(self) -> None:
         """Release dialect-held resources (listen connections)."""
-
-
-@contextlib.contextmanager
-def engine_transaction(engine: sa.Engine) -> Iterator[sa.Connection]:
-    with engine.begin() as conn:
-        yield conn

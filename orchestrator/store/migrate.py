@@ -15,7 +15,10 @@ from alembic.config import Config
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
 
+from orchestrator.log import get_logger
 from orchestrator.resources import data_path
+
+_log = get_logger("store.migrate")
 
 _MIGRATION_LOCK_KEY = 0x616D6D6967  # "ammig"
 
@@ -49,8 +52,12 @@ def upgrade_schema(engine: sa.Engine, revision: str = "head") -> None:
     if revision == "head" and current_revision(engine) == head_revision():
         return
     with _migration_connection(engine) as conn:
+        before = MigrationContext.configure(conn).get_current_revision()
         command.upgrade(alembic_config(conn), revision)
         conn.commit()
+        after = MigrationContext.configure(conn).get_current_revision()
+    if before != after:
+        _log.info("schema.upgraded", url=_display(engine), before=before, after=after)
 
 
 def downgrade_schema(engine: sa.Engine, revision: str) -> None:
@@ -58,6 +65,11 @@ def downgrade_schema(engine: sa.Engine, revision: str) -> None:
     with _migration_connection(engine) as conn:
         command.downgrade(alembic_config(conn), revision)
         conn.commit()
+    _log.info("schema.downgraded", url=_display(engine), to=revision)
+
+
+def _display(engine: sa.Engine) -> str:
+    return engine.url.render_as_string(hide_password=True)
 
 
 def current_revision(engine: sa.Engine) -> str | None:

@@ -12,11 +12,9 @@ from __future__ import annotations
 
 import contextlib
 import threading
-from collections.abc import Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import psycopg
-import sqlalchemy as sa
 
 from orchestrator.store.dialect import Dialect
 
@@ -30,6 +28,8 @@ NOTIFY_CHANNEL = "amrorch_events"
 
 class PostgresDialect(Dialect):
     name = "postgresql"
+    placeholder = "%s"
+    json_placeholder = "%s::jsonb"
 
     def __init__(self, conninfo: str) -> None:
         self._conninfo = conninfo
@@ -37,16 +37,18 @@ class PostgresDialect(Dialect):
         self._listeners: list[psycopg.Connection] = []
         self._lock = threading.Lock()
 
-    @contextlib.contextmanager
-    def write_transaction(self, engine: sa.Engine) -> Iterator[sa.Connection]:
-        with engine.begin() as conn:
-            conn.execute(sa.text("SELECT pg_advisory_xact_lock(:k)"), {"k": WRITE_LOCK_KEY})
-            yield conn
+    def begin_write(self, cursor: Any) -> None:
+        # psycopg opens the transaction implicitly with the first statement.
+        cursor.execute("SELECT pg_advisory_xact_lock(%s)", (WRITE_LOCK_KEY,))
 
-    def after_append(self, conn: sa.Connection, last_position: int) -> None:
-        conn.execute(
-            sa.text("SELECT pg_notify(:c, :p)"), {"c": NOTIFY_CHANNEL, "p": str(last_position)}
-        )
+    def after_append(self, cursor: Any, last_position: int) -> None:
+        cursor.execute("SELECT pg_notify(%s, %s)", (NOTIFY_CHANNEL, str(last_position)))
+
+    def commit(self, connection: Any, cursor: Any) -> None:
+        connection.commit()
+
+    def rollback(self, connection: Any, cursor: Any) -> None:
+        connection.rollback()
 
     def _listener(self) -> tuple[psycopg.Connection, bool]:
         listener = getattr(self._local, "conn", None)

@@ -10,6 +10,16 @@ import sqlalchemy as sa
 from sqlalchemy.dialects.postgresql import JSONB
 
 
+class _JsonbText(JSONB):
+    """JSONB that binds JSON text as is and hands back whatever the driver returns."""
+
+    def bind_processor(self, dialect):  # type: ignore[override]
+        return None
+
+    def result_processor(self, dialect, coltype):  # type: ignore[override]
+        return None
+
+
 class JsonText(sa.types.TypeDecorator):
     """JSON held as text we serialise ourselves: TEXT on SQLite, JSONB on PostgreSQL.
 
@@ -22,11 +32,14 @@ class JsonText(sa.types.TypeDecorator):
 
     def load_dialect_impl(self, dialect: sa.Dialect) -> sa.types.TypeEngine:
         if dialect.name == "postgresql":
-            return dialect.type_descriptor(JSONB())
+            return _JsonbText()
         return dialect.type_descriptor(sa.Text())
 
     def bind_expression(self, bindvalue):  # type: ignore[override]
-        return sa.cast(bindvalue, self)
+        # Bind as plain text and let the server parse it: CAST(:p::TEXT AS JSONB) on
+        # PostgreSQL, CAST(? AS TEXT) on SQLite. Binding as JSONB would make the
+        # driver encode our JSON text a second time, as a JSON string.
+        return sa.cast(sa.type_coerce(bindvalue, sa.Text()), self)
 
     def process_bind_param(self, value, dialect):  # type: ignore[override]
         return value

@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import json
 import time
+
+import orjson
 from collections.abc import Sequence
 from typing import Any
 
 import sqlalchemy as sa
 
 from orchestrator.errors import ConcurrencyError, EventEncodingError
-from orchestrator.events import Event, decode_event, encode_event
+from orchestrator.events import Event, current_decoders, decode_event, encode_event
 from orchestrator.store.base import (
     ANY_VERSION,
     EventStore,
@@ -28,9 +30,8 @@ from orchestrator.store.base import (
     StoreStats,
 )
 from orchestrator.store.dialect import Dialect
-from orchestrator.store.schema import events as events_table
 
-_loads = json.loads
+_loads = orjson.loads
 
 _SELECT_COLUMNS = (
     "position, stream_id, stream_version, event_type, schema_version, "
@@ -45,17 +46,26 @@ class SqlEventStore(EventStore):
         self._engine = engine
         self._dialect = dialect
         self.url_for_display = url_for_display
-        self._insert = events_table.insert()
-        self._read_all_sql = sa.text(
-            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= :p "
-            "ORDER BY position LIMIT :n"
+        p, j = dialect.placeholder, dialect.json_placeholder
+        self._sql_state = (
+            f"SELECT (SELECT max(stream_version) FROM events WHERE stream_id = {p}), "
+            "(SELECT max(position) FROM events)"
         )
-        self._read_all_unbounded_sql = sa.text(
-            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= :p ORDER BY position"
+        self._sql_command = f"SELECT position FROM events WHERE command_id = {p} ORDER BY position"
+        self._sql_insert = (
+            "INSERT INTO events (position, stream_id, stream_version, event_type, schema_version, "
+            f"payload, metadata, command_id, sim_time, recorded_at) "
+            f"VALUES ({p}, {p}, {p}, {p}, {p}, {j}, {j}, {p}, {p}, {p})"
         )
-        self._read_stream_sql = sa.text(
-            f"SELECT {_SELECT_COLUMNS} FROM events WHERE stream_id = :s "
-            "AND stream_version >= :v ORDER BY stream_version"
+        self._sql_read_all = (
+            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position LIMIT {p}"
+        )
+        self._sql_read_all_unbounded = (
+            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position"
+        )
+        self._sql_read_stream = (
+            f"SELECT {_SELECT_COLUMNS} FROM events WHERE stream_id = {p} "
+            f"AND stream_version >= {p} ORDER BY stream_version"
         )
 
     @property
@@ -82,43 +92,44 @@ class SqlEventStore(EventStore):
         if not events:
             return []
         encoded = self._encode(events, correlation_id, causation_id, command_id, sim_time)
-        with self._dialect.write_transaction(self._engine) as conn:
-            if command_id is not None:
-                seen = conn.execute(
-                    sa.text(
-                        "SELECT position FROM events WHERE command_id = :c ORDER BY position"
-                    ),
-                    {"c": command_id},
-                ).scalars().all()
-                if seen:
-                    return list(seen)
-            actual = conn.execute(
-                sa.text("SELECT max(stream_version) FROM events WHERE stream_id = :s"),
-                {"s": stream_id},
-            ).scalar() or 0
-            if expected_version != ANY_VERSION and expected_version != actual:
-                raise ConcurrencyError(stream_id, expected_version, actual)
-            first = (conn.execute(sa.text("SELECT max(position) FROM events")).scalar() or 0) + 1
-            recorded_at = time.time()  # wall clock for the envelope only; never used by decisions
-            rows = [
-                {
-                    "position": first + i,
-                    "stream_id": stream_id,
-                    "stream_version": actual + 1 + i,
-                    "event_type": event_type,
-                    "schema_version": schema_version,
-                    "payload": payload,
-                    "metadata": meta,
-                    "command_id": command_id,
-                    "sim_time": event_sim_time,
-                    "recorded_at": recorded_at,
-                }
-                for i, (event_type, schema_version, payload, meta, event_sim_time) in enumerate(
-                    encoded
-                )
-            ]
-            conn.execute(self._insert, rows)
-            self._dialect.after_append(conn, first + len(rows) - 1)
+        dialect = self._dialect
+        raw = self._engine.raw_connection()
+        try:
+            cursor = raw.cursor()
+            try:
+                dialect.begin_write(cursor)
+                if command_id is not None:
+                    cursor.execute(self._sql_command, (command_id,))
+                    seen = [row[0] for row in cursor.fetchall()]
+                    if seen:
+                        dialect.rollback(raw.driver_connection, cursor)
+                        return seen
+                cursor.execute(self._sql_state, (stream_id,))
+                actual, last = cursor.fetchone()
+                actual = actual or 0
+                if expected_version != ANY_VERSION and expected_version != actual:
+                    raise ConcurrencyError(stream_id, expected_version, actual)
+                first = (last or 0) + 1
+                recorded_at = time.time()  # the envelope's wall clock; never used by decisions
+                rows = [
+                    (first + i, stream_id, actual + 1 + i, event_type, schema_version, payload,
+                     meta, command_id, event_sim_time, recorded_at)
+                    for i, (event_type, schema_version, payload, meta, event_sim_time)
+                    in enumerate(encoded)
+                ]
+                if len(rows) == 1:
+                    cursor.execute(self._sql_insert, rows[0])
+                else:
+                    cursor.executemany(self._sql_insert, rows)
+                dialect.after_append(cursor, first + len(rows) - 1)
+                dialect.commit(raw.driver_connection, cursor)
+            except BaseException:
+                dialect.rollback(raw.driver_connection, cursor)
+                raise
+            finally:
+                cursor.close()
+        finally:
+            raw.close()
         return list(range(first, first + len(rows)))
 
     @staticmethod
@@ -129,31 +140,35 @@ class SqlEventStore(EventStore):
         command_id: str | None,
         sim_time: float | None,
     ) -> list[tuple[str, int, str, str, float | None]]:
+        def metadata_text(cause: int | None) -> str:
+            meta: dict[str, Any] = {}
+            if correlation_id is not None:
+                meta["correlation_id"] = correlation_id
+            if cause is not None:
+                meta["causation_id"] = cause
+            if command_id is not None:
+                meta["command_id"] = command_id
+            return json.dumps(meta, separators=(",", ":"))
+
+        batch_meta = metadata_text(causation_id)
         encoded = []
         for index, item in enumerate(events):
-            if isinstance(item, NewEvent):
-                event, event_sim_time, cause = item.event, item.sim_time, item.causation_id
+            if type(item) is NewEvent:
+                event, event_sim_time = item.event, item.sim_time
+                meta = batch_meta if item.causation_id is None else metadata_text(item.causation_id)
             else:
-                event, event_sim_time, cause = item, None, None
+                event, event_sim_time, meta = item, None, batch_meta
             if not isinstance(event, Event):
                 raise EventEncodingError(
                     f"item {index} of the batch is a {type(event).__name__}, not an Event"
                 )
             event_type, schema_version, payload = encode_event(event)
-            meta: dict[str, Any] = {}
-            if correlation_id is not None:
-                meta["correlation_id"] = correlation_id
-            cause = cause if cause is not None else causation_id
-            if cause is not None:
-                meta["causation_id"] = cause
-            if command_id is not None:
-                meta["command_id"] = command_id
             encoded.append(
                 (
                     event_type,
                     schema_version,
                     payload,
-                    json.dumps(meta, separators=(",", ":")),
+                    meta,
                     event_sim_time if event_sim_time is not None else sim_time,
                 )
             )
@@ -164,43 +179,59 @@ class SqlEventStore(EventStore):
     def read_all(
         self, from_position: int = 1, limit: int | None = None, *, decode: bool = True
     ) -> list[RecordedEvent]:
-        with self._engine.connect() as conn:
-            if limit is None:
-                result = conn.execute(self._read_all_unbounded_sql, {"p": from_position})
-            else:
-                result = conn.execute(self._read_all_sql, {"p": from_position, "n": limit})
-            return self._rows_to_events(result.fetchall(), decode)
+        if limit is None:
+            return self._query(self._sql_read_all_unbounded, (from_position,), decode)
+        return self._query(self._sql_read_all, (from_position, limit), decode)
 
     def read_stream(
         self, stream_id: str, from_version: int = 1, *, decode: bool = True
     ) -> list[RecordedEvent]:
-        with self._engine.connect() as conn:
-            result = conn.execute(self._read_stream_sql, {"s": stream_id, "v": from_version})
-            return self._rows_to_events(result.fetchall(), decode)
+        return self._query(self._sql_read_stream, (stream_id, from_version), decode)
+
+    def _query(self, sql: str, params: tuple, decode: bool) -> list[RecordedEvent]:
+        raw = self._engine.raw_connection()
+        try:
+            cursor = raw.cursor()
+            try:
+                cursor.execute(sql, params)
+                rows = cursor.fetchall()
+            finally:
+                cursor.close()
+        finally:
+            raw.close()
+        return self._rows_to_events(rows, decode)
 
     @staticmethod
     def _rows_to_events(rows: Sequence[Any], decode: bool) -> list[RecordedEvent]:
-        out = []
+        # The hot loop of every reader (replay, projection, subscribe): keep it flat.
+        out: list[RecordedEvent] = []
         append = out.append
+        decoders = current_decoders() if decode else {}
+        make = RecordedEvent
         for position, stream_id, version, event_type, schema_version, payload, meta, st, rec in rows:
             if type(payload) is str:
                 payload = _loads(payload)
             if type(meta) is str:
                 meta = _loads(meta)
-            append(
-                RecordedEvent(
-                    position,
-                    stream_id,
-                    version,
-                    event_type,
-                    schema_version,
-                    payload,
-                    meta,
-                    st,
-                    rec,
-                    decode_event(event_type, schema_version, payload, position) if decode else None,
-                )
-            )
+            event = None
+            if decode:
+                fast = decoders.get(event_type)
+                if fast is not None and fast[1] == schema_version:
+                    kwargs = payload
+                    if fast[2]:
+                        kwargs = dict(payload)
+                        for name, convert in fast[2]:
+                            value = kwargs.get(name)
+                            if type(value) is list:
+                                kwargs[name] = convert(value)
+                    try:
+                        event = fast[0](**kwargs)
+                    except TypeError:  # let decode_event name the position and the misfit
+                        event = decode_event(event_type, schema_version, payload, position)
+                else:
+                    event = decode_event(event_type, schema_version, payload, position)
+            append(make(position, stream_id, version, event_type, schema_version, payload, meta,
+                        st, rec, event))
         return out
 
     def stream_version(self, stream_id: str) -> int:

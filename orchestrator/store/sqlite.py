@@ -2,15 +2,13 @@
 
 pysqlite's own transaction handling is switched off so that we emit BEGIN
 ourselves: IMMEDIATE for appends (the write lock is taken before reading the
-current version, so the check and the insert are atomic), DEFERRED for reads.
+current version, so the check and the insert are atomic), DEFERRED otherwise.
 """
 
 from __future__ import annotations
 
-import contextlib
 import time
-from collections.abc import Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import sqlalchemy as sa
 
@@ -20,11 +18,12 @@ if TYPE_CHECKING:
     from orchestrator.store.sql import SqlEventStore
 
 SYNCHRONOUS_MODES = ("OFF", "NORMAL", "FULL", "EXTRA")
-_WRITE_FLAG = "amrorch_write"
 
 
 class SqliteDialect(Dialect):
     name = "sqlite"
+    placeholder = "?"
+    json_placeholder = "?"
 
     def __init__(self, poll_interval: float = 0.05) -> None:
         self.poll_interval = poll_interval
@@ -50,15 +49,17 @@ class SqliteDialect(Dialect):
 
         @sa.event.listens_for(engine, "begin")
         def _on_begin(conn: sa.Connection) -> None:
-            immediate = conn.info.pop(_WRITE_FLAG, False)
-            conn.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
+            conn.exec_driver_sql("BEGIN")
 
-    @contextlib.contextmanager
-    def write_transaction(self, engine: sa.Engine) -> Iterator[sa.Connection]:
-        with engine.connect() as conn:
-            conn.info[_WRITE_FLAG] = True
-            with conn.begin():
-                yield conn
+    def begin_write(self, cursor: Any) -> None:
+        cursor.execute("BEGIN IMMEDIATE")
+
+    def commit(self, connection: Any, cursor: Any) -> None:
+        cursor.execute("COMMIT")
+
+    def rollback(self, connection: Any, cursor: Any) -> None:
+        if connection.in_transaction:
+            cursor.execute("ROLLBACK")
 
     def wait_for_events(self, store: SqlEventStore, after_position: int, timeout: float) -> None:
         deadline = time.monotonic() + timeout
