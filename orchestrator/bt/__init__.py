@@ -1,1 +1,31 @@
-"""bt (see DESIGN.md)."""
+"""Behavior-tree engine with BehaviorTree.CPP v4 semantics and XML (see DESIGN.md "Behavior trees").
+
+Public API: build a `Registry`, register leaves, `load_tree(xml, registry)`,
+then `tree.tick()` -> list of `Transition`; `save_tree(tree)` writes XML back.
+"""
+
+from orchestrator.bt.controls import (Fallback, Parallel, ReactiveFallback, ReactiveSequence,
+                                      RecoveryNode, Sequence, SequenceWithMemory)
+from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, SUCCESS, Status, Transition,
+                                  TreeDefinitionError, TreeError, TreeExecutionError, TreeNode,
+                                  TreeXmlError)
+from orchestrator.bt.decorators import (ForceFailure, ForceSuccess, Inverter, KeepRunningUntilFailure,
+                                        Repeat, RetryUntilSuccessful, Timeout)
+from orchestrator.bt.leaves import (AlwaysFailure, AlwaysSuccess, Condition, FunctionAction,
+                                    FunctionCondition, LeafNode, StatefulAction)
+from orchestrator.bt.ports import Blackboard, BidirectionalPort, InputPort, OutputPort, Port
+from orchestrator.bt.registry import NodeSpec, Registry
+from orchestrator.bt.tree import SubTree, Tree, as_event_transitions
+from orchestrator.bt.xml import load_tree, load_tree_file, save_tree, tree_nodes_model
+
+__all__ = [
+    "Status", "IDLE", "RUNNING", "SUCCESS", "FAILURE", "Transition", "TreeNode",
+    "TreeError", "TreeDefinitionError", "TreeXmlError", "TreeExecutionError",
+    "Sequence", "SequenceWithMemory", "ReactiveSequence", "Fallback", "ReactiveFallback",
+    "Parallel", "RecoveryNode", "Inverter", "ForceSuccess", "ForceFailure",
+    "KeepRunningUntilFailure", "RetryUntilSuccessful", "Repeat", "Timeout",
+    "LeafNode", "Condition", "StatefulAction", "FunctionAction", "FunctionCondition",
+    "AlwaysSuccess", "AlwaysFailure", "Blackboard", "Port", "InputPort", "OutputPort",
+    "BidirectionalPort", "NodeSpec", "Registry", "SubTree", "Tree", "as_event_transitions",
+    "load_tree", "load_tree_file", "save_tree", "tree_nodes_model",
+]

@@ -1,0 +1,163 @@
+"""Port declarations of behavior-tree nodes and the blackboard they read and write.
+
+A port is declared once per node type (name, direction, type, default); an
+instance gives it a literal string or a `{key}` blackboard reference, as in
+BehaviorTree.CPP v4. This module holds no node logic and no global state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Mapping
+
+INPUT = "input"
+OUTPUT = "output"
+INOUT = "inout"
+_NO_DEFAULT: Any = object()
+
+
+def to_bool(text: str) -> bool:
+    """Convert BTCPP's boolean spellings ("true"/"false", "1"/"0")."""
+    low = text.strip().lower()
+    if low in ("true", "1"):
+        return True
+    if low in ("false", "0"):
+        return False
+    raise ValueError(f"not a boolean: {text!r}")
+
+
+# Names Groot2 shows for our port types.
+_GROOT_TYPES = {str: "std::string", int: "int", float: "double", bool: "bool"}
+_CONVERTERS: dict[Any, Callable[[str], Any]] = {bool: to_bool}
+
+
+@dataclass(frozen=True, slots=True)
+class Port:
+    """One declared port of a node type."""
+
+    name: str
+    direction: str = INPUT
+    type: Callable[[str], Any] = str
+    default: Any = field(default=_NO_DEFAULT)
+    description: str = ""
+
+    @property
+    def required(self) -> bool:
+        """An input port without a default must be given in the tree."""
+        return self.direction != OUTPUT and self.default is _NO_DEFAULT
+
+    @property
+    def has_default(self) -> bool:
+        return self.default is not _NO_DEFAULT
+
+    def convert(self, text: str) -> Any:
+        """Convert a literal string to the port's type (ValueError if it cannot)."""
+        if self.type is str:
+            return text
+        return _CONVERTERS.get(self.type, self.type)(text)
+
+    @property
+    def groot_type(self) -> str:
+        return _GROOT_TYPES.get(self.type, getattr(self.type, "__name__", "std::string"))
+
+
+def InputPort(name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT,
+              description: str = "") -> Port:
+    """Declare an input port; without `default` it is required."""
+    return Port(name, INPUT, type, default, description)
+
+
+def OutputPort(name: str, description: str = "") -> Port:
+    """Declare an output port (its value in a tree must be a `{key}` reference)."""
+    return Port(name, OUTPUT, str, _NO_DEFAULT, description)
+
+
+def BidirectionalPort(name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT,
+                      description: str = "") -> Port:
+    return Port(name, INOUT, type, default, description)
+
+
+def blackboard_key(value: str) -> str | None:
+    """The key of a `{key}` reference, or None for a literal."""
+    if len(value) >= 2 and value[0] == "{" and value[-1] == "}":
+        return value[1:-1].strip()
+    return None
+
+
+_MISSING: Any = object()
+
+
+class Blackboard:
+    """Key/value store of one tree, or of one SubTree instance inside it.
+
+    A child blackboard (a SubTree's) maps some of its keys to its parent's
+    (`remap`: child key -> parent key); with `autoremap` every key it does not
+    hold itself is looked up in, and written to, the parent. `@key` always
+    names a key of the root blackboard, as in BTCPP v4.
+    """
+
+    __slots__ = ("_data", "_parent", "_remap", "_autoremap")
+
+    def __init__(self, initial: Mapping[str, Any] | None = None, *,
+                 parent: Blackboard | None = None, remap: Mapping[str, str] | None = None,
+                 autoremap: bool = False) -> None:
+        self._data: dict[str, Any] = dict(initial or {})
+        self._parent = parent
+        self._remap = dict(remap or {})
+        self._autoremap = autoremap
+        if self._remap and parent is None:
+            raise ValueError("a remapped blackboard needs a parent")
+
+    @property
+    def root(self) -> Blackboard:
+        bb = self
+        while bb._parent is not None:
+            bb = bb._parent
+        return bb
+
+    def _route(self, key: str) -> tuple[Blackboard, str]:
+        bb = self
+        while True:
+            if key.startswith("@"):
+                return bb.root, key[1:]
+            parent = bb._parent
+            if parent is None:
+                return bb, key
+            if key in bb._remap:
+                bb, key = parent, bb._remap[key]
+                continue
+            if bb._autoremap and key not in bb._data:
+                bb = parent
+                continue
+            return bb, key
+
+    def get(self, key: str, default: Any = _MISSING) -> Any:
+        """The value of `key`; KeyError naming the key if absent and no default."""
+        bb, k = self._route(key)
+        try:
+            return bb._data[k]
+        except KeyError:
+            if default is not _MISSING:
+                return default
+            raise KeyError(f"blackboard has no entry {key!r}") from None
+
+    def set(self, key: str, value: Any) -> None:
+        bb, k = self._route(key)
+        bb._data[k] = value
+
+    def __contains__(self, key: str) -> bool:
+        bb, k = self._route(key)
+        return k in bb._data
+
+    def __getitem__(self, key: str) -> Any:
+        return self.get(key)
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self.set(key, value)
+
+    def keys(self) -> Iterator[str]:
+        """Keys held by this blackboard itself (not its parent's), in insertion order."""
+        return iter(list(self._data))
+
+    def __repr__(self) -> str:
+        return f"Blackboard({self._data!r})"

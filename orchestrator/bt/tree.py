@@ -1,0 +1,171 @@
+"""The Tree: a root node bound to its blackboard, context, clock and transition log.
+
+Node paths: `<tree id>/<segment>/<segment>/...`, one segment a node from the
+root down; a segment is the node's `name` (default: its XML tag, or the ID of
+a SubTree), suffixed `[k]` (1-based, in child order) when siblings share it,
+e.g. `PlanManagerTree/ReactiveSequence/Sequence/move_base[2]`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any, Callable, Iterator, Mapping
+
+from orchestrator.bt.core import (IDLE, Status, Transition, TreeDefinitionError, TreeNode,
+                                  check_children)
+from orchestrator.bt.ports import Blackboard, blackboard_key
+
+
+class SubTree(TreeNode):
+    """Runs another BehaviorTree under its own blackboard.
+
+    Returns its child's status (the child is reset when it completes); halt
+    halts the child. `remap` maps the subtree's keys to the parent's
+    (`{key}` values) or sets them to literals; `autoremap` shares every key.
+    """
+
+    __slots__ = ("subtree_id", "remap", "autoremap")
+    kind = "SubTree"
+    registration_id = "SubTree"
+
+    def __init__(self, child: TreeNode, subtree_id: str, *, remap: Mapping[str, str] | None = None,
+                 autoremap: bool = False, name: str | None = None) -> None:
+        super().__init__(name or subtree_id)
+        check_children(self, (child,), 1, 1)
+        self.children = (child,)
+        self.subtree_id = subtree_id
+        self.remap = dict(remap or {})
+        self.autoremap = autoremap
+
+    def _tick(self) -> Status:
+        child = self.children[0]
+        st = child.tick()
+        if st is not Status.RUNNING:
+            child.halt()
+        return st
+
+    def attributes(self) -> dict[str, str]:
+        out = {"ID": self.subtree_id}
+        out.update(self.remap)
+        if self.autoremap:
+            out["_autoremap"] = "true"
+        return out
+
+    def make_blackboard(self, parent: Blackboard) -> Blackboard:
+        """A fresh blackboard for this instance, remapped onto `parent`."""
+        links, literals = {}, {}
+        for key, value in self.remap.items():
+            ref = blackboard_key(value)
+            if ref is None:
+                literals[key] = value
+            else:
+                links[key] = key if ref == "=" else ref
+        return Blackboard(literals, parent=parent, remap=links, autoremap=self.autoremap)
+
+
+class Tree:
+    """A behavior tree ready to tick.
+
+    `tick()` ticks the root once and returns that tick's transitions in the
+    order they happened (empty when nothing changed); `halt()` halts every
+    RUNNING node once and returns the transitions to IDLE.
+    """
+
+    def __init__(self, root: TreeNode, *, tree_id: str = "MainTree",
+                 blackboard: Blackboard | None = None, context: Any = None,
+                 clock: Callable[[], float] | None = None) -> None:
+        if "/" in tree_id:
+            raise TreeDefinitionError(f"tree id {tree_id!r} must not contain '/'")
+        self.root = root
+        self.tree_id = tree_id
+        self.blackboard = blackboard if blackboard is not None else Blackboard()
+        self.context = context
+        self.clock = clock
+        self.tick_count = 0
+        self._log: list[Transition] = []
+        self._nodes: dict[str, TreeNode] = {}
+        self._bind(root, f"{tree_id}/{self._segment(root)}", self.blackboard)
+
+    @staticmethod
+    def _segment(node: TreeNode) -> str:
+        if "/" in node.name:
+            raise TreeDefinitionError(f"node name {node.name!r} must not contain '/'")
+        return node.name
+
+    def _bind(self, node: TreeNode, path: str, blackboard: Blackboard) -> None:
+        if node.tree is not None and node.tree is not self:
+            raise TreeDefinitionError(f"{path}: node already belongs to another tree")
+        if path in self._nodes:
+            raise TreeDefinitionError(f"{path}: node appears twice in the tree")
+        node._bind(self, path, blackboard, self._log)
+        self._nodes[path] = node
+        if isinstance(node, SubTree):
+            blackboard = node.make_blackboard(blackboard)
+        segments = [self._segment(child) for child in node.children]
+        counts = Counter(segments)
+        seen: Counter[str] = Counter()
+        for child, seg in zip(node.children, segments):
+            if counts[seg] > 1:
+                seen[seg] += 1
+                seg = f"{seg}[{seen[seg]}]"
+            self._bind(child, f"{path}/{seg}", blackboard)
+
+    @property
+    def status(self) -> Status:
+        """The root's status after the last tick (IDLE before the first and after halt)."""
+        return self.root.status
+
+    def tick(self) -> list[Transition]:
+        """Tick the root once; the transitions this tick caused, in order."""
+        log = self._log
+        log.clear()
+        self.tick_count += 1
+        self.root.tick()
+        out = log[:]
+        log.clear()
+        return out
+
+    def halt(self) -> list[Transition]:
+        """Halt the whole tree (on_halted once on every RUNNING leaf); the transitions to IDLE."""
+        log = self._log
+        log.clear()
+        self.root.halt()
+        out = log[:]
+        log.clear()
+        return out
+
+    def node(self, path: str) -> TreeNode:
+        """The node at `path` (KeyError naming the path if there is none)."""
+        try:
+            return self._nodes[path]
+        except KeyError:
+            raise KeyError(f"no node {path!r} in tree {self.tree_id!r}") from None
+
+    def nodes(self) -> Iterator[TreeNode]:
+        """Every node, depth first in child order."""
+        return iter(list(self._nodes.values()))
+
+    def statuses(self) -> dict[str, str]:
+        """Path -> status name of every node (a snapshot, for tests and views)."""
+        return {path: node.status.name for path, node in self._nodes.items()}
+
+    def running_paths(self) -> list[str]:
+        return [p for p, n in self._nodes.items() if n.status is Status.RUNNING]
+
+    def structure(self) -> tuple:
+        """The tree's shape as nested tuples (id, name, attributes, children): equal shape, equal tree."""
+        def walk(node: TreeNode) -> tuple:
+            return (node.id, node.name, tuple(node.attributes().items()),
+                    tuple(walk(c) for c in node.children))
+        return (self.tree_id, walk(self.root))
+
+    def __repr__(self) -> str:
+        return f"<Tree {self.tree_id} {self.status.name} nodes={len(self._nodes)}>"
+
+
+def as_event_transitions(transitions: list[Transition]) -> tuple[tuple[str, str, str], ...]:
+    """Transitions as the plain string triples a TreeTicked event carries."""
+    return tuple((t.path, t.before, t.after) for t in transitions)
+
+
+__all__ = ["Tree", "SubTree", "as_event_transitions", "IDLE"]
