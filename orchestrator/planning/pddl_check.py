@@ -1,0 +1,114 @@
+"""Parse and check PDDL domain and problem text with the `pddl` library.
+
+Library exceptions become PlanningError naming the file, line and column. The
+library reads `:action-costs` with a static cost function such as
+`(road-length ?a ?b)` as a numeric fluent (AI-Planning/pddl `_check_total_cost`),
+while Fast Downward rejects `:numeric-fluents`; so, for the check only, that
+requirement is added on the same line -- line numbers stay those of the file.
+It also checks what the library leaves out: the problem's predicates exist in the
+domain with the right arity and its objects have domain types.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import lark
+from pddl.core import Domain, Problem
+from pddl.exceptions import PDDLValidationError
+from pddl.logic.base import And, Formula, Imply, Not, Or
+from pddl.logic.predicates import Predicate
+from pddl.parser.domain import DomainParser
+from pddl.parser.problem import ProblemParser
+
+from orchestrator.errors import PlanningError
+
+_ACTION_COSTS = re.compile(r":action-costs\b")
+
+
+@dataclass(frozen=True, slots=True)
+class ParsedTask:
+    domain: Domain
+    problem: Problem
+
+
+def parse_domain(text: str, file: str) -> Domain:
+    """The domain object; PlanningError naming `file`, line and column on bad PDDL."""
+    checked_text = _ACTION_COSTS.sub(":action-costs :numeric-fluents", text, count=1)
+    return _parse(DomainParser(), checked_text, file, "domain")
+
+
+def parse_problem(text: str, file: str, domain: Domain) -> Problem:
+    """The problem object, checked against `domain`; PlanningError naming `file` on bad PDDL."""
+    problem = _parse(ProblemParser(), text, file, "problem")
+    if problem.domain_name != domain.name:
+        raise PlanningError(
+            f"{file}: problem is for domain {problem.domain_name!r}, not {domain.name!r}"
+        )
+    _check_problem_symbols(text, file, domain, problem)
+    return problem
+
+
+def parse_task(domain_text: str, domain_file: str, problem_text: str, problem_file: str) -> ParsedTask:
+    domain = parse_domain(domain_text, domain_file)
+    return ParsedTask(domain, parse_problem(problem_text, problem_file, domain))
+
+
+def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-def]
+    try:
+        return parser(text)
+    except lark.exceptions.UnexpectedInput as exc:
+        detail = str(exc).splitlines()[0]
+        raise PlanningError(
+            f"{file}:{exc.line}:{exc.column}: PDDL syntax error in {what}: {detail}"
+        ) from None
+    except lark.exceptions.VisitError as exc:
+        inner = exc.orig_exc
+        line = getattr(getattr(exc, "obj", None), "meta", None)
+        where = f"{file}:{line.line}:{line.column}" if line is not None and not line.empty else file
+        raise PlanningError(f"{where}: invalid PDDL {what}: {inner}") from None
+    except (PDDLValidationError, ValueError, TypeError, AssertionError) as exc:
+        raise PlanningError(f"{file}: invalid PDDL {what}: {exc}") from None
+
+
+def _check_problem_symbols(text: str, file: str, domain: Domain, problem: Problem) -> None:
+    arity = {p.name: len(p.terms) for p in domain.predicates}
+    types = set(domain.types) | {"object"}
+    for obj in sorted(problem.objects, key=lambda o: o.name):
+        for tag in sorted(obj.type_tags):
+            if tag not in types:
+                raise PlanningError(
+                    f"{_where(text, file, str(obj.name))}: object {obj.name!r} has unknown type {tag!r}"
+                )
+    atoms = [f for f in problem.init if isinstance(f, Predicate)]
+    atoms += _atoms(problem.goal)
+    for atom in sorted(atoms, key=str):
+        if atom.name not in arity:
+            raise PlanningError(
+                f"{_where(text, file, '(' + str(atom.name))}: predicate {atom.name!r} "
+                f"is not declared in domain {domain.name!r}"
+            )
+        if len(atom.terms) != arity[atom.name]:
+            raise PlanningError(
+                f"{_where(text, file, str(atom))}: {atom} has {len(atom.terms)} arguments, "
+                f"{atom.name!r} takes {arity[atom.name]}"
+            )
+
+
+def _atoms(formula: Formula) -> list[Predicate]:
+    if isinstance(formula, Predicate):
+        return [formula]
+    if isinstance(formula, (And, Or, Imply)):
+        return [a for op in formula.operands for a in _atoms(op)]
+    if isinstance(formula, Not):
+        return _atoms(formula.argument)
+    return []
+
+
+def _where(text: str, file: str, needle: str) -> str:
+    """`file:line` of the first occurrence of `needle` (the library keeps no positions)."""
+    index = text.find(needle)
+    if index < 0:
+        return file
+    return f"{file}:{text.count(chr(10), 0, index) + 1}"

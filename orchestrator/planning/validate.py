@@ -1,0 +1,146 @@
+"""Check a plan by simulating it on the problem parsed by the `pddl` library.
+
+Each step's action must exist, its arguments must be objects of the parameter
+types, its precondition must hold in the current state; effects are applied
+(delete, then add); at the end the goal must hold. Covers the PDDL fragment the
+amr_logistics domain uses (and/or/not/imply/forall/exists, atoms, action costs);
+it is a checker, not a planner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from itertools import product
+
+from pddl.action import Action
+from pddl.core import Domain, Problem
+from pddl.logic.base import And, ExistsCondition, ForallCondition, Formula, Imply, Not, Or
+from pddl.logic.functions import EqualTo, Increase, NumericFunction, NumericValue
+from pddl.logic.predicates import Predicate
+from pddl.logic.terms import Variable
+
+from orchestrator.errors import PlanningError
+
+Atom = tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class PlanCheck:
+    """Outcome of simulating a plan: `error` is None when the plan is valid."""
+
+    valid: bool
+    cost: float
+    error: str | None = None
+
+
+def check_plan(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]]) -> PlanCheck:
+    """Simulate `actions` ((name, arg, ...) tuples) from the problem's initial state."""
+    try:
+        cost = _simulate(domain, problem, actions)
+    except PlanningError as exc:
+        return PlanCheck(False, 0.0, str(exc))
+    return PlanCheck(True, cost)
+
+
+def _simulate(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]]) -> float:
+    objects = _objects(domain, problem)
+    state: set[Atom] = set()
+    values: dict[Atom, float] = {}
+    for fact in problem.init:
+        if isinstance(fact, Predicate):
+            state.add(_ground(fact, {}))
+        elif isinstance(fact, EqualTo):
+            head, value = fact.operands
+            values[_ground(head, {})] = float(value.value)
+    by_name = {a.name: a for a in domain.actions}
+    cost = 0.0
+    for step, (name, *args) in enumerate(actions):
+        where = f"step {step} ({' '.join((name, *args))})"
+        action = by_name.get(name)
+        if action is None:
+            raise PlanningError(f"{where}: the domain has no action {name!r}")
+        if len(args) != len(action.parameters):
+            raise PlanningError(f"{where}: {name} takes {len(action.parameters)} arguments")
+        binding: dict[str, str] = {}
+        for param, arg in zip(action.parameters, args, strict=True):
+            if not objects.get(arg, set()) & set(param.type_tags or {"object"}):
+                raise PlanningError(f"{where}: {arg!r} is not a {'/'.join(sorted(param.type_tags))}")
+            binding[str(param.name)] = arg
+        if action.precondition is not None and not _holds(action.precondition, binding, state, objects):
+            raise PlanningError(f"{where}: precondition does not hold")
+        cost += _apply(action, binding, state, values)
+    if not _holds(problem.goal, {}, state, objects):
+        raise PlanningError("the goal does not hold after the last step")
+    return cost
+
+
+def _objects(domain: Domain, problem: Problem) -> dict[str, set[str]]:
+    parents = {str(k): (str(v) if v else "object") for k, v in domain.types.items()}
+    objects: dict[str, set[str]] = {}
+    for obj in [*problem.objects, *domain.constants]:
+        tags: set[str] = {"object"}
+        for tag in obj.type_tags:
+            current: str | None = str(tag)
+            while current is not None and current not in tags:
+                tags.add(current)
+                current = parents.get(current)
+        objects[str(obj.name)] = tags
+    return objects
+
+
+def _ground(atom: Predicate | NumericFunction, binding: Mapping[str, str]) -> Atom:
+    terms = [binding[str(t.name)] if isinstance(t, Variable) else str(t.name) for t in atom.terms]
+    return (str(atom.name), *terms)
+
+
+def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) -> bool:  # type: ignore[no-untyped-def]
+    if isinstance(f, Predicate):
+        return _ground(f, binding) in state
+    if isinstance(f, And):
+        return all(_holds(op, binding, state, objects) for op in f.operands)
+    if isinstance(f, Or):
+        return any(_holds(op, binding, state, objects) for op in f.operands)
+    if isinstance(f, Not):
+        return not _holds(f.argument, binding, state, objects)
+    if isinstance(f, Imply):
+        left, right = f.operands
+        return not _holds(left, binding, state, objects) or _holds(right, binding, state, objects)
+    if isinstance(f, (ForallCondition, ExistsCondition)):
+        variables = sorted(f.variables, key=lambda v: str(v.name))
+        domains = [
+            sorted(o for o, tags in objects.items() if tags & set(v.type_tags or {"object"}))
+            for v in variables
+        ]
+        results = (
+            _holds(f.condition, {**binding, **{str(v.name): a for v, a in zip(variables, combo)}}, state, objects)
+            for combo in product(*domains)
+        )
+        return all(results) if isinstance(f, ForallCondition) else any(results)
+    raise PlanningError(f"the plan checker does not handle the PDDL condition {f}")
+
+
+def _apply(action: Action, binding: Mapping[str, str], state: set[Atom], values: dict[Atom, float]) -> float:
+    effects = action.effect.operands if isinstance(action.effect, And) else (action.effect,)
+    adds: list[Atom] = []
+    deletes: list[Atom] = []
+    cost = 0.0
+    for effect in effects:
+        if isinstance(effect, Predicate):
+            adds.append(_ground(effect, binding))
+        elif isinstance(effect, Not) and isinstance(effect.argument, Predicate):
+            deletes.append(_ground(effect.argument, binding))
+        elif isinstance(effect, Increase):
+            _, amount = effect.operands
+            if isinstance(amount, NumericValue):
+                cost += float(amount.value)
+            else:
+                key = _ground(amount, binding)
+                if key not in values:
+                    raise PlanningError(f"{action.name}: cost {' '.join(key)} is not in the problem")
+                cost += values[key]
+        else:
+            raise PlanningError(f"the plan checker does not handle the PDDL effect {effect}")
+    state.difference_update(deletes)
+    state.update(adds)
+    return cost
