@@ -8,7 +8,8 @@ Every decorator resets its child when the child completes.
 from __future__ import annotations
 
 from orchestrator.bt.controls import ControlNode
-from orchestrator.bt.core import FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError, TreeNode
+from orchestrator.bt.core import (FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError,
+                                  TreeExecutionError, TreeNode)
 from orchestrator.bt.ports import InputPort
 
 
@@ -178,7 +179,7 @@ class Timeout(DecoratorNode):
     def _tick(self) -> Status:
         clock = self.tree.clock if self.tree is not None else None
         if clock is None:
-            raise TreeDefinitionError("Timeout needs a clock: pass clock= to the Tree")
+            raise TreeExecutionError(self.path, "Timeout needs a clock: pass clock= to the Tree")
         now = clock()
         if self.status is not RUNNING:
             self._start = now

@@ -82,7 +82,7 @@ class LeafNode(TreeNode):
         """Sim time from the tree's clock (TreeDefinitionError if the tree has none)."""
         clock = self.tree.clock if self.tree is not None else None
         if clock is None:
-            raise TreeDefinitionError(f"{self.path}: no clock: pass clock= to the Tree")
+            raise TreeExecutionError(self.path, "no clock: pass clock= to the Tree")
         return clock()
 
     def get_input(self, name: str) -> Any:

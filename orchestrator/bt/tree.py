@@ -95,8 +95,10 @@ class Tree:
     def _bind(self, node: TreeNode, path: str, blackboard: Blackboard) -> None:
         if node.tree is not None and node.tree is not self:
             raise TreeDefinitionError(f"{path}: node already belongs to another tree")
+        if node.tree is self:
+            raise TreeDefinitionError(f"{path}: node {node.name!r} appears twice in the tree")
         if path in self._nodes:
-            raise TreeDefinitionError(f"{path}: node appears twice in the tree")
+            raise TreeDefinitionError(f"{path}: two nodes have this path; rename one")
         node._bind(self, path, blackboard, self._log)
         self._nodes[path] = node
         if isinstance(node, SubTree):
