@@ -86,7 +86,10 @@ class LeafNode(TreeNode):
         return clock()
 
     def get_input(self, name: str) -> Any:
-        """The value of input port `name`: its literal, its blackboard entry, or its default."""
+        """The value of input port `name`: its literal, its blackboard entry, or its default.
+
+        A `{key}` whose entry is not set gives the port's default, else TreeExecutionError.
+        """
         try:
             how, value, port = self._inputs[name]
         except KeyError:
@@ -96,6 +99,8 @@ class LeafNode(TreeNode):
         try:
             found = self.blackboard.get(value)  # type: ignore[union-attr]
         except KeyError:
+            if port.has_default:  # an unset entry falls back to the port's declared default
+                return port.default
             raise TreeExecutionError(self.path, f"input port {name!r}: blackboard has no entry {value!r}") from None
         if isinstance(found, str) and port.type is not str:
             try:
