@@ -30,6 +30,12 @@ class ControlNode(TreeNode):
         check_children(self, children, self.min_children, self.max_children)
         self.children = tuple(children)
 
+    def _halt_after(self, index: int) -> None:
+        children = self.children
+        for j in range(index + 1, len(children)):
+            if children[j].status is not IDLE:
+                children[j].halt()
+
     def attributes(self) -> dict[str, str]:
         out = {}
         for port in self.ports:
@@ -132,9 +138,7 @@ class ReactiveSequence(ControlNode):
                 i += 1
                 continue
             if st is RUNNING:
-                for later in children[i + 1:]:
-                    if later.status is not IDLE:
-                        later.halt()
+                self._halt_after(i)
                 return RUNNING
             self._reset_children()
             return FAILURE
@@ -199,9 +203,7 @@ class ReactiveFallback(ControlNode):
                 i += 1
                 continue
             if st is RUNNING:
-                for later in children[i + 1:]:
-                    if later.status is not IDLE:
-                        later.halt()
+                self._halt_after(i)
                 return RUNNING
             self._reset_children()
             return SUCCESS

@@ -258,3 +258,22 @@ def test_tree_built_in_python_saves_to_loadable_xml(registry):
     tree = Tree(root, tree_id="PlanManagerTree")
     again = load_tree(save_tree(tree), registry)
     assert again.structure() == tree.structure()
+
+
+def test_swapping_a_loaded_tree_halts_running_action_once(registry):
+    halted = []
+    registry.register_action("long_move", lambda n: RUNNING, lambda n: RUNNING,
+                             lambda n: halted.append(n.path), ports=[InputPort("r")])
+    xml = FIG6.replace('<undock r="idmind"/>', '<long_move r="idmind"/>')
+    tree = load_tree(xml, registry)
+    tree.tick()
+    tree.tick()
+    transitions = tree.halt()
+    assert halted == ["PlanManagerTree/ReactiveSequence/Sequence/long_move"]
+    assert transitions == [
+        ("PlanManagerTree/ReactiveSequence/PlanFeasible", "SUCCESS", "IDLE"),
+        ("PlanManagerTree/ReactiveSequence/Sequence/long_move", "RUNNING", "IDLE"),
+        ("PlanManagerTree/ReactiveSequence/Sequence", "RUNNING", "IDLE"),
+        ("PlanManagerTree/ReactiveSequence", "RUNNING", "IDLE"),
+    ]
+    assert tree.halt() == [] and len(halted) == 1
