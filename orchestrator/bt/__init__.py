@@ -15,8 +15,8 @@ from orchestrator.bt.leaves import (AlwaysFailure, AlwaysSuccess, Condition, Fun
                                     FunctionCondition, LeafNode, StatefulAction)
 from orchestrator.bt.ports import Blackboard, BidirectionalPort, InputPort, OutputPort, Port
 from orchestrator.bt.registry import NodeSpec, Registry
-from orchestrator.bt.tree import SubTree, Tree, as_event_transitions
-from orchestrator.bt.xml import load_tree, load_tree_file, save_tree, tree_nodes_model
+from orchestrator.bt.tree import SubTree, Tree, TreeSlot, as_event_transitions
+from orchestrator.bt.xml import load_root, load_tree, load_tree_file, save_tree, tree_nodes_model
 
 __all__ = [
     "Status", "IDLE", "RUNNING", "SUCCESS", "FAILURE", "Transition", "TreeNode",
@@ -26,6 +26,6 @@ __all__ = [
     "KeepRunningUntilFailure", "RetryUntilSuccessful", "Repeat", "Timeout",
     "LeafNode", "Condition", "StatefulAction", "FunctionAction", "FunctionCondition",
     "AlwaysSuccess", "AlwaysFailure", "Blackboard", "Port", "InputPort", "OutputPort",
-    "BidirectionalPort", "NodeSpec", "Registry", "SubTree", "Tree", "as_event_transitions",
-    "load_tree", "load_tree_file", "save_tree", "tree_nodes_model",
+    "BidirectionalPort", "NodeSpec", "Registry", "SubTree", "Tree", "TreeSlot", "as_event_transitions",
+    "load_root", "load_tree", "load_tree_file", "save_tree", "tree_nodes_model",
 ]

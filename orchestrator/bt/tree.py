@@ -11,8 +11,9 @@ from __future__ import annotations
 from collections import Counter
 from typing import Any, Callable, Iterator, Mapping
 
-from orchestrator.bt.core import (IDLE, Status, Transition, TreeDefinitionError, TreeNode,
-                                  check_children)
+from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, Status, Transition, TreeDefinitionError,
+                                  TreeExecutionError, TreeNode, check_children)
+from orchestrator.bt.leaves import LeafNode
 from orchestrator.bt.ports import Blackboard, blackboard_key
 
 
@@ -63,12 +64,54 @@ class SubTree(TreeNode):
         return Blackboard(literals, parent=parent, remap=links, autoremap=self.autoremap)
 
 
+class TreeSlot(LeafNode):
+    """Runs a tree installed at runtime (e.g. the dispatched plan); a leaf in XML.
+
+    Returns the installed root's status (the root is reset when it
+    completes); FAILURE when nothing is installed. Halt halts the installed
+    tree. `install()` first halts and removes the previous one; its nodes'
+    paths continue the slot's: `<slot path>/<root segment>/...`.
+    """
+
+    __slots__ = ()
+    registration_id = "TreeSlot"
+
+    def _tick(self) -> Status:
+        if not self.children:
+            return FAILURE
+        root = self.children[0]
+        st = root.tick()
+        if st is not RUNNING:
+            root.halt()
+        return st
+
+    @property
+    def installed(self) -> TreeNode | None:
+        return self.children[0] if self.children else None
+
+    def install(self, root: TreeNode, *, blackboard: Blackboard | None = None) -> None:
+        """Replace the installed tree by `root` (unbound), with its own blackboard by default."""
+        if self.tree is None:
+            raise TreeExecutionError(self.path, "a TreeSlot must be in a Tree before installing")
+        self.clear()
+        self.tree._attach(self, root, blackboard if blackboard is not None else Blackboard())
+
+    def clear(self) -> None:
+        """Halt and remove the installed tree, if any (its transitions go to the tree's log)."""
+        if self.children:
+            old = self.children[0]
+            old.halt()
+            self.tree._detach(old)  # type: ignore[union-attr]
+            self.children = ()
+
+
 class Tree:
     """A behavior tree ready to tick.
 
-    `tick()` ticks the root once and returns that tick's transitions in the
-    order they happened (empty when nothing changed); `halt()` halts every
-    RUNNING node once and returns the transitions to IDLE.
+    `tick()` ticks the root once and returns the transitions since the last
+    tick()/halt() returned (those of this tick, plus any a TreeSlot install
+    caused in between), in the order they happened; empty when nothing
+    changed. `halt()` halts every RUNNING node once; returns the same way.
     """
 
     def __init__(self, root: TreeNode, *, tree_id: str = "MainTree",
@@ -117,10 +160,26 @@ class Tree:
         """The root's status after the last tick (IDLE before the first and after halt)."""
         return self.root.status
 
+    def _attach(self, slot: TreeSlot, root: TreeNode, blackboard: Blackboard) -> None:
+        slot.children = (root,)
+        try:
+            self._bind(root, f"{slot.path}/{self._segment(root)}", blackboard)
+        except TreeDefinitionError:
+            self._detach(root)
+            slot.children = ()
+            raise
+
+    def _detach(self, node: TreeNode) -> None:
+        for child in node.children:
+            self._detach(child)
+        if node.tree is self:
+            self._nodes.pop(node.path, None)
+            node.tree = None
+            node._log = None
+
     def tick(self) -> list[Transition]:
-        """Tick the root once; the transitions this tick caused, in order."""
+        """Tick the root once; the transitions since the last tick()/halt(), in order."""
         log = self._log
-        log.clear()
         self.tick_count += 1
         self.root.tick()
         out = log[:]
@@ -130,7 +189,6 @@ class Tree:
     def halt(self) -> list[Transition]:
         """Halt the whole tree (on_halted once on every RUNNING leaf); the transitions to IDLE."""
         log = self._log
-        log.clear()
         self.root.halt()
         out = log[:]
         log.clear()
@@ -157,8 +215,8 @@ class Tree:
     def structure(self) -> tuple:
         """The tree's shape as nested tuples (id, name, attributes, children): equal shape, equal tree."""
         def walk(node: TreeNode) -> tuple:
-            return (node.id, node.name, tuple(node.attributes().items()),
-                    tuple(walk(c) for c in node.children))
+            children = () if isinstance(node, TreeSlot) else node.children  # runtime content
+            return (node.id, node.name, tuple(node.attributes().items()), tuple(walk(c) for c in children))
         return (self.tree_id, walk(self.root))
 
     def __repr__(self) -> str:
@@ -170,4 +228,4 @@ def as_event_transitions(transitions: list[Transition]) -> tuple[tuple[str, str,
     return tuple((t.path, t.before, t.after) for t in transitions)
 
 
-__all__ = ["Tree", "SubTree", "as_event_transitions", "IDLE"]
+__all__ = ["Tree", "SubTree", "TreeSlot", "as_event_transitions", "IDLE"]

@@ -19,7 +19,7 @@ from xml.parsers import expat
 from orchestrator.bt.core import TreeDefinitionError, TreeNode, TreeXmlError
 from orchestrator.bt.ports import INOUT, OUTPUT, Blackboard, Port, blackboard_key, to_bool
 from orchestrator.bt.registry import BTCPP_BUILTIN_TYPES, NodeSpec, Registry
-from orchestrator.bt.tree import SubTree, Tree
+from orchestrator.bt.tree import SubTree, Tree, TreeSlot
 
 _EXPLICIT = ("Action", "Condition", "Control", "Decorator")  # <Action ID="x"/>, v3 / Groot1 style
 
@@ -198,17 +198,23 @@ def _main_id(doc: _Doc, main_tree: str | None) -> str:
     return tid
 
 
+def load_root(xml: str, registry: Registry, *, source: str = "<string>",
+              main_tree: str | None = None) -> tuple[str, TreeNode]:
+    """Validate a document and build its main tree's root, unbound (for `TreeSlot.install`)."""
+    doc = _document(xml, registry, source)
+    tid = _main_id(doc, main_tree)
+    return tid, _build(doc, doc.trees[tid].children[0])
+
+
 def load_tree(xml: str, registry: Registry, *, source: str = "<string>", main_tree: str | None = None,
               blackboard: Blackboard | None = None, context: Any = None,
               clock: Callable[[], float] | None = None) -> Tree:
     """Validate a BTCPP v4 document against `registry`, then build its main tree."""
-    doc = _document(xml, registry, source)
-    tid = _main_id(doc, main_tree)
-    root = _build(doc, doc.trees[tid].children[0])
+    tid, root = load_root(xml, registry, source=source, main_tree=main_tree)
     try:
         return Tree(root, tree_id=tid, blackboard=blackboard, context=context, clock=clock)
     except TreeDefinitionError as exc:
-        raise TreeXmlError(str(exc), source=source, line=doc.trees[tid].line) from None
+        raise TreeXmlError(str(exc), source=source, line=root.line) from None
 
 
 def load_tree_file(path: str | Path, registry: Registry, **kwargs: Any) -> Tree:
@@ -232,7 +238,8 @@ def _element(node: TreeNode, subtrees: dict[str, TreeNode]) -> ET.Element:
     attrs = {"name": node.name} if node.name != node.id else {}
     attrs.update(node.attributes())
     el = ET.Element(node.id, attrs)
-    el.extend(_element(c, subtrees) for c in node.children)
+    if not isinstance(node, TreeSlot):  # a slot's content is runtime data, not structure
+        el.extend(_element(c, subtrees) for c in node.children)
     return el
 
 
