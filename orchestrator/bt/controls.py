@@ -10,11 +10,7 @@ from __future__ import annotations
 
 from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, SUCCESS, Status, TreeDefinitionError,
                                   TreeNode, check_children)
-from orchestrator.bt.ports import InputPort
-
-
-def _fmt(value: object) -> str:
-    return ("true" if value else "false") if isinstance(value, bool) else str(value)
+from orchestrator.bt.ports import InputPort, format_value
 
 
 class ControlNode(TreeNode):
@@ -41,7 +37,7 @@ class ControlNode(TreeNode):
         for port in self.ports:
             value = getattr(self, port.name)
             if not port.has_default or value != port.default:
-                out[port.name] = _fmt(value)
+                out[port.name] = format_value(value)
         return out
 
 

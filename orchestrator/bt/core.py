@@ -67,8 +67,9 @@ class TreeExecutionError(TreeError):
 class TreeNode:
     """Base of every node: status, children, path and the tick/halt templates.
 
-    A node whose status is not RUNNING starts afresh when ticked; every node
-    resets its own memory when it completes or is halted. `halt()` of a
+    A node whose status is not RUNNING starts afresh when ticked (except
+    SequenceWithMemory after a failure, as in BTCPP); nodes reset their own
+    memory when they complete or are halted. `halt()` of a
     non-IDLE node halts its subtree (children first, in order), then records
     its own change to IDLE; an IDLE node ignores it, so on_halted runs once.
     """

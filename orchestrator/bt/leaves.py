@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, Callable, Mapping
 
-from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, SUCCESS, Status, TreeDefinitionError,
+from orchestrator.bt.core import (FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError,
                                   TreeExecutionError, TreeNode)
 from orchestrator.bt.ports import INPUT, OUTPUT, Port, blackboard_key
 
@@ -230,4 +230,4 @@ class AlwaysFailure(StatefulAction):
 
 
 __all__ = ["LeafNode", "Condition", "StatefulAction", "FunctionAction", "FunctionCondition",
-           "AlwaysSuccess", "AlwaysFailure", "IDLE", "RUNNING", "SUCCESS", "FAILURE"]
+           "AlwaysSuccess", "AlwaysFailure"]

@@ -26,6 +26,11 @@ def to_bool(text: str) -> bool:
     raise ValueError(f"not a boolean: {text!r}")
 
 
+def format_value(value: Any) -> str:
+    """A port value as BTCPP writes it (booleans as "true"/"false")."""
+    return ("true" if value else "false") if isinstance(value, bool) else str(value)
+
+
 # Names Groot2 shows for our port types.
 _GROOT_TYPES = {str: "std::string", int: "int", float: "double", bool: "bool"}
 _CONVERTERS: dict[Any, Callable[[str], Any]] = {bool: to_bool}

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import Counter
 from typing import Any, Callable, Iterator, Mapping
 
-from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, Status, Transition, TreeDefinitionError,
+from orchestrator.bt.core import (FAILURE, RUNNING, Status, Transition, TreeDefinitionError,
                                   TreeExecutionError, TreeNode, check_children)
 from orchestrator.bt.leaves import LeafNode
 from orchestrator.bt.ports import Blackboard, blackboard_key
@@ -228,4 +228,4 @@ def as_event_transitions(transitions: list[Transition]) -> tuple[tuple[str, str,
     return tuple((t.path, t.before, t.after) for t in transitions)
 
 
-__all__ = ["Tree", "SubTree", "TreeSlot", "as_event_transitions", "IDLE"]
+__all__ = ["Tree", "SubTree", "TreeSlot", "as_event_transitions"]

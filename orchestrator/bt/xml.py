@@ -17,7 +17,7 @@ from typing import Any, Callable, Iterable
 from xml.parsers import expat
 
 from orchestrator.bt.core import TreeDefinitionError, TreeNode, TreeXmlError
-from orchestrator.bt.ports import INOUT, OUTPUT, Blackboard, Port, blackboard_key, to_bool
+from orchestrator.bt.ports import INOUT, OUTPUT, Blackboard, Port, blackboard_key, format_value, to_bool
 from orchestrator.bt.registry import BTCPP_BUILTIN_TYPES, NodeSpec, Registry
 from orchestrator.bt.tree import SubTree, Tree, TreeSlot
 
@@ -248,7 +248,7 @@ def _port_elements(parent: ET.Element, ports: Iterable[Port]) -> None:
         tag = {OUTPUT: "output_port", INOUT: "inout_port"}.get(port.direction, "input_port")
         attrs = {"name": port.name, "type": port.groot_type}
         if port.has_default:
-            attrs["default"] = str(port.default)
+            attrs["default"] = format_value(port.default)
         ET.SubElement(parent, tag, attrs).text = port.description or None
 
 

@@ -75,7 +75,9 @@ def test_saved_document_carries_tree_nodes_model_for_groot(registry):
 
 
 def test_registry_model_lists_custom_nodes_and_recovery_node(registry):
+    registry.register_action("beep", lambda n: SUCCESS, ports=[InputPort("loud", bool, False, "make noise")])
     text = tree_nodes_model(registry)
+    assert '<input_port name="loud" type="bool" default="false">make noise</input_port>' in text
     assert '<Action ID="wait_until_unload">' in text
     assert '<Control ID="RecoveryNode">' in text
     assert 'ID="ReactiveSequence"' not in text
