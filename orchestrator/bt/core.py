@@ -64,6 +64,17 @@ class TreeExecutionError(TreeError):
         super().__init__(f"{path}: {message}")
 
 
+class _UnboundLog:
+    """Stands in for a tree's log until the node is part of a Tree."""
+
+    def append(self, transition: Transition) -> None:
+        raise TreeDefinitionError("a node can only be ticked or halted inside a Tree")
+
+
+_UNBOUND_LOG: Any = _UnboundLog()
+_UNBOUND_TRANS = [[Transition("<unbound>", a.name, b.name) for b in Status] for a in Status]
+
+
 class TreeNode:
     """Base of every node: status, children, path and the tick/halt templates.
 
@@ -93,8 +104,8 @@ class TreeNode:
         self.tree: Tree | None = None
         self.blackboard: Blackboard | None = None
         self.line: int | None = None
-        self._log: list[Transition] | None = None
-        self._trans: list[list[Transition]] = []
+        self._log: list[Transition] = _UNBOUND_LOG
+        self._trans: list[list[Transition]] = _UNBOUND_TRANS
 
     # -- templates ---------------------------------------------------------
     def tick(self) -> Status:
@@ -110,7 +121,7 @@ class TreeNode:
             if after.__class__ is not Status or after is IDLE:
                 raise TreeExecutionError(self.path, f"tick returned {after!r}, not RUNNING/SUCCESS/FAILURE")
             self.status = after
-            self._log.append(self._trans[before][after])  # type: ignore[union-attr]
+            self._log.append(self._trans[before][after])
         elif after is IDLE:
             raise TreeExecutionError(self.path, "tick returned IDLE")
         return after
@@ -127,7 +138,7 @@ class TreeNode:
         except Exception as exc:
             raise TreeExecutionError(self.path, f"halt: {type(exc).__name__}: {exc}") from exc
         self.status = IDLE
-        self._log.append(self._trans[before][IDLE])  # type: ignore[union-attr]
+        self._log.append(self._trans[before][IDLE])
 
     # -- hooks -------------------------------------------------------------
     def _tick(self) -> Status:
@@ -156,6 +167,12 @@ class TreeNode:
         self._log = log
         names = [s.name for s in Status]
         self._trans = [[Transition(path, a, b) for b in names] for a in names]
+
+    def _unbind(self) -> None:
+        self.tree = None
+        self.blackboard = None
+        self._log = _UNBOUND_LOG
+        self._trans = _UNBOUND_TRANS
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.path} {self.status.name}>"

@@ -174,8 +174,7 @@ class Tree:
             self._detach(child)
         if node.tree is self:
             self._nodes.pop(node.path, None)
-            node.tree = None
-            node._log = None
+            node._unbind()
 
     def tick(self) -> list[Transition]:
         """Tick the root once; the transitions since the last tick()/halt(), in order."""

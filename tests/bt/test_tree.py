@@ -158,3 +158,8 @@ def test_status_reflects_last_tick_and_unknown_path_names_it():
     assert tree.status is RUNNING
     with pytest.raises(KeyError, match="T/nope"):
         tree.node("T/nope")
+
+
+def test_a_node_outside_a_tree_cannot_be_ticked():
+    with pytest.raises(TreeDefinitionError, match="only be ticked or halted inside a Tree"):
+        Sequence(act("a")).tick()
