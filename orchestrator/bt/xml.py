@@ -102,6 +102,8 @@ def _resolve(doc: _Doc, el: _El) -> tuple[str, dict[str, str]]:
 
 def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
     tag, attrs = _resolve(doc, el)
+    if "/" in attrs.get("name", ""):
+        raise doc.fail(f"<{tag}> name {attrs['name']!r} must not contain '/' (it separates node paths)", el)
     if tag == "SubTree":
         _validate_subtree(doc, el, attrs, stack)
         return

@@ -53,6 +53,8 @@ def test_sequence_with_memory_halt_resets_children_and_halts_running_one(make_tr
     tree.tick()
     tree.halt()
     assert statuses(a, b) == ["IDLE", "IDLE"] and b.halts == 1
+    tree.tick()  # BTCPP v4 keeps the position across halt: a is not re-run
+    assert a.ticks == 1 and b.starts == 2
 
 
 def test_reactive_sequence_reticks_from_first_child_each_tick(make_tree):

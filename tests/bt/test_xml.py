@@ -128,6 +128,8 @@ def test_unknown_port_error_names_the_line(registry):
      4, "not well-formed XML: mismatched tag"),
     ('<root BTCPP_format="4">\n<BehaviorTree ID="T"/>\n</root>', 2, "exactly one root node, has 0"),
     ('<root BTCPP_format="4">\n<include path="x.xml"/>\n</root>', 2, "unsupported element <include>"),
+    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<dock name="a/b" r="x"/>\n</Sequence>\n'
+     '</BehaviorTree>\n</root>', 4, "must not contain '/'"),
     ('<root BTCPP_format="4">\n<BehaviorTree ID="A"><dock r="a"/></BehaviorTree>\n'
      '<BehaviorTree ID="B"><dock r="a"/></BehaviorTree>\n</root>', 1, "no main_tree_to_execute"),
 ])
