@@ -2,6 +2,7 @@
 
 Public API: build a `Registry`, register leaves, `load_tree(xml, registry)`,
 then `tree.tick()` -> list of `Transition`; `save_tree(tree)` writes XML back.
+`recording.TickRecorder` turns ticks into TreeTicked events (imported separately).
 """
 
 from orchestrator.bt.controls import (Fallback, Parallel, ReactiveFallback, ReactiveSequence,
