@@ -64,7 +64,9 @@ class LeafNode(TreeNode):
                 continue
             if port.required:
                 raise TreeDefinitionError(f"{self.id} {self.name!r}: required input port {port.name!r} missing")
-            self._inputs[port.name] = (_DEFAULT, port.default, port)
+            ref = blackboard_key(port.default) if isinstance(port.default, str) else None
+            # A default may itself name a blackboard entry, as in BTCPP v4 (`default="{goal}"`).
+            self._inputs[port.name] = (_KEY, ref, port) if ref else (_DEFAULT, port.default, port)
 
     def attributes(self) -> dict[str, str]:
         return dict(self._given)
@@ -99,8 +101,9 @@ class LeafNode(TreeNode):
         try:
             found = self.blackboard.get(value)  # type: ignore[union-attr]
         except KeyError:
-            if port.has_default:  # an unset entry falls back to the port's declared default
-                return port.default
+            default = port.default
+            if port.has_default and not (isinstance(default, str) and blackboard_key(default)):
+                return default  # an unset entry falls back to the port's literal default
             raise TreeExecutionError(self.path, f"input port {name!r}: blackboard has no entry {value!r}") from None
         if isinstance(found, str) and port.type is not str:
             try:

@@ -63,7 +63,8 @@ class Port:
 
     @property
     def groot_type(self) -> str:
-        return _GROOT_TYPES.get(self.type, getattr(self.type, "__name__", "std::string"))
+        name = getattr(self.type, "__name__", "")
+        return _GROOT_TYPES.get(self.type, name if name.isidentifier() else "std::string")
 
 
 def InputPort(name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT,

@@ -138,3 +138,17 @@ def test_leaf_without_clock_cannot_read_time():
     reg.register_action("timed", lambda node: SUCCESS if node.now() > 0 else FAILURE)
     with pytest.raises(TreeExecutionError, match="no clock"):
         Tree(reg.build("timed")).tick()
+
+
+def test_port_default_may_name_a_blackboard_entry():
+    class Goto(StatefulAction):
+        __slots__ = ()
+        ports = (InputPort("goal", default="{current_goal}"),)
+
+        def on_start(self):
+            return SUCCESS if self.get_input("goal") == "dock" else FAILURE
+    tree = Tree(Goto(), blackboard=Blackboard({"current_goal": "dock"}))
+    tree.tick()
+    assert tree.status is SUCCESS
+    with pytest.raises(TreeExecutionError, match="blackboard has no entry 'current_goal'"):
+        Tree(Goto()).tick()

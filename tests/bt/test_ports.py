@@ -50,3 +50,4 @@ def test_port_conversion_and_booleans():
     with pytest.raises(ValueError):
         to_bool("maybe")
     assert InputPort("x", float).groot_type == "double"
+    assert InputPort("y", lambda s: s.upper()).groot_type == "std::string"
