@@ -14,19 +14,25 @@ from orchestrator.planning.bt_export import check_plan_objects, plan_to_bt_xml
 from orchestrator.planning.fast_downward import LAMA_FIRST
 from orchestrator.planning.outcomes import PlanFound, PlannerFailure, PlanOutcome, Planner
 from orchestrator.planning.pddl_check import ParsedTask, parse_task
-from orchestrator.planning.problem import PlanningTask, build_task
+from orchestrator.planning.per_robot import PerRobot
+from orchestrator.planning.problem import SHORTEST_PATHS, PlanningTask, build_task
 from orchestrator.planning.validate import check_plan
 from orchestrator.planning.world import WorldState
 
-#: The planner the plan_manager uses unless told otherwise (see ops/bench/planning.py).
-DEFAULT_PLANNER: Planner = LAMA_FIRST
+#: The planner the plan_manager uses unless told otherwise: Fast Downward lama-first on
+#: each robot's share (ops/bench/planning.py measured it against whole-task planners).
+DEFAULT_PLANNER: Planner = PerRobot(LAMA_FIRST)
+#: Moves between any two connected locations, costed by the shortest way by road.
+DEFAULT_MOVES = SHORTEST_PATHS
 DEFAULT_TIME_LIMIT = 60.0
 DEFAULT_MEMORY_LIMIT_MB = 2048
 
 
-def build_problem(world: WorldState, domain_path: str | None = None) -> PlanningTask:
+def build_problem(
+    world: WorldState, domain_path: str | None = None, *, moves: str = DEFAULT_MOVES
+) -> PlanningTask:
     """The PDDL task for `world`, parsed and checked; PlanningError names file and line."""
-    task = build_task(world, domain_path)
+    task = build_task(world, domain_path, moves=moves)
     check_task(task)
     return task
 
@@ -47,9 +53,10 @@ def make_plan(
     time_limit: float = DEFAULT_TIME_LIMIT,
     memory_limit_mb: int = DEFAULT_MEMORY_LIMIT_MB,
     domain_path: str | None = None,
+    moves: str = DEFAULT_MOVES,
 ) -> tuple[PlanningTask, PlanOutcome]:
     """Build the task for `world`, run `planner` (default: DEFAULT_PLANNER) and check its plan."""
-    task = build_problem(world, domain_path)
+    task = build_problem(world, domain_path, moves=moves)
     return task, solve(task, planner, time_limit=time_limit, memory_limit_mb=memory_limit_mb)
 
 

@@ -11,6 +11,7 @@ domain with the right arity and its objects have domain types.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 
@@ -33,15 +34,27 @@ class ParsedTask:
     problem: Problem
 
 
+# Building a parser compiles the library's Lark grammar (~0.15 s); one of each is reused.
+@functools.cache
+def _domain_parser() -> DomainParser:
+    return DomainParser()
+
+
+@functools.cache
+def _problem_parser() -> ProblemParser:
+    return ProblemParser()
+
+
+@functools.lru_cache(maxsize=8)
 def parse_domain(text: str, file: str) -> Domain:
     """The domain object; PlanningError naming `file`, line and column on bad PDDL."""
     checked_text = _ACTION_COSTS.sub(":action-costs :numeric-fluents", text, count=1)
-    return _parse(DomainParser(), checked_text, file, "domain")
+    return _parse(_domain_parser(), checked_text, file, "domain")
 
 
 def parse_problem(text: str, file: str, domain: Domain) -> Problem:
     """The problem object, checked against `domain`; PlanningError naming `file` on bad PDDL."""
-    problem = _parse(ProblemParser(), text, file, "problem")
+    problem = _parse(_problem_parser(), text, file, "problem")
     if problem.domain_name != domain.name:
         raise PlanningError(
             f"{file}: problem is for domain {problem.domain_name!r}, not {domain.name!r}"
@@ -50,7 +63,9 @@ def parse_problem(text: str, file: str, domain: Domain) -> Problem:
     return problem
 
 
+@functools.lru_cache(maxsize=8)
 def parse_task(domain_text: str, domain_file: str, problem_text: str, problem_file: str) -> ParsedTask:
+    """Domain and problem parsed and checked (cached: a task is parsed once, then planned)."""
     domain = parse_domain(domain_text, domain_file)
     return ParsedTask(domain, parse_problem(problem_text, problem_file, domain))
 

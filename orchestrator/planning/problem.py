@@ -20,6 +20,11 @@ from orchestrator.resources import data_path
 DOMAIN_NAME = "amr_logistics"
 #: Road lengths in metres become integer costs in decimetres (Fast Downward wants integers).
 COST_PER_METRE = 10
+#: How moves are encoded: one `road` fact per corridor, or one per pair of locations
+#: connected by corridors, as long as the shortest way between them.
+ROADS = "roads"
+SHORTEST_PATHS = "shortest-paths"
+MOVE_ENCODINGS = (ROADS, SHORTEST_PATHS)
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,6 +46,7 @@ class PlanningTask:
     domain_file: str
     world: WorldState
     deliveries: tuple[Delivery, ...]
+    moves: str = ROADS
 
     @property
     def input_hash(self) -> str:
@@ -65,8 +71,15 @@ def domain_file() -> str:
     return str(data_path("domains", DOMAIN_NAME, "domain.pddl"))
 
 
-def build_task(world: WorldState, domain_path: str | None = None) -> PlanningTask:
-    """The planning task for `world` against the shipped (or the given) domain file."""
+def build_task(world: WorldState, domain_path: str | None = None, *, moves: str = ROADS) -> PlanningTask:
+    """The planning task for `world` against the shipped (or the given) domain file.
+
+    `moves` is ROADS (a move per corridor) or SHORTEST_PATHS (a move between any two
+    connected locations, costing the shortest way by road: a move_base goal the
+    robot's navigation finds its own path to).
+    """
+    if moves not in MOVE_ENCODINGS:
+        raise PlanningError(f"moves must be one of {MOVE_ENCODINGS}, got {moves!r}")
     path = domain_path or domain_file()
     try:
         with open(path, encoding="utf-8") as handle:
@@ -76,10 +89,11 @@ def build_task(world: WorldState, domain_path: str | None = None) -> PlanningTas
     deliveries = resolve_orders(world)
     return PlanningTask(
         domain_text=domain_text,
-        problem_text=problem_text(world, deliveries),
+        problem_text=problem_text(world, deliveries, moves),
         domain_file=path,
         world=world,
         deliveries=deliveries,
+        moves=moves,
     )
 
 
@@ -138,9 +152,36 @@ def _delivery(order: Order, component: str) -> Delivery:
     return Delivery(order.order_id, component, order.destination, order.priority)
 
 
-def problem_text(world: WorldState, deliveries: tuple[Delivery, ...]) -> str:
+def move_lengths(world: WorldState, moves: str = ROADS) -> dict[tuple[str, str], float]:
+    """Length of every directed move the problem allows."""
+    if moves == ROADS:
+        return world.road_lengths()
+    keep = used_locations(world)
+    lengths: dict[tuple[str, str], float] = {}
+    for source, reach in nx.all_pairs_dijkstra_path_length(road_graph(world), weight="length"):
+        if source not in keep:
+            continue
+        for destination, length in reach.items():
+            if destination != source and destination in keep:
+                lengths[(source, destination)] = length
+    return lengths
+
+
+def used_locations(world: WorldState) -> frozenset[str]:
+    """Locations a robot, component or order names; with shortest-path moves the others
+    are only waypoints, already inside the move lengths, so the problem leaves them out."""
+    return frozenset(
+        [r.location for r in world.robots]
+        + [c.location for c in world.components if c.location is not None]
+        + [o.destination for o in world.orders]
+    )
+
+
+def problem_text(world: WorldState, deliveries: tuple[Delivery, ...], moves: str = ROADS) -> str:
     """The PDDL problem: objects, initial state, goals and the total-cost metric."""
     locations = sorted(loc.name for loc in world.locations)
+    if moves == SHORTEST_PATHS:
+        locations = sorted(used_locations(world))
     robots = sorted(r.name for r in world.robots)
     components = sorted(c.name for c in world.components)
     init: list[str] = []
@@ -154,7 +195,7 @@ def problem_text(world: WorldState, deliveries: tuple[Delivery, ...]) -> str:
     for comp in sorted(world.components, key=lambda c: c.name):
         if comp.location is not None:
             init.append(f"(component-at {comp.name} {comp.location})")
-    for (a, b), length in sorted(world.road_lengths().items()):
+    for (a, b), length in sorted(move_lengths(world, moves).items()):
         init.append(f"(road {a} {b})")
         init.append(f"(= (road-length {a} {b}) {road_cost(length)})")
     ordered = sorted(deliveries, key=lambda d: d.component)

@@ -108,6 +108,15 @@ def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) ->
         return not _holds(left, binding, state, objects) or _holds(right, binding, state, objects)
     if isinstance(f, (ForallCondition, ExistsCondition)):
         variables = sorted(f.variables, key=lambda v: str(v.name))
+        if isinstance(f, ForallCondition) and isinstance(f.condition, Imply):
+            left, right = f.condition.operands
+            guard = _conjunction_atoms(left)
+            if guard is not None:
+                # only the bindings that make the guard true can falsify the implication
+                return all(
+                    _holds(right, b, state, objects)
+                    for b in _matches(guard, dict(binding), variables, state, objects)
+                )
         domains = [
             sorted(o for o, tags in objects.items() if tags & set(v.type_tags or {"object"}))
             for v in variables
@@ -118,6 +127,40 @@ def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) ->
         )
         return all(results) if isinstance(f, ForallCondition) else any(results)
     raise PlanningError(f"the plan checker does not handle the PDDL condition {f}")
+
+
+def _conjunction_atoms(f: Formula) -> list[Predicate] | None:
+    if isinstance(f, Predicate):
+        return [f]
+    if isinstance(f, And) and all(isinstance(op, Predicate) for op in f.operands):
+        return list(f.operands)
+    return None
+
+
+def _matches(atoms, binding, variables, state, objects):  # type: ignore[no-untyped-def]
+    """Every extension of `binding` to `variables` under which all `atoms` are in `state`."""
+    if not atoms:
+        if all(
+            str(v.name) in binding and objects.get(binding[str(v.name)], set()) & set(v.type_tags or {"object"})
+            for v in variables
+        ):
+            yield binding
+        return
+    first, rest = atoms[0], atoms[1:]
+    for fact in state:
+        if fact[0] != first.name or len(fact) != len(first.terms) + 1:
+            continue
+        extended = dict(binding)
+        for term, value in zip(first.terms, fact[1:]):
+            key = str(term.name)
+            if not isinstance(term, Variable):
+                ok = key == value
+            else:
+                ok = extended.setdefault(key, value) == value
+            if not ok:
+                break
+        else:
+            yield from _matches(rest, extended, variables, state, objects)
 
 
 def _apply(action: Action, binding: Mapping[str, str], state: set[Atom], values: dict[Atom, float]) -> float:
