@@ -69,6 +69,9 @@ NO_PLAN_REASONS = {
     SEARCH_OUT_OF_MEMORY: "the search ran out of memory",
 }
 TIMED_OUT = (TRANSLATE_OUT_OF_TIME, SEARCH_OUT_OF_TIME, SEARCH_OUT_OF_MEMORY_AND_TIME)
+# A component killed by its CPU limit before it could report (SIGXCPU): the driver
+# passes the negative signal number on, which the shell sees as 256 - 24.
+KILLED_BY_CPU_LIMIT = (-signal.SIGXCPU, 256 - signal.SIGXCPU)
 # beyond the planner's own limit, how long the driver may take to stop before it is killed
 _BACKSTOP_GRACE = 10.0
 
@@ -148,7 +151,7 @@ class FastDownward:
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.communicate()
-                return PlanningTimeout(self.name, time_limit, digest)
+                return PlanningTimeout(self.name, float(time_limit), digest)
             wall = time.monotonic() - started
             return self._outcome(proc.returncode, workdir, stdout, stderr, digest, wall, time_limit)
 
@@ -172,8 +175,8 @@ class FastDownward:
             )
         if code in NO_PLAN_REASONS:
             return NoPlanFound(self.name, NO_PLAN_REASONS[code], digest, round(wall, 6))
-        if code in TIMED_OUT:
-            return PlanningTimeout(self.name, time_limit, digest)
+        if code in TIMED_OUT or code in KILLED_BY_CPU_LIMIT:
+            return PlanningTimeout(self.name, float(time_limit), digest)
         tail = "\n".join((stderr.strip() or stdout.strip()).splitlines()[-8:])
         return PlannerFailure(self.name, code, tail or f"exit code {code}", digest)
 

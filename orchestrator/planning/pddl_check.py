@@ -34,7 +34,8 @@ class ParsedTask:
     problem: Problem
 
 
-# Building a parser compiles the library's Lark grammar (~0.15 s); one of each is reused.
+# Building a parser compiles the library's Lark grammar (~0.15 s), so one of each is
+# reused; a failed parse leaves the library's transformer half-way, so it is rebuilt.
 @functools.cache
 def _domain_parser() -> DomainParser:
     return DomainParser()
@@ -72,7 +73,7 @@ def parse_task(domain_text: str, domain_file: str, problem_text: str, problem_fi
 
 def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-def]
     try:
-        return parser(text)
+        return _call(parser, text)
     except lark.exceptions.UnexpectedInput as exc:
         detail = str(exc).splitlines()[0]
         raise PlanningError(
@@ -85,6 +86,15 @@ def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-
         raise PlanningError(f"{where}: invalid PDDL {what}: {inner}") from None
     except (PDDLValidationError, ValueError, TypeError, AssertionError) as exc:
         raise PlanningError(f"{file}: invalid PDDL {what}: {exc}") from None
+
+
+def _call(parser, text: str):  # type: ignore[no-untyped-def]
+    try:
+        return parser(text)
+    except Exception:
+        _domain_parser.cache_clear()
+        _problem_parser.cache_clear()
+        raise
 
 
 def _check_problem_symbols(text: str, file: str, domain: Domain, problem: Problem) -> None:

@@ -104,7 +104,7 @@ class PerRobot:
             sub = build_task(robot_world(world, robot, shares[robot]), task.domain_file, moves=task.moves)
             left = time_limit - wall
             if left <= 0:
-                return PlanningTimeout(self.name, time_limit, task.input_hash)
+                return PlanningTimeout(self.name, float(time_limit), task.input_hash)
             outcome = self.inner.plan(sub, left, memory_limit_mb)
             if not isinstance(outcome, PlanFound):
                 return _renamed(outcome, self.name, task.input_hash, robot)

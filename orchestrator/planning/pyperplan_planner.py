@@ -78,7 +78,7 @@ class Pyperplan:
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.communicate()
-                return PlanningTimeout(self.name, time_limit, digest)
+                return PlanningTimeout(self.name, float(time_limit), digest)
             wall = round(time.monotonic() - started, 6)
             solution = workdir / "problem.pddl.soln"
             if proc.returncode != 0:

@@ -64,7 +64,9 @@ def _simulate(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...
             raise PlanningError(f"{where}: {name} takes {len(action.parameters)} arguments")
         binding: dict[str, str] = {}
         for param, arg in zip(action.parameters, args, strict=True):
-            if not objects.get(arg, set()) & set(param.type_tags or {"object"}):
+            if arg not in objects:
+                raise PlanningError(f"{where}: {arg!r} is not an object of the problem")
+            if not objects[arg] & set(param.type_tags or {"object"}):
                 raise PlanningError(f"{where}: {arg!r} is not a {'/'.join(sorted(param.type_tags))}")
             binding[str(param.name)] = arg
         if action.precondition is not None and not _holds(action.precondition, binding, state, objects):
