@@ -1,0 +1,230 @@
+"""The Tree: a root node bound to its blackboard, context, clock and transition log.
+
+Node paths: `<tree id>/<segment>/<segment>/...`, one segment a node from the
+root down; a segment is the node's `name` (default: its XML tag, or the ID of
+a SubTree), suffixed `[k]` (1-based, in child order) when siblings share it,
+e.g. `PlanManagerTree/ReactiveSequence/Sequence/move_base[2]`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any, Callable, Iterator, Mapping
+
+from orchestrator.bt.core import (FAILURE, RUNNING, Status, Transition, TreeDefinitionError,
+                                  TreeExecutionError, TreeNode, check_children)
+from orchestrator.bt.leaves import LeafNode
+from orchestrator.bt.ports import Blackboard, blackboard_key
+
+
+class SubTree(TreeNode):
+    """Runs another BehaviorTree under its own blackboard.
+
+    Returns its child's status (the child is reset when it completes); halt
+    halts the child. `remap` maps the subtree's keys to the parent's
+    (`{key}` values) or sets them to literals; `autoremap` shares every key.
+    """
+
+    __slots__ = ("subtree_id", "remap", "autoremap")
+    kind = "SubTree"
+    registration_id = "SubTree"
+
+    def __init__(self, child: TreeNode, subtree_id: str, *, remap: Mapping[str, str] | None = None,
+                 autoremap: bool = False, name: str | None = None) -> None:
+        super().__init__(name or subtree_id)
+        check_children(self, (child,), 1, 1)
+        self.children = (child,)
+        self.subtree_id = subtree_id
+        self.remap = dict(remap or {})
+        self.autoremap = autoremap
+
+    def _tick(self) -> Status:
+        child = self.children[0]
+        st = child.tick()
+        if st is not Status.RUNNING:
+            child.halt()
+        return st
+
+    def attributes(self) -> dict[str, str]:
+        out = {"ID": self.subtree_id}
+        out.update(self.remap)
+        if self.autoremap:
+            out["_autoremap"] = "true"
+        return out
+
+    def make_blackboard(self, parent: Blackboard) -> Blackboard:
+        """A fresh blackboard for this instance, remapped onto `parent`."""
+        links, literals = {}, {}
+        for key, value in self.remap.items():
+            ref = blackboard_key(value)
+            if ref is None:
+                literals[key] = value
+            else:
+                links[key] = key if ref == "=" else ref
+        return Blackboard(literals, parent=parent, remap=links, autoremap=self.autoremap)
+
+
+class TreeSlot(LeafNode):
+    """Runs a tree installed at runtime (e.g. the dispatched plan); a leaf in XML.
+
+    Returns the installed root's status (the root is reset when it
+    completes); FAILURE when nothing is installed. Halt halts the installed
+    tree. `install()` first halts and removes the previous one; its nodes'
+    paths continue the slot's: `<slot path>/<root segment>/...`.
+    """
+
+    __slots__ = ()
+    registration_id = "TreeSlot"
+
+    def _tick(self) -> Status:
+        if not self.children:
+            return FAILURE
+        root = self.children[0]
+        st = root.tick()
+        if st is not RUNNING:
+            root.halt()
+        return st
+
+    @property
+    def installed(self) -> TreeNode | None:
+        return self.children[0] if self.children else None
+
+    def install(self, root: TreeNode, *, blackboard: Blackboard | None = None) -> None:
+        """Replace the installed tree by `root` (unbound), with its own blackboard by default."""
+        if self.tree is None:
+            raise TreeExecutionError(self.path, "a TreeSlot must be in a Tree before installing")
+        self.clear()
+        self.tree._attach(self, root, blackboard if blackboard is not None else Blackboard())
+
+    def clear(self) -> None:
+        """Halt and remove the installed tree, if any (its transitions go to the tree's log)."""
+        if self.children:
+            old = self.children[0]
+            old.halt()
+            self.tree._detach(old)  # type: ignore[union-attr]
+            self.children = ()
+
+
+class Tree:
+    """A behavior tree ready to tick.
+
+    `tick()` ticks the root once and returns the transitions since the last
+    tick()/halt() returned (those of this tick, plus any a TreeSlot install
+    caused in between), in the order they happened; empty when nothing
+    changed. `halt()` halts every RUNNING node once; returns the same way.
+    """
+
+    def __init__(self, root: TreeNode, *, tree_id: str = "MainTree",
+                 blackboard: Blackboard | None = None, context: Any = None,
+                 clock: Callable[[], float] | None = None) -> None:
+        if "/" in tree_id:
+            raise TreeDefinitionError(f"tree id {tree_id!r} must not contain '/'")
+        self.root = root
+        self.tree_id = tree_id
+        self.blackboard = blackboard if blackboard is not None else Blackboard()
+        self.context = context
+        self.clock = clock
+        self.tick_count = 0
+        self._log: list[Transition] = []
+        self._nodes: dict[str, TreeNode] = {}
+        self._bind(root, f"{tree_id}/{self._segment(root)}", self.blackboard)
+
+    @staticmethod
+    def _segment(node: TreeNode) -> str:
+        if "/" in node.name:
+            raise TreeDefinitionError(f"node name {node.name!r} must not contain '/'")
+        return node.name
+
+    def _bind(self, node: TreeNode, path: str, blackboard: Blackboard) -> None:
+        if node.tree is not None and node.tree is not self:
+            raise TreeDefinitionError(f"{path}: node already belongs to another tree")
+        if node.tree is self:
+            raise TreeDefinitionError(f"{path}: node {node.name!r} appears twice in the tree")
+        if path in self._nodes:
+            raise TreeDefinitionError(f"{path}: two nodes have this path; rename one")
+        node._bind(self, path, blackboard, self._log)
+        self._nodes[path] = node
+        if isinstance(node, SubTree):
+            blackboard = node.make_blackboard(blackboard)
+        segments = [self._segment(child) for child in node.children]
+        counts = Counter(segments)
+        seen: Counter[str] = Counter()
+        for child, seg in zip(node.children, segments):
+            if counts[seg] > 1:
+                seen[seg] += 1
+                seg = f"{seg}[{seen[seg]}]"
+            self._bind(child, f"{path}/{seg}", blackboard)
+
+    @property
+    def status(self) -> Status:
+        """The root's status after the last tick (IDLE before the first and after halt)."""
+        return self.root.status
+
+    def _attach(self, slot: TreeSlot, root: TreeNode, blackboard: Blackboard) -> None:
+        slot.children = (root,)
+        try:
+            self._bind(root, f"{slot.path}/{self._segment(root)}", blackboard)
+        except TreeDefinitionError:
+            self._detach(root)
+            slot.children = ()
+            raise
+
+    def _detach(self, node: TreeNode) -> None:
+        for child in node.children:
+            self._detach(child)
+        if node.tree is self:
+            self._nodes.pop(node.path, None)
+            node._unbind()
+
+    def tick(self) -> list[Transition]:
+        """Tick the root once; the transitions since the last tick()/halt(), in order."""
+        log = self._log
+        self.tick_count += 1
+        self.root.tick()
+        out = log[:]
+        log.clear()
+        return out
+
+    def halt(self) -> list[Transition]:
+        """Halt the whole tree (on_halted once on every RUNNING leaf); the transitions to IDLE."""
+        log = self._log
+        self.root.halt()
+        out = log[:]
+        log.clear()
+        return out
+
+    def node(self, path: str) -> TreeNode:
+        """The node at `path` (KeyError naming the path if there is none)."""
+        try:
+            return self._nodes[path]
+        except KeyError:
+            raise KeyError(f"no node {path!r} in tree {self.tree_id!r}") from None
+
+    def nodes(self) -> Iterator[TreeNode]:
+        """Every node, depth first in child order."""
+        return iter(list(self._nodes.values()))
+
+    def statuses(self) -> dict[str, str]:
+        """Path -> status name of every node (a snapshot, for tests and views)."""
+        return {path: node.status.name for path, node in self._nodes.items()}
+
+    def running_paths(self) -> list[str]:
+        return [p for p, n in self._nodes.items() if n.status is Status.RUNNING]
+
+    def structure(self) -> tuple:
+        """The tree's shape as nested tuples (id, name, attributes, children): equal shape, equal tree."""
+        def walk(node: TreeNode) -> tuple:
+            children = () if isinstance(node, TreeSlot) else node.children  # runtime content
+            return (node.id, node.name, tuple(node.attributes().items()), tuple(walk(c) for c in children))
+        return (self.tree_id, walk(self.root))
+
+    def __repr__(self) -> str:
+        return f"<Tree {self.tree_id} {self.status.name} nodes={len(self._nodes)}>"
+
+
+def as_event_transitions(transitions: list[Transition]) -> tuple[tuple[str, str, str], ...]:
+    """Transitions as the plain string triples a TreeTicked event carries."""
+    return tuple((t.path, t.before, t.after) for t in transitions)
+
+
+__all__ = ["Tree", "SubTree", "TreeSlot", "as_event_transitions"]
