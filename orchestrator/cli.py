@@ -46,6 +46,10 @@ db_app = typer.Typer(help="Database schema (Alembic revisions).", no_args_is_hel
 events_app = typer.Typer(help="Read the event log.", no_args_is_help=True)
 app.add_typer(db_app, name="db")
 app.add_typer(events_app, name="events")
+from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
+
+app.add_typer(sparql_app, name="sparql")
+app.add_typer(projection_app, name="projection")
 
 DbOption = Annotated[
     Optional[str],
@@ -75,6 +79,10 @@ def db_upgrade(
     store = open_store(db, upgrade=False)
     try:
         upgrade_schema(store.engine, revision)  # type: ignore[attr-defined]
+        if revision == "head":
+            from orchestrator.knowledge.bootstrap import ensure_world_loaded
+
+            ensure_world_loaded(store)
         typer.echo(f"{store.url_for_display}: at revision {current_revision(store.engine)}")  # type: ignore[attr-defined]
     finally:
         store.close()

@@ -1,0 +1,131 @@
+"""`amrorch sparql` and `amrorch projection`: query the projection, serve it, rebuild it.
+
+`amrorch sparql 'QUERY'` is short for `amrorch sparql query 'QUERY'`. These
+commands only wire options to the public API of `orchestrator.knowledge`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import click
+import typer
+from typer.core import TyperGroup
+
+from orchestrator.store import open_store, resolve_database_url
+
+
+class _QueryByDefaultGroup(TyperGroup):
+    """Dispatches to `query` when the first argument is not a subcommand name."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        if args and args[0] not in self.commands and args[0] not in ("--help", "-h"):
+            args = ["query", *args]
+        return super().parse_args(ctx, args)
+
+
+sparql_app = typer.Typer(
+    cls=_QueryByDefaultGroup,
+    help="SPARQL over the projection of the event log: `amrorch sparql 'QUERY'`, or `serve`.",
+    no_args_is_help=True,
+)
+projection_app = typer.Typer(help="The SPARQL projection of the event log.", no_args_is_help=True)
+
+DbOption = Annotated[
+    Optional[str],
+    typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL; default sqlite:///./amrorch.db)."),
+]
+ProjectionOption = Annotated[
+    Optional[str],
+    typer.Option("--projection", help="Projection directory (env AMRORCH_PROJECTION_PATH; default beside a SQLite file)."),
+]
+
+
+@sparql_app.command("query")
+def sparql_query(
+    query: Annotated[str, typer.Argument(help="A SPARQL 1.1 query (prefixes of amr:, on:, hist:, ... are predeclared).")],
+    db: DbOption = None,
+    projection: ProjectionOption = None,
+    fmt: Annotated[str, typer.Option("--format", help="table, json, csv, tsv or xml.")] = "table",
+) -> None:
+    """Run a read-only QUERY over the projection of the database's log (caught up first)."""
+    from orchestrator.errors import ConfigurationError
+    from orchestrator.knowledge.bootstrap import ensure_world_loaded
+    from orchestrator.knowledge.projection import Projection, projection_path
+    from orchestrator.knowledge.sparql import run_query
+
+    if fmt not in ("table", "json", "csv", "tsv", "xml"):
+        raise ConfigurationError(f"--format {fmt!r}: use table, json, csv, tsv or xml")
+    url = resolve_database_url(db)
+    store = open_store(url)
+    try:
+        ensure_world_loaded(store)
+        with Projection(projection_path(url, projection)) as folded:
+            folded.catch_up(store)
+            out = run_query(folded.store, query, fmt)
+    finally:
+        store.close()
+    typer.echo(out.body.decode(), nl=not out.body.endswith(b"\n"))
+
+
+@sparql_app.command("serve")
+def sparql_serve(
+    db: DbOption = None,
+    projection: ProjectionOption = None,
+    host: Annotated[str, typer.Option(help="Interface to listen on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="TCP port.")] = 7878,
+    timeout: Annotated[float, typer.Option(help="Seconds a query may run before it is cancelled (503).")] = 10.0,
+) -> None:
+    """Serve the read-only SPARQL 1.1 Protocol endpoint at http://HOST:PORT/sparql."""
+    import uvicorn
+
+    from orchestrator.knowledge.bootstrap import ensure_world_loaded
+    from orchestrator.knowledge.endpoint import create_sparql_app
+    from orchestrator.knowledge.projection import projection_path
+    from orchestrator.knowledge.query_worker import QueryWorker
+
+    url = resolve_database_url(db)
+    store = open_store(url)
+    try:
+        ensure_world_loaded(store)
+    finally:
+        store.close()
+    worker = QueryWorker(url, projection_path(url, projection), timeout=timeout)
+    try:
+        uvicorn.run(create_sparql_app(worker), host=host, port=port, log_level="warning")
+    finally:
+        worker.close()
+
+
+@projection_app.command("rebuild")
+def projection_rebuild(db: DbOption = None, projection: ProjectionOption = None) -> None:
+    """Delete the projection and fold the whole log again."""
+    from orchestrator.knowledge.projection import projection_path, rebuild
+
+    url = resolve_database_url(db)
+    store = open_store(url)
+    try:
+        target = projection_path(url, projection)
+        stats = rebuild(store, target)
+    finally:
+        store.close()
+    skipped = ", ".join(f"{k} {v}" for k, v in sorted(stats.skipped.items())) or "none"
+    typer.echo(f"{target}: folded {stats.events} events into {stats.quads} quads up to position {stats.position} (skipped: {skipped})")
+
+
+@projection_app.command("status")
+def projection_status(db: DbOption = None, projection: ProjectionOption = None) -> None:
+    """The projection's checkpoint and how far the log is ahead of it."""
+    from orchestrator.knowledge.projection import Projection, projection_path
+
+    url = resolve_database_url(db)
+    store = open_store(url)
+    try:
+        last = store.last_position()
+    finally:
+        store.close()
+    target = projection_path(url, projection)
+    with Projection(target) as folded:
+        position = folded.position()
+        quads = len(folded.store)
+    typer.echo(f"{target}: at position {position} of {last} ({last - position} behind), {quads} quads")

@@ -1,0 +1,197 @@
+"""The SPARQL projection: a catch-up fold of the event log into an on-disk pyoxigraph store.
+
+Graphs: history (every event as triples, `history.py`) in the default graph;
+the current world (`world_delta.py`) in `hist:graph/world`; the checkpoint in
+`hist:graph/checkpoint`. Each batch of events and its checkpoint are written in
+one store transaction, so a crash never double-applies or skips a batch. It is
+derived data: `rebuild` recreates it from the log. Querying is `sparql.py`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections import Counter
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sqlalchemy as sa
+from pyoxigraph import Quad, Store
+
+from orchestrator.errors import ConfigurationError, StoreError
+from orchestrator.knowledge.history import event_triples, is_mapped
+from orchestrator.knowledge.terms import amr, hist, integer
+from orchestrator.knowledge.world_delta import world_delta
+from orchestrator.store import EventStore, RecordedEvent
+
+WORLD_GRAPH = hist("graph/world")
+CHECKPOINT_GRAPH = hist("graph/checkpoint")
+_PROJECTION = hist("projection")
+_CHECKPOINT = amr("checkpointPosition")
+
+#: Called with the last position of each committed batch (a public hook for crash tests).
+AfterBatch = Callable[[int], None]
+
+
+@dataclass
+class FoldStats:
+    """What one `catch_up` folded."""
+
+    events: int = 0
+    batches: int = 0
+    quads: int = 0
+    position: int = 0
+    skipped: Counter[str] = field(default_factory=Counter)
+
+
+def projection_path(database_url: str, override: str | os.PathLike[str] | None = None) -> Path:
+    """Where the projection of `database_url` lives.
+
+    `override` (--projection), else AMRORCH_PROJECTION_PATH, else beside a SQLite
+    file (`dir/x.db` -> `dir/x.db.oxigraph`); other databases need one of the first two.
+    """
+    chosen = override or os.environ.get("AMRORCH_PROJECTION_PATH")
+    if chosen:
+        return Path(chosen)
+    url = sa.make_url(database_url)
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        return Path(url.database + ".oxigraph")
+    raise ConfigurationError(
+        f"no projection path for {url.render_as_string(hide_password=True)}: "
+        "pass --projection PATH or set AMRORCH_PROJECTION_PATH"
+    )
+
+
+class Projection:
+    """An open projection store. One process at a time may hold it (RocksDB's lock)."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        try:
+            self.store = Store(str(self.path))
+        except OSError as exc:
+            raise StoreError(f"cannot open the SPARQL projection at {self.path}: {exc}") from None
+
+    def position(self) -> int:
+        """Position of the last event folded (0: none)."""
+        best = 0
+        for quad in self.store.quads_for_pattern(_PROJECTION, _CHECKPOINT, None, CHECKPOINT_GRAPH):
+            best = max(best, int(quad.object.value))
+        return best
+
+    def apply_batch(self, batch: Sequence[RecordedEvent], stats: FoldStats | None = None) -> int:
+        """Fold a batch (positions after the checkpoint, in order) in one transaction; quads written."""
+        if not batch:
+            return 0
+        start = self.position()
+        if batch[0].position <= start:
+            raise StoreError(
+                f"projection {self.path}: batch starts at position {batch[0].position}, "
+                f"already folded up to {start}"
+            )
+        history: list[Quad] = []
+        world_ops: list[str] = []
+        world_adds: list[Quad] = []
+        needs_update = False
+        for recorded in batch:
+            if stats is not None and not is_mapped(recorded.event):
+                stats.skipped[recorded.event_type] += 1
+            history.extend(event_triples(recorded))
+            delta = world_delta(recorded.event, recorded.position) if recorded.event else None
+            if delta is None or delta.empty:
+                continue
+            adds = [Quad(t.subject, t.predicate, t.object, WORLD_GRAPH) for t in delta.add]
+            if delta.reset or delta.remove:
+                needs_update = True
+            if delta.reset:
+                world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
+            for subject, predicate in delta.remove:
+                world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
+            if adds:
+                world_ops.append(_insert_data(adds))
+            world_adds.extend(adds)
+        checkpoint = Quad(_PROJECTION, _CHECKPOINT, integer(batch[-1].position), CHECKPOINT_GRAPH)
+        try:
+            if needs_update:
+                # A SPARQL update request is one transaction: world edits in event order,
+                # then the history and the checkpoint.
+                self.store.update(" ;\n".join([*world_ops, _insert_data([*history, checkpoint])]))
+            else:
+                self.store.extend([*history, *world_adds, checkpoint])
+        except (OSError, SyntaxError) as exc:
+            raise StoreError(
+                f"projection {self.path}: folding positions {batch[0].position}-"
+                f"{batch[-1].position} failed: {exc}"
+            ) from None
+        if stats is not None:
+            stats.events += len(batch)
+            stats.batches += 1
+            stats.quads += len(history) + len(world_adds)
+            stats.position = batch[-1].position
+        return len(history) + len(world_adds)
+
+    def catch_up(
+        self,
+        event_store: EventStore,
+        *,
+        batch_size: int = 1000,
+        after_batch: AfterBatch | None = None,
+    ) -> FoldStats:
+        """Fold every event after the checkpoint, one transaction per batch."""
+        stats = FoldStats(position=self.position())
+        last = event_store.last_position()
+        if stats.position > last:
+            raise StoreError(
+                f"projection {self.path} is at position {stats.position} but "
+                f"{event_store.url_for_display} ends at {last}: run `amrorch projection rebuild`"
+            )
+        while True:
+            batch = event_store.read_all(stats.position + 1, batch_size)
+            if not batch:
+                return stats
+            self.apply_batch(batch, stats)
+            if after_batch is not None:
+                after_batch(stats.position)
+
+    def nquads(self) -> list[str]:
+        """Every quad as an N-Quads line, sorted (to compare projections)."""
+        return sorted(str(q) for q in self.store)
+
+    def flush(self) -> None:
+        self.store.flush()
+
+    def close(self) -> None:
+        """Flush and release the store (and its lock) once no query result still uses it."""
+        store = self.__dict__.pop("store", None)
+        if store is not None:
+            store.flush()
+            del store
+
+    def __enter__(self) -> Projection:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def _insert_data(quads: Iterable[Quad]) -> str:
+    default: list[str] = []
+    named: dict[str, list[str]] = {}
+    for q in quads:
+        line = f"{q.subject} {q.predicate} {q.object} ."
+        if q.graph_name.__class__.__name__ == "DefaultGraph":
+            default.append(line)
+        else:
+            named.setdefault(str(q.graph_name), []).append(line)
+    graphs = " ".join(f"GRAPH {g} {{ {' '.join(lines)} }}" for g, lines in named.items())
+    return f"INSERT DATA {{ {' '.join(default)} {graphs} }}"
+
+
+def rebuild(event_store: EventStore, path: str | os.PathLike[str], *, batch_size: int = 1000) -> FoldStats:
+    """Delete the projection at `path` and fold the whole log again."""
+    target = Path(path)
+    if target.exists():
+        shutil.rmtree(target)
+    with Projection(target) as projection:
+        return projection.catch_up(event_store, batch_size=batch_size)

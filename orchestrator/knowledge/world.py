@@ -1,0 +1,298 @@
+"""The world model the planner and recovery read: locations, components, minima, robots.
+
+It is an in-memory pyoxigraph graph folded from world events (`world_delta.py`),
+and it answers through SPARQL — counts through the paper's Listing 1, minima
+through Listing 2 — so the paper's queries are the mechanism, not a mirror of it.
+It never writes the event log; `from_store` only reads it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store
+
+from orchestrator.errors import ConfigurationError
+from orchestrator.events import Event, WorldLoaded
+from orchestrator.knowledge.namespaces import PREFIXES
+from orchestrator.knowledge.terms import local_name
+from orchestrator.knowledge.world_delta import WorldDelta, parse_world, world_delta
+from orchestrator.resources import data_path
+
+#: Listing 1 of the paper (its `{{ }}` are Python format escapes, as in the paper's code).
+LISTING_1 = """PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>
+PREFIX on: <http://www.semanticweb.org/idmind#>
+SELECT ?location (COUNT(?component) as ?count)
+WHERE {{
+    ?component rdf:type on:{component_type} .
+    ?component on:hasLocation ?location .
+}}
+GROUP BY ?location
+"""
+
+#: Listing 2 of the paper; `location_class` is the class of the locations asked about.
+LISTING_2 = """PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>
+PREFIX on: <http://www.semanticweb.org/idmind#>
+SELECT ?component ?usage
+WHERE {{
+  ?component rdf:type on:{location_class} .
+  ?component on:MinimumNumberComponets ?usage .
+}}
+"""
+
+_LOCATIONS = """
+SELECT ?loc ?kind ?x ?y WHERE {
+  ?loc a ?kind . ?kind rdfs:subClassOf* on:location .
+  ?loc amr:xCoordinate ?x ; amr:yCoordinate ?y .
+} ORDER BY ?loc ?kind"""
+
+_COMPONENTS = """
+SELECT ?c ?type ?loc ?expected WHERE {
+  ?c a ?type . ?type rdfs:subClassOf* on:component . FILTER(?type != on:component)
+  OPTIONAL { ?c on:hasLocation ?loc }
+  OPTIONAL { ?c amr:expectedLocation ?expected }
+} ORDER BY ?c ?type"""
+
+_ROBOT = """
+SELECT ?loc ?docked ?battery ?status ?x ?y WHERE {
+  OPTIONAL { ?r on:hasLocation ?loc }
+  OPTIONAL { ?r amr:docked ?docked }
+  OPTIONAL { ?r amr:batteryLevel ?battery }
+  OPTIONAL { ?r amr:hasAgentStatus ?status }
+  OPTIONAL { ?r amr:xCoordinate ?x ; amr:yCoordinate ?y }
+}"""
+
+
+@dataclass(frozen=True, slots=True)
+class Location:
+    name: str
+    kind: str
+    x: float
+    y: float
+
+
+@dataclass(frozen=True, slots=True)
+class Component:
+    """`location` is where it is known to be (what Listing 1 counts); `expected_location` is
+    where the inventory expects it without that being confirmed (box_1 of case study 4.1)."""
+
+    name: str
+    type: str
+    location: str | None
+    expected_location: str | None = None
+
+    @property
+    def believed_location(self) -> str | None:
+        """Where a plan should go to fetch it: known, else expected."""
+        return self.location or self.expected_location
+
+
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    name: str
+    location: str | None
+    docked: bool
+    battery: float | None
+    carrying: tuple[str, ...]
+    status: str | None
+    x: float | None = None
+    y: float | None = None
+
+
+class WorldModel:
+    """The current world as a fold of world events. Build with `lab()`, `from_turtle`, `from_store`."""
+
+    def __init__(self) -> None:
+        self._store = Store()
+        self.position = 0
+
+    # -- building ---------------------------------------------------------------
+
+    @classmethod
+    def from_turtle(cls, turtle: str, source: str = "world") -> WorldModel:
+        """A world model holding exactly the triples of `turtle`."""
+        model = cls()
+        model._apply_delta(WorldDelta(reset=True, add=parse_world(turtle, 0, source)))
+        return model
+
+    @classmethod
+    def lab(cls) -> WorldModel:
+        """The lab of Fig. 11 as shipped in `domains/lab/world.ttl`."""
+        path = lab_world_path()
+        return cls.from_turtle(path.read_text(encoding="utf-8"), str(path))
+
+    @classmethod
+    def from_store(cls, event_store, up_to_position: int | None = None) -> WorldModel:  # noqa: ANN001
+        """The world as the log says at `up_to_position` (default: the newest event)."""
+        model = cls()
+        last = event_store.last_position() if up_to_position is None else up_to_position
+        position = 1
+        while position <= last:
+            batch = event_store.read_all(position, min(1000, last - position + 1))
+            if not batch:
+                break
+            for recorded in batch:
+                if recorded.position > last:
+                    break
+                model.apply(recorded.event, recorded.position)
+            position = batch[-1].position + 1
+        if not any(True for _ in model._store):
+            raise ConfigurationError(
+                f"{event_store.url_for_display}: no WorldLoaded event up to position {last}; "
+                "run `amrorch db upgrade` to load the lab world"
+            )
+        return model
+
+    def apply(self, event: Event | None, position: int = 0) -> None:
+        """Fold one event (non-world events change nothing)."""
+        if event is None:
+            return
+        self._apply_delta(world_delta(event, position))
+        self.position = max(self.position, position)
+
+    def _apply_delta(self, delta: WorldDelta) -> None:
+        if delta.empty:
+            return
+        if delta.reset:
+            self._store.clear()
+        for subject, predicate in delta.remove:
+            for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                self._store.remove(quad)
+        self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+
+    # -- questions ----------------------------------------------------------------
+
+    def query(self, sparql: str) -> list[dict[str, object]]:
+        """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared)."""
+        try:
+            solutions = self._store.query(sparql, prefixes=PREFIXES)
+        except SyntaxError as exc:
+            raise ConfigurationError(f"world query: {exc}") from None
+        names = [v.value for v in solutions.variables]
+        return [{n: _python(row[n]) for n in names} for row in solutions]
+
+    def locations(self) -> list[Location]:
+        seen: dict[str, Location] = {}
+        for row in self.query(_LOCATIONS):
+            name = local_name(row["loc"])
+            if name not in seen or row["kind"] != "location":
+                seen[name] = Location(name, str(row["kind"]), float(row["x"]), float(row["y"]))
+        return sorted(seen.values(), key=lambda loc: loc.name)
+
+    def coordinates(self, name: str) -> tuple[float, float]:
+        """(x, y) of a location, or of a robot (its observed pose, else its location's)."""
+        for loc in self.locations():
+            if loc.name == name:
+                return loc.x, loc.y
+        robot = self._robot_or_none(name)
+        if robot is not None:
+            if robot.x is not None and robot.y is not None:
+                return robot.x, robot.y
+            if robot.location is not None:
+                return self.coordinates(robot.location)
+        raise ConfigurationError(f"world model has no location or robot named {name!r}")
+
+    def distance(self, a: str, b: str) -> float:
+        """Euclidean distance between two locations or robots (Eq. 1)."""
+        (xa, ya), (xb, yb) = self.coordinates(a), self.coordinates(b)
+        return math.hypot(xa - xb, ya - yb)
+
+    def components(self, type: str | None = None, location: str | None = None) -> list[Component]:  # noqa: A002
+        """Components by type and known location (None: any), ordered by name."""
+        found = []
+        for row in self.query(_COMPONENTS):
+            item = Component(
+                local_name(row["c"]),
+                local_name(row["type"]),
+                local_name(row["loc"]) if row["loc"] is not None else None,
+                local_name(row["expected"]) if row["expected"] is not None else None,
+            )
+            if (type is None or item.type == type) and (location is None or item.location == location):
+                found.append(item)
+        return found
+
+    def component(self, name: str) -> Component:
+        for item in self.components():
+            if item.name == name:
+                return item
+        raise ConfigurationError(f"world model has no component named {name!r}")
+
+    def count_by_location(self, component_type: str = "box") -> dict[str, int]:
+        """Listing 1: how many components of the type each location holds, ordered by location."""
+        rows = self.query(LISTING_1.format(component_type=component_type))
+        return {local_name(r["location"]): int(r["count"]) for r in sorted(rows, key=lambda r: str(r["location"]))}
+
+    def minima(self, location_class: str = "workstation") -> dict[str, int]:
+        """Listing 2: the minimum number of components of each location of the class."""
+        rows = self.query(LISTING_2.format(location_class=location_class))
+        return {local_name(r["component"]): int(r["usage"]) for r in sorted(rows, key=lambda r: str(r["component"]))}
+
+    def minimum(self, location: str, component_type: str = "box") -> int:
+        """The minimum `location` keeps of `component_type` (0 when it keeps none)."""
+        kind = next((loc.kind for loc in self.locations() if loc.name == location), None)
+        if kind is None:
+            raise ConfigurationError(f"world model has no location named {location!r}")
+        rows = self.query(
+            f"SELECT ?type WHERE {{ on:{location} amr:minimumComponentType ?type }}"
+        )
+        applies = {local_name(r["type"]) for r in rows}
+        if applies and component_type not in applies:
+            return 0
+        return self.minima(kind).get(location, 0)
+
+    def robot(self, name: str) -> RobotState:
+        state = self._robot_or_none(name)
+        if state is None:
+            raise ConfigurationError(f"world model has no robot named {name!r}")
+        return state
+
+    def _robot_or_none(self, name: str) -> RobotState | None:
+        subject = NamedNode(PREFIXES["on"] + name)
+        if not any(True for _ in self._store.quads_for_pattern(subject, None, None)):
+            return None
+        rows = self.query(_ROBOT.replace("?r", f"<{subject.value}>"))
+        row = rows[0] if rows else {}
+        carrying = self.query(f"SELECT ?c WHERE {{ <{subject.value}> amr:carries ?c }} ORDER BY ?c")
+        return RobotState(
+            name=name,
+            location=local_name(row["loc"]) if row.get("loc") is not None else None,
+            docked=bool(row.get("docked") or False),
+            battery=float(row["battery"]) if row.get("battery") is not None else None,
+            carrying=tuple(local_name(r["c"]) for r in carrying),
+            status=local_name(row["status"]) if row.get("status") is not None else None,
+            x=float(row["x"]) if row.get("x") is not None else None,
+            y=float(row["y"]) if row.get("y") is not None else None,
+        )
+
+    def triples(self) -> set[tuple[str, str, str]]:
+        """Every triple as N-Triples term strings (for comparisons in tests and audits)."""
+        return {(str(q.subject), str(q.predicate), str(q.object)) for q in self._store}
+
+
+def lab_world_path() -> Path:
+    return data_path("domains", "lab", "world.ttl")
+
+
+def lab_world_event() -> WorldLoaded:
+    """The WorldLoaded event that puts the shipped lab world into a log."""
+    import hashlib
+
+    text = lab_world_path().read_text(encoding="utf-8")
+    return WorldLoaded(name="lab", turtle=text, digest=hashlib.sha256(text.encode()).hexdigest())
+
+
+def _python(term: object) -> object:
+    if term is None:
+        return None
+    if isinstance(term, Literal):
+        dt = term.datatype.value.rsplit("#", 1)[-1]
+        if dt in ("integer", "int", "long", "nonNegativeInteger"):
+            return int(term.value)
+        if dt in ("decimal", "double", "float"):
+            return float(term.value)
+        if dt == "boolean":
+            return term.value == "true"
+        return term.value
+    return local_name(term)

@@ -1,0 +1,128 @@
+"""What a world event does to the world graph: a pure `world_delta(event, position)`.
+
+The world model (`world.py`) and the SPARQL projection (`projection.py`) both
+apply these deltas, so the world recovery sees and the world SPARQL answers are
+the same fold of the log. It does not touch any store itself.
+
+World events and their effect:
+- WorldLoaded: the world is replaced by the Turtle text (blank nodes skolemised
+  per position, so a rebuild yields the same triples).
+- InventoryChanged: the component's known and expected locations are replaced
+  by `location` (none: it is nowhere known).
+- RobotStatusChanged: the robot's agent status is replaced.
+- ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?},
+  "battery" {robot, level}, "docked" {robot, docked}, "carrying" {robot, components},
+  "object_not_found" {component, location?}; other kinds change nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from pyoxigraph import BlankNode, NamedNode, RdfFormat, Triple, parse
+
+from orchestrator.errors import ConfigurationError
+from orchestrator.events import (
+    Event,
+    InventoryChanged,
+    ObservationRecorded,
+    RobotStatusChanged,
+    WorldLoaded,
+)
+from orchestrator.knowledge.terms import RDF_TYPE, amr, boolean, double, hist, on
+
+HAS_LOCATION = on("hasLocation")
+EXPECTED_LOCATION = amr("expectedLocation")
+AGENT_STATUS = amr("hasAgentStatus")
+BATTERY = amr("batteryLevel")
+DOCKED = amr("docked")
+CARRIES = amr("carries")
+X = amr("xCoordinate")
+Y = amr("yCoordinate")
+
+
+@dataclass(frozen=True, slots=True)
+class WorldDelta:
+    """Replace the whole world (`reset`), drop every (subject, predicate) in `remove`, then add `add`."""
+
+    reset: bool = False
+    remove: tuple[tuple[NamedNode, NamedNode], ...] = ()
+    add: tuple[Triple, ...] = field(default_factory=tuple)
+
+    @property
+    def empty(self) -> bool:
+        return not (self.reset or self.remove or self.add)
+
+
+NO_CHANGE = WorldDelta()
+
+
+def parse_world(turtle: str, position: int, source: str = "world") -> tuple[Triple, ...]:
+    """The triples of a world's Turtle text, blank nodes replaced by `hist:genid/<position>/<n>`.
+
+    Raises ConfigurationError naming the source and the parser's line/column.
+    """
+    try:
+        triples = list(parse(turtle, RdfFormat.TURTLE))
+    except SyntaxError as exc:
+        raise ConfigurationError(f"{source}: invalid Turtle: {exc}") from None
+    names: dict[str, NamedNode] = {}
+
+    def skolem(term: Any) -> Any:
+        if isinstance(term, BlankNode):
+            if term.value not in names:
+                names[term.value] = hist(f"genid/{position}/{len(names)}")
+            return names[term.value]
+        return term
+
+    return tuple(Triple(skolem(t.subject), t.predicate, skolem(t.object)) for t in triples)
+
+
+def world_delta(event: Event, position: int = 0) -> WorldDelta:
+    """The change `event` makes to the current world; NO_CHANGE for non-world events."""
+    if isinstance(event, WorldLoaded):
+        return WorldDelta(reset=True, add=parse_world(event.turtle, position, f"world {event.name!r}"))
+    if isinstance(event, InventoryChanged):
+        component = on(event.component)
+        add = [Triple(component, RDF_TYPE, on(event.component_type))]
+        if event.location is not None:
+            add.append(Triple(component, HAS_LOCATION, on(event.location)))
+        return WorldDelta(
+            remove=((component, HAS_LOCATION), (component, EXPECTED_LOCATION)), add=tuple(add)
+        )
+    if isinstance(event, RobotStatusChanged):
+        robot = on(event.robot)
+        return WorldDelta(
+            remove=((robot, AGENT_STATUS),), add=(Triple(robot, AGENT_STATUS, amr(event.status)),)
+        )
+    if isinstance(event, ObservationRecorded):
+        return _observation_delta(event.kind, event.data)
+    return NO_CHANGE
+
+
+def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
+    if kind == "object_not_found" and "component" in data:
+        component = on(str(data["component"]))
+        return WorldDelta(remove=((component, HAS_LOCATION), (component, EXPECTED_LOCATION)))
+    if "robot" not in data:
+        return NO_CHANGE
+    robot = on(str(data["robot"]))
+    if kind in ("pose", "robot_location"):
+        remove: list[tuple[NamedNode, NamedNode]] = []
+        add: list[Triple] = []
+        if data.get("location") is not None:
+            remove.append((robot, HAS_LOCATION))
+            add.append(Triple(robot, HAS_LOCATION, on(str(data["location"]))))
+        if data.get("x") is not None and data.get("y") is not None:
+            remove += [(robot, X), (robot, Y)]
+            add += [Triple(robot, X, double(data["x"])), Triple(robot, Y, double(data["y"]))]
+        return WorldDelta(remove=tuple(remove), add=tuple(add))
+    if kind == "battery" and "level" in data:
+        return WorldDelta(remove=((robot, BATTERY),), add=(Triple(robot, BATTERY, double(data["level"])),))
+    if kind == "docked" and "docked" in data:
+        return WorldDelta(remove=((robot, DOCKED),), add=(Triple(robot, DOCKED, boolean(bool(data["docked"]))),))
+    if kind == "carrying":
+        items = tuple(Triple(robot, CARRIES, on(str(c))) for c in data.get("components", ()))
+        return WorldDelta(remove=((robot, CARRIES),), add=items)
+    return NO_CHANGE
