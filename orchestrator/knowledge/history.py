@@ -39,6 +39,10 @@ POSITION = amr("position")
 SIM_TIME = amr("simTime")
 STREAM = amr("stream")
 OF_MISSION = amr("ofMission")
+_SOSA = "http://www.w3.org/ns/sosa/"
+_SOSA_OBSERVATION = NamedNode(_SOSA + "Observation")
+_SOSA_RESULT = NamedNode(_SOSA + "hasSimpleResult")
+_SOSA_FEATURE = NamedNode(_SOSA + "hasFeatureOfInterest")
 
 Term = NamedNode | Literal
 Adder = Callable[[NamedNode, Term | None], None]
@@ -181,7 +185,7 @@ def _failure_detected(t: _Triples, e: ev.FailureDetected) -> None:
     t.add(failure, amr("source"), text(e.source))
     t.add(failure, amr("failedTask"), text(" ".join(e.task)))
     symptom = t.derive(f"failure/{e.mission_id}/{e.failure_id}/symptom", fro("FailureSymptom"))
-    t.add(failure, amr("hasSymptom"), symptom)
+    t.add(failure, fro("hasSymptom"), symptom)
     t.add(symptom, RDFS_LABEL, text(e.symptom))
     if e.detail:
         t.add(failure, amr("detail"), text(e.detail))
@@ -191,13 +195,14 @@ def _failure_diagnosed(t: _Triples, e: ev.FailureDiagnosed) -> None:
     failure = _failure(e.mission_id, e.failure_id)
     path = f"diagnosis/{e.mission_id}/{e.failure_id}/{t.position}"
     diagnosis = t.derive(path, fro("FailureDiagnosis"))
-    t.add(diagnosis, amr("diagnoses"), failure)
+    t.add(failure, fro("hasDiagnosis"), diagnosis)
     t.add(diagnosis, OF_MISSION, _mission(e.mission_id))
     for cls in dict.fromkeys((e.failure_class, *e.taxonomy)):
         t.add(failure, RDF_TYPE, amr(cls))
     t.add(diagnosis, amr("failureClass"), amr(e.failure_class))
     narrative = t.derive(path + "/narrative", fro("FailureNarrative"))
-    t.add(diagnosis, amr("hasNarrative"), narrative)
+    t.add(diagnosis, fro("concludesNarrative"), narrative)
+    t.add(failure, fro("hasNarrative"), narrative)
     t.add(narrative, RDFS_LABEL, text(e.narrative))
     t.add(diagnosis, amr("hasPriority"), _status(e.priority, "Priority"))
     t.add(diagnosis, amr("hasTimeConstraint"), _status(e.time_constraint, "Schedule"))
@@ -223,10 +228,8 @@ def _plan_adapted(t: _Triples, e: ev.PlanAdapted) -> None:
     t.add(adaptation, amr("forFailure"), _failure(e.mission_id, e.failure_id))
     t.add(adaptation, amr("oldPlan"), old)
     t.add(adaptation, amr("newPlan"), new)
-    better = t.derive(f"adaptation/{e.mission_id}/{t.position}/better", ocra("BetterPlan"))
-    t.add(better, amr("betterPlan"), new)
-    t.add(better, amr("worsePlan"), old)
-    t.add(better, amr("inSituation"), _failure(e.mission_id, e.failure_id))
+    t.add(new, ocra("isBetterPlanThan"), old)
+    t.add(old, ocra("isWorsePlanThan"), new)
     if e.reason:
         t.add(adaptation, amr("reason"), text(e.reason))
 
@@ -285,13 +288,15 @@ def _inventory_changed(t: _Triples, e: ev.InventoryChanged) -> None:
 
 
 def _observation(t: _Triples, e: ev.ObservationRecorded) -> None:
-    observation = t.derive(f"observation/{t.position}", amr("Observation"))
+    observation = t.derive(f"observation/{t.position}", _SOSA_OBSERVATION)
     t.add(observation, amr("source"), text(e.source))
     t.add(observation, amr("observationKind"), text(e.kind))
-    t.add(observation, amr("data"), text(json.dumps(e.data, sort_keys=True)))
-    for key in ("robot", "component", "location"):
+    t.add(observation, _SOSA_RESULT, text(json.dumps(e.data, sort_keys=True)))
+    for key in ("robot", "component"):
         if isinstance(e.data.get(key), str):
-            t.add(observation, amr(key if key != "location" else "atLocation"), on(e.data[key]))
+            t.add(observation, _SOSA_FEATURE, on(e.data[key]))
+    if isinstance(e.data.get("location"), str):
+        t.add(observation, amr("atLocation"), on(e.data["location"]))
 
 
 def _robot_status(t: _Triples, e: ev.RobotStatusChanged) -> None:

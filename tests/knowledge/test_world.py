@@ -1,0 +1,141 @@
+"""The lab world of Fig. 11 and the WorldModel the planner and recovery read."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from orchestrator import events as ev
+from orchestrator.errors import ConfigurationError
+from orchestrator.knowledge.world import LISTING_1, LISTING_2, WorldModel, lab_world_event
+from tests.knowledge.histories import append_case_41
+
+TABLE_3 = {"workstation_3": (10, 5), "workstation_2": (15, 10), "workstation_1": (5, 20)}
+
+
+def test_listing_1_and_2_over_the_lab_world_answer_table_3() -> None:
+    world = WorldModel.lab()
+    counts = world.count_by_location("box")
+    minima = world.minima("workstation")
+    assert {loc: (counts[loc], minima[loc]) for loc in counts} == TABLE_3
+    assert set(minima) == set(TABLE_3)
+
+
+def test_listings_are_the_papers_text() -> None:
+    listing_1 = LISTING_1.format(component_type="box")
+    assert "?component rdf:type on:box ." in listing_1
+    assert "SELECT ?location (COUNT(?component) as ?count)" in listing_1
+    assert "?component on:MinimumNumberComponets ?usage ." in LISTING_2.format(location_class="workstation")
+
+
+def test_locations_carry_the_paper_notes_coordinates() -> None:
+    world = WorldModel.lab()
+    got = {loc.name: (loc.kind, loc.x, loc.y) for loc in world.locations()}
+    assert got == {
+        "dock": ("docking_station", 0.0, 0.0),
+        "warehouse_1": ("warehouse", 8.0, 6.0),
+        "warehouse_2": ("warehouse", 8.0, -6.0),
+        "workstation_1": ("workstation", 2.0, 8.0),
+        "workstation_2": ("workstation", 4.0, 3.0),
+        "workstation_3": ("workstation", 12.0, 2.0),
+    }
+    assert world.coordinates("workstation_3") == (12.0, 2.0)
+
+
+def test_workstation_2_is_nearer_than_workstation_3_from_the_dock_and_warehouse_1() -> None:
+    world = WorldModel.lab()
+    assert world.distance("dock", "workstation_2") == pytest.approx(5.0)
+    assert world.distance("idmind", "workstation_3") == pytest.approx(math.hypot(12, 2))
+    for start in ("dock", "warehouse_1"):
+        assert world.distance(start, "workstation_2") < world.distance(start, "workstation_3")
+
+
+def test_box_1_is_expected_at_warehouse_1_but_not_counted_stock() -> None:
+    world = WorldModel.lab()
+    box = world.component("box_1")
+    assert (box.type, box.location, box.expected_location) == ("box", None, "warehouse_1")
+    assert box.believed_location == "warehouse_1"
+    assert "warehouse_1" not in world.count_by_location("box")
+
+
+def test_components_filter_by_type_and_location_in_name_order() -> None:
+    world = WorldModel.lab()
+    at_ws2 = world.components(type="box", location="workstation_2")
+    assert len(at_ws2) == 15 and at_ws2[0].name == "box_ws2_01"
+    assert [c.name for c in at_ws2] == sorted(c.name for c in at_ws2)
+    cylinders = world.components(type="cylinder")
+    assert {c.location for c in cylinders} == {"warehouse_2"}
+    assert world.count_by_location("cylinder") == {"warehouse_2": 5}
+
+
+def test_minimum_is_per_location_and_component_type() -> None:
+    world = WorldModel.lab()
+    assert world.minimum("workstation_1", "box") == 20
+    assert world.minimum("workstation_3") == 5
+    assert world.minimum("workstation_1", "cylinder") == 0
+    assert world.minimum("warehouse_2", "cylinder") == 0
+    with pytest.raises(ConfigurationError, match="no location named 'nowhere'"):
+        world.minimum("nowhere")
+
+
+def test_robot_state_starts_docked_at_the_dock() -> None:
+    robot = WorldModel.lab().robot("idmind")
+    assert (robot.location, robot.docked, robot.battery, robot.carrying, robot.status) == (
+        "dock", True, 1.0, (), "CandidateForMission")
+    with pytest.raises(ConfigurationError, match="no robot named 'r2'"):
+        WorldModel.lab().robot("r2")
+
+
+def test_world_events_update_counts_robot_and_status() -> None:
+    world = WorldModel.lab()
+    world.apply(ev.InventoryChanged("box_ws2_01", "box", None, "workstation_2"), 2)
+    world.apply(ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": ["box_ws2_01"]}), 3)
+    world.apply(ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "location": "workstation_2", "x": 4.1, "y": 3.2}), 4)
+    world.apply(ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.8}), 5)
+    world.apply(ev.ObservationRecorded("sim", "docked", {"robot": "idmind", "docked": False}), 6)
+    world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "stuck"), 7)
+    assert world.count_by_location("box")["workstation_2"] == 14
+    robot = world.robot("idmind")
+    assert (robot.location, robot.docked, robot.battery, robot.carrying, robot.status) == (
+        "workstation_2", False, 0.8, ("box_ws2_01",), "NonCandidateForMission")
+    assert world.coordinates("idmind") == (4.1, 3.2)
+    world.apply(ev.InventoryChanged("box_ws2_01", "box", "workstation_1", None), 8)
+    assert world.count_by_location("box")["workstation_1"] == 6
+    assert world.position == 8
+
+
+def test_object_not_found_observation_drops_the_expectation() -> None:
+    world = WorldModel.lab()
+    world.apply(ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1", "location": "warehouse_1"}), 2)
+    assert world.component("box_1").believed_location is None
+
+
+def test_world_from_store_follows_the_log_at_any_position(store) -> None:
+    append_case_41(store)
+    change = next(r for r in store.read_stream("world") if r.event_type == "InventoryChanged")
+    before = WorldModel.from_store(store, up_to_position=change.position - 1)
+    after = WorldModel.from_store(store)
+    assert before.component("box_1").expected_location == "warehouse_1"
+    assert after.component("box_1").believed_location is None
+    assert after.count_by_location("box") == {loc: c for loc, (c, _) in TABLE_3.items()}
+
+
+def test_world_from_store_without_a_world_says_what_to_do(db_url) -> None:
+    from orchestrator.store import open_store
+
+    with open_store(db_url) as empty:
+        with pytest.raises(ConfigurationError, match="no WorldLoaded event.*db upgrade"):
+            WorldModel.from_store(empty)
+
+
+def test_invalid_world_turtle_names_source_and_line() -> None:
+    with pytest.raises(ConfigurationError, match=r"bad\.ttl: invalid Turtle: .*line 2 column 11"):
+        WorldModel.from_turtle("@prefix on: <http://x#> .\non:a on:b .\n", "bad.ttl")
+
+
+def test_lab_world_event_digest_matches_its_text() -> None:
+    import hashlib
+
+    event = lab_world_event()
+    assert event.name == "lab" and event.digest == hashlib.sha256(event.turtle.encode()).hexdigest()
