@@ -124,12 +124,20 @@ class Projection:
                 f"projection {self.path}: folding positions {batch[0].position}-"
                 f"{batch[-1].position} failed: {exc}"
             ) from None
+        self._drop_checkpoints_before(batch[-1].position)
         if stats is not None:
             stats.events += len(batch)
             stats.batches += 1
             stats.quads += len(history) + len(world_adds)
             stats.position = batch[-1].position
         return len(history) + len(world_adds)
+
+    def _drop_checkpoints_before(self, position: int) -> None:
+        # The batch committed with its own checkpoint; older ones are now redundant. `position()`
+        # takes the maximum, so a crash before this cleanup leaves a correct checkpoint.
+        for quad in list(self.store.quads_for_pattern(_PROJECTION, _CHECKPOINT, None, CHECKPOINT_GRAPH)):
+            if int(quad.object.value) < position:
+                self.store.remove(quad)
 
     def catch_up(
         self,

@@ -1,0 +1,180 @@
+"""The on-disk projection: batches with their checkpoint, catch-up == rebuild, crash safety."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestrator import events as ev
+from orchestrator.errors import ConfigurationError, StoreError
+from orchestrator.knowledge.projection import Projection, projection_path, rebuild
+from orchestrator.knowledge.sparql import run_query
+from orchestrator.knowledge.world import LISTING_1
+from orchestrator.store import ANY_VERSION, open_store
+from tests.knowledge.histories import append_case_41
+
+
+def _rows(projection: Projection, query: str) -> list[str]:
+    return run_query(projection.store, query, "csv").body.decode().splitlines()[1:]
+
+
+def _listing_1(projection: Projection) -> dict[str, int]:
+    rows = [r.split(",") for r in _rows(projection, LISTING_1.format(component_type="box"))]
+    return {loc.rsplit("#", 1)[1]: int(n) for loc, n in rows}
+
+
+def test_projection_path_is_beside_a_sqlite_file_or_configured(tmp_path, monkeypatch) -> None:
+    monkeypatch.delenv("AMRORCH_PROJECTION_PATH", raising=False)
+    assert projection_path(f"sqlite:///{tmp_path}/x.db") == Path(f"{tmp_path}/x.db.oxigraph")
+    assert projection_path("postgresql://u:p@h/db", tmp_path / "p") == tmp_path / "p"
+    monkeypatch.setenv("AMRORCH_PROJECTION_PATH", str(tmp_path / "env"))
+    assert projection_path("postgresql://u@h/db") == tmp_path / "env"
+    monkeypatch.delenv("AMRORCH_PROJECTION_PATH")
+    with pytest.raises(ConfigurationError, match="--projection PATH"):
+        projection_path("postgresql://u:secret@h/db")
+
+
+def test_catch_up_folds_world_and_history_with_checkpoint(store, tmp_path) -> None:
+    append_case_41(store)
+    with Projection(tmp_path / "p") as projection:
+        stats = projection.catch_up(store, batch_size=4)
+        assert stats.position == store.last_position() == projection.position()
+        assert stats.batches == -(-store.last_position() // 4)
+        assert _listing_1(projection) == {"workstation_3": 10, "workstation_2": 15, "workstation_1": 5}
+        failures = _rows(projection, "SELECT ?f WHERE { ?f a amr:ObjectNotFound ; amr:ofMission ?m . ?m amr:robot on:idmind }")
+        assert failures == ["https://w3id.org/amrorch/history/failure/m1/f1"]
+        expected = _rows(projection, "SELECT ?l WHERE { GRAPH hist:graph\\/world { on:box_1 amr:expectedLocation ?l } }")
+        assert expected == []
+        again = projection.catch_up(store)
+        assert again.events == 0
+
+
+def test_world_changes_replace_triples_while_history_keeps_every_move(store, tmp_path) -> None:
+    for i, where in enumerate(["workstation_1", "warehouse_2", "workstation_3"]):
+        store.append("world", [ev.InventoryChanged("box_ws2_01", "box", where)], ANY_VERSION, sim_time=float(i))
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store, batch_size=2)
+        assert _listing_1(projection)["workstation_3"] == 11
+        assert _listing_1(projection)["workstation_2"] == 14
+        moves = _rows(projection, "SELECT ?to WHERE { ?e amr:component on:box_ws2_01 ; amr:toLocation ?to ; amr:position ?p } ORDER BY ?p")
+        assert [m.rsplit("#", 1)[1] for m in moves] == ["workstation_1", "warehouse_2", "workstation_3"]
+
+
+def test_incremental_catch_up_and_rebuild_give_identical_triples(store, tmp_path) -> None:
+    with Projection(tmp_path / "inc") as incremental:
+        append_case_41(store, "m1")
+        incremental.catch_up(store, batch_size=3)
+        append_case_41(store, "m2", t0=30.0)
+        incremental.catch_up(store, batch_size=5)
+        folded = incremental.nquads()
+    stats = rebuild(store, tmp_path / "inc")
+    assert stats.position == store.last_position()
+    with Projection(tmp_path / "inc") as rebuilt:
+        assert rebuilt.nquads() == folded
+    rebuild(store, tmp_path / "other", batch_size=1000)
+    with Projection(tmp_path / "other") as one_batch:
+        assert one_batch.nquads() == folded
+
+
+def test_a_crash_after_a_batch_neither_skips_nor_double_applies(store, tmp_path) -> None:
+    append_case_41(store)
+    append_case_41(store, "m2", t0=30.0)
+
+    class Crash(Exception):
+        pass
+
+    def crash_after_three(position: int) -> None:
+        seen.append(position)
+        if len(seen) == 3:
+            raise Crash
+
+    seen: list[int] = []
+    with Projection(tmp_path / "p") as projection:
+        with pytest.raises(Crash):
+            projection.catch_up(store, batch_size=4, after_batch=crash_after_three)
+        assert projection.position() == seen[-1] == 12
+    with Projection(tmp_path / "p") as resumed:
+        resumed.catch_up(store, batch_size=4)
+        resumed_quads = resumed.nquads()
+    rebuild(store, tmp_path / "fresh")
+    with Projection(tmp_path / "fresh") as fresh:
+        assert fresh.nquads() == resumed_quads
+
+
+@pytest.mark.slow
+def test_a_killed_projector_process_resumes_to_the_same_triples(store, db_url, tmp_path) -> None:
+    for i in range(20):
+        append_case_41(store, f"m{i}", t0=i * 30.0, ticks=20)
+    target = tmp_path / "killed"
+    script = textwrap.dedent(f"""
+        import sys, time
+        from orchestrator.knowledge.projection import Projection
+        from orchestrator.store import open_store
+        store = open_store({db_url!r})
+        projection = Projection({str(target)!r})
+        def slow(position):
+            print(position, flush=True)
+            time.sleep(0.05)
+        projection.catch_up(store, batch_size=7, after_batch=slow)
+    """)
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert child.stdout is not None
+    for _ in range(5):
+        child.stdout.readline()
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait(30)
+    with Projection(target) as resumed:
+        assert 0 < resumed.position() < store.last_position()
+        resumed.catch_up(store, batch_size=7)
+        resumed_quads = resumed.nquads()
+    rebuild(store, tmp_path / "fresh")
+    with Projection(tmp_path / "fresh") as fresh:
+        assert fresh.nquads() == resumed_quads
+
+
+def test_unknown_event_types_are_skipped_and_counted(store, tmp_path) -> None:
+    from tests.knowledge.test_history import KnowledgeTestUnmapped
+
+    store.append("system", [KnowledgeTestUnmapped("a"), KnowledgeTestUnmapped("b")], ANY_VERSION)
+    with Projection(tmp_path / "p") as projection:
+        stats = projection.catch_up(store)
+        assert stats.skipped == {"KnowledgeTestUnmapped": 2}
+        assert projection.position() == store.last_position()
+
+
+def test_a_projection_ahead_of_its_log_asks_for_a_rebuild(store, tmp_path) -> None:
+    append_case_41(store)
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store)
+    with open_store(f"sqlite:///{tmp_path / 'other.db'}") as other:
+        with Projection(tmp_path / "p") as projection:
+            with pytest.raises(StoreError, match="projection rebuild"):
+                projection.catch_up(other)
+
+
+def test_a_batch_already_folded_is_refused(store, tmp_path) -> None:
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store)
+        with pytest.raises(StoreError, match="already folded up to 1"):
+            projection.apply_batch(store.read_all(1))
+
+
+def test_a_projection_held_by_another_process_is_a_clear_error(store, tmp_path) -> None:
+    target = tmp_path / "held"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", f"import pyoxigraph, time; s = pyoxigraph.Store({str(target)!r}); print('ok', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "ok"
+        with pytest.raises(StoreError, match=f"cannot open the SPARQL projection at {target}"):
+            Projection(target)
+    finally:
+        holder.kill()
+        holder.wait(10)
