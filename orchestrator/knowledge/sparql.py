@@ -50,21 +50,22 @@ FORMATS: dict[str, tuple[str, QueryResultsFormat | None, RdfFormat]] = {
 }
 
 _UPDATE_FORMS = ("INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD", "WITH")
-_COMMENT = re.compile(r"#[^\n]*")
-_PROLOGUE = re.compile(r"\s*(?:(?:PREFIX\s+[^\s:]*:\s*<[^>]*>)|(?:BASE\s*<[^>]*>))", re.IGNORECASE)
-_FIRST_WORD = re.compile(r"\s*([A-Za-z]+)")
+_SKIP = re.compile(r"(?:\s+|#[^\n]*)*")
+_PROLOGUE_ITEM = re.compile(r"(?:PREFIX\s*[^\s:]*:\s*<[^>]*>)|(?:BASE\s*<[^>]*>)", re.IGNORECASE)
+_FIRST_WORD = re.compile(r"[A-Za-z]+")
 
 
 def is_update(query: str) -> bool:
     """Whether the text is a SPARQL UPDATE request (its first keyword after the prologue)."""
-    body = _COMMENT.sub(" ", query)
+    position = 0
     while True:
-        match = _PROLOGUE.match(body)
-        if not match:
+        position = _SKIP.match(query, position).end()  # type: ignore[union-attr]
+        item = _PROLOGUE_ITEM.match(query, position)
+        if item is None:
             break
-        body = body[match.end() :]
-    word = _FIRST_WORD.match(body)
-    return bool(word) and word.group(1).upper() in _UPDATE_FORMS
+        position = item.end()
+    word = _FIRST_WORD.match(query, position)
+    return bool(word) and word.group(0).upper() in _UPDATE_FORMS
 
 
 @dataclass(frozen=True, slots=True)

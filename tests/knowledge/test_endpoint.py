@@ -1,0 +1,182 @@
+"""The SPARQL 1.1 Protocol endpoint: `amrorch sparql serve` on loopback, queried with SPARQLWrapper."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+
+import pytest
+from SPARQLWrapper import CSV, JSON, POST, TSV, SPARQLWrapper
+from SPARQLWrapper.SPARQLExceptions import QueryBadFormed
+
+from orchestrator.knowledge.bootstrap import ensure_world_loaded
+from orchestrator.knowledge.endpoint import negotiate
+from orchestrator.store import open_store
+from tests.knowledge.histories import append_case_41
+
+LISTING_1 = """PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>
+PREFIX on: <http://www.semanticweb.org/idmind#>
+SELECT ?location (COUNT(?component) as ?count)
+WHERE { ?component rdf:type on:box . ?component on:hasLocation ?location . }
+GROUP BY ?location"""
+LISTING_2 = """PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>
+PREFIX on: <http://www.semanticweb.org/idmind#>
+SELECT ?component ?usage
+WHERE { ?component rdf:type on:workstation . ?component on:MinimumNumberComponets ?usage . }"""
+TABLE_3 = {"workstation_3": (10, 5), "workstation_2": (15, 10), "workstation_1": (5, 20)}
+#: Four-way cross product of the whole store: far longer than the endpoint's time limit.
+SLOW = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l }"
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def endpoint(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("endpoint")
+    url = f"sqlite:///{tmp / 'log.db'}"
+    with open_store(url) as store:
+        ensure_world_loaded(store)
+        append_case_41(store)
+    port = _free_port()
+    server = subprocess.Popen(
+        [sys.executable, "-c", "from orchestrator.cli import main; main()", "sparql", "serve",
+         "--db", url, "--port", str(port), "--timeout", "2"],
+        stderr=subprocess.PIPE, text=True)
+    base = f"http://127.0.0.1:{port}/sparql"
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            with urllib.request.urlopen(base + "?query=ASK%7B%7D", timeout=30) as response:
+                assert response.status == 200
+                break
+        except (urllib.error.URLError, ConnectionError):
+            if server.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"sparql serve did not start: {server.stderr.read() if server.stderr else ''}")
+            time.sleep(0.2)
+    yield base, url
+    server.terminate()
+    server.wait(30)
+
+
+def _client(base: str, query: str, fmt=JSON, method=None) -> SPARQLWrapper:
+    client = SPARQLWrapper(base)
+    client.setQuery(query)
+    client.setReturnFormat(fmt)
+    if method:
+        client.setMethod(method)
+    return client
+
+
+def _local(iri: str) -> str:
+    return iri.rsplit("#", 1)[-1]
+
+
+def test_listings_1_and_2_over_the_endpoint_answer_table_3(endpoint) -> None:
+    base, _ = endpoint
+    counts = _client(base, LISTING_1).queryAndConvert()["results"]["bindings"]
+    minima = _client(base, LISTING_2, method=POST).queryAndConvert()["results"]["bindings"]
+    count = {_local(b["location"]["value"]): int(b["count"]["value"]) for b in counts}
+    usage = {_local(b["component"]["value"]): int(b["usage"]["value"]) for b in minima}
+    assert {k: (count[k], usage[k]) for k in count} == TABLE_3 and usage.keys() == count.keys()
+
+
+def test_csv_and_tsv_results(endpoint) -> None:
+    base, _ = endpoint
+    csv = _client(base, LISTING_2 + " ORDER BY ?component", CSV).queryAndConvert().decode()
+    assert csv.splitlines() == ["component,usage", *(f"http://www.semanticweb.org/idmind#workstation_{i},{u}"
+                                                   for i, u in ((1, 20), (2, 10), (3, 5)))]
+    tsv = _client(base, "SELECT ?n WHERE { BIND(7 AS ?n) }", TSV).queryAndConvert().decode()
+    assert tsv.splitlines() == ["?n", "7"]
+
+
+def test_history_query_over_the_endpoint_sees_failures_by_kind_and_robot(endpoint) -> None:
+    base, _ = endpoint
+    query = """SELECT ?robot ?kind (COUNT(?f) AS ?n) WHERE {
+      ?f a fro:TaskFailure, ?kind ; amr:ofMission/amr:robot ?robot . FILTER(?kind != fro:TaskFailure)
+    } GROUP BY ?robot ?kind ORDER BY ?kind"""
+    rows = _client(base, query).queryAndConvert()["results"]["bindings"]
+    assert [(_local(r["robot"]["value"]), _local(r["kind"]["value"]), r["n"]["value"]) for r in rows] == [
+        ("idmind", "InaccurateInventory", "1"), ("idmind", "ObjectNotFound", "1")]
+
+
+def test_endpoint_catches_up_with_new_events(endpoint) -> None:
+    base, url = endpoint
+    with open_store(url) as store:
+        append_case_41(store, "m9", t0=100.0)
+    rows = _client(base, "SELECT ?m WHERE { ?m a amr:Mission } ORDER BY ?m").queryAndConvert()["results"]["bindings"]
+    assert [r["m"]["value"].rsplit("/", 1)[1] for r in rows] == ["m1", "m9"]
+
+
+def test_post_with_sparql_query_body_and_format_parameter(endpoint) -> None:
+    base, _ = endpoint
+    request = urllib.request.Request(base + "?format=csv", data=LISTING_2.encode(), method="POST",
+                                     headers={"Content-Type": "application/sparql-query"})
+    with urllib.request.urlopen(request, timeout=30) as response:
+        assert response.headers["Content-Type"].startswith("text/csv")
+        assert response.read().decode().splitlines()[0] == "component,usage"
+
+
+def test_malformed_query_is_400_with_the_parser_position(endpoint) -> None:
+    base, _ = endpoint
+    with pytest.raises(QueryBadFormed, match=r"error at 1:\d+"):
+        _client(base, "SELECT ?x WHERE { ?x ?p }").queryAndConvert()
+
+
+def _status(base: str, **kwargs) -> tuple[int, str]:
+    try:
+        with urllib.request.urlopen(urllib.request.Request(base, **kwargs), timeout=60) as response:
+            return response.status, response.read().decode()
+    except urllib.error.HTTPError as error:
+        return error.code, error.read().decode()
+
+
+def test_updates_are_403_in_every_form(endpoint) -> None:
+    base, _ = endpoint
+    update = "INSERT DATA { <a:b> <a:c> <a:d> }"
+    with pytest.raises(urllib.error.HTTPError) as info:
+        _client(base, update, method=POST).queryAndConvert()
+    assert info.value.code == 403
+    assert _status(base + "?" + urllib.parse.urlencode({"query": update}))[0] == 403
+    assert _status(base, data=urllib.parse.urlencode({"update": update}).encode(), method="POST",
+                   headers={"Content-Type": "application/x-www-form-urlencoded"})[0] == 403
+    assert _status(base, data=update.encode(), method="POST",
+                   headers={"Content-Type": "application/sparql-update"})[0] == 403
+    assert _client(base, "ASK { ?s <a:c> <a:d> }").queryAndConvert()["boolean"] is False
+
+
+@pytest.mark.slow
+def test_a_query_over_the_time_limit_is_503_and_the_endpoint_keeps_serving(endpoint) -> None:
+    base, _ = endpoint
+    started = time.monotonic()
+    with pytest.raises(urllib.error.HTTPError) as info:
+        _client(base, SLOW).queryAndConvert()
+    assert info.value.code == 503 and "cancelled" in info.value.read().decode()
+    assert time.monotonic() - started < 30
+    rows = _client(base, LISTING_1).queryAndConvert()["results"]["bindings"]
+    assert len(rows) == 3
+
+
+def test_bad_requests_name_the_problem(endpoint) -> None:
+    base, _ = endpoint
+    assert _status(base) == (400, "missing `query` parameter\n")
+    code, body = _status(base + "?query=ASK%7B%7D", headers={"Accept": "image/png"})
+    assert code == 406 and "JSON, XML, CSV or TSV" in body
+
+
+def test_content_negotiation() -> None:
+    assert negotiate(None, None) == "json"
+    assert negotiate("csv", "application/sparql-results+json") == "csv"
+    assert negotiate(None, "text/csv;q=0.5, text/tab-separated-values") == "tsv"
+    assert negotiate(None, "application/sparql-results+xml;q=0.9, */*;q=0.1") == "xml"
+    assert negotiate(None, "image/png, text/csv;q=0") is None
+    assert negotiate("application/sparql-results+json", None) == "json"
