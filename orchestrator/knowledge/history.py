@@ -101,6 +101,14 @@ def _status(value: Any, suffix: str) -> NamedNode | None:
     return amr(name if name.endswith(suffix) else name + suffix)
 
 
+def _resources(value: str) -> NamedNode | None:
+    """`amr:ResourcesAvailable` from "Available", "ResourcesAvailable", "NotAvailable", ..."""
+    if not value:
+        return None
+    name = value[0].upper() + value[1:]
+    return amr(name if name.startswith("Resources") else "Resources" + name)
+
+
 def _order(t: _Triples, mission: NamedNode, order: dict[str, Any]) -> None:
     node = t.derive(f"order/{order.get('order_id', t.position)}", amr("Order"))
     t.add(node, OF_MISSION, mission)
@@ -113,7 +121,7 @@ def _order(t: _Triples, mission: NamedNode, order: dict[str, Any]) -> None:
         t.add(node, amr("destination"), on(str(order["destination"])))
     if order.get("quantity") is not None:
         t.add(node, amr("quantity"), integer(order["quantity"]))
-    t.add(node, amr("hasPriority"), _status(order.get("priority"), "Priority"))
+    t.add(node, amr("hasTaskPriority"), _status(order.get("priority"), "Priority"))
     t.add(node, amr("hasTimeConstraint"), _status(order.get("time_constraint"), "Schedule"))
 
 
@@ -204,9 +212,9 @@ def _failure_diagnosed(t: _Triples, e: ev.FailureDiagnosed) -> None:
     t.add(diagnosis, fro("concludesNarrative"), narrative)
     t.add(failure, fro("hasNarrative"), narrative)
     t.add(narrative, RDFS_LABEL, text(e.narrative))
-    t.add(diagnosis, amr("hasPriority"), _status(e.priority, "Priority"))
+    t.add(diagnosis, amr("hasTaskPriority"), _status(e.priority, "Priority"))
     t.add(diagnosis, amr("hasTimeConstraint"), _status(e.time_constraint, "Schedule"))
-    t.add(diagnosis, amr("hasResourcesAvailability"), _status(e.resources, ""))
+    t.add(diagnosis, amr("hasResourceAvailability"), _resources(e.resources))
 
 
 def _recovery_decided(t: _Triples, e: ev.RecoveryDecided) -> None:

@@ -1,8 +1,8 @@
 """The SPARQL projection: a catch-up fold of the event log into an on-disk pyoxigraph store.
 
 Graphs: history (every event as triples, `history.py`) in the default graph;
-the current world (`world_delta.py`) in `hist:graph/world`; the checkpoint in
-`hist:graph/checkpoint`. Each batch of events and its checkpoint are written in
+the current world (`world_delta.py`) in `hist:graph/world`; the shipped ontology
+in `hist:graph/ontology`; the checkpoint in `hist:graph/checkpoint`. Each batch of events and its checkpoint are written in
 one store transaction, so a crash never double-applies or skips a batch. It is
 derived data: `rebuild` recreates it from the log. Querying is `sparql.py`.
 """
@@ -21,11 +21,13 @@ from pyoxigraph import Quad, Store
 
 from orchestrator.errors import ConfigurationError, StoreError
 from orchestrator.knowledge.history import event_triples, is_mapped
+from orchestrator.knowledge.tbox import ontology_triples
 from orchestrator.knowledge.terms import amr, hist, integer
 from orchestrator.knowledge.world_delta import world_delta
 from orchestrator.store import EventStore, RecordedEvent
 
 WORLD_GRAPH = hist("graph/world")
+ONTOLOGY_GRAPH = hist("graph/ontology")
 CHECKPOINT_GRAPH = hist("graph/checkpoint")
 _PROJECTION = hist("projection")
 _CHECKPOINT = amr("checkpointPosition")
@@ -91,6 +93,10 @@ class Projection:
                 f"already folded up to {start}"
             )
         history: list[Quad] = []
+        if start == 0:
+            # The shipped ontology rides with the first batch, so queries can follow the
+            # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
+            history.extend(Quad(t.subject, t.predicate, t.object, ONTOLOGY_GRAPH) for t in ontology_triples())
         world_ops: list[str] = []
         world_adds: list[Quad] = []
         needs_update = False

@@ -17,7 +17,8 @@ from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
 from orchestrator.knowledge.namespaces import PREFIXES
-from orchestrator.knowledge.terms import local_name
+from orchestrator.knowledge.tbox import world_vocabulary_triples
+from orchestrator.knowledge.terms import hist, local_name
 from orchestrator.knowledge.world_delta import WorldDelta, parse_world, world_delta
 from orchestrator.resources import data_path
 
@@ -41,6 +42,8 @@ WHERE {{
   ?component on:MinimumNumberComponets ?usage .
 }}
 """
+
+_VOCABULARY = hist("graph/vocabulary")
 
 _LOCATIONS = """
 SELECT ?loc ?kind ?x ?y WHERE {
@@ -106,6 +109,9 @@ class WorldModel:
 
     def __init__(self) -> None:
         self._store = Store()
+        # The world vocabulary (class hierarchy) sits in its own graph; world events
+        # replace only the default graph. Queries see the union of both.
+        self._store.extend(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
         self.position = 0
 
     # -- building ---------------------------------------------------------------
@@ -138,7 +144,7 @@ class WorldModel:
                     break
                 model.apply(recorded.event, recorded.position)
             position = batch[-1].position + 1
-        if not any(True for _ in model._store):
+        if not any(True for _ in model._store.quads_for_pattern(None, None, None, DefaultGraph())):
             raise ConfigurationError(
                 f"{event_store.url_for_display}: no WorldLoaded event up to position {last}; "
                 "run `amrorch db upgrade` to load the lab world"
@@ -156,7 +162,7 @@ class WorldModel:
         if delta.empty:
             return
         if delta.reset:
-            self._store.clear()
+            self._store.clear_graph(DefaultGraph())
         for subject, predicate in delta.remove:
             for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                 self._store.remove(quad)
@@ -167,7 +173,7 @@ class WorldModel:
     def query(self, sparql: str) -> list[dict[str, object]]:
         """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared)."""
         try:
-            solutions = self._store.query(sparql, prefixes=PREFIXES)
+            solutions = self._store.query(sparql, prefixes=PREFIXES, use_default_graph_as_union=True)
         except SyntaxError as exc:
             raise ConfigurationError(f"world query: {exc}") from None
         names = [v.value for v in solutions.variables]
@@ -250,7 +256,7 @@ class WorldModel:
 
     def _robot_or_none(self, name: str) -> RobotState | None:
         subject = NamedNode(PREFIXES["on"] + name)
-        if not any(True for _ in self._store.quads_for_pattern(subject, None, None)):
+        if not any(True for _ in self._store.quads_for_pattern(subject, None, None, DefaultGraph())):
             return None
         rows = self.query(_ROBOT.replace("?r", f"<{subject.value}>"))
         row = rows[0] if rows else {}
@@ -268,7 +274,8 @@ class WorldModel:
 
     def triples(self) -> set[tuple[str, str, str]]:
         """Every triple as N-Triples term strings (for comparisons in tests and audits)."""
-        return {(str(q.subject), str(q.predicate), str(q.object)) for q in self._store}
+        return {(str(q.subject), str(q.predicate), str(q.object))
+                for q in self._store.quads_for_pattern(None, None, None, DefaultGraph())}
 
 
 def lab_world_path() -> Path:

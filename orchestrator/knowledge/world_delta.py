@@ -63,16 +63,22 @@ def parse_world(turtle: str, position: int, source: str = "world") -> tuple[Trip
 
     Raises ConfigurationError naming the source and the parser's line/column.
     """
+    return parse_rdf(turtle, RdfFormat.TURTLE, f"genid/{position}", source)
+
+
+def parse_rdf(data: str | bytes, fmt: RdfFormat, skolem_base: str, source: str) -> tuple[Triple, ...]:
+    """Triples of an RDF text with blank nodes skolemised in order as `hist:<skolem_base>/<n>`,
+    so folding the same text twice yields the same triples."""
     try:
-        triples = list(parse(turtle, RdfFormat.TURTLE))
+        triples = list(parse(data, fmt))
     except SyntaxError as exc:
-        raise ConfigurationError(f"{source}: invalid Turtle: {exc}") from None
+        raise ConfigurationError(f"{source}: invalid {fmt.name}: {exc}") from None
     names: dict[str, NamedNode] = {}
 
     def skolem(term: Any) -> Any:
         if isinstance(term, BlankNode):
             if term.value not in names:
-                names[term.value] = hist(f"genid/{position}/{len(names)}")
+                names[term.value] = hist(f"{skolem_base}/{len(names)}")
             return names[term.value]
         return term
 

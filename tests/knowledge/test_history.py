@@ -36,11 +36,11 @@ def test_failure_is_typed_by_the_taxonomy_and_linked_to_its_event() -> None:
 
 def test_diagnosis_adds_taxonomy_classes_narrative_and_context() -> None:
     quads = event_triples(_recorded(ev.FailureDiagnosed("m1", "f1", "ObjectNotFound", ("InaccurateInventory",),
-                                                        "lack of resources", "High", "Tight", "ResourcesAvailable")))
+                                                        "lack of resources", "High", "Tight", "Available")))
     assert _ask(quads, """hist:failure/m1/f1 a amr:ObjectNotFound, amr:InaccurateInventory ;
         fro:hasDiagnosis ?d ; fro:hasNarrative ?n .
-        ?d a fro:FailureDiagnosis ; fro:concludesNarrative ?n ; amr:hasPriority amr:HighPriority ;
-           amr:hasTimeConstraint amr:TightSchedule ; amr:hasResourcesAvailability amr:ResourcesAvailable .
+        ?d a fro:FailureDiagnosis ; fro:concludesNarrative ?n ; amr:hasTaskPriority amr:HighPriority ;
+           amr:hasTimeConstraint amr:TightSchedule ; amr:hasResourceAvailability amr:ResourcesAvailable .
         ?n a fro:FailureNarrative ; rdfs:label "lack of resources" .""")
 
 
@@ -66,7 +66,7 @@ def test_goal_orders_carry_priority_and_time_constraint_statuses() -> None:
         "destination": "workstation_1", "quantity": 1, "priority": "high", "time_constraint": "FlexibleSchedule"},))))
     assert _ask(quads, """hist:mission/m1 a amr:Mission ; amr:robot on:idmind ; amr:hasOrder hist:order/o1 .
         hist:order/o1 amr:componentType on:box ; amr:destination on:workstation_1 ;
-        amr:hasPriority amr:HighPriority ; amr:hasTimeConstraint amr:FlexibleSchedule .""")
+        amr:hasTaskPriority amr:HighPriority ; amr:hasTimeConstraint amr:FlexibleSchedule .""")
 
 
 def test_event_without_sim_time_has_no_sim_time_triple() -> None:
