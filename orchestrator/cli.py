@@ -50,6 +50,9 @@ from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: 
 
 app.add_typer(sparql_app, name="sparql")
 app.add_typer(projection_app, name="projection")
+from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
+
+app.add_typer(ontology_app, name="ontology")
 
 DbOption = Annotated[
     Optional[str],

@@ -54,9 +54,8 @@ def parse_file(path: Path) -> rdflib.Graph:
     try:
         graph.parse(path, format=_FORMATS[path.suffix])
     except BadSyntax as exc:
-        # `lines` counts the newlines before the offending token.
         why = getattr(exc, "_why", "bad syntax")
-        raise OntologyError(f"{path}:{exc.lines + 1}: Turtle syntax error: {why}") from exc
+        raise OntologyError(f"{path}:{_bad_syntax_line(exc)}: Turtle syntax error: {why}") from exc
     except xml.sax.SAXParseException as exc:
         raise OntologyError(
             f"{path}:{exc.getLineNumber()}: RDF/XML syntax error: {exc.getMessage()}"
@@ -64,6 +63,18 @@ def parse_file(path: Path) -> rdflib.Graph:
     except Exception as exc:  # rdflib raises plain exceptions for bad RDF/XML structure
         raise OntologyError(f"{path}: cannot parse: {exc}") from exc
     return graph
+
+
+def _bad_syntax_line(exc: BadSyntax) -> int:
+    """The 1-based line of a Turtle error.
+
+    rdflib's own `lines` counter can count a newline twice (seen at end of file), so
+    the line is recomputed from the offset it reports; `lines` is the fallback.
+    """
+    text, offset = getattr(exc, "_str", None), getattr(exc, "_i", None)
+    if isinstance(text, bytes) and isinstance(offset, int):
+        return text[:offset].count(b"\n") + 1
+    return exc.lines + 1
 
 
 def read_graphs(paths: PathsArg = None) -> tuple[tuple[Path, rdflib.Graph], ...]:
