@@ -6,6 +6,7 @@ commands only wire options to the public API of `orchestrator.knowledge`.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Optional
 
 import click
@@ -43,7 +44,8 @@ ProjectionOption = Annotated[
 
 @sparql_app.command("query")
 def sparql_query(
-    query: Annotated[str, typer.Argument(help="A SPARQL 1.1 query (prefixes of amr:, on:, hist:, ... are predeclared).")],
+    query: Annotated[Optional[str], typer.Argument(help="A SPARQL 1.1 query (prefixes of amr:, on:, hist:, ... are predeclared).")] = None,
+    file: Annotated[Optional[Path], typer.Option("--file", "-f", help="Read the query from this file instead.")] = None,
     db: DbOption = None,
     projection: ProjectionOption = None,
     fmt: Annotated[str, typer.Option("--format", help="table, json, csv, tsv or xml.")] = "table",
@@ -56,6 +58,13 @@ def sparql_query(
 
     if fmt not in ("table", "json", "csv", "tsv", "xml"):
         raise ConfigurationError(f"--format {fmt!r}: use table, json, csv, tsv or xml")
+    if (query is None) == (file is None):
+        raise ConfigurationError("give a QUERY or --file PATH (one of them)")
+    if file is not None:
+        try:
+            query = file.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigurationError(f"--file {file}: {exc.strerror or exc}") from None
     url = resolve_database_url(db)
     store = open_store(url)
     try:

@@ -186,8 +186,9 @@ def _action(t: _Triples, e: ev.ActionStarted | ev.ActionFinished) -> None:
 
 
 def _failure_detected(t: _Triples, e: ev.FailureDetected) -> None:
-    types = [fro("TaskFailure")] + ([amr(e.failure_kind)] if e.failure_kind else [])
-    failure = t.derive(f"failure/{e.mission_id}/{e.failure_id}", *types)
+    kind = amr(e.failure_kind or "UnclassifiedFailure")
+    failure = t.derive(f"failure/{e.mission_id}/{e.failure_id}", fro("TaskFailure"), kind)
+    t.add(failure, amr("failureKind"), kind)
     t.add(failure, OF_MISSION, _mission(e.mission_id))
     t.add(failure, RDFS_LABEL, text(e.failure_id))
     t.add(failure, amr("source"), text(e.source))

@@ -7,7 +7,7 @@ from orchestrator.store import ANY_VERSION, EventStore, NewEvent
 
 
 def append_case_41(store: EventStore, mission: str = "m1", robot: str = "idmind", t0: float = 0.0,
-                   ticks: int = 3) -> None:
+                   ticks: int = 3, complete: bool = True) -> None:
     """A case-study-4.1 history: box_1 not found at warehouse_1, fetched from workstation_2."""
     plan1 = (("undock", robot), ("move_base", robot, "dock", "warehouse_1"),
              ("wait_until_loading", robot, "warehouse_1", "box_1"))
@@ -36,4 +36,5 @@ def append_case_41(store: EventStore, mission: str = "m1", robot: str = "idmind"
                                              details={"chosen": "workstation_2"}))
     put(stream, t0 + 7.0, ev.PlanProduced(mission, "p2", plan2, 2.0, "fast-downward", "24.06", 0.1, "h2"))
     put(stream, t0 + 7.0, ev.PlanAdapted(mission, "p1", "p2", "f1", "ObjectNotFound"))
-    put(stream, t0 + 20.0, ev.MissionCompleted(mission, ("box_ws2_01",)))
+    if complete:
+        put(stream, t0 + 20.0, ev.MissionCompleted(mission, ("box_ws2_01",)))
