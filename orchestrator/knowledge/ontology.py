@@ -90,10 +90,22 @@ def _union_graph(key: tuple[tuple[str, int], ...]) -> rdflib.Graph:
     return union
 
 
+def _files_key(paths: PathsArg) -> tuple[tuple[str, int], ...]:
+    return tuple((str(p), p.stat().st_mtime_ns) for p in ontology_files(paths))
+
+
 def read_graph(paths: PathsArg = None) -> rdflib.Graph:
     """All ontology files in one rdflib graph (cached per file set and mtime: do not modify it)."""
-    files = ontology_files(paths)
-    return _union_graph(tuple((str(p), p.stat().st_mtime_ns) for p in files))
+    return _union_graph(_files_key(paths))
+
+
+@lru_cache(maxsize=8)
+def _term_index(key: tuple[tuple[str, int], ...]) -> dict[str, tuple[str, ...]]:
+    index: dict[str, set[str]] = {}
+    for s in _union_graph(key).subjects(RDF.type, None):
+        if isinstance(s, rdflib.URIRef):
+            index.setdefault(_local(s), set()).add(str(s))
+    return {name: tuple(sorted(iris)) for name, iris in index.items()}
 
 
 def _ontology_iri(path: Path, graph: rdflib.Graph) -> str:
@@ -173,6 +185,19 @@ def _ancestors(graph: rdflib.Graph, start: rdflib.URIRef) -> list[rdflib.URIRef]
     return order
 
 
+def term_iri(name: str, paths: PathsArg = None) -> str:
+    """The full IRI of a term the ontology declares, from its local name (e.g. TaskFailure -> fro:).
+
+    Lets callers holding names from `failure_taxonomy` or `RecoveryRules` write triples
+    without guessing the namespace; a name declared in two namespaces is an error.
+    """
+    matches = _term_index(_files_key(paths)).get(name, ())
+    if len(matches) != 1:
+        found = f"declared as {', '.join(matches)}" if matches else "not declared"
+        raise OntologyError(f"term {name!r} is {found} in the ontology")
+    return matches[0]
+
+
 def failure_taxonomy(kind: str, paths: PathsArg = None) -> tuple[str, ...]:
     """The kind and its ancestors up to TaskFailure, nearest first.
 
@@ -210,4 +235,5 @@ __all__ = [
     "parse_file",
     "read_graph",
     "read_graphs",
+    "term_iri",
 ]

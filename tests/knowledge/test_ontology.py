@@ -18,6 +18,7 @@ from orchestrator.knowledge.ontology import (
     load_ontology,
     ontology_files,
     read_graph,
+    term_iri,
 )
 from orchestrator.resources import data_path
 
@@ -169,3 +170,12 @@ def test_load_ontology_gives_a_fresh_owlready2_world_each_time():
     robot_group = first[CORA + "RobotGroup"]
     assert robot_group is not None and robot_group.label == ["Robot group"]
     assert first[AMR + "ObjectNotFound"].is_a == [first[AMR + "InaccurateInventory"]]
+
+
+def test_term_iri_resolves_local_names_to_their_declared_namespace():
+    assert term_iri("TaskFailure") == FRO + "TaskFailure"
+    assert term_iri("ObjectNotFound") == AMR + "ObjectNotFound"
+    assert term_iri("RobotGroup") == CORA + "RobotGroup"
+    assert term_iri("CallHelp") == AMR + "CallHelp"
+    with pytest.raises(OntologyError, match="term 'Gremlins' is not declared"):
+        term_iri("Gremlins")
