@@ -11,6 +11,7 @@ import itertools
 import time
 
 from rdflib import URIRef
+from rdflib.plugins.sparql import prepareQuery
 
 from orchestrator.knowledge.namespaces import AMR, sparql_prefixes
 from orchestrator.knowledge.ontology import check_consistency, ontology_files, parse_file, read_graph
@@ -53,9 +54,10 @@ def main() -> None:
     print(f"decision_table_select: {table_s * 1e6:.1f} us/decision")
 
     graph = read_graph()
+    prepared = prepareQuery(QUERY)  # parsed once, so the peer pays only evaluation
 
     def sparql_decision(narrative: str) -> str:
-        rows = graph.query(QUERY, initBindings={"narrative": URIRef(AMR + narrative)})
+        rows = graph.query(prepared, initBindings={"narrative": URIRef(AMR + narrative)})
         return str(next(iter(rows))[0])
 
     sparql_s = _timed(lambda: [sparql_decision(n) for n, _ in cases[:: len(CONTEXTS)]], 3) / len(NARRATIVES)
