@@ -14,6 +14,7 @@ import typer
 
 from orchestrator.knowledge.ontology import check_consistency, default_narrative, failure_kinds, failure_taxonomy
 from orchestrator.knowledge.rules import RecoveryRules
+from orchestrator.resources import data_path
 
 ontology_app = typer.Typer(help="The domain ontology: HermiT check, recovery rules, failure taxonomy.", no_args_is_help=True)
 
@@ -24,9 +25,15 @@ FilesOption = Annotated[
 
 
 @ontology_app.command("check")
-def check(file: FilesOption = None) -> None:
+def check(
+    file: FilesOption = None,
+    world: Annotated[bool, typer.Option("--world", help="Also check the lab world's individuals.")] = False,
+) -> None:
     """Run HermiT: print consistency and unsatisfiable classes; exit 1 unless both are clean."""
-    report = check_consistency(file or None)
+    paths: list[Path] = list(file or [data_path("ontology")])
+    if world:
+        paths.append(data_path("domains", "lab", "world.ttl"))
+    report = check_consistency(paths)
     for line in report.lines():
         typer.echo(line)
     if not report.ok:

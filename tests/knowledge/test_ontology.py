@@ -59,8 +59,8 @@ def test_every_borrowed_term_is_defined_by_its_real_source(graph):
         assert defined_by == {SOURCES[namespace]}, term
 
 
-def test_every_class_has_a_label_and_a_definition(graph):
-    for cls in graph.subjects(RDF.type, OWL.Class):
+def test_every_class_and_property_has_a_label_and_a_definition(graph):
+    for cls in _declared(graph):
         if isinstance(cls, rdflib.URIRef):
             assert list(graph.objects(cls, RDFS.label)), f"{cls} has no rdfs:label"
             assert list(graph.objects(cls, RDFS.comment)), f"{cls} has no rdfs:comment"

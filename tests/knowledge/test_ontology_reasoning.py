@@ -42,8 +42,9 @@ def test_the_shipped_ontology_is_consistent_without_unsatisfiable_classes(shippe
 
 
 def test_the_ontology_with_the_lab_world_is_consistent():
-    report = check_consistency([data_path("ontology"), data_path("domains", "lab", "world.ttl")])
-    assert report.ok, report.lines()
+    result = CliRunner().invoke(app, ["ontology", "check", "--world"])
+    assert result.exit_code == 0, result.output
+    assert "files: 6" in result.output
 
 
 def test_a_class_under_two_disjoint_classes_is_reported_unsatisfiable(tmp_path):
