@@ -1,7 +1,7 @@
 """Events as history triples: the pure `event_triples(recorded)` the projection folds.
 
 Every event becomes `hist:event/<position>` (typed `amr:<EventType>`, with its
-position, sim time and stream); what it is about (missions, orders, plans and
+position and sim time); what it is about (missions, orders, plans and
 their tasks, failures typed by the taxonomy, diagnoses, recovery decisions, plan
 adaptations, help requests, observations) becomes individuals under `hist:` in
 ontology terms, each linked back with `amr:fromEvent`, `amr:position`,
@@ -12,71 +12,110 @@ and does not change the current world (that is `world_delta.py`).
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
+from functools import lru_cache
 from typing import Any
+from urllib.parse import quote
 
-from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad
+from pyoxigraph import Quad, RdfFormat, parse
 
 from orchestrator import events as ev
+from orchestrator.knowledge.namespaces import AMR, DUL, FRO, HIST, OCRA, ON, RDF, RDFS, XSD
 from orchestrator.store import RecordedEvent
-from orchestrator.knowledge.terms import (
-    RDF_TYPE,
-    RDFS_LABEL,
-    amr,
-    double,
-    dul,
-    fro,
-    hist,
-    integer,
-    ocra,
-    on,
-    text,
-)
 
-_G = DefaultGraph()
+# Terms are N-Triples text: folding builds lines and the store parses them in one
+# call, several times faster than constructing pyoxigraph objects term by term.
+_SAFE = "-._~!$&'()*+,;=:@/"
+
+
+@lru_cache(maxsize=65536)
+def _iri(namespace: str, local: str) -> str:
+    return f"<{namespace}{quote(local, safe=_SAFE)}>"
+
+
+def amr(local: str) -> str:
+    return _iri(AMR, local)
+
+
+def on(local: str) -> str:
+    return _iri(ON, local)
+
+
+def fro(local: str) -> str:
+    return _iri(FRO, local)
+
+
+def dul(local: str) -> str:
+    return _iri(DUL, local)
+
+
+def ocra(local: str) -> str:
+    return _iri(OCRA, local)
+
+
+def hist(path: str) -> str:
+    return f"<{HIST}{quote(path, safe=_SAFE)}>"
+
+
+def integer(value: int) -> str:
+    return f'"{int(value)}"^^<{XSD}integer>'
+
+
+def double(value: float) -> str:
+    number = float(value)
+    lexical = repr(number) if math.isfinite(number) else ("NaN" if number != number else ("INF" if number > 0 else "-INF"))
+    return f'"{lexical}"^^<{XSD}double>'
+
+
+def text(value: str) -> str:
+    return json.dumps(value, ensure_ascii=False)
+
+
+RDF_TYPE = f"<{RDF}type>"
+RDFS_LABEL = f"<{RDFS}label>"
 FROM_EVENT = amr("fromEvent")
 POSITION = amr("position")
 SIM_TIME = amr("simTime")
-STREAM = amr("stream")
 OF_MISSION = amr("ofMission")
 _SOSA = "http://www.w3.org/ns/sosa/"
-_SOSA_OBSERVATION = NamedNode(_SOSA + "Observation")
-_SOSA_RESULT = NamedNode(_SOSA + "hasSimpleResult")
-_SOSA_FEATURE = NamedNode(_SOSA + "hasFeatureOfInterest")
+_SOSA_OBSERVATION = f"<{_SOSA}Observation>"
+_SOSA_RESULT = f"<{_SOSA}hasSimpleResult>"
+_SOSA_FEATURE = f"<{_SOSA}hasFeatureOfInterest>"
 
-Term = NamedNode | Literal
-Adder = Callable[[NamedNode, Term | None], None]
+NamedNode = str  # an IRI in N-Triples syntax, "<...>"
 
 
 class _Triples:
-    """Collects the quads of one event; `derive` makes an individual linked to the event."""
+    """Collects the N-Triples lines of one event; `derive` makes an individual linked to the event."""
 
-    __slots__ = ("quads", "event", "position", "sim")
+    __slots__ = ("lines", "event", "position", "sim", "pos")
 
     def __init__(self, recorded: RecordedEvent) -> None:
         self.position = recorded.position
-        self.event = hist(f"event/{recorded.position}")
+        self.event = f"<{HIST}event/{recorded.position}>"
         self.sim = double(recorded.sim_time) if recorded.sim_time is not None else None
-        q = Quad
-        self.quads = [
-            q(self.event, RDF_TYPE, amr(recorded.event_type), _G),
-            q(self.event, POSITION, integer(recorded.position), _G),
-            q(self.event, STREAM, text(recorded.stream_id), _G),
-        ]
+        self.pos = integer(recorded.position)
+        e = self.event
+        self.lines = [f"{e} {RDF_TYPE} {amr(recorded.event_type)} .", f"{e} {POSITION} {self.pos} ."]
         if self.sim is not None:
-            self.quads.append(q(self.event, SIM_TIME, self.sim, _G))
+            self.lines.append(f"{e} {SIM_TIME} {self.sim} .")
 
-    def add(self, subject: NamedNode, predicate: NamedNode, obj: Term | None) -> None:
+    def add(self, subject: str, predicate: str, obj: str | None) -> None:
         if obj is not None:
-            self.quads.append(Quad(subject, predicate, obj, _G))
+            self.lines.append(f"{subject} {predicate} {obj} .")
 
-    def derive(self, path: str, *types: NamedNode) -> NamedNode:
+    def derive(self, path: str, *types: str, linked: bool = True) -> str:
+        """The individual `hist:<path>` with its types; `linked` adds fromEvent, position, simTime."""
         node = hist(path)
+        lines = self.lines
         for t in types:
-            self.quads.append(Quad(node, RDF_TYPE, t, _G))
-        self.add(node, FROM_EVENT, self.event)
-        self.add(node, POSITION, integer(self.position))
-        self.add(node, SIM_TIME, self.sim)
+            lines.append(f"{node} {RDF_TYPE} {t} .")
+        if linked:
+            lines.append(f"{node} {FROM_EVENT} {self.event} .")
+            lines.append(f"{node} {POSITION} {self.pos} .")
+            if self.sim is not None:
+                lines.append(f"{node} {SIM_TIME} {self.sim} .")
         return node
 
 
@@ -147,7 +186,7 @@ def _plan_produced(t: _Triples, e: ev.PlanProduced) -> None:
     t.add(plan, amr("inputHash"), text(e.input_hash))
     t.add(plan, amr("actionCount"), integer(len(e.actions)))
     for index, action in enumerate(e.actions):
-        task = t.derive(f"plan/{e.mission_id}/{e.plan_id}/task/{index}", dul("Task"))
+        task = t.derive(f"plan/{e.mission_id}/{e.plan_id}/task/{index}", dul("Task"), linked=False)
         t.add(plan, dul("definesTask"), task)
         t.add(task, amr("index"), integer(index))
         t.add(task, amr("actionName"), text(action[0]) if action else None)
@@ -171,12 +210,10 @@ def _tree_ticked(t: _Triples, e: ev.TreeTicked) -> None:
     t.add(t.event, amr("tick"), integer(e.tick))
     if e.idle_ticks:
         t.add(t.event, amr("idleTicks"), integer(e.idle_ticks))
-    t.add(t.event, amr("transitionCount"), integer(len(e.transitions)))
 
 
 def _action(t: _Triples, e: ev.ActionStarted | ev.ActionFinished) -> None:
     t.add(t.event, OF_MISSION, _mission(e.mission_id))
-    t.add(t.event, amr("robot"), on(e.robot))
     t.add(t.event, amr("actionName"), text(e.action))
     t.add(t.event, amr("arguments"), text(" ".join(e.args)))
     if isinstance(e, ev.ActionFinished):
@@ -362,11 +399,17 @@ def is_mapped(event: ev.Event | None) -> bool:
     return event is not None and type(event) in _MAPPERS
 
 
-def event_triples(recorded: RecordedEvent) -> list[Quad]:
-    """The history quads of one recorded event; [] for a type this mapping does not know."""
+def event_lines(recorded: RecordedEvent) -> list[str]:
+    """The history of one recorded event as N-Triples lines; [] for a type this mapping does not know."""
     mapper = _MAPPERS.get(type(recorded.event))
     if mapper is None:
         return []
     t = _Triples(recorded)
     mapper(t, recorded.event)
-    return t.quads
+    return t.lines
+
+
+def event_triples(recorded: RecordedEvent) -> list[Quad]:
+    """The history quads (default graph) of one recorded event; [] for an unknown type."""
+    lines = event_lines(recorded)
+    return list(parse("\n".join(lines), RdfFormat.N_QUADS)) if lines else []

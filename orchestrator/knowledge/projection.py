@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import sqlalchemy as sa
-from pyoxigraph import Quad, Store
+from pyoxigraph import RdfFormat, Store
 
 from orchestrator.errors import ConfigurationError, StoreError
-from orchestrator.knowledge.history import event_triples, is_mapped
+from orchestrator.knowledge.history import event_lines, is_mapped
 from orchestrator.knowledge.tbox import ontology_triples
 from orchestrator.knowledge.terms import amr, hist, integer
 from orchestrator.knowledge.world_delta import world_delta
@@ -29,6 +29,7 @@ from orchestrator.store import EventStore, RecordedEvent
 WORLD_GRAPH = hist("graph/world")
 ONTOLOGY_GRAPH = hist("graph/ontology")
 CHECKPOINT_GRAPH = hist("graph/checkpoint")
+_GRAPHS = tuple(str(g) for g in (WORLD_GRAPH, ONTOLOGY_GRAPH, CHECKPOINT_GRAPH))
 _PROJECTION = hist("projection")
 _CHECKPOINT = amr("checkpointPosition")
 
@@ -92,51 +93,52 @@ class Projection:
                 f"projection {self.path}: batch starts at position {batch[0].position}, "
                 f"already folded up to {start}"
             )
-        history: list[Quad] = []
+        lines: list[str] = []
         if start == 0:
             # The shipped ontology rides with the first batch, so queries can follow the
             # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
-            history.extend(Quad(t.subject, t.predicate, t.object, ONTOLOGY_GRAPH) for t in ontology_triples())
+            lines.extend(f"{t.subject} {t.predicate} {t.object} {ONTOLOGY_GRAPH} ." for t in ontology_triples())
         world_ops: list[str] = []
-        world_adds: list[Quad] = []
+        world_lines: list[str] = []
         needs_update = False
         for recorded in batch:
             if stats is not None and not is_mapped(recorded.event):
                 stats.skipped[recorded.event_type] += 1
-            history.extend(event_triples(recorded))
+            lines.extend(event_lines(recorded))
             delta = world_delta(recorded.event, recorded.position) if recorded.event else None
             if delta is None or delta.empty:
                 continue
-            adds = [Quad(t.subject, t.predicate, t.object, WORLD_GRAPH) for t in delta.add]
-            if delta.reset or delta.remove:
-                needs_update = True
+            adds = [f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} ." for t in delta.add]
+            needs_update = needs_update or delta.reset or bool(delta.remove)
             if delta.reset:
                 world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
             for subject, predicate in delta.remove:
                 world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
             if adds:
                 world_ops.append(_insert_data(adds))
-            world_adds.extend(adds)
-        checkpoint = Quad(_PROJECTION, _CHECKPOINT, integer(batch[-1].position), CHECKPOINT_GRAPH)
+            world_lines.extend(adds)
+        checkpoint = f"{_PROJECTION} {_CHECKPOINT} {integer(batch[-1].position)} {CHECKPOINT_GRAPH} ."
         try:
             if needs_update:
                 # A SPARQL update request is one transaction: world edits in event order,
                 # then the history and the checkpoint.
-                self.store.update(" ;\n".join([*world_ops, _insert_data([*history, checkpoint])]))
+                self.store.update(" ;\n".join([*world_ops, _insert_data([*lines, checkpoint])]))
             else:
-                self.store.extend([*history, *world_adds, checkpoint])
+                # One load is one transaction too: history, world additions and checkpoint.
+                self.store.load("\n".join([*lines, *world_lines, checkpoint]), format=RdfFormat.N_QUADS)
         except (OSError, SyntaxError) as exc:
             raise StoreError(
                 f"projection {self.path}: folding positions {batch[0].position}-"
                 f"{batch[-1].position} failed: {exc}"
             ) from None
-        self._drop_checkpoints_before(batch[-1].position)
+        written = len(lines) + len(world_lines)
         if stats is not None:
             stats.events += len(batch)
             stats.batches += 1
-            stats.quads += len(history) + len(world_adds)
+            stats.quads += written
             stats.position = batch[-1].position
-        return len(history) + len(world_adds)
+        self._drop_checkpoints_before(batch[-1].position)
+        return written
 
     def _drop_checkpoints_before(self, position: int) -> None:
         # The batch committed with its own checkpoint; older ones are now redundant. `position()`
@@ -189,17 +191,25 @@ class Projection:
         self.close()
 
 
-def _insert_data(quads: Iterable[Quad]) -> str:
+def _insert_data(lines: Iterable[str]) -> str:
+    """INSERT DATA for N-Quads lines: default-graph lines as they are, others under GRAPH."""
     default: list[str] = []
     named: dict[str, list[str]] = {}
-    for q in quads:
-        line = f"{q.subject} {q.predicate} {q.object} ."
-        if q.graph_name.__class__.__name__ == "DefaultGraph":
+    for line in lines:
+        graph = _graph_of(line)
+        if graph is None:
             default.append(line)
         else:
-            named.setdefault(str(q.graph_name), []).append(line)
-    graphs = " ".join(f"GRAPH {g} {{ {' '.join(lines)} }}" for g, lines in named.items())
+            named.setdefault(graph, []).append(line[: line.rindex(graph)] + ".")
+    graphs = " ".join(f"GRAPH {g} {{ {' '.join(body)} }}" for g, body in named.items())
     return f"INSERT DATA {{ {' '.join(default)} {graphs} }}"
+
+
+def _graph_of(line: str) -> str | None:
+    for graph in _GRAPHS:
+        if line.endswith(f"{graph} ."):
+            return graph
+    return None
 
 
 def rebuild(event_store: EventStore, path: str | os.PathLike[str], *, batch_size: int = 1000) -> FoldStats:

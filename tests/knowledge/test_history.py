@@ -31,7 +31,7 @@ def test_failure_is_typed_by_the_taxonomy_and_linked_to_its_event() -> None:
     assert _ask(quads, """hist:failure/m1/f1 a fro:TaskFailure, amr:ObjectNotFound ;
         amr:fromEvent hist:event/42 ; amr:position 42 ; amr:simTime 5.0e0 ; amr:ofMission hist:mission/m1 ;
         fro:hasSymptom [ a fro:FailureSymptom ; rdfs:label "box missing" ] .
-        hist:event/42 a amr:FailureDetected ; amr:position 42 ; amr:stream "mission-m1" .""")
+        hist:event/42 a amr:FailureDetected ; amr:position 42 .""")
 
 
 def test_diagnosis_adds_taxonomy_classes_narrative_and_context() -> None:
@@ -98,3 +98,16 @@ def test_every_catalogue_event_type_of_the_skeleton_is_mapped() -> None:
     from orchestrator.knowledge.history import _MAPPERS
 
     assert skeleton <= {cls.event_type for cls in _MAPPERS}
+
+
+def test_ids_and_texts_with_awkward_characters_stay_valid_rdf() -> None:
+    quads = event_triples(_recorded(ev.FailureDetected("m 1/<x>", 'f"1', "s", ("a b",), 'line\n"quoted" \\ ünï', "Object Not#Found")))
+    subjects = {q.subject.value for q in quads}
+    assert "https://w3id.org/amrorch/history/failure/m%201/%3Cx%3E/f%221" in subjects
+    labels = {q.object.value for q in quads if q.predicate.value.endswith("#label")}
+    assert 'line\n"quoted" \\ ünï' in labels
+
+
+def test_non_finite_sim_time_is_a_valid_double() -> None:
+    quads = event_triples(_recorded(ev.WorkerStopped("w1"), sim_time=float("inf"), stream="system"))
+    assert any(q.object.value == "INF" for q in quads)

@@ -1,0 +1,168 @@
+"""Benchmark of the SPARQL projection: fold throughput, Listing 1 and a history aggregate at 1M triples.
+
+Prints one line per figure (`name: value unit`). The peer is rdflib answering the
+same two queries over a 100k-triple subset in the same run, beside pyoxigraph over
+that subset. The history is synthetic but shaped like the case studies (missions
+with plans, ticks, actions, failures of the taxonomy, diagnoses, recoveries).
+Run: .venv/bin/python ops/bench/knowledge.py [--missions N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import rdflib
+from pyoxigraph import DefaultGraph
+
+from orchestrator import events as ev
+from orchestrator.knowledge.history import event_triples
+from orchestrator.knowledge.namespaces import PREFIXES
+from orchestrator.knowledge.projection import Projection
+from orchestrator.knowledge.world import LISTING_1, lab_world_event
+from orchestrator.store import NewEvent, RecordedEvent, open_store
+
+ROOT = Path(__file__).resolve().parents[2]
+AGGREGATE = (ROOT / "docs" / "queries" / "failures-by-kind-and-robot.rq").read_text()
+LISTING = LISTING_1.format(component_type="box")
+KINDS = ("ObjectNotFound", "Stockouts", "PathPlanningProblem", "CollisionWithMovableObject",
+         "CollisionWithFixedObject", "LocalizationFailures", "SchedulingFailures", "PerceptionFailures",
+         "MechanicalError", "SoftwareError")
+ROBOTS = tuple(f"robot_{i}" for i in range(5))
+STRATEGIES = ("RepeatLastAction", "ChangeForEquivalentTask", "RemoveFailureTask", "IgnoreFailure", "CallHelp")
+
+
+def mission_events(rng: random.Random, n: int, t0: float) -> list[tuple[str, float, ev.Event]]:
+    """One mission: goal, plan, dispatch, ticks and actions, sometimes a failure and its recovery."""
+    m, robot = f"m{n}", rng.choice(ROBOTS)
+    stream = f"mission-{m}"
+    plan = (("undock", robot), ("move_base", robot, "dock", "warehouse_1"),
+            ("wait_until_loading", robot, "warehouse_1", "box_1"), ("move_base", robot, "warehouse_1", "workstation_1"),
+            ("wait_until_unload", robot, "workstation_1", "box_1"), ("dock", robot))
+    out: list[tuple[str, float, ev.Event]] = []
+    t = t0
+
+    def put(event: ev.Event, dt: float = 0.1, s: str = stream) -> None:
+        nonlocal t
+        t += dt
+        out.append((s, t, event))
+
+    put(ev.GoalAccepted(m, robot, ({"order_id": f"{m}-o1", "component_type": "box", "destination": "workstation_1",
+                                    "quantity": 1, "priority": "High", "time_constraint": "Tight"},)))
+    put(ev.PlanProduced(m, "p1", plan, 6.0, "fast-downward", "24.06", 0.05, "h"))
+    put(ev.TreeDispatched(m, "p1", "<root/>"))
+    tick = 0
+    for action in plan:
+        put(ev.ActionStarted(m, robot, action[0], action[1:]))
+        for _ in range(5):
+            tick += 1
+            put(ev.TreeTicked(m, tick, 9, (("root/seq", "RUNNING", "RUNNING"),)))
+        put(ev.ActionFinished(m, robot, action[0], action[1:], "SUCCESS"))
+    if rng.random() < 0.5:
+        kind = rng.choice(KINDS)
+        put(ev.FailureDetected(m, "f1", "plan_monitor", plan[1], "symptom", kind))
+        put(ev.FailureDiagnosed(m, "f1", kind, ("InaccurateInventory",), "narrative", "High", "Tight", "Available"))
+        put(ev.RecoveryDecided(m, "f1", rng.choice(STRATEGIES), "t1-r1"))
+        put(ev.PlanProduced(m, "p2", plan, 6.0, "fast-downward", "24.06", 0.05, "h2"))
+        put(ev.PlanAdapted(m, "p1", "p2", "f1"))
+    put(ev.MissionCompleted(m, ("box_1",)))
+    return out
+
+
+def synthetic_log(missions: int, seed: int = 7) -> list[RecordedEvent]:
+    """The lab world then `missions` missions, as recorded events with positions."""
+    rng = random.Random(seed)
+    raw: list[tuple[str, float, ev.Event]] = [("world", 0.0, lab_world_event())]
+    for n in range(missions):
+        raw.extend(mission_events(rng, n, n * 60.0))
+    return [RecordedEvent(i + 1, s, 1, type(e).event_type, 1, {}, {}, t, 0.0, e) for i, (s, t, e) in enumerate(raw)]
+
+
+def fold(target: Path, log: list[RecordedEvent], batch: int = 2000) -> tuple[Projection, float]:
+    projection = Projection(target)
+    started = time.perf_counter()
+    for i in range(0, len(log), batch):
+        projection.apply_batch(log[i : i + batch])
+    projection.flush()
+    return projection, time.perf_counter() - started
+
+
+def median_ms(fn, repeat: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeat):
+        started = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - started) * 1000)
+    return statistics.median(times)
+
+
+def oxigraph_query(projection: Projection, text: str):
+    return lambda: list(projection.store.query(text, prefixes=PREFIXES, use_default_graph_as_union=True))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--missions", type=int, default=2700, help="missions of synthetic history (2700: about 1M triples)")
+    args = parser.parse_args()
+    log = synthetic_log(args.missions)
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        projection, seconds = fold(work / "full", log)
+        triples = len(projection.store)
+        print(f"projection_fold_throughput: {len(log) / seconds:.0f} events/s ({len(log)} events, {triples} triples, on disk)")
+
+        sample = log[: min(len(log), 20000)]
+        with open_store(f"sqlite:///{work / 'log.db'}") as store:
+            for i in range(0, len(sample), 500):
+                chunk = sample[i : i + 500]
+                for s in dict.fromkeys(r.stream_id for r in chunk):
+                    store.append(s, [NewEvent(r.event, r.sim_time) for r in chunk if r.stream_id == s], -1)
+            with Projection(work / "from-log") as from_log:
+                started = time.perf_counter()
+                from_log.catch_up(store, batch_size=2000)
+                catch_up = time.perf_counter() - started
+        print(f"projection_catch_up_throughput: {len(sample) / catch_up:.0f} events/s (read from SQLite and folded, {len(sample)} events)")
+
+        print(f"listing_1_latency_at_{triples // 1000}k_triples: {median_ms(oxigraph_query(projection, LISTING), 50):.2f} ms")
+        print(f"history_aggregate_at_{triples // 1000}k_triples: {median_ms(oxigraph_query(projection, AGGREGATE), 5):.1f} ms")
+
+        subset, count = [], 0
+        for recorded in log:
+            subset.append(recorded)
+            count += len(event_triples(recorded))
+            if count >= 100_000:
+                break
+        small, _ = fold(work / "subset", subset)
+        graph = rdflib.Graph()
+        for quad in small.store:
+            graph.add(tuple(_rdflib(term) for term in (quad.subject, quad.predicate, quad.object)))
+        print(f"subset_triples: {len(graph)} triples")
+        for name, text in (("listing_1", LISTING), ("history_aggregate", AGGREGATE)):
+            ox = median_ms(oxigraph_query(small, text), 20)
+            lib = median_ms(lambda: list(graph.query(text, initNs=PREFIXES)), 3)
+            assert len(list(graph.query(text, initNs=PREFIXES))) == len(oxigraph_query(small, text)())
+            print(f"{name}_subset_pyoxigraph: {ox:.2f} ms")
+            print(f"{name}_subset_rdflib: {lib:.1f} ms")
+            print(f"{name}_speedup_vs_rdflib: {lib / ox:.1f} x")
+        del small, projection
+    _ = DefaultGraph
+
+
+def _rdflib(term):
+    kind = type(term).__name__
+    if kind == "NamedNode":
+        return rdflib.URIRef(term.value)
+    if kind == "BlankNode":
+        return rdflib.BNode(term.value)
+    return rdflib.Literal(term.value, datatype=rdflib.URIRef(term.datatype.value) if term.language is None else None,
+                          lang=term.language)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
