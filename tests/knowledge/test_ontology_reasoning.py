@@ -44,7 +44,7 @@ def test_the_shipped_ontology_is_consistent_without_unsatisfiable_classes(shippe
 def test_the_ontology_with_the_lab_world_is_consistent():
     result = CliRunner().invoke(app, ["ontology", "check", "--world"])
     assert result.exit_code == 0, result.output
-    assert "files: 6" in result.output
+    assert f"files: {len(list(data_path('ontology').glob('*.ttl'))) + 1}" in result.output
 
 
 def test_a_class_under_two_disjoint_classes_is_reported_unsatisfiable(tmp_path):
