@@ -44,6 +44,7 @@ WHERE {{
 """
 
 _VOCABULARY = hist("graph/vocabulary")
+WORLD_STREAM = "world"
 
 _LOCATIONS = """
 SELECT ?loc ?kind ?x ?y WHERE {
@@ -131,24 +132,37 @@ class WorldModel:
 
     @classmethod
     def from_store(cls, event_store, up_to_position: int | None = None) -> WorldModel:  # noqa: ANN001
-        """The world as the log says at `up_to_position` (default: the newest event)."""
+        """The world as the log says at `up_to_position` (default: the newest event).
+
+        Folds the `world` stream and the `robot-<id>` streams in position order.
+        """
         model = cls()
         last = event_store.last_position() if up_to_position is None else up_to_position
-        position = 1
-        while position <= last:
-            batch = event_store.read_all(position, min(1000, last - position + 1))
-            if not batch:
-                break
-            for recorded in batch:
-                if recorded.position > last:
-                    break
-                model.apply(recorded.event, recorded.position)
-            position = batch[-1].position + 1
+        streams = [WORLD_STREAM, *event_store.stream_ids("robot-")]
+        recorded = sorted(
+            (r for stream in streams for r in event_store.read_stream(stream) if r.position <= last),
+            key=lambda r: r.position,
+        )
+        for item in recorded:
+            model.apply(item.event, item.position)
         if not any(True for _ in model._store.quads_for_pattern(None, None, None, DefaultGraph())):
             raise ConfigurationError(
                 f"{event_store.url_for_display}: no WorldLoaded event up to position {last}; "
                 "run `amrorch db upgrade` to load the lab world"
             )
+        return model
+
+    @classmethod
+    def from_projection(cls, projection) -> WorldModel:  # noqa: ANN001
+        """The current world held in a projection's world graph (no log read)."""
+        from orchestrator.knowledge.projection import WORLD_GRAPH
+
+        model = cls()
+        model._store.extend(
+            Quad(q.subject, q.predicate, q.object, DefaultGraph())
+            for q in projection.store.quads_for_pattern(None, None, None, WORLD_GRAPH)
+        )
+        model.position = projection.position()
         return model
 
     def apply(self, event: Event | None, position: int = 0) -> None:

@@ -139,3 +139,25 @@ def test_lab_world_event_digest_matches_its_text() -> None:
 
     event = lab_world_event()
     assert event.name == "lab" and event.digest == hashlib.sha256(event.turtle.encode()).hexdigest()
+
+
+def test_world_from_store_folds_robot_streams_too(store) -> None:
+    from orchestrator.store import ANY_VERSION
+
+    store.append("robot-idmind", [ev.RobotStatusChanged("idmind", "NonCandidateForMission", "stuck")], ANY_VERSION)
+    store.append("mission-m1", [ev.MissionAborted("m1", "x")], ANY_VERSION)
+    assert WorldModel.from_store(store).robot("idmind").status == "NonCandidateForMission"
+    assert WorldModel.from_store(store, up_to_position=1).robot("idmind").status == "CandidateForMission"
+
+
+def test_world_from_projection_equals_world_from_store(store, tmp_path) -> None:
+    from orchestrator.knowledge.projection import Projection
+
+    append_case_41(store)
+    store.append("world", [ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.5})], -1)
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store)
+        from_projection = WorldModel.from_projection(projection)
+    from_log = WorldModel.from_store(store)
+    assert from_projection.triples() == from_log.triples()
+    assert from_projection.position == store.last_position()
