@@ -15,7 +15,7 @@ from rdflib.namespace import RDF, RDFS
 
 from orchestrator.errors import OntologyError
 from orchestrator.knowledge.namespaces import AMR, FRO
-from orchestrator.knowledge.ontology import PathsArg, read_graph
+from orchestrator.knowledge.ontology import PathsArg, read_graph, read_graphs
 
 ALL_STRATEGIES_TRIED = "AllStrategiesTried"
 _A = rdflib.Namespace(AMR)
@@ -72,6 +72,14 @@ def _subclasses(graph: rdflib.Graph, parent: rdflib.URIRef) -> set[rdflib.term.N
     return set(graph.transitive_subjects(RDFS.subClassOf, parent)) - {parent}
 
 
+def _defining_file(node: rdflib.term.Node, paths: PathsArg) -> str:
+    """The file that types `node` an amr:RecoveryRule (for error messages only)."""
+    for path, graph in read_graphs(paths):
+        if (node, RDF.type, _A.RecoveryRule) in graph:
+            return str(path)
+    return "ontology"
+
+
 class RecoveryRules:
     """The decision table of Tables 1 and 2, built from the ontology's rule individuals."""
 
@@ -98,7 +106,10 @@ class RecoveryRules:
         rules: list[RecoveryRule] = []
         seen: dict[tuple[int, int], str] = {}
         for node in sorted(graph.subjects(RDF.type, _A.RecoveryRule)):
-            rule = cls._read_rule(graph, node, narratives, strategies)
+            try:
+                rule = cls._read_rule(graph, node, narratives, strategies)
+            except OntologyError as exc:
+                raise OntologyError(f"{_defining_file(node, paths)}: {exc}") from exc
             if (rule.table, rule.number) in seen:
                 raise OntologyError(
                     f"rules {seen[(rule.table, rule.number)]} and {rule.rule_id} are both "
@@ -124,7 +135,9 @@ class RecoveryRules:
         )
 
     @staticmethod
-    def _read_rule(graph, node, narratives, strategies) -> RecoveryRule:
+    def _read_rule(
+        graph: rdflib.Graph, node: rdflib.term.Node, narratives: set[rdflib.term.Node], strategies: set[rdflib.term.Node]
+    ) -> RecoveryRule:
         rule_id = _local(node)
         table = _require(graph, node, _A.ruleTable)
         number = _require(graph, node, _A.ruleNumber)

@@ -163,7 +163,7 @@ def test_a_narrative_with_several_rules_lets_table_1_choose(ontology_copy):
 
 def test_a_rule_naming_an_unknown_strategy_is_an_error_naming_the_rule(ontology_copy):
     _edit_rules(ontology_copy, "amr:recommendsStrategy amr:IgnoreFailure .", "amr:recommendsStrategy amr:Pray .")
-    with pytest.raises(OntologyError, match="rule Table1Rule6: Pray is not an amr:RecoveryStrategy"):
+    with pytest.raises(OntologyError, match=r"rules.ttl: rule Table1Rule6: Pray is not an amr:RecoveryStrategy"):
         RecoveryRules.load([ontology_copy])
 
 
