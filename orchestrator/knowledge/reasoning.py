@@ -2,8 +2,8 @@
 
 HermiT only says "inconsistent"; to name the offending classes this module runs it
 a second time on the TBox plus one probe class per individual (its asserted types
-and property uses), so the individuals whose types cannot hold together show up as
-unsatisfiable probes. It is not a general explanation engine.
+and property values as restrictions), so the individuals whose descriptions cannot
+hold show up as unsatisfiable probes. It is not a general explanation engine.
 """
 
 from __future__ import annotations
@@ -104,27 +104,28 @@ def _probe_graph(graph: rdflib.Graph) -> tuple[rdflib.Graph, dict[rdflib.URIRef,
     tbox = rdflib.Graph()
     conditions: dict[rdflib.URIRef, list[rdflib.term.Node]] = {i: [] for i in individuals}
 
-    def restriction(prop: rdflib.term.Node, filler: rdflib.term.Node) -> rdflib.BNode:
+    def has_value(prop: rdflib.term.Node, value: rdflib.term.Node) -> rdflib.BNode:
         node = rdflib.BNode()
         tbox.add((node, RDF.type, OWL.Restriction))
         tbox.add((node, OWL.onProperty, prop))
-        tbox.add((node, OWL.someValuesFrom, filler))
+        tbox.add((node, OWL.hasValue, value))
         return node
 
+    # A probe keeps its individual's values as hasValue restrictions, so functional
+    # properties, ranges and datatypes still constrain it; the asserted types and
+    # property assertions themselves leave the graph.
     for s, p, o in graph:
         if s in headers:
             continue
         if s in members and p == RDF.type:
             if o != OWL.NamedIndividual and isinstance(o, rdflib.URIRef):
                 conditions[s].append(o)
-        elif s in members and p in object_props:
-            conditions[s].append(restriction(p, OWL.Thing))
+        elif s in members and (p in object_props or p in data_props):
+            conditions[s].append(has_value(p, o))
             if o in members:
                 inverse = rdflib.BNode()
                 tbox.add((inverse, OWL.inverseOf, p))
-                conditions[o].append(restriction(inverse, OWL.Thing))
-        elif s in members and p in data_props:
-            conditions[s].append(restriction(p, RDFS.Literal))
+                conditions[o].append(has_value(inverse, s))
         else:
             tbox.add((s, p, o))
     for n, individual in enumerate(individuals):
@@ -163,7 +164,7 @@ def _explain_inconsistency(graph: rdflib.Graph) -> tuple[tuple[str, ...], tuple[
             )
             lines.append(
                 f"{short_name(str(individual))} cannot be an instance of {', '.join(types)} "
-                "(with the properties it uses)"
+                "with the property values it has"
             )
         else:
             unsat.append(short_name(cls.iri))
