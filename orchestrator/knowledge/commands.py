@@ -49,6 +49,7 @@ def sparql_query(
     db: DbOption = None,
     projection: ProjectionOption = None,
     fmt: Annotated[str, typer.Option("--format", help="table, json, csv, tsv or xml.")] = "table",
+    timeout: Annotated[Optional[float], typer.Option(help="Cancel the query after this many seconds (runs it in a worker process).")] = None,
 ) -> None:
     """Run a read-only QUERY over the projection of the database's log (caught up first)."""
     from orchestrator.errors import ConfigurationError
@@ -69,9 +70,18 @@ def sparql_query(
     store = open_store(url)
     try:
         ensure_world_loaded(store)
-        with Projection(projection_path(url, projection)) as folded:
-            folded.catch_up(store)
-            out = run_query(folded.store, query, fmt)
+        if timeout is not None:
+            from orchestrator.knowledge.query_worker import QueryWorker
+
+            worker = QueryWorker(url, projection_path(url, projection), timeout=timeout)
+            try:
+                out = worker.run(query, fmt)
+            finally:
+                worker.close()
+        else:
+            with Projection(projection_path(url, projection)) as folded:
+                folded.catch_up(store)
+                out = run_query(folded.store, query, fmt)
     finally:
         store.close()
     typer.echo(out.body.decode(), nl=not out.body.endswith(b"\n"))

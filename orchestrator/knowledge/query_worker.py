@@ -115,7 +115,7 @@ class QueryWorker:
             conn = self._conn or self._start()
             try:
                 conn.send((query, fmt))
-                ready = conn.poll(self.timeout)
+                ready = conn.poll(self.timeout) if self.timeout > 0 else True
             except (OSError, EOFError):
                 ready = False
             if not ready:

@@ -143,3 +143,13 @@ def test_projection_rebuild_and_status_commands(tmp_path) -> None:
     assert f"up to position {last}" in rebuilt.stdout and "skipped: none" in rebuilt.stdout
     status = CliRunner().invoke(app, ["projection", "status", "--db", url])
     assert f"at position {last} of {last} (0 behind)" in status.stdout
+
+
+@pytest.mark.slow
+def test_cli_timeout_cancels_a_long_query_in_one_line(tmp_path) -> None:
+    url = f"sqlite:///{tmp_path / 't.db'}"
+    slow = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l }"
+    result = CliRunner().invoke(app, ["sparql", "--db", url, "--timeout", "1", slow])
+    assert result.exit_code == 1 and result.stderr.strip() == "amrorch: error: query cancelled: it ran longer than 1s"
+    fast = CliRunner().invoke(app, ["sparql", "--db", url, "--timeout", "60", "--format", "csv", LISTING_1_VERBATIM])
+    assert fast.exit_code == 0 and len(fast.stdout.splitlines()) == 4
