@@ -155,7 +155,7 @@ def _explain_inconsistency(graph: rdflib.Graph) -> tuple[tuple[str, ...], tuple[
     for cls in world.inconsistent_classes():
         if cls is owlready2.Nothing:
             continue
-        if cls.iri in probes or rdflib.URIRef(cls.iri) in probes:
+        if rdflib.URIRef(cls.iri) in probes:
             individual = probes[rdflib.URIRef(cls.iri)]
             types = sorted(
                 short_name(str(t))
