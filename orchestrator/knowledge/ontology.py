@@ -83,15 +83,17 @@ def read_graphs(paths: PathsArg = None) -> tuple[tuple[Path, rdflib.Graph], ...]
 
 
 @lru_cache(maxsize=8)
-def _union_graph(key: tuple[tuple[str, int], ...]) -> rdflib.Graph:
+def _union_graph(key: tuple[tuple[str, int, int], ...]) -> rdflib.Graph:
     union = rdflib.Graph()
-    for name, _mtime in key:
+    for name, _mtime, _size in key:
         union += parse_file(Path(name))
     return union
 
 
-def _files_key(paths: PathsArg) -> tuple[tuple[str, int], ...]:
-    return tuple((str(p), p.stat().st_mtime_ns) for p in ontology_files(paths))
+def _files_key(paths: PathsArg) -> tuple[tuple[str, int, int], ...]:
+    # mtime and size: an edited file is re-read even on a file system with coarse mtimes.
+    stats = ((p, p.stat()) for p in ontology_files(paths))
+    return tuple((str(p), st.st_mtime_ns, st.st_size) for p, st in stats)
 
 
 def read_graph(paths: PathsArg = None) -> rdflib.Graph:
@@ -100,7 +102,7 @@ def read_graph(paths: PathsArg = None) -> rdflib.Graph:
 
 
 @lru_cache(maxsize=8)
-def _term_index(key: tuple[tuple[str, int], ...]) -> dict[str, tuple[str, ...]]:
+def _term_index(key: tuple[tuple[str, int, int], ...]) -> dict[str, tuple[str, ...]]:
     index: dict[str, set[str]] = {}
     for s in _union_graph(key).subjects(RDF.type, None):
         if isinstance(s, rdflib.URIRef):
