@@ -12,76 +12,35 @@ and does not change the current world (that is `world_delta.py`).
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
-from functools import lru_cache
 from typing import Any
-from urllib.parse import quote
 
 from pyoxigraph import Quad, RdfFormat, parse
 
 from orchestrator import events as ev
-from orchestrator.knowledge.namespaces import AMR, DUL, FRO, HIST, OCRA, ON, RDF, RDFS, XSD
+from orchestrator.knowledge.namespaces import HIST
+from orchestrator.knowledge.ntriples import (
+    FROM_EVENT,
+    OF_MISSION,
+    POSITION,
+    RDF_TYPE,
+    RDFS_LABEL,
+    SIM_TIME,
+    SOSA_FEATURE,
+    SOSA_OBSERVATION,
+    SOSA_RESULT,
+    amr,
+    double,
+    dul,
+    fro,
+    hist,
+    integer,
+    ocra,
+    on,
+    text,
+)
 from orchestrator.store import RecordedEvent
 
-# Terms are N-Triples text: folding builds lines and the store parses them in one
-# call, several times faster than constructing pyoxigraph objects term by term.
-_SAFE = "-._~!$&'()*+,;=:@/"
-
-
-@lru_cache(maxsize=65536)
-def _iri(namespace: str, local: str) -> str:
-    return f"<{namespace}{quote(local, safe=_SAFE)}>"
-
-
-def amr(local: str) -> str:
-    return _iri(AMR, local)
-
-
-def on(local: str) -> str:
-    return _iri(ON, local)
-
-
-def fro(local: str) -> str:
-    return _iri(FRO, local)
-
-
-def dul(local: str) -> str:
-    return _iri(DUL, local)
-
-
-def ocra(local: str) -> str:
-    return _iri(OCRA, local)
-
-
-def hist(path: str) -> str:
-    return f"<{HIST}{quote(path, safe=_SAFE)}>"
-
-
-def integer(value: int) -> str:
-    return f'"{int(value)}"^^<{XSD}integer>'
-
-
-def double(value: float) -> str:
-    number = float(value)
-    lexical = repr(number) if math.isfinite(number) else ("NaN" if number != number else ("INF" if number > 0 else "-INF"))
-    return f'"{lexical}"^^<{XSD}double>'
-
-
-def text(value: str) -> str:
-    return json.dumps(value, ensure_ascii=False)
-
-
-RDF_TYPE = f"<{RDF}type>"
-RDFS_LABEL = f"<{RDFS}label>"
-FROM_EVENT = amr("fromEvent")
-POSITION = amr("position")
-SIM_TIME = amr("simTime")
-OF_MISSION = amr("ofMission")
-_SOSA = "http://www.w3.org/ns/sosa/"
-_SOSA_OBSERVATION = f"<{_SOSA}Observation>"
-_SOSA_RESULT = f"<{_SOSA}hasSimpleResult>"
-_SOSA_FEATURE = f"<{_SOSA}hasFeatureOfInterest>"
 
 NamedNode = str  # an IRI in N-Triples syntax, "<...>"
 
@@ -334,13 +293,13 @@ def _inventory_changed(t: _Triples, e: ev.InventoryChanged) -> None:
 
 
 def _observation(t: _Triples, e: ev.ObservationRecorded) -> None:
-    observation = t.derive(f"observation/{t.position}", _SOSA_OBSERVATION)
+    observation = t.derive(f"observation/{t.position}", SOSA_OBSERVATION)
     t.add(observation, amr("source"), text(e.source))
     t.add(observation, amr("observationKind"), text(e.kind))
-    t.add(observation, _SOSA_RESULT, text(json.dumps(e.data, sort_keys=True)))
+    t.add(observation, SOSA_RESULT, text(json.dumps(e.data, sort_keys=True)))
     for key in ("robot", "component"):
         if isinstance(e.data.get(key), str):
-            t.add(observation, _SOSA_FEATURE, on(e.data[key]))
+            t.add(observation, SOSA_FEATURE, on(e.data[key]))
     if isinstance(e.data.get("location"), str):
         t.add(observation, amr("atLocation"), on(e.data["location"]))
 

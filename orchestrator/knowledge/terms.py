@@ -7,10 +7,14 @@ spells a term the same way. It holds no state beyond an IRI cache.
 from __future__ import annotations
 
 from functools import lru_cache
+from urllib.parse import quote, unquote
 
 from pyoxigraph import Literal, NamedNode
 
 from orchestrator.knowledge.namespaces import AMR, DUL, FRO, HIST, OCRA, ON, RDF, RDFS, SSN, XSD
+
+#: Characters kept as they are in local names; everything else is percent-encoded.
+IRI_SAFE = "-._~!$&'()*+,;=:@/"
 
 XSD_INTEGER = NamedNode(XSD + "integer")
 XSD_DECIMAL = NamedNode(XSD + "decimal")
@@ -24,8 +28,8 @@ RDFS_SUBCLASS_OF = NamedNode(RDFS + "subClassOf")
 
 @lru_cache(maxsize=65536)
 def iri(namespace: str, local: str) -> NamedNode:
-    """The named node `namespace + local` (cached: projection folds build many)."""
-    return NamedNode(namespace + local)
+    """The named node `namespace + local`, the local name percent-encoded as `ntriples.py` does."""
+    return NamedNode(namespace + quote(local, safe=IRI_SAFE))
 
 
 def amr(local: str) -> NamedNode:
@@ -61,7 +65,7 @@ def local_name(term: object) -> str:
     value = getattr(term, "value", str(term))
     for namespace in (ON, AMR):
         if value.startswith(namespace):
-            return value[len(namespace) :]
+            return unquote(value[len(namespace) :])
     return value
 
 

@@ -161,3 +161,16 @@ def test_world_from_projection_equals_world_from_store(store, tmp_path) -> None:
     from_log = WorldModel.from_store(store)
     assert from_projection.triples() == from_log.triples()
     assert from_projection.position == store.last_position()
+
+
+def test_names_with_spaces_are_encoded_alike_in_world_and_history(store, tmp_path) -> None:
+    from orchestrator.knowledge.projection import Projection
+    from orchestrator.knowledge.sparql import run_query
+
+    store.append("world", [ev.InventoryChanged("odd box", "box", "workstation_1")], -1)
+    world = WorldModel.from_store(store)
+    assert world.component("odd box").location == "workstation_1"
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store)
+        rows = run_query(projection.store, "SELECT ?e WHERE { ?e amr:component ?c . ?c on:hasLocation on:workstation_1 }", "csv")
+    assert len(rows.body.decode().splitlines()) == 2

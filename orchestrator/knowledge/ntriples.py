@@ -1,0 +1,73 @@
+"""Terms as N-Triples text, for building history lines the store parses in one call.
+
+Folding builds text and lets pyoxigraph parse it, several times faster than
+constructing pyoxigraph term objects one by one. Local names are percent-encoded
+so any id stays a valid IRI; literals are escaped. It holds no state but a cache.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+from urllib.parse import quote
+
+from orchestrator.knowledge.namespaces import AMR, DUL, FRO, HIST, OCRA, ON, RDF, RDFS, XSD
+from orchestrator.knowledge.terms import IRI_SAFE
+
+
+
+@lru_cache(maxsize=65536)
+def _iri(namespace: str, local: str) -> str:
+    return f"<{namespace}{quote(local, safe=IRI_SAFE)}>"
+
+
+def amr(local: str) -> str:
+    return _iri(AMR, local)
+
+
+def on(local: str) -> str:
+    return _iri(ON, local)
+
+
+def fro(local: str) -> str:
+    return _iri(FRO, local)
+
+
+def dul(local: str) -> str:
+    return _iri(DUL, local)
+
+
+def ocra(local: str) -> str:
+    return _iri(OCRA, local)
+
+
+def hist(path: str) -> str:
+    return f"<{HIST}{quote(path, safe=IRI_SAFE)}>"
+
+
+def integer(value: int) -> str:
+    return f'"{int(value)}"^^<{XSD}integer>'
+
+
+def double(value: float) -> str:
+    number = float(value)
+    lexical = repr(number) if math.isfinite(number) else ("NaN" if number != number else ("INF" if number > 0 else "-INF"))
+    return f'"{lexical}"^^<{XSD}double>'
+
+
+def text(value: str) -> str:
+    return json.dumps(value, ensure_ascii=False)
+
+
+RDF_TYPE = f"<{RDF}type>"
+RDFS_LABEL = f"<{RDFS}label>"
+FROM_EVENT = amr("fromEvent")
+POSITION = amr("position")
+SIM_TIME = amr("simTime")
+OF_MISSION = amr("ofMission")
+SOSA = "http://www.w3.org/ns/sosa/"
+SOSA_OBSERVATION = f"<{SOSA}Observation>"
+SOSA_RESULT = f"<{SOSA}hasSimpleResult>"
+SOSA_FEATURE = f"<{SOSA}hasFeatureOfInterest>"
+
