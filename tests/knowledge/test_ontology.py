@@ -179,3 +179,17 @@ def test_term_iri_resolves_local_names_to_their_declared_namespace():
     assert term_iri("CallHelp") == AMR + "CallHelp"
     with pytest.raises(OntologyError, match="term 'Gremlins' is not declared"):
         term_iri("Gremlins")
+
+
+def test_a_kind_with_two_parents_has_a_deterministic_taxonomy_nearest_first(tmp_path: Path):
+    copy = tmp_path / "onto"
+    shutil.copytree(data_path("ontology"), copy)
+    (copy / "extra.ttl").write_text(
+        "@prefix amr: <https://w3id.org/amrorch/ontology#> .\n"
+        "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .\n"
+        "amr:Jam rdfs:subClassOf amr:PathPlanningProblem, amr:NetworkOutage .\n"
+    )
+    assert failure_taxonomy("Jam", [copy]) == (
+        "Jam", "NetworkOutage", "PathPlanningProblem", "RobotNavigationFailures", "SystemFailures", "TaskFailure",
+    )
+    assert default_narrative("Jam", [copy]) == "TemporaryIssue"
