@@ -9,16 +9,17 @@ It never writes the event log; `from_store` only reads it.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store
+from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Variable
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
 from orchestrator.knowledge.namespaces import PREFIXES
 from orchestrator.knowledge.tbox import world_vocabulary_triples
-from orchestrator.knowledge.terms import hist, local_name
+from orchestrator.knowledge.terms import hist, local_name, on
 from orchestrator.knowledge.world_delta import WorldDelta, parse_world, world_delta
 from orchestrator.resources import data_path
 
@@ -60,7 +61,7 @@ SELECT ?c ?type ?loc ?expected WHERE {
 } ORDER BY ?c ?type"""
 
 _ROBOT = """
-SELECT ?loc ?docked ?battery ?status ?x ?y WHERE {
+SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
   OPTIONAL { ?r on:hasLocation ?loc }
   OPTIONAL { ?r amr:docked ?docked }
   OPTIONAL { ?r amr:batteryLevel ?battery }
@@ -184,10 +185,14 @@ class WorldModel:
 
     # -- questions ----------------------------------------------------------------
 
-    def query(self, sparql: str) -> list[dict[str, object]]:
-        """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared)."""
+    def query(self, sparql: str, **bindings: NamedNode) -> list[dict[str, object]]:
+        """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared);
+        `bindings` substitute variables, e.g. `query("SELECT ?x WHERE { ?r ?p ?x }", r=node)`."""
         try:
-            solutions = self._store.query(sparql, prefixes=PREFIXES, use_default_graph_as_union=True)
+            solutions = self._store.query(
+                sparql, prefixes=PREFIXES, use_default_graph_as_union=True,
+                substitutions={Variable(k): v for k, v in bindings.items()},
+            )
         except SyntaxError as exc:
             raise ConfigurationError(f"world query: {exc}") from None
         names = [v.value for v in solutions.variables]
@@ -241,12 +246,12 @@ class WorldModel:
 
     def count_by_location(self, component_type: str = "box") -> dict[str, int]:
         """Listing 1: how many components of the type each location holds, ordered by location."""
-        rows = self.query(LISTING_1.format(component_type=component_type))
+        rows = self.query(LISTING_1.format(component_type=_class_name(component_type)))
         return {local_name(r["location"]): int(r["count"]) for r in sorted(rows, key=lambda r: str(r["location"]))}
 
     def minima(self, location_class: str = "workstation") -> dict[str, int]:
         """Listing 2: the minimum number of components of each location of the class."""
-        rows = self.query(LISTING_2.format(location_class=location_class))
+        rows = self.query(LISTING_2.format(location_class=_class_name(location_class)))
         return {local_name(r["component"]): int(r["usage"]) for r in sorted(rows, key=lambda r: str(r["component"]))}
 
     def minimum(self, location: str, component_type: str = "box") -> int:
@@ -254,9 +259,7 @@ class WorldModel:
         kind = next((loc.kind for loc in self.locations() if loc.name == location), None)
         if kind is None:
             raise ConfigurationError(f"world model has no location named {location!r}")
-        rows = self.query(
-            f"SELECT ?type WHERE {{ on:{location} amr:minimumComponentType ?type }}"
-        )
+        rows = self.query("SELECT ?loc ?type WHERE { ?loc amr:minimumComponentType ?type }", loc=on(location))
         applies = {local_name(r["type"]) for r in rows}
         if applies and component_type not in applies:
             return 0
@@ -269,12 +272,12 @@ class WorldModel:
         return state
 
     def _robot_or_none(self, name: str) -> RobotState | None:
-        subject = NamedNode(PREFIXES["on"] + name)
+        subject = on(name)
         if not any(True for _ in self._store.quads_for_pattern(subject, None, None, DefaultGraph())):
             return None
-        rows = self.query(_ROBOT.replace("?r", f"<{subject.value}>"))
+        rows = self.query(_ROBOT, r=subject)
         row = rows[0] if rows else {}
-        carrying = self.query(f"SELECT ?c WHERE {{ <{subject.value}> amr:carries ?c }} ORDER BY ?c")
+        carrying = self.query("SELECT ?r ?c WHERE { ?r amr:carries ?c } ORDER BY ?c", r=subject)
         return RobotState(
             name=name,
             location=local_name(row["loc"]) if row.get("loc") is not None else None,
@@ -302,6 +305,16 @@ def lab_world_event() -> WorldLoaded:
 
     text = lab_world_path().read_text(encoding="utf-8")
     return WorldLoaded(name="lab", turtle=text, digest=hashlib.sha256(text.encode()).hexdigest())
+
+
+def _class_name(name: str) -> str:
+    """A class local name safe to format into the paper's listings."""
+    if not _LOCAL_NAME.fullmatch(name):
+        raise ConfigurationError(f"{name!r} is not a class name of the world (letters, digits, _ and -)")
+    return name
+
+
+_LOCAL_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
 
 
 def _python(term: object) -> object:

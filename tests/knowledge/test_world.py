@@ -174,3 +174,10 @@ def test_names_with_spaces_are_encoded_alike_in_world_and_history(store, tmp_pat
         projection.catch_up(store)
         rows = run_query(projection.store, "SELECT ?e WHERE { ?e amr:component ?c . ?c on:hasLocation on:workstation_1 }", "csv")
     assert len(rows.body.decode().splitlines()) == 2
+
+
+def test_listing_parameters_must_be_class_names() -> None:
+    with pytest.raises(ConfigurationError, match="not a class name"):
+        WorldModel.lab().count_by_location("box . ?x ?y ?z")
+    with pytest.raises(ConfigurationError, match="not a class name"):
+        WorldModel.lab().minima("")
