@@ -65,6 +65,11 @@ def negotiate(format_param: str | None, accept: str | None) -> str | None:
 
 def create_sparql_app(runner: QueryRunner, *, path: str = "/sparql") -> Starlette:
     """An ASGI app serving the SPARQL 1.1 Protocol query operation at `path`."""
+    return Starlette(routes=[sparql_route(runner, path)])
+
+
+def sparql_route(runner: QueryRunner, path: str = "/sparql") -> Route:
+    """The endpoint as one route, for a host app: `fastapi_app.router.routes.append(sparql_route(w))`."""
 
     async def sparql(request: Request) -> Response:
         params = {k: v[-1] for k, v in parse_qs(request.url.query, keep_blank_values=True).items()}
@@ -103,7 +108,7 @@ def create_sparql_app(runner: QueryRunner, *, path: str = "/sparql") -> Starlett
             return _error(500, str(exc))
         return Response(out.body, media_type=out.media_type)
 
-    return Starlette(routes=[Route(path, sparql, methods=["GET", "POST"])])
+    return Route(path, sparql, methods=["GET", "POST"])
 
 
 def _error(status: int, message: str) -> PlainTextResponse:

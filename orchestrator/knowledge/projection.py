@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import threading
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -71,6 +72,8 @@ class Projection:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
+        # One folder at a time: a live follower and a per-query catch-up share the store.
+        self._fold_lock = threading.RLock()
         try:
             self.store = Store(str(self.path))
         except OSError as exc:
@@ -155,20 +158,44 @@ class Projection:
         after_batch: AfterBatch | None = None,
     ) -> FoldStats:
         """Fold every event after the checkpoint, one transaction per batch."""
-        stats = FoldStats(position=self.position())
-        last = event_store.last_position()
-        if stats.position > last:
-            raise StoreError(
-                f"projection {self.path} is at position {stats.position} but "
-                f"{event_store.url_for_display} ends at {last}: run `amrorch projection rebuild`"
-            )
-        while True:
-            batch = event_store.read_all(stats.position + 1, batch_size)
-            if not batch:
-                return stats
-            self.apply_batch(batch, stats)
-            if after_batch is not None:
-                after_batch(stats.position)
+        with self._fold_lock:
+            stats = FoldStats(position=self.position())
+            last = event_store.last_position()
+            if stats.position > last:
+                raise StoreError(
+                    f"projection {self.path} is at position {stats.position} but "
+                    f"{event_store.url_for_display} ends at {last}: run `amrorch projection rebuild`"
+                )
+            while True:
+                batch = event_store.read_all(stats.position + 1, batch_size)
+                if not batch:
+                    return stats
+                self.apply_batch(batch, stats)
+                if after_batch is not None:
+                    after_batch(stats.position)
+
+    def follow(
+        self,
+        event_store: EventStore,
+        stop: threading.Event,
+        *,
+        batch_size: int = 1000,
+        idle_timeout: float = 1.0,
+        after_batch: AfterBatch | None = None,
+    ) -> FoldStats:
+        """The live subscriber: catch up, then fold new events as they are committed, until `stop`."""
+        total = FoldStats(position=self.position())
+        while not stop.is_set():
+            stats = self.catch_up(event_store, batch_size=batch_size, after_batch=after_batch)
+            total.events += stats.events
+            total.batches += stats.batches
+            total.quads += stats.quads
+            total.skipped.update(stats.skipped)
+            total.position = max(total.position, stats.position)
+            if stop.is_set():
+                break
+            event_store.wait_for_events(total.position, idle_timeout)
+        return total
 
     def nquads(self) -> list[str]:
         """Every quad as an N-Quads line, sorted (to compare projections)."""

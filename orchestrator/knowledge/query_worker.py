@@ -43,11 +43,16 @@ def _serve(conn: Connection, database_url: str, projection_path: str) -> None:
     except OrchestratorError as exc:
         conn.send(("error", str(exc)))
         return
+    # Keep folding new events while idle, so a query rarely waits for a catch-up.
+    stop = threading.Event()
+    follower = threading.Thread(target=_follow, args=(projection, event_store, stop), daemon=True)
+    follower.start()
     conn.send(("ready", b"", ""))
     while True:
         try:
             query, fmt = conn.recv()
         except EOFError:
+            stop.set()
             return
         try:
             projection.catch_up(event_store)
@@ -59,6 +64,13 @@ def _serve(conn: Connection, database_url: str, projection_path: str) -> None:
             conn.send(("update", str(exc)))
         except OrchestratorError as exc:
             conn.send(("error", str(exc)))
+
+
+def _follow(projection, event_store, stop: threading.Event) -> None:  # noqa: ANN001
+    try:
+        projection.follow(event_store, stop)
+    except OrchestratorError:
+        pass  # the next query's own catch-up reports the problem to the caller
 
 
 class QueryWorker:

@@ -180,3 +180,35 @@ def test_content_negotiation() -> None:
     assert negotiate(None, "application/sparql-results+xml;q=0.9, */*;q=0.1") == "xml"
     assert negotiate(None, "image/png, text/csv;q=0") is None
     assert negotiate("application/sparql-results+json", None) == "json"
+
+
+def test_the_route_mounts_in_a_fastapi_app_served_by_uvicorn(tmp_path) -> None:
+    import threading
+
+    import uvicorn
+    from fastapi import FastAPI
+
+    from orchestrator.knowledge.endpoint import sparql_route
+    from orchestrator.knowledge.projection import projection_path
+    from orchestrator.knowledge.query_worker import QueryWorker
+
+    url = f"sqlite:///{tmp_path / 'host.db'}"
+    with open_store(url) as store:
+        ensure_world_loaded(store)
+    worker = QueryWorker(url, projection_path(url), timeout=30)
+    host = FastAPI()
+    host.router.routes.append(sparql_route(worker))
+    port = _free_port()
+    server = uvicorn.Server(uvicorn.Config(host, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 30
+        while not server.started and time.monotonic() < deadline:
+            time.sleep(0.05)
+        rows = _client(f"http://127.0.0.1:{port}/sparql", LISTING_2).queryAndConvert()["results"]["bindings"]
+        assert len(rows) == 3
+    finally:
+        server.should_exit = True
+        thread.join(10)
+        worker.close()

@@ -178,3 +178,28 @@ def test_a_projection_held_by_another_process_is_a_clear_error(store, tmp_path) 
     finally:
         holder.kill()
         holder.wait(10)
+
+
+def test_follow_folds_new_events_live_until_stopped(store, tmp_path) -> None:
+    import threading
+
+    stop = threading.Event()
+    seen: list[int] = []
+    with Projection(tmp_path / "p") as projection:
+        follower = threading.Thread(
+            target=projection.follow, args=(store, stop), kwargs={"idle_timeout": 0.05, "after_batch": seen.append})
+        follower.start()
+        try:
+            append_case_41(store)
+            deadline = time.monotonic() + 30
+            while projection.position() < store.last_position() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert projection.position() == store.last_position()
+        finally:
+            stop.set()
+            follower.join(10)
+        assert not follower.is_alive() and seen == sorted(seen)
+        folded = projection.nquads()
+    rebuild(store, tmp_path / "fresh")
+    with Projection(tmp_path / "fresh") as fresh:
+        assert fresh.nquads() == folded
