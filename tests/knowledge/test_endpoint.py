@@ -212,3 +212,16 @@ def test_the_route_mounts_in_a_fastapi_app_served_by_uvicorn(tmp_path) -> None:
         server.should_exit = True
         thread.join(10)
         worker.close()
+
+
+def test_xml_results_and_accept_header_negotiation(endpoint) -> None:
+    from SPARQLWrapper import XML
+
+    base, _ = endpoint
+    document = _client(base, LISTING_2, XML).queryAndConvert()
+    assert len(document.getElementsByTagName("result")) == 3
+    request = urllib.request.Request(base + "?" + urllib.parse.urlencode({"query": LISTING_2}),
+                                     headers={"Accept": "text/tab-separated-values, application/json;q=0.5"})
+    with urllib.request.urlopen(request, timeout=30) as response:
+        assert response.headers["Content-Type"].startswith("text/tab-separated-values")
+        assert response.read().decode().splitlines()[0] == "?component\t?usage"
