@@ -114,20 +114,17 @@ def test_a_killed_projector_process_resumes_to_the_same_triples(store, db_url, t
         append_case_41(store, f"m{i}", t0=i * 30.0, ticks=20)
     target = tmp_path / "killed"
     script = textwrap.dedent(f"""
-        import sys, time
         from orchestrator.knowledge.projection import Projection
         from orchestrator.store import open_store
         store = open_store({db_url!r})
         projection = Projection({str(target)!r})
-        def slow(position):
-            print(position, flush=True)
-            time.sleep(0.05)
-        projection.catch_up(store, batch_size=7, after_batch=slow)
+        projection.catch_up(store, batch_size=7, after_batch=lambda position: print(position, flush=True))
     """)
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     assert child.stdout is not None
     for _ in range(5):
         child.stdout.readline()
+    # Killed while it keeps folding: most likely in the middle of a batch's transaction.
     os.kill(child.pid, signal.SIGKILL)
     child.wait(30)
     with Projection(target) as resumed:
