@@ -128,7 +128,8 @@ class Projection:
                 self.store.update(" ;\n".join([*world_ops, _insert_data([*lines, checkpoint])]))
             else:
                 # One load is one transaction too: history, world additions and checkpoint.
-                self.store.load("\n".join([*lines, *world_lines, checkpoint]), format=RdfFormat.N_QUADS)
+                # lenient: the lines are generated here from percent-encoded names, already valid.
+                self.store.load("\n".join([*lines, *world_lines, checkpoint]), format=RdfFormat.N_QUADS, lenient=True)
         except (OSError, SyntaxError) as exc:
             raise StoreError(
                 f"projection {self.path}: folding positions {batch[0].position}-"
