@@ -135,7 +135,7 @@ def projection_rebuild(db: DbOption = None, projection: ProjectionOption = None)
 @projection_app.command("status")
 def projection_status(db: DbOption = None, projection: ProjectionOption = None) -> None:
     """The projection's checkpoint and how far the log is ahead of it."""
-    from orchestrator.knowledge.projection import Projection, projection_path
+    from orchestrator.knowledge.projection import Projection, projection_format, projection_path
 
     url = resolve_database_url(db)
     store = open_store(url)
@@ -147,4 +147,6 @@ def projection_status(db: DbOption = None, projection: ProjectionOption = None) 
     with Projection(target) as folded:
         position = folded.position()
         quads = len(folded.store)
-    typer.echo(f"{target}: at position {position} of {last} ({last - position} behind), {quads} quads")
+        stored = folded.stored_format()
+    fmt = "current" if stored in (None, projection_format()) else "stale: refolds on the next query"
+    typer.echo(f"{target}: at position {position} of {last} ({last - position} behind), {quads} quads, format {fmt}")

@@ -9,12 +9,14 @@ derived data: `rebuild` recreates it from the log. Querying is `sparql.py`.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import threading
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import sqlalchemy as sa
@@ -33,6 +35,7 @@ CHECKPOINT_GRAPH = hist("graph/checkpoint")
 _GRAPHS = tuple(str(g) for g in (WORLD_GRAPH, ONTOLOGY_GRAPH, CHECKPOINT_GRAPH))
 _PROJECTION = hist("projection")
 _CHECKPOINT = amr("checkpointPosition")
+_FORMAT = amr("projectionFormat")
 
 #: Called with the last position of each committed batch (a public hook for crash tests).
 AfterBatch = Callable[[int], None]
@@ -47,6 +50,24 @@ class FoldStats:
     quads: int = 0
     position: int = 0
     skipped: Counter[str] = field(default_factory=Counter)
+    #: True when the store was built by another mapping or ontology and was folded afresh.
+    refolded: bool = False
+
+
+@lru_cache(maxsize=1)
+def projection_format() -> str:
+    """A digest of what decides the projection's triples: the mapping modules and the ontology.
+
+    A projection written under another digest is refolded from the log on the next catch-up.
+    """
+    from orchestrator.knowledge import history, ntriples, world_delta
+
+    digest = hashlib.sha256()
+    for module in (history, ntriples, world_delta):
+        digest.update(Path(module.__file__).read_bytes())
+    for triple in sorted(str(t) for t in ontology_triples()):
+        digest.update(triple.encode())
+    return digest.hexdigest()[:16]
 
 
 def projection_path(database_url: str, override: str | os.PathLike[str] | None = None) -> Path:
@@ -86,6 +107,12 @@ class Projection:
             best = max(best, int(quad.object.value))
         return best
 
+    def stored_format(self) -> str | None:
+        """The `projection_format()` the store was written under (None: empty or pre-format store)."""
+        for quad in self.store.quads_for_pattern(_PROJECTION, _FORMAT, None, CHECKPOINT_GRAPH):
+            return quad.object.value
+        return None
+
     def apply_batch(self, batch: Sequence[RecordedEvent], stats: FoldStats | None = None) -> int:
         """Fold a batch (positions after the checkpoint, in order) in one transaction; quads written."""
         if not batch:
@@ -101,6 +128,7 @@ class Projection:
             # The shipped ontology rides with the first batch, so queries can follow the
             # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
             lines.extend(f"{t.subject} {t.predicate} {t.object} {ONTOLOGY_GRAPH} ." for t in ontology_triples())
+            lines.append(f'{_PROJECTION} {_FORMAT} "{projection_format()}" {CHECKPOINT_GRAPH} .')
         world_ops: list[str] = []
         world_lines: list[str] = []
         needs_update = False
@@ -160,7 +188,11 @@ class Projection:
     ) -> FoldStats:
         """Fold every event after the checkpoint, one transaction per batch."""
         with self._fold_lock:
-            stats = FoldStats(position=self.position())
+            refold = self.position() > 0 and self.stored_format() != projection_format()
+            if refold:
+                # Derived data written by another mapping or ontology: fold it afresh.
+                self.store.clear()
+            stats = FoldStats(position=self.position(), refolded=refold)
             last = event_store.last_position()
             if stats.position > last:
                 raise StoreError(

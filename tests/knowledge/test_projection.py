@@ -200,3 +200,25 @@ def test_follow_folds_new_events_live_until_stopped(store, tmp_path) -> None:
     rebuild(store, tmp_path / "fresh")
     with Projection(tmp_path / "fresh") as fresh:
         assert fresh.nquads() == folded
+
+
+def test_a_projection_written_by_another_mapping_is_refolded(store, tmp_path) -> None:
+    from pyoxigraph import Literal, Quad
+
+    from orchestrator.knowledge.projection import CHECKPOINT_GRAPH, projection_format
+    from orchestrator.knowledge.terms import amr, hist
+
+    append_case_41(store)
+    with Projection(tmp_path / "p") as projection:
+        assert projection.catch_up(store).refolded is False
+        assert projection.stored_format() == projection_format()
+        current = Quad(hist("projection"), amr("projectionFormat"), Literal(projection_format()), CHECKPOINT_GRAPH)
+        projection.store.remove(current)
+        projection.store.add(Quad(hist("projection"), amr("projectionFormat"), Literal("older"), CHECKPOINT_GRAPH))
+        projection.store.add(Quad(hist("stale"), amr("from"), Literal("an older mapping")))
+        stats = projection.catch_up(store)
+        assert stats.refolded and stats.events == store.last_position()
+        refolded = projection.nquads()
+    rebuild(store, tmp_path / "fresh")
+    with Projection(tmp_path / "fresh") as fresh:
+        assert fresh.nquads() == refolded

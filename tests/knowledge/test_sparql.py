@@ -142,7 +142,7 @@ def test_projection_rebuild_and_status_commands(tmp_path) -> None:
     assert rebuilt.exit_code == 0, rebuilt.output
     assert f"up to position {last}" in rebuilt.stdout and "skipped: none" in rebuilt.stdout
     status = CliRunner().invoke(app, ["projection", "status", "--db", url])
-    assert f"at position {last} of {last} (0 behind)" in status.stdout
+    assert f"at position {last} of {last} (0 behind)" in status.stdout and "format current" in status.stdout
 
 
 @pytest.mark.slow
