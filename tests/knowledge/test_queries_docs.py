@@ -51,10 +51,27 @@ def _run(projection: Projection, name: str) -> list[dict[str, str]]:
 
 
 def test_failures_by_kind_and_robot(history) -> None:
-    assert _run(history, "failures-by-kind-and-robot.rq") == [
+    expected = [
         {"robot": "idmind", "kind": "ObjectNotFound", "failures": "2"},
         {"robot": "r2", "kind": "PathPlanningProblem", "failures": "1"},
     ]
+    assert _run(history, "failures-by-kind-and-robot.rq") == expected
+    assert _run(history, "failures-by-diagnosed-class-and-robot.rq") == expected
+
+
+def test_diagnosed_class_wins_over_the_reported_kind(store, tmp_path) -> None:
+    store.append("mission-m5", [
+        NewEvent(ev.GoalAccepted("m5", "idmind", ()), sim_time=1.0),
+        NewEvent(ev.FailureDetected("m5", "f1", "bt", ("move_base",), "stuck", "PathPlanningProblem"), sim_time=2.0),
+        NewEvent(ev.FailureDiagnosed("m5", "f1", "CollisionWithFixedObject", ("RobotNavigationFailures",), "n",
+                                     "Low", "Flexible", "Available"), sim_time=3.0),
+    ], ANY_VERSION)
+    with Projection(tmp_path / "d") as projection:
+        projection.catch_up(store)
+        assert _run(projection, "failures-by-diagnosed-class-and-robot.rq") == [
+            {"robot": "idmind", "kind": "CollisionWithFixedObject", "failures": "1"}]
+        assert _run(projection, "failures-by-kind-and-robot.rq") == [
+            {"robot": "idmind", "kind": "PathPlanningProblem", "failures": "1"}]
 
 
 def test_failures_by_category_follow_the_taxonomy(history) -> None:
