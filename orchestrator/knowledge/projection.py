@@ -1,0 +1,281 @@
+"""The SPARQL projection: a catch-up fold of the event log into an on-disk pyoxigraph store.
+
+Graphs: history (every event as triples, `history.py`) in the default graph;
+the current world (`world_delta.py`) in `hist:graph/world`; the shipped ontology
+in `hist:graph/ontology`; the checkpoint in `hist:graph/checkpoint`. Each batch of events and its checkpoint are written in
+one store transaction, so a crash never double-applies or skips a batch. It is
+derived data: `rebuild` recreates it from the log. Querying is `sparql.py`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import threading
+from collections import Counter
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import sqlalchemy as sa
+from pyoxigraph import RdfFormat, Store
+
+from orchestrator.errors import ConfigurationError, StoreError
+from orchestrator.knowledge.history import event_lines, is_mapped
+from orchestrator.knowledge.tbox import ontology_triples
+from orchestrator.knowledge.terms import amr, hist, integer
+from orchestrator.knowledge.world_delta import world_delta
+from orchestrator.store import EventStore, RecordedEvent
+
+WORLD_GRAPH = hist("graph/world")
+ONTOLOGY_GRAPH = hist("graph/ontology")
+CHECKPOINT_GRAPH = hist("graph/checkpoint")
+_GRAPHS = tuple(str(g) for g in (WORLD_GRAPH, ONTOLOGY_GRAPH, CHECKPOINT_GRAPH))
+_PROJECTION = hist("projection")
+_CHECKPOINT = amr("checkpointPosition")
+_FORMAT = amr("projectionFormat")
+
+#: Called with the last position of each committed batch (a public hook for crash tests).
+AfterBatch = Callable[[int], None]
+
+
+@dataclass
+class FoldStats:
+    """What one `catch_up` folded."""
+
+    events: int = 0
+    batches: int = 0
+    quads: int = 0
+    position: int = 0
+    skipped: Counter[str] = field(default_factory=Counter)
+    #: True when the store was built by another mapping or ontology and was folded afresh.
+    refolded: bool = False
+
+
+@lru_cache(maxsize=1)
+def projection_format() -> str:
+    """A digest of what decides the projection's triples: the mapping modules and the ontology.
+
+    A projection written under another digest is refolded from the log on the next catch-up.
+    """
+    from orchestrator.knowledge import history, ntriples, world_delta
+
+    digest = hashlib.sha256()
+    for module in (history, ntriples, world_delta):
+        digest.update(Path(module.__file__).read_bytes())
+    for triple in sorted(str(t) for t in ontology_triples()):
+        digest.update(triple.encode())
+    return digest.hexdigest()[:16]
+
+
+def projection_path(database_url: str, override: str | os.PathLike[str] | None = None) -> Path:
+    """Where the projection of `database_url` lives.
+
+    `override` (--projection), else AMRORCH_PROJECTION_PATH, else beside a SQLite
+    file (`dir/x.db` -> `dir/x.db.oxigraph`); other databases need one of the first two.
+    """
+    chosen = override or os.environ.get("AMRORCH_PROJECTION_PATH")
+    if chosen:
+        return Path(chosen)
+    url = sa.make_url(database_url)
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        return Path(url.database + ".oxigraph")
+    raise ConfigurationError(
+        f"no projection path for {url.render_as_string(hide_password=True)}: "
+        "pass --projection PATH or set AMRORCH_PROJECTION_PATH"
+    )
+
+
+class Projection:
+    """An open projection store. One process at a time may hold it (RocksDB's lock)."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        # One folder at a time: a live follower and a per-query catch-up share the store.
+        self._fold_lock = threading.RLock()
+        try:
+            self.store = Store(str(self.path))
+        except OSError as exc:
+            raise StoreError(f"cannot open the SPARQL projection at {self.path}: {exc}") from None
+
+    def position(self) -> int:
+        """Position of the last event folded (0: none)."""
+        best = 0
+        for quad in self.store.quads_for_pattern(_PROJECTION, _CHECKPOINT, None, CHECKPOINT_GRAPH):
+            best = max(best, int(quad.object.value))
+        return best
+
+    def stored_format(self) -> str | None:
+        """The `projection_format()` the store was written under (None: empty or pre-format store)."""
+        for quad in self.store.quads_for_pattern(_PROJECTION, _FORMAT, None, CHECKPOINT_GRAPH):
+            return quad.object.value
+        return None
+
+    def apply_batch(self, batch: Sequence[RecordedEvent], stats: FoldStats | None = None) -> int:
+        """Fold a batch (positions after the checkpoint, in order) in one transaction; quads written."""
+        if not batch:
+            return 0
+        start = self.position()
+        if batch[0].position <= start:
+            raise StoreError(
+                f"projection {self.path}: batch starts at position {batch[0].position}, "
+                f"already folded up to {start}"
+            )
+        lines: list[str] = []
+        if start == 0:
+            # The shipped ontology rides with the first batch, so queries can follow the
+            # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
+            lines.extend(f"{t.subject} {t.predicate} {t.object} {ONTOLOGY_GRAPH} ." for t in ontology_triples())
+            lines.append(f'{_PROJECTION} {_FORMAT} "{projection_format()}" {CHECKPOINT_GRAPH} .')
+        world_ops: list[str] = []
+        world_lines: list[str] = []
+        needs_update = False
+        for recorded in batch:
+            if stats is not None and not is_mapped(recorded.event):
+                stats.skipped[recorded.event_type] += 1
+            lines.extend(event_lines(recorded))
+            delta = world_delta(recorded.event, recorded.position) if recorded.event else None
+            if delta is None or delta.empty:
+                continue
+            adds = [f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} ." for t in delta.add]
+            needs_update = needs_update or delta.reset or bool(delta.remove)
+            if delta.reset:
+                world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
+            for subject, predicate in delta.remove:
+                world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
+            if adds:
+                world_ops.append(_insert_data(adds))
+            world_lines.extend(adds)
+        checkpoint = f"{_PROJECTION} {_CHECKPOINT} {integer(batch[-1].position)} {CHECKPOINT_GRAPH} ."
+        try:
+            if needs_update:
+                # A SPARQL update request is one transaction: world edits in event order,
+                # then the history and the checkpoint.
+                self.store.update(" ;\n".join([*world_ops, _insert_data([*lines, checkpoint])]))
+            else:
+                # One load is one transaction too: history, world additions and checkpoint.
+                # lenient: the lines are generated here from percent-encoded names, already valid.
+                self.store.load("\n".join([*lines, *world_lines, checkpoint]), format=RdfFormat.N_QUADS, lenient=True)
+        except (OSError, SyntaxError) as exc:
+            raise StoreError(
+                f"projection {self.path}: folding positions {batch[0].position}-"
+                f"{batch[-1].position} failed: {exc}"
+            ) from None
+        written = len(lines) + len(world_lines)
+        if stats is not None:
+            stats.events += len(batch)
+            stats.batches += 1
+            stats.quads += written
+            stats.position = batch[-1].position
+        self._drop_checkpoints_before(batch[-1].position)
+        return written
+
+    def _drop_checkpoints_before(self, position: int) -> None:
+        # The batch committed with its own checkpoint; older ones are now redundant. `position()`
+        # takes the maximum, so a crash before this cleanup leaves a correct checkpoint.
+        for quad in list(self.store.quads_for_pattern(_PROJECTION, _CHECKPOINT, None, CHECKPOINT_GRAPH)):
+            if int(quad.object.value) < position:
+                self.store.remove(quad)
+
+    def catch_up(
+        self,
+        event_store: EventStore,
+        *,
+        batch_size: int = 1000,
+        after_batch: AfterBatch | None = None,
+    ) -> FoldStats:
+        """Fold every event after the checkpoint, one transaction per batch."""
+        with self._fold_lock:
+            refold = self.position() > 0 and self.stored_format() != projection_format()
+            if refold:
+                # Derived data written by another mapping or ontology: fold it afresh.
+                self.store.clear()
+            stats = FoldStats(position=self.position(), refolded=refold)
+            last = event_store.last_position()
+            if stats.position > last:
+                raise StoreError(
+                    f"projection {self.path} is at position {stats.position} but "
+                    f"{event_store.url_for_display} ends at {last}: run `amrorch projection rebuild`"
+                )
+            while True:
+                batch = event_store.read_all(stats.position + 1, batch_size)
+                if not batch:
+                    return stats
+                self.apply_batch(batch, stats)
+                if after_batch is not None:
+                    after_batch(stats.position)
+
+    def follow(
+        self,
+        event_store: EventStore,
+        stop: threading.Event,
+        *,
+        batch_size: int = 1000,
+        idle_timeout: float = 1.0,
+        after_batch: AfterBatch | None = None,
+    ) -> FoldStats:
+        """The live subscriber: catch up, then fold new events as they are committed, until `stop`."""
+        total = FoldStats(position=self.position())
+        while not stop.is_set():
+            stats = self.catch_up(event_store, batch_size=batch_size, after_batch=after_batch)
+            total.events += stats.events
+            total.batches += stats.batches
+            total.quads += stats.quads
+            total.skipped.update(stats.skipped)
+            total.position = max(total.position, stats.position)
+            if stop.is_set():
+                break
+            event_store.wait_for_events(total.position, idle_timeout)
+        return total
+
+    def nquads(self) -> list[str]:
+        """Every quad as an N-Quads line, sorted (to compare projections)."""
+        return sorted(str(q) for q in self.store)
+
+    def flush(self) -> None:
+        self.store.flush()
+
+    def close(self) -> None:
+        """Flush and release the store (and its lock) once no query result still uses it."""
+        store = self.__dict__.pop("store", None)
+        if store is not None:
+            store.flush()
+            del store
+
+    def __enter__(self) -> Projection:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def _insert_data(lines: Iterable[str]) -> str:
+    """INSERT DATA for N-Quads lines: default-graph lines as they are, others under GRAPH."""
+    default: list[str] = []
+    named: dict[str, list[str]] = {}
+    for line in lines:
+        graph = _graph_of(line)
+        if graph is None:
+            default.append(line)
+        else:
+            named.setdefault(graph, []).append(line[: line.rindex(graph)] + ".")
+    graphs = " ".join(f"GRAPH {g} {{ {' '.join(body)} }}" for g, body in named.items())
+    return f"INSERT DATA {{ {' '.join(default)} {graphs} }}"
+
+
+def _graph_of(line: str) -> str | None:
+    for graph in _GRAPHS:
+        if line.endswith(f"{graph} ."):
+            return graph
+    return None
+
+
+def rebuild(event_store: EventStore, path: str | os.PathLike[str], *, batch_size: int = 1000) -> FoldStats:
+    """Delete the projection at `path` and fold the whole log again."""
+    target = Path(path)
+    if target.exists():
+        shutil.rmtree(target)
+    with Projection(target) as projection:
+        return projection.catch_up(event_store, batch_size=batch_size)
