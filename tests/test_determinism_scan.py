@@ -41,6 +41,8 @@ ALLOWED: dict[str, set[str]] = {
     "orchestrator/planning/fast_downward.py": {"wall clock"},
     "orchestrator/planning/pyperplan_planner.py": {"wall clock"},
     "orchestrator/planning/planners.py": {"wall clock"},
+    # Benchmark/test world generator: a `random.Random(seed)` instance, never the global RNG.
+    "orchestrator/planning/synthetic.py": {"stdlib random"},
     # The `sim` CLI's paced mode paces the sim clock against real time (imperative shell).
     "sim/commands.py": {"wall clock"},
     # SPARQL endpoint query time limits are service behaviour, not decisions.
