@@ -19,7 +19,6 @@ from pathlib import Path
 
 import rdflib
 from pyoxigraph import DefaultGraph
-
 from orchestrator import events as ev
 from orchestrator.knowledge.history import event_triples
 from orchestrator.knowledge.namespaces import PREFIXES
@@ -92,18 +91,20 @@ def fold(target: Path, log: list[RecordedEvent], batch: int = 2000) -> tuple[Pro
     return projection, time.perf_counter() - started
 
 
-def median_ms(fn, repeat: int) -> float:
+def best_ms(fn, repeat: int) -> tuple[float, float]:
+    """(best, median) wall time of `repeat` runs after a warm-up; best is the least
+    disturbed by the other processes on a shared machine (timeit's advice)."""
     fn()
     times = []
     for _ in range(repeat):
         started = time.perf_counter()
         fn()
         times.append((time.perf_counter() - started) * 1000)
-    return statistics.median(times)
+    return min(times), statistics.median(times)
 
 
 def oxigraph_query(projection: Projection, text: str):
-    return lambda: list(projection.store.query(text, prefixes=PREFIXES, use_default_graph_as_union=True))
+    return lambda: list(projection.store.query(text, prefixes=PREFIXES))
 
 
 def main() -> None:
@@ -129,8 +130,10 @@ def main() -> None:
                 catch_up = time.perf_counter() - started
         print(f"projection_catch_up_throughput: {len(sample) / catch_up:.0f} events/s (read from SQLite and folded, {len(sample)} events)")
 
-        print(f"listing_1_latency_at_{triples // 1000}k_triples: {median_ms(oxigraph_query(projection, LISTING), 50):.2f} ms")
-        print(f"history_aggregate_at_{triples // 1000}k_triples: {median_ms(oxigraph_query(projection, AGGREGATE), 5):.1f} ms")
+        best, median = best_ms(oxigraph_query(projection, LISTING), 50)
+        print(f"listing_1_latency_at_{triples // 1000}k_triples: {best:.2f} ms (median {median:.2f})")
+        best, median = best_ms(oxigraph_query(projection, AGGREGATE), 10)
+        print(f"history_aggregate_at_{triples // 1000}k_triples: {best:.1f} ms (median {median:.1f})")
 
         subset, count = [], 0
         for recorded in log:
@@ -140,18 +143,18 @@ def main() -> None:
                 break
         small, _ = fold(work / "subset", subset)
         graph = rdflib.Graph()
-        for quad in small.store:
+        for quad in small.store.quads_for_pattern(None, None, None, DefaultGraph()):
             graph.add(tuple(_rdflib(term) for term in (quad.subject, quad.predicate, quad.object)))
         print(f"subset_triples: {len(graph)} triples")
         for name, text in (("listing_1", LISTING), ("history_aggregate", AGGREGATE)):
-            ox = median_ms(oxigraph_query(small, text), 20)
-            lib = median_ms(lambda: list(graph.query(text, initNs=PREFIXES)), 3)
+            ox, _ = best_ms(oxigraph_query(small, text), 30)
+            lib, _ = best_ms(lambda: list(graph.query(text, initNs=PREFIXES)), 5)
             assert len(list(graph.query(text, initNs=PREFIXES))) == len(oxigraph_query(small, text)())
-            print(f"{name}_subset_pyoxigraph: {ox:.2f} ms")
-            print(f"{name}_subset_rdflib: {lib:.1f} ms")
+            print(f"{name}_subset_pyoxigraph: {ox:.2f} ms (best of 30)")
+            print(f"{name}_subset_rdflib: {lib:.1f} ms (best of 5)")
             print(f"{name}_speedup_vs_rdflib: {lib / ox:.1f} x")
-        del small, projection
-    _ = DefaultGraph
+        small.close()
+        projection.close()
 
 
 def _rdflib(term):

@@ -1,8 +1,10 @@
 """The SPARQL projection: a catch-up fold of the event log into an on-disk pyoxigraph store.
 
-Graphs: history (every event as triples, `history.py`) in the default graph;
-the current world (`world_delta.py`) in `hist:graph/world`; the shipped ontology
-in `hist:graph/ontology`; the checkpoint in `hist:graph/checkpoint`. Each batch of events and its checkpoint are written in
+The default graph holds everything a query needs: the history (every event as
+triples, `history.py`, all with `hist:` subjects), the current world
+(`world_delta.py`, `on:` subjects) and the shipped ontology. `hist:graph/world`
+keeps a copy of the current world alone (to reset it, and to ask about the world
+only); `hist:graph/checkpoint` the checkpoint. Each batch of events and its checkpoint are written in
 one store transaction, so a crash never double-applies or skips a batch. It is
 derived data: `rebuild` recreates it from the log. Querying is `sparql.py`.
 """
@@ -30,9 +32,8 @@ from orchestrator.knowledge.world_delta import world_delta
 from orchestrator.store import EventStore, RecordedEvent
 
 WORLD_GRAPH = hist("graph/world")
-ONTOLOGY_GRAPH = hist("graph/ontology")
 CHECKPOINT_GRAPH = hist("graph/checkpoint")
-_GRAPHS = tuple(str(g) for g in (WORLD_GRAPH, ONTOLOGY_GRAPH, CHECKPOINT_GRAPH))
+_GRAPHS = tuple(str(g) for g in (WORLD_GRAPH, CHECKPOINT_GRAPH))
 _PROJECTION = hist("projection")
 _CHECKPOINT = amr("checkpointPosition")
 _FORMAT = amr("projectionFormat")
@@ -127,7 +128,7 @@ class Projection:
         if start == 0:
             # The shipped ontology rides with the first batch, so queries can follow the
             # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
-            lines.extend(f"{t.subject} {t.predicate} {t.object} {ONTOLOGY_GRAPH} ." for t in ontology_triples())
+            lines.extend(f"{t.subject} {t.predicate} {t.object} ." for t in ontology_triples())
             lines.append(f'{_PROJECTION} {_FORMAT} "{projection_format()}" {CHECKPOINT_GRAPH} .')
         world_ops: list[str] = []
         world_lines: list[str] = []
@@ -139,11 +140,19 @@ class Projection:
             delta = world_delta(recorded.event, recorded.position) if recorded.event else None
             if delta is None or delta.empty:
                 continue
-            adds = [f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} ." for t in delta.add]
+            # Each world triple goes to the default graph and to the world graph's copy.
+            adds = [
+                line
+                for t in delta.add
+                for line in (f"{t.subject} {t.predicate} {t.object} .", f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} .")
+            ]
             needs_update = needs_update or delta.reset or bool(delta.remove)
             if delta.reset:
+                world_ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
                 world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
             for subject, predicate in delta.remove:
+                # World subjects are on: individuals; history subjects are all hist: IRIs.
+                world_ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
                 world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
             if adds:
                 world_ops.append(_insert_data(adds))

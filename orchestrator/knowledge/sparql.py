@@ -1,8 +1,8 @@
 """Read-only SPARQL over a projection store: checks, execution, result formats.
 
-Queries see the union of all graphs as their default graph (history, the current
-world, the checkpoint) with the namespaces of `namespaces.py` predeclared, so
-the paper's Listings run verbatim. It refuses updates; it has no time limit of
+Queries see the projection's default graph (history, the current world and the
+ontology) with the namespaces of `namespaces.py` predeclared, so the paper's
+Listings run verbatim. It refuses updates; it has no time limit of
 its own (the endpoint runs queries in a worker it can cancel, `query_worker.py`).
 """
 
@@ -86,7 +86,7 @@ def run_query(store: Store, query: str, fmt: str = "json") -> QueryOutput:
     if is_update(query):
         raise UpdateNotAllowed("SPARQL UPDATE is not allowed: this interface is read-only")
     try:
-        result = store.query(query, prefixes=PREFIXES, use_default_graph_as_union=True)
+        result = store.query(query, prefixes=PREFIXES)
     except SyntaxError as exc:
         raise QuerySyntaxError(f"malformed SPARQL query: {_one_line(str(exc))}") from None
     media_type, results_format, rdf_format = FORMATS[fmt]
