@@ -85,8 +85,7 @@ def synthetic_log(missions: int, seed: int = 7) -> list[RecordedEvent]:
 def fold(target: Path, log: list[RecordedEvent], batch: int = 2000) -> tuple[Projection, float]:
     projection = Projection(target)
     started = time.perf_counter()
-    for i in range(0, len(log), batch):
-        projection.apply_batch(log[i : i + batch])
+    projection.fold(log[i : i + batch] for i in range(0, len(log), batch))
     projection.flush()
     return projection, time.perf_counter() - started
 

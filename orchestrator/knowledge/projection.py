@@ -16,7 +16,8 @@ import os
 import shutil
 import threading
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -124,62 +125,24 @@ class Projection:
                 f"projection {self.path}: batch starts at position {batch[0].position}, "
                 f"already folded up to {start}"
             )
-        lines: list[str] = []
-        if start == 0:
-            # The shipped ontology rides with the first batch, so queries can follow the
-            # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
-            lines.extend(f"{t.subject} {t.predicate} {t.object} ." for t in ontology_triples())
-            lines.append(f'{_PROJECTION} {_FORMAT} "{projection_format()}" {CHECKPOINT_GRAPH} .')
-        world_ops: list[str] = []
-        world_lines: list[str] = []
-        needs_update = False
-        for recorded in batch:
-            if stats is not None and not is_mapped(recorded.event):
-                stats.skipped[recorded.event_type] += 1
-            lines.extend(event_lines(recorded))
-            delta = world_delta(recorded.event, recorded.position) if recorded.event else None
-            if delta is None or delta.empty:
-                continue
-            # Each world triple goes to the default graph and to the world graph's copy.
-            adds = [
-                line
-                for t in delta.add
-                for line in (f"{t.subject} {t.predicate} {t.object} .", f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} .")
-            ]
-            needs_update = needs_update or delta.reset or bool(delta.remove)
-            if delta.reset:
-                world_ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
-                world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
-            for subject, predicate in delta.remove:
-                # World subjects are on: individuals; history subjects are all hist: IRIs.
-                world_ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
-                world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
-            if adds:
-                world_ops.append(_insert_data(adds))
-            world_lines.extend(adds)
-        checkpoint = f"{_PROJECTION} {_CHECKPOINT} {integer(batch[-1].position)} {CHECKPOINT_GRAPH} ."
+        prepared = prepare_batch(batch, first=start == 0)
+        self._commit(prepared)
+        prepared.count_into(stats)
+        return prepared.quads
+
+    def _commit(self, prepared: PreparedBatch) -> None:
         try:
-            if needs_update:
-                # A SPARQL update request is one transaction: world edits in event order,
-                # then the history and the checkpoint.
-                self.store.update(" ;\n".join([*world_ops, _insert_data([*lines, checkpoint])]))
+            if prepared.update:
+                self.store.update(prepared.text)
             else:
-                # One load is one transaction too: history, world additions and checkpoint.
                 # lenient: the lines are generated here from percent-encoded names, already valid.
-                self.store.load("\n".join([*lines, *world_lines, checkpoint]), format=RdfFormat.N_QUADS, lenient=True)
+                self.store.load(prepared.text, format=RdfFormat.N_QUADS, lenient=True)
         except (OSError, SyntaxError) as exc:
             raise StoreError(
-                f"projection {self.path}: folding positions {batch[0].position}-"
-                f"{batch[-1].position} failed: {exc}"
+                f"projection {self.path}: folding positions {prepared.first_position}-"
+                f"{prepared.last_position} failed: {exc}"
             ) from None
-        written = len(lines) + len(world_lines)
-        if stats is not None:
-            stats.events += len(batch)
-            stats.batches += 1
-            stats.quads += written
-            stats.position = batch[-1].position
-        self._drop_checkpoints_before(batch[-1].position)
-        return written
+        self._drop_checkpoints_before(prepared.last_position)
 
     def _drop_checkpoints_before(self, position: int) -> None:
         # The batch committed with its own checkpoint; older ones are now redundant. `position()`
@@ -208,13 +171,51 @@ class Projection:
                     f"projection {self.path} is at position {stats.position} but "
                     f"{event_store.url_for_display} ends at {last}: run `amrorch projection rebuild`"
                 )
-            while True:
-                batch = event_store.read_all(stats.position + 1, batch_size)
-                if not batch:
-                    return stats
-                self.apply_batch(batch, stats)
-                if after_batch is not None:
-                    after_batch(stats.position)
+
+            def batches() -> Iterator[Sequence[RecordedEvent]]:
+                position = stats.position
+                while batch := event_store.read_all(position + 1, batch_size):
+                    yield batch
+                    position = batch[-1].position
+
+            return self.fold(batches(), stats=stats, after_batch=after_batch)
+
+    def fold(
+        self,
+        batches: Iterable[Sequence[RecordedEvent]],
+        *,
+        stats: FoldStats | None = None,
+        after_batch: AfterBatch | None = None,
+    ) -> FoldStats:
+        """Fold consecutive batches that follow the checkpoint, one transaction each.
+
+        The store parses and writes without the GIL, so the next batch is read and
+        turned into text while the previous one commits; commits stay in order.
+        """
+        with self._fold_lock:
+            stats = stats or FoldStats(position=self.position())
+            position = self.position()
+            with ThreadPoolExecutor(max_workers=1, thread_name_prefix="projection") as writer:
+                pending: tuple[Future[None], PreparedBatch] | None = None
+                for batch in _then_none(batches):
+                    prepared = None
+                    if batch:
+                        if batch[0].position <= position:
+                            raise StoreError(
+                                f"projection {self.path}: batch starts at position {batch[0].position}, "
+                                f"already folded up to {position}"
+                            )
+                        prepared = prepare_batch(batch, first=position == 0)
+                        position = prepared.last_position
+                    if pending is not None:
+                        pending[0].result()
+                        pending[1].count_into(stats)
+                        pending = None
+                        if after_batch is not None:
+                            after_batch(stats.position)
+                    if prepared is not None:
+                        pending = (writer.submit(self._commit, prepared), prepared)
+            return stats
 
     def follow(
         self,
@@ -258,6 +259,80 @@ class Projection:
 
     def __exit__(self, *exc_info: object) -> None:
         self.close()
+
+
+@dataclass(frozen=True, slots=True)
+class PreparedBatch:
+    """One batch as the text of one store call: an N-Quads load, or a SPARQL update
+    when the world has triples to remove."""
+
+    text: str
+    update: bool
+    first_position: int
+    last_position: int
+    events: int
+    quads: int
+    skipped: Counter[str]
+
+    def count_into(self, stats: FoldStats | None) -> None:
+        if stats is not None:
+            stats.events += self.events
+            stats.batches += 1
+            stats.quads += self.quads
+            stats.position = self.last_position
+            stats.skipped.update(self.skipped)
+
+
+def prepare_batch(batch: Sequence[RecordedEvent], *, first: bool) -> PreparedBatch:
+    """The store text for a batch, its checkpoint included (pure: no store access)."""
+    lines: list[str] = []
+    if first:
+        # The shipped ontology rides with the first batch, so queries can follow the
+        # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
+        lines.extend(f"{t.subject} {t.predicate} {t.object} ." for t in ontology_triples())
+        lines.append(f'{_PROJECTION} {_FORMAT} "{projection_format()}" {CHECKPOINT_GRAPH} .')
+    world_ops: list[str] = []
+    world_lines: list[str] = []
+    skipped: Counter[str] = Counter()
+    for recorded in batch:
+        if not is_mapped(recorded.event):
+            skipped[recorded.event_type] += 1
+        lines.extend(event_lines(recorded))
+        delta = world_delta(recorded.event, recorded.position) if recorded.event else None
+        if delta is None or delta.empty:
+            continue
+        # Each world triple goes to the default graph and to the world graph's copy.
+        adds = [
+            line
+            for t in delta.add
+            for line in (f"{t.subject} {t.predicate} {t.object} .", f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} .")
+        ]
+        if delta.reset:
+            world_ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
+            world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
+        for subject, predicate in delta.remove:
+            # World subjects are on: individuals; history subjects are all hist: IRIs.
+            world_ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
+            world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
+        if adds:
+            world_ops.append(_insert_data(adds))
+        world_lines.extend(adds)
+    checkpoint = f"{_PROJECTION} {_CHECKPOINT} {integer(batch[-1].position)} {CHECKPOINT_GRAPH} ."
+    removes = any(not op.startswith("INSERT DATA") for op in world_ops)
+    if removes:
+        # A SPARQL update request is one transaction: world edits in event order,
+        # then the history and the checkpoint.
+        text = " ;\n".join([*world_ops, _insert_data([*lines, checkpoint])])
+    else:
+        # One load is one transaction too: history, world additions and checkpoint.
+        text = "\n".join([*lines, *world_lines, checkpoint])
+    return PreparedBatch(text, removes, batch[0].position, batch[-1].position, len(batch),
+                         len(lines) + len(world_lines), skipped)
+
+
+def _then_none(items: Iterable[Sequence[RecordedEvent]]) -> Iterator[Sequence[RecordedEvent] | None]:
+    yield from items
+    yield None
 
 
 def _insert_data(lines: Iterable[str]) -> str:
