@@ -111,6 +111,7 @@ def sparql_serve(
         store.close()
     worker = QueryWorker(url, projection_path(url, projection), timeout=timeout)
     try:
+        worker.start()
         uvicorn.run(create_sparql_app(worker), host=host, port=port, log_level="warning")
     finally:
         worker.close()

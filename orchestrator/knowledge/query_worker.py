@@ -111,6 +111,12 @@ class QueryWorker:
         self._process, self._conn = process, parent
         return parent
 
+    def start(self) -> None:
+        """Start the child now (it folds the log first), so a problem shows before serving."""
+        with self._lock:
+            if self._conn is None:
+                self._start()
+
     def _stop(self) -> None:
         if self._process is not None:
             self._process.kill()

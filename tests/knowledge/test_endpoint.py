@@ -225,3 +225,13 @@ def test_xml_results_and_accept_header_negotiation(endpoint) -> None:
     with urllib.request.urlopen(request, timeout=30) as response:
         assert response.headers["Content-Type"].startswith("text/tab-separated-values")
         assert response.read().decode().splitlines()[0] == "?component\t?usage"
+
+
+def test_serve_reports_a_projection_held_elsewhere_in_one_line(endpoint) -> None:
+    _, url = endpoint
+    result = subprocess.run(
+        [sys.executable, "-c", "from orchestrator.cli import main; main()", "sparql", "serve", "--db", url,
+         "--port", str(_free_port())], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("amrorch: error: SPARQL query worker could not start: cannot open the SPARQL projection")
