@@ -3,8 +3,8 @@
 pyoxigraph cannot interrupt a running query from Python, so a query past its
 limit is cancelled by killing the child; a fresh one starts for the next query.
 That is safe because the projection commits each batch with its checkpoint
-(`projection.py`). The child catches up with the log before every query. It is
-not an HTTP layer (that is `endpoint.py`).
+(`projection.py`). The child follows the log while idle and catches up before
+every query. It is not an HTTP layer (that is `endpoint.py`).
 """
 
 from __future__ import annotations
