@@ -222,3 +222,26 @@ def test_a_projection_written_by_another_mapping_is_refolded(store, tmp_path) ->
     rebuild(store, tmp_path / "fresh")
     with Projection(tmp_path / "fresh") as fresh:
         assert fresh.nquads() == refolded
+
+
+def test_a_second_world_loaded_replaces_the_world_but_not_the_history(store, tmp_path) -> None:
+    from orchestrator.knowledge.world import WorldModel
+
+    other = """@prefix on: <http://www.semanticweb.org/idmind#> .
+    @prefix amr: <https://w3id.org/amrorch/ontology#> .
+    on:bay a on:warehouse ; amr:xCoordinate 1.0 ; amr:yCoordinate 2.0 .
+    [] a on:box ; on:hasLocation on:bay ."""
+    append_case_41(store)
+    store.append("world", [ev.WorldLoaded("other", other, "d")], ANY_VERSION, sim_time=50.0)
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store, batch_size=5)
+        assert _listing_1(projection) == {"bay": 1}
+        assert _rows(projection, "SELECT ?f WHERE { ?f a amr:ObjectNotFound }") == [
+            "https://w3id.org/amrorch/history/failure/m1/f1"]
+        world = WorldModel.from_projection(projection)
+        folded = projection.nquads()
+    assert world.triples() == WorldModel.from_store(store).triples()
+    assert [loc.name for loc in world.locations()] == ["bay"]
+    rebuild(store, tmp_path / "fresh", batch_size=3)
+    with Projection(tmp_path / "fresh") as fresh:
+        assert fresh.nquads() == folded
