@@ -22,7 +22,7 @@ from pyoxigraph import (
     Store,
 )
 
-from orchestrator.errors import ConfigurationError, OrchestratorError
+from orchestrator.errors import ConfigurationError, OrchestratorError, StoreError
 from orchestrator.knowledge.namespaces import PREFIXES
 
 
@@ -32,6 +32,10 @@ class QuerySyntaxError(ConfigurationError):
 
 class UpdateNotAllowed(OrchestratorError):
     """A SPARQL UPDATE was sent to a read-only query interface."""
+
+
+class ServiceNotAllowed(UpdateNotAllowed):
+    """A federated query (SERVICE): it would make this process fetch arbitrary URLs."""
 
 
 class QueryTimedOut(OrchestratorError):
@@ -68,6 +72,15 @@ def is_update(query: str) -> bool:
     return bool(word) and word.group(0).upper() in _UPDATE_FORMS
 
 
+_LEXICAL_NOISE = re.compile(r'<[^<>"{}|^`\\\s]*>|"""(?:.|\n)*?"""|\'\'\'(?:.|\n)*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|#[^\n]*')
+_SERVICE = re.compile(r"(?<![:\w])SERVICE\b", re.IGNORECASE)
+
+
+def uses_service(query: str) -> bool:
+    """Whether the query has a SERVICE clause (outside IRIs, strings and comments)."""
+    return bool(_SERVICE.search(_LEXICAL_NOISE.sub(" ", query)))
+
+
 @dataclass(frozen=True, slots=True)
 class QueryOutput:
     """A serialised answer: bytes and their media type."""
@@ -85,10 +98,22 @@ def run_query(store: Store, query: str, fmt: str = "json") -> QueryOutput:
         raise ConfigurationError(f"unknown result format {fmt!r}: use one of {', '.join(FORMATS)}")
     if is_update(query):
         raise UpdateNotAllowed("SPARQL UPDATE is not allowed: this interface is read-only")
+    if uses_service(query):
+        raise ServiceNotAllowed("SERVICE (federated query) is not allowed: this interface answers from its own store")
     try:
         result = store.query(query, prefixes=PREFIXES)
     except SyntaxError as exc:
         raise QuerySyntaxError(f"malformed SPARQL query: {_one_line(str(exc))}") from None
+    except OSError as exc:
+        raise StoreError(f"query failed: {_one_line(str(exc))}") from None
+    try:
+        return _serialise(result, fmt)
+    except OSError as exc:
+        # Evaluation is lazy: errors while reading the store surface here.
+        raise StoreError(f"query failed: {_one_line(str(exc))}") from None
+
+
+def _serialise(result: QuerySolutions | QueryBoolean | QueryTriples, fmt: str) -> QueryOutput:
     media_type, results_format, rdf_format = FORMATS[fmt]
     if fmt == "table":
         return QueryOutput(render_table(result).encode(), media_type)

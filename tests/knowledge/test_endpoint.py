@@ -152,6 +152,9 @@ def test_updates_are_403_in_every_form(endpoint) -> None:
     assert _status(base, data=update.encode(), method="POST",
                    headers={"Content-Type": "application/sparql-update"})[0] == 403
     assert _client(base, "ASK { ?s <a:c> <a:d> }").queryAndConvert()["boolean"] is False
+    service = "SELECT * WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }"
+    code, body = _status(base + "?" + urllib.parse.urlencode({"query": service}))
+    assert code == 403 and "SERVICE" in body
 
 
 @pytest.mark.slow

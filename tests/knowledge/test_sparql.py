@@ -153,3 +153,13 @@ def test_cli_timeout_cancels_a_long_query_in_one_line(tmp_path) -> None:
     assert result.exit_code == 1 and result.stderr.strip() == "amrorch: error: query cancelled: it ran longer than 1s"
     fast = CliRunner().invoke(app, ["sparql", "--db", url, "--timeout", "60", "--format", "csv", LISTING_1_VERBATIM])
     assert fast.exit_code == 0 and len(fast.stdout.splitlines()) == 4
+
+
+def test_federated_queries_are_refused(lab) -> None:
+    from orchestrator.knowledge.sparql import ServiceNotAllowed, uses_service
+
+    query = "SELECT * WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }"
+    with pytest.raises(ServiceNotAllowed, match="SERVICE"):
+        run_query(lab, query)
+    assert uses_service("select * { service silent <http://x/> { ?s ?p ?o } }")
+    assert not uses_service('SELECT ?s WHERE { ?s <http://x/SERVICE> "SERVICE" ; ex:SERVICE ?o } # SERVICE')
