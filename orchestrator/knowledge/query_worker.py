@@ -3,8 +3,8 @@
 pyoxigraph cannot interrupt a running query from Python, so a query past its
 limit is cancelled by killing the child; a fresh one starts for the next query.
 That is safe because the projection commits each batch with its checkpoint
-(`projection.py`). The child catches up with the log before every query. It is
-not an HTTP layer (that is `endpoint.py`).
+(`projection.py`). The child follows the log while idle and catches up before
+every query. It is not an HTTP layer (that is `endpoint.py`).
 """
 
 from __future__ import annotations
@@ -110,6 +110,12 @@ class QueryWorker:
             raise StoreError(f"SPARQL query worker could not start: {rest[0]}")
         self._process, self._conn = process, parent
         return parent
+
+    def start(self) -> None:
+        """Start the child now (it folds the log first), so a problem shows before serving."""
+        with self._lock:
+            if self._conn is None:
+                self._start()
 
     def _stop(self) -> None:
         if self._process is not None:

@@ -152,6 +152,9 @@ def test_updates_are_403_in_every_form(endpoint) -> None:
     assert _status(base, data=update.encode(), method="POST",
                    headers={"Content-Type": "application/sparql-update"})[0] == 403
     assert _client(base, "ASK { ?s <a:c> <a:d> }").queryAndConvert()["boolean"] is False
+    service = "SELECT * WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }"
+    code, body = _status(base + "?" + urllib.parse.urlencode({"query": service}))
+    assert code == 403 and "SERVICE" in body
 
 
 @pytest.mark.slow
@@ -225,3 +228,13 @@ def test_xml_results_and_accept_header_negotiation(endpoint) -> None:
     with urllib.request.urlopen(request, timeout=30) as response:
         assert response.headers["Content-Type"].startswith("text/tab-separated-values")
         assert response.read().decode().splitlines()[0] == "?component\t?usage"
+
+
+def test_serve_reports_a_projection_held_elsewhere_in_one_line(endpoint) -> None:
+    _, url = endpoint
+    result = subprocess.run(
+        [sys.executable, "-c", "from orchestrator.cli import main; main()", "sparql", "serve", "--db", url,
+         "--port", str(_free_port())], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("amrorch: error: SPARQL query worker could not start: cannot open the SPARQL projection")
