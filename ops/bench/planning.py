@@ -1,0 +1,66 @@
+"""Planning wall time and plan length on generated logistics problems (issue 3 figure).
+
+Sizes 1 robot/5 boxes/10 locations, 3/20/30, 5/50/50, 60 s limit, for Fast Downward
+lazy greedy FF, Fast Downward lama-first, pyperplan, and the plan_manager default
+(per-robot lama-first). Every plan is simulated on the grounded problem before it
+counts (`manager.solve`). One line per figure: `name: value unit`.
+"""
+
+from __future__ import annotations
+
+import time
+
+from orchestrator.planning.fast_downward import LAMA_FIRST, LAZY_GREEDY_FF
+from orchestrator.planning.manager import DEFAULT_PLANNER, build_problem, solve
+from orchestrator.planning.outcomes import PlanFound
+from orchestrator.planning.problem import ROADS, SHORTEST_PATHS
+from orchestrator.planning.pyperplan_planner import Pyperplan
+from orchestrator.planning.synthetic import synthetic_world
+
+SIZES = ((1, 5, 10), (3, 20, 30), (5, 50, 50))
+TIME_LIMIT = 60.0
+PLANNERS = (
+    ("fd-lazy-greedy-ff", LAZY_GREEDY_FF),
+    ("fd-lama-first", LAMA_FIRST),
+    ("pyperplan-gbf-hff", Pyperplan()),
+    ("default", DEFAULT_PLANNER),
+)
+
+
+def run(label: str, planner, world, moves: str) -> PlanFound | None:
+    task = build_problem(world, moves=moves)
+    started = time.monotonic()
+    outcome = solve(task, planner, time_limit=TIME_LIMIT)
+    total = time.monotonic() - started
+    name = f"planning.{label}.{world.name}.{moves}"
+    if isinstance(outcome, PlanFound):
+        print(f"{name}.planner_wall: {outcome.wall_time:.3f} s", flush=True)
+        print(f"{name}.solve_wall: {total:.3f} s", flush=True)
+        print(f"{name}.plan_length: {len(outcome.actions)} actions", flush=True)
+        print(f"{name}.plan_cost: {outcome.cost:.0f} dm+actions", flush=True)
+        return outcome
+    print(f"{name}.outcome: {type(outcome).__name__} ({total:.1f} s)", flush=True)
+    return None
+
+
+def main() -> None:
+    results: dict[tuple[str, str], PlanFound | None] = {}
+    for robots, boxes, locations in SIZES:
+        world = synthetic_world(robots, boxes, locations)
+        for label, planner in PLANNERS:
+            results[(label, world.name)] = run(label, planner, world, SHORTEST_PATHS)
+        run("fd-lama-first", LAMA_FIRST, world, ROADS)
+        run("default", DEFAULT_PLANNER, world, ROADS)
+    biggest = synthetic_world(*SIZES[-1]).name
+    default, lama = results[("default", biggest)], results[("fd-lama-first", biggest)]
+    solved_all = all(results[("default", synthetic_world(*s).name)] for s in SIZES)
+    print(f"planning.target.default_solves_all: {int(solved_all)} bool")
+    if default is not None:
+        print(f"planning.target.default_5_50_50_under_2s: {int(default.wall_time < 2.0)} bool")
+    if default is not None and lama is not None:
+        ratio = len(default.actions) / len(lama.actions)
+        print(f"planning.target.default_length_vs_lama_first: {ratio:.3f} ratio")
+
+
+if __name__ == "__main__":
+    main()
