@@ -3,8 +3,8 @@
 The wheel's Python package imports `unified_planning`, so it is never imported: its
 `downward/` folder is located through the import spec and `fast-downward.py` is run
 with this interpreter. The driver's documented exit codes are named below and each
-maps to exactly one outcome. Time and memory are limited by the driver, with a
-wall-clock subprocess timeout as backstop.
+maps to exactly one outcome. Time and memory are limited by the driver (its time
+limit is CPU time), with a wall-clock subprocess timeout as backstop for a loaded host.
 """
 
 from __future__ import annotations

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import lark
 from pddl.core import Domain, Problem
-from pddl.exceptions import PDDLValidationError
-from pddl.logic.base import And, Formula, Imply, Not, Or
+from pddl.exceptions import PDDLError
+from pddl.logic.base import And, Formula, Imply, Not, Or, QuantifiedCondition
 from pddl.logic.predicates import Predicate
 from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
@@ -50,7 +50,9 @@ def _problem_parser() -> ProblemParser:
 def parse_domain(text: str, file: str) -> Domain:
     """The domain object; PlanningError naming `file`, line and column on bad PDDL."""
     checked_text = _ACTION_COSTS.sub(":action-costs :numeric-fluents", text, count=1)
-    return _parse(_domain_parser(), checked_text, file, "domain")
+    domain = _parse(_domain_parser(), checked_text, file, "domain")
+    _check_action_predicates(text, file, domain)
+    return domain
 
 
 def parse_problem(text: str, file: str, domain: Domain) -> Problem:
@@ -84,8 +86,8 @@ def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-
         line = getattr(getattr(exc, "obj", None), "meta", None)
         where = f"{file}:{line.line}:{line.column}" if line is not None and not line.empty else file
         raise PlanningError(f"{where}: invalid PDDL {what}: {inner}") from None
-    except (PDDLValidationError, ValueError, TypeError, AssertionError) as exc:
-        raise PlanningError(f"{file}: invalid PDDL {what}: {exc}") from None
+    except (PDDLError, ValueError, TypeError, AssertionError) as exc:
+        raise PlanningError(f"{_mention(text, file, str(exc))}: invalid PDDL {what}: {exc}") from None
 
 
 def _call(parser, text: str):  # type: ignore[no-untyped-def]
@@ -121,19 +123,45 @@ def _check_problem_symbols(text: str, file: str, domain: Domain, problem: Proble
             )
 
 
-def _atoms(formula: Formula) -> list[Predicate]:
+def _check_action_predicates(text: str, file: str, domain: Domain) -> None:
+    """Every predicate an action uses is declared with that arity (the library does not check)."""
+    arity = {p.name: len(p.terms) for p in domain.predicates}
+    for action in sorted(domain.actions, key=lambda a: a.name):
+        for atom in _atoms(action.precondition) + _atoms(action.effect):
+            if arity.get(atom.name) != len(atom.terms):
+                problem = "is not declared" if atom.name not in arity else f"takes {arity[atom.name]} arguments"
+                raise PlanningError(
+                    f"{_where(text, file, '(' + str(atom.name) + ' ', after=f'(:action {action.name}')}: "
+                    f"action {action.name!r} uses {atom}; "
+                    f"predicate {atom.name!r} {problem}"
+                )
+
+
+def _atoms(formula: Formula | None) -> list[Predicate]:
     if isinstance(formula, Predicate):
         return [formula]
     if isinstance(formula, (And, Or, Imply)):
         return [a for op in formula.operands for a in _atoms(op)]
     if isinstance(formula, Not):
         return _atoms(formula.argument)
+    if isinstance(formula, QuantifiedCondition):
+        return _atoms(formula.condition)
     return []
 
 
-def _where(text: str, file: str, needle: str) -> str:
-    """`file:line` of the first occurrence of `needle` (the library keeps no positions)."""
-    index = text.find(needle)
+def _mention(text: str, file: str, message: str) -> str:
+    """`file:line` of the first name the library's message quotes (it gives no position)."""
+    for name in re.findall(r"'([A-Za-z][\w\-]*)'", message):
+        where = _where(text, file, name)
+        if where != file:
+            return where
+    return file
+
+
+def _where(text: str, file: str, needle: str, after: str = "") -> str:
+    """`file:line` of the first `needle` (behind `after`, if given); the library keeps no positions."""
+    start = text.find(after) if after else 0
+    index = text.find(needle, max(start, 0))
     if index < 0:
         return file
     return f"{file}:{text.count(chr(10), 0, index) + 1}"

@@ -77,3 +77,33 @@ def test_domain_whose_parameters_differ_from_the_port_table_is_rejected(world_4_
                     .replace("?source", "?from").replace("?destination", "?to"))
     with pytest.raises(PlanningError, match="PDDL action 'move_base' has parameters \\?from \\?to \\?r"):
         build_problem(world_4_1, str(path))
+
+
+def test_undeclared_predicate_in_an_action_names_its_line():
+    text = _domain_text()
+    broken = text.replace("(docked ?r)\n    :effect (and (not (docked ?r)) (undocked ?r)",
+                          "(charged ?r)\n    :effect (and (not (docked ?r)) (undocked ?r)", 1)
+    line = broken.splitlines().index("    :precondition (charged ?r)") + 1
+    with pytest.raises(PlanningError, match=rf"^d.pddl:{line}: action 'undock' uses \(charged \?r\); "
+                                            "predicate 'charged' is not declared"):
+        parse_domain(broken, "d.pddl")
+
+
+def test_wrong_predicate_arity_in_an_action_names_the_action_line():
+    broken = _domain_text().replace("(hand-empty ?r))\n    :effect", "(hand-empty ?r ?l))\n    :effect", 1)
+    line = next(i for i, l in enumerate(broken.splitlines(), 1) if "(hand-empty ?r ?l)" in l)
+    with pytest.raises(PlanningError, match=rf"^d.pddl:{line}: action 'wait_until_loading' .* takes 1 arguments"):
+        parse_domain(broken, "d.pddl")
+
+
+def test_library_validation_error_names_the_line_of_the_culprit():
+    broken = _domain_text().replace("?r - robot)\n    :precondition (docked", "?r - drone)\n    :precondition (docked", 1)
+    line = next(i for i, l in enumerate(broken.splitlines(), 1) if "drone" in l)
+    with pytest.raises(PlanningError, match=rf"^d.pddl:{line}: invalid PDDL domain: types \['drone'\]"):
+        parse_domain(broken, "d.pddl")
+
+
+def test_duplicate_type_is_a_pddl_error_not_a_crash():
+    broken = _domain_text().replace("(:types location robot component)", "(:types location robot component location)")
+    with pytest.raises(PlanningError, match="duplicate name 'location'"):
+        parse_domain(broken, "d.pddl")
