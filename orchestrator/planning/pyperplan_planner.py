@@ -1,4 +1,4 @@
-"""pyperplan, the pure-Python fallback planner, run as a subprocess with a wall-clock limit.
+"""pyperplan, the pure-Python fallback planner, run as a subprocess with time and memory limits.
 
 pyperplan reads STRIPS with types only, so it gets a STRIPS projection of the task
 written by the `pddl` library: no action costs, no metric, no quantified
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -69,9 +70,11 @@ class Pyperplan:
                 "-s", self.search, "-H", self.heuristic, str(domain), str(problem),
             ]  # fmt: skip
             started = time.monotonic()  # recorded for the log, never decided on
+            limit = memory_limit_mb * 1024 * 1024
             proc = subprocess.Popen(
                 cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                 start_new_session=True,
+                preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, limit)),
             )  # fmt: skip
             try:
                 stdout, stderr = proc.communicate(timeout=time_limit)
@@ -81,6 +84,9 @@ class Pyperplan:
                 return PlanningTimeout(self.name, float(time_limit), digest)
             wall = round(time.monotonic() - started, 6)
             solution = workdir / "problem.pddl.soln"
+            if proc.returncode != 0 and "MemoryError" in stderr:
+                reason = f"pyperplan ran out of memory (limit {memory_limit_mb} MB)"
+                return NoPlanFound(self.name, reason, digest, wall)
             if proc.returncode != 0:
                 tail = "\n".join((stderr.strip() or stdout.strip()).splitlines()[-8:])
                 return PlannerFailure(self.name, proc.returncode, tail, digest)

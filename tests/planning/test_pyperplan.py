@@ -46,3 +46,9 @@ def test_pyperplan_times_out_on_a_big_task():
     task = build_problem(synthetic_world(3, 20, 30))
     outcome = Pyperplan().plan(task, time_limit=1.0)
     assert outcome == PlanningTimeout("pyperplan:gbf-hff", 1.0, task.input_hash)
+
+
+def test_pyperplan_runs_under_the_memory_limit(world_4_1):
+    outcome = Pyperplan().plan(build_problem(world_4_1), memory_limit_mb=10)
+    assert isinstance(outcome, NoPlanFound)
+    assert outcome.reason == "pyperplan ran out of memory (limit 10 MB)"
