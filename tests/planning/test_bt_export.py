@@ -9,8 +9,6 @@ from orchestrator.planning.bt_export import plan_to_bt_xml, split_by_robot
 from orchestrator.planning.bt_nodes import register_plan_actions, register_plan_feasible
 from orchestrator.planning.manager import make_plan
 from orchestrator.planning.outcomes import PlanFound
-from orchestrator.planning.per_robot import PerRobot
-from orchestrator.planning.fast_downward import LAMA_FIRST
 from orchestrator.planning.synthetic import synthetic_world
 
 # Fig. 6(b) of the paper, verbatim.
