@@ -80,3 +80,21 @@ def test_default_plan_manager_solves_5_robots_50_boxes_50_locations():
     assert isinstance(outcome, PlanFound)
     assert check_plan(parsed.domain, parsed.problem, outcome.actions).valid
     assert {a[-1] for a in outcome.actions} == {f"robot_{i}" for i in range(5)}
+
+
+def test_road_encoding_plans_move_only_along_corridors():
+    world = synthetic_world(2, 4, 12, seed=11)
+    _, outcome = make_plan(world, moves="roads")
+    moves = [(a[1], a[2]) for a in outcome.actions if a[0] == "move_base"]
+    assert moves and all(pair in world.road_lengths() for pair in moves)
+
+
+def test_shortest_path_moves_cost_the_way_by_road():
+    from orchestrator.planning.problem import move_lengths, road_cost
+
+    world = synthetic_world(1, 3, 12, seed=11)
+    task, outcome = make_plan(world)
+    lengths = move_lengths(world, "shortest-paths")
+    moves = [(a[1], a[2]) for a in outcome.actions if a[0] == "move_base"]
+    others = len(outcome.actions) - len(moves)
+    assert outcome.cost == sum(road_cost(lengths[m]) for m in moves) + others
