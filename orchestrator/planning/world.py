@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 from orchestrator.errors import PlanningError
 
@@ -65,6 +66,25 @@ class Order:
     component_type: str | None = None
     quantity: int = 1
     priority: str = LOW_PRIORITY
+
+    @classmethod
+    def from_payload(cls, payload: Mapping[str, Any]) -> Order:
+        """An order from a GoalAccepted/OrderAdded dict; keys planning does not use are ignored.
+
+        With a named `component` the type and quantity in the dict are informative only.
+        """
+        missing = [key for key in ("order_id", "destination") if key not in payload]
+        if missing:
+            raise PlanningError(f"order {dict(payload)!r}: missing {', '.join(missing)}")
+        component = payload.get("component")
+        return cls(
+            order_id=str(payload["order_id"]),
+            destination=str(payload["destination"]),
+            component=component,
+            component_type=None if component else payload.get("component_type"),
+            quantity=1 if component else int(payload.get("quantity", 1)),
+            priority=str(payload.get("priority", LOW_PRIORITY)),
+        )
 
 
 @dataclass(frozen=True, slots=True)
