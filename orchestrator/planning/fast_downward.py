@@ -76,6 +76,13 @@ KILLED_BY_CPU_LIMIT = (-signal.SIGXCPU, 256 - signal.SIGXCPU)
 _BACKSTOP_GRACE = 10.0
 
 
+def deterministic_env() -> dict[str, str]:
+    """This process's environment with a fixed PYTHONHASHSEED: the Python parts of the
+    planners (FD's translator, all of pyperplan) iterate sets of strings, whose order
+    otherwise changes from run to run -- and with it the plan."""
+    return {**os.environ, "PYTHONHASHSEED": "0"}
+
+
 def downward_dir() -> Path:
     """The wheel's `downward/` folder (holds `fast-downward.py` and `builds/release/bin`)."""
     spec = importlib.util.find_spec("up_fast_downward")
@@ -144,7 +151,7 @@ class FastDownward:
             started = time.monotonic()  # wall time is recorded for the log, never decided on
             proc = subprocess.Popen(
                 cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                start_new_session=True,
+                start_new_session=True, env=deterministic_env(),
             )  # fmt: skip
             try:
                 stdout, stderr = proc.communicate(timeout=time_limit + _BACKSTOP_GRACE)

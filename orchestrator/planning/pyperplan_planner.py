@@ -28,6 +28,7 @@ from pddl.logic.functions import FunctionExpression, Increase
 from pddl.logic.predicates import Predicate
 from pddl.requirements import Requirements
 
+from orchestrator.planning.fast_downward import deterministic_env
 from orchestrator.planning.outcomes import NoPlanFound, PlanFound, PlannerFailure, PlanningTimeout, PlanOutcome
 from orchestrator.planning.pddl_check import parse_task
 from orchestrator.planning.plan_text import parse_plan_text
@@ -73,7 +74,7 @@ class Pyperplan:
             limit = memory_limit_mb * 1024 * 1024
             proc = subprocess.Popen(
                 cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                start_new_session=True,
+                start_new_session=True, env=deterministic_env(),
                 preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, limit)),
             )  # fmt: skip
             try:

@@ -52,3 +52,10 @@ def test_pyperplan_runs_under_the_memory_limit(world_4_1):
     outcome = Pyperplan().plan(build_problem(world_4_1), memory_limit_mb=10)
     assert isinstance(outcome, NoPlanFound)
     assert outcome.reason == "pyperplan ran out of memory (limit 10 MB)"
+
+
+def test_pyperplan_gives_the_same_plan_every_run():
+    # pyperplan iterates sets of strings: without a fixed hash seed this world got 4 plans in 4 runs
+    task = build_problem(synthetic_world(2, 6, 10, seed=4))
+    plans = {Pyperplan().plan(task).actions for _ in range(4)}
+    assert len(plans) == 1
