@@ -9,8 +9,9 @@ anyway), so a steadily running tree records no transitions.
 from __future__ import annotations
 
 from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, SUCCESS, Status, TreeDefinitionError,
+                                  TreeExecutionError,
                                   TreeNode, check_children)
-from orchestrator.bt.ports import InputPort, format_value
+from orchestrator.bt.ports import InputPort, blackboard_key, format_value
 
 
 class ControlNode(TreeNode):
@@ -20,6 +21,25 @@ class ControlNode(TreeNode):
     kind = "Control"
     min_children = 1
     max_children: int | None = None
+    #: Count ports that may name a blackboard entry (`{key}`), read when the node starts.
+    blackboard_ports: frozenset[str] = frozenset()
+
+    def _count(self, port: str) -> int:
+        """The value of an int port given as a literal or as `{key}` (resolved now)."""
+        value = getattr(self, port)
+        if isinstance(value, int):
+            return value
+        key = blackboard_key(value) or ""
+        try:
+            resolved = self.blackboard.get(key) if self.blackboard is not None else None
+            if isinstance(resolved, bool) or resolved is None:
+                raise ValueError
+            return int(resolved)
+        except KeyError:
+            raise TreeExecutionError(self.path, f"port {port!r}: blackboard has no entry {key!r}") from None
+        except (TypeError, ValueError):
+            raise TreeExecutionError(
+                self.path, f"port {port!r}: blackboard entry {key!r} is not an integer") from None
 
     def __init__(self, *children: TreeNode, name: str | None = None) -> None:
         super().__init__(name)
@@ -271,23 +291,28 @@ class RecoveryNode(ControlNode):
     RUNNING while either runs. Completion or halt resets the retry count.
     """
 
-    __slots__ = ("number_of_retries", "_current", "_retries")
+    __slots__ = ("number_of_retries", "_current", "_retries", "_limit")
     registration_id = "RecoveryNode"
     min_children = max_children = 2
     ports = (InputPort("number_of_retries", int, 1, "times the primary is retried after a recovery"),)
+    blackboard_ports = frozenset({"number_of_retries"})
 
-    def __init__(self, primary: TreeNode, recovery: TreeNode, *, number_of_retries: int = 1,
+    def __init__(self, primary: TreeNode, recovery: TreeNode, *, number_of_retries: int | str = 1,
                  name: str | None = None) -> None:
         super().__init__(primary, recovery, name=name)
-        if number_of_retries < 0:
+        if isinstance(number_of_retries, int) and number_of_retries < 0:
             raise TreeDefinitionError(f"RecoveryNode {self.name!r}: number_of_retries must be >= 0")
         self.number_of_retries = number_of_retries
         self._current = 0
         self._retries = 0
+        self._limit: int | None = None
 
     def _tick(self) -> Status:
         primary, recovery = self.children
-        while self._retries <= self.number_of_retries:
+        if self._limit is None:  # a fresh start: read a {key} count now, as BTCPP does
+            self._limit = self._count("number_of_retries")
+        limit = self._limit
+        while self._retries <= limit:
             if self._current == 0:
                 st = primary.tick()
                 if st is RUNNING:
@@ -295,7 +320,7 @@ class RecoveryNode(ControlNode):
                 if st is SUCCESS:
                     self._halt()
                     return SUCCESS
-                if self._retries >= self.number_of_retries:
+                if self._retries >= limit:
                     self._halt()
                     return FAILURE
                 primary.halt()
@@ -316,4 +341,5 @@ class RecoveryNode(ControlNode):
     def _halt(self) -> None:
         self._current = 0
         self._retries = 0
+        self._limit = None
         self._reset_children()

@@ -87,20 +87,24 @@ class RetryUntilSuccessful(DecoratorNode):
     within the same tick. Completion or halt resets the attempt count.
     """
 
-    __slots__ = ("num_attempts", "_tries")
+    __slots__ = ("num_attempts", "_tries", "_limit")
     registration_id = "RetryUntilSuccessful"
     ports = (InputPort("num_attempts", int, description="tries before FAILURE (-1: forever)"),)
+    blackboard_ports = frozenset({"num_attempts"})
 
-    def __init__(self, child: TreeNode, num_attempts: int, *, name: str | None = None) -> None:
+    def __init__(self, child: TreeNode, num_attempts: int | str, *, name: str | None = None) -> None:
         super().__init__(child, name=name)
-        if num_attempts < -1:
+        if isinstance(num_attempts, int) and num_attempts < -1:
             raise TreeDefinitionError(f"RetryUntilSuccessful {self.name!r}: num_attempts must be >= -1")
         self.num_attempts = num_attempts
         self._tries = 0
+        self._limit: int | None = None
 
     def _tick(self) -> Status:
         child = self.child
-        limit = self.num_attempts
+        if self._limit is None:  # a fresh start: read a {key} count now, as BTCPP does
+            self._limit = self._count("num_attempts")
+        limit = self._limit
         while limit == -1 or self._tries < limit:
             st = child.tick()
             if st is RUNNING:
@@ -108,13 +112,16 @@ class RetryUntilSuccessful(DecoratorNode):
             child.halt()
             if st is SUCCESS:
                 self._tries = 0
+                self._limit = None
                 return SUCCESS
             self._tries += 1
         self._tries = 0
+        self._limit = None
         return FAILURE
 
     def _halt(self) -> None:
         self._tries = 0
+        self._limit = None
         self._reset_children()
 
 

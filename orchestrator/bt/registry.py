@@ -28,8 +28,10 @@ class NodeSpec:
     factory: Factory
     min_children: int = 0
     max_children: int | None = 0
-    #: Ports of built-in controls/decorators take literals only, not {key}.
+    #: Ports of built-in controls/decorators take literals only, not {key} ...
     literal_ports: bool = False
+    #: ... except these count ports, read from the blackboard when the node starts.
+    blackboard_ports: frozenset[str] = frozenset()
     #: Known to Groot2 without a TreeNodesModel entry (BTCPP's own nodes).
     btcpp_builtin: bool = False
     description: str = ""
@@ -48,6 +50,9 @@ def _composite_factory(cls: type[controls.ControlNode]) -> Factory:
             port = next((p for p in cls.ports if p.name == key), None)
             if port is None:
                 raise TreeDefinitionError(f"{cls.registration_id}: unknown port {key!r}")
+            if blackboard_key(text) is not None and key in cls.blackboard_ports:
+                values[key] = text
+                continue
             if blackboard_key(text) is not None:
                 raise TreeDefinitionError(
                     f"{cls.registration_id}: port {key!r} takes a literal, not a blackboard reference {text!r}")
@@ -90,6 +95,7 @@ class Registry:
             for cls in _BUILTIN_COMPOSITES:
                 self._add(NodeSpec(cls.registration_id, cls.kind, cls.ports, _composite_factory(cls),
                                    cls.min_children, cls.max_children, literal_ports=True,
+                                   blackboard_ports=cls.blackboard_ports,
                                    btcpp_builtin=cls is not controls.RecoveryNode,
                                    description=(cls.__doc__ or "").strip().splitlines()[0]))
             for leaf in (leaves.AlwaysSuccess, leaves.AlwaysFailure):

@@ -135,7 +135,7 @@ def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
 def _check_value(doc: _Doc, el: _El, label: str, spec: NodeSpec, port: Port, value: str) -> None:
     ref = blackboard_key(value)
     if ref is not None:
-        if spec.literal_ports:
+        if spec.literal_ports and port.name not in spec.blackboard_ports:
             raise doc.fail(f"{label}: port {port.name!r} takes a literal, not a blackboard reference {value!r}", el)
         if not ref:
             raise doc.fail(f"{label}: port {port.name!r} has an empty blackboard reference", el)

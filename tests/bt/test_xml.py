@@ -108,8 +108,8 @@ def test_unknown_port_error_names_the_line(registry):
      '</Parallel>\n</BehaviorTree>\n</root>', 3, "'success_count'='x' is not a valid int"),
     ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="3">\n<AlwaysSuccess/>\n'
      '</Parallel>\n</BehaviorTree>\n</root>', 3, "does not fit 1 children"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<RetryUntilSuccessful num_attempts="{n}">\n<AlwaysSuccess/>\n'
-     '</RetryUntilSuccessful>\n</BehaviorTree>\n</root>', 3, "takes a literal"),
+    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="{n}">\n<AlwaysSuccess/>\n'
+     '</Parallel>\n</BehaviorTree>\n</root>', 3, "takes a literal"),
     ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Inverter>\n<AlwaysSuccess/>\n<AlwaysSuccess/>\n'
      '</Inverter>\n</BehaviorTree>\n</root>', 3, "needs exactly 1 children, has 2"),
     ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<RecoveryNode>\n<AlwaysSuccess/>\n'
