@@ -11,7 +11,7 @@ inputs: it records every candidate with its distance and why others were exclude
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ortools.linear_solver import pywraplp
@@ -73,8 +73,14 @@ class OptimisationError(OrchestratorError):
 
 
 def _exclusion(
-    c: PickupCandidate, quantity: int, robot_location: str | None, ordering_location: str | None
+    c: PickupCandidate,
+    quantity: int,
+    robot_location: str | None,
+    ordering_location: str | None,
+    unavailable: Mapping[str, str],
 ) -> str | None:
+    if c.location in unavailable:
+        return f"{unavailable[c.location]} (2c)"
     if c.location == robot_location:
         return "robot's current location: the component was not found here (2c)"
     if c.location == ordering_location:
@@ -92,8 +98,12 @@ def choose_pickup_location(
     *,
     robot_location: str | None = None,
     ordering_location: str | None = None,
+    unavailable: Mapping[str, str] | None = None,
 ) -> PickupChoice:
     """Solve Eq. (1)-(2c) for the given candidates; deterministic for equal inputs.
+
+    `unavailable` maps further locations to exclude (e.g. cut off by a closed
+    corridor) to the reason, recorded with the candidate.
 
     Candidates are considered in name order and exact distance ties go to the first
     name, so the answer never depends on input order or solver internals.
@@ -107,7 +117,7 @@ def choose_pickup_location(
             available=c.available,
             minimum=c.minimum,
             spare=c.available - c.minimum,
-            excluded=_exclusion(c, quantity, robot_location, ordering_location),
+            excluded=_exclusion(c, quantity, robot_location, ordering_location, unavailable or {}),
         )
         for c in ordered
     ]
@@ -118,7 +128,7 @@ def choose_pickup_location(
     for i, (c, s) in enumerate(zip(ordered, scored, strict=True)):
         # (2a) linear in u_i: (c_i - w_i) u_i >= q u_i
         solver.Add((c.available - c.minimum) * u[i] >= quantity * u[i])
-        if c.location in (robot_location, ordering_location):
+        if c.location in (robot_location, ordering_location) or c.location in (unavailable or {}):
             solver.Add(u[i] == 0)  # (2c)
     solver.Add(solver.Sum(u) == 1)  # (2b)
     # (1), with a tie-break far below any real distance difference (1e-9 m per rank).
