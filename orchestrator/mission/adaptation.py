@@ -1,0 +1,178 @@
+"""Replanning (Fig. 2): diagnose the failure, choose the strategy by the ontology's rules, adapt.
+
+`decide_recovery` is the decision: FailureDiagnosed, then RecoveryDecided with
+the rule that fired, trying the next rule while a chosen strategy cannot apply
+(no equivalent component, an order later tasks depend on). What it decides comes
+back as an `Adaptation` the Replanning node carries out: plan anew, resume with
+a repaired plan, wait for a human, or give up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from orchestrator.events import FailureDetected, HelpRequested, RecoveryDecided
+from orchestrator.knowledge.ontology import default_narrative
+from orchestrator.mission.context import MissionContext
+from orchestrator.mission.planning_world import robot_location
+from orchestrator.mission.plan_nodes import apply_success
+from orchestrator.mission.state import DONE, FAILED, PENDING, MissionOrder
+from orchestrator.recovery.diagnosis import NEEDS_EQUIVALENT, TaskContext, diagnose
+from orchestrator.recovery.equivalent import EquivalentTask, find_equivalent
+
+REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP = (
+    "RepeatLastAction", "ChangeForEquivalentTask", "RemoveFailureTask", "IgnoreFailure", "CallHelp")
+PATH_PLANNING_PROBLEM = "PathPlanningProblem"
+OBJECT_NOT_FOUND = "ObjectNotFound"
+HELP_OPTIONS = ("confirm", "retry", "partial", "change_destination", "abort")
+
+
+@dataclass(frozen=True, slots=True)
+class Adaptation:
+    """What Replanning does next: `replan` from the world, `resume` with `actions`, `wait` for help, `fail`."""
+
+    kind: str
+    reason: str
+    actions: tuple[tuple[str, ...], ...] = ()
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+def _remaining(ctx: MissionContext, failed: tuple[str, ...], *, include_failed: bool) -> tuple[tuple[str, ...], ...]:
+    """The plan's unfinished steps in order, with or without the failed task."""
+    out: list[tuple[str, ...]] = []
+    dropped = False
+    for step in ctx.state.steps:
+        if step.status not in (PENDING, FAILED):
+            continue
+        if step.action == failed and not dropped:
+            dropped = True
+            if not include_failed:
+                continue
+        out.append(step.action)
+    return tuple(out)
+
+
+def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrder | None) -> EquivalentTask | None:
+    if order is None or default_narrative(failure.failure_kind or "UnclassifiedFailure") not in NEEDS_EQUIVALENT:
+        return None
+    here, xy = robot_location(ctx.world, ctx.state)
+    return find_equivalent(
+        ctx.world, order.component_type, order.quantity, xy,
+        robot_location=here if failure.failure_kind == OBJECT_NOT_FOUND else None,
+        ordering_location=order.destination,
+        unavailable=ctx.state.unreachable,
+        exclude_components=frozenset(ctx.state.missing),
+    )
+
+
+def learn_from(ctx: MissionContext, failure: FailureDetected) -> None:
+    """What the failure tells about the world: a component missing, a location cut off."""
+    state = ctx.state
+    task = failure.task
+    if failure.failure_kind == OBJECT_NOT_FOUND and task and task[0] == "wait_until_loading":
+        state.missing.add(task[2])
+    if failure.failure_kind == PATH_PLANNING_PROBLEM and task and task[0] == "move_base":
+        state.unreachable[task[2]] = f"cut off: no path from {task[1]} to {task[2]}"
+
+
+def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation:
+    """Diagnose `failure`, record the diagnosis and the decision, and say how to adapt."""
+    state = ctx.state
+    learn_from(ctx, failure)
+    order = state.order_of(failure.task)
+    context = TaskContext(order.priority, order.time_constraint) if order else TaskContext()
+    equivalent = _equivalent(ctx, failure, order)
+    available = None if equivalent is None else equivalent.component is not None
+    diagnosis = diagnose(failure, context, equivalent_available=available)
+    ctx.emit(diagnosis)
+    key = (tuple(failure.task), diagnosis.failure_class)
+    tried = state.tried.setdefault(key, [])
+    skipped: dict[str, str] = {}
+    while True:
+        rule = ctx.rules.select(diagnosis.narrative, diagnosis.priority, diagnosis.time_constraint,
+                                diagnosis.resources, frozenset(tried) | frozenset(skipped))
+        adaptation = _apply(ctx, rule.strategy, failure, order, equivalent)
+        if adaptation is not None or rule.strategy == HELP:
+            break
+        skipped[rule.strategy] = "does not apply here"
+    tried.append(rule.strategy)
+    details: dict[str, Any] = {"reason": rule.reason, "table": rule.table, **(adaptation.details if adaptation else {})}
+    if skipped:
+        details["not_applicable"] = skipped
+    ctx.emit(RecoveryDecided(
+        mission_id=state.mission_id, failure_id=failure.failure_id, strategy=rule.strategy,
+        rule=rule.rule_id, excluded_strategies=tuple(sorted(set(tried[:-1]) | set(skipped))),
+        details=details,
+    ))
+    if rule.strategy == HELP:
+        return request_help(ctx, failure, f"{diagnosis.failure_class}: {failure.symptom}")
+    assert adaptation is not None
+    return adaptation
+
+
+def _apply(ctx: MissionContext, strategy: str, failure: FailureDetected, order: MissionOrder | None,
+           equivalent: EquivalentTask | None) -> Adaptation | None:
+    """The adaptation a strategy makes, or None when it cannot apply to this failure."""
+    state = ctx.state
+    task = tuple(failure.task)
+    if strategy == REPEAT:
+        if not task:
+            return None
+        return Adaptation("resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True))
+    if strategy == IGNORE:
+        return Adaptation("resume", f"ignore the failed {task[0] if task else 'task'}",
+                          _remaining(ctx, task, include_failed=False))
+    if strategy == REMOVE:
+        if order is None or order.component in state.carrying:
+            return None
+        state.removed.append(order.order_id)
+        return Adaptation("replan", f"order {order.order_id} removed", details={"removed_order": order.order_id})
+    if strategy == EQUIVALENT:
+        if order is None or equivalent is None or equivalent.component is None:
+            return None
+        state.orders[order.order_id] = replace(order, component=equivalent.component)
+        return Adaptation(
+            "replan",
+            f"{order.component_type} for {order.order_id} from {equivalent.location} ({equivalent.component})",
+            details={"chosen": equivalent.location, "equivalent": equivalent.as_dict(),
+                     "unreachable": dict(state.unreachable)},
+        )
+    return None
+
+
+def request_help(ctx: MissionContext, failure: FailureDetected | None, reason: str) -> Adaptation:
+    """CallHelp: a request a human answers through the CLI or API; the mission waits for it."""
+    state = ctx.state
+    request = HelpRequested(state.mission_id, state.next_help_id(), reason, HELP_OPTIONS)
+    ctx.emit(request)
+    state.help = request
+    return Adaptation("wait", reason, details={"request_id": request.request_id})
+
+
+def apply_answer(ctx: MissionContext, answer) -> Adaptation:  # noqa: ANN001 - OperatorResponded
+    """Carry on with the human's fix (Fig. 14's actions)."""
+    state = ctx.state
+    failure = state.current_failure
+    task = tuple(failure.task) if failure else ()
+    order = state.order_of(task) if task else None
+    state.help = None
+    if answer.action == "abort":
+        state.abort_reason = f"operator {answer.operator} aborted the mission ({answer.note or 'no note'})"
+        return Adaptation("fail", state.abort_reason)
+    if answer.action == "confirm":
+        if task:
+            for step in state.steps:
+                if step.action == task and step.status in (FAILED, PENDING):
+                    step.status = DONE
+                    break
+            apply_success(ctx, task)
+        return Adaptation("resume", f"operator {answer.operator} did {task[0] if task else 'the task'}",
+                          _remaining(ctx, task, include_failed=False))
+    if answer.action == "retry":
+        return Adaptation("resume", "operator asked to retry", _remaining(ctx, task, include_failed=True))
+    if order is not None and answer.action == "partial" and answer.quantity:
+        state.orders[order.order_id] = replace(order, quantity=int(answer.quantity))
+    if order is not None and answer.action == "change_destination" and answer.destination:
+        state.orders[order.order_id] = replace(order, destination=answer.destination)
+    return Adaptation("replan", f"operator {answer.operator}: {answer.action}")

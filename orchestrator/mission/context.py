@@ -1,0 +1,105 @@
+"""What the mission tree's nodes work with: state, world model, robot adapter, planner, rules, log.
+
+One `MissionContext` per mission, handed to the tree as its context (no globals).
+Nodes record what they decide with `emit`; the runner writes the buffered events
+to the log once per tick, stamped with the tick's sim time, so a tick's decisions
+land in one transaction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from orchestrator.bt import Registry, TreeSlot
+from orchestrator.events import (
+    Event,
+    FailureDetected,
+    InventoryChanged,
+    ObservationRecorded,
+    OperatorResponded,
+    OrderAdded,
+    PolicyConfigured,
+    RobotStatusChanged,
+)
+from orchestrator.knowledge.rules import RecoveryRules
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.state import MissionOrder, MissionState
+from orchestrator.planning import Planner
+from orchestrator.robot import ActionHandle, RobotAdapter
+
+WORLD_STREAM = "world"
+
+
+@dataclass(slots=True)
+class PendingEvent:
+    stream_id: str
+    event: Event
+
+
+@dataclass
+class MissionContext:
+    """Everything a mission node needs; built by the runner."""
+
+    state: MissionState
+    world: WorldModel
+    adapter: RobotAdapter
+    planner: Planner
+    rules: RecoveryRules
+    policy: PolicyConfigured
+    planning_time_limit: float = 60.0
+    slot: TreeSlot | None = None
+    registry: Registry | None = None
+    handles: dict[str, ActionHandle] = field(default_factory=dict)
+    outbox: list[PendingEvent] = field(default_factory=list)
+    answers: dict[str, OperatorResponded] = field(default_factory=dict)
+    timing: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def mission_stream(self) -> str:
+        return f"mission-{self.state.mission_id}"
+
+    def now(self) -> float:
+        return self.adapter.now()
+
+    def emit(self, event: Event, stream_id: str | None = None) -> None:
+        """Record a decision (mission stream by default); world-changing events also fold now."""
+        self.outbox.append(PendingEvent(stream_id or self.mission_stream, event))
+        if isinstance(event, (InventoryChanged, ObservationRecorded, RobotStatusChanged)):
+            self.world.apply(event)
+
+    def take_outbox(self) -> list[PendingEvent]:
+        out, self.outbox = self.outbox, []
+        return out
+
+    # -- inputs the runner feeds in -------------------------------------------------
+
+    def observe(self, event: Event) -> None:
+        """An input from outside the mission (world observation, new order, operator answer)."""
+        if isinstance(event, (InventoryChanged, ObservationRecorded, RobotStatusChanged)):
+            self.world.apply(event)
+        if isinstance(event, OrderAdded) and event.mission_id == self.state.mission_id:
+            order = MissionOrder.from_payload(event.order)
+            self.state.orders[order.order_id] = order
+            self.state.unplanned_orders.append(order.order_id)
+        if isinstance(event, OperatorResponded):
+            self.answers[event.request_id] = event
+
+    def fail(self, source: str, task: tuple[str, ...], symptom: str, kind: str | None,
+             detail: str = "") -> FailureDetected:
+        """Record a detected failure and make it the one the next Replanning handles."""
+        failure = FailureDetected(
+            mission_id=self.state.mission_id,
+            failure_id=self.state.next_failure_id(),
+            source=source,
+            task=task,
+            symptom=symptom,
+            failure_kind=kind,
+            detail=detail,
+        )
+        self.emit(failure)
+        self.state.current_failure = failure
+        return failure
+
+    def details(self) -> dict[str, Any]:
+        return {"robot": self.state.robot, "plan_id": self.state.plan_id}

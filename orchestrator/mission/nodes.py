@@ -1,0 +1,250 @@
+"""The nodes of the main tree (Fig. 2): goal, planning, dispatch, monitoring, replanning, global recovery.
+
+`mission_registry()` registers them, the plan's action nodes and PlanFeasible, so
+`domains/trees/main.xml` (which users may edit) loads against it. Every node
+works on the tree's MissionContext and records what it decides as events.
+"""
+
+from __future__ import annotations
+
+from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Registry, Status, TreeSlot, load_root
+from orchestrator.errors import PlanningError
+from orchestrator.events import (
+    GlobalRecoveryPerformed,
+    HelpRequested,
+    MissionAborted,
+    MissionCompleted,
+    PlanAdapted,
+    PlannerCrashed,
+    PlanProduced,
+    RobotStatusChanged,
+    TreeDispatched,
+)
+from orchestrator.mission import adaptation as adapt
+from orchestrator.mission.context import WORLD_STREAM, MissionContext
+from orchestrator.mission.plan_nodes import (
+    action_halted,
+    action_running,
+    action_start,
+    infeasibility,
+    plan_feasible,
+)
+from orchestrator.mission.planning_world import planning_world
+from orchestrator.mission.state import PlanStep
+from orchestrator.planning import (
+    PlanFound,
+    make_plan,
+    outcome_event,
+    plan_to_bt_xml,
+    register_plan_actions,
+    register_plan_feasible,
+)
+from orchestrator.robot import ActionStatus
+
+REPAIR_PLANNER = "amrorch-plan-repair"
+_GLOBAL_ACTIONS = {
+    "LocalizationFailures": "relocalise",
+    "CollisionWithMovableObject": "back_up_and_clear",
+    "CollisionWithFixedObject": "back_up_and_clear",
+    "PathPlanningProblem": "back_up_and_clear",
+}
+
+
+def mission_registry() -> Registry:
+    """A BT registry with every node the main tree and the plans use."""
+    reg = Registry()
+    reg.register_action("WaitForGoal", wait_for_goal, description="RUNNING until the mission has a goal")
+    reg.register_condition("PlanValid", plan_valid, description="a feasible plan is dispatched")
+    reg.register_action("Planning", planning, description="plan_manager: world -> PDDL -> plan -> BT")
+    reg.register(TreeSlot, "ExecutePlan")
+    reg.register_condition("PlanMonitor", plan_monitor, description="no new order waits to be planned in")
+    reg.register_action("Replanning", replanning_start, replanning_running,
+                        description="diagnose, choose a strategy by the ontology's rules, adapt")
+    reg.register_condition("RecoverableBySystem", recoverable_by_system,
+                           description="a system-level recovery can help")
+    reg.register_action("GlobalRecovery", global_start, global_running, global_halted,
+                        description="system-level recovery (relocalise, back up and clear, restart)")
+    reg.register_action("AbortMission", abort_mission, description="CallHelp, NonCandidateForMission, abort")
+    reg.register_action("MissionComplete", mission_complete, description="record the mission's success")
+    register_plan_actions(reg, action_start, action_running, action_halted)
+    register_plan_feasible(reg, plan_feasible)
+    return reg
+
+
+# -- goal and planning ----------------------------------------------------------------
+
+
+def wait_for_goal(node) -> Status:  # noqa: ANN001
+    return SUCCESS if node.context.state.orders else RUNNING
+
+
+def plan_valid(node) -> bool:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    return ctx.state.plan_id is not None and infeasibility(ctx) is None
+
+
+def planning(node) -> Status:  # noqa: ANN001
+    """One plan_manager attempt; SUCCESS with the plan's tree dispatched."""
+    ctx: MissionContext = node.context
+    return SUCCESS if plan_and_dispatch(ctx, old_plan=None, reason="") else FAILURE
+
+
+def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, failure_id: str = "") -> bool:
+    state = ctx.state
+    try:
+        world = planning_world(ctx.world, state)
+        task, outcome = make_plan(world, ctx.planner, time_limit=ctx.planning_time_limit)
+    except PlanningError as exc:
+        ctx.emit(PlannerCrashed(state.mission_id, getattr(ctx.planner, "name", "planner"), 0, str(exc), ""))
+        state.planning_failed = True
+        return False
+    if not isinstance(outcome, PlanFound):
+        ctx.emit(outcome_event(outcome, state.mission_id, "", task.problem_text))
+        state.planning_failed = True
+        return False
+    plan_id = state.next_plan_id()
+    ctx.emit(outcome_event(outcome, state.mission_id, plan_id, task.problem_text))
+    state.planning_failed = False
+    _dispatch(ctx, plan_id, outcome.actions, old_plan, reason, failure_id, world)
+    return True
+
+
+def resume_with(ctx: MissionContext, actions: tuple[tuple[str, ...], ...], old_plan: str | None,
+                reason: str, failure_id: str) -> None:
+    """Dispatch a repaired plan (the rest of the old one) without calling the planner."""
+    state = ctx.state
+    plan_id = state.next_plan_id()
+    ctx.emit(PlanProduced(state.mission_id, plan_id, actions, float(len(actions)), REPAIR_PLANNER, "1",
+                          0.0, f"repair-of-{old_plan}"))
+    _dispatch(ctx, plan_id, actions, old_plan, reason, failure_id, planning_world(ctx.world, state))
+
+
+def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, failure_id, world) -> None:  # noqa: ANN001
+    state = ctx.state
+    xml = plan_to_bt_xml(actions, world) if actions else _empty_plan_xml()
+    _, root = load_root(xml, ctx.registry)
+    assert ctx.slot is not None, "the main tree has no ExecutePlan slot"
+    ctx.slot.install(root)
+    state.plan_id = plan_id
+    state.steps = [PlanStep(tuple(a)) for a in actions]
+    state.unplanned_orders.clear()
+    if old_plan is not None:
+        ctx.emit(PlanAdapted(state.mission_id, old_plan, plan_id, failure_id, reason))
+    ctx.emit(TreeDispatched(state.mission_id, plan_id, xml))
+
+
+def _empty_plan_xml() -> str:
+    return ('<root BTCPP_format="4"><BehaviorTree ID="PlanManagerTree"><ReactiveSequence>'
+            "<PlanFeasible/><AlwaysSuccess/></ReactiveSequence></BehaviorTree></root>")
+
+
+# -- monitoring and replanning ---------------------------------------------------------
+
+
+def plan_monitor(node) -> bool:  # noqa: ANN001
+    """FAILURE (so Replanning runs) when an order arrived that the plan does not serve yet."""
+    return not node.context.state.unplanned_orders
+
+
+def replanning_start(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    state = ctx.state
+    failure = state.current_failure
+    if failure is None:
+        if not state.unplanned_orders:
+            failure = ctx.fail("monitor", (), "the plan failed without a reported cause", None)
+        else:
+            new = ", ".join(state.unplanned_orders)
+            return _carry_out(ctx, adapt.Adaptation("replan", f"new order(s) {new}"), "")
+    return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
+
+
+def replanning_running(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    help_request = ctx.state.help
+    if help_request is None:
+        return FAILURE
+    answer = ctx.answers.get(help_request.request_id)
+    if answer is None:
+        return RUNNING
+    failure_id = ctx.state.current_failure.failure_id if ctx.state.current_failure else ""
+    return _carry_out(ctx, adapt.apply_answer(ctx, answer), failure_id)
+
+
+def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str) -> Status:
+    state = ctx.state
+    if adaptation.kind == "wait":
+        return RUNNING
+    if adaptation.kind == "fail":
+        return FAILURE
+    old = state.plan_id
+    if adaptation.kind == "resume":
+        resume_with(ctx, adaptation.actions, old, adaptation.reason, failure_id)
+        ok = True
+    else:
+        ok = plan_and_dispatch(ctx, old, adaptation.reason, failure_id)
+    if ok:
+        state.current_failure = None
+    return SUCCESS if ok else FAILURE
+
+
+# -- global recovery and the end -------------------------------------------------------
+
+
+def recoverable_by_system(node) -> bool:  # noqa: ANN001
+    """System-level recovery cannot help a goal no plan reaches, or a mission a human aborted."""
+    state = node.context.state
+    return not state.planning_failed and state.abort_reason is None
+
+
+def global_start(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    state = ctx.state
+    kind = state.current_failure.failure_kind if state.current_failure else None
+    action = _GLOBAL_ACTIONS.get(kind or "", "restart_software")
+    ctx.handles[node.path] = getattr(ctx.adapter, action)(state.robot)
+    ctx.timing["global_attempts"] = ctx.timing.get("global_attempts", 0) + 1
+    return RUNNING
+
+
+def global_running(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    handle = ctx.handles[node.path]
+    result = ctx.adapter.poll(handle)
+    if result.status is ActionStatus.RUNNING:
+        return RUNNING
+    del ctx.handles[node.path]
+    state = ctx.state
+    ctx.emit(GlobalRecoveryPerformed(state.mission_id, state.robot, handle.action,
+                                     int(ctx.timing["global_attempts"]), result.status.value))
+    if ctx.slot is not None:
+        ctx.slot.clear()
+    state.plan_id, state.steps, state.current_failure = None, [], None
+    return SUCCESS if result.status is ActionStatus.SUCCESS else FAILURE
+
+
+def global_halted(node) -> None:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    handle = ctx.handles.pop(node.path, None)
+    if handle is not None:
+        ctx.adapter.halt(handle)
+
+
+def abort_mission(node) -> Status:  # noqa: ANN001
+    """Out of recoveries: ask a human, take the robot out of service, end the mission."""
+    ctx: MissionContext = node.context
+    state = ctx.state
+    reason = state.abort_reason or ("no feasible plan" if state.planning_failed
+                                    else "contextual and global recoveries exhausted")
+    ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", ("reboot",)))
+    ctx.emit(RobotStatusChanged(state.robot, "NonCandidateForMission", reason), WORLD_STREAM)
+    ctx.emit(MissionAborted(state.mission_id, reason))
+    state.outcome = "aborted"
+    return FAILURE
+
+
+def mission_complete(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    ctx.emit(MissionCompleted(ctx.state.mission_id, tuple(sorted(ctx.state.delivered))))
+    ctx.state.outcome = "completed"
+    return SUCCESS

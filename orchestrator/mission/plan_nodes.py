@@ -1,0 +1,138 @@
+"""The plan's action nodes (Fig. 6) and its PlanFeasible condition, bound to the robot adapter.
+
+Each action node starts its action on the robot, polls it every tick and records
+ActionStarted / ActionFinished; a failed action becomes a FailureDetected that the
+next Replanning handles. Halting a running action asks the robot one last time,
+so a failure that happened during the last simulation step is not lost, then halts
+it. PlanFeasible checks, every tick, that what the rest of the plan needs is still
+where the world model believes it.
+"""
+
+from __future__ import annotations
+
+from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Status
+from orchestrator.events import ActionFinished, ActionStarted
+from orchestrator.mission.context import MissionContext
+from orchestrator.mission.state import DONE, FAILED, PENDING, RUNNING as STEP_RUNNING, PlanStep
+from orchestrator.planning.actions import ACTION_PORTS
+from orchestrator.robot import ActionRejected, ActionResult, ActionStatus
+
+OBJECT_NOT_FOUND = "ObjectNotFound"
+
+
+def _action_of(node) -> tuple[str, ...]:  # noqa: ANN001 - a bt leaf
+    return (node.id, *(node.get_input(port) for _, port in ACTION_PORTS[node.id]))
+
+
+def _step_for(ctx: MissionContext, action: tuple[str, ...]) -> PlanStep | None:
+    for step in ctx.state.steps:
+        if step.action == action and step.status in (PENDING, STEP_RUNNING):
+            return step
+    return None
+
+
+def action_start(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    action = _action_of(node)
+    step = _step_for(ctx, action)
+    args = {port: node.get_input(port) for _, port in ACTION_PORTS[node.id]}
+    ctx.emit(ActionStarted(ctx.state.mission_id, ctx.state.robot, action[0], action[1:]))
+    try:
+        handle = ctx.adapter.start(action[0], args)
+    except ActionRejected as exc:
+        return _finish(ctx, action, step, ActionResult(ActionStatus.FAILURE, "SoftwareError", str(exc)))
+    ctx.handles[node.path] = handle
+    if step is not None:
+        step.status = STEP_RUNNING
+    return RUNNING
+
+
+def action_running(node) -> Status:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    handle = ctx.handles[node.path]
+    result = ctx.adapter.poll(handle)
+    if result.status is ActionStatus.RUNNING:
+        return RUNNING
+    del ctx.handles[node.path]
+    action = _action_of(node)
+    return _finish(ctx, action, _step_for(ctx, action), result)
+
+
+def action_halted(node) -> None:  # noqa: ANN001
+    ctx: MissionContext = node.context
+    handle = ctx.handles.pop(node.path, None)
+    if handle is None:
+        return
+    action = _action_of(node)
+    step = _step_for(ctx, action)
+    result = ctx.adapter.poll(handle)
+    if result.status is ActionStatus.RUNNING:
+        ctx.adapter.halt(handle)
+        result = ActionResult(ActionStatus.HALTED, None, "halted by the mission")
+        if step is not None:
+            step.status = PENDING
+    _finish(ctx, action, step, result)
+
+
+def _finish(ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None,
+            result: ActionResult) -> Status:
+    state = ctx.state
+    ctx.emit(ActionFinished(state.mission_id, state.robot, action[0], action[1:],
+                            result.status.value, result.failure_kind, result.detail))
+    if result.status is ActionStatus.SUCCESS:
+        if step is not None:
+            step.status = DONE
+        apply_success(ctx, action)
+        return SUCCESS
+    if result.status is ActionStatus.HALTED:
+        return FAILURE
+    if step is not None:
+        step.status = FAILED
+    if state.current_failure is None:
+        ctx.fail("action", action, f"{action[0]} failed: {result.detail or result.failure_kind}",
+                 result.failure_kind, result.detail)
+    return FAILURE
+
+
+def apply_success(ctx: MissionContext, action: tuple[str, ...]) -> None:
+    """What a finished action changes in the mission: docked, carried, delivered."""
+    state = ctx.state
+    name = action[0]
+    if name == "undock":
+        state.docked = False
+    elif name == "dock":
+        state.docked = True
+    elif name == "wait_until_loading":
+        state.carrying.append(action[2])
+    elif name == "wait_until_unload":
+        location, component = action[1], action[2]
+        if component in state.carrying:
+            state.carrying.remove(component)
+        for order in state.open_orders():
+            if order.component == component and order.destination == location:
+                state.delivered.append(order.order_id)
+
+
+def plan_feasible(node) -> bool:  # noqa: ANN001
+    """Fig. 6's PlanFeasible: every component the rest of the plan loads is where it is believed."""
+    ctx: MissionContext = node.context
+    problem = infeasibility(ctx)
+    if problem is None:
+        return True
+    step, symptom = problem
+    if ctx.state.current_failure is None:
+        ctx.fail("monitor", step.action, symptom, OBJECT_NOT_FOUND,
+                 "the world model no longer places the component where the plan loads it")
+    return False
+
+
+def infeasibility(ctx: MissionContext) -> tuple[PlanStep, str] | None:
+    """The first pending load whose component the world model does not place at its location."""
+    believed = {c.name: c.believed_location for c in ctx.world.components()}
+    for step in ctx.state.steps:
+        if step.status != PENDING or step.name != "wait_until_loading":
+            continue
+        location, component = step.action[1], step.action[2]
+        if component in ctx.state.missing or believed.get(component) != location:
+            return step, f"{component} is not at {location} (world model: {believed.get(component)})"
+    return None

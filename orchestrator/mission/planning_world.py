@@ -1,0 +1,65 @@
+"""The planning problem's world state, built from the world model and the mission's state.
+
+Locations and coordinates come from the world model (the log's fold of the
+world); roads join every pair of locations (the robot finds its own path; the
+simulator's map decides what is passable) except those to locations the mission
+has learnt are cut off. The robot is where the world model last saw it, snapped
+to the nearest location when it is between two.
+"""
+
+from __future__ import annotations
+
+import math
+
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.state import MissionState
+from orchestrator.planning import Component, Location, Robot, WorldState, complete_roads
+
+
+def robot_location(world: WorldModel, state: MissionState) -> tuple[str, tuple[float, float]]:
+    """The robot's semantic location (nearest one when between two) and its position."""
+    robot = world.robot(state.robot)
+    if robot.x is not None and robot.y is not None:
+        xy = (robot.x, robot.y)
+    elif robot.location is not None:
+        xy = world.coordinates(robot.location)
+    else:
+        xy = (0.0, 0.0)
+    if robot.location is not None and robot.x is None:
+        return robot.location, xy
+    nearest = min(
+        world.locations(), key=lambda loc: (math.hypot(loc.x - xy[0], loc.y - xy[1]), loc.name)
+    )
+    return nearest.name, xy
+
+
+def planning_world(world: WorldModel, state: MissionState) -> WorldState:
+    """The WorldState for planning the mission's open orders from where the robot is now."""
+    locations = tuple(Location(loc.name, loc.x, loc.y) for loc in sorted(world.locations(), key=lambda l: l.name))
+    cut_off = set(state.unreachable)
+    roads = tuple(r for r in complete_roads(locations) if r.a not in cut_off and r.b not in cut_off)
+    here, _ = robot_location(world, state)
+    orders = state.open_orders()
+    wanted_types = {o.component_type for o in orders}
+    wanted_names = {o.component for o in orders if o.component}
+    carried = set(state.carrying)
+    components = []
+    for c in world.components():
+        if c.name in state.missing and c.name not in carried:
+            continue
+        if c.name not in wanted_names and c.type not in wanted_types and c.name not in carried:
+            continue
+        location = None if c.name in carried else c.believed_location
+        if location is None and c.name not in carried:
+            continue
+        components.append(Component(c.name, c.type, location))
+    carrying = state.carrying[0] if state.carrying else None
+    return WorldState(
+        locations=locations,
+        roads=roads,
+        robots=(Robot(state.robot, here, docked=state.docked, carrying=carrying),),
+        components=tuple(sorted(components, key=lambda c: c.name)),
+        orders=tuple(o.planning_order() for o in orders),
+        dock_at_end=True,
+        name=f"{state.mission_id}_problem",
+    )

@@ -1,0 +1,142 @@
+"""What a running mission knows: its orders, the current plan and its steps, the recovery record.
+
+Plain data changed only by the mission's tree nodes as they record events; the
+same inputs give the same state. Ids (plans, failures, help requests) come from
+counters here, never from randomness, so a replay re-derives them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from orchestrator.events import FailureDetected, HelpRequested
+from orchestrator.planning import Order
+
+PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed", "skipped"
+
+
+@dataclass(frozen=True, slots=True)
+class MissionOrder:
+    """An order as the goal gives it; `component` may be replaced by an equivalent one."""
+
+    order_id: str
+    destination: str
+    component_type: str
+    component: str | None = None
+    quantity: int = 1
+    priority: str = "LowPriority"
+    time_constraint: str = "FlexibleSchedule"
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any]) -> MissionOrder:
+        return cls(
+            order_id=str(payload["order_id"]),
+            destination=str(payload["destination"]),
+            component_type=str(payload["component_type"]),
+            component=payload.get("component"),
+            quantity=int(payload.get("quantity", 1)),
+            priority=str(payload.get("priority", "LowPriority")),
+            time_constraint=str(payload.get("time_constraint", "FlexibleSchedule")),
+        )
+
+    def payload(self) -> dict[str, Any]:
+        return {
+            "order_id": self.order_id,
+            "destination": self.destination,
+            "component_type": self.component_type,
+            "component": self.component,
+            "quantity": self.quantity,
+            "priority": self.priority,
+            "time_constraint": self.time_constraint,
+        }
+
+    def planning_order(self) -> Order:
+        return Order(
+            order_id=self.order_id,
+            destination=self.destination,
+            component=self.component,
+            component_type=None if self.component else self.component_type,
+            quantity=1 if self.component else self.quantity,
+            priority=self.priority,
+        )
+
+
+@dataclass(slots=True)
+class PlanStep:
+    action: tuple[str, ...]
+    status: str = PENDING
+
+    @property
+    def name(self) -> str:
+        return self.action[0]
+
+
+@dataclass(slots=True)
+class MissionState:
+    """The in-memory state of one mission (see module docstring)."""
+
+    mission_id: str
+    robot: str
+    orders: dict[str, MissionOrder] = field(default_factory=dict)
+    delivered: list[str] = field(default_factory=list)
+    removed: list[str] = field(default_factory=list)
+    plan_id: str | None = None
+    steps: list[PlanStep] = field(default_factory=list)
+    plans_made: int = 0
+    failures: int = 0
+    help_requests: int = 0
+    docked: bool = True
+    carrying: list[str] = field(default_factory=list)
+    current_failure: FailureDetected | None = None
+    unplanned_orders: list[str] = field(default_factory=list)
+    tried: dict[tuple[tuple[str, ...], str], list[str]] = field(default_factory=dict)
+    unreachable: dict[str, str] = field(default_factory=dict)
+    missing: set[str] = field(default_factory=set)
+    planning_failed: bool = False
+    abort_reason: str | None = None
+    help: HelpRequested | None = None
+    outcome: str | None = None
+
+    def next_plan_id(self) -> str:
+        self.plans_made += 1
+        return f"{self.mission_id}-p{self.plans_made}"
+
+    def next_failure_id(self) -> str:
+        self.failures += 1
+        return f"{self.mission_id}-f{self.failures}"
+
+    def next_help_id(self) -> str:
+        self.help_requests += 1
+        return f"{self.mission_id}-h{self.help_requests}"
+
+    def open_orders(self) -> list[MissionOrder]:
+        """Orders neither delivered nor removed, in order id order."""
+        closed = set(self.delivered) | set(self.removed)
+        return [o for oid, o in sorted(self.orders.items()) if oid not in closed]
+
+    def remaining_steps(self) -> list[PlanStep]:
+        return [s for s in self.steps if s.status in (PENDING, RUNNING, FAILED)]
+
+    def order_of(self, task: tuple[str, ...]) -> MissionOrder | None:
+        """The open order a plan step serves: by its component, else by the next step that names one."""
+        component = _component_of(task)
+        if component is None:
+            try:
+                start = next(i for i, s in enumerate(self.steps) if s.action == task)
+            except StopIteration:
+                start = 0
+            for step in self.steps[start:]:
+                component = _component_of(step.action)
+                if component is not None:
+                    break
+        for order in self.open_orders():
+            if order.component == component:
+                return order
+        return None
+
+
+def _component_of(action: tuple[str, ...]) -> str | None:
+    if action[0] in ("wait_until_loading", "wait_until_unload"):
+        return action[2]
+    return None
