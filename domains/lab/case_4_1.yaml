@@ -1,0 +1,17 @@
+# Case study 4.1 (ObjectNotFound): the order expects box_1 at warehouse_1, but it is
+# not there; boxes exist at the workstations in the counts of Table 3.
+name: case_4_1
+base: scenario.yaml
+
+catalogue:
+  box_1: box
+
+inventory:
+  warehouse_2:
+    - {id: cylinder_1, type: Cylinder}
+  workstation_1:
+    - {type: box, count: 5}
+  workstation_2:
+    - {type: box, count: 15}
+  workstation_3:
+    - {type: box, count: 10}

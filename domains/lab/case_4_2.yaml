@@ -1,0 +1,8 @@
+# Case study 4.2 (PathPlanningProblem): while the robot drives to warehouse_1 the
+# card-box wall beside its corridor is moved across it, so no path is left; the
+# Cylinder of the new high-priority order waits in warehouse_2.
+name: case_4_2
+base: scenario.yaml
+
+faults:
+  - {at: 8.0, type: move_wall, wall: cardboard_warehouse_1, to: [7.2, 3.0, 8.8, 3.4]}

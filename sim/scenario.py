@@ -1,0 +1,362 @@
+"""A simulation scenario: the map, named locations, robots, operators, inventory, faults, scripts.
+
+`load_scenario(name_or_path)` reads a YAML scenario (a shipped name such as `lab`
+or `case_4_1`, or a path), checks every name it refers to and returns frozen
+dataclasses; an error names file, line and field. A file may say `base: other.yaml`
+to take every top-level section it does not set from that file. This module
+builds nothing live: `sim/fleet.py` turns a Scenario into a running simulation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from orchestrator.resources import data_path
+from orchestrator.robot import ACTION_PORTS
+from sim.faults import Fault, parse_faults, parse_rect
+from sim.shapes import Pose, Rect
+from sim.yamlspec import ScenarioError, Spec, load_spec
+
+SECTIONS = (
+    "name", "base", "map", "duration", "pose_period", "locations", "corridors", "walls",
+    "obstacles", "robots", "operators", "inventory", "catalogue", "faults", "scripts",
+)
+LOCATION_KINDS = ("dock", "warehouse", "workstation", "waypoint")
+ROBOT_PARAMS = ("radius", "max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel")
+
+
+@dataclass(frozen=True, slots=True)
+class Location:
+    name: str
+    kind: str
+    pose: Pose
+
+
+@dataclass(frozen=True, slots=True)
+class RobotSpec:
+    name: str
+    start: str
+    pose: Pose
+    docked: bool = True
+    battery: float = 1.0
+    params: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class OperatorSpec:
+    """A human at a location who loads and unloads; times in seconds, drawn uniformly."""
+
+    name: str
+    location: str
+    load_time: tuple[float, float] = (20.0, 60.0)
+    unload_time: tuple[float, float] = (15.0, 40.0)
+    refuse_probability: float = 0.0
+    partial_probability: float = 0.0
+    patience: float = 300.0
+
+
+@dataclass(frozen=True, slots=True)
+class ItemSpec:
+    id: str
+    type: str
+    location: str
+
+
+@dataclass(frozen=True, slots=True)
+class ScriptStep:
+    """One scripted action for `sim run`: an action of the PDDL domain and its BT ports."""
+
+    action: str
+    args: tuple[tuple[str, str], ...]
+    line: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    name: str
+    file: Path
+    map_file: Path
+    duration: float
+    pose_period: float
+    locations: dict[str, Location]
+    corridors: dict[str, Rect] = field(default_factory=dict)
+    walls: dict[str, Rect] = field(default_factory=dict)
+    obstacles: dict[str, Rect] = field(default_factory=dict)
+    robots: tuple[RobotSpec, ...] = ()
+    operators: tuple[OperatorSpec, ...] = ()
+    items: tuple[ItemSpec, ...] = ()
+    catalogue: dict[str, str] = field(default_factory=dict)
+    faults: tuple[Fault, ...] = ()
+    scripts: dict[str, tuple[ScriptStep, ...]] = field(default_factory=dict)
+
+    def location(self, name: str) -> Location:
+        return self.locations[name]
+
+
+def shipped_scenarios() -> list[str]:
+    """Names accepted by `load_scenario` besides paths."""
+    folder = data_path("domains", "lab")
+    names = ["lab"] + sorted(p.stem for p in folder.glob("case_*.yaml"))
+    return names
+
+
+def resolve_scenario(name_or_path: str) -> Path:
+    """The file of a shipped scenario name, or the given path when it exists."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    if name_or_path == "lab":
+        return data_path("domains", "lab", "scenario.yaml")
+    shipped = data_path("domains", "lab", f"{name_or_path}.yaml")
+    if "/" not in name_or_path and shipped.is_file():
+        return shipped
+    raise ScenarioError(
+        f"scenario {name_or_path!r}: no such file and not a shipped name "
+        f"(shipped: {', '.join(shipped_scenarios())})"
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and check a scenario; raises ScenarioError naming file, line and field."""
+    path = resolve_scenario(str(name_or_path))
+    sections = _sections(path, depth=0)
+    return _build(path, sections)
+
+
+def _sections(path: Path, depth: int) -> dict[str, Spec]:
+    root = load_spec(path)
+    root.only(*SECTIONS)
+    own = dict(root.items())
+    if "base" not in own:
+        return own
+    if depth > 4:
+        raise own["base"].error("base files nest too deep")
+    base_path = (path.parent / own["base"].str()).resolve()
+    if not base_path.is_file():
+        raise own["base"].error(f"base file {base_path} does not exist")
+    merged = _sections(base_path, depth + 1)
+    merged.pop("name", None)
+    merged.update(own)
+    return merged
+
+
+def _build(path: Path, s: dict[str, Spec]) -> Scenario:
+    def need(key: str) -> Spec:
+        if key not in s:
+            raise ScenarioError(f"{path}:1: missing field {key!r}")
+        return s[key]
+
+    map_spec = need("map")
+    map_file = (Path(map_spec.file).parent / map_spec.str()).resolve()
+    if not map_file.is_file():
+        raise map_spec.error(f"map file {map_file} does not exist")
+    locations = _locations(need("locations"))
+    corridors = _rects(s.get("corridors"))
+    walls = _rects(s.get("walls"))
+    obstacles = _rects(s.get("obstacles"))
+    robots = _robots(need("robots"), locations)
+    operators = _operators(s.get("operators"), locations)
+    items, catalogue = _inventory(s.get("inventory"), s.get("catalogue"), locations)
+    names = {
+        "robot": {r.name for r in robots},
+        "location": set(locations),
+        "corridor": set(corridors),
+        "wall": set(walls),
+        "operator": {o.name for o in operators},
+        "obstacle": set(obstacles),
+    }
+    faults = parse_faults(s["faults"], names) if "faults" in s else ()
+    scripts = _scripts(s.get("scripts"), names)
+    return Scenario(
+        name=s["name"].str() if "name" in s else path.stem,
+        file=path.resolve(),
+        map_file=map_file,
+        duration=s["duration"].float(min_value=0.0) if "duration" in s else 3600.0,
+        pose_period=s["pose_period"].float(min_value=0.01) if "pose_period" in s else 1.0,
+        locations=locations,
+        corridors=corridors,
+        walls=walls,
+        obstacles=obstacles,
+        robots=robots,
+        operators=operators,
+        items=items,
+        catalogue=catalogue,
+        faults=faults,
+        scripts=scripts,
+    )
+
+
+def _pose(spec: Spec) -> Pose:
+    items = spec.seq()
+    if len(items) not in (2, 3):
+        raise spec.error(f"expected [x, y] or [x, y, theta], got {len(items)} numbers")
+    values = [item.float() for item in items]
+    return Pose(*values)
+
+
+def _name_in(spec: Spec, known: set[str] | dict, what: str) -> str:
+    name = spec.str()
+    if name not in known:
+        raise spec.error(f"unknown {what} {name!r} (known: {', '.join(sorted(known)) or 'none'})")
+    return name
+
+
+def _locations(spec: Spec) -> dict[str, Location]:
+    out: dict[str, Location] = {}
+    for name, loc in spec.items():
+        loc.only("pose", "kind")
+        kind = loc.get("kind")
+        kind_name = kind.str() if kind else name.rstrip("_0123456789")
+        if kind_name not in LOCATION_KINDS:
+            raise (kind or loc).error(
+                f"unknown location kind {kind_name!r} (expected one of: {', '.join(LOCATION_KINDS)})"
+            )
+        out[name] = Location(name, kind_name, _pose(loc.req("pose")))
+    if not out:
+        raise spec.error("at least one location is needed")
+    return out
+
+
+def _rects(spec: Spec | None) -> dict[str, Rect]:
+    if spec is None:
+        return {}
+    out: dict[str, Rect] = {}
+    for name, value in spec.items():
+        value.only("rect")
+        out[name] = parse_rect(value.req("rect"))
+    return out
+
+
+def _robots(spec: Spec, locations: dict[str, Location]) -> tuple[RobotSpec, ...]:
+    out = []
+    seen: set[str] = set()
+    for item in spec.seq():
+        item.only("name", "start", "docked", "battery", "params")
+        name = item.req("name").str()
+        if name in seen:
+            raise item.req("name").error(f"robot {name!r} is listed twice")
+        seen.add(name)
+        start = _name_in(item.req("start"), locations, "location")
+        params = []
+        if item.has("params"):
+            for key, value in item.req("params").items():
+                if key not in ROBOT_PARAMS:
+                    raise value.error(f"unknown robot parameter (expected one of: {', '.join(ROBOT_PARAMS)})")
+                params.append((key, value.float(min_value=0.0)))
+        out.append(
+            RobotSpec(
+                name=name,
+                start=start,
+                pose=locations[start].pose,
+                docked=item.req("docked").bool() if item.has("docked") else locations[start].kind == "dock",
+                battery=item.req("battery").float(min_value=0.0, max_value=1.0) if item.has("battery") else 1.0,
+                params=tuple(params),
+            )
+        )
+    if not out:
+        raise spec.error("at least one robot is needed")
+    return tuple(out)
+
+
+def _interval(spec: Spec) -> tuple[float, float]:
+    lo, hi = spec.floats(2)
+    if not 0.0 <= lo <= hi:
+        raise spec.error(f"expected [min, max] seconds with 0 <= min <= max, got {[lo, hi]}")
+    return lo, hi
+
+
+def _operators(spec: Spec | None, locations: dict[str, Location]) -> tuple[OperatorSpec, ...]:
+    if spec is None:
+        return ()
+    out = []
+    at: dict[str, str] = {}
+    for item in spec.seq():
+        item.only("name", "location", "load_time", "unload_time", "refuse_probability",
+                  "partial_probability", "patience")
+        name = item.req("name").str()
+        location = _name_in(item.req("location"), locations, "location")
+        if location in at:
+            raise item.req("location").error(f"{location} already has operator {at[location]!r}")
+        at[location] = name
+        kwargs: dict = {}
+        for key in ("load_time", "unload_time"):
+            if item.has(key):
+                kwargs[key] = _interval(item.req(key))
+        for key in ("refuse_probability", "partial_probability"):
+            if item.has(key):
+                kwargs[key] = item.req(key).float(min_value=0.0, max_value=1.0)
+        if item.has("patience"):
+            kwargs["patience"] = item.req("patience").float(min_value=0.0)
+        out.append(OperatorSpec(name=name, location=location, **kwargs))
+    return tuple(out)
+
+
+def _inventory(
+    spec: Spec | None, catalogue_spec: Spec | None, locations: dict[str, Location]
+) -> tuple[tuple[ItemSpec, ...], dict[str, str]]:
+    items: list[ItemSpec] = []
+    seen: dict[str, int] = {}
+    if spec is not None:
+        for key_spec, entries in spec.entries():
+            location = _name_in(key_spec, locations, "location")
+            for entry in entries.seq():
+                entry.only("id", "type", "count")
+                type_name = entry.req("type").str()
+                if entry.has("id"):
+                    if entry.has("count"):
+                        raise entry.req("count").error("give either id or count, not both")
+                    ids = [entry.req("id").str()]
+                else:
+                    count = entry.req("count").int(min_value=0) if entry.has("count") else 1
+                    ids = [f"{type_name.lower()}_{location}_{i}" for i in range(1, count + 1)]
+                for item_id in ids:
+                    if item_id in seen:
+                        raise entry.error(f"component {item_id!r} is already listed (line {seen[item_id]})")
+                    seen[item_id] = entry.line
+                    items.append(ItemSpec(item_id, type_name, location))
+    catalogue = {item.id: item.type for item in items}
+    if catalogue_spec is not None:
+        for item_id, type_spec in catalogue_spec.items():
+            type_name = type_spec.str()
+            if catalogue.get(item_id, type_name) != type_name:
+                raise type_spec.error(f"{item_id} is a {catalogue[item_id]} in the inventory")
+            catalogue[item_id] = type_name
+    return tuple(items), catalogue
+
+
+def _scripts(spec: Spec | None, names: dict[str, set[str]]) -> dict[str, tuple[ScriptStep, ...]]:
+    if spec is None:
+        return {}
+    out: dict[str, tuple[ScriptStep, ...]] = {}
+    for key_spec, steps in spec.entries():
+        robot = _name_in(key_spec, names["robot"], "robot")
+        parsed = []
+        for step in steps.seq():
+            action_spec = step.req("action")
+            action = action_spec.str()
+            if action not in ACTION_PORTS:
+                raise action_spec.error(
+                    f"unknown action {action!r} (expected one of: {', '.join(ACTION_PORTS)})"
+                )
+            ports = ACTION_PORTS[action]
+            step.only("action", *ports, "quantity")
+            args = []
+            for port in ports:
+                value = step.get(port)
+                if port == "r":
+                    text = _name_in(value, names["robot"], "robot") if value else robot
+                    if text != robot:
+                        raise value.error(f"a script of {robot} cannot command {text}")
+                elif value is None:
+                    raise step.error(f"missing field {port!r} of {action}")
+                elif port == "o":
+                    text = value.str()
+                else:
+                    text = _name_in(value, names["location"], "location")
+                args.append((port, text))
+            if step.has("quantity"):
+                args.append(("quantity", str(step.req("quantity").int(min_value=1))))
+            parsed.append(ScriptStep(action, tuple(args), step.line))
+        out[robot] = tuple(parsed)
+    return out
