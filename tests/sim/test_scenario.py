@@ -1,0 +1,115 @@
+import math
+from pathlib import Path
+
+import pytest
+
+from sim.gridmap import OccupancyGrid
+from sim.scenario import load_scenario, shipped_scenarios
+from sim.yamlspec import ScenarioError
+
+LAB = load_scenario("lab")
+
+
+def write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    lab = Path(LAB.file).parent
+    path = tmp_path / name
+    path.write_text(text.replace("MAP", str(lab / "map.yaml")), encoding="utf-8")
+    return path
+
+
+MINIMAL = """\
+map: MAP
+locations:
+  dock: {kind: dock, pose: [0, 0]}
+  warehouse_1: {pose: [8, 6, 1.57]}
+robots:
+  - {name: r1, start: dock}
+"""
+
+
+def test_lab_names_the_locations_of_fig_11():
+    poses = {n: (loc.pose.x, loc.pose.y) for n, loc in LAB.locations.items()}
+    assert poses == {
+        "dock": (0.0, 0.0), "warehouse_1": (8.0, 6.0), "warehouse_2": (8.0, -6.0),
+        "workstation_1": (2.0, 8.0), "workstation_2": (4.0, 3.0), "workstation_3": (12.0, 2.0),
+    }
+    assert LAB.robots[0].name == "idmind" and LAB.robots[0].docked
+
+
+def test_lab_locations_lie_free_inside_the_room_with_margin():
+    grid = OccupancyGrid.load(LAB.map_file)
+    x0, x1, y0, y1 = grid.extent
+    assert (round(x1 - x0, 3), round(y1 - y0, 3)) == (16.4, 20.4)  # 16 x 20 m inside 0.2 m walls
+    inflated = grid.inflated(0.4)
+    for loc in LAB.locations.values():
+        assert inflated.is_free(loc.pose.x, loc.pose.y), loc.name
+
+
+def test_workstation_2_is_nearer_than_workstation_3_from_dock_and_corridor():
+    ws2, ws3 = LAB.locations["workstation_2"].pose, LAB.locations["workstation_3"].pose
+    c = LAB.corridors["corridor_warehouse_1"]
+    for x, y in [(0.0, 0.0), ((c.x0 + c.x1) / 2, c.y0)]:
+        assert math.dist((x, y), (ws2.x, ws2.y)) < math.dist((x, y), (ws3.x, ws3.y))
+
+
+def test_inventory_holds_table_3_counts_and_case_4_1_lacks_box_1():
+    def boxes(s, loc):
+        return sum(1 for i in s.items if i.location == loc and i.type == "box")
+
+    assert [boxes(LAB, w) for w in ("workstation_1", "workstation_2", "workstation_3")] == [5, 15, 10]
+    case = load_scenario("case_4_1")
+    assert boxes(case, "warehouse_1") == 0 and case.catalogue["box_1"] == "box"
+    assert [i.id for i in case.items if i.location == "warehouse_2"] == ["cylinder_1"]
+
+
+def test_case_files_inherit_the_base_sections():
+    case = load_scenario("case_4_2")
+    assert case.name == "case_4_2" and case.locations == LAB.locations
+    assert [f.type for f in case.faults] == ["move_wall"]
+    assert {"lab", "case_4_1", "case_4_2"} <= set(shipped_scenarios())
+
+
+def test_minimal_scenario_defaults(tmp_path):
+    s = load_scenario(write(tmp_path, MINIMAL))
+    assert s.name == "s" and s.locations["warehouse_1"].kind == "warehouse"
+    assert s.duration == 3600.0 and s.faults == () and s.scripts == {}
+
+
+@pytest.mark.parametrize(
+    "addition, line, needle",
+    [
+        ("operators:\n  - {name: o, location: warehouse_9}\n", 8, "unknown location 'warehouse_9'"),
+        ("faults:\n  - {at: 3, type: earthquake}\n", 8, "unknown fault type 'earthquake'"),
+        ("faults:\n  - {at: 3, type: drain_battery, robot: r1}\n", 8, "missing field 'level'"),
+        ("faults:\n  - {at: 3, type: network_outage, robot: r9, duration: 5}\n", 8, "unknown robot 'r9'"),
+        ("inventory:\n  warehouse_7:\n    - {type: box}\n", 8, "unknown location 'warehouse_7'"),
+        ("scripts:\n  r1:\n    - {action: fly}\n", 9, "unknown action 'fly'"),
+        ("scripts:\n  r1:\n    - {action: move_base, source: dock}\n", 9, "missing field 'destination'"),
+        ("speed: 3\n", 7, "unknown field 'speed'"),
+    ],
+)
+def test_bad_scenario_names_file_line_and_field(tmp_path, addition, line, needle):
+    path = write(tmp_path, MINIMAL + addition)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}:{line}:"), message
+    assert needle in message
+
+
+def test_missing_top_level_field_is_named(tmp_path):
+    path = write(tmp_path, "map: MAP\nlocations:\n  dock: {pose: [0, 0]}\n")
+    with pytest.raises(ScenarioError, match=r"missing field 'robots'"):
+        load_scenario(path)
+
+
+def test_bad_pose_and_yaml_syntax_are_located(tmp_path):
+    with pytest.raises(ScenarioError, match=r":3: locations.dock.pose\[1\]: expected a number"):
+        load_scenario(write(tmp_path, "map: MAP\nlocations:\n  dock: {pose: [0, north]}\nrobots: []\n"))
+    with pytest.raises(ScenarioError, match=r"s.yaml:2: invalid YAML"):
+        load_scenario(write(tmp_path, "map: MAP\nlocations: {dock: : 0}\nrobots: []\n"))
+
+
+def test_unknown_scenario_name_lists_the_shipped_ones():
+    with pytest.raises(ScenarioError, match=r"not a shipped name .*case_4_1"):
+        load_scenario("no_such_scenario")
