@@ -1,0 +1,221 @@
+"""Linear time-varying MPC for a unicycle tracking a reference, solved as a sparse QP with OSQP.
+
+The QP (error states e_0..e_N, input deviations du_0..du_{N-1} from the
+reference inputs) is built once; each step only overwrites the numbers of the
+linearised dynamics and the bounds with vectorised numpy and calls
+`OSQP.update(Ax=, l=, u=)`, keeping the sparsity pattern and the warm start.
+It does not plan, smooth or check obstacles: it tracks what it is given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+_OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+
+
+@dataclass(frozen=True, slots=True)
+class MpcParams:
+    """Horizon, weights and limits. Rates are per second (a_max m/s^2, alpha_max rad/s^2)."""
+
+    horizon: int = 20
+    dt: float = 0.1
+    q_xy: float = 40.0
+    q_theta: float = 4.0
+    q_terminal: float = 4.0  # multiplies Q on the last error state
+    r_v: float = 0.5
+    r_w: float = 0.2
+    r_rate: float = 1.0  # weight of (du_k - du_{k-1})^2
+    v_min: float = 0.0
+    v_max: float = 1.0
+    w_max: float = 1.5
+    a_max: float = 0.8
+    alpha_max: float = 3.0
+    eps: float = 1e-3
+    max_iter: int = 200
+    check_termination: int = 5
+    scaling: int = 0  # rescaling on every matrix update costs more than it saves here
+    rho: float = 0.1
+
+
+@dataclass(slots=True)
+class MpcResult:
+    """The first input to apply, whether OSQP solved the QP, and its own timing/iterations."""
+
+    v: float
+    w: float
+    ok: bool
+    iterations: int
+    solve_time: float
+
+
+def wrap_angle(a):
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class LtvMpc:
+    """One robot's MPC; keep one instance per robot so warm starts carry over."""
+
+    def __init__(self, params: MpcParams = MpcParams()) -> None:
+        self.p = p = params
+        N, dt = p.horizon, p.dt
+        self.nx, self.nu = 3 * (N + 1), 2 * N
+        n = self.nx + self.nu
+        eu = self.nx  # first du column
+
+        # P (upper triangle): error weights, input weights, and the du-difference penalty.
+        qdiag = np.zeros(self.nx)
+        qdiag[3:] = np.tile([p.q_xy, p.q_xy, p.q_theta], N)
+        qdiag[-3:] *= p.q_terminal
+        rdiag = np.tile([p.r_v, p.r_w], N) + 2.0 * p.r_rate
+        rdiag[-2:] -= p.r_rate  # the last du has one difference term, not two
+        rows = list(range(n))
+        cols = list(range(n))
+        vals = list(qdiag) + list(rdiag)
+        for k in range(1, N):
+            for j in range(2):
+                rows.append(eu + 2 * (k - 1) + j)
+                cols.append(eu + 2 * k + j)
+                vals.append(-p.r_rate)
+        P = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
+
+        # A: rows [e0 = e_init | dynamics | input bounds | rate bounds]; the slot of each
+        # time-varying entry is remembered so updates touch only the data vector.
+        r, c, v = [], [], []
+        slots = {"a02": [], "a12": [], "b00": [], "b10": []}
+
+        def add(row: int, col: int, val: float, slot: str | None = None) -> None:
+            if slot is not None:
+                slots[slot].append(len(v))
+            r.append(row)
+            c.append(col)
+            v.append(val)
+
+        for i in range(3):
+            add(i, i, 1.0)
+        for k in range(N):
+            row = 3 + 3 * k
+            for i in range(3):
+                add(row + i, 3 * k + i, 1.0)
+                add(row + i, 3 * (k + 1) + i, -1.0)
+            add(row, 3 * k + 2, 0.0, "a02")
+            add(row + 1, 3 * k + 2, 0.0, "a12")
+            add(row, eu + 2 * k, 0.0, "b00")
+            add(row + 1, eu + 2 * k, 0.0, "b10")
+            add(row + 2, eu + 2 * k + 1, dt)
+        r_in = 3 + 3 * N
+        r_rate = r_in + 2 * N
+        for k in range(N):
+            for j in range(2):
+                add(r_in + 2 * k + j, eu + 2 * k + j, 1.0)
+                add(r_rate + 2 * k + j, eu + 2 * k + j, 1.0)
+                if k:
+                    add(r_rate + 2 * k + j, eu + 2 * (k - 1) + j, -1.0)
+        m = r_rate + 2 * N
+        nnz = len(v)
+        # Build the CSC once with slot ids as data to learn where each COO entry lands.
+        ids = sp.csc_matrix((np.arange(1, nnz + 1, dtype=float), (r, c)), shape=(m, n))
+        ids.sort_indices()
+        order = ids.data.astype(np.intp) - 1  # CSC position -> COO entry
+        where = np.empty(nnz, dtype=np.intp)
+        where[order] = np.arange(nnz)  # COO entry -> CSC position
+        self._pos = {k: where[np.asarray(s, dtype=np.intp)] for k, s in slots.items()}
+        self._Ax = np.asarray(v, dtype=float)[order]
+        A = sp.csc_matrix((self._Ax.copy(), ids.indices, ids.indptr), shape=(m, n))
+
+        self._l = np.zeros(m)
+        self._u = np.zeros(m)
+        self._r_dyn = slice(3, 3 + 3 * N)
+        self._r_in = slice(r_in, r_rate)
+        self._r_rate = slice(r_rate, m)
+        self._du0 = slice(eu, eu + 2)
+        self._lim_lo = np.tile([p.v_min, -p.w_max], N)
+        self._lim_hi = np.tile([p.v_max, p.w_max], N)
+        self._rate = np.tile([p.a_max * dt, p.alpha_max * dt], N)
+        self.solver = osqp.OSQP()
+        self.solver.setup(
+            P, np.zeros(n), A, self._l, self._u,
+            verbose=False, warm_starting=True, polishing=False,
+            eps_abs=p.eps, eps_rel=p.eps, max_iter=p.max_iter, rho=p.rho,
+            check_termination=p.check_termination, scaling=p.scaling,
+            adaptive_rho=True, adaptive_rho_interval=25,  # a fixed interval: no timing-based rho
+        )
+        self.m, self.n = m, n
+        self._xs, self._ys = np.zeros(n), np.zeros(m)
+        self._pending_warm = False
+
+    def update(self, e0, th_ref, v_ref, w_ref, residual, u_prev) -> None:
+        """Write this step's numbers into the QP (all arrays; no Python loops).
+
+        e0: (3,) state error at k=0; th_ref, v_ref, w_ref: (N,) reference along the
+        horizon; residual: (N, 3) f(xr_k, ur_k) - xr_{k+1}; u_prev: (2,) last applied input.
+        """
+        dt = self.p.dt
+        c, s = np.cos(th_ref), np.sin(th_ref)
+        Ax = self._Ax
+        Ax[self._pos["a02"]] = -dt * v_ref * s
+        Ax[self._pos["a12"]] = dt * v_ref * c
+        Ax[self._pos["b00"]] = dt * c
+        Ax[self._pos["b10"]] = dt * s
+        l, u = self._l, self._u
+        l[:3] = u[:3] = e0
+        l[self._r_dyn] = u[self._r_dyn] = -residual.ravel()
+        ur = np.empty(2 * len(v_ref))
+        ur[0::2], ur[1::2] = v_ref, w_ref
+        l[self._r_in] = self._lim_lo - ur
+        u[self._r_in] = self._lim_hi - ur
+        dur = np.empty_like(ur)
+        dur[:2] = ur[:2] - np.clip(u_prev, self._lim_lo[:2], self._lim_hi[:2])
+        dur[2:] = ur[2:] - ur[:-2]
+        l[self._r_rate] = -self._rate - dur
+        u[self._r_rate] = self._rate - dur
+        self.solver.update(Ax=Ax, l=l, u=u)
+        if self._pending_warm:
+            self.solver.warm_start(x=self._xs, y=self._ys)
+            self._pending_warm = False
+
+    def solve(self, v_ref0: float, w_ref0: float) -> MpcResult:
+        """Solve the updated QP; the input is reference plus the first deviation."""
+        res = self.solver.solve(raise_error=False)
+        ok = res.info.status_val in _OK
+        if ok:
+            self._warm_shifted(res.x, res.y)
+            du = res.x[self._du0]
+            v, w = v_ref0 + float(du[0]), w_ref0 + float(du[1])
+        else:
+            v, w = v_ref0, w_ref0
+        return MpcResult(v, w, ok, int(res.info.iter), float(res.info.solve_time))
+
+    def _warm_shifted(self, x: np.ndarray, y: np.ndarray) -> None:
+        # The next QP is this one a step later: shift primal and dual by one stage.
+        nx = self.nx
+        xs, ys = self._xs, self._ys
+        xs[: nx - 3] = x[3:nx]
+        xs[nx - 3 : nx] = x[nx - 3 : nx]
+        xs[nx:-2] = x[nx + 2 :]
+        xs[-2:] = x[-2:]
+        ys[:3] = y[:3]
+        for sl in (self._r_dyn, self._r_in, self._r_rate):
+            w = 3 if sl is self._r_dyn else 2
+            seg = y[sl]
+            ys[sl.start : sl.stop - w] = seg[w:]
+            ys[sl.stop - w : sl.stop] = seg[-w:]
+        self._pending_warm = True
+
+    def control(self, state, ref: tuple[np.ndarray, ...], u_prev) -> MpcResult:
+        """One step: state (x, y, theta), ref = (x, y, theta, v, w) for k = 0..N, u_prev (v, w)."""
+        xr, yr, thr, vr, wr = ref
+        N, dt = self.p.horizon, self.p.dt
+        e0 = np.array([state[0] - xr[0], state[1] - yr[0], wrap_angle(state[2] - thr[0])])
+        th, v, w = thr[:N], vr[:N], wr[:N]
+        residual = np.empty((N, 3))
+        residual[:, 0] = xr[:N] + dt * v * np.cos(th) - xr[1:]
+        residual[:, 1] = yr[:N] + dt * v * np.sin(th) - yr[1:]
+        residual[:, 2] = th + dt * w - thr[1:]
+        self.update(e0, th, v, w, residual, np.asarray(u_prev, dtype=float))
+        return self.solve(float(vr[0]), float(wr[0]))

@@ -1,0 +1,192 @@
+"""The reference a robot tracks: a polyline rounded by circular fillets, sampled by arc length,
+with a speed profile and a time parameterisation.
+
+`RefPath.window(index, n, dt)` gives the MPC its horizon of reference states
+and inputs; `project` finds the robot's nearest sample near the last one
+(O(window), not O(path)). It does not plan or check obstacles beyond fillet clearance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from sim.gridmap import OccupancyGrid
+
+_FILLET_RADII = (1.0, 0.6, 0.35, 0.2, 0.1)
+
+
+def _arc_points(c: np.ndarray, r: float, a0: float, sweep: float, ds: float) -> np.ndarray:
+    n = max(2, math.ceil(abs(sweep) * r / ds) + 1)
+    ang = a0 + np.linspace(0.0, sweep, n)
+    return np.column_stack((c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)))
+
+
+def _fillet(p0, p1, p2, r, max_tangent):
+    """(tangent-in point, tangent-out point, centre, start angle, sweep) of a fillet at p1, or None."""
+    d0 = (p1 - p0) / np.linalg.norm(p1 - p0)
+    d1 = (p2 - p1) / np.linalg.norm(p2 - p1)
+    turn = math.atan2(d0[0] * d1[1] - d0[1] * d1[0], float(d0 @ d1))
+    if abs(turn) < 1e-6:
+        return None
+    t = r * math.tan(abs(turn) / 2.0)
+    if t > max_tangent:
+        return None
+    a, b = p1 - d0 * t, p1 + d1 * t
+    side = 1.0 if turn > 0 else -1.0
+    normal = np.array([-d0[1], d0[0]]) * side
+    centre = a + normal * r
+    a0 = math.atan2(a[1] - centre[1], a[0] - centre[0])
+    return a, b, centre, a0, turn
+
+
+def round_corners(
+    points: Sequence[tuple[float, float]], check: OccupancyGrid | None, ds: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Dense (N, 2) samples of the polyline with each corner replaced by the largest fillet
+    (from a fixed list) that fits the segments and keeps `check`'s free space; and the
+    signed curvature of each sample.
+    """
+    pts = [np.asarray(p, dtype=float) for p in points]
+    pts = [p for i, p in enumerate(pts) if i == 0 or np.linalg.norm(p - pts[i - 1]) > 1e-9]
+    if len(pts) == 1:
+        return np.array([pts[0], pts[0]]), np.zeros(2)
+    chunks: list[np.ndarray] = []
+    curv: list[np.ndarray] = []
+    cursor = pts[0]
+    for i in range(1, len(pts) - 1):
+        p0, p1, p2 = pts[i - 1], pts[i], pts[i + 1]
+        room_in = np.linalg.norm(p1 - p0) * (0.5 if i > 1 else 1.0)
+        room_out = np.linalg.norm(p2 - p1) * (0.5 if i < len(pts) - 2 else 1.0)
+        room_in = min(room_in, np.linalg.norm(p1 - cursor))
+        chosen = None
+        for r in _FILLET_RADII:
+            f = _fillet(p0, p1, p2, r, min(room_in, room_out))
+            if f is None:
+                continue
+            arc = _arc_points(f[2], r, f[3], f[4], ds)
+            if check is None or bool(check.free_mask(arc[:, 0], arc[:, 1]).all()):
+                chosen = (f, arc, r)
+                break
+        if chosen is None:
+            end = p1
+            seg = _segment(cursor, end, ds)
+            chunks.append(seg)
+            curv.append(np.zeros(len(seg)))
+            cursor = end
+            continue
+        (a, b, _c, _a0, turn), arc, r = chosen
+        seg = _segment(cursor, a, ds)
+        chunks += [seg, arc[1:]]
+        curv += [np.zeros(len(seg)), np.full(len(arc) - 1, math.copysign(1.0 / r, turn))]
+        cursor = b
+    seg = _segment(cursor, pts[-1], ds)
+    chunks.append(seg)
+    curv.append(np.zeros(len(seg)))
+    xy = np.vstack([c if k == 0 else c[1:] for k, c in enumerate(chunks)])
+    kappa = np.concatenate([c if k == 0 else c[1:] for k, c in enumerate(curv)])
+    return xy, kappa
+
+
+def _segment(a: np.ndarray, b: np.ndarray, ds: float) -> np.ndarray:
+    n = max(2, math.ceil(np.linalg.norm(b - a) / ds) + 1)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    return a + t * (b - a)
+
+
+class RefPath:
+    """A sampled reference: arc length s, x, y, heading (unwrapped), curvature, speed, time."""
+
+    def __init__(
+        self,
+        points: Sequence[tuple[float, float]],
+        *,
+        v_max: float,
+        w_max: float,
+        a_max: float,
+        a_lat: float = 0.5,
+        v_start: float = 0.0,
+        check: OccupancyGrid | None = None,
+        ds: float = 0.02,
+    ) -> None:
+        xy, kappa = round_corners(points, check, ds)
+        d = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
+        keep = np.concatenate(([True], d > 1e-9))
+        xy, kappa = xy[keep], kappa[keep]
+        if len(xy) == 1:
+            xy, kappa = np.vstack([xy, xy]), np.zeros(2)
+        d = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
+        self.x, self.y, self.kappa = xy[:, 0].copy(), xy[:, 1].copy(), kappa
+        self.s = np.concatenate(([0.0], np.cumsum(d)))
+        heading = np.arctan2(np.diff(self.y), np.diff(self.x)) if len(d) else np.zeros(1)
+        heading = np.concatenate((heading, heading[-1:])) if len(heading) else np.zeros(2)
+        self.theta = np.unwrap(heading)
+        self.length = float(self.s[-1])
+        self.v = _speed_profile(self.s, kappa, v_max, w_max, a_max, a_lat, v_start)
+        vm = np.maximum(0.5 * (self.v[1:] + self.v[:-1]), 1e-3)
+        self.t = np.concatenate(([0.0], np.cumsum(d / vm)))
+        self.duration = float(self.t[-1])
+        self.goal = (float(self.x[-1]), float(self.y[-1]))
+
+    def __len__(self) -> int:
+        return len(self.s)
+
+    def project(self, x: float, y: float, hint: int, back: int = 25, ahead: int = 150) -> int:
+        """Index of the sample nearest (x, y) among those around `hint`."""
+        lo, hi = max(0, hint - back), min(len(self.s), hint + ahead)
+        dx = self.x[lo:hi] - x
+        dy = self.y[lo:hi] - y
+        return lo + int(np.argmin(dx * dx + dy * dy))
+
+    def cross_track(self, x: float, y: float, index: int) -> float:
+        """Signed lateral distance of (x, y) from the path near sample `index` (left positive)."""
+        i = min(index, len(self.s) - 2)
+        ax, ay = self.x[i], self.y[i]
+        tx, ty = self.x[i + 1] - ax, self.y[i + 1] - ay
+        n = math.hypot(tx, ty) or 1.0
+        return ((x - ax) * (-ty) + (y - ay) * tx) / n
+
+    def window(self, tau: float, n: int, dt: float) -> tuple[np.ndarray, ...]:
+        """Reference (x, y, theta, v, omega) at path times tau + k*dt, k = 0..n (clamped at the end)."""
+        tk = tau + dt * np.arange(n + 1)
+        sk = np.interp(tk, self.t, self.s)
+        x = np.interp(sk, self.s, self.x)
+        y = np.interp(sk, self.s, self.y)
+        th = np.interp(sk, self.s, self.theta)
+        v = np.interp(sk, self.s, self.v)
+        w = v * np.interp(sk, self.s, self.kappa)
+        return x, y, th, v, w
+
+    def points_ahead(self, index: int, distance: float, step: int) -> slice:
+        """Slice of samples from `index` covering `distance` metres, every `step`-th."""
+        end = int(np.searchsorted(self.s, self.s[index] + distance, side="right"))
+        return slice(index, min(len(self.s), end + 1), step)
+
+
+def _speed_profile(s, kappa, v_max, w_max, a_max, a_lat, v_start) -> np.ndarray:
+    """Speed at each sample: capped by v_max, lateral acceleration and w_max on curves,
+    reachable with a_max from v_start, and stopping at the end.
+    """
+    k = np.abs(kappa)
+    with np.errstate(divide="ignore"):
+        cap = np.minimum(np.where(k > 0, np.sqrt(a_lat / k), v_max), np.where(k > 0, 0.9 * w_max / k, v_max))
+    cap = np.minimum(cap, v_max)
+    # Smooth the cap backwards and forwards so no curve is entered faster than a_max allows.
+    ds = np.diff(s)
+    v = cap.copy()
+    v[0] = min(v[0], max(v_start, 0.0))
+    vl = v.tolist()
+    dl = ds.tolist()
+    two_a = 2.0 * a_max
+    for i in range(1, len(vl)):
+        lim = math.sqrt(vl[i - 1] ** 2 + two_a * dl[i - 1])
+        if vl[i] > lim:
+            vl[i] = lim
+    vl[-1] = 0.0
+    for i in range(len(vl) - 2, -1, -1):
+        lim = math.sqrt(vl[i + 1] ** 2 + two_a * dl[i])
+        if vl[i] > lim:
+            vl[i] = lim
+    return np.asarray(vl)

@@ -1,0 +1,344 @@
+"""A simulated AMR: unicycle kinematics with limits, battery, localisation, and navigation
+(global A* path, fillet-rounded reference, LTV-MPC tracking, stop-and-replan, stuck timeout).
+
+The fleet loop calls `control_step(now, dt)` only while `navigating`; an idle
+robot costs nothing (its battery is brought up to date lazily from sim time).
+It knows no actions or missions: the adapter maps NavStatus onto action results.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from orchestrator.errors import OrchestratorError
+from sim.mpc import LtvMpc, MpcParams, wrap_angle
+from sim.pathplan import plan_path
+from sim.refpath import RefPath
+from sim.world import World
+
+# Failure kinds, named as in the ontology's taxonomy (Fig. 8 and Table 2).
+PATH_PLANNING = "PathPlanningProblem"
+COLLISION_MOVABLE = "CollisionWithMovableObject"
+COLLISION_FIXED = "CollisionWithFixedObject"
+LOCALIZATION = "LocalizationFailures"
+MECHANICAL = "MechanicalError"
+
+
+class RobotStateError(OrchestratorError):
+    """A robot was asked for something its state does not allow (e.g. navigating while docked)."""
+
+
+class NavState(Enum):
+    IDLE = "idle"
+    RUNNING = "running"
+    ARRIVED = "arrived"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True, slots=True)
+class NavStatus:
+    """Outcome of a navigation so far; `failure_kind` names a taxonomy class when FAILED."""
+
+    state: NavState
+    failure_kind: str | None = None
+    detail: str = ""
+
+    @staticmethod
+    def failed(kind: str, detail: str) -> NavStatus:
+        return NavStatus(NavState.FAILED, kind, detail)
+
+
+IDLE = NavStatus(NavState.IDLE)
+RUNNING = NavStatus(NavState.RUNNING)
+ARRIVED = NavStatus(NavState.ARRIVED)
+
+
+@dataclass(frozen=True, slots=True)
+class RobotParams:
+    """Limits and footprint; battery is a fraction in [0, 1]."""
+
+    v_max: float = 1.0
+    w_max: float = 1.5
+    a_max: float = 0.8
+    alpha_max: float = 3.0
+    radius: float = 0.3
+    drain_per_m: float = 0.0005
+    drain_per_s: float = 0.00005
+    charge_per_s: float = 0.0005
+    planning_margin: float = 0.1  # extra inflation so tracking error never touches walls
+    goal_tolerance: float = 0.05
+    stuck_timeout: float = 30.0  # no 0.25 m of progress for this long -> navigation fails
+    replan_interval: float = 1.0
+    lookahead: float = 1.5
+
+    def mpc(self, dt: float) -> MpcParams:
+        return MpcParams(dt=dt, v_max=self.v_max, w_max=self.w_max,
+                         a_max=self.a_max, alpha_max=self.alpha_max)
+
+
+_ALIGN_START, _ALIGN_DONE = 0.35, 0.05  # rad: rotate in place before tracking when off by more
+
+
+class Robot:
+    """One robot in a World. Pose is (x, y, theta); velocity is (v, omega)."""
+
+    def __init__(self, name: str, params: RobotParams, pose: tuple[float, float, float],
+                 world: World, now: float = 0.0) -> None:
+        self.name = name
+        self.params = params
+        self.world = world
+        self._x, self._y, self._th = (float(v) for v in pose)
+        self.v = self.w = 0.0
+        self._battery, self._battery_t = 1.0, float(now)
+        self.localised = True
+        self.docked = False
+        self.odometer = 0.0
+        self.goal: tuple[float, float] | None = None
+        self.path: RefPath | None = None
+        self.status = IDLE
+        self._mpc: LtvMpc | None = None
+        self._mpc_dt = 0.0
+        self._mode = ""
+        world.add_robot(self)
+
+    # state ----------------------------------------------------------------------
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return self._x, self._y, self._th
+
+    @property
+    def radius(self) -> float:
+        return self.params.radius
+
+    @property
+    def navigating(self) -> bool:
+        return self.status.state is NavState.RUNNING
+
+    @property
+    def battery(self) -> float:
+        """Battery level as of the last update (see battery_at)."""
+        return self._battery
+
+    def battery_at(self, now: float) -> float:
+        """Bring the battery up to `now` (time drain, or charging while docked) and return it."""
+        dt = now - self._battery_t
+        if dt > 0:
+            p = self.params
+            rate = p.charge_per_s if self.docked else -p.drain_per_s
+            self._battery = min(1.0, max(0.0, self._battery + rate * dt))
+            self._battery_t = now
+        return self._battery
+
+    def drain(self, amount: float, now: float) -> None:
+        """Remove `amount` of charge at once (fault injection)."""
+        self._battery = max(0.0, self.battery_at(now) - amount)
+
+    def lose_localisation(self) -> None:
+        self.localised = False
+
+    def relocalise(self) -> None:
+        self.localised = True
+
+    def dock(self, now: float) -> None:
+        self.battery_at(now)
+        self.docked = True
+
+    def undock(self, now: float) -> None:
+        self.battery_at(now)
+        self.docked = False
+
+    def teleport(self, pose: tuple[float, float, float]) -> None:
+        """Set the pose directly (scenario setup, not motion)."""
+        self._x, self._y, self._th = (float(v) for v in pose)
+
+    # navigation -----------------------------------------------------------------
+    def start_navigation(self, goal_xy: tuple[float, float], now: float) -> NavStatus:
+        """Plan to `goal_xy` and start moving on the next control step; returns RUNNING or FAILED."""
+        if self.docked:
+            raise RobotStateError(f"robot {self.name!r} is docked: undock before navigating")
+        self.battery_at(now)
+        self.goal = (float(goal_xy[0]), float(goal_xy[1]))
+        self.status = RUNNING
+        self._watch = (self._x, self._y, now)
+        self._blocker: tuple[str, str] | None = None
+        self._blocked_since = now
+        if not self.localised:
+            return self._fail(LOCALIZATION, f"robot {self.name} is not localised")
+        self._replan(now)
+        return self.status
+
+    def cancel_navigation(self) -> None:
+        """Stop at once and forget the goal (halt)."""
+        self.v = self.w = 0.0
+        self.status = IDLE
+        self.goal = None
+        self._mode = ""
+
+    def _fail(self, kind: str, detail: str) -> NavStatus:
+        self.v = self.w = 0.0
+        self.status = NavStatus.failed(kind, detail)
+        self._mode = ""
+        return self.status
+
+    def _replan(self, now: float) -> None:
+        p = self.params
+        start, goal = (self._x, self._y), self.goal
+        inflate = p.radius + p.planning_margin
+        persistent = self.world.persistent_grid()
+        persistent_points = plan_path(persistent.inflated(inflate), start, goal) or \
+            plan_path(persistent.inflated(p.radius), start, goal)
+        if persistent_points is None:
+            self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
+                                      f"to ({goal[0]:.2f}, {goal[1]:.2f})")
+            return
+        full = self.world.obstacle_grid(now, exclude_robot=self.name)
+        points = plan_path(full.inflated(inflate), start, goal)
+        if points is None:
+            if self._blocker is None:
+                self._blocker = self._what_blocks(persistent_points, now)
+            self._mode = "wait"
+            self._next_replan = now + p.replan_interval
+            return
+        self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max,
+                                   v_start=0.0, check=full.inflated(p.radius + p.planning_margin / 2))
+        self._index = 0
+        self._tau = 0.0
+        err = float(wrap_angle(path.theta[min(len(path) - 1, 10)] - self._th))
+        self._mode = "align" if abs(err) > _ALIGN_START else "track"
+
+    def _what_blocks(self, points: list[tuple[float, float]], now: float) -> tuple[str, str] | None:
+        pts = np.asarray(points)
+        seg = [np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.05) + 1)) for a, b in zip(pts, pts[1:])]
+        xy = np.vstack(seg) if seg else pts
+        hit = self.world.first_blocked(xy[:, 0], xy[:, 1], self.params.radius + 0.02, now, self.name)
+        return None if hit is None or hit[1][0] == "fixed" else hit[1]
+
+    def control_step(self, now: float, dt: float = 0.1) -> NavStatus:
+        """Advance this robot by one control period ending at `now + dt`'s start; returns the status."""
+        if not self.navigating:
+            return self.status
+        p = self.params
+        if self.battery_at(now) <= 0.0:
+            return self._fail(MECHANICAL, f"robot {self.name}: battery empty")
+        if not self.localised:
+            return self._fail(LOCALIZATION, f"robot {self.name} lost localisation at "
+                                            f"({self._x:.2f}, {self._y:.2f})")
+        wx, wy, wt = self._watch
+        if math.hypot(self._x - wx, self._y - wy) > 0.25:
+            self._watch = (self._x, self._y, now)
+        elif now - wt > p.stuck_timeout:
+            if self._blocker is not None:
+                kind, name = self._blocker
+                return self._fail(PATH_PLANNING, f"blocked by {kind} {name} for "
+                                                 f"{now - self._blocked_since:.0f} s")
+            return self._fail(PATH_PLANNING, f"no progress for {now - wt:.0f} s")
+
+        if self._mode == "wait":
+            if now >= self._next_replan:
+                self._replan(now)
+            if self._mode == "wait" or not self.navigating:
+                return self.status
+        if self._mode in ("align", "track"):
+            self._check_ahead(now)
+        if self._mode == "stop":
+            self.v = _toward(self.v, 0.0, p.a_max * dt)
+            self.w = _toward(self.w, 0.0, p.alpha_max * dt)
+            if self.v == 0.0 and self.w == 0.0:
+                self._replan(now)
+                if not self.navigating:
+                    return self.status
+        elif self._mode == "align":
+            self._align(dt)
+        elif self._mode == "track":
+            self._track(dt)
+        self._integrate(dt)
+        return self._after_motion(now + dt)
+
+    def _check_ahead(self, now: float) -> None:
+        path = self.path
+        dist = max(self.params.lookahead, self.v * self.v / (2 * self.params.a_max) + 0.5)
+        sl = path.points_ahead(self._index, dist, 3)
+        hit = self.world.first_blocked(path.x[sl], path.y[sl], self.params.radius + 0.02,
+                                       now, exclude_robot=self.name)
+        if hit is not None:
+            if self._blocker is None:
+                self._blocked_since = now
+            self._blocker = hit[1]
+            self._mode = "stop"
+
+    def _align(self, dt: float) -> None:
+        p, path = self.params, self.path
+        self._index = path.project(self._x, self._y, self._index)
+        ahead = min(len(path) - 1, self._index + 10)
+        err = float(wrap_angle(path.theta[ahead] - self._th))
+        if abs(err) < _ALIGN_DONE:
+            self._mode = "track"
+            self._tau = float(path.t[self._index])
+            self._track(dt)
+            return
+        self.v = _toward(self.v, 0.0, p.a_max * dt)
+        want = max(-p.w_max, min(p.w_max, 2.0 * err))
+        # brake in time: |w| <= sqrt(2 alpha |err|)
+        cap = math.sqrt(2 * p.alpha_max * abs(err))
+        want = max(-cap, min(cap, want))
+        self.w = _toward(self.w, want, p.alpha_max * dt)
+
+    def _track(self, dt: float) -> None:
+        p, path = self.params, self.path
+        if self._mpc is None or self._mpc_dt != dt:
+            self._mpc, self._mpc_dt = LtvMpc(p.mpc(dt)), dt
+        self._index = path.project(self._x, self._y, self._index)
+        s_ref = float(np.interp(self._tau, path.t, path.s))
+        if s_ref - path.s[self._index] > 0.3:  # fell far behind: re-anchor the reference
+            self._tau = float(path.t[self._index])
+        ref = path.window(self._tau, self._mpc.p.horizon, dt)
+        res = self._mpc.control((self._x, self._y, self._th), ref, (self.v, self.w))
+        self._tau += dt
+        self.v = max(max(0.0, self.v - p.a_max * dt), min(min(p.v_max, self.v + p.a_max * dt), res.v))
+        self.w = max(max(-p.w_max, self.w - p.alpha_max * dt),
+                     min(min(p.w_max, self.w + p.alpha_max * dt), res.w))
+
+    def _integrate(self, dt: float) -> None:
+        v, w, th = self.v, self.w, self._th
+        if abs(w) > 1e-9:
+            self._x += v / w * (math.sin(th + w * dt) - math.sin(th))
+            self._y -= v / w * (math.cos(th + w * dt) - math.cos(th))
+        else:
+            self._x += v * dt * math.cos(th)
+            self._y += v * dt * math.sin(th)
+        self._th = math.remainder(th + w * dt, math.tau)
+        d = abs(v) * dt
+        self.odometer += d
+        self._battery = max(0.0, self._battery - self.params.drain_per_m * d)
+
+    def _after_motion(self, t: float) -> NavStatus:
+        p = self.params
+        hit = self.world.collision(self._x, self._y, p.radius, t, exclude_robot=self.name)
+        if hit is not None:
+            kind, name = hit
+            if kind == "fixed":
+                return self._fail(COLLISION_FIXED, f"robot {self.name} hit the {name} at "
+                                                   f"({self._x:.2f}, {self._y:.2f})")
+            if kind == "movable" or abs(self.v) > 1e-3:
+                # A stationary robot touched by a person or robot is not the robot's collision.
+                return self._fail(COLLISION_MOVABLE, f"robot {self.name} touched {kind} {name} at "
+                                                     f"({self._x:.2f}, {self._y:.2f})")
+        gx, gy = self.path.goal if self.path is not None else self.goal
+        if self._mode == "track" and math.hypot(self._x - gx, self._y - gy) < p.goal_tolerance \
+                and self.v < 0.1:
+            self.v = self.w = 0.0
+            self.status = ARRIVED
+            self._mode = ""
+        elif self._mode == "track":
+            self._blocker = None
+        return self.status
+
+
+def _toward(value: float, target: float, step: float) -> float:
+    if value < target:
+        return min(target, value + step)
+    return max(target, value - step)

@@ -1,0 +1,259 @@
+"""World geometry: the static grid plus movable boxes, scripted people and robots, and collision queries.
+
+Positions of people are a pure function of sim time (waypoints with speeds);
+boxes and walls change only when told to. The world does not step anything:
+robots register themselves and are read through `.pose` and `.params.radius`.
+Not a physics engine: contact is circle-vs-circle, circle-vs-box, circle-vs-grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from sim.gridmap import OccupancyGrid
+
+Contact = tuple[str, str]  # ("fixed" | "movable" | "robot" | "person", name)
+_RANK = {"fixed": 0, "movable": 1, "robot": 2, "person": 3}
+
+
+class RobotBody(Protocol):
+    name: str
+
+    @property
+    def pose(self) -> tuple[float, float, float]: ...
+
+    @property
+    def radius(self) -> float: ...
+
+
+@dataclass(slots=True)
+class Movable:
+    """A box (half extents hx, hy; axis-aligned) or a disc (radius r, hx = hy = 0) at (x, y)."""
+
+    name: str
+    x: float
+    y: float
+    r: float = 0.0
+    hx: float = 0.0
+    hy: float = 0.0
+
+    def distance(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Distance from points to the object's boundary (<= 0 inside)."""
+        if self.r > 0:
+            return np.hypot(px - self.x, py - self.y) - self.r
+        dx = np.maximum(np.abs(px - self.x) - self.hx, 0.0)
+        dy = np.maximum(np.abs(py - self.y) - self.hy, 0.0)
+        return np.hypot(dx, dy)
+
+
+class Person:
+    """A person walking a polyline; waypoints are (x, y) or (x, y, speed of the leg that starts there)."""
+
+    def __init__(self, name: str, waypoints: Sequence[Sequence[float]], speed: float,
+                 start: float, radius: float, loop: bool) -> None:
+        if len(waypoints) < 1:
+            raise ValueError(f"person {name!r}: needs at least one waypoint")
+        pts = [(float(w[0]), float(w[1])) for w in waypoints]
+        speeds = [float(w[2]) if len(w) > 2 else float(speed) for w in waypoints]
+        if loop and len(pts) > 1:
+            pts.append(pts[0])
+        times = [float(start)]
+        for i in range(1, len(pts)):
+            sp = speeds[i - 1]
+            if not sp > 0:
+                raise ValueError(f"person {name!r}: speed of leg {i - 1} must be positive, got {sp}")
+            times.append(times[-1] + math.dist(pts[i - 1], pts[i]) / sp)
+        self.name, self.radius, self.loop, self.start = name, float(radius), loop, float(start)
+        self._t = np.asarray(times)
+        self._x = np.asarray([p[0] for p in pts])
+        self._y = np.asarray([p[1] for p in pts])
+
+    def position(self, now: float) -> tuple[float, float]:
+        """Where the person is at sim time `now` (waits at the first/last waypoint outside the walk)."""
+        t = now
+        period = self._t[-1] - self._t[0]
+        if self.loop and period > 0 and t > self._t[0]:
+            t = self._t[0] + (t - self._t[0]) % period
+        return float(np.interp(t, self._t, self._x)), float(np.interp(t, self._t, self._y))
+
+
+class World:
+    """Static grid + movables + people + robots; `version` changes whenever geometry is edited."""
+
+    def __init__(self, grid: OccupancyGrid) -> None:
+        self._static = grid
+        self.movables: dict[str, Movable] = {}
+        self.people: dict[str, Person] = {}
+        self.robots: dict[str, RobotBody] = {}
+        self.version = 0
+
+    @property
+    def static(self) -> OccupancyGrid:
+        """The current static grid (walls, shelves, injected closures)."""
+        return self._static
+
+    # editing ------------------------------------------------------------------
+    def set_static_rect(self, x0: float, y0: float, x1: float, y1: float, occupied: bool = True) -> None:
+        """Make a rectangle of the static map occupied (a wall moved in) or free (taken out)."""
+        self._static = self._static.with_rect(x0, y0, x1, y1, occupied)
+        self.version += 1
+
+    def close_region(self, x0: float, y0: float, x1: float, y1: float) -> None:
+        """Block a rectangle, e.g. a corridor (same as set_static_rect(..., occupied=True))."""
+        self.set_static_rect(x0, y0, x1, y1, True)
+
+    def add_movable(self, name: str, x: float, y: float, radius_or_box: float | tuple[float, float]) -> None:
+        """Place a movable object: a disc of that radius, or an axis-aligned (width, height) box."""
+        if name in self.movables:
+            raise ValueError(f"movable {name!r} already exists")
+        if isinstance(radius_or_box, int | float):
+            if not radius_or_box > 0:
+                raise ValueError(f"movable {name!r}: radius must be positive, got {radius_or_box}")
+            obj = Movable(name, float(x), float(y), r=float(radius_or_box))
+        else:
+            w, h = radius_or_box
+            if not (w > 0 and h > 0):
+                raise ValueError(f"movable {name!r}: box size must be positive, got {radius_or_box}")
+            obj = Movable(name, float(x), float(y), hx=float(w) / 2, hy=float(h) / 2)
+        self.movables[name] = obj
+        self.version += 1
+
+    def move_movable(self, name: str, x: float, y: float) -> None:
+        """Move a movable object to (x, y)."""
+        obj = self._movable(name)
+        obj.x, obj.y = float(x), float(y)
+        self.version += 1
+
+    def remove_movable(self, name: str) -> None:
+        """Take a movable object out of the world."""
+        self._movable(name)
+        del self.movables[name]
+        self.version += 1
+
+    def add_person(self, name: str, waypoints: Sequence[Sequence[float]], speed: float = 1.0,
+                   start: float = 0.0, radius: float = 0.3, loop: bool = False) -> None:
+        """A person walking `waypoints` from sim time `start` (see Person)."""
+        if name in self.people:
+            raise ValueError(f"person {name!r} already exists")
+        self.people[name] = Person(name, waypoints, speed, start, radius, loop)
+
+    def add_robot(self, robot: RobotBody) -> None:
+        """Register a robot so the others see it as an obstacle."""
+        if robot.name in self.robots:
+            raise ValueError(f"robot {robot.name!r} already exists")
+        self.robots[robot.name] = robot
+
+    def _movable(self, name: str) -> Movable:
+        try:
+            return self.movables[name]
+        except KeyError:
+            raise KeyError(f"no movable object named {name!r}") from None
+
+    # queries ------------------------------------------------------------------
+    def persistent_grid(self) -> OccupancyGrid:
+        """Static cells plus movable objects: what stays put while a robot waits."""
+        if not self.movables:
+            return self._static
+        return self._static.with_cells(self._paint(self._movable_discs(), boxes=True))
+
+    def obstacle_grid(self, now: float, exclude_robot: str | None = None) -> OccupancyGrid:
+        """Static + movable + people + other robots at `now`, as one occupancy grid."""
+        mask = self._paint(self._movable_discs(), boxes=True)
+        discs = [(*p.position(now), p.radius) for p in self.people.values()]
+        discs += [(r.pose[0], r.pose[1], r.radius) for n, r in self.robots.items() if n != exclude_robot]
+        mask |= self._paint(discs, boxes=False)
+        return self._static.with_cells(mask)
+
+    def _movable_discs(self) -> list[tuple[float, float, float]]:
+        return [(m.x, m.y, m.r) for m in self.movables.values() if m.r > 0]
+
+    def _paint(self, discs: list[tuple[float, float, float]], boxes: bool) -> np.ndarray:
+        g = self._static
+        mask = np.zeros(g.shape, dtype=bool)
+        if boxes:
+            for m in self.movables.values():
+                if m.r == 0:
+                    mask[g.rect_cells(m.x - m.hx, m.y - m.hy, m.x + m.hx, m.y + m.hy)] = True
+        for x, y, r in discs:
+            rs, cs = g.rect_cells(x - r, y - r, x + r, y + r)
+            rows = np.arange(rs.start, rs.stop)[:, None]
+            cols = np.arange(cs.start, cs.stop)[None, :]
+            cx, cy = g.cell_to_world(rows, cols)
+            mask[rs, cs] |= (cx - x) ** 2 + (cy - y) ** 2 <= r * r
+        return mask
+
+    def collision(self, x: float, y: float, radius: float, now: float,
+                  exclude_robot: str | None = None) -> Contact | None:
+        """The first thing a disc at (x, y) touches: fixed, then movable, robot, person; or None."""
+        g = self._static
+        r, c = g.world_to_cell(x, y)
+        if not g.in_bounds(r, c) or g.clearance()[r, c] < radius:
+            return ("fixed", "static map")
+        for m in self.movables.values():
+            if m.r > 0:
+                d = math.hypot(x - m.x, y - m.y) - m.r
+            else:
+                d = math.hypot(max(abs(x - m.x) - m.hx, 0.0), max(abs(y - m.y) - m.hy, 0.0))
+            if d < radius:
+                return ("movable", m.name)
+        for n, rb in self.robots.items():
+            if n != exclude_robot:
+                rx, ry, _ = rb.pose
+                if math.hypot(x - rx, y - ry) < radius + rb.radius:
+                    return ("robot", n)
+        for p in self.people.values():
+            px, py = p.position(now)
+            if math.hypot(x - px, y - py) < radius + p.radius:
+                return ("person", p.name)
+        return None
+
+    def first_blocked(self, xs: np.ndarray, ys: np.ndarray, radius: float, now: float,
+                      exclude_robot: str | None = None) -> tuple[int, Contact] | None:
+        """Index of the first point (in order) where a disc of `radius` touches something, and what.
+
+        At the same point, fixed beats movable beats robot beats person.
+        """
+        g = self._static
+        rows = np.floor((ys - g.origin[1]) / g.resolution).astype(np.intp)
+        cols = np.floor((xs - g.origin[0]) / g.resolution).astype(np.intp)
+        h, w = g.shape
+        np.clip(rows, -1, h, out=rows)
+        np.clip(cols, -1, w, out=cols)
+        hits = [g.clearance_padded()[rows + 1, cols + 1] < radius]
+        names: list[Contact] = [("fixed", "static map")]
+        discs: list[tuple[float, float, float]] = []
+        disc_names: list[Contact] = []
+        for m in self.movables.values():
+            if m.r > 0:
+                discs.append((m.x, m.y, m.r))
+                disc_names.append(("movable", m.name))
+            else:
+                hits.append(m.distance(xs, ys) < radius)
+                names.append(("movable", m.name))
+        for n, rb in self.robots.items():
+            if n != exclude_robot:
+                rx, ry, _ = rb.pose
+                discs.append((rx, ry, rb.radius))
+                disc_names.append(("robot", n))
+        for p in self.people.values():
+            discs.append((*p.position(now), p.radius))
+            disc_names.append(("person", p.name))
+        block = np.vstack(hits)
+        if discs:
+            d = np.asarray(discs)
+            dx = xs[None, :] - d[:, 0:1]
+            dy = ys[None, :] - d[:, 1:2]
+            block = np.vstack((block, dx * dx + dy * dy < (d[:, 2:3] + radius) ** 2))
+            names += disc_names
+        any_hit = block.any(axis=0)
+        if not any_hit.any():
+            return None
+        first = int(np.argmax(any_hit))
+        # Several things at the first point: report by kind priority, then insertion order.
+        best = min(np.nonzero(block[:, first])[0].tolist(), key=lambda i: (_RANK[names[i][0]], i))
+        return first, names[best]
