@@ -46,6 +46,9 @@ db_app = typer.Typer(help="Database schema (Alembic revisions).", no_args_is_hel
 events_app = typer.Typer(help="Read the event log.", no_args_is_help=True)
 app.add_typer(db_app, name="db")
 app.add_typer(events_app, name="events")
+from sim.commands import sim_app  # noqa: E402  (sim area)
+
+app.add_typer(sim_app, name="sim")
 
 DbOption = Annotated[
     Optional[str],

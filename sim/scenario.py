@@ -20,10 +20,12 @@ from sim.yamlspec import ScenarioError, Spec, load_spec
 
 SECTIONS = (
     "name", "base", "map", "duration", "pose_period", "locations", "corridors", "walls",
-    "obstacles", "robots", "operators", "inventory", "catalogue", "faults", "scripts",
+    "obstacles", "people", "robots", "operators", "inventory", "catalogue", "faults", "scripts",
 )
 LOCATION_KINDS = ("dock", "warehouse", "workstation", "waypoint")
-ROBOT_PARAMS = ("radius", "max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel")
+# Fields of sim.robot.RobotParams a scenario may set per robot.
+ROBOT_PARAMS = ("v_max", "w_max", "a_max", "alpha_max", "radius", "drain_per_m", "drain_per_s",
+                "charge_per_s", "stuck_timeout")
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +66,18 @@ class ItemSpec:
 
 
 @dataclass(frozen=True, slots=True)
+class PersonSpec:
+    """A person walking a polyline of (x, y) waypoints from sim time `start`."""
+
+    name: str
+    waypoints: tuple[tuple[float, float], ...]
+    speed: float = 1.0
+    start: float = 0.0
+    radius: float = 0.3
+    loop: bool = False
+
+
+@dataclass(frozen=True, slots=True)
 class ScriptStep:
     """One scripted action for `sim run`: an action of the PDDL domain and its BT ports."""
 
@@ -83,6 +97,7 @@ class Scenario:
     corridors: dict[str, Rect] = field(default_factory=dict)
     walls: dict[str, Rect] = field(default_factory=dict)
     obstacles: dict[str, Rect] = field(default_factory=dict)
+    people: tuple[PersonSpec, ...] = ()
     robots: tuple[RobotSpec, ...] = ()
     operators: tuple[OperatorSpec, ...] = ()
     items: tuple[ItemSpec, ...] = ()
@@ -178,6 +193,7 @@ def _build(path: Path, s: dict[str, Spec]) -> Scenario:
         corridors=corridors,
         walls=walls,
         obstacles=obstacles,
+        people=_people(s.get("people")),
         robots=robots,
         operators=operators,
         items=items,
@@ -256,6 +272,27 @@ def _robots(spec: Spec, locations: dict[str, Location]) -> tuple[RobotSpec, ...]
         )
     if not out:
         raise spec.error("at least one robot is needed")
+    return tuple(out)
+
+
+def _people(spec: Spec | None) -> tuple[PersonSpec, ...]:
+    if spec is None:
+        return ()
+    out = []
+    for item in spec.seq():
+        item.only("name", "waypoints", "speed", "start", "radius", "loop")
+        points = tuple(p.floats(2) for p in item.req("waypoints").seq())
+        if not points:
+            raise item.req("waypoints").error("a person needs at least one waypoint")
+        kwargs: dict = {}
+        for key in ("speed", "radius"):
+            if item.has(key):
+                kwargs[key] = item.req(key).float(min_value=0.01)
+        if item.has("start"):
+            kwargs["start"] = item.req("start").float(min_value=0.0)
+        if item.has("loop"):
+            kwargs["loop"] = item.req("loop").bool()
+        out.append(PersonSpec(item.req("name").str(), points, **kwargs))  # type: ignore[arg-type]
     return tuple(out)
 
 

@@ -1,0 +1,88 @@
+"""The simulator behind the robot action interface (`orchestrator.robot.RobotAdapter`).
+
+`SimAdapter(fleet)` checks each call (action, ports, robot and location names)
+and turns it into a fleet job; `advance` / `run_until` move the simulation on,
+so the orchestrator's ticks and the simulator stay in lockstep. It adds no
+behaviour of its own beyond validation: outcomes come from `sim.fleet`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from orchestrator.robot import (
+    ACTION_PORTS,
+    ActionHandle,
+    ActionRejected,
+    ActionResult,
+    check_action,
+)
+from sim.fleet import Fleet, Job
+
+_LOCATION_PORTS = ("source", "destination", "l")
+
+
+class SimAdapter:
+    """RobotAdapter and SteppedAdapter over a Fleet; handles are numbered from 1."""
+
+    def __init__(self, fleet: Fleet) -> None:
+        self.fleet = fleet
+        self._jobs: dict[int, Job] = {}
+        self._next_id = 1
+
+    def now(self) -> float:
+        return self.fleet.now
+
+    def robots(self) -> tuple[str, ...]:
+        return tuple(sorted(self.fleet.robots))
+
+    def start(self, action: str, args: Mapping[str, str]) -> ActionHandle:
+        ordered = check_action(action, args)
+        values = dict(ordered)
+        robot = values["r"]
+        if robot not in self.fleet.robots:
+            raise ActionRejected(f"{action}: unknown robot {robot!r} (known: {', '.join(self.robots())})")
+        for port in _LOCATION_PORTS:
+            if port in values and values[port] not in self.fleet.scenario.locations:
+                known = ", ".join(sorted(self.fleet.scenario.locations))
+                raise ActionRejected(f"{action}: unknown location {values[port]!r} in {port!r} (known: {known})")
+        if "quantity" in values and not (values["quantity"].isdigit() and int(values["quantity"]) >= 1):
+            raise ActionRejected(f"{action}: quantity must be a positive integer, got {values['quantity']!r}")
+        handle = ActionHandle(self._next_id, robot, action, ordered)
+        self._next_id += 1
+        self._jobs[handle.id] = self.fleet.begin(handle)
+        return handle
+
+    def poll(self, handle: ActionHandle) -> ActionResult:
+        return self._job(handle).result
+
+    def halt(self, handle: ActionHandle) -> None:
+        self.fleet.halt(self._job(handle))
+
+    def relocalise(self, robot: str) -> ActionHandle:
+        return self.start("relocalise", {"r": robot})
+
+    def back_up_and_clear(self, robot: str) -> ActionHandle:
+        return self.start("back_up_and_clear", {"r": robot})
+
+    def restart_software(self, robot: str) -> ActionHandle:
+        return self.start("restart_software", {"r": robot})
+
+    def advance(self, dt: float) -> float:
+        if not dt >= 0:
+            raise ValueError(f"advance needs dt >= 0, got {dt}")
+        return self.fleet.run_until(self.fleet.now + dt)
+
+    def run_until(self, t: float) -> float:
+        return self.fleet.run_until(t)
+
+    def _job(self, handle: ActionHandle) -> Job:
+        job = self._jobs.get(handle.id)
+        if job is None or job.handle != handle:
+            raise ActionRejected(f"handle {handle.id} was not issued by this adapter")
+        return job
+
+
+def is_plan_action(action: str) -> bool:
+    """True for the actions of the PDDL domain (not the system-level recoveries)."""
+    return action in ACTION_PORTS

@@ -1,0 +1,399 @@
+"""A running simulation of a scenario: world, robots, operators, inventory, faults, trace.
+
+`Fleet` owns the scheduler and advances only when asked (`run_until`). Robots
+that navigate get a control step every DT on a shared tick aligned to multiples
+of DT; robots that wait (loading, docked, idle) cost nothing. Actions are jobs
+started by `begin` and finished by events; `sim.adapter.SimAdapter` wraps this
+in the robot action interface. No wall clock is read here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from orchestrator.robot import (
+    HUMAN_ROBOT_INTERACTION_FAILURES,
+    MECHANICAL_ERROR,
+    NETWORK_OUTAGE,
+    PERCEPTION_FAILURES,
+    SOFTWARE_ERROR,
+    ActionHandle,
+    ActionResult,
+    ActionStatus,
+)
+from sim.faults import Fault
+from sim.gridmap import OccupancyGrid
+from sim.inventory import Inventory, InventoryChange
+from sim.kernel import EventHandle, Scheduler
+from sim.operators import LOAD, UNLOAD, Operator, Outcome, Request
+from sim.robot import NavState, Robot, RobotParams
+from sim.scenario import Scenario
+from sim.shapes import Rect
+from sim.trace import TraceWriter
+from sim.world import World
+
+DT = 0.1  # control period, seconds
+UNDOCK_TIME = 2.0
+DOCK_TIME = 3.0
+DOCK_TOLERANCE = 0.5  # metres from a dock location for `dock` to find the station
+AT_LOCATION_TOLERANCE = 0.6  # metres from a location for loading and unloading
+BACK_UP = 0.3  # metres reversed by back_up_and_clear
+RECOVERY_TIME = {"relocalise": 5.0, "back_up_and_clear": 3.0, "restart_software": 20.0}
+RUNNING = ActionResult(ActionStatus.RUNNING)
+
+
+@dataclass(slots=True, eq=False)
+class Job:
+    """One started action and how to stop it."""
+
+    handle: ActionHandle
+    started: float
+    result: ActionResult = RUNNING
+    stop: Callable[[], None] | None = field(default=None, repr=False)
+
+
+class Fleet:
+    """The simulated lab or warehouse: call `begin`/`halt` for actions and `run_until` to advance."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int,
+        *,
+        trace: TraceWriter | None = None,
+        grid: OccupancyGrid | None = None,
+        robot_params: RobotParams | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.seed = int(seed)
+        self.sched = Scheduler(self.seed)
+        self.trace = trace
+        self.grid = grid if grid is not None else OccupancyGrid.load(scenario.map_file)
+        self.world = World(self.grid)
+        self.walls = dict(scenario.walls)  # where each movable wall stands now
+        for rect in self.walls.values():
+            self.world.set_static_rect(rect.x0, rect.y0, rect.x1, rect.y1, True)
+        for name, rect in scenario.obstacles.items():
+            self._place(name, rect)
+        for person in scenario.people:
+            self.world.add_person(person.name, person.waypoints, person.speed, person.start, person.radius,
+                                  person.loop)
+        self.inventory = Inventory(((i.id, i.type, i.location) for i in scenario.items), scenario.catalogue)
+        self.operators = {o.location: Operator(o, self.sched, self.inventory) for o in scenario.operators}
+        self._operator_by_name = {o.name: o for o in self.operators.values()}
+        base = robot_params or RobotParams()
+        self.robots: dict[str, Robot] = {}
+        for spec in scenario.robots:
+            params = replace(base, **dict(spec.params)) if spec.params else base
+            robot = Robot(spec.name, params, (spec.pose.x, spec.pose.y, spec.pose.theta), self.world)
+            if spec.docked:
+                robot.dock(0.0)
+            if spec.battery < 1.0:
+                robot.drain(1.0 - spec.battery, 0.0)
+            self.robots[spec.name] = robot
+        self.jobs: dict[str, Job] = {}  # the running job of each robot
+        self.network_down_until: dict[str, float] = {}
+        self.software_failed: set[str] = set()
+        self._moving: dict[str, Job] = {}
+        self._tick: EventHandle | None = None
+        self._last_pose: dict[str, tuple] = {}
+        for fault in sorted(scenario.faults, key=lambda f: f.at):  # stable: file order among equal times
+            self.sched.schedule(fault.at, self.apply_fault, fault)
+        if trace is not None:
+            self._emit_meta()
+            self.sched.schedule(0.0, self._sample_poses)
+
+    # -- clock -------------------------------------------------------------------------
+
+    @property
+    def now(self) -> float:
+        return self.sched.now
+
+    def run_until(self, t: float) -> float:
+        self.sched.run_until(t)
+        return self.sched.now
+
+    # -- actions -------------------------------------------------------------------------
+
+    def begin(self, handle: ActionHandle) -> Job:
+        """Start an action job for its robot, preempting a running one."""
+        robot = handle.robot
+        previous = self.jobs.get(robot)
+        if previous is not None and not previous.result.done:
+            self._finish(previous, SOFTWARE_ERROR, f"preempted by {handle.action} (handle {handle.id})")
+        job = Job(handle, self.now)
+        self.jobs[robot] = job
+        self._record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values),
+                     handle=handle.id)
+        if self.network_down(robot):
+            self._finish(job, NETWORK_OUTAGE, f"no link to {robot} until t={self.network_down_until[robot]:g}")
+        elif robot in self.software_failed and handle.action != "restart_software":
+            self._finish(job, SOFTWARE_ERROR, f"{robot}'s software has crashed: restart it")
+        else:
+            getattr(self, f"_start_{handle.action}")(job)
+        return job
+
+    def halt(self, job: Job) -> None:
+        """Stop a running job; it then reads FAILURE/SoftwareError 'halted'. Finished jobs stay as they are."""
+        if not job.result.done:
+            self._finish(job, SOFTWARE_ERROR, f"halted at t={self.now:g}")
+
+    def network_down(self, robot: str) -> bool:
+        return self.now < self.network_down_until.get(robot, -math.inf)
+
+    def _finish(self, job: Job, failure_kind: str | None = None, detail: str = "", **data) -> None:
+        if job.result.done:
+            return
+        if job.stop is not None:
+            job.stop()
+        status = ActionStatus.SUCCESS if failure_kind is None else ActionStatus.FAILURE
+        job.result = ActionResult(status, failure_kind, detail, data)
+        self._moving.pop(job.handle.robot, None)
+        h = job.handle
+        self._record("action_finished", robot=h.robot, action=h.action, args=list(h.arg_values),
+                     handle=h.id, status=status.value, failure_kind=failure_kind, detail=detail,
+                     duration=self.now - job.started, **data)
+
+    def _after(self, job: Job, delay: float, effect: Callable[[], None] | None = None) -> None:
+        """Finish `job` successfully after `delay` seconds, running `effect` first."""
+
+        def done() -> None:
+            if job.result.done:
+                return
+            if effect is not None:
+                effect()
+            self._finish(job)
+
+        timer = self.sched.schedule_in(delay, done)
+        job.stop = lambda: self.sched.cancel(timer)
+
+    def _start_undock(self, job: Job) -> None:
+        robot = self.robots[job.handle.robot]
+        if not robot.docked:
+            self._finish(job, detail="already undocked")
+            return
+        self._after(job, UNDOCK_TIME, lambda: robot.undock(self.now))
+
+    def _start_dock(self, job: Job) -> None:
+        robot = self.robots[job.handle.robot]
+        if robot.docked:
+            self._finish(job, detail="already docked")
+            return
+        dock = self._nearest(robot, "dock")
+        if dock is None or dock[1] > DOCK_TOLERANCE:
+            where = f"{dock[1]:.2f} m from {dock[0]}" if dock else "no dock in the scenario"
+            self._finish(job, PERCEPTION_FAILURES, f"docking station not detected ({where})")
+            return
+        self._after(job, DOCK_TIME, lambda: robot.dock(self.now))
+
+    def _start_move_base(self, job: Job) -> None:
+        name = job.handle.robot
+        robot = self.robots[name]
+        destination = self.scenario.locations[job.handle.arg("destination")].pose
+        if robot.docked:
+            self._finish(job, SOFTWARE_ERROR, f"{name} is docked: undock first")
+            return
+        if robot.battery_at(self.now) <= 0.0:
+            self._finish(job, MECHANICAL_ERROR, f"{name}'s battery is empty")
+            return
+        status = robot.start_navigation((destination.x, destination.y), self.now)
+        if status.state is NavState.FAILED:
+            self._finish(job, status.failure_kind, status.detail)
+            return
+        self._record_path(name)
+        job.stop = robot.cancel_navigation
+        self._moving[name] = job
+        self._ensure_tick()
+
+    def _start_wait_until_loading(self, job: Job) -> None:
+        self._operator_request(job, LOAD)
+
+    def _start_wait_until_unload(self, job: Job) -> None:
+        self._operator_request(job, UNLOAD)
+
+    def _operator_request(self, job: Job, kind: str) -> None:
+        h = job.handle
+        location = h.arg("l")
+        robot = self.robots[h.robot]
+        loc = self.scenario.locations[location].pose
+        distance = math.dist(robot.pose[:2], (loc.x, loc.y))
+        if distance > AT_LOCATION_TOLERANCE:
+            self._finish(job, SOFTWARE_ERROR, f"{h.robot} is {distance:.2f} m from {location}, not at it")
+            return
+        operator = self.operators.get(location)
+        if operator is None:
+            self._finish(job, HUMAN_ROBOT_INTERACTION_FAILURES, f"no operator works at {location}")
+            return
+        quantity = int(dict(h.args).get("quantity", "1"))
+
+        def done(outcome: Outcome) -> None:
+            job.stop = None
+            for change in outcome.changes:
+                self._record_change(change)
+            self._finish(job, outcome.failure_kind, outcome.detail, components=list(outcome.components),
+                         requested=outcome.requested, operator=outcome.operator)
+
+        request = Request(kind, h.robot, h.arg("o"), quantity, done)
+        job.stop = lambda: operator.withdraw(request)
+        operator.submit(request)
+
+    def _start_relocalise(self, job: Job) -> None:
+        robot = self.robots[job.handle.robot]
+        self._after(job, RECOVERY_TIME["relocalise"], robot.relocalise)
+
+    def _start_back_up_and_clear(self, job: Job) -> None:
+        robot = self.robots[job.handle.robot]
+        self._after(job, RECOVERY_TIME["back_up_and_clear"], lambda: self._back_up(robot))
+
+    def _start_restart_software(self, job: Job) -> None:
+        name = job.handle.robot
+        self._after(job, RECOVERY_TIME["restart_software"], lambda: self.software_failed.discard(name))
+
+    def _back_up(self, robot: Robot) -> None:
+        """Reverse up to BACK_UP metres along the heading while the footprint stays clear."""
+        x, y, theta = robot.pose
+        for distance in (BACK_UP, BACK_UP / 2):
+            bx, by = x - distance * math.cos(theta), y - distance * math.sin(theta)
+            if self.world.collision(bx, by, robot.radius, self.now, exclude_robot=robot.name) is None:
+                robot.teleport((bx, by, theta))
+                return
+
+    def _nearest(self, robot: Robot, kind: str) -> tuple[str, float] | None:
+        best = None
+        for loc in self.scenario.locations.values():
+            if loc.kind == kind:
+                d = math.dist(robot.pose[:2], (loc.pose.x, loc.pose.y))
+                if best is None or d < best[1]:
+                    best = (loc.name, d)
+        return best
+
+    # -- control loop --------------------------------------------------------------------
+
+    def _ensure_tick(self) -> None:
+        if self._tick is None:
+            k = math.floor(self.now / DT + 1e-9) + 1
+            self._tick = self.sched.schedule(k * DT, self._control_tick, k)
+
+    def _control_tick(self, k: int) -> None:
+        self._tick = None
+        now = self.now
+        for name in sorted(self._moving):
+            job = self._moving[name]
+            robot = self.robots[name]
+            path = robot.path
+            status = robot.control_step(now, DT)
+            if status.state is NavState.ARRIVED:
+                job.stop = None
+                self._finish(job)
+            elif status.state is NavState.FAILED:
+                job.stop = None
+                self._finish(job, status.failure_kind, status.detail)
+            elif robot.path is not path:
+                self._record_path(name)
+        if self._moving:
+            self._tick = self.sched.schedule((k + 1) * DT, self._control_tick, k + 1)
+
+    # -- faults ---------------------------------------------------------------------------
+
+    def apply_fault(self, fault: Fault) -> None:
+        """Make a scheduled fault happen now (also callable directly by tests and tools)."""
+        data = {"type": fault.type, "target": fault.target}
+        if fault.rect is not None:
+            data["rect"] = fault.rect.as_list()
+        if fault.duration is not None:
+            data["duration"] = fault.duration
+        if fault.level is not None:
+            data["level"] = fault.level
+        self._record("fault", **data)
+        r = fault.rect
+        if fault.type == "close_corridor":
+            c = self.scenario.corridors[fault.target]
+            self.world.close_region(c.x0, c.y0, c.x1, c.y1)
+        elif fault.type == "open_corridor":
+            c = self.scenario.corridors[fault.target]
+            self.world.set_static_rect(c.x0, c.y0, c.x1, c.y1, False)
+        elif fault.type == "move_wall":
+            old = self.walls[fault.target]
+            self.world.set_static_rect(old.x0, old.y0, old.x1, old.y1, False)
+            self.world.set_static_rect(r.x0, r.y0, r.x1, r.y1, True)
+            self.walls[fault.target] = r
+        elif fault.type == "place_obstacle":
+            if fault.target in self.world.movables:
+                self.world.remove_movable(fault.target)
+            self._place(fault.target, r)
+        elif fault.type == "remove_obstacle":
+            if fault.target in self.world.movables:
+                self.world.remove_movable(fault.target)
+        elif fault.type == "empty_shelf":
+            for change in self.inventory.empty(fault.target, fault.component_type):
+                self._record_change(change)
+        elif fault.type == "drop_localisation":
+            self.robots[fault.target].lose_localisation()
+        elif fault.type == "drain_battery":
+            robot = self.robots[fault.target]
+            robot.drain(max(0.0, robot.battery_at(self.now) - fault.level), self.now)
+        elif fault.type == "software_crash":
+            self.software_failed.add(fault.target)
+            self._fail_running(fault.target, SOFTWARE_ERROR, "navigation software crashed")
+        elif fault.type == "operator_absent":
+            operator = self._operator_by_name[fault.target]
+            operator.leave(fault.duration)
+        elif fault.type == "network_outage":
+            until = self.now + fault.duration
+            self.network_down_until[fault.target] = max(until, self.network_down_until.get(fault.target, until))
+            self._fail_running(fault.target, NETWORK_OUTAGE, f"link to {fault.target} lost for {fault.duration:g} s")
+        else:  # parse_faults admits only the types above
+            raise AssertionError(f"unhandled fault type {fault.type}")
+
+    def _place(self, name: str, r: Rect) -> None:
+        self.world.add_movable(name, (r.x0 + r.x1) / 2, (r.y0 + r.y1) / 2, (r.x1 - r.x0, r.y1 - r.y0))
+
+    def _fail_running(self, robot: str, kind: str, detail: str) -> None:
+        job = self.jobs.get(robot)
+        if job is not None and not job.result.done:
+            self._finish(job, kind, detail)
+
+    # -- trace ---------------------------------------------------------------------------------
+
+    def _record(self, kind: str, **data) -> None:
+        if self.trace is not None:
+            self.trace.emit(self.now, kind, **data)
+
+    def _record_change(self, change: InventoryChange) -> None:
+        self._record("inventory", component=change.component, type=change.component_type,
+                     location=change.location, previous=change.previous)
+
+    def _record_path(self, robot: str) -> None:
+        path = self.robots[robot].path
+        if self.trace is not None and path is not None:
+            step = max(1, len(path.x) // 200)  # a plot needs the shape, not every sample
+            xs, ys = path.x[::step].tolist(), path.y[::step].tolist()
+            xs.append(float(path.x[-1]))
+            ys.append(float(path.y[-1]))
+            self._record("path", robot=robot, points=[[x, y] for x, y in zip(xs, ys)])
+
+    def _emit_meta(self) -> None:
+        s = self.scenario
+        self._record(
+            "meta", scenario=s.name, seed=self.seed, map=str(s.map_file), dt=DT,
+            locations={n: [l.pose.x, l.pose.y, l.pose.theta] for n, l in s.locations.items()},
+            robots=[r.name for r in s.robots],
+            walls={n: r.as_list() for n, r in s.walls.items()},
+            corridors={n: r.as_list() for n, r in s.corridors.items()},
+            inventory=self.inventory.counts(),
+        )
+
+    def _sample_poses(self) -> None:
+        for name in sorted(self.robots):
+            robot = self.robots[name]
+            x, y, theta = robot.pose
+            battery = robot.battery_at(self.now)
+            state = (round(x, 3), round(y, 3), round(theta, 3), round(battery, 3),
+                     robot.localised, robot.docked)
+            if self._last_pose.get(name) != state:
+                self._last_pose[name] = state
+                self._record("pose", robot=name, x=x, y=y, theta=theta, battery=battery,
+                             localised=robot.localised, docked=robot.docked)
+        self.sched.schedule_in(self.scenario.pose_period, self._sample_poses)
