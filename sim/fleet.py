@@ -97,6 +97,7 @@ class Fleet:
         self.network_down_until: dict[str, float] = {}
         self.software_failed: set[str] = set()
         self._moving: dict[str, Job] = {}
+        self.control_steps = 0  # robot control steps run so far (waiting robots add none)
         self._tick: EventHandle | None = None
         self._last_pose: dict[str, tuple] = {}
         for fault in sorted(scenario.faults, key=lambda f: f.at):  # stable: file order among equal times
@@ -279,6 +280,7 @@ class Fleet:
     def _control_tick(self, k: int) -> None:
         self._tick = None
         now = self.now
+        self.control_steps += len(self._moving)
         for name in sorted(self._moving):
             job = self._moving[name]
             robot = self.robots[name]

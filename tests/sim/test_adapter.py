@@ -1,0 +1,121 @@
+import pytest
+from simkit import lab_adapter, run_to_end
+
+from orchestrator.robot import (
+    FAILURE_KINDS,
+    ActionRejected,
+    ActionResult,
+    ActionStatus,
+    RobotAdapter,
+    SteppedAdapter,
+)
+
+FIG_6 = [
+    ("undock", {"r": "idmind"}),
+    ("move_base", {"source": "dock", "destination": "warehouse_1", "r": "idmind"}),
+    ("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": "idmind"}),
+    ("move_base", {"source": "warehouse_1", "destination": "workstation_1", "r": "idmind"}),
+    ("wait_until_unload", {"l": "workstation_1", "o": "box_1", "r": "idmind"}),
+    ("move_base", {"source": "workstation_1", "destination": "dock", "r": "idmind"}),
+    ("dock", {"r": "idmind"}),
+]
+
+
+def test_sim_adapter_implements_the_protocols():
+    adapter = lab_adapter()
+    assert isinstance(adapter, RobotAdapter) and isinstance(adapter, SteppedAdapter)
+    assert adapter.robots() == ("idmind",) and adapter.now() == 0.0
+
+
+def test_plan_of_fig_6_runs_to_success_in_lockstep():
+    adapter = lab_adapter()
+    fleet = adapter.fleet
+    for action, args in FIG_6:
+        handle = adapter.start(action, args)
+        assert adapter.poll(handle).status is ActionStatus.RUNNING
+        result = run_to_end(adapter, handle)
+        assert result.status is ActionStatus.SUCCESS, (action, result)
+    assert fleet.inventory.holder_of("box_1") == "workstation_1"
+    robot = fleet.robots["idmind"]
+    assert robot.docked and abs(robot.pose[0]) < 0.1 and abs(robot.pose[1]) < 0.1
+    assert 60.0 < adapter.now() < 400.0
+
+
+def test_loading_reports_the_components_and_a_finished_handle_keeps_its_result():
+    adapter = lab_adapter()
+    run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
+    run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1", "r": "idmind"}))
+    handle = adapter.start("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": "idmind"})
+    result = run_to_end(adapter, handle)
+    assert result.data["components"] == ["box_1"] and result.data["operator"] == "operator_warehouse_1"
+    adapter.advance(50.0)
+    assert adapter.poll(handle) == result
+
+
+def test_case_4_1_loading_at_warehouse_1_is_object_not_found():
+    adapter = lab_adapter("case_4_1")
+    run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
+    run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1", "r": "idmind"}))
+    result = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": "idmind"}))
+    assert (result.status, result.failure_kind) == (ActionStatus.FAILURE, "ObjectNotFound")
+    assert "warehouse_1" in result.detail
+
+
+@pytest.mark.parametrize(
+    "action, args, needle",
+    [
+        ("fly", {"r": "idmind"}, "unknown action 'fly'"),
+        ("move_base", {"source": "dock", "r": "idmind"}, "missing argument 'destination'"),
+        ("undock", {"r": "idmind", "speed": "3"}, "unknown argument 'speed'"),
+        ("undock", {"r": "robby"}, "unknown robot 'robby'"),
+        ("move_base", {"source": "dock", "destination": "mars", "r": "idmind"}, "unknown location 'mars'"),
+        ("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": "idmind", "quantity": "0"}, "quantity"),
+    ],
+)
+def test_malformed_calls_are_rejected_with_what_was_wrong(action, args, needle):
+    with pytest.raises(ActionRejected, match=needle):
+        lab_adapter().start(action, args)
+
+
+def test_halt_stops_the_robot_and_the_handle_reads_halted():
+    adapter = lab_adapter()
+    run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
+    handle = adapter.start("move_base", {"source": "dock", "destination": "warehouse_2", "r": "idmind"})
+    adapter.advance(5.0)
+    adapter.halt(handle)
+    pose = adapter.fleet.robots["idmind"].pose
+    adapter.advance(5.0)
+    result = adapter.poll(handle)
+    assert (result.status, result.failure_kind) == (ActionStatus.FAILURE, "SoftwareError")
+    assert "halted" in result.detail
+    assert adapter.fleet.robots["idmind"].pose == pose
+    adapter.halt(handle)  # halting a finished action does nothing
+    assert adapter.poll(handle) == result
+
+
+def test_actions_refuse_the_wrong_robot_state():
+    adapter = lab_adapter()
+    docked = run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1", "r": "idmind"}))
+    assert docked.failure_kind == "SoftwareError" and "undock first" in docked.detail
+    far = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_2", "o": "cylinder_1", "r": "idmind"}))
+    assert far.failure_kind == "SoftwareError" and "not at it" in far.detail
+    run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
+    run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}))
+    no_station = run_to_end(adapter, adapter.start("dock", {"r": "idmind"}))
+    assert no_station.failure_kind == "PerceptionFailures"
+
+
+def test_unknown_handle_is_rejected():
+    adapter, other = lab_adapter(), lab_adapter()
+    handle = other.start("undock", {"r": "idmind"})
+    other.start("undock", {"r": "idmind"})
+    with pytest.raises(ActionRejected, match="not issued by this adapter"):
+        adapter.poll(handle)
+
+
+def test_results_only_carry_taxonomy_failure_kinds():
+    assert "NetworkOutage" in FAILURE_KINDS and len(set(FAILURE_KINDS)) == 12
+    with pytest.raises(ValueError, match="failure kind of the taxonomy"):
+        ActionResult(ActionStatus.FAILURE, "Oops")
+    with pytest.raises(ValueError, match="carries no failure kind"):
+        ActionResult(ActionStatus.SUCCESS, "ObjectNotFound")
