@@ -187,7 +187,8 @@ class OccupancyGrid:
         key = ("inflated", round(float(radius), 9))
         grid = self._cache.get(key)
         if grid is None:
-            state = np.where(self.clearance() <= radius, OCCUPIED, FREE).astype(np.int8)
+            # 1e-9: 3 cells * 0.1 m is 0.30000000000000004, which must count as 0.3.
+            state = np.where(self.clearance() <= radius + 1e-9, OCCUPIED, FREE).astype(np.int8)
             state[self.state == UNKNOWN] = UNKNOWN
             grid = self._cache[key] = OccupancyGrid(state, self.resolution, self.origin)
         return grid

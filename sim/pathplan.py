@@ -172,15 +172,6 @@ def shortcut(grid: OccupancyGrid, points: list[tuple[float, float]]) -> list[tup
     return out
 
 
-def _turning_cells(cells: list[tuple[int, int]]) -> list[tuple[int, int]]:
-    keep = [cells[0]]
-    for prev, cur, nxt in zip(cells, cells[1:], cells[2:]):
-        if (cur[0] - prev[0], cur[1] - prev[1]) != (nxt[0] - cur[0], nxt[1] - cur[1]):
-            keep.append(cur)
-    keep.append(cells[-1])
-    return keep
-
-
 def plan_path(
     grid: OccupancyGrid,
     start: tuple[float, float],
@@ -199,7 +190,8 @@ def plan_path(
     cells = astar_grid(grid.blocked, s, g)
     if cells is None:
         return None
-    points = [grid.cell_to_world(r, c) for r, c in _turning_cells(cells)]
+    # String pulling over every cell (not only turns) gets close to the taut path.
+    points = [grid.cell_to_world(r, c) for r, c in cells]
     points[0] = start if grid.is_free(*start) else points[0]
     points[-1] = goal if grid.is_free(*goal) else points[-1]
     pts = shortcut(grid, points)

@@ -1,0 +1,116 @@
+"""The event kernel: ordering, ties, cancellation, per-source RNGs, paced mode, no wall clock in sim/."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sim
+from sim.kernel import PacedRunner, Scheduler, stable_hash
+
+
+def test_events_run_in_time_order_and_ties_in_insertion_order():
+    s = Scheduler(seed=1)
+    seen = []
+    s.schedule(2.0, seen.append, "c")
+    s.schedule(1.0, seen.append, "a")
+    s.schedule(1.0, seen.append, "b")
+    s.schedule(2.0, seen.append, "d")
+    s.run_until(10.0)
+    assert seen == ["a", "b", "c", "d"]
+    assert s.now == 10.0
+
+
+def test_clock_is_the_time_of_the_running_event_and_events_can_schedule_more():
+    s = Scheduler(seed=1)
+    seen = []
+
+    def tick(n):
+        seen.append((s.now, n))
+        if n < 3:
+            s.schedule_in(0.5, tick, n + 1)
+
+    s.schedule(1.0, tick, 0)
+    s.run_until(1.7)
+    assert seen == [(1.0, 0), (1.5, 1)]
+    s.run_until(5.0)
+    assert seen[-1] == (2.5, 3)
+
+
+def test_cancelled_events_do_not_run():
+    s = Scheduler(seed=1)
+    seen = []
+    h = s.schedule(1.0, seen.append, "x")
+    s.schedule(2.0, seen.append, "y")
+    s.cancel(h)
+    assert len(s) == 1
+    while s.step():
+        pass
+    assert seen == ["y"] and s.now == 2.0
+
+
+def test_scheduling_in_the_past_is_rejected():
+    s = Scheduler(seed=1)
+    s.run_until(5.0)
+    with pytest.raises(ValueError, match="clock is at 5.0"):
+        s.schedule(4.0, print)
+
+
+def test_rng_per_source_is_reproducible_and_independent_of_other_sources():
+    a, b = Scheduler(seed=7), Scheduler(seed=7)
+    a.rng("robot/r1").random(100)  # draws elsewhere must not shift operator numbers
+    x = a.rng("operator/warehouse_1").random(5)
+    y = b.rng("operator/warehouse_1").random(5)
+    assert np.array_equal(x, y)
+    assert not np.array_equal(x, b.rng("robot/r1").random(5))
+    assert not np.array_equal(x, Scheduler(seed=8).rng("operator/warehouse_1").random(5))
+    assert a.rng("robot/r1") is a.rng("robot/r1")
+
+
+def test_stable_hash_does_not_depend_on_the_process():
+    # A constant: Python's hash() of a str would differ between processes (PYTHONHASHSEED).
+    assert stable_hash("robot/r1") == 862721565
+
+
+class FakeWall:
+    """A scripted clock/sleeper pair standing in for time.monotonic / time.sleep."""
+
+    def __init__(self):
+        self.t = 100.0
+        self.sleeps = []
+
+    def clock(self):
+        return self.t
+
+    def sleep(self, s):
+        self.sleeps.append(s)
+        self.t += s
+
+
+def test_paced_runner_sleeps_so_sim_time_tracks_speed_times_real_time():
+    s = Scheduler(seed=1)
+    seen = []
+    for t in (1.0, 2.0, 4.0):
+        s.schedule(t, lambda t=t: seen.append((t, wall.t)))
+    wall = FakeWall()
+    PacedRunner(s, speed=2.0, clock=wall.clock, sleep=wall.sleep).run_until(6.0)
+    assert seen == [(1.0, 100.5), (2.0, 101.0), (4.0, 102.0)]
+    assert wall.t == pytest.approx(103.0) and s.now == 6.0
+
+
+def test_paced_runner_rejects_non_positive_speed():
+    with pytest.raises(ValueError, match="speed must be positive"):
+        PacedRunner(Scheduler(seed=1), 0.0, clock=lambda: 0.0, sleep=lambda s: None)
+
+
+def test_sim_package_reads_no_wall_clock_and_no_unseeded_randomness():
+    pattern = re.compile(r"time\.time|datetime\.now|\brandom\.|uuid4")
+    offenders = []
+    for path in sorted(Path(sim.__file__).parent.glob("*.py")):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("#", 1)[0]
+            code = re.sub(r"np\.random\.|numpy\.random\.", "", code)
+            if pattern.search(code):
+                offenders.append(f"{path.name}:{n}: {line.strip()}")
+    assert offenders == []
