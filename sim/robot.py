@@ -323,8 +323,8 @@ class Robot:
             if kind == "fixed":
                 return self._fail(COLLISION_FIXED, f"robot {self.name} hit the {name} at "
                                                    f"({self._x:.2f}, {self._y:.2f})")
-            if kind == "movable" or abs(self.v) > 1e-3:
-                # A stationary robot touched by a person or robot is not the robot's collision.
+            if kind == "movable" or self._closing_on(kind, name, t):
+                # A person or robot walking into this robot's side or back is not its collision.
                 return self._fail(COLLISION_MOVABLE, f"robot {self.name} touched {kind} {name} at "
                                                      f"({self._x:.2f}, {self._y:.2f})")
         gx, gy = self.path.goal if self.path is not None else self.goal
@@ -336,6 +336,15 @@ class Robot:
         elif self._mode == "track":
             self._blocker = None
         return self.status
+
+    def _closing_on(self, kind: str, name: str, t: float) -> bool:
+        if kind == "robot":
+            ox, oy, _ = self.world.robots[name].pose
+        else:
+            ox, oy = self.world.people[name].position(t)
+        dx, dy = ox - self._x, oy - self._y
+        d = math.hypot(dx, dy) or 1.0
+        return self.v * (math.cos(self._th) * dx + math.sin(self._th) * dy) / d > 0.05
 
 
 def _toward(value: float, target: float, step: float) -> float:
