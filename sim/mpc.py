@@ -226,40 +226,50 @@ def build_qp_loops(p: MpcParams, e0, th_ref, v_ref, w_ref, residual, u_prev):
     """The same QP built from scratch with Python loops: (P, q, A, l, u) as scipy CSC / arrays.
 
     The naive baseline for the benchmark, and the independent check in the tests
-    that LtvMpc's in-place updates land in the right slots.
+    that LtvMpc's in-place updates land in the right slots. Entries that happen
+    to be zero are kept, so the sparsity pattern matches LtvMpc's.
     """
     N, dt = p.horizon, p.dt
     nx, nu = 3 * (N + 1), 2 * N
     n = nx + nu
-    P = sp.lil_matrix((n, n))
+    pr, pc, pv = [], [], []
+    for i in range(3):
+        pr.append(i), pc.append(i), pv.append(0.0)
     for k in range(1, N + 1):
         scale = p.q_terminal if k == N else 1.0
         for i, q in enumerate((p.q_xy, p.q_xy, p.q_theta)):
-            P[3 * k + i, 3 * k + i] = q * scale
+            pr.append(3 * k + i), pc.append(3 * k + i), pv.append(q * scale)
     for k in range(N):
         for j, r in enumerate((p.r_v, p.r_w)):
             i = nx + 2 * k + j
-            P[i, i] = r + (2.0 if k < N - 1 else 1.0) * p.r_rate
+            pr.append(i), pc.append(i), pv.append(r + (2.0 if k < N - 1 else 1.0) * p.r_rate)
             if k:
-                P[i - 2, i] = -p.r_rate
+                pr.append(i - 2), pc.append(i), pv.append(-p.r_rate)
+    P = sp.csc_matrix((pv, (pr, pc)), shape=(n, n))
     m = 3 + 3 * N + 4 * N
-    A = sp.lil_matrix((m, n))
+    ar, ac, av = [], [], []
     lo, hi = np.zeros(m), np.zeros(m)
+
+    def put(row, col, val):
+        ar.append(row)
+        ac.append(col)
+        av.append(val)
+
     for i in range(3):
-        A[i, i] = 1.0
+        put(i, i, 1.0)
         lo[i] = hi[i] = e0[i]
     for k in range(N):
         row = 3 + 3 * k
         c, s = math.cos(th_ref[k]), math.sin(th_ref[k])
         for i in range(3):
-            A[row + i, 3 * k + i] = 1.0
-            A[row + i, 3 * (k + 1) + i] = -1.0
+            put(row + i, 3 * k + i, 1.0)
+            put(row + i, 3 * (k + 1) + i, -1.0)
             lo[row + i] = hi[row + i] = -residual[k][i]
-        A[row, 3 * k + 2] = -dt * v_ref[k] * s
-        A[row + 1, 3 * k + 2] = dt * v_ref[k] * c
-        A[row, nx + 2 * k] = dt * c
-        A[row + 1, nx + 2 * k] = dt * s
-        A[row + 2, nx + 2 * k + 1] = dt
+        put(row, 3 * k + 2, -dt * v_ref[k] * s)
+        put(row + 1, 3 * k + 2, dt * v_ref[k] * c)
+        put(row, nx + 2 * k, dt * c)
+        put(row + 1, nx + 2 * k, dt * s)
+        put(row + 2, nx + 2 * k + 1, dt)
     r_in, r_rate = 3 + 3 * N, 3 + 5 * N
     prev = (min(max(u_prev[0], p.v_min), p.v_max), min(max(u_prev[1], -p.w_max), p.w_max))
     for k in range(N):
@@ -267,11 +277,12 @@ def build_qp_loops(p: MpcParams, e0, th_ref, v_ref, w_ref, residual, u_prev):
         ur_prev = prev if k == 0 else (v_ref[k - 1], w_ref[k - 1])
         for j, (lim_lo, lim_hi, rate) in enumerate(((p.v_min, p.v_max, p.a_max * dt),
                                                     (-p.w_max, p.w_max, p.alpha_max * dt))):
-            A[r_in + 2 * k + j, nx + 2 * k + j] = 1.0
+            put(r_in + 2 * k + j, nx + 2 * k + j, 1.0)
             lo[r_in + 2 * k + j], hi[r_in + 2 * k + j] = lim_lo - ur[j], lim_hi - ur[j]
-            A[r_rate + 2 * k + j, nx + 2 * k + j] = 1.0
+            put(r_rate + 2 * k + j, nx + 2 * k + j, 1.0)
             if k:
-                A[r_rate + 2 * k + j, nx + 2 * (k - 1) + j] = -1.0
+                put(r_rate + 2 * k + j, nx + 2 * (k - 1) + j, -1.0)
             d = ur[j] - ur_prev[j]
             lo[r_rate + 2 * k + j], hi[r_rate + 2 * k + j] = -rate - d, rate - d
-    return P.tocsc(), np.zeros(n), A.tocsc(), lo, hi
+    A = sp.csc_matrix((av, (ar, ac)), shape=(m, n))
+    return P, np.zeros(n), A, lo, hi
