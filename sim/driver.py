@@ -78,7 +78,6 @@ class ScriptDriver:
 @dataclass(frozen=True, slots=True)
 class Order:
     id: int
-    pickup: str
     drop: str
     component_type: str
     arrived: float
@@ -93,11 +92,14 @@ class OrderStats:
 
 
 class OrderDriver:
-    """Orders arrive as a Poisson stream (seeded) and go to idle robots, oldest first.
+    """Orders (a component for a drop station) arrive as a seeded Poisson stream; idle robots take them.
 
-    Each order is move_base to the pickup, wait_until_loading, move_base to the
-    drop, wait_until_unload; a failed step drops the order and frees the robot.
-    Robots start docked and undock first.
+    The oldest order whose drop station is free goes to the first idle robot, with
+    a free pick face drawn at random; both stay reserved while the robot works
+    there, as a dispatcher would, so robots do not queue on one spot. The steps
+    are move_base to the pick face, wait_until_loading, move_base to the drop,
+    wait_until_unload; with no order waiting a robot drives home and docks. A
+    failed step drops the order and frees its reservations.
     """
 
     def __init__(
@@ -121,12 +123,13 @@ class OrderDriver:
         self._plans: dict[str, deque[tuple[str, dict[str, str]]]] = {}
         self._current: dict[str, ActionHandle] = {}
         self._where: dict[str, str] = {}
+        self._reserved: dict[str, str] = {}  # location -> robot
         self.stats = OrderStats()
         self._order_id = 0
-        starts = {spec.name: spec.start for spec in adapter.fleet.scenario.robots}
+        self._home = {spec.name: spec.start for spec in adapter.fleet.scenario.robots}
         for robot in adapter.robots():
-            self._plans[robot] = deque([("undock", {"r": robot})])
-            self._where[robot] = starts[robot]
+            self._plans[robot] = deque()
+            self._where[robot] = self._home[robot]
 
     def run(self, until: float) -> OrderStats:
         while self.adapter.now() < until - 1e-9:
@@ -139,11 +142,14 @@ class OrderDriver:
         now = self.adapter.now()
         while self._next_arrival <= now:
             self._order_id += 1
-            pickup = self.pickups[int(self._rng.integers(len(self.pickups)))]
             drop = self.drops[int(self._rng.integers(len(self.drops)))]
-            self._backlog.append(Order(self._order_id, pickup, drop, self.component_type, self._next_arrival))
+            self._backlog.append(Order(self._order_id, drop, self.component_type, self._next_arrival))
             self.stats.arrived += 1
             self._next_arrival += float(self._rng.exponential(1.0 / self.rate))
+
+    def _release(self, robot: str, keep: str | None = None) -> None:
+        for location in [loc for loc, holder in self._reserved.items() if holder == robot and loc != keep]:
+            del self._reserved[location]
 
     def _tick(self) -> None:
         for robot in self.adapter.robots():
@@ -153,27 +159,60 @@ class OrderDriver:
                 if not result.done:
                     continue
                 del self._current[robot]
-                plan = self._plans[robot]
-                if result.status is ActionStatus.FAILURE:
-                    self.stats.failed += 1
-                    kind = result.failure_kind or "?"
-                    self.stats.failures[kind] = self.stats.failures.get(kind, 0) + 1
-                    plan.clear()
-                elif handle.action == "move_base":
-                    self._where[robot] = handle.arg("destination")
-                elif handle.action == "wait_until_unload":
-                    self.stats.delivered += 1
+                self._finished(robot, handle, result)
             plan = self._plans[robot]
-            if not plan and self._backlog:
-                order = self._backlog.popleft()
-                here = self._where[robot]
-                o = order.component_type
-                plan.extend([
-                    ("move_base", {"source": here, "destination": order.pickup, "r": robot}),
-                    ("wait_until_loading", {"l": order.pickup, "o": o, "r": robot}),
-                    ("move_base", {"source": order.pickup, "destination": order.drop, "r": robot}),
-                    ("wait_until_unload", {"l": order.drop, "o": o, "r": robot}),
-                ])
+            if (not plan or plan[0][0] in ("move_base", "dock")) and self._is_idle_or_homing(robot):
+                self._assign(robot)
             if plan:
                 action, args = plan.popleft()
+                if action == "move_base":
+                    args = {**args, "source": self._where[robot]}
+                    self._release(robot, keep=args["destination"])
                 self._current[robot] = self.adapter.start(action, args)
+
+    def _finished(self, robot: str, handle: ActionHandle, result: ActionResult) -> None:
+        plan = self._plans[robot]
+        if result.status is ActionStatus.FAILURE:
+            self.stats.failed += 1
+            kind = result.failure_kind or "?"
+            self.stats.failures[kind] = self.stats.failures.get(kind, 0) + 1
+            plan.clear()
+            self._release(robot)
+            if handle.action != "move_base" and not self.adapter.fleet.robots[robot].docked:
+                return
+        if handle.action == "move_base" and result.status is ActionStatus.SUCCESS:
+            self._where[robot] = handle.arg("destination")
+        elif handle.action == "wait_until_unload" and result.status is ActionStatus.SUCCESS:
+            self.stats.delivered += 1
+        if not plan and not self.adapter.fleet.robots[robot].docked:
+            plan.extend([("move_base", {"source": "", "destination": self._home[robot], "r": robot}),
+                         ("dock", {"r": robot})])
+
+    def _is_idle_or_homing(self, robot: str) -> bool:
+        plan = self._plans[robot]
+        handle = self._current.get(robot)
+        return handle is None and (not plan or plan[0][1].get("destination", self._home[robot]) == self._home[robot])
+
+    def _assign(self, robot: str) -> None:
+        free_picks = [p for p in self.pickups if p not in self._reserved]
+        if not free_picks:
+            return
+        for order in self._backlog:
+            if order.drop not in self._reserved:
+                break
+        else:
+            return
+        self._backlog.remove(order)
+        pick = free_picks[int(self._rng.integers(len(free_picks)))]
+        self._reserved[pick] = self._reserved[order.drop] = robot
+        plan = self._plans[robot]
+        plan.clear()
+        if self.adapter.fleet.robots[robot].docked:
+            plan.append(("undock", {"r": robot}))
+        o = order.component_type
+        plan.extend([
+            ("move_base", {"source": "", "destination": pick, "r": robot}),
+            ("wait_until_loading", {"l": pick, "o": o, "r": robot}),
+            ("move_base", {"source": "", "destination": order.drop, "r": robot}),
+            ("wait_until_unload", {"l": order.drop, "o": o, "r": robot}),
+        ])
