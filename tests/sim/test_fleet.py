@@ -1,0 +1,74 @@
+import pytest
+from simkit import lab_adapter, run_to_end
+
+from orchestrator.robot import ActionStatus
+from sim.adapter import SimAdapter
+from sim.driver import OrderDriver
+from sim.fleet import Fleet
+from sim.warehouse import drop_locations, generate_warehouse, pick_locations
+
+R = "idmind"
+
+
+def test_waiting_and_docked_robots_cost_no_control_steps():
+    adapter = lab_adapter()
+    fleet = adapter.fleet
+    adapter.advance(100.0)  # docked and idle
+    assert fleet.control_steps == 0
+    run_to_end(adapter, adapter.start("undock", {"r": R}))
+    run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1", "r": R}))
+    moved = fleet.control_steps
+    assert moved > 50
+    started = adapter.now()
+    result = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": R}))
+    assert result.status is ActionStatus.SUCCESS and adapter.now() - started > 10.0
+    assert fleet.control_steps == moved
+
+
+def test_control_ticks_fall_on_multiples_of_dt_whenever_a_move_starts():
+    adapter = lab_adapter(trace=True)
+    run_to_end(adapter, adapter.start("undock", {"r": R}))
+    adapter.advance(0.037)
+    handle = adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": R})
+    assert run_to_end(adapter, handle).status is ActionStatus.SUCCESS
+    (finished,) = [r for r in adapter.fleet.trace.records
+                   if r.kind == "action_finished" and r.data["action"] == "move_base"]
+    assert abs(finished.t * 10 - round(finished.t * 10)) < 1e-6
+
+
+def test_a_new_action_preempts_the_running_one_of_the_same_robot():
+    adapter = lab_adapter()
+    run_to_end(adapter, adapter.start("undock", {"r": R}))
+    first = adapter.start("move_base", {"source": "dock", "destination": "warehouse_2", "r": R})
+    adapter.advance(3.0)
+    second = adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": R})
+    assert adapter.poll(first).failure_kind == "SoftwareError" and "preempted" in adapter.poll(first).detail
+    assert run_to_end(adapter, second).status is ActionStatus.SUCCESS
+
+
+def test_generated_warehouse_has_free_locations_and_bounds_its_fleet():
+    grid, scenario = generate_warehouse(50)
+    inflated = grid.inflated(0.4)
+    assert all(inflated.is_free(l.pose.x, l.pose.y) for l in scenario.locations.values())
+    assert len(pick_locations(scenario)) == 18 and len(drop_locations(scenario)) == 12
+    assert len(scenario.robots) == 50
+    with pytest.raises(ValueError, match="1..50 robots"):
+        generate_warehouse(51)
+
+
+def _warehouse_run(seed):
+    grid, scenario = generate_warehouse(3)
+    fleet = Fleet(scenario, seed, grid=grid)
+    driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario),
+                         rate=3 / 120.0, seed=seed)
+    stats = driver.run(400.0)
+    return stats, fleet.inventory.counts(), fleet.control_steps
+
+
+@pytest.mark.slow
+def test_order_driver_delivers_continuous_orders_deterministically():
+    stats, counts, steps = _warehouse_run(5)
+    assert stats.arrived >= 5 and stats.delivered >= 3
+    delivered_boxes = sum(c.get("box", 0) for loc, c in counts.items() if loc.startswith("drop_"))
+    assert delivered_boxes == stats.delivered
+    assert _warehouse_run(5) == (stats, counts, steps)
