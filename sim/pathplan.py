@@ -172,26 +172,57 @@ def shortcut(grid: OccupancyGrid, points: list[tuple[float, float]]) -> list[tup
     return out
 
 
+def coarsen(blocked: np.ndarray, factor: int) -> np.ndarray:
+    """Blocks of factor x factor cells, blocked if any cell in them is (outside counts as blocked)."""
+    h, w = blocked.shape
+    H, W = -(-h // factor), -(-w // factor)
+    padded = np.ones((H * factor, W * factor), dtype=bool)
+    padded[:h, :w] = blocked
+    return padded.reshape(H, factor, W, factor).any(axis=(1, 3))
+
+
+def _coarse_cells(grid: OccupancyGrid, s: tuple[int, int], g: tuple[int, int], factor: int):
+    """A* on the coarsened grid, as world points of coarse cell centres; None if it cannot say."""
+    coarse = coarsen(grid.blocked, factor)
+    cs, cg = (s[0] // factor, s[1] // factor), (g[0] // factor, g[1] // factor)
+    if coarse[cs] or coarse[cg]:
+        return None
+    cells = astar_grid(coarse, cs, cg)
+    if cells is None:
+        return None
+    res, (ox, oy) = grid.resolution * factor, grid.origin
+    return [(ox + (c + 0.5) * res, oy + (r + 0.5) * res) for r, c in cells]
+
+
 def plan_path(
     grid: OccupancyGrid,
     start: tuple[float, float],
     goal: tuple[float, float],
     snap: float = 0.3,
+    coarse: float = 0.15,
 ) -> list[tuple[float, float]] | None:
     """A polyline of world waypoints from start to goal on `grid` (already inflated), or None.
 
     Start and goal are snapped onto the nearest free cell within `snap` metres
-    (a robot stopped close to an obstacle sits in the inflated band).
+    (a robot stopped close to an obstacle sits in the inflated band). A* runs
+    first on cells of about `coarse` metres (conservative: a coarse cell is
+    blocked if any fine cell is); only if that finds nothing does the fine grid
+    decide, so a "no path" answer is always the fine grid's.
     """
     s = snap_to_free(grid, *start, snap)
     g = snap_to_free(grid, *goal, snap)
     if s is None or g is None:
         return None
-    cells = astar_grid(grid.blocked, s, g)
-    if cells is None:
-        return None
-    # String pulling over every cell (not only turns) gets close to the taut path.
-    points = [grid.cell_to_world(r, c) for r, c in cells]
+    factor = max(1, round(coarse / grid.resolution))
+    points = _coarse_cells(grid, s, g, factor) if factor > 1 else None
+    if points is not None:
+        points = [grid.cell_to_world(*s)] + points[1:-1] + [grid.cell_to_world(*g)]
+    else:
+        cells = astar_grid(grid.blocked, s, g)
+        if cells is None:
+            return None
+        # String pulling over every cell (not only turns) gets close to the taut path.
+        points = [grid.cell_to_world(r, c) for r, c in cells]
     points[0] = start if grid.is_free(*start) else points[0]
     points[-1] = goal if grid.is_free(*goal) else points[-1]
     pts = shortcut(grid, points)

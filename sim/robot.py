@@ -185,26 +185,28 @@ class Robot:
         return self.status
 
     def _replan(self, now: float) -> None:
-        p = self.params
+        """Plan from here on everything seen now; if only people or robots are in the way,
+        wait and retry; if even the persistent world has no path, fail."""
+        p, world = self.params, self.world
         start, goal = (self._x, self._y), self.goal
         inflate = p.radius + p.planning_margin
-        persistent = self.world.persistent_grid()
-        persistent_points = plan_path(persistent.inflated(inflate), start, goal) or \
-            plan_path(persistent.inflated(p.radius), start, goal)
-        if persistent_points is None:
-            self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
-                                      f"to ({goal[0]:.2f}, {goal[1]:.2f})")
-            return
-        full = self.world.obstacle_grid(now, exclude_robot=self.name)
-        points = plan_path(full.inflated(inflate), start, goal)
+        points = plan_path(world.planning_grid(now, inflate, self.name), start, goal) or \
+            plan_path(world.planning_grid(now, p.radius, self.name), start, goal)
         if points is None:
+            persistent = plan_path(world.planning_grid(now, inflate, transient=False), start, goal) or \
+                plan_path(world.planning_grid(now, p.radius, transient=False), start, goal)
+            if persistent is None:
+                self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
+                                          f"to ({goal[0]:.2f}, {goal[1]:.2f})")
+                return
             if self._blocker is None:
-                self._blocker = self._what_blocks(persistent_points, now)
+                self._blocker = self._what_blocks(persistent, now)
             self._mode = "wait"
             self._next_replan = now + p.replan_interval
             return
+        check = world.planning_grid(now, p.radius + p.planning_margin / 2, self.name)
         self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max,
-                                   v_start=0.0, check=full.inflated(p.radius + p.planning_margin / 2))
+                                   v_start=0.0, check=check)
         self._index = 0
         self._tau = 0.0
         err = float(wrap_angle(path.theta[min(len(path) - 1, 10)] - self._th))

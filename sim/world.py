@@ -169,16 +169,34 @@ class World:
         mask |= self._paint(discs, boxes=False)
         return self._static.with_cells(mask)
 
+    def planning_grid(self, now: float, inflate: float, exclude_robot: str | None = None,
+                      transient: bool = True) -> OccupancyGrid:
+        """The obstacle grid already inflated by `inflate`: the static grid's cached inflation
+        plus every object painted enlarged by `inflate` (no distance transform per call).
+
+        transient=False leaves out people and robots (what stays put while one waits).
+        """
+        base = self._static.inflated(inflate)
+        discs = [(m.x, m.y, m.r + inflate) for m in self.movables.values() if m.r > 0]
+        if transient:
+            discs += [(*p.position(now), p.radius + inflate) for p in self.people.values()]
+            discs += [(r.pose[0], r.pose[1], r.radius + inflate)
+                      for n, r in self.robots.items() if n != exclude_robot]
+        if not discs and not self.movables:
+            return base
+        return base.with_cells(self._paint(discs, boxes=True, grow=inflate))
+
     def _movable_discs(self) -> list[tuple[float, float, float]]:
         return [(m.x, m.y, m.r) for m in self.movables.values() if m.r > 0]
 
-    def _paint(self, discs: list[tuple[float, float, float]], boxes: bool) -> np.ndarray:
+    def _paint(self, discs: list[tuple[float, float, float]], boxes: bool, grow: float = 0.0) -> np.ndarray:
         g = self._static
         mask = np.zeros(g.shape, dtype=bool)
         if boxes:
             for m in self.movables.values():
                 if m.r == 0:
-                    mask[g.rect_cells(m.x - m.hx, m.y - m.hy, m.x + m.hx, m.y + m.hy)] = True
+                    hx, hy = m.hx + grow, m.hy + grow  # square corners: a little conservative
+                    mask[g.rect_cells(m.x - hx, m.y - hy, m.x + hx, m.y + hy)] = True
         for x, y, r in discs:
             rs, cs = g.rect_cells(x - r, y - r, x + r, y + r)
             rows = np.arange(rs.start, rs.stop)[:, None]

@@ -143,6 +143,14 @@ def astar_figures(name: str, grid: OccupancyGrid, routes, radius: float) -> None
     line(f"astar_{name}_own_max", np.max(own) * 1e3, "ms")
     line(f"astar_{name}_networkx_median", np.median(nx_) * 1e3, "ms")
     line(f"astar_{name}_networkx_max", np.max(nx_) * 1e3, "ms")
+    for coarse in (0.05, 0.15):  # plan_path: fine A* only, and coarse-first (the default)
+        times = []
+        for a, b in routes:
+            t0 = time.perf_counter()
+            plan_path(inflated, a, b, coarse=coarse)
+            times.append(time.perf_counter() - t0)
+        line(f"plan_path_{name}_cells_{coarse}m_median", np.median(times) * 1e3, "ms")
+        line(f"plan_path_{name}_cells_{coarse}m_max", np.max(times) * 1e3, "ms")
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from sim.gridmap import OccupancyGrid
-from sim.pathplan import astar_grid, astar_networkx, grid_graph, line_of_sight, plan_path
+from sim.pathplan import astar_grid, astar_networkx, coarsen, grid_graph, line_of_sight, plan_path
 
 
 def cost(cells):
@@ -83,3 +83,28 @@ def test_plan_path_snaps_a_start_inside_the_inflated_band():
     pts = plan_path(grid, (0.45, 2.0), (3.0, 2.0))
     assert pts is not None and pts[0] == (0.45, 2.0) and grid.is_free(*pts[1])
     assert plan_path(grid, (0.45, 2.0), (3.0, 2.0), snap=0.01) is None
+
+
+def test_coarse_first_planning_falls_back_to_the_fine_grid_for_narrow_gaps():
+    # A wall across the room with a gap of 3 fine cells (0.15 m) the coarse 4-cell blocks cannot see.
+    occ = np.zeros((80, 80), dtype=bool)
+    occ[40:42, :] = True
+    occ[40:42, 37:40] = False
+    grid = OccupancyGrid.from_array(occ, 0.05)
+    assert coarsen(grid.blocked, 4)[10].all()  # closed when coarse
+    pts = plan_path(grid, (1.0, 0.5), (1.0, 3.5), coarse=0.2)
+    assert pts is not None
+    assert any(abs(x - 1.9) < 0.1 for x, _ in pts)  # through the gap
+    for a, b in zip(pts, pts[1:]):
+        assert line_of_sight(grid, a, b)
+
+
+def test_coarse_and_fine_planning_give_nearly_the_same_length():
+    occ = np.zeros((200, 200), dtype=bool)
+    for c in range(20, 180, 40):
+        occ[20:170, c:c + 10] = True
+    grid = OccupancyGrid.from_array(occ, 0.05).inflated(0.3)
+    fine = plan_path(grid, (0.5, 9.5), (9.5, 0.5), coarse=0.05)
+    rough = plan_path(grid, (0.5, 9.5), (9.5, 0.5), coarse=0.2)
+    length = lambda p: sum(math.dist(a, b) for a, b in zip(p, p[1:]))  # noqa: E731
+    assert length(fine) <= length(rough) < 1.03 * length(fine)

@@ -99,3 +99,20 @@ def test_first_blocked_finds_the_earliest_point_and_ranks_kinds_at_a_tie():
     i, what = w.first_blocked(xs, ys, 0.3, 0.0)
     assert what == ("movable", "box") and xs[i] == pytest.approx(5.45, abs=0.06)
     assert w.first_blocked(xs[:30], ys[:30], 0.3, 0.0) is None
+
+
+def test_planning_grid_is_the_obstacle_grid_inflated():
+    w = empty_world()
+    w.add_movable("box", 5.0, 5.0, (1.0, 1.0))
+    w.add_movable("bin", 2.0, 8.0, 0.2)
+    w.add_person("ann", [(2.0, 2.0)])
+    w.add_robot(Body("other", 8.0, 2.0))
+    g = w.planning_grid(0.0, 0.4)
+    assert not g.is_free(5.85, 5.0) and g.is_free(5.95, 5.0)  # box edge 5.5 + 0.4
+    assert not g.is_free(2.55, 8.0) and g.is_free(2.65, 8.0)  # bin 0.2 + 0.4
+    assert not g.is_free(2.65, 2.0) and g.is_free(2.75, 2.0)  # person 0.3 + 0.4
+    assert not g.is_free(8.65, 2.0)
+    assert not g.is_free(0.45, 5.0) and g.is_free(0.65, 5.0)  # wall cell ends at 0.1
+    still = w.planning_grid(0.0, 0.4, transient=False)
+    assert still.is_free(2.0, 2.0) and still.is_free(8.0, 2.0) and not still.is_free(5.0, 5.0)
+    assert w.planning_grid(0.0, 0.4, exclude_robot="other").is_free(8.0, 2.0)
