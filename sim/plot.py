@@ -59,9 +59,13 @@ def plot_trace(records: Sequence[TraceRecord], out: Path, map_file: Path | None 
             ax.plot([s[1] for s in samples], [s[2] for s in samples], linewidth=2.0,
                     color=colour.get(robot, "grey"), label=f"{robot} trajectory")
 
+    stock = meta.get("inventory", {})
     for name_, pose in meta.get("locations", {}).items():
         ax.plot(pose[0], pose[1], marker="s", markersize=7, color="tab:cyan", markeredgecolor="black")
-        ax.annotate(name_, (pose[0], pose[1]), textcoords="offset points", xytext=(6, -12), fontsize=8)
+        held = ", ".join(f"{n} {t}" for t, n in stock.get(name_, {}).items())
+        label = f"{name_}\n[{held}]" if held else name_
+        ax.annotate(label, (pose[0], pose[1]), textcoords="offset points", xytext=(6, -18 if held else -12),
+                    fontsize=8)
 
     for r in records:
         if r.kind == "action_finished" and r.data["status"] == "FAILURE":

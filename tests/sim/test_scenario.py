@@ -113,3 +113,29 @@ def test_bad_pose_and_yaml_syntax_are_located(tmp_path):
 def test_unknown_scenario_name_lists_the_shipped_ones():
     with pytest.raises(ScenarioError, match=r"not a shipped name .*case_4_1"):
         load_scenario("no_such_scenario")
+
+
+def test_people_and_obstacles_sections_reach_the_world(tmp_path):
+    from sim.fleet import Fleet
+
+    text = MINIMAL + (
+        "obstacles:\n  crate: {rect: [3, 3, 4, 4]}\n"
+        "people:\n  - {name: ana, waypoints: [[1, 1], [5, 1]], speed: 0.5, loop: true}\n"
+    )
+    s = load_scenario(write(tmp_path, text))
+    assert s.people[0].waypoints == ((1.0, 1.0), (5.0, 1.0)) and s.people[0].loop
+    fleet = Fleet(s, 0)
+    assert set(fleet.world.movables) == {"crate"} and set(fleet.world.people) == {"ana"}
+    assert fleet.world.people["ana"].position(4.0) == (3.0, 1.0)
+
+
+def test_robot_params_must_be_fields_of_robot_params(tmp_path):
+    import dataclasses
+
+    from sim.robot import RobotParams
+    from sim.scenario import ROBOT_PARAMS
+
+    assert set(ROBOT_PARAMS) <= {f.name for f in dataclasses.fields(RobotParams)}
+    text = MINIMAL.replace("{name: r1, start: dock}", "{name: r1, start: dock, params: {warp: 9}}")
+    with pytest.raises(ScenarioError, match=r":6: robots\[0\].params.warp: unknown robot parameter"):
+        load_scenario(write(tmp_path, text))
