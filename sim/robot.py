@@ -115,6 +115,11 @@ class Robot:
         return self.params.radius
 
     @property
+    def mode(self) -> str:
+        """What navigation is doing: "align", "track", "stop", "wait", or "" when not navigating."""
+        return self._mode
+
+    @property
     def navigating(self) -> bool:
         return self.status.state is NavState.RUNNING
 
@@ -166,6 +171,7 @@ class Robot:
         self._watch = (self._x, self._y, now)
         self._blocker: tuple[str, str] | None = None
         self._blocked_since = now
+        self._next_replan = now
         if not self.localised:
             return self._fail(LOCALIZATION, f"robot {self.name} is not localised")
         self._replan(now)
@@ -220,7 +226,12 @@ class Robot:
         return None if hit is None or hit[1][0] == "fixed" else hit[1]
 
     def control_step(self, now: float, dt: float = 0.1) -> NavStatus:
-        """Advance this robot by one control period ending at `now + dt`'s start; returns the status."""
+        """Run one control period [now, now + dt): checks, then stop / align / track, then move.
+
+        RUNNING while on the way (also while stopped for an obstacle or waiting for
+        a person or robot to clear); ARRIVED within goal_tolerance; FAILED with a
+        failure kind otherwise. Not navigating: returns the last status and does nothing.
+        """
         if not self.navigating:
             return self.status
         p = self.params
@@ -250,8 +261,12 @@ class Robot:
             self.v = _toward(self.v, 0.0, p.a_max * dt)
             self.w = _toward(self.w, 0.0, p.alpha_max * dt)
             if self.v == 0.0 and self.w == 0.0:
-                self._replan(now)
-                if not self.navigating:
+                if now >= self._next_replan:
+                    self._replan(now)
+                    self._next_replan = now + p.replan_interval
+                else:  # replanned a moment ago and blocked again: wait, don't replan every step
+                    self._mode = "wait"
+                if not self.navigating or self._mode == "wait":
                     return self.status
         elif self._mode == "align":
             self._align(dt)
