@@ -19,7 +19,7 @@ FAULT_FIELDS: dict[str, dict[str, str]] = {
     "open_corridor": {"corridor": "corridor"},
     "move_wall": {"wall": "wall", "to": "rect"},
     "place_obstacle": {"obstacle": "text", "rect": "rect"},
-    "remove_obstacle": {"obstacle": "text"},
+    "remove_obstacle": {"obstacle": "obstacle"},
     "empty_shelf": {"location": "location", "type": "?text"},
     "drop_localisation": {"robot": "robot"},
     "drain_battery": {"robot": "robot", "level": "fraction"},
@@ -67,6 +67,7 @@ def parse_rect(spec: Spec) -> Rect:
 def parse_faults(spec: Spec, names: dict[str, set[str]]) -> tuple[Fault, ...]:
     """The faults of a scenario in file order; `names` maps a category to the known names."""
     out = []
+    names = {**names, "obstacle": set(names.get("obstacle", set()))}  # grows with place_obstacle
     for item in spec.seq():
         type_spec = item.req("type")
         kind = type_spec.str()
@@ -104,5 +105,7 @@ def parse_faults(spec: Spec, names: dict[str, set[str]]) -> tuple[Fault, ...]:
                         f"unknown {field_kind} {text!r} (known: {', '.join(sorted(known)) or 'none'})"
                     )
                 target = text
+        if kind == "place_obstacle":
+            names["obstacle"].add(target)
         out.append(Fault(at=at, type=kind, target=target, line=item.line, **values))  # type: ignore[arg-type]
     return tuple(out)

@@ -20,7 +20,7 @@ from sim.yamlspec import ScenarioError, Spec, load_spec
 
 SECTIONS = (
     "name", "base", "map", "duration", "pose_period", "locations", "corridors", "walls",
-    "obstacles", "people", "robots", "operators", "inventory", "catalogue", "faults", "scripts",
+    "obstacles", "people", "robots", "operators", "inventory", "catalogue", "faults", "scripts", "orders",
 )
 LOCATION_KINDS = ("dock", "warehouse", "workstation", "waypoint")
 # Fields of sim.robot.RobotParams a scenario may set per robot.
@@ -87,6 +87,36 @@ class ScriptStep:
 
 
 @dataclass(frozen=True, slots=True)
+class OrderSpec:
+    """A transport order the orchestrator receives at sim time `at` (the shape of GoalAccepted.orders)."""
+
+    at: float
+    order_id: str
+    component_type: str
+    destination: str
+    quantity: int = 1
+    priority: str = "LowPriority"
+    time_constraint: str = "FlexibleSchedule"
+    component: str | None = None
+    robot: str | None = None
+
+    def as_order(self) -> dict[str, object]:
+        """The order dict GoalAccepted / OrderAdded carry."""
+        out: dict[str, object] = {
+            "order_id": self.order_id, "component_type": self.component_type,
+            "destination": self.destination, "quantity": self.quantity,
+            "priority": self.priority, "time_constraint": self.time_constraint,
+        }
+        if self.component is not None:
+            out["component"] = self.component
+        return out
+
+
+PRIORITIES = ("HighPriority", "LowPriority")
+TIME_CONSTRAINTS = ("TightSchedule", "FlexibleSchedule")
+
+
+@dataclass(frozen=True, slots=True)
 class Scenario:
     name: str
     file: Path
@@ -104,6 +134,7 @@ class Scenario:
     catalogue: dict[str, str] = field(default_factory=dict)
     faults: tuple[Fault, ...] = ()
     scripts: dict[str, tuple[ScriptStep, ...]] = field(default_factory=dict)
+    orders: tuple[OrderSpec, ...] = ()
 
     def location(self, name: str) -> Location:
         return self.locations[name]
@@ -200,6 +231,7 @@ def _build(path: Path, s: dict[str, Spec]) -> Scenario:
         catalogue=catalogue,
         faults=faults,
         scripts=scripts,
+        orders=_orders(s.get("orders"), names),
     )
 
 
@@ -360,6 +392,41 @@ def _inventory(
                 raise type_spec.error(f"{item_id} is a {catalogue[item_id]} in the inventory")
             catalogue[item_id] = type_name
     return tuple(items), catalogue
+
+
+def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, ...]:
+    if spec is None:
+        return ()
+    out = []
+    seen: set[str] = set()
+    for item in spec.seq():
+        item.only("at", "id", "component_type", "destination", "quantity", "priority",
+                  "time_constraint", "component", "robot")
+        order_id = item.req("id").str()
+        if order_id in seen:
+            raise item.req("id").error(f"order {order_id!r} is listed twice")
+        seen.add(order_id)
+        kwargs: dict = {}
+        for key, allowed in (("priority", PRIORITIES), ("time_constraint", TIME_CONSTRAINTS)):
+            if item.has(key):
+                value = item.req(key).str()
+                if value not in allowed:
+                    raise item.req(key).error(f"expected one of: {', '.join(allowed)}, got {value!r}")
+                kwargs[key] = value
+        if item.has("quantity"):
+            kwargs["quantity"] = item.req("quantity").int(min_value=1)
+        if item.has("component"):
+            kwargs["component"] = item.req("component").str()
+        if item.has("robot"):
+            kwargs["robot"] = _name_in(item.req("robot"), names["robot"], "robot")
+        out.append(OrderSpec(
+            at=item.req("at").float(min_value=0.0) if item.has("at") else 0.0,
+            order_id=order_id,
+            component_type=item.req("component_type").str(),
+            destination=_name_in(item.req("destination"), names["location"], "location"),
+            **kwargs,
+        ))
+    return tuple(out)
 
 
 def _scripts(spec: Spec | None, names: dict[str, set[str]]) -> dict[str, tuple[ScriptStep, ...]]:

@@ -15,3 +15,8 @@ inventory:
     - {type: box, count: 15}
   workstation_3:
     - {type: box, count: 10}
+
+# The order of the case study, for the orchestrator (GoalAccepted.orders).
+orders:
+  - {at: 0, id: order_1, component_type: box, component: box_1, destination: workstation_1,
+     priority: HighPriority, time_constraint: TightSchedule, robot: idmind}

@@ -6,3 +6,10 @@ base: scenario.yaml
 
 faults:
   - {at: 8.0, type: move_wall, wall: cardboard_warehouse_1, to: [7.2, 3.0, 8.8, 3.4]}
+
+# The box order of 4.1, then the high-priority Cylinder order that arrives with the failure.
+orders:
+  - {at: 0, id: order_1, component_type: box, component: box_1, destination: workstation_1,
+     priority: HighPriority, time_constraint: TightSchedule, robot: idmind}
+  - {at: 8, id: order_2, component_type: Cylinder, destination: workstation_2,
+     priority: HighPriority, time_constraint: TightSchedule, robot: idmind}

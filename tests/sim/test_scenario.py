@@ -86,6 +86,11 @@ def test_minimal_scenario_defaults(tmp_path):
         ("scripts:\n  r1:\n    - {action: fly}\n", 9, "unknown action 'fly'"),
         ("scripts:\n  r1:\n    - {action: move_base, source: dock}\n", 9, "missing field 'destination'"),
         ("speed: 3\n", 7, "unknown field 'speed'"),
+        ("faults:\n  - {at: 3, type: remove_obstacle, obstacle: ghost}\n", 8, "unknown obstacle 'ghost'"),
+        ("orders:\n  - {id: o1, component_type: box, destination: moon}\n", 8, "unknown location 'moon'"),
+        ("orders:\n  - {id: o1, component_type: box, destination: dock, priority: Urgent}\n", 8,
+         "expected one of: HighPriority, LowPriority"),
+        ("orders:\n  - {id: o1, destination: dock}\n", 8, "missing field 'component_type'"),
     ],
 )
 def test_bad_scenario_names_file_line_and_field(tmp_path, addition, line, needle):
@@ -139,3 +144,18 @@ def test_robot_params_must_be_fields_of_robot_params(tmp_path):
     text = MINIMAL.replace("{name: r1, start: dock}", "{name: r1, start: dock, params: {warp: 9}}")
     with pytest.raises(ScenarioError, match=r":6: robots\[0\].params.warp: unknown robot parameter"):
         load_scenario(write(tmp_path, text))
+
+
+def test_case_orders_have_the_shape_of_goal_accepted():
+    first, second = load_scenario("case_4_2").orders
+    assert first.as_order() == {"order_id": "order_1", "component_type": "box", "destination": "workstation_1",
+                                "quantity": 1, "priority": "HighPriority", "time_constraint": "TightSchedule",
+                                "component": "box_1"}
+    assert (second.at, second.component_type, second.destination) == (8.0, "Cylinder", "workstation_2")
+    assert load_scenario("case_4_1").orders == (first,)
+
+
+def test_an_obstacle_placed_by_a_fault_can_be_removed_later(tmp_path):
+    text = MINIMAL + ("faults:\n  - {at: 1, type: place_obstacle, obstacle: crate, rect: [1, 1, 2, 2]}\n"
+                      "  - {at: 5, type: remove_obstacle, obstacle: crate}\n")
+    assert [f.type for f in load_scenario(write(tmp_path, text)).faults] == ["place_obstacle", "remove_obstacle"]
