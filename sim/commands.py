@@ -24,6 +24,8 @@ def run(
     out: Annotated[Path, typer.Option("-o", "--out", help="Trace file to write (JSON lines).")],
     seed: Annotated[int, typer.Option("--seed", help="Seed of every random source.")] = 0,
     until: Annotated[Optional[float], typer.Option(help="Stop at this sim time (default: the scenario's duration).")] = None,
+    db: Annotated[Optional[str], typer.Option("--db", help="Also append the trace as events to this database.")] = None,
+    mission: Annotated[str, typer.Option(help="Mission id for the appended action events.")] = "sim",
 ) -> None:
     """Run SCENARIO's scripted actions per robot and write the trace."""
     from sim.adapter import SimAdapter  # the robot model pulls in OSQP: load it only when running
@@ -43,6 +45,16 @@ def run(
             + (f" ({last.failure_kind}: {last.detail})" if last.failure_kind else ""))
         typer.echo(f"{run_.robot}: {run_.done}/{run_.steps} steps done, {outcome}")
     typer.echo(f"t={fleet.now:.1f}s  {len(writer.records)} records -> {out}")
+    if db is not None:
+        from orchestrator.store import open_store
+        from sim.trace import append_trace, to_events
+
+        store = open_store(db)
+        try:
+            count = append_trace(store, to_events(writer.records, mission_id=mission), correlation_id=mission)
+            typer.echo(f"appended {count} events to {store.url_for_display}")
+        finally:
+            store.close()
 
 
 @sim_app.command("plot")

@@ -139,3 +139,23 @@ def to_events(records: Iterable[TraceRecord], mission_id: str = "sim") -> list[T
         else:  # meta, fault
             out.append(TraceEvent("world", r.t, ObservationRecorded(source="sim", kind=r.kind, data=_rounded(d))))
     return out
+
+
+def append_trace(store, events: Iterable[TraceEvent], correlation_id: str | None = None) -> int:
+    """Append trace events to an event store in trace order, one append per run of one stream.
+
+    Each event keeps its own sim time; returns how many were appended. `store` is an
+    `orchestrator.store.EventStore` (a ConcurrencyError means someone else wrote meanwhile).
+    """
+    from orchestrator.store.base import NewEvent
+
+    batches: list[tuple[str, list[NewEvent]]] = []
+    for e in events:
+        if not batches or batches[-1][0] != e.stream_id:
+            batches.append((e.stream_id, []))
+        batches[-1][1].append(NewEvent(e.event, sim_time=e.sim_time))
+    count = 0
+    for stream_id, batch in batches:
+        store.append(stream_id, batch, store.stream_version(stream_id), correlation_id=correlation_id)
+        count += len(batch)
+    return count

@@ -48,3 +48,24 @@ def test_sim_plot_of_a_missing_or_bad_trace_exits_2(tmp_path):
     bad.write_text('{"t": 0, "kind": "pose", "robot": "r", "x": 0, "y": 0}\n', encoding="utf-8")
     result = invoke("plot", str(bad), "-o", str(tmp_path / "x.png"))
     assert result.exit_code == 2 and "no 'meta' record" in result.output
+
+
+def test_sim_run_can_append_its_trace_to_the_event_log(tmp_path):
+    from orchestrator.events import ActionFinished, InventoryChanged
+    from orchestrator.store import open_store
+
+    url = f"sqlite:///{tmp_path / 'log.db'}"
+    result = invoke("run", "case_4_1", "-o", str(tmp_path / "t.jsonl"), "--db", url, "--mission", "m41")
+    assert result.exit_code == 0, result.output
+    assert "appended" in result.output
+    store = open_store(url)
+    try:
+        mission = store.read_stream("mission-m41")
+        finished = [r.event for r in mission if isinstance(r.event, ActionFinished)]
+        assert finished[-1].failure_kind == "ObjectNotFound"
+        assert all(r.correlation_id == "m41" for r in mission)
+        assert mission[-1].sim_time > 10.0
+        assert store.read_stream("robot-idmind") and not any(
+            isinstance(r.event, InventoryChanged) for r in store.read_stream("world"))
+    finally:
+        store.close()
