@@ -1,4 +1,5 @@
 import pytest
+from adapter_contract import RobotAdapterContract
 from simkit import lab_adapter, run_to_end
 
 from orchestrator.robot import (
@@ -119,3 +120,11 @@ def test_results_only_carry_taxonomy_failure_kinds():
         ActionResult(ActionStatus.FAILURE, "Oops")
     with pytest.raises(ValueError, match="carries no failure kind"):
         ActionResult(ActionStatus.SUCCESS, "ObjectNotFound")
+
+
+class TestSimAdapterContract(RobotAdapterContract):
+    def make_adapter(self):
+        return lab_adapter()
+
+    def wait(self, adapter, seconds):
+        adapter.advance(seconds)
