@@ -118,6 +118,25 @@ class ActionResult:
         return self.status is not ActionStatus.RUNNING
 
 
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """What the robot reports about itself: pose (m, rad), battery fraction, flags, load.
+
+    `location` is the named location the robot stands at (within the adapter's
+    tolerance), or None between locations.
+    """
+
+    robot: str
+    x: float
+    y: float
+    theta: float
+    battery: float
+    docked: bool
+    localised: bool
+    carrying: tuple[str, ...] = ()
+    location: str | None = None
+
+
 def check_action(action: str, args: Mapping[str, str]) -> tuple[tuple[str, str], ...]:
     """The args in port order; ActionRejected names an unknown action or a missing/unknown port."""
     ports = ACTION_PORTS.get(action) or SYSTEM_ACTIONS.get(action)
@@ -152,6 +171,10 @@ class RobotAdapter(Protocol):
 
     def robots(self) -> tuple[str, ...]:
         """Names of the robots this adapter drives, sorted."""
+        ...
+
+    def robot_state(self, robot: str) -> RobotState:
+        """The robot's latest state (pose, battery, docked, localised, what it carries)."""
         ...
 
     def start(self, action: str, args: Mapping[str, str]) -> ActionHandle: ...

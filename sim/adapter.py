@@ -15,6 +15,7 @@ from orchestrator.robot import (
     ActionHandle,
     ActionRejected,
     ActionResult,
+    RobotState,
     check_action,
 )
 from sim.fleet import Fleet, Job
@@ -35,6 +36,16 @@ class SimAdapter:
 
     def robots(self) -> tuple[str, ...]:
         return tuple(sorted(self.fleet.robots))
+
+    def robot_state(self, robot: str) -> RobotState:
+        fleet = self.fleet
+        if robot not in fleet.robots:
+            raise ActionRejected(f"unknown robot {robot!r} (known: {', '.join(self.robots())})")
+        body = fleet.robots[robot]
+        x, y, theta = body.pose
+        return RobotState(robot=robot, x=x, y=y, theta=theta, battery=body.battery_at(fleet.now),
+                          docked=body.docked, localised=body.localised,
+                          carrying=fleet.inventory.at(robot), location=fleet.location_of(robot))
 
     def start(self, action: str, args: Mapping[str, str]) -> ActionHandle:
         ordered = check_action(action, args)

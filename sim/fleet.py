@@ -261,10 +261,15 @@ class Fleet:
                 robot.teleport((bx, by, theta))
                 return
 
-    def _nearest(self, robot: Robot, kind: str) -> tuple[str, float] | None:
+    def location_of(self, robot: str) -> str | None:
+        """The named location the robot stands at (within AT_LOCATION_TOLERANCE), or None."""
+        nearest = self._nearest(self.robots[robot], None)
+        return nearest[0] if nearest is not None and nearest[1] <= AT_LOCATION_TOLERANCE else None
+
+    def _nearest(self, robot: Robot, kind: str | None) -> tuple[str, float] | None:
         best = None
         for loc in self.scenario.locations.values():
-            if loc.kind == kind:
+            if kind is None or loc.kind == kind:
                 d = math.dist(robot.pose[:2], (loc.pose.x, loc.pose.y))
                 if best is None or d < best[1]:
                     best = (loc.name, d)

@@ -75,3 +75,8 @@ class RobotAdapterContract:
         for start in (adapter.relocalise, adapter.back_up_and_clear, adapter.restart_software):
             handle = start(self.robot)
             assert handle.action == start.__name__ and self.finish(adapter, handle).done
+
+    def test_robot_state_names_the_robot_and_where_it_stands(self):
+        state = self.make_adapter().robot_state(self.robot)
+        assert state.robot == self.robot and state.location == self.source and state.docked
+        assert 0.0 <= state.battery <= 1.0

@@ -128,3 +128,16 @@ class TestSimAdapterContract(RobotAdapterContract):
 
     def wait(self, adapter, seconds):
         adapter.advance(seconds)
+
+
+def test_robot_state_reports_pose_battery_location_and_load():
+    adapter = lab_adapter()
+    state = adapter.robot_state("idmind")
+    assert (state.x, state.y, state.docked, state.location, state.carrying) == (0.0, 0.0, True, "dock", ())
+    for action, args in FIG_6[:3]:
+        run_to_end(adapter, adapter.start(action, args))
+    state = adapter.robot_state("idmind")
+    assert state.location == "warehouse_1" and state.carrying == ("box_1",) and not state.docked
+    assert 0.9 < state.battery < 1.0 and state.localised
+    with pytest.raises(ActionRejected, match="unknown robot"):
+        adapter.robot_state("robby")
