@@ -37,45 +37,40 @@ def astar_grid(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
     gr, gc = divmod(g, W)
     straight = (1, -1, W, -W)
     diagonal = ((W + 1, 1, W), (W - 1, -1, W), (-W + 1, 1, -W), (-W - 1, -1, -W))
-    dist = {s: 0.0}
-    parent = {s: -1}
-    closed = set()
+    inf = math.inf
+    dist = [inf] * len(free)
+    parent = [-1] * len(free)
+    done = bytearray(len(free))
+    dist[s] = 0.0
     k = _SQRT2 - 2.0
-
-    def heuristic(n: int) -> float:
-        r, c = divmod(n, W)
-        dr, dc = abs(r - gr), abs(c - gc)
-        return dr + dc + k * (dr if dr < dc else dc)
-
-    h0 = heuristic(s)
+    r0, c0 = divmod(s, W)
+    dr, dc = abs(r0 - gr), abs(c0 - gc)
+    h0 = dr + dc + k * (dr if dr < dc else dc)
     heap = [(h0, h0, s)]
     push, pop = heapq.heappush, heapq.heappop
+    moves = [(d, 1.0, 0, 0) for d in straight] + [(d, _SQRT2, a, b) for d, a, b in diagonal]
     while heap:
         _, _, n = pop(heap)
         if n == g:
             break
-        if n in closed:
+        if done[n]:
             continue
-        closed.add(n)
+        done[n] = 1
         gn = dist[n]
-        for d in straight:
+        for d, step, a, b in moves:
             m = n + d
-            if free[m] and m not in closed:
-                nd = gn + 1.0
-                if nd < dist.get(m, math.inf):
-                    dist[m] = nd
-                    parent[m] = n
-                    hm = heuristic(m)
-                    push(heap, (nd + hm, hm, m))
-        for d, a, b in diagonal:
-            m = n + d
-            if free[m] and free[n + a] and free[n + b] and m not in closed:
-                nd = gn + _SQRT2
-                if nd < dist.get(m, math.inf):
-                    dist[m] = nd
-                    parent[m] = n
-                    hm = heuristic(m)
-                    push(heap, (nd + hm, hm, m))
+            if not free[m] or done[m] or (a and not (free[n + a] and free[n + b])):
+                continue
+            nd = gn + step
+            if nd < dist[m]:
+                dist[m] = nd
+                parent[m] = n
+                # octile distance to the goal, inlined: this loop is the planner's hot path
+                rm, cm = divmod(m, W)
+                dr = rm - gr if rm > gr else gr - rm
+                dc = cm - gc if cm > gc else gc - cm
+                hm = dr + dc + k * (dr if dr < dc else dc)
+                push(heap, (nd + hm, hm, m))
     else:
         return None
     cells = []

@@ -279,8 +279,8 @@ class Robot:
         path = self.path
         dist = max(self.params.lookahead, self.v * self.v / (2 * self.params.a_max) + 0.5)
         sl = path.points_ahead(self._index, dist, 3)
-        hit = self.world.first_blocked(path.x[sl], path.y[sl], self.params.radius + 0.02,
-                                       now, exclude_robot=self.name)
+        hit = self.world.first_blocked(path.x[sl], path.y[sl], self.params.radius + 0.02, now,
+                                       exclude_robot=self.name, origin=(self._x, self._y), predict=1.0)
         if hit is not None:
             if self._blocker is None:
                 self._blocked_since = now

@@ -231,10 +231,14 @@ class World:
         return None
 
     def first_blocked(self, xs: np.ndarray, ys: np.ndarray, radius: float, now: float,
-                      exclude_robot: str | None = None) -> tuple[int, Contact] | None:
+                      exclude_robot: str | None = None, origin: tuple[float, float] | None = None,
+                      predict: float = 0.0) -> tuple[int, Contact] | None:
         """Index of the first point (in order) where a disc of `radius` touches something, and what.
 
-        At the same point, fixed beats movable beats robot beats person.
+        At the same point, fixed beats movable beats robot beats person. With
+        `origin` (where the querying robot is), a robot or person only blocks points
+        nearer to it than the origin is, so a robot may drive away from one it touches.
+        `predict` > 0 also places each moving robot where it will be in up to that many seconds.
         """
         g = self._static
         rows = np.floor((ys - g.origin[1]) / g.resolution).astype(np.intp)
@@ -253,11 +257,18 @@ class World:
             else:
                 hits.append(m.distance(xs, ys) < radius)
                 names.append(("movable", m.name))
+        n_fixed = len(discs)
         for n, rb in self.robots.items():
             if n != exclude_robot:
-                rx, ry, _ = rb.pose
+                rx, ry, th = rb.pose
                 discs.append((rx, ry, rb.radius))
                 disc_names.append(("robot", n))
+                v = getattr(rb, "v", 0.0)
+                if predict > 0 and v > 0:
+                    for k in (0.5, 1.0):
+                        step = v * predict * k
+                        discs.append((rx + step * math.cos(th), ry + step * math.sin(th), rb.radius))
+                        disc_names.append(("robot", n))
         for p in self.people.values():
             discs.append((*p.position(now), p.radius))
             disc_names.append(("person", p.name))
@@ -266,7 +277,12 @@ class World:
             d = np.asarray(discs)
             dx = xs[None, :] - d[:, 0:1]
             dy = ys[None, :] - d[:, 1:2]
-            block = np.vstack((block, dx * dx + dy * dy < (d[:, 2:3] + radius) ** 2))
+            d2 = dx * dx + dy * dy
+            near = d2 < (d[:, 2:3] + radius) ** 2
+            if origin is not None and len(discs) > n_fixed:
+                o2 = (origin[0] - d[n_fixed:, 0:1]) ** 2 + (origin[1] - d[n_fixed:, 1:2]) ** 2
+                near[n_fixed:] &= d2[n_fixed:] < o2 - 1e-12
+            block = np.vstack((block, near))
             names += disc_names
         any_hit = block.any(axis=0)
         if not any_hit.any():
