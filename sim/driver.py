@@ -16,7 +16,7 @@ import numpy as np
 
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus
 from sim.adapter import SimAdapter
-from sim.scenario import ScriptStep
+from sim.specs import ScriptStep
 
 
 @dataclass(slots=True)

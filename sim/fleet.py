@@ -24,12 +24,13 @@ from orchestrator.robot import (
     ActionStatus,
 )
 from sim.faults import Fault
+from sim.injector import inject
 from sim.gridmap import OccupancyGrid
 from sim.inventory import Inventory, InventoryChange
 from sim.kernel import EventHandle, Scheduler
 from sim.operators import LOAD, UNLOAD, Operator, Outcome, Request
 from sim.robot import NavState, Robot, RobotParams
-from sim.scenario import Scenario
+from sim.specs import Scenario
 from sim.shapes import Rect
 from sim.trace import TraceWriter
 from sim.world import World
@@ -76,13 +77,13 @@ class Fleet:
         for rect in self.walls.values():
             self.world.set_static_rect(rect.x0, rect.y0, rect.x1, rect.y1, True)
         for name, rect in scenario.obstacles.items():
-            self._place(name, rect)
+            self.place_obstacle(name, rect)
         for person in scenario.people:
             self.world.add_person(person.name, person.waypoints, person.speed, person.start, person.radius,
                                   person.loop)
         self.inventory = Inventory(((i.id, i.type, i.location) for i in scenario.items), scenario.catalogue)
         self.operators = {o.location: Operator(o, self.sched, self.inventory) for o in scenario.operators}
-        self._operator_by_name = {o.name: o for o in self.operators.values()}
+        self.operator_by_name = {o.name: o for o in self.operators.values()}
         base = robot_params or RobotParams()
         self.robots: dict[str, Robot] = {}
         for spec in scenario.robots:
@@ -126,7 +127,7 @@ class Fleet:
             self._finish(previous, SOFTWARE_ERROR, f"preempted by {handle.action} (handle {handle.id})")
         job = Job(handle, self.now)
         self.jobs[robot] = job
-        self._record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values),
+        self.record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values),
                      handle=handle.id)
         if self.network_down(robot):
             self._finish(job, NETWORK_OUTAGE, f"no link to {robot} until t={self.network_down_until[robot]:g}")
@@ -153,7 +154,7 @@ class Fleet:
         job.result = ActionResult(status, failure_kind, detail, data)
         self._moving.pop(job.handle.robot, None)
         h = job.handle
-        self._record("action_finished", robot=h.robot, action=h.action, args=list(h.arg_values),
+        self.record("action_finished", robot=h.robot, action=h.action, args=list(h.arg_values),
                      handle=h.id, status=status.value, failure_kind=failure_kind, detail=detail,
                      duration=self.now - job.started, **data)
 
@@ -232,7 +233,7 @@ class Fleet:
         def done(outcome: Outcome) -> None:
             job.stop = None
             for change in outcome.changes:
-                self._record_change(change)
+                self.record_change(change)
             self._finish(job, outcome.failure_kind, outcome.detail, components=list(outcome.components),
                          requested=outcome.requested, operator=outcome.operator)
 
@@ -305,71 +306,28 @@ class Fleet:
     # -- faults ---------------------------------------------------------------------------
 
     def apply_fault(self, fault: Fault) -> None:
-        """Make a scheduled fault happen now (also callable directly by tests and tools)."""
-        data = {"type": fault.type, "target": fault.target}
-        if fault.rect is not None:
-            data["rect"] = fault.rect.as_list()
-        if fault.duration is not None:
-            data["duration"] = fault.duration
-        if fault.level is not None:
-            data["level"] = fault.level
-        self._record("fault", **data)
-        r = fault.rect
-        if fault.type == "close_corridor":
-            c = self.scenario.corridors[fault.target]
-            self.world.close_region(c.x0, c.y0, c.x1, c.y1)
-        elif fault.type == "open_corridor":
-            c = self.scenario.corridors[fault.target]
-            self.world.set_static_rect(c.x0, c.y0, c.x1, c.y1, False)
-        elif fault.type == "move_wall":
-            old = self.walls[fault.target]
-            self.world.set_static_rect(old.x0, old.y0, old.x1, old.y1, False)
-            self.world.set_static_rect(r.x0, r.y0, r.x1, r.y1, True)
-            self.walls[fault.target] = r
-        elif fault.type == "place_obstacle":
-            if fault.target in self.world.movables:
-                self.world.remove_movable(fault.target)
-            self._place(fault.target, r)
-        elif fault.type == "remove_obstacle":
-            if fault.target in self.world.movables:
-                self.world.remove_movable(fault.target)
-        elif fault.type == "empty_shelf":
-            for change in self.inventory.empty(fault.target, fault.component_type):
-                self._record_change(change)
-        elif fault.type == "drop_localisation":
-            self.robots[fault.target].lose_localisation()
-        elif fault.type == "drain_battery":
-            robot = self.robots[fault.target]
-            robot.drain(max(0.0, robot.battery_at(self.now) - fault.level), self.now)
-        elif fault.type == "software_crash":
-            self.software_failed.add(fault.target)
-            self._fail_running(fault.target, SOFTWARE_ERROR, "navigation software crashed")
-        elif fault.type == "operator_absent":
-            operator = self._operator_by_name[fault.target]
-            operator.leave(fault.duration)
-        elif fault.type == "network_outage":
-            until = self.now + fault.duration
-            self.network_down_until[fault.target] = max(until, self.network_down_until.get(fault.target, until))
-            self._fail_running(fault.target, NETWORK_OUTAGE, f"link to {fault.target} lost for {fault.duration:g} s")
-        else:  # parse_faults admits only the types above
-            raise AssertionError(f"unhandled fault type {fault.type}")
+        """Make a fault happen now (the schedule calls this at `fault.at`; tests may call it directly)."""
+        inject(self, fault)
 
-    def _place(self, name: str, r: Rect) -> None:
+    def place_obstacle(self, name: str, r: Rect) -> None:
+        """Put a movable box covering rectangle r into the world."""
         self.world.add_movable(name, (r.x0 + r.x1) / 2, (r.y0 + r.y1) / 2, (r.x1 - r.x0, r.y1 - r.y0))
 
-    def _fail_running(self, robot: str, kind: str, detail: str) -> None:
+    def fail_running(self, robot: str, kind: str, detail: str) -> None:
+        """End the robot's running action, if any, with a failure."""
         job = self.jobs.get(robot)
         if job is not None and not job.result.done:
             self._finish(job, kind, detail)
 
     # -- trace ---------------------------------------------------------------------------------
 
-    def _record(self, kind: str, **data) -> None:
+    def record(self, kind: str, **data) -> None:
+        """Add a trace record at the current sim time (nothing when the fleet has no trace)."""
         if self.trace is not None:
             self.trace.emit(self.now, kind, **data)
 
-    def _record_change(self, change: InventoryChange) -> None:
-        self._record("inventory", component=change.component, type=change.component_type,
+    def record_change(self, change: InventoryChange) -> None:
+        self.record("inventory", component=change.component, type=change.component_type,
                      location=change.location, previous=change.previous)
 
     def _record_path(self, robot: str) -> None:
@@ -379,11 +337,11 @@ class Fleet:
             xs, ys = path.x[::step].tolist(), path.y[::step].tolist()
             xs.append(float(path.x[-1]))
             ys.append(float(path.y[-1]))
-            self._record("path", robot=robot, points=[[x, y] for x, y in zip(xs, ys)])
+            self.record("path", robot=robot, points=[[x, y] for x, y in zip(xs, ys)])
 
     def _emit_meta(self) -> None:
         s = self.scenario
-        self._record(
+        self.record(
             "meta", scenario=s.name, seed=self.seed, map=str(s.map_file), dt=DT,
             locations={n: [l.pose.x, l.pose.y, l.pose.theta] for n, l in s.locations.items()},
             robots=[r.name for r in s.robots],
@@ -401,6 +359,6 @@ class Fleet:
                      robot.localised, robot.docked)
             if self._last_pose.get(name) != state:
                 self._last_pose[name] = state
-                self._record("pose", robot=name, x=x, y=y, theta=theta, battery=battery,
+                self.record("pose", robot=name, x=x, y=y, theta=theta, battery=battery,
                              localised=robot.localised, docked=robot.docked)
         self.sched.schedule_in(self.scenario.pose_period, self._sample_poses)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from orchestrator.robot import HUMAN_ROBOT_INTERACTION_FAILURES, OBJECT_NOT_FOUND
 from sim.inventory import Inventory, InventoryChange
 from sim.kernel import EventHandle, Scheduler
-from sim.scenario import OperatorSpec
+from sim.specs import OperatorSpec
 
 LOAD, UNLOAD = "load", "unload"
 

@@ -9,14 +9,30 @@ builds nothing live: `sim/fleet.py` turns a Scenario into a running simulation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestrator.resources import data_path
 from orchestrator.robot import ACTION_PORTS
-from sim.faults import Fault, parse_faults, parse_rect
+from sim.faults import parse_faults, parse_rect
 from sim.shapes import Pose, Rect
+from sim.specs import (
+    PRIORITIES,
+    TIME_CONSTRAINTS,
+    ItemSpec,
+    Location,
+    OperatorSpec,
+    OrderSpec,
+    PersonSpec,
+    RobotSpec,
+    Scenario,
+    ScriptStep,
+)
 from sim.yamlspec import ScenarioError, Spec, load_spec
+
+__all__ = [
+    "ItemSpec", "Location", "OperatorSpec", "OrderSpec", "PersonSpec", "Pose", "Rect", "RobotSpec",
+    "Scenario", "ScenarioError", "ScriptStep", "load_scenario", "resolve_scenario", "shipped_scenarios",
+]
 
 SECTIONS = (
     "name", "base", "map", "duration", "pose_period", "locations", "corridors", "walls",
@@ -26,118 +42,6 @@ LOCATION_KINDS = ("dock", "warehouse", "workstation", "waypoint")
 # Fields of sim.robot.RobotParams a scenario may set per robot.
 ROBOT_PARAMS = ("v_max", "w_max", "a_max", "alpha_max", "radius", "drain_per_m", "drain_per_s",
                 "charge_per_s", "stuck_timeout")
-
-
-@dataclass(frozen=True, slots=True)
-class Location:
-    name: str
-    kind: str
-    pose: Pose
-
-
-@dataclass(frozen=True, slots=True)
-class RobotSpec:
-    name: str
-    start: str
-    pose: Pose
-    docked: bool = True
-    battery: float = 1.0
-    params: tuple[tuple[str, float], ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
-class OperatorSpec:
-    """A human at a location who loads and unloads; times in seconds, drawn uniformly."""
-
-    name: str
-    location: str
-    load_time: tuple[float, float] = (20.0, 60.0)
-    unload_time: tuple[float, float] = (15.0, 40.0)
-    refuse_probability: float = 0.0
-    partial_probability: float = 0.0
-    patience: float = 300.0
-
-
-@dataclass(frozen=True, slots=True)
-class ItemSpec:
-    id: str
-    type: str
-    location: str
-
-
-@dataclass(frozen=True, slots=True)
-class PersonSpec:
-    """A person walking a polyline of (x, y) waypoints from sim time `start`."""
-
-    name: str
-    waypoints: tuple[tuple[float, float], ...]
-    speed: float = 1.0
-    start: float = 0.0
-    radius: float = 0.3
-    loop: bool = False
-
-
-@dataclass(frozen=True, slots=True)
-class ScriptStep:
-    """One scripted action for `sim run`: an action of the PDDL domain and its BT ports."""
-
-    action: str
-    args: tuple[tuple[str, str], ...]
-    line: int = 0
-
-
-@dataclass(frozen=True, slots=True)
-class OrderSpec:
-    """A transport order the orchestrator receives at sim time `at` (the shape of GoalAccepted.orders)."""
-
-    at: float
-    order_id: str
-    component_type: str
-    destination: str
-    quantity: int = 1
-    priority: str = "LowPriority"
-    time_constraint: str = "FlexibleSchedule"
-    component: str | None = None
-    robot: str | None = None
-
-    def as_order(self) -> dict[str, object]:
-        """The order dict GoalAccepted / OrderAdded carry."""
-        out: dict[str, object] = {
-            "order_id": self.order_id, "component_type": self.component_type,
-            "destination": self.destination, "quantity": self.quantity,
-            "priority": self.priority, "time_constraint": self.time_constraint,
-        }
-        if self.component is not None:
-            out["component"] = self.component
-        return out
-
-
-PRIORITIES = ("HighPriority", "LowPriority")
-TIME_CONSTRAINTS = ("TightSchedule", "FlexibleSchedule")
-
-
-@dataclass(frozen=True, slots=True)
-class Scenario:
-    name: str
-    file: Path
-    map_file: Path
-    duration: float
-    pose_period: float
-    locations: dict[str, Location]
-    corridors: dict[str, Rect] = field(default_factory=dict)
-    walls: dict[str, Rect] = field(default_factory=dict)
-    obstacles: dict[str, Rect] = field(default_factory=dict)
-    people: tuple[PersonSpec, ...] = ()
-    robots: tuple[RobotSpec, ...] = ()
-    operators: tuple[OperatorSpec, ...] = ()
-    items: tuple[ItemSpec, ...] = ()
-    catalogue: dict[str, str] = field(default_factory=dict)
-    faults: tuple[Fault, ...] = ()
-    scripts: dict[str, tuple[ScriptStep, ...]] = field(default_factory=dict)
-    orders: tuple[OrderSpec, ...] = ()
-
-    def location(self, name: str) -> Location:
-        return self.locations[name]
 
 
 def shipped_scenarios() -> list[str]:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.gridmap import OccupancyGrid
-from sim.scenario import ItemSpec, Location, OperatorSpec, RobotSpec, Scenario
+from sim.specs import ItemSpec, Location, OperatorSpec, RobotSpec, Scenario
 from sim.shapes import Pose
 
 WIDTH, HEIGHT = 56.0, 30.0  # interior, metres
