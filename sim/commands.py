@@ -7,12 +7,13 @@ prints as one line with exit status 2. Runs fast-forward: sim time only.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from sim.scenario import load_scenario, shipped_scenarios
+from sim.scenario import ScenarioError, load_scenario, shipped_scenarios
 from sim.trace import TraceWriter, read_trace
 
 sim_app = typer.Typer(help="The deterministic fleet simulator: run scenarios, plot traces.", no_args_is_help=True)
@@ -26,6 +27,7 @@ def run(
     until: Annotated[Optional[float], typer.Option(help="Stop at this sim time (default: the scenario's duration).")] = None,
     db: Annotated[Optional[str], typer.Option("--db", help="Also append the trace as events to this database.")] = None,
     mission: Annotated[str, typer.Option(help="Mission id for the appended action events.")] = "sim",
+    pose_period: Annotated[Optional[float], typer.Option(help="Seconds between pose samples (default: the scenario's).")] = None,
 ) -> None:
     """Run SCENARIO's scripted actions per robot and write the trace."""
     from sim.adapter import SimAdapter  # the robot model pulls in OSQP: load it only when running
@@ -33,6 +35,10 @@ def run(
     from sim.fleet import Fleet
 
     spec = load_scenario(scenario)
+    if pose_period is not None:
+        if not pose_period > 0:
+            raise ScenarioError(f"--pose-period must be positive, got {pose_period}")
+        spec = dataclasses.replace(spec, pose_period=pose_period)
     writer = TraceWriter()
     fleet = Fleet(spec, seed, trace=writer)
     runs = ScriptDriver(SimAdapter(fleet), spec.scripts).run(spec.duration if until is None else until)

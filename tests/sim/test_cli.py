@@ -69,3 +69,14 @@ def test_sim_run_can_append_its_trace_to_the_event_log(tmp_path):
             isinstance(r.event, InventoryChanged) for r in store.read_stream("world"))
     finally:
         store.close()
+
+
+def test_pose_period_option_sets_the_sampling_rate(tmp_path):
+    def poses(*extra):
+        out = tmp_path / "p.jsonl"
+        assert invoke("run", "lab", "-o", str(out), "--until", "20", *extra).exit_code == 0
+        return sum(1 for r in read_trace(out) if r.kind == "pose")
+
+    assert poses("--pose-period", "0.1") > 3 * poses("--pose-period", "1.0")
+    result = invoke("run", "lab", "-o", str(tmp_path / "p.jsonl"), "--pose-period", "0")
+    assert result.exit_code == 2 and "--pose-period must be positive" in result.output

@@ -1,7 +1,11 @@
 import ast
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
+import pytest
 from simkit import lab_adapter
 
 from sim.driver import ScriptDriver
@@ -52,3 +56,16 @@ def test_sim_never_reads_the_wall_clock_or_unseeded_randomness():
                  for n in _wall_clock_uses(ast.parse(p.read_text(encoding="utf-8")))]
     assert offenders == []
     assert _wall_clock_uses(ast.parse("import time\nfrom uuid import uuid4\nx = datetime.now()")) == [1, 2, 3]
+
+
+@pytest.mark.slow
+def test_trace_is_identical_across_processes_with_different_hash_seeds(tmp_path):
+    outputs = []
+    for hash_seed in ("1", "2"):
+        out = tmp_path / f"t{hash_seed}.jsonl"
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        subprocess.run([sys.executable, "-c", "from orchestrator.cli import main; main()",
+                        "sim", "run", "case_4_2", "--seed", "4", "-o", str(out)],
+                       check=True, env=env, capture_output=True)
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1] and b"PathPlanningProblem" in outputs[0]
