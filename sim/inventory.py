@@ -99,10 +99,9 @@ class Inventory:
         return Pick(tuple(chosen))
 
     def _matches(self, component: str, wanted: str, wanted_type: str | None) -> bool:
-        own = self._type[component]
-        if wanted_type is not None:
-            return own == wanted_type
-        return own.lower() == wanted.lower()
+        # Types compare case-insensitively: the paper writes "Cylinder", the world model "cylinder".
+        own = self._type[component].lower()
+        return own == (wanted_type if wanted_type is not None else wanted).lower()
 
     def move(self, component: str, to: str | None) -> InventoryChange:
         """Move a component to another holder (None: it leaves the world)."""

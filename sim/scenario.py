@@ -274,15 +274,23 @@ def _inventory(
         for key_spec, entries in spec.entries():
             location = _name_in(key_spec, locations, "location")
             for entry in entries.seq():
-                entry.only("id", "type", "count")
+                entry.only("id", "type", "count", "names")
                 type_name = entry.req("type").str()
                 if entry.has("id"):
-                    if entry.has("count"):
-                        raise entry.req("count").error("give either id or count, not both")
+                    for other in ("count", "names"):
+                        if entry.has(other):
+                            raise entry.req(other).error(f"give either id or {other}, not both")
                     ids = [entry.req("id").str()]
                 else:
                     count = entry.req("count").int(min_value=0) if entry.has("count") else 1
-                    ids = [f"{type_name.lower()}_{location}_{i}" for i in range(1, count + 1)]
+                    pattern = entry.req("names").str() if entry.has("names") else "{type}_{location}_{n}"
+                    try:
+                        ids = [pattern.format(type=type_name.lower(), location=location, n=i)
+                               for i in range(1, count + 1)]
+                    except (KeyError, IndexError, ValueError) as exc:
+                        raise entry.req("names").error(
+                            f"a name pattern may use {{type}}, {{location}} and {{n}} (e.g. 'box_ws2_{{n:02d}}'): {exc}"
+                        ) from None
                 for item_id in ids:
                     if item_id in seen:
                         raise entry.error(f"component {item_id!r} is already listed (line {seen[item_id]})")

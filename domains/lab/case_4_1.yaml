@@ -8,13 +8,13 @@ catalogue:
 
 inventory:
   warehouse_2:
-    - {id: cylinder_1, type: Cylinder}
+    - {type: cylinder, count: 5, names: "cylinder_{n}"}
   workstation_1:
-    - {type: box, count: 5}
+    - {type: box, count: 5, names: "box_ws1_{n:02d}"}
   workstation_2:
-    - {type: box, count: 15}
+    - {type: box, count: 15, names: "box_ws2_{n:02d}"}
   workstation_3:
-    - {type: box, count: 10}
+    - {type: box, count: 10, names: "box_ws3_{n:02d}"}
 
 # The order of the case study, for the orchestrator (GoalAccepted.orders).
 orders:

@@ -11,5 +11,5 @@ faults:
 orders:
   - {at: 0, id: order_1, component_type: box, component: box_1, destination: workstation_1,
      priority: HighPriority, time_constraint: TightSchedule, robot: idmind}
-  - {at: 8, id: order_2, component_type: Cylinder, destination: workstation_2,
+  - {at: 8, id: order_2, component_type: cylinder, destination: workstation_2,
      priority: HighPriority, time_constraint: TightSchedule, robot: idmind}

@@ -32,18 +32,19 @@ operators:
   - {name: operator_workstation_2, location: workstation_2}
   - {name: operator_workstation_3, location: workstation_3}
 
-# Component counts of Table 3 at the workstations; box_1 where the order expects it.
+# Component counts of Table 3 at the workstations, named as in world.ttl; box_1 where
+# the order expects it.
 inventory:
   warehouse_1:
     - {id: box_1, type: box}
   warehouse_2:
-    - {id: cylinder_1, type: Cylinder}
+    - {type: cylinder, count: 5, names: "cylinder_{n}"}
   workstation_1:
-    - {type: box, count: 5}
+    - {type: box, count: 5, names: "box_ws1_{n:02d}"}
   workstation_2:
-    - {type: box, count: 15}
+    - {type: box, count: 15, names: "box_ws2_{n:02d}"}
   workstation_3:
-    - {type: box, count: 10}
+    - {type: box, count: 10, names: "box_ws3_{n:02d}"}
 
 # The plan of Fig. 6, run by `amrorch sim run lab`.
 scripts:

@@ -59,7 +59,8 @@ def test_inventory_holds_table_3_counts_and_case_4_1_lacks_box_1():
     assert [boxes(LAB, w) for w in ("workstation_1", "workstation_2", "workstation_3")] == [5, 15, 10]
     case = load_scenario("case_4_1")
     assert boxes(case, "warehouse_1") == 0 and case.catalogue["box_1"] == "box"
-    assert [i.id for i in case.items if i.location == "warehouse_2"] == ["cylinder_1"]
+    assert [i.id for i in case.items if i.location == "warehouse_2"] == [f"cylinder_{n}" for n in range(1, 6)]
+    assert [i.id for i in case.items if i.location == "workstation_2"][:2] == ["box_ws2_01", "box_ws2_02"]
 
 
 def test_case_files_inherit_the_base_sections():
@@ -151,7 +152,7 @@ def test_case_orders_have_the_shape_of_goal_accepted():
     assert first.as_order() == {"order_id": "order_1", "component_type": "box", "destination": "workstation_1",
                                 "quantity": 1, "priority": "HighPriority", "time_constraint": "TightSchedule",
                                 "component": "box_1"}
-    assert (second.at, second.component_type, second.destination) == (8.0, "Cylinder", "workstation_2")
+    assert (second.at, second.component_type, second.destination) == (8.0, "cylinder", "workstation_2")
     assert load_scenario("case_4_1").orders == (first,)
 
 
@@ -159,3 +160,12 @@ def test_an_obstacle_placed_by_a_fault_can_be_removed_later(tmp_path):
     text = MINIMAL + ("faults:\n  - {at: 1, type: place_obstacle, obstacle: crate, rect: [1, 1, 2, 2]}\n"
                       "  - {at: 5, type: remove_obstacle, obstacle: crate}\n")
     assert [f.type for f in load_scenario(write(tmp_path, text)).faults] == ["place_obstacle", "remove_obstacle"]
+
+
+def test_counted_components_follow_their_name_pattern(tmp_path):
+    text = MINIMAL + "inventory:\n  warehouse_1:\n    - {type: Box, count: 2}\n    - {type: box, count: 2, names: 'b{n:03d}'}\n"
+    s = load_scenario(write(tmp_path, text))
+    assert [i.id for i in s.items] == ["box_warehouse_1_1", "box_warehouse_1_2", "b001", "b002"]
+    bad = MINIMAL + "inventory:\n  warehouse_1:\n    - {type: box, count: 2, names: 'b{k}'}\n"
+    with pytest.raises(ScenarioError, match=r":9: inventory.warehouse_1\[0\].names: a name pattern may use"):
+        load_scenario(write(tmp_path, bad))

@@ -31,7 +31,7 @@ def test_a_run_traces_poses_paths_actions_and_inventory():
     kinds = [r.kind for r in trace.records]
     assert kinds[0] == "meta" and {"pose", "path", "action_started", "action_finished", "inventory"} <= set(kinds)
     loaded = [r.data for r in trace.records if r.kind == "inventory"]
-    assert loaded == [{"component": "box_workstation_2_1", "type": "box", "location": "idmind",
+    assert loaded == [{"component": "box_ws2_01", "type": "box", "location": "idmind",
                        "previous": "workstation_2"}]
     times = [r.t for r in trace.records]
     assert times == sorted(times)
