@@ -72,9 +72,13 @@ class ActionRejected(ConfigurationError):
 
 
 class ActionStatus(str, Enum):
+    """RUNNING until the action ends in SUCCESS or FAILURE; HALTED when stopped by `halt`
+    or preempted by a newer action of the same robot (not a failure of the robot)."""
+
     RUNNING = "RUNNING"
     SUCCESS = "SUCCESS"
     FAILURE = "FAILURE"
+    HALTED = "HALTED"
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,7 +166,7 @@ class RobotAdapter(Protocol):
     `start` raises ActionRejected for a malformed call and otherwise returns a handle
     at once; every outcome (including an unreachable robot: NETWORK_OUTAGE) comes back
     from `poll`. A finished handle keeps returning its result. `halt` stops a running
-    action; halting a finished one does nothing.
+    action (it then reads HALTED); halting a finished one does nothing.
     """
 
     def now(self) -> float:

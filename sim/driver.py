@@ -64,7 +64,7 @@ class ScriptDriver:
                 run = self.runs[robot]
                 run.last, run.last_action = result, handle.action
                 del self._current[robot]
-                if result.status is ActionStatus.FAILURE:
+                if result.status is not ActionStatus.SUCCESS:
                     queue.clear()
                     continue
                 run.done += 1

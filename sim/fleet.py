@@ -124,7 +124,7 @@ class Fleet:
         robot = handle.robot
         previous = self.jobs.get(robot)
         if previous is not None and not previous.result.done:
-            self._finish(previous, SOFTWARE_ERROR, f"preempted by {handle.action} (handle {handle.id})")
+            self._finish(previous, None, f"preempted by {handle.action} (handle {handle.id})", halted=True)
         job = Job(handle, self.now)
         self.jobs[robot] = job
         self.record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values),
@@ -138,19 +138,23 @@ class Fleet:
         return job
 
     def halt(self, job: Job) -> None:
-        """Stop a running job; it then reads FAILURE/SoftwareError 'halted'. Finished jobs stay as they are."""
+        """Stop a running job; it then reads HALTED. Finished jobs stay as they are."""
         if not job.result.done:
-            self._finish(job, SOFTWARE_ERROR, f"halted at t={self.now:g}")
+            self._finish(job, None, f"halted at t={self.now:g}", halted=True)
 
     def network_down(self, robot: str) -> bool:
         return self.now < self.network_down_until.get(robot, -math.inf)
 
-    def _finish(self, job: Job, failure_kind: str | None = None, detail: str = "", **data) -> None:
+    def _finish(self, job: Job, failure_kind: str | None = None, detail: str = "", *, halted: bool = False,
+                **data) -> None:
         if job.result.done:
             return
         if job.stop is not None:
             job.stop()
-        status = ActionStatus.SUCCESS if failure_kind is None else ActionStatus.FAILURE
+        if halted:
+            status = ActionStatus.HALTED
+        else:
+            status = ActionStatus.SUCCESS if failure_kind is None else ActionStatus.FAILURE
         job.result = ActionResult(status, failure_kind, detail, data)
         self._moving.pop(job.handle.robot, None)
         h = job.handle
@@ -288,7 +292,9 @@ class Fleet:
         now = self.now
         self.control_steps += len(self._moving)
         for name in sorted(self._moving):
-            job = self._moving[name]
+            job = self._moving.get(name)
+            if job is None:  # ended by something earlier in this tick
+                continue
             robot = self.robots[name]
             path = robot.path
             status = robot.control_step(now, DT)

@@ -61,7 +61,7 @@ class RobotAdapterContract:
         self.wait(adapter, 1.0)
         adapter.halt(handle)
         halted = adapter.poll(handle)
-        assert halted.done
+        assert halted.status is ActionStatus.HALTED and halted.failure_kind is None
         adapter.halt(handle)
         assert adapter.poll(handle) == halted
 

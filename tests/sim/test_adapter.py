@@ -87,7 +87,7 @@ def test_halt_stops_the_robot_and_the_handle_reads_halted():
     pose = adapter.fleet.robots["idmind"].pose
     adapter.advance(5.0)
     result = adapter.poll(handle)
-    assert (result.status, result.failure_kind) == (ActionStatus.FAILURE, "SoftwareError")
+    assert (result.status, result.failure_kind) == (ActionStatus.HALTED, None)
     assert "halted" in result.detail
     assert adapter.fleet.robots["idmind"].pose == pose
     adapter.halt(handle)  # halting a finished action does nothing

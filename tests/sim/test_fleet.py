@@ -42,7 +42,7 @@ def test_a_new_action_preempts_the_running_one_of_the_same_robot():
     first = adapter.start("move_base", {"source": "dock", "destination": "warehouse_2", "r": R})
     adapter.advance(3.0)
     second = adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": R})
-    assert adapter.poll(first).failure_kind == "SoftwareError" and "preempted" in adapter.poll(first).detail
+    assert adapter.poll(first).status is ActionStatus.HALTED and "preempted" in adapter.poll(first).detail
     assert run_to_end(adapter, second).status is ActionStatus.SUCCESS
 
 
