@@ -16,7 +16,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-_OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+_OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)  # needs osqp >= 1.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -172,6 +172,7 @@ class Robot:
         self._blocker: tuple[str, str] | None = None
         self._blocked_since = now
         self._next_replan = now
+        self._wait_backoff = 0.5
         if not self.localised:
             return self._fail(LOCALIZATION, f"robot {self.name} is not localised")
         self._replan(now)
@@ -191,26 +192,32 @@ class Robot:
         return self.status
 
     def _replan(self, now: float) -> None:
-        """Plan from here on everything seen now; if only people or robots are in the way,
-        wait and retry; if even the persistent world has no path, fail."""
+        """Plan from here: the cached persistent path if no person or robot is on it, else A*
+        on everything seen now; if only people or robots are in the way, wait and retry
+        (backing off to 4 x replan_interval); if even the persistent world has no path, fail."""
         p, world = self.params, self.world
         start, goal = (self._x, self._y), self.goal
         inflate = p.radius + p.planning_margin
-        points = plan_path(world.planning_grid(now, inflate, self.name), start, goal) or \
-            plan_path(world.planning_grid(now, p.radius, self.name), start, goal)
-        if points is None:
-            persistent = plan_path(world.planning_grid(now, inflate, transient=False), start, goal) or \
-                plan_path(world.planning_grid(now, p.radius, transient=False), start, goal)
-            if persistent is None:
-                self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
-                                          f"to ({goal[0]:.2f}, {goal[1]:.2f})")
-                return
-            if self._blocker is None:
-                self._blocker = self._what_blocks(persistent, now)
-            self._mode = "wait"
-            self._next_replan = now + p.replan_interval
+        persistent = world.persistent_path(start, goal, inflate) or \
+            world.persistent_path(start, goal, p.radius)
+        if persistent is None:
+            self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
+                                      f"to ({goal[0]:.2f}, {goal[1]:.2f})")
             return
+        in_way = self._what_blocks(persistent, now)
+        points = persistent if in_way is None else (
+            plan_path(world.planning_grid(now, inflate, self.name), start, goal)
+            or plan_path(world.planning_grid(now, p.radius, self.name), start, goal))
+        if points is None:
+            if self._blocker is None:
+                self._blocker = in_way
+            self._mode = "wait"
+            self._wait_backoff = min(4.0, 2.0 * self._wait_backoff)
+            self._next_replan = now + p.replan_interval * self._wait_backoff
+            return
+        self._wait_backoff = 0.5
         check = world.planning_grid(now, p.radius + p.planning_margin / 2, self.name)
+        self._path_version = world.version
         self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max,
                                    v_start=0.0, check=check)
         self._index = 0
@@ -222,7 +229,8 @@ class Robot:
         pts = np.asarray(points)
         seg = [np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.05) + 1)) for a, b in zip(pts, pts[1:])]
         xy = np.vstack(seg) if seg else pts
-        hit = self.world.first_blocked(xy[:, 0], xy[:, 1], self.params.radius + 0.02, now, self.name)
+        hit = self.world.first_blocked(xy[:, 0], xy[:, 1], self.params.radius + 0.02, now, self.name,
+                                       origin=(self._x, self._y))
         return None if hit is None or hit[1][0] == "fixed" else hit[1]
 
     def control_step(self, now: float, dt: float = 0.1) -> NavStatus:
@@ -278,6 +286,11 @@ class Robot:
     def _check_ahead(self, now: float) -> None:
         path = self.path
         dist = max(self.params.lookahead, self.v * self.v / (2 * self.params.a_max) + 0.5)
+        # The path was clear of walls and boxes when planned: while the geometry is unchanged
+        # and no person or robot is within reach, there is nothing to look at.
+        if self.world.version == self._path_version and not self.world.transient_near(
+                self._x, self._y, dist + self.params.radius + 0.02, now, self.name, predict=1.0):
+            return
         sl = path.points_ahead(self._index, dist, 3)
         hit = self.world.first_blocked(path.x[sl], path.y[sl], self.params.radius + 0.02, now,
                                        exclude_robot=self.name, origin=(self._x, self._y), predict=1.0)

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from sim.gridmap import OccupancyGrid
+from sim.navfield import NavFieldCache
 
 Contact = tuple[str, str]  # ("fixed" | "movable" | "robot" | "person", name)
 _RANK = {"fixed": 0, "movable": 1, "robot": 2, "person": 3}
@@ -91,6 +92,7 @@ class World:
         self.people: dict[str, Person] = {}
         self.robots: dict[str, RobotBody] = {}
         self.version = 0
+        self._fields: dict[tuple[int, float], NavFieldCache] = {}
 
     @property
     def static(self) -> OccupancyGrid:
@@ -186,6 +188,17 @@ class World:
             return base
         return base.with_cells(self._paint(discs, boxes=True, grow=inflate))
 
+    def persistent_path(self, start: tuple[float, float], goal: tuple[float, float],
+                        inflate: float) -> list[tuple[float, float]] | None:
+        """Shortest path on the static + movable grid inflated by `inflate` (people and robots
+        ignored), from a cached tree per goal that lives until the geometry changes."""
+        key = (self.version, round(inflate, 9))
+        cache = self._fields.get(key)
+        if cache is None:
+            self._fields = {k: v for k, v in self._fields.items() if k[0] == self.version}
+            cache = self._fields[key] = NavFieldCache(self.planning_grid(0.0, inflate, transient=False))
+        return cache.path(start, goal)
+
     def _movable_discs(self) -> list[tuple[float, float, float]]:
         return [(m.x, m.y, m.r) for m in self.movables.values() if m.r > 0]
 
@@ -230,6 +243,23 @@ class World:
                 return ("person", p.name)
         return None
 
+    def transient_near(self, x: float, y: float, dist: float, now: float,
+                       exclude_robot: str | None = None, predict: float = 0.0) -> bool:
+        """True if a person or another robot (or where it will be in `predict` s) may be
+        within `dist` of (x, y); a cheap, conservative pre-check for first_blocked."""
+        for n, rb in self.robots.items():
+            if n != exclude_robot:
+                rx, ry, _ = rb.pose
+                v = getattr(rb, "v", 0.0)
+                reach = dist + rb.radius + (v * predict if v > 0 else 0.0)
+                if abs(rx - x) < reach and abs(ry - y) < reach:
+                    return True
+        for p in self.people.values():
+            px, py = p.position(now)
+            if abs(px - x) < dist + p.radius and abs(py - y) < dist + p.radius:
+                return True
+        return False
+
     def first_blocked(self, xs: np.ndarray, ys: np.ndarray, radius: float, now: float,
                       exclude_robot: str | None = None, origin: tuple[float, float] | None = None,
                       predict: float = 0.0) -> tuple[int, Contact] | None:
@@ -248,31 +278,44 @@ class World:
         np.clip(cols, -1, w, out=cols)
         hits = [g.clearance_padded()[rows + 1, cols + 1] < radius]
         names: list[Contact] = [("fixed", "static map")]
+        # Only objects near the points' bounding box can touch them: skip the rest in Python.
+        x0, x1 = float(xs.min()) - radius, float(xs.max()) + radius
+        y0, y1 = float(ys.min()) - radius, float(ys.max()) + radius
+
+        def near(x: float, y: float, r: float) -> bool:
+            return x0 - r < x < x1 + r and y0 - r < y < y1 + r
+
         discs: list[tuple[float, float, float]] = []
         disc_names: list[Contact] = []
         for m in self.movables.values():
             if m.r > 0:
-                discs.append((m.x, m.y, m.r))
-                disc_names.append(("movable", m.name))
-            else:
+                if near(m.x, m.y, m.r):
+                    discs.append((m.x, m.y, m.r))
+                    disc_names.append(("movable", m.name))
+            elif near(m.x, m.y, max(m.hx, m.hy)):
                 hits.append(m.distance(xs, ys) < radius)
                 names.append(("movable", m.name))
         n_fixed = len(discs)
         for n, rb in self.robots.items():
             if n != exclude_robot:
                 rx, ry, th = rb.pose
-                discs.append((rx, ry, rb.radius))
-                disc_names.append(("robot", n))
+                rr = rb.radius
                 v = getattr(rb, "v", 0.0)
-                if predict > 0 and v > 0:
+                reach = v * predict if predict > 0 and v > 0 else 0.0
+                if not near(rx, ry, rr + reach):
+                    continue
+                discs.append((rx, ry, rr))
+                disc_names.append(("robot", n))
+                if reach:
                     for k in (0.5, 1.0):
-                        step = v * predict * k
-                        discs.append((rx + step * math.cos(th), ry + step * math.sin(th), rb.radius))
+                        discs.append((rx + reach * k * math.cos(th), ry + reach * k * math.sin(th), rr))
                         disc_names.append(("robot", n))
         for p in self.people.values():
-            discs.append((*p.position(now), p.radius))
-            disc_names.append(("person", p.name))
-        block = np.vstack(hits)
+            px, py = p.position(now)
+            if near(px, py, p.radius):
+                discs.append((px, py, p.radius))
+                disc_names.append(("person", p.name))
+        block = np.vstack(hits) if len(hits) > 1 else hits[0][None, :]
         if discs:
             d = np.asarray(discs)
             dx = xs[None, :] - d[:, 0:1]
