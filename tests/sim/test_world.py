@@ -116,3 +116,16 @@ def test_planning_grid_is_the_obstacle_grid_inflated():
     still = w.planning_grid(0.0, 0.4, transient=False)
     assert still.is_free(2.0, 2.0) and still.is_free(8.0, 2.0) and not still.is_free(5.0, 5.0)
     assert w.planning_grid(0.0, 0.4, exclude_robot="other").is_free(8.0, 2.0)
+
+
+def test_transient_near_is_a_conservative_precheck():
+    w = empty_world()
+    moving = Body("mover", 5.0, 5.0)
+    moving.v = 1.0
+    w.add_robot(moving)
+    w.add_person("ann", [(2.0, 2.0)])
+    assert w.transient_near(5.7, 5.0, 0.5, 0.0)
+    assert not w.transient_near(8.0, 8.0, 0.5, 0.0)
+    assert w.transient_near(6.5, 5.0, 0.5, 0.0, predict=1.0) and not w.transient_near(6.5, 5.0, 0.5, 0.0)
+    assert not w.transient_near(5.7, 5.0, 0.5, 0.0, exclude_robot="mover")
+    assert w.transient_near(2.5, 2.0, 0.3, 0.0)
