@@ -75,6 +75,17 @@ class ScriptDriver:
         return active
 
 
+# A robot that fails this many steps in a row is taken out of service (a human is needed).
+MAX_STRIKES = 3
+# The system-level recovery tried after a failure of this kind, before driving home.
+RECOVERY_FOR = {
+    "CollisionWithFixedObject": "back_up_and_clear",
+    "CollisionWithMovableObject": "back_up_and_clear",
+    "LocalizationFailures": "relocalise",
+    "SoftwareError": "restart_software",
+}
+
+
 @dataclass(frozen=True, slots=True)
 class Order:
     id: int
@@ -89,6 +100,7 @@ class OrderStats:
     delivered: int = 0
     failed: int = 0
     failures: dict[str, int] = field(default_factory=dict)
+    out_of_service: list[str] = field(default_factory=list)
 
 
 class OrderDriver:
@@ -99,7 +111,9 @@ class OrderDriver:
     there, as a dispatcher would, so robots do not queue on one spot. The steps
     are move_base to the pick face, wait_until_loading, move_base to the drop,
     wait_until_unload; with no order waiting a robot drives home and docks. A
-    failed step drops the order and frees its reservations.
+    failed step drops the order and frees its reservations; the robot then runs
+    the matching system recovery (RECOVERY_FOR) and drives home, and after
+    MAX_STRIKES failures in a row it is taken out of service.
     """
 
     def __init__(
@@ -124,6 +138,7 @@ class OrderDriver:
         self._current: dict[str, ActionHandle] = {}
         self._where: dict[str, str] = {}
         self._reserved: dict[str, str] = {}  # location -> robot
+        self._strikes: dict[str, int] = {}  # failures in a row per robot
         self.stats = OrderStats()
         self._order_id = 0
         self._home = {spec.name: spec.start for spec in adapter.fleet.scenario.robots}
@@ -153,6 +168,8 @@ class OrderDriver:
 
     def _tick(self) -> None:
         for robot in self.adapter.robots():
+            if robot in self.stats.out_of_service:
+                continue
             handle = self._current.get(robot)
             if handle is not None:
                 result = self.adapter.poll(handle)
@@ -172,19 +189,27 @@ class OrderDriver:
 
     def _finished(self, robot: str, handle: ActionHandle, result: ActionResult) -> None:
         plan = self._plans[robot]
+        docked = self.adapter.fleet.robots[robot].docked
         if result.status is ActionStatus.FAILURE:
             self.stats.failed += 1
             kind = result.failure_kind or "?"
             self.stats.failures[kind] = self.stats.failures.get(kind, 0) + 1
             plan.clear()
             self._release(robot)
-            if handle.action != "move_base" and not self.adapter.fleet.robots[robot].docked:
+            self._strikes[robot] = self._strikes.get(robot, 0) + 1
+            if self._strikes[robot] >= MAX_STRIKES:
+                self.stats.out_of_service.append(robot)
                 return
-        if handle.action == "move_base" and result.status is ActionStatus.SUCCESS:
-            self._where[robot] = handle.arg("destination")
-        elif handle.action == "wait_until_unload" and result.status is ActionStatus.SUCCESS:
-            self.stats.delivered += 1
-        if not plan and not self.adapter.fleet.robots[robot].docked:
+            recovery = RECOVERY_FOR.get(kind)
+            if recovery is not None:
+                plan.append((recovery, {"r": robot}))
+        else:
+            self._strikes[robot] = 0
+            if handle.action == "move_base":
+                self._where[robot] = handle.arg("destination")
+            elif handle.action == "wait_until_unload":
+                self.stats.delivered += 1
+        if not plan and not docked:
             plan.extend([("move_base", {"source": "", "destination": self._home[robot], "r": robot}),
                          ("dock", {"r": robot})])
 

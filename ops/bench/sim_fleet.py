@@ -37,7 +37,7 @@ def run(robots: int, sim_seconds: float, seed: int) -> None:
           f"(fixed-step peer: {fixed_steps}, {fleet.control_steps / fixed_steps:.0%} of it)")
     failures = ", ".join(f"{k} {v}" for k, v in sorted(stats.failures.items())) or "none"
     print(f"fleet_{robots}_robots_orders: {stats.delivered} delivered of {stats.arrived} arrived "
-          f"({stats.failed} failed steps: {failures})")
+          f"({stats.failed} failed steps: {failures}; out of service: {len(stats.out_of_service)})")
 
 
 def main() -> None:

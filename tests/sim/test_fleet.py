@@ -72,3 +72,23 @@ def test_order_driver_delivers_continuous_orders_deterministically():
     delivered_boxes = sum(c.get("box", 0) for loc, c in counts.items() if loc.startswith("drop_"))
     assert delivered_boxes == stats.delivered
     assert _warehouse_run(5) == (stats, counts, steps)
+
+
+def _one_robot_run(faults, until=300.0):
+    import dataclasses
+
+    grid, scenario = generate_warehouse(1)
+    scenario = dataclasses.replace(scenario, faults=tuple(faults))
+    fleet = Fleet(scenario, 2, grid=grid)
+    driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario),
+                         rate=1 / 60.0, seed=2)
+    return driver.run(until)
+
+
+def test_order_driver_recovers_a_lost_robot_and_retires_an_unreachable_one():
+    from simkit import fault
+
+    lost = _one_robot_run([fault(30.0, "drop_localisation", "amr_01")])
+    assert lost.failures == {"LocalizationFailures": 1} and lost.delivered >= 1 and not lost.out_of_service
+    cut_off = _one_robot_run([fault(30.0, "network_outage", "amr_01", duration=10_000.0)], until=600.0)
+    assert cut_off.failures == {"NetworkOutage": 3} and cut_off.out_of_service == ["amr_01"]
