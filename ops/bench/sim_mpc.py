@@ -18,6 +18,7 @@ import osqp
 from orchestrator.resources import data_path
 from sim.gridmap import OccupancyGrid
 from sim.mpc import LtvMpc, build_qp_loops, wrap_angle
+from sim.navfield import NavFieldCache
 from sim.pathplan import astar_grid, astar_networkx, grid_graph, plan_path
 from sim.robot import NavState, Robot, RobotParams
 from sim.world import World
@@ -151,6 +152,17 @@ def astar_figures(name: str, grid: OccupancyGrid, routes, radius: float) -> None
             times.append(time.perf_counter() - t0)
         line(f"plan_path_{name}_cells_{coarse}m_median", np.median(times) * 1e3, "ms")
         line(f"plan_path_{name}_cells_{coarse}m_max", np.max(times) * 1e3, "ms")
+    # Cached Dijkstra trees (what robots use for the persistent world): first plan to a goal
+    # pays for the tree, later plans to it from anywhere only walk it and string-pull.
+    cache = NavFieldCache(inflated)
+    first, later = [], []
+    for a, b in routes + [(b, a) for a, b in routes] + routes:
+        before = len(cache._fields)
+        t0 = time.perf_counter()
+        cache.path(a, b)
+        (first if len(cache._fields) > before else later).append(time.perf_counter() - t0)
+    line(f"navfield_{name}_first_plan_to_a_goal_median", np.median(first) * 1e3, "ms")
+    line(f"navfield_{name}_cached_plan_median", np.median(later) * 1e3, "ms")
 
 
 def main() -> None:
