@@ -175,6 +175,9 @@ class Robot:
         self._wait_backoff = 0.5
         if not self.localised:
             return self._fail(LOCALIZATION, f"robot {self.name} is not localised")
+        if math.hypot(self.goal[0] - self._x, self.goal[1] - self._y) < self.params.goal_tolerance:
+            self.status = ARRIVED
+            return self.status
         self._replan(now)
         return self.status
 

@@ -59,6 +59,11 @@ def test_robot_reaches_a_goal_and_drains_its_battery():
     assert not r.navigating and r.control_step(end, DT).state is NavState.ARRIVED
 
 
+def test_a_goal_where_the_robot_already_is_is_reached_at_once():
+    r = Robot("r1", RobotParams(), (3.0, 3.0, 1.0), World(room()))
+    assert r.start_navigation((3.02, 3.0), 0.0).state is NavState.ARRIVED and r.pose == (3.0, 3.0, 1.0)
+
+
 def test_goal_walled_off_fails_with_path_planning_problem():
     w = World(room())
     w.close_region(8.0, 0.0, 8.2, 8.0)
