@@ -75,6 +75,8 @@ class ScriptDriver:
         return active
 
 
+# Battery fractions: below LOW a robot takes no order and docks; a docked one works again from RESUME.
+LOW_BATTERY, RESUME_BATTERY = 0.25, 0.5
 # A robot that fails this many steps in a row is taken out of service (a human is needed).
 MAX_STRIKES = 3
 # The system-level recovery tried after a failure of this kind, before driving home.
@@ -110,7 +112,8 @@ class OrderDriver:
     a free pick face drawn at random; both stay reserved while the robot works
     there, as a dispatcher would, so robots do not queue on one spot. The steps
     are move_base to the pick face, wait_until_loading, move_base to the drop,
-    wait_until_unload; with no order waiting a robot drives home and docks. A
+    wait_until_unload; with no order waiting, or a low battery, a robot drives
+    home and docks (and charges there before the next order). A
     failed step drops the order and frees its reservations; the robot then runs
     the matching system recovery (RECOVERY_FOR) and drives home, and after
     MAX_STRIKES failures in a row it is taken out of service.
@@ -178,7 +181,8 @@ class OrderDriver:
                 del self._current[robot]
                 self._finished(robot, handle, result)
             plan = self._plans[robot]
-            if (not plan or plan[0][0] in ("move_base", "dock")) and self._is_idle_or_homing(robot):
+            if (not plan or plan[0][0] in ("move_base", "dock")) and self._is_idle_or_homing(robot) \
+                    and self._charged(robot):
                 self._assign(robot)
             if plan:
                 action, args = plan.popleft()
@@ -212,6 +216,11 @@ class OrderDriver:
         if not plan and not docked:
             plan.extend([("move_base", {"source": "", "destination": self._home[robot], "r": robot}),
                          ("dock", {"r": robot})])
+
+    def _charged(self, robot: str) -> bool:
+        """Enough battery for an order: below LOW_BATTERY a robot goes home; docked, it charges to RESUME."""
+        state = self.adapter.robot_state(robot)
+        return state.battery >= (RESUME_BATTERY if state.docked else LOW_BATTERY)
 
     def _is_idle_or_homing(self, robot: str) -> bool:
         plan = self._plans[robot]

@@ -74,11 +74,12 @@ def test_order_driver_delivers_continuous_orders_deterministically():
     assert _warehouse_run(5) == (stats, counts, steps)
 
 
-def _one_robot_run(faults, until=300.0):
+def _one_robot_run(faults, until=300.0, battery=1.0):
     import dataclasses
 
     grid, scenario = generate_warehouse(1)
-    scenario = dataclasses.replace(scenario, faults=tuple(faults))
+    robots = tuple(dataclasses.replace(r, battery=battery) for r in scenario.robots)
+    scenario = dataclasses.replace(scenario, faults=tuple(faults), robots=robots)
     fleet = Fleet(scenario, 2, grid=grid)
     driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario),
                          rate=1 / 60.0, seed=2)
@@ -92,3 +93,10 @@ def test_order_driver_recovers_a_lost_robot_and_retires_an_unreachable_one():
     assert lost.failures == {"LocalizationFailures": 1} and lost.delivered >= 1 and not lost.out_of_service
     cut_off = _one_robot_run([fault(30.0, "network_outage", "amr_01", duration=10_000.0)], until=600.0)
     assert cut_off.failures == {"NetworkOutage": 3} and cut_off.out_of_service == ["amr_01"]
+
+
+def test_a_low_robot_charges_at_its_dock_before_taking_orders():
+    waiting = _one_robot_run([], until=300.0, battery=0.3)
+    assert waiting.arrived >= 2 and waiting.delivered == 0
+    charged = _one_robot_run([], until=800.0, battery=0.3)  # 0.3 -> 0.5 takes 400 s on the dock
+    assert charged.delivered >= 1
