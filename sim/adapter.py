@@ -11,7 +11,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from orchestrator.robot import (
-    ACTION_PORTS,
     ActionHandle,
     ActionRejected,
     ActionResult,
@@ -93,7 +92,3 @@ class SimAdapter:
             raise ActionRejected(f"handle {handle.id} was not issued by this adapter")
         return job
 
-
-def is_plan_action(action: str) -> bool:
-    """True for the actions of the PDDL domain (not the system-level recoveries)."""
-    return action in ACTION_PORTS

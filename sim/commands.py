@@ -24,10 +24,10 @@ def run(
     scenario: Annotated[str, typer.Argument(help=f"A shipped scenario ({', '.join(shipped_scenarios())}) or a path.")],
     out: Annotated[Path, typer.Option("-o", "--out", help="Trace file to write (JSON lines).")],
     seed: Annotated[int, typer.Option("--seed", help="Seed of every random source.")] = 0,
-    until: Annotated[Optional[float], typer.Option(help="Stop at this sim time (default: the scenario's duration).")] = None,
+    until: Annotated[Optional[float], typer.Option(help="Stop at this sim time (default: its duration).")] = None,
     db: Annotated[Optional[str], typer.Option("--db", help="Also append the trace as events to this database.")] = None,
     mission: Annotated[str, typer.Option(help="Mission id for the appended action events.")] = "sim",
-    pose_period: Annotated[Optional[float], typer.Option(help="Seconds between pose samples (default: the scenario's).")] = None,
+    pose_period: Annotated[Optional[float], typer.Option(help="Seconds between pose samples.")] = None,
 ) -> None:
     """Run SCENARIO's scripted actions per robot and write the trace."""
     from sim.adapter import SimAdapter  # the robot model pulls in OSQP: load it only when running
@@ -67,7 +67,7 @@ def run(
 def plot(
     trace: Annotated[Path, typer.Argument(help="A trace written by `amrorch sim run`.")],
     out: Annotated[Path, typer.Option("-o", "--out", help="Image to write (PNG).")],
-    map_file: Annotated[Optional[Path], typer.Option("--map", help="Map YAML, if not the one named in the trace.")] = None,
+    map_file: Annotated[Optional[Path], typer.Option("--map", help="Map YAML, if not the trace's.")] = None,
 ) -> None:
     """Draw the map, planned paths, trajectories and failures of TRACE."""
     from sim.plot import plot_trace

@@ -24,14 +24,14 @@ from orchestrator.robot import (
     ActionStatus,
 )
 from sim.faults import Fault
-from sim.injector import inject
 from sim.gridmap import OccupancyGrid
+from sim.injector import inject
 from sim.inventory import Inventory, InventoryChange
 from sim.kernel import EventHandle, Scheduler
 from sim.operators import LOAD, UNLOAD, Operator, Outcome, Request
 from sim.robot import NavState, Robot, RobotParams
-from sim.specs import Scenario
 from sim.shapes import Rect
+from sim.specs import Scenario
 from sim.trace import TraceWriter
 from sim.world import World
 
@@ -349,7 +349,7 @@ class Fleet:
         s = self.scenario
         self.record(
             "meta", scenario=s.name, seed=self.seed, map=str(s.map_file), dt=DT,
-            locations={n: [l.pose.x, l.pose.y, l.pose.theta] for n, l in s.locations.items()},
+            locations={n: [loc.pose.x, loc.pose.y, loc.pose.theta] for n, loc in s.locations.items()},
             robots=[r.name for r in s.robots],
             walls={n: r.as_list() for n, r in s.walls.items()},
             corridors={n: r.as_list() for n, r in s.corridors.items()},

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from sim.gridmap import OccupancyGrid
-from sim.specs import ItemSpec, Location, OperatorSpec, RobotSpec, Scenario
 from sim.shapes import Pose
+from sim.specs import ItemSpec, Location, OperatorSpec, RobotSpec, Scenario
 
 WIDTH, HEIGHT = 56.0, 30.0  # interior, metres
 RESOLUTION = 0.2

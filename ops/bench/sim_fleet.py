@@ -30,7 +30,8 @@ def run(robots: int, sim_seconds: float, seed: int) -> None:
     wall = time.perf_counter() - start
     fixed_steps = int(robots * sim_seconds / DT)
     target = TARGETS.get(robots)
-    verdict = "" if target is None else f" (target >= {target:g}x: {'met' if sim_seconds / wall >= target else 'MISSED'})"
+    met = target is not None and sim_seconds / wall >= target
+    verdict = "" if target is None else f" (target >= {target:g}x: {'met' if met else 'MISSED'})"
     print(f"fleet_{robots}_robots_wall: {wall:.2f} s")
     print(f"fleet_{robots}_robots_speedup: {sim_seconds / wall:.1f} x real time{verdict}")
     print(f"fleet_{robots}_robots_control_steps: {fleet.control_steps} steps "

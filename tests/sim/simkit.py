@@ -2,7 +2,6 @@
 
 import dataclasses
 
-
 from sim.adapter import SimAdapter
 from sim.faults import Fault
 from sim.fleet import Fleet

@@ -96,9 +96,11 @@ def test_halt_stops_the_robot_and_the_handle_reads_halted():
 
 def test_actions_refuse_the_wrong_robot_state():
     adapter = lab_adapter()
-    docked = run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1", "r": "idmind"}))
+    docked = run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1",
+                                                             "r": "idmind"}))
     assert docked.failure_kind == "SoftwareError" and "undock first" in docked.detail
-    far = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_2", "o": "cylinder_1", "r": "idmind"}))
+    far = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_2", "o": "cylinder_1",
+                                                                   "r": "idmind"}))
     assert far.failure_kind == "SoftwareError" and "not at it" in far.detail
     run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
     run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}))

@@ -49,7 +49,7 @@ def test_a_new_action_preempts_the_running_one_of_the_same_robot():
 def test_generated_warehouse_has_free_locations_and_bounds_its_fleet():
     grid, scenario = generate_warehouse(50)
     inflated = grid.inflated(0.4)
-    assert all(inflated.is_free(l.pose.x, l.pose.y) for l in scenario.locations.values())
+    assert all(inflated.is_free(loc.pose.x, loc.pose.y) for loc in scenario.locations.values())
     assert len(pick_locations(scenario)) == 18 and len(drop_locations(scenario)) == 12
     assert len(scenario.robots) == 50
     with pytest.raises(ValueError, match="1..50 robots"):

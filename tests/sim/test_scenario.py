@@ -163,7 +163,8 @@ def test_an_obstacle_placed_by_a_fault_can_be_removed_later(tmp_path):
 
 
 def test_counted_components_follow_their_name_pattern(tmp_path):
-    text = MINIMAL + "inventory:\n  warehouse_1:\n    - {type: Box, count: 2}\n    - {type: box, count: 2, names: 'b{n:03d}'}\n"
+    text = MINIMAL + ("inventory:\n  warehouse_1:\n    - {type: Box, count: 2}\n"
+                      "    - {type: box, count: 2, names: 'b{n:03d}'}\n")
     s = load_scenario(write(tmp_path, text))
     assert [i.id for i in s.items] == ["box_warehouse_1_1", "box_warehouse_1_2", "b001", "b002"]
     bad = MINIMAL + "inventory:\n  warehouse_1:\n    - {type: box, count: 2, names: 'b{k}'}\n"
