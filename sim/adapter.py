@@ -18,6 +18,12 @@ from orchestrator.robot import (
     check_action,
 )
 from sim.fleet import Fleet, Job
+from sim.scenario import load_scenario
+from sim.specs import Scenario
+from sim.trace import TraceRecord, TraceWriter
+
+# What the world tells the orchestrator on its own; action results come from `poll`.
+OBSERVATION_KINDS = ("pose", "inventory", "fault")
 
 _LOCATION_PORTS = ("source", "destination", "l")
 
@@ -29,6 +35,26 @@ class SimAdapter:
         self.fleet = fleet
         self._jobs: dict[int, Job] = {}
         self._next_id = 1
+        self._seen = 0
+
+    @classmethod
+    def from_scenario(cls, scenario: str | Scenario, seed: int, *, trace: bool = True) -> SimAdapter:
+        """An adapter over a fresh fleet of a shipped scenario name, a path, or a Scenario."""
+        spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        return cls(Fleet(spec, seed, trace=TraceWriter() if trace else None))
+
+    def observations(self, kinds: tuple[str, ...] = OBSERVATION_KINDS) -> list[TraceRecord]:
+        """Trace records of `kinds` produced since the last call, in order (the fleet needs a trace).
+
+        These are the simulator's inputs to the log (poses, inventory changes, injected
+        faults): `sim.trace.to_events` turns them into ObservationRecorded / InventoryChanged.
+        """
+        trace = self.fleet.trace
+        if trace is None:
+            raise ActionRejected("this fleet was built without a trace: no observations to read")
+        new = trace.records[self._seen:]
+        self._seen = len(trace.records)
+        return [r for r in new if r.kind in kinds]
 
     def now(self) -> float:
         return self.fleet.now

@@ -10,6 +10,7 @@ from orchestrator.robot import (
     RobotAdapter,
     SteppedAdapter,
 )
+from sim.adapter import SimAdapter
 
 FIG_6 = [
     ("undock", {"r": "idmind"}),
@@ -143,3 +144,18 @@ def test_robot_state_reports_pose_battery_location_and_load():
     assert 0.9 < state.battery < 1.0 and state.localised
     with pytest.raises(ActionRejected, match="unknown robot"):
         adapter.robot_state("robby")
+
+
+def test_observations_are_handed_out_once_each_in_order():
+    adapter = SimAdapter.from_scenario("case_4_1", seed=1)
+    run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
+    first = adapter.observations()
+    assert first and {r.kind for r in first} == {"pose"}
+    run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}))
+    run_to_end(adapter, adapter.start("wait_until_loading", {"l": "workstation_2", "o": "box_1", "r": "idmind"}))
+    second = adapter.observations()
+    assert second[0].t >= first[-1].t and [r.data["component"] for r in second if r.kind == "inventory"] == [
+        "box_ws2_01"]
+    assert adapter.observations() == []
+    with pytest.raises(ActionRejected, match="without a trace"):
+        SimAdapter.from_scenario("lab", seed=1, trace=False).observations()
