@@ -170,3 +170,20 @@ def test_counted_components_follow_their_name_pattern(tmp_path):
     bad = MINIMAL + "inventory:\n  warehouse_1:\n    - {type: box, count: 2, names: 'b{k}'}\n"
     with pytest.raises(ScenarioError, match=r":9: inventory.warehouse_1\[0\].names: a name pattern may use"):
         load_scenario(write(tmp_path, bad))
+
+
+def test_committed_lab_map_is_what_the_generator_draws(tmp_path):
+    import importlib.util
+
+    tool = Path(__file__).resolve().parents[2] / "ops" / "tools" / "make_lab_map.py"
+    spec = importlib.util.spec_from_file_location("make_lab_map", tool)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.write(tmp_path)
+    lab = Path(LAB.file).parent
+    for name in ("map.pgm", "map.yaml"):
+        assert (tmp_path / name).read_bytes() == (lab / name).read_bytes(), name
+    corridor = LAB.corridors["corridor_warehouse_1"]
+    grid = OccupancyGrid.load(lab / "map.yaml")
+    assert grid.is_free((corridor.x0 + corridor.x1) / 2, (corridor.y0 + corridor.y1) / 2)
+    assert not grid.is_free(corridor.x0 - 0.1, 3.5) and not grid.is_free(corridor.x1 + 0.1, 3.5)
