@@ -152,18 +152,30 @@ def line_of_sight(grid: OccupancyGrid, a: tuple[float, float], b: tuple[float, f
 
 
 def shortcut(grid: OccupancyGrid, points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Greedy string pulling: drop every waypoint the previous kept one can see past."""
-    if len(points) <= 2:
+    """String pulling: from each kept waypoint jump to a far one it can see.
+
+    The jump is found by galloping (double the stride while visible, halve it
+    when not), so a path of n cells costs O(log n) visibility checks per kept
+    waypoint; every kept segment is checked, so the result is always free.
+    """
+    n = len(points)
+    if n <= 2:
         return list(points)
     out = [points[0]]
     anchor = 0
-    i = 1
-    while i < len(points) - 1:
-        if not line_of_sight(grid, points[anchor], points[i + 1]):
-            out.append(points[i])
-            anchor = i
-        i += 1
-    out.append(points[-1])
+    while anchor < n - 1:
+        best, stride = anchor + 1, 1  # the next cell is adjacent: always visible
+        while best < n - 1:
+            probe = min(n - 1, best + stride)
+            if line_of_sight(grid, points[anchor], points[probe]):
+                best = probe
+                stride *= 2
+            elif stride == 1:
+                break
+            else:
+                stride //= 2
+        out.append(points[best])
+        anchor = best
     return out
 
 

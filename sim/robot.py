@@ -80,7 +80,9 @@ class RobotParams:
                          a_max=self.a_max, alpha_max=self.alpha_max)
 
 
-_ALIGN_START, _ALIGN_DONE = 0.35, 0.05  # rad: rotate in place before tracking when off by more
+_ALIGN_START, _ALIGN_DONE = 0.35, 0.05
+_YIELD_TIME = 3.0  # s a robot stands still for another robot that has priority
+_LOCAL_RANGE = 5.0  # m: people and parked robots farther along the path are not planned around  # rad: rotate in place before tracking when off by more
 
 
 class Robot:
@@ -103,7 +105,7 @@ class Robot:
         self._mpc: LtvMpc | None = None
         self._mpc_dt = 0.0
         self._mode = ""
-        world.add_robot(self)
+        self._slot = world.add_robot(self)
 
     # state ----------------------------------------------------------------------
     @property
@@ -159,6 +161,10 @@ class Robot:
     def teleport(self, pose: tuple[float, float, float]) -> None:
         """Set the pose directly (scenario setup, not motion)."""
         self._x, self._y, self._th = (float(v) for v in pose)
+        self._publish()
+
+    def _publish(self) -> None:
+        self.world.robot_moved(self._slot, self._x, self._y, self._th, self.v)
 
     # navigation -----------------------------------------------------------------
     def start_navigation(self, goal_xy: tuple[float, float], now: float) -> NavStatus:
@@ -184,12 +190,14 @@ class Robot:
     def cancel_navigation(self) -> None:
         """Stop at once and forget the goal (halt)."""
         self.v = self.w = 0.0
+        self._publish()
         self.status = IDLE
         self.goal = None
         self._mode = ""
 
     def _fail(self, kind: str, detail: str) -> NavStatus:
         self.v = self.w = 0.0
+        self._publish()
         self.status = NavStatus.failed(kind, detail)
         self._mode = ""
         return self.status
@@ -207,19 +215,24 @@ class Robot:
             self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
                                       f"to ({goal[0]:.2f}, {goal[1]:.2f})")
             return
-        in_way = self._what_blocks(persistent, now)
+        # Plan round people and parked robots near us only: robots on their way, and
+        # anything farther than _LOCAL_RANGE, will likely have moved when we get there
+        # (the look-ahead stops us if not, and we replan then).
+        in_way = self._what_blocks(persistent, now, stationary_robots_only=True, within=_LOCAL_RANGE)
+        near = (start[0], start[1], _LOCAL_RANGE)
         points = persistent if in_way is None else (
-            plan_path(world.planning_grid(now, inflate, self.name), start, goal)
-            or plan_path(world.planning_grid(now, p.radius, self.name), start, goal))
+            plan_path(world.planning_grid(now, inflate, self.name, near=near), start, goal)
+            or plan_path(world.planning_grid(now, p.radius, self.name, near=near), start, goal))
         if points is None:
             if self._blocker is None:
-                self._blocker = in_way
+                self._blocker = in_way or self._what_blocks(persistent, now)
             self._mode = "wait"
             self._wait_backoff = min(4.0, 2.0 * self._wait_backoff)
             self._next_replan = now + p.replan_interval * self._wait_backoff
             return
         self._wait_backoff = 0.5
-        check = world.planning_grid(now, p.radius + p.planning_margin / 2, self.name)
+        # Fillets keep clear of walls and boxes; people and robots are the look-ahead's job.
+        check = world.planning_grid(now, p.radius + p.planning_margin / 2, transient=False)
         self._path_version = world.version
         self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max,
                                    v_start=0.0, check=check)
@@ -228,12 +241,18 @@ class Robot:
         err = float(wrap_angle(path.theta[min(len(path) - 1, 10)] - self._th))
         self._mode = "align" if abs(err) > _ALIGN_START else "track"
 
-    def _what_blocks(self, points: list[tuple[float, float]], now: float) -> tuple[str, str] | None:
+    def _what_blocks(self, points: list[tuple[float, float]], now: float,
+                     stationary_robots_only: bool = False, within: float = math.inf) -> tuple[str, str] | None:
+        """The first person or robot on the path within `within` metres along it, or None."""
         pts = np.asarray(points)
         seg = [np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.05) + 1)) for a, b in zip(pts, pts[1:])]
         xy = np.vstack(seg) if seg else pts
+        if math.isfinite(within):
+            along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))))
+            xy = xy[: int(np.searchsorted(along, within, side="right"))]
         hit = self.world.first_blocked(xy[:, 0], xy[:, 1], self.params.radius + 0.02, now, self.name,
-                                       origin=(self._x, self._y))
+                                       origin=(self._x, self._y),
+                                       stationary_robots_only=stationary_robots_only)
         return None if hit is None or hit[1][0] == "fixed" else hit[1]
 
     def control_step(self, now: float, dt: float = 0.1) -> NavStatus:
@@ -254,6 +273,7 @@ class Robot:
         wx, wy, wt = self._watch
         if math.hypot(self._x - wx, self._y - wy) > 0.25:
             self._watch = (self._x, self._y, now)
+            self._blocker = None
         elif now - wt > p.stuck_timeout:
             if self._blocker is not None:
                 kind, name = self._blocker
@@ -272,12 +292,18 @@ class Robot:
             self.v = _toward(self.v, 0.0, p.a_max * dt)
             self.w = _toward(self.w, 0.0, p.alpha_max * dt)
             if self.v == 0.0 and self.w == 0.0:
+                blocker = self._blocker
+                if blocker is not None and blocker[0] == "robot" and blocker[1] < self.name:
+                    # Two robots in each other's way: the one whose name sorts later yields
+                    # (stands still for a while), so the other plans round a parked robot.
+                    self._next_replan = max(self._next_replan, now + _YIELD_TIME)
                 if now >= self._next_replan:
                     self._replan(now)
                     self._next_replan = now + p.replan_interval
                 else:  # replanned a moment ago and blocked again: wait, don't replan every step
                     self._mode = "wait"
                 if not self.navigating or self._mode == "wait":
+                    self._publish()  # others must see that this robot now stands still
                     return self.status
         elif self._mode == "align":
             self._align(dt)
@@ -344,6 +370,7 @@ class Robot:
             self._x += v * dt * math.cos(th)
             self._y += v * dt * math.sin(th)
         self._th = math.remainder(th + w * dt, math.tau)
+        self._publish()
         d = abs(v) * dt
         self.odometer += d
         self._battery = max(0.0, self._battery - self.params.drain_per_m * d)
@@ -364,10 +391,9 @@ class Robot:
         if self._mode == "track" and math.hypot(self._x - gx, self._y - gy) < p.goal_tolerance \
                 and self.v < 0.1:
             self.v = self.w = 0.0
+            self._publish()
             self.status = ARRIVED
             self._mode = ""
-        elif self._mode == "track":
-            self._blocker = None
         return self.status
 
     def _closing_on(self, kind: str, name: str, t: float) -> bool:

@@ -2,7 +2,7 @@
 
 Positions of people are a pure function of sim time (waypoints with speeds);
 boxes and walls change only when told to. The world does not step anything:
-robots register themselves and are read through `.pose` and `.params.radius`.
+robots register themselves and publish their moves (see sim.bodies).
 Not a physics engine: contact is circle-vs-circle, circle-vs-box, circle-vs-grid.
 """
 
@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sim.bodies import RobotIndex
 from sim.gridmap import OccupancyGrid
 from sim.navfield import NavFieldCache
 
@@ -91,8 +92,10 @@ class World:
         self.movables: dict[str, Movable] = {}
         self.people: dict[str, Person] = {}
         self.robots: dict[str, RobotBody] = {}
+        self.bodies = RobotIndex()  # robots' published states, for vectorised queries
         self.version = 0
         self._fields: dict[tuple[int, float], NavFieldCache] = {}
+        self._still_grids: dict[tuple[int, float], OccupancyGrid] = {}
 
     @property
     def static(self) -> OccupancyGrid:
@@ -144,11 +147,20 @@ class World:
             raise ValueError(f"person {name!r} already exists")
         self.people[name] = Person(name, waypoints, speed, start, radius, loop)
 
-    def add_robot(self, robot: RobotBody) -> None:
-        """Register a robot so the others see it as an obstacle."""
+    def add_robot(self, robot: RobotBody) -> int:
+        """Register a robot so the others see it as an obstacle; returns its slot.
+
+        The world keeps the pose (and speed `.v`, if any) given now; a robot that
+        moves publishes its new state with `robot_moved(slot, x, y, theta, v)`.
+        """
         if robot.name in self.robots:
             raise ValueError(f"robot {robot.name!r} already exists")
         self.robots[robot.name] = robot
+        return self.bodies.add(robot.name, robot.pose, robot.radius, getattr(robot, "v", 0.0))
+
+    def robot_moved(self, slot: int, x: float, y: float, theta: float, v: float) -> None:
+        """A registered robot's new pose and speed."""
+        self.bodies.moved(slot, x, y, theta, v)
 
     def _movable(self, name: str) -> Movable:
         try:
@@ -167,26 +179,38 @@ class World:
         """Static + movable + people + other robots at `now`, as one occupancy grid."""
         mask = self._paint(self._movable_discs(), boxes=True)
         discs = [(*p.position(now), p.radius) for p in self.people.values()]
-        discs += [(r.pose[0], r.pose[1], r.radius) for n, r in self.robots.items() if n != exclude_robot]
+        discs += self.bodies.all_discs(exclude_robot)
         mask |= self._paint(discs, boxes=False)
         return self._static.with_cells(mask)
 
     def planning_grid(self, now: float, inflate: float, exclude_robot: str | None = None,
-                      transient: bool = True) -> OccupancyGrid:
+                      transient: bool = True, near: tuple[float, float, float] | None = None,
+                      ) -> OccupancyGrid:
         """The obstacle grid already inflated by `inflate`: the static grid's cached inflation
         plus every object painted enlarged by `inflate` (no distance transform per call).
 
-        transient=False leaves out people and robots (what stays put while one waits).
+        transient=False leaves out people and robots (what stays put while one waits);
+        near=(x, y, d) paints only the people and robots within d of (x, y).
         """
         base = self._static.inflated(inflate)
+        key = (self.version, round(inflate, 9))
+        if not transient and key in self._still_grids:
+            return self._still_grids[key]
         discs = [(m.x, m.y, m.r + inflate) for m in self.movables.values() if m.r > 0]
         if transient:
-            discs += [(*p.position(now), p.radius + inflate) for p in self.people.values()]
-            discs += [(r.pose[0], r.pose[1], r.radius + inflate)
-                      for n, r in self.robots.items() if n != exclude_robot]
-        if not discs and not self.movables:
-            return base
-        return base.with_cells(self._paint(discs, boxes=True, grow=inflate))
+            others = [(*p.position(now), p.radius) for p in self.people.values()]
+            others += self.bodies.all_discs(exclude_robot)
+            if near is not None:
+                nx, ny, nd = near
+                others = [o for o in others if math.hypot(o[0] - nx, o[1] - ny) <= nd + o[2]]
+            discs += [(x, y, r + inflate) for x, y, r in others]
+        grid = base if not discs and not self.movables else \
+            base.with_cells(self._paint(discs, boxes=True, grow=inflate))
+        if not transient:
+            if any(k[0] != self.version for k in self._still_grids):
+                self._still_grids = {}
+            self._still_grids[key] = grid
+        return grid
 
     def persistent_path(self, start: tuple[float, float], goal: tuple[float, float],
                         inflate: float) -> list[tuple[float, float]] | None:
@@ -232,11 +256,9 @@ class World:
                 d = math.hypot(max(abs(x - m.x) - m.hx, 0.0), max(abs(y - m.y) - m.hy, 0.0))
             if d < radius:
                 return ("movable", m.name)
-        for n, rb in self.robots.items():
-            if n != exclude_robot:
-                rx, ry, _ = rb.pose
-                if math.hypot(x - rx, y - ry) < radius + rb.radius:
-                    return ("robot", n)
+        other = self.bodies.touching(x, y, radius, exclude_robot)
+        if other is not None:
+            return ("robot", other)
         for p in self.people.values():
             px, py = p.position(now)
             if math.hypot(x - px, y - py) < radius + p.radius:
@@ -247,13 +269,8 @@ class World:
                        exclude_robot: str | None = None, predict: float = 0.0) -> bool:
         """True if a person or another robot (or where it will be in `predict` s) may be
         within `dist` of (x, y); a cheap, conservative pre-check for first_blocked."""
-        for n, rb in self.robots.items():
-            if n != exclude_robot:
-                rx, ry, _ = rb.pose
-                v = getattr(rb, "v", 0.0)
-                reach = dist + rb.radius + (v * predict if v > 0 else 0.0)
-                if abs(rx - x) < reach and abs(ry - y) < reach:
-                    return True
+        if self.bodies.any_near(x, y, dist, exclude_robot, predict):
+            return True
         for p in self.people.values():
             px, py = p.position(now)
             if abs(px - x) < dist + p.radius and abs(py - y) < dist + p.radius:
@@ -262,13 +279,15 @@ class World:
 
     def first_blocked(self, xs: np.ndarray, ys: np.ndarray, radius: float, now: float,
                       exclude_robot: str | None = None, origin: tuple[float, float] | None = None,
-                      predict: float = 0.0) -> tuple[int, Contact] | None:
+                      predict: float = 0.0, stationary_robots_only: bool = False,
+                      ) -> tuple[int, Contact] | None:
         """Index of the first point (in order) where a disc of `radius` touches something, and what.
 
         At the same point, fixed beats movable beats robot beats person. With
         `origin` (where the querying robot is), a robot or person only blocks points
         nearer to it than the origin is, so a robot may drive away from one it touches.
-        `predict` > 0 also places each moving robot where it will be in up to that many seconds.
+        `predict` > 0 also places each moving robot where it will be in up to that many seconds;
+        `stationary_robots_only` ignores robots that are moving.
         """
         g = self._static
         rows = np.floor((ys - g.origin[1]) / g.resolution).astype(np.intp)
@@ -296,20 +315,10 @@ class World:
                 hits.append(m.distance(xs, ys) < radius)
                 names.append(("movable", m.name))
         n_fixed = len(discs)
-        for n, rb in self.robots.items():
-            if n != exclude_robot:
-                rx, ry, th = rb.pose
-                rr = rb.radius
-                v = getattr(rb, "v", 0.0)
-                reach = v * predict if predict > 0 and v > 0 else 0.0
-                if not near(rx, ry, rr + reach):
-                    continue
-                discs.append((rx, ry, rr))
-                disc_names.append(("robot", n))
-                if reach:
-                    for k in (0.5, 1.0):
-                        discs.append((rx + reach * k * math.cos(th), ry + reach * k * math.sin(th), rr))
-                        disc_names.append(("robot", n))
+        for rx, ry, rr, n in self.bodies.discs_near(x0, y0, x1, y1, exclude_robot, predict,
+                                                    stationary_robots_only):
+            discs.append((rx, ry, rr))
+            disc_names.append(("robot", n))
         for p in self.people.values():
             px, py = p.position(now)
             if near(px, py, p.radius):

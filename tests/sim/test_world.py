@@ -121,7 +121,7 @@ def test_planning_grid_is_the_obstacle_grid_inflated():
 def test_transient_near_is_a_conservative_precheck():
     w = empty_world()
     moving = Body("mover", 5.0, 5.0)
-    moving.v = 1.0
+    moving.v = 1.0  # read when registered; robots publish later moves with robot_moved
     w.add_robot(moving)
     w.add_person("ann", [(2.0, 2.0)])
     assert w.transient_near(5.7, 5.0, 0.5, 0.0)
