@@ -188,3 +188,16 @@ def test_same_run_twice_gives_byte_identical_trajectories():
 
     first, second = trajectory(), trajectory()
     assert first.tobytes() == second.tobytes()
+
+
+def test_a_robot_waiting_for_a_parked_robots_spot_gets_it_when_that_one_drives_past():
+    w = World(room())
+    parked = Robot("a", RobotParams(), (10.0, 4.0, math.pi), w)
+    arriving = Robot("b", RobotParams(), (2.0, 4.0, 0.0), w)
+    arriving.start_navigation((10.0, 4.0), 0.0)
+    drive([arriving], until=12.0)
+    assert arriving.navigating and arriving.mode == "wait" and arriving.v == 0.0
+    assert w.bodies.v[w.bodies.slot["b"]] == 0.0  # others see it standing still
+    parked.start_navigation((2.0, 4.0), 12.0)
+    drive([parked, arriving], now=12.0, until=120.0)
+    assert parked.status.state is NavState.ARRIVED and arriving.status.state is NavState.ARRIVED
