@@ -10,51 +10,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import Enum
 
 import numpy as np
 
-from orchestrator.errors import OrchestratorError
 from sim.mpc import LtvMpc, MpcParams, wrap_angle
+from sim.navstatus import (  # noqa: F401 (re-exported: callers import them from sim.robot)
+    ARRIVED,
+    COLLISION_FIXED,
+    COLLISION_MOVABLE,
+    IDLE,
+    LOCALIZATION,
+    MECHANICAL,
+    PATH_PLANNING,
+    RUNNING,
+    NavState,
+    NavStatus,
+    RobotStateError,
+)
 from sim.pathplan import plan_path
 from sim.refpath import RefPath
 from sim.world import World
-
-# Failure kinds, named as in the ontology's taxonomy (Fig. 8 and Table 2).
-PATH_PLANNING = "PathPlanningProblem"
-COLLISION_MOVABLE = "CollisionWithMovableObject"
-COLLISION_FIXED = "CollisionWithFixedObject"
-LOCALIZATION = "LocalizationFailures"
-MECHANICAL = "MechanicalError"
-
-
-class RobotStateError(OrchestratorError):
-    """A robot was asked for something its state does not allow (e.g. navigating while docked)."""
-
-
-class NavState(Enum):
-    IDLE = "idle"
-    RUNNING = "running"
-    ARRIVED = "arrived"
-    FAILED = "failed"
-
-
-@dataclass(frozen=True, slots=True)
-class NavStatus:
-    """Outcome of a navigation so far; `failure_kind` names a taxonomy class when FAILED."""
-
-    state: NavState
-    failure_kind: str | None = None
-    detail: str = ""
-
-    @staticmethod
-    def failed(kind: str, detail: str) -> NavStatus:
-        return NavStatus(NavState.FAILED, kind, detail)
-
-
-IDLE = NavStatus(NavState.IDLE)
-RUNNING = NavStatus(NavState.RUNNING)
-ARRIVED = NavStatus(NavState.ARRIVED)
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,9 +55,9 @@ class RobotParams:
                          a_max=self.a_max, alpha_max=self.alpha_max)
 
 
-_ALIGN_START, _ALIGN_DONE = 0.35, 0.05
+_ALIGN_START, _ALIGN_DONE = 0.35, 0.05  # rad: rotate in place before tracking when off by more
 _YIELD_TIME = 3.0  # s a robot stands still for another robot that has priority
-_LOCAL_RANGE = 5.0  # m: people and parked robots farther along the path are not planned around  # rad: rotate in place before tracking when off by more
+_LOCAL_RANGE = 5.0  # m: people and parked robots farther along the path are not planned around
 
 
 class Robot:
