@@ -36,6 +36,8 @@ def run(robots: int, sim_seconds: float, seed: int) -> None:
     print(f"fleet_{robots}_robots_speedup: {sim_seconds / wall:.1f} x real time{verdict}")
     print(f"fleet_{robots}_robots_control_steps: {fleet.control_steps} steps "
           f"(fixed-step peer: {fixed_steps}, {fleet.control_steps / fixed_steps:.0%} of it)")
+    print(f"fleet_{robots}_robots_wall_per_step: {1e6 * wall / max(1, fleet.control_steps):.0f} us "
+          "(everything: control, planning, operators, driver)")
     failures = ", ".join(f"{k} {v}" for k, v in sorted(stats.failures.items())) or "none"
     print(f"fleet_{robots}_robots_orders: {stats.delivered} delivered of {stats.arrived} arrived "
           f"({stats.failed} failed steps: {failures}; out of service: {len(stats.out_of_service)})")
