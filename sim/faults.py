@@ -2,7 +2,7 @@
 
 `parse_faults` reads the scenario's `faults:` list into `Fault` values, checking
 each type, its fields and the names it refers to. Applying a fault to the live
-simulation is `sim.fleet.Fleet.apply_fault`'s job; this module holds no state.
+simulation is `sim.injector.inject`'s job; this module holds no state.
 """
 
 from __future__ import annotations
