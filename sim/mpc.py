@@ -62,7 +62,7 @@ def wrap_angle(a):
 class LtvMpc:
     """One robot's MPC; keep one instance per robot so warm starts carry over."""
 
-    def __init__(self, params: MpcParams = MpcParams()) -> None:
+    def __init__(self, params: MpcParams = MpcParams(), fast: bool = True) -> None:
         self.p = p = params
         N, dt = p.horizon, p.dt
         self.nx, self.nu = 3 * (N + 1), 2 * N
@@ -149,6 +149,12 @@ class LtvMpc:
         self.m, self.n = m, n
         self._xs, self._ys = np.zeros(n), np.zeros(m)
         self._pending_warm = False
+        # The wrapper's update()/solve() cost about a third of a step (clipping, a results
+        # namespace per call); with fast=True we call its compiled solver object directly,
+        # when it has the methods the wrapper itself calls. Same solver, same numbers.
+        ext = getattr(self.solver, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "warm_start", "solve", "solution", "info")
+        self._ext = ext if fast and all(hasattr(ext, a) for a in needed) else None
 
     def update(self, e0, th_ref, v_ref, w_ref, residual, u_prev) -> None:
         """Write this step's numbers into the QP (all arrays; no Python loops).
@@ -175,22 +181,33 @@ class LtvMpc:
         dur[2:] = ur[2:] - ur[:-2]
         l[self._r_rate] = -self._rate - dur
         u[self._r_rate] = self._rate - dur
-        self.solver.update(Ax=Ax, l=l, u=u)
+        ext = self._ext
+        if ext is not None:
+            ext.update_data_vec(q=None, l=l, u=u)
+            ext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+        else:
+            self.solver.update(Ax=Ax, l=l, u=u)
         if self._pending_warm:
-            self.solver.warm_start(x=self._xs, y=self._ys)
+            (ext or self.solver).warm_start(self._xs, self._ys)
             self._pending_warm = False
 
     def solve(self, v_ref0: float, w_ref0: float) -> MpcResult:
         """Solve the updated QP; the input is reference plus the first deviation."""
-        res = self.solver.solve(raise_error=False)
-        ok = res.info.status_val in _OK
+        ext = self._ext
+        if ext is not None:
+            ext.solve()
+            info, x, y = ext.info, ext.solution.x, ext.solution.y
+        else:
+            res = self.solver.solve(raise_error=False)
+            info, x, y = res.info, res.x, res.y
+        ok = info.status_val in _OK
         if ok:
-            self._warm_shifted(res.x, res.y)
-            du = res.x[self._du0]
+            self._warm_shifted(x, y)
+            du = x[self._du0]
             v, w = v_ref0 + float(du[0]), w_ref0 + float(du[1])
         else:
             v, w = v_ref0, w_ref0
-        return MpcResult(v, w, ok, int(res.info.iter), float(res.info.solve_time))
+        return MpcResult(v, w, ok, int(info.iter), float(info.solve_time))
 
     def _warm_shifted(self, x: np.ndarray, y: np.ndarray) -> None:
         # The next QP is this one a step later: shift primal and dual by one stage.

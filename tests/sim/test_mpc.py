@@ -19,10 +19,11 @@ def unicycle(state, v, w, dt):
     return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
 
 
-def run(points, start, params=MpcParams(), steps=600):
+def run(points, start, params=MpcParams(), steps=600, fast=True):
     """Apply the MPC's first input unmodified each step; return states, inputs and cross-track errors."""
     ref = RefPath(points, v_max=params.v_max, w_max=params.w_max, a_max=0.8 * params.a_max)
-    mpc = LtvMpc(params)
+    mpc = LtvMpc(params, fast=fast)
+    assert (mpc._ext is not None) == fast
     state, u, idx = start, (0.0, 0.0), 0
     states, inputs, errors = [], [], []
     for k in range(steps):
@@ -64,6 +65,12 @@ def test_respects_input_and_rate_limits():
     assert rates[:, 0].max() <= p.a_max * p.dt + slack
     assert rates[:, 1].max() <= p.alpha_max * p.dt + slack
     assert inputs[:, 0].max() > 0.55  # and it does use the speed it may
+
+
+def test_direct_solver_calls_give_the_same_numbers_as_the_public_wrapper():
+    a = run([(0.0, 0.0), (3.0, 0.0), (3.0, 2.0)], (0.0, 0.05, 0.1), fast=True)[2]
+    b = run([(0.0, 0.0), (3.0, 0.0), (3.0, 2.0)], (0.0, 0.05, 0.1), fast=False)[2]
+    assert a.tobytes() == b.tobytes()
 
 
 def test_same_inputs_give_byte_identical_outputs():
