@@ -43,10 +43,10 @@ class RobotIndex:
         """Publish a robot's new state."""
         self.x[slot], self.y[slot], self.th[slot], self.v[slot] = x, y, th, v
 
-    def _others(self, exclude: str | None) -> np.ndarray:
-        mask = np.ones(len(self.names), dtype=bool)
-        if exclude is not None and exclude in self.slot:
-            mask[self.slot[exclude]] = False
+    def _drop(self, mask: np.ndarray, exclude: str | None) -> np.ndarray:
+        slot = self.slot.get(exclude) if exclude is not None else None
+        if slot is not None:
+            mask[slot] = False
         return mask
 
     def touching(self, x: float, y: float, radius: float, exclude: str | None = None) -> str | None:
@@ -54,7 +54,7 @@ class RobotIndex:
         if not self.names:
             return None
         dx, dy = self.x - x, self.y - y
-        hit = (dx * dx + dy * dy < (self.r + radius) ** 2) & self._others(exclude)
+        hit = self._drop(dx * dx + dy * dy < (self.r + radius) ** 2, exclude)
         return self.names[int(np.argmax(hit))] if hit.any() else None
 
     def any_near(self, x: float, y: float, dist: float, exclude: str | None = None,
@@ -63,7 +63,7 @@ class RobotIndex:
         if not self.names:
             return False
         reach = dist + self.r + (np.maximum(self.v, 0.0) * predict if predict > 0 else 0.0)
-        near = (np.abs(self.x - x) < reach) & (np.abs(self.y - y) < reach) & self._others(exclude)
+        near = self._drop((np.abs(self.x - x) < reach) & (np.abs(self.y - y) < reach), exclude)
         return bool(near.any())
 
     def discs_near(self, x0: float, y0: float, x1: float, y1: float, exclude: str | None = None,
@@ -74,8 +74,8 @@ class RobotIndex:
         if not self.names:
             return []
         reach = self.r + (np.maximum(self.v, 0.0) * predict if predict > 0 else 0.0)
-        near = ((self.x > x0 - reach) & (self.x < x1 + reach) & (self.y > y0 - reach)
-                & (self.y < y1 + reach) & self._others(exclude))
+        near = self._drop((self.x > x0 - reach) & (self.x < x1 + reach) & (self.y > y0 - reach)
+                          & (self.y < y1 + reach), exclude)
         if stationary_only:
             near &= self.v == 0.0
         out = []
@@ -91,5 +91,5 @@ class RobotIndex:
 
     def all_discs(self, exclude: str | None = None) -> list[tuple[float, float, float]]:
         """(x, y, radius) of every robot but `exclude`."""
-        keep = self._others(exclude)
+        keep = self._drop(np.ones(len(self.names), dtype=bool), exclude)
         return [(float(a), float(b), float(c)) for a, b, c in zip(self.x[keep], self.y[keep], self.r[keep])]

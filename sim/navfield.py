@@ -39,7 +39,8 @@ def grid_csgraph(blocked: np.ndarray) -> sp.csr_matrix:
 
 
 class NavFieldCache:
-    """Predecessor trees per goal cell on one fixed grid; oldest trees are dropped beyond `max_fields`."""
+    """Predecessor trees per goal cell on one fixed grid; beyond `max_fields` the least
+    recently used tree is dropped."""
 
     def __init__(self, grid: OccupancyGrid, max_fields: int = 64) -> None:
         self.grid = grid
@@ -48,14 +49,14 @@ class NavFieldCache:
         self._fields: dict[int, np.ndarray] = {}
 
     def _tree(self, goal: int) -> np.ndarray:
-        tree = self._fields.get(goal)
+        tree = self._fields.pop(goal, None)  # re-inserted below: least recently used goes first
         if tree is None:
             if self._graph is None:
                 self._graph = grid_csgraph(self.grid.blocked)
             _, tree = dijkstra(self._graph, directed=False, indices=goal, return_predecessors=True)
             if len(self._fields) >= self.max_fields:
                 del self._fields[next(iter(self._fields))]
-            self._fields[goal] = tree
+        self._fields[goal] = tree
         return tree
 
     def path(self, start: tuple[float, float], goal: tuple[float, float],

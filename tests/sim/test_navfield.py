@@ -62,3 +62,13 @@ def test_world_drops_trees_when_the_geometry_changes():
     pts = w.persistent_path((1.0, 5.0), (9.0, 5.0), 0.3)
     assert pts is not None and len(pts) > 2  # around the box
     assert len(w._fields) == 1
+
+
+def test_least_recently_used_trees_are_dropped_first():
+    grid = OccupancyGrid.from_array(np.zeros((10, 10), dtype=bool), 1.0)
+    cache = NavFieldCache(grid, max_fields=2)
+    cache.path((0.5, 0.5), (9.5, 9.5))
+    cache.path((0.5, 0.5), (5.5, 5.5))
+    cache.path((2.5, 0.5), (9.5, 9.5))  # touches the first goal again
+    cache.path((0.5, 0.5), (1.5, 8.5))  # evicts (5, 5), not (9, 9)
+    assert sorted(cache._fields) == sorted([9 * 10 + 9, 8 * 10 + 1])
