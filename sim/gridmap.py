@@ -167,10 +167,16 @@ class OccupancyGrid:
         return out
 
     def clearance(self) -> np.ndarray:
-        """Distance in metres from each cell centre to the nearest non-free cell centre (cached)."""
+        """Metres from each cell centre to the nearest non-free cell's edge (cached).
+
+        The edge is taken as half a cell nearer than that cell's centre, so on a
+        coarse map a robot of radius r kept at clearance > r does not touch a wall
+        corner; non-free cells have clearance 0.
+        """
         dist = self._cache.get("clearance")
         if dist is None:
-            dist = ndimage.distance_transform_edt(~self.blocked) * self.resolution
+            edt = ndimage.distance_transform_edt(~self.blocked) * self.resolution
+            dist = np.maximum(edt - 0.5 * self.resolution, 0.0)
             dist.flags.writeable = False
             self._cache["clearance"] = dist
         return dist
@@ -183,11 +189,11 @@ class OccupancyGrid:
         return pad
 
     def inflated(self, radius: float) -> OccupancyGrid:
-        """A grid where every cell within `radius` of a non-free cell is occupied (cached)."""
+        """A grid where every cell with clearance <= `radius` is occupied (cached)."""
         key = ("inflated", round(float(radius), 9))
         grid = self._cache.get(key)
         if grid is None:
-            # 1e-9: 3 cells * 0.1 m is 0.30000000000000004, which must count as 0.3.
+            # 1e-9: 3.5 cells * 0.1 m may come out as 0.35000000000000003, which must count as 0.35.
             state = np.where(self.clearance() <= radius + 1e-9, OCCUPIED, FREE).astype(np.int8)
             state[self.state == UNKNOWN] = UNKNOWN
             grid = self._cache[key] = OccupancyGrid(state, self.resolution, self.origin)

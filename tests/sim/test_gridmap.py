@@ -93,7 +93,7 @@ def test_inflation_occupies_cells_within_the_radius_of_obstacles():
     inf = grid.inflated(0.3)
     rows, cols = np.nonzero(inf.blocked)
     dist = np.hypot(rows - 10, cols - 10) * 0.1
-    assert dist.max() <= 0.3 + 1e-9
+    assert dist.max() <= 0.3 + 0.05 + 1e-9  # measured to the obstacle cell's edge, half a cell nearer
     assert inf.blocked[10, 13] and not inf.blocked[10, 14] and not inf.blocked[13, 13]
     assert grid.inflated(0.3) is inf  # cached
     assert not grid.blocked[10, 13]  # the original is unchanged
