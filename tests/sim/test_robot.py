@@ -8,8 +8,10 @@ import pytest
 from orchestrator.resources import data_path
 from sim.gridmap import OccupancyGrid
 from sim.robot import (
+    COLLISION_FIXED,
     COLLISION_MOVABLE,
     LOCALIZATION,
+    MECHANICAL,
     PATH_PLANNING,
     NavState,
     Robot,
@@ -201,3 +203,23 @@ def test_a_robot_waiting_for_a_parked_robots_spot_gets_it_when_that_one_drives_p
     parked.start_navigation((2.0, 4.0), 12.0)
     drive([parked, arriving], now=12.0, until=120.0)
     assert parked.status.state is NavState.ARRIVED and arriving.status.state is NavState.ARRIVED
+
+
+def test_wall_injected_onto_the_robot_is_a_collision_with_a_fixed_object():
+    w = World(room())
+    r = Robot("r1", RobotParams(), (1.0, 4.0, 0.0), w)
+    r.start_navigation((11.0, 4.0), 0.0)
+    drive([r], until=3.0)
+    x, y, _ = r.pose
+    w.set_static_rect(x - 0.1, y - 1.0, x + 0.1, y + 1.0)
+    status = r.control_step(3.0, DT)
+    assert status.failure_kind == COLLISION_FIXED and "static map" in status.detail
+
+
+def test_battery_running_out_while_driving_fails_the_navigation():
+    w = World(room())
+    r = Robot("r1", RobotParams(drain_per_m=0.2), (1.0, 4.0, 0.0), w)
+    r.start_navigation((11.0, 4.0), 0.0)
+    drive([r])
+    assert r.status.failure_kind == MECHANICAL and "battery empty" in r.status.detail
+    assert 4.5 < r.odometer < 5.5 and r.v == 0.0
