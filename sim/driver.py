@@ -8,6 +8,7 @@ the mission engine makes — and decide nothing beyond "next step".
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -77,6 +78,8 @@ class ScriptDriver:
 
 # Battery fractions: below LOW a robot takes no order and docks; a docked one works again from RESUME.
 LOW_BATTERY, RESUME_BATTERY = 0.25, 0.5
+# A freed spot is offered to another robot only once its last robot is this far away (m).
+VACATE_DISTANCE = 2.0
 # A robot that fails this many steps in a row is taken out of service (a human is needed).
 MAX_STRIKES = 3
 # The system-level recovery tried after a failure of this kind, before driving home.
@@ -108,9 +111,10 @@ class OrderStats:
 class OrderDriver:
     """Orders (a component for a drop station) arrive as a seeded Poisson stream; idle robots take them.
 
-    The oldest order whose drop station is free goes to the first idle robot, with
-    a free pick face drawn at random; both stay reserved while the robot works
-    there, as a dispatcher would, so robots do not queue on one spot. The steps
+    The oldest order goes to the first idle robot with a free pick face drawn at
+    random. A spot (pick face, drop station) is reserved from when a robot heads
+    for it until it has left it again, as a dispatcher would, so robots do not
+    queue on one spot; a loaded robot whose drop is taken waits at its pick. The steps
     are move_base to the pick face, wait_until_loading, move_base to the drop,
     wait_until_unload; with no order waiting, or a low battery, a robot drives
     home and docks (and charges there before the next order). A
@@ -141,6 +145,7 @@ class OrderDriver:
         self._current: dict[str, ActionHandle] = {}
         self._where: dict[str, str] = {}
         self._reserved: dict[str, str] = {}  # location -> robot
+        self._vacating: dict[str, str] = {}  # reserved spots whose robot is about to leave
         self._strikes: dict[str, int] = {}  # failures in a row per robot
         self.stats = OrderStats()
         self._order_id = 0
@@ -165,11 +170,28 @@ class OrderDriver:
             self.stats.arrived += 1
             self._next_arrival += float(self._rng.exponential(1.0 / self.rate))
 
-    def _release(self, robot: str, keep: str | None = None) -> None:
-        for location in [loc for loc, holder in self._reserved.items() if holder == robot and loc != keep]:
-            del self._reserved[location]
+    def _release(self, robot: str, keep: frozenset[str] = frozenset()) -> None:
+        """Free the robot's reservations except `keep`; a spot it still stands on frees once it has left."""
+        for location in [loc for loc, holder in self._reserved.items() if holder == robot and loc not in keep]:
+            if self._distance(robot, location) < VACATE_DISTANCE:
+                self._vacating[location] = robot
+            else:
+                del self._reserved[location]
+
+    def _distance(self, robot: str, location: str) -> float:
+        x, y, _ = self.adapter.fleet.robots[robot].pose
+        pose = self.adapter.fleet.scenario.locations[location].pose
+        return math.hypot(x - pose.x, y - pose.y)
+
+    def _vacated(self) -> None:
+        for location, robot in list(self._vacating.items()):
+            if self._distance(robot, location) >= VACATE_DISTANCE:
+                del self._vacating[location]
+                if self._reserved.get(location) == robot:
+                    del self._reserved[location]
 
     def _tick(self) -> None:
+        self._vacated()
         for robot in self.adapter.robots():
             if robot in self.stats.out_of_service:
                 continue
@@ -185,10 +207,21 @@ class OrderDriver:
                     and self._charged(robot):
                 self._assign(robot)
             if plan:
-                action, args = plan.popleft()
+                action, args = plan[0]
                 if action == "move_base":
+                    destination = args["destination"]
+                    holder = self._reserved.get(destination)
+                    if destination != self._home[robot] and holder not in (None, robot):
+                        continue  # the spot is taken: wait where we are (the pick face stays ours)
+                    plan.popleft()
                     args = {**args, "source": self._where[robot]}
-                    self._release(robot, keep=args["destination"])
+                    # Leaving a spot frees it; the spots still ahead in the plan stay reserved.
+                    ahead = {a.get("destination") or a.get("l") for _, a in plan} | {destination}
+                    self._release(robot, keep=frozenset(ahead))
+                    if destination != self._home[robot]:
+                        self._reserved[destination] = robot
+                else:
+                    plan.popleft()
                 self._current[robot] = self.adapter.start(action, args)
 
     def _finished(self, robot: str, handle: ActionHandle, result: ActionResult) -> None:
@@ -229,16 +262,11 @@ class OrderDriver:
 
     def _assign(self, robot: str) -> None:
         free_picks = [p for p in self.pickups if p not in self._reserved]
-        if not free_picks:
+        if not free_picks or not self._backlog:
             return
-        for order in self._backlog:
-            if order.drop not in self._reserved:
-                break
-        else:
-            return
-        self._backlog.remove(order)
+        order = self._backlog.popleft()
         pick = free_picks[int(self._rng.integers(len(free_picks)))]
-        self._reserved[pick] = self._reserved[order.drop] = robot
+        self._reserved[pick] = robot
         plan = self._plans[robot]
         plan.clear()
         if self.adapter.fleet.robots[robot].docked:

@@ -37,7 +37,7 @@ def _grid() -> OccupancyGrid:
     return grid
 
 
-def generate_warehouse(robots: int, boxes_per_pick: int = 400) -> tuple[OccupancyGrid, Scenario]:
+def generate_warehouse(robots: int, boxes_per_pick: int = 200) -> tuple[OccupancyGrid, Scenario]:
     """The warehouse grid and a scenario with `robots` robots docked in the west bay."""
     if not 1 <= robots <= 50:
         raise ValueError(f"the generated warehouse has docks for 1..50 robots, asked for {robots}")
@@ -48,13 +48,16 @@ def generate_warehouse(robots: int, boxes_per_pick: int = 400) -> tuple[Occupanc
                                               Pose(1.5 + DOCK_SPACING * col, 2.5 + DOCK_SPACING * row, 0.0))
     picks = []
     for k in range(len(RACKS_X) - 1):
-        x = RACKS_X[k] + 2.5  # aisle centre
+        west_face = RACKS_X[k] + 1.0
         for j, (y0, y1) in enumerate(RACK_BANKS):
-            name = f"pick_{k + 1}_{j + 1}"
-            locations[name] = Location(name, "warehouse", Pose(x, (y0 + y1) / 2, 1.5708))
-            picks.append(name)
+            # One face on each side of the aisle, staggered so a third robot can pass.
+            for side, dx, dy in (("w", 0.8, -1.5), ("e", 2.2, 1.5)):
+                name = f"pick_{k + 1}_{j + 1}{side}"
+                locations[name] = Location(name, "warehouse", Pose(west_face + dx, (y0 + y1) / 2 + dy, 1.5708))
+                picks.append(name)
     drops = []
-    for k, x in enumerate((17.0, 23.0, 29.0, 35.0, 41.0, 47.0)):
+    for k in range(11):
+        x = 16.0 + 3.0 * k
         for y, theta, side in ((3.0, -1.5708, "s"), (27.0, 1.5708, "n")):
             name = f"drop_{side}{k + 1}"
             locations[name] = Location(name, "workstation", Pose(x, y, theta))

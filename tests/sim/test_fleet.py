@@ -50,7 +50,7 @@ def test_generated_warehouse_has_free_locations_and_bounds_its_fleet():
     grid, scenario = generate_warehouse(50)
     inflated = grid.inflated(0.4)
     assert all(inflated.is_free(loc.pose.x, loc.pose.y) for loc in scenario.locations.values())
-    assert len(pick_locations(scenario)) == 18 and len(drop_locations(scenario)) == 12
+    assert len(pick_locations(scenario)) == 36 and len(drop_locations(scenario)) == 22
     assert len(scenario.robots) == 50
     with pytest.raises(ValueError, match="1..50 robots"):
         generate_warehouse(51)
@@ -100,3 +100,25 @@ def test_a_low_robot_charges_at_its_dock_before_taking_orders():
     assert waiting.arrived >= 2 and waiting.delivered == 0
     charged = _one_robot_run([], until=800.0, battery=0.3)  # 0.3 -> 0.5 takes 400 s on the dock
     assert charged.delivered >= 1
+
+
+@pytest.mark.slow
+def test_reserved_spots_are_never_shared_and_busy_spots_make_robots_wait():
+    from sim.trace import TraceWriter
+
+    grid, scenario = generate_warehouse(2)
+    fleet = Fleet(scenario, 3, grid=grid, trace=TraceWriter())
+    driver = OrderDriver(SimAdapter(fleet), ["pick_1_1w"], ["drop_s1"], rate=1 / 10.0, seed=3)
+    stats = driver.run(400.0)
+    assert stats.delivered >= 2 and stats.failures == {}
+    moves = [(r.t, r.data["robot"], r.data["args"][1]) for r in fleet.trace.records
+             if r.kind == "action_started" and r.data["action"] == "move_base"]
+    for spot in ("pick_1_1w", "drop_s1"):
+        # A robot holds a spot from heading for it until its next move (it leaves).
+        spans = []
+        for i, (t, robot, destination) in enumerate(moves):
+            if destination == spot:
+                leave = next((t2 for t2, r2, _ in moves[i + 1:] if r2 == robot), fleet.now)
+                spans.append((t, leave))
+        assert len(spans) >= 2
+        assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:])), (spot, spans)  # one robot at a time
