@@ -111,8 +111,8 @@ class OrderStats:
 class OrderDriver:
     """Orders (a component for a drop station) arrive as a seeded Poisson stream; idle robots take them.
 
-    The oldest order goes to the first idle robot with a free pick face drawn at
-    random. A spot (pick face, drop station) is reserved from when a robot heads
+    The oldest order goes to the first idle robot with a free pick face drawn by
+    the driver's seeded generator. A spot (pick face, drop station) is reserved from when a robot heads
     for it until it has left it again, as a dispatcher would, so robots do not
     queue on one spot; a loaded robot whose drop is taken waits at its pick. The steps
     are move_base to the pick face, wait_until_loading, move_base to the drop,
