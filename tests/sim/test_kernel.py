@@ -114,3 +114,17 @@ def test_sim_package_reads_no_wall_clock_and_no_unseeded_randomness():
             if pattern.search(code):
                 offenders.append(f"{path.name}:{n}: {line.strip()}")
     assert offenders == []
+
+
+def test_paced_runner_with_the_real_clock_takes_sim_time_over_speed():
+    import time
+
+    s = Scheduler(seed=1)
+    seen = []
+    for t in (0.5, 1.0, 1.5):
+        s.schedule(t, lambda: seen.append(time.monotonic()))
+    t0 = time.monotonic()
+    PacedRunner(s, speed=10.0, clock=time.monotonic, sleep=time.sleep).run_until(2.0)
+    elapsed = time.monotonic() - t0
+    assert 0.2 - 0.01 <= elapsed < 1.0
+    assert seen[0] - t0 >= 0.05 - 0.01 and len(seen) == 3
