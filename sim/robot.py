@@ -206,8 +206,10 @@ class Robot:
             self._next_replan = now + p.replan_interval * self._wait_backoff
             return
         self._wait_backoff = 0.5
-        # Fillets keep clear of walls and boxes; people and robots are the look-ahead's job.
-        check = world.planning_grid(now, p.radius + p.planning_margin / 2, transient=False)
+        # Fillets keep clear of walls and boxes, and of the people and robots planned round.
+        keep_off = p.radius + p.planning_margin / 2
+        check = world.planning_grid(now, keep_off, transient=False) if in_way is None else \
+            world.planning_grid(now, keep_off, self.name, near=near)
         self._path_version = world.version
         self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max,
                                    v_start=0.0, check=check)
