@@ -50,6 +50,17 @@ class RobotParams:
     replan_interval: float = 1.0
     lookahead: float = 1.5
 
+    def __post_init__(self) -> None:
+        for name in ("v_max", "w_max", "a_max", "alpha_max", "radius", "goal_tolerance",
+                     "stuck_timeout", "replan_interval", "lookahead"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RobotParams.{name} must be a positive number, got {value!r}")
+        for name in ("drain_per_m", "drain_per_s", "charge_per_s", "planning_margin"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"RobotParams.{name} must be a number >= 0, got {value!r}")
+
     def mpc(self, dt: float) -> MpcParams:
         return MpcParams(dt=dt, v_max=self.v_max, w_max=self.w_max,
                          a_max=self.a_max, alpha_max=self.alpha_max)
