@@ -43,6 +43,16 @@ class MpcParams:
     rho: float = 0.1
 
 
+    def __post_init__(self) -> None:
+        if not (isinstance(self.horizon, int) and self.horizon >= 1):
+            raise ValueError(f"MpcParams.horizon must be an integer >= 1, got {self.horizon!r}")
+        for name in ("dt", "w_max", "a_max", "alpha_max", "eps"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"MpcParams.{name} must be positive, got {getattr(self, name)!r}")
+        if not self.v_min < self.v_max:
+            raise ValueError(f"MpcParams: need v_min < v_max, got {self.v_min} and {self.v_max}")
+
+
 @dataclass(slots=True)
 class MpcResult:
     """The first input to apply, whether OSQP solved the QP, and its own timing/iterations."""

@@ -97,3 +97,11 @@ def test_in_place_updates_solve_the_same_qp_as_one_built_from_scratch():
         x = fresh.solve(raise_error=True).x
         nx = 3 * (N + 1)
         assert (res.v, res.w) == pytest.approx((vr[0] + x[nx], wr[0] + x[nx + 1]), abs=1e-4)
+
+
+@pytest.mark.parametrize("fields, message", [({"horizon": 0}, "horizon must be an integer"),
+                                             ({"dt": 0.0}, "dt must be positive"),
+                                             ({"v_min": 1.0}, "need v_min < v_max")])
+def test_bad_mpc_parameters_are_rejected(fields, message):
+    with pytest.raises(ValueError, match=message):
+        MpcParams(**fields)
