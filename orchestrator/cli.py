@@ -46,13 +46,15 @@ db_app = typer.Typer(help="Database schema (Alembic revisions).", no_args_is_hel
 events_app = typer.Typer(help="Read the event log.", no_args_is_help=True)
 app.add_typer(db_app, name="db")
 app.add_typer(events_app, name="events")
+# Sub-apps of the areas (their modules import their heavy dependencies lazily).
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
+from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
+from sim.commands import sim_app  # noqa: E402
 
 app.add_typer(sparql_app, name="sparql")
 app.add_typer(projection_app, name="projection")
-from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
-
 app.add_typer(ontology_app, name="ontology")
+app.add_typer(sim_app, name="sim")
 
 DbOption = Annotated[
     Optional[str],
