@@ -25,7 +25,9 @@ from sim.trace import TraceRecord, TraceWriter
 # What the world tells the orchestrator on its own; action results come from `poll`.
 OBSERVATION_KINDS = ("pose", "inventory", "fault")
 
-_LOCATION_PORTS = ("source", "destination", "l")
+# `source` is where the plan believes the robot starts (possibly a pose between two
+# locations); the robot navigates from wherever it is, so only these must be known.
+_LOCATION_PORTS = ("destination", "l")
 
 
 class SimAdapter:

@@ -53,6 +53,8 @@ class Job:
     started: float
     result: ActionResult = RUNNING
     stop: Callable[[], None] | None = field(default=None, repr=False)
+    #: What a navigating job does on arrival instead of finishing (dock: dock there).
+    on_arrival: Callable[[], None] | None = field(default=None, repr=False)
 
 
 class Fleet:
@@ -188,11 +190,23 @@ class Fleet:
             self._finish(job, detail="already docked")
             return
         dock = self._nearest(robot, "dock")
-        if dock is None or dock[1] > DOCK_TOLERANCE:
-            where = f"{dock[1]:.2f} m from {dock[0]}" if dock else "no dock in the scenario"
-            self._finish(job, PERCEPTION_FAILURES, f"docking station not detected ({where})")
+        if dock is None:
+            self._finish(job, PERCEPTION_FAILURES, "docking station not detected (no dock in the scenario)")
             return
-        self._after(job, DOCK_TIME, lambda: robot.dock(self.now))
+        if dock[1] <= DOCK_TOLERANCE:
+            self._after(job, DOCK_TIME, lambda: robot.dock(self.now))
+            return
+        # Away from the station (Fig. 6 docks right after unloading): drive back to it first.
+        pose = self.scenario.locations[dock[0]].pose
+        status = robot.start_navigation((pose.x, pose.y), self.now)
+        if status.state is NavState.FAILED:
+            self._finish(job, status.failure_kind, f"no way back to {dock[0]}: {status.detail}")
+            return
+        job.on_arrival = lambda: self._after(job, DOCK_TIME, lambda: robot.dock(self.now))
+        self._record_path(robot.name)
+        job.stop = robot.cancel_navigation
+        self._moving[robot.name] = job
+        self._ensure_tick()
 
     def _start_move_base(self, job: Job) -> None:
         name = job.handle.robot
@@ -300,7 +314,12 @@ class Fleet:
             status = robot.control_step(now, DT)
             if status.state is NavState.ARRIVED:
                 job.stop = None
-                self._finish(job)
+                if job.on_arrival is not None:
+                    self._moving.pop(name, None)
+                    arrived, job.on_arrival = job.on_arrival, None
+                    arrived()
+                else:
+                    self._finish(job)
             elif status.state is NavState.FAILED:
                 job.stop = None
                 self._finish(job, status.failure_kind, status.detail)

@@ -105,6 +105,7 @@ def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, fa
     plan_id = state.next_plan_id()
     ctx.emit(outcome_event(outcome, state.mission_id, plan_id, task.problem_text))
     state.planning_failed = False
+    state.component_orders = {d.component: d.order_id for d in task.deliveries}
     _dispatch(ctx, plan_id, outcome.actions, old_plan, reason, failure_id, world)
     return True
 

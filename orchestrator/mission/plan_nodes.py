@@ -108,9 +108,9 @@ def apply_success(ctx: MissionContext, action: tuple[str, ...]) -> None:
         location, component = action[1], action[2]
         if component in state.carrying:
             state.carrying.remove(component)
-        for order in state.open_orders():
-            if order.component == component and order.destination == location:
-                state.delivered.append(order.order_id)
+        order = state.order_of(action)
+        if order is not None and order.destination == location:
+            state.delivered.append(order.order_id)
 
 
 def plan_feasible(node) -> bool:  # noqa: ANN001

@@ -3,8 +3,8 @@
 Locations and coordinates come from the world model (the log's fold of the
 world); roads join every pair of locations (the robot finds its own path; the
 simulator's map decides what is passable) except those to locations the mission
-has learnt are cut off. The robot is where the world model last saw it, snapped
-to the nearest location when it is between two.
+has learnt are cut off. The robot is where the world model last saw it: at a
+location when within 0.5 m of it, else at a pseudo-location `<robot>_pose`.
 """
 
 from __future__ import annotations
@@ -16,8 +16,17 @@ from orchestrator.mission.state import MissionState
 from orchestrator.planning import Component, Location, Robot, WorldState, complete_roads
 
 
+#: How near a location the robot must be to count as at it (the simulator's own tolerance).
+AT_LOCATION = 0.5
+
+
+def pose_location(robot: str) -> str:
+    """The name of the pseudo-location standing for a robot caught between two locations."""
+    return f"{robot}_pose"
+
+
 def robot_location(world: WorldModel, state: MissionState) -> tuple[str, tuple[float, float]]:
-    """The robot's semantic location (nearest one when between two) and its position."""
+    """The robot's location (its pose's pseudo-location when it is at none) and its position."""
     robot = world.robot(state.robot)
     if robot.x is not None and robot.y is not None:
         xy = (robot.x, robot.y)
@@ -30,15 +39,19 @@ def robot_location(world: WorldModel, state: MissionState) -> tuple[str, tuple[f
     nearest = min(
         world.locations(), key=lambda loc: (math.hypot(loc.x - xy[0], loc.y - xy[1]), loc.name)
     )
-    return nearest.name, xy
+    if math.hypot(nearest.x - xy[0], nearest.y - xy[1]) <= AT_LOCATION:
+        return nearest.name, xy
+    return pose_location(state.robot), xy
 
 
 def planning_world(world: WorldModel, state: MissionState) -> WorldState:
     """The WorldState for planning the mission's open orders from where the robot is now."""
-    locations = tuple(Location(loc.name, loc.x, loc.y) for loc in sorted(world.locations(), key=lambda l: l.name))
+    locations = [Location(loc.name, loc.x, loc.y) for loc in sorted(world.locations(), key=lambda l: l.name)]
+    here, xy = robot_location(world, state)
+    if here == pose_location(state.robot):
+        locations.append(Location(here, round(xy[0], 3), round(xy[1], 3)))
     cut_off = set(state.unreachable)
     roads = tuple(r for r in complete_roads(locations) if r.a not in cut_off and r.b not in cut_off)
-    here, _ = robot_location(world, state)
     orders = state.open_orders()
     wanted_types = {o.component_type for o in orders}
     wanted_names = {o.component for o in orders if o.component}
@@ -55,7 +68,7 @@ def planning_world(world: WorldModel, state: MissionState) -> WorldState:
         components.append(Component(c.name, c.type, location))
     carrying = state.carrying[0] if state.carrying else None
     return WorldState(
-        locations=locations,
+        locations=tuple(locations),
         roads=roads,
         robots=(Robot(state.robot, here, docked=state.docked, carrying=carrying),),
         components=tuple(sorted(components, key=lambda c: c.name)),

@@ -90,6 +90,8 @@ class MissionState:
     carrying: list[str] = field(default_factory=list)
     current_failure: FailureDetected | None = None
     unplanned_orders: list[str] = field(default_factory=list)
+    #: component -> order it serves, as the planner bound them (type orders get a component).
+    component_orders: dict[str, str] = field(default_factory=dict)
     tried: dict[tuple[tuple[str, ...], str], list[str]] = field(default_factory=dict)
     unreachable: dict[str, str] = field(default_factory=dict)
     missing: set[str] = field(default_factory=set)
@@ -119,19 +121,25 @@ class MissionState:
         return [s for s in self.steps if s.status in (PENDING, RUNNING, FAILED)]
 
     def order_of(self, task: tuple[str, ...]) -> MissionOrder | None:
-        """The open order a plan step serves: by its component, else by the next step that names one."""
-        component = _component_of(task)
+        """The open order a plan step serves.
+
+        A load or unload serves the order of its component; a move serves the order
+        of the first load or unload after it at its destination; anything else the
+        order of the next step that names a component.
+        """
+        component = _component_of(task) if task else None
+        if component is None and task:
+            start = next((i for i, s in enumerate(self.steps) if s.action == task), 0)
+            later = [s.action for s in self.steps[start + 1:] if _component_of(s.action)]
+            if task[0] == "move_base":
+                at_destination = [a for a in later if a[1] == task[2]]
+                later = at_destination or later
+            component = _component_of(later[0]) if later else None
         if component is None:
-            try:
-                start = next(i for i, s in enumerate(self.steps) if s.action == task)
-            except StopIteration:
-                start = 0
-            for step in self.steps[start:]:
-                component = _component_of(step.action)
-                if component is not None:
-                    break
+            return None
+        order_id = self.component_orders.get(component)
         for order in self.open_orders():
-            if order.component == component:
+            if order.order_id == order_id or (order_id is None and order.component == component):
                 return order
         return None
 

@@ -105,8 +105,19 @@ def test_actions_refuse_the_wrong_robot_state():
     assert far.failure_kind == "SoftwareError" and "not at it" in far.detail
     run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
     run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}))
-    no_station = run_to_end(adapter, adapter.start("dock", {"r": "idmind"}))
-    assert no_station.failure_kind == "PerceptionFailures"
+
+
+def test_dock_away_from_the_station_drives_back_and_docks():
+    """Fig. 6 docks right after unloading: the dock action returns to the station first."""
+    adapter = lab_adapter()
+    run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
+    run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}))
+    t0 = adapter.now()
+    docked = run_to_end(adapter, adapter.start("dock", {"r": "idmind"}))
+    state = adapter.robot_state("idmind")
+    assert docked.status is ActionStatus.SUCCESS, docked.detail
+    assert state.docked and state.location == "dock"
+    assert adapter.now() - t0 > 5.0  # 5 m back, then the docking time
 
 
 def test_unknown_handle_is_rejected():

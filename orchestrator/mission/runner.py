@@ -1,0 +1,219 @@
+"""Drive one mission: the main tree ticked in lockstep with a stepped robot adapter, all of it logged.
+
+Each tick: the inputs that arrived (scheduled orders and world reports, the
+simulator's observations, operator answers from the log) are appended and folded
+first; then the tree ticks; then the tick's decisions and its TreeTicked event
+are appended in one transaction; then the adapter advances one tick period.
+Inputs always enter the log before a decision uses them (DESIGN "Determinism
+contract"), so the same seed and scenario give the same log, `recorded_at` aside.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+from orchestrator.bt import Blackboard, Tree, TreeSlot, load_tree_file
+from orchestrator.bt.recording import TickRecorder
+from orchestrator.events import (
+    Event,
+    GoalAccepted,
+    InventoryChanged,
+    MissionAborted,
+    ObservationRecorded,
+    OperatorResponded,
+    PolicyConfigured,
+)
+from orchestrator.knowledge.bootstrap import ensure_world_loaded
+from orchestrator.knowledge.rules import RecoveryRules
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.context import WORLD_STREAM, MissionContext, PendingEvent
+from orchestrator.mission.nodes import mission_registry
+from orchestrator.mission.state import MissionOrder, MissionState
+from orchestrator.planning import Planner
+from orchestrator.planning.tiered import OptimalFirst
+from orchestrator.resources import data_path
+from orchestrator.robot import SteppedAdapter
+from orchestrator.store import ANY_VERSION, NO_STREAM, EventStore, NewEvent
+
+MAIN_TREE = ("trees", "main.xml")
+
+
+@dataclass(frozen=True, slots=True)
+class ScheduledInput:
+    """An input that arrives at sim time `at` (a new order, a stock report, an operator's answer)."""
+
+    at: float
+    stream_id: str
+    event: Event
+
+
+#: Reacts to a recorded event with inputs to come (a scripted operator, a scripted order).
+Responder = Callable[[Event, float], Iterable[ScheduledInput]]
+
+
+@dataclass(slots=True)
+class MissionResult:
+    mission_id: str
+    outcome: str
+    delivered: tuple[str, ...]
+    sim_time: float
+    ticks: int
+    wall_seconds: float
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+class MissionRunner:
+    """Runs one mission of one robot to completion or abort (see module docstring)."""
+
+    def __init__(
+        self,
+        store: EventStore,
+        adapter: SteppedAdapter,
+        *,
+        mission_id: str,
+        robot: str,
+        orders: Sequence[MissionOrder],
+        policy: PolicyConfigured | None = None,
+        planner: Planner | None = None,
+        rules: RecoveryRules | None = None,
+        inputs: Iterable[ScheduledInput] = (),
+        responders: Iterable[Responder] = (),
+        max_sim_time: float = 1800.0,
+        tree_file: str | None = None,
+    ) -> None:
+        self.store = store
+        self.adapter = adapter
+        self.policy = policy or PolicyConfigured()
+        self.inputs = sorted(inputs, key=lambda i: i.at)
+        self.responders = tuple(responders)
+        self.max_sim_time = max_sim_time
+        self.orders = tuple(orders)
+        ensure_world_loaded(store)
+        world = WorldModel.from_store(store)
+        self.ctx = MissionContext(
+            state=MissionState(mission_id=mission_id, robot=robot, docked=world.robot(robot).docked),
+            world=world,
+            adapter=adapter,
+            planner=planner or OptimalFirst(),
+            rules=rules or RecoveryRules.load(),
+            policy=self.policy,
+            registry=mission_registry(),
+        )
+        self.tree = self._load_tree(tree_file)
+        self.recorder = TickRecorder(mission_id, self.tree)
+        self._versions: dict[str, int] = {self.ctx.mission_stream: store.stream_version(self.ctx.mission_stream)}
+        self._world_seen = store.stream_version(WORLD_STREAM)
+
+    def _load_tree(self, tree_file: str | None) -> Tree:
+        policy = self.policy
+        board = Blackboard({
+            "planning_attempts": policy.planning_attempts,
+            "replanning_attempts": policy.replanning_attempts,
+            "global_recovery_attempts": policy.global_recovery_attempts,
+        })
+        path = tree_file or str(data_path("domains", *MAIN_TREE))
+        tree = load_tree_file(path, self.ctx.registry, blackboard=board, context=self.ctx,
+                              clock=self.adapter.now)
+        slots = [n for n in tree.nodes() if isinstance(n, TreeSlot)]
+        if len(slots) != 1:
+            from orchestrator.errors import ConfigurationError
+
+            raise ConfigurationError(f"{path}: the main tree needs exactly one ExecutePlan node, has {len(slots)}")
+        self.ctx.slot = slots[0]
+        return tree
+
+    # -- the loop ---------------------------------------------------------------------
+
+    def run(self) -> MissionResult:
+        """Tick until the mission completes or aborts; returns how it ended."""
+        started = time.perf_counter()
+        ctx, state = self.ctx, self.ctx.state
+        self._append(ctx.mission_stream, [
+            self.policy,
+            GoalAccepted(state.mission_id, state.robot, tuple(o.payload() for o in self.orders)),
+        ])
+        for order in self.orders:
+            state.orders[order.order_id] = order
+        period = self.policy.tick_period
+        ticks = 0
+        while True:
+            self._take_inputs()
+            ticked = self.recorder.tick()
+            ticks += 1
+            self._write(ctx.take_outbox(), ticked)
+            if self.tree.status.name in ("SUCCESS", "FAILURE"):
+                break
+            if self.adapter.now() >= self.max_sim_time:
+                self._write([], self.recorder.halt())
+                ctx.emit(MissionAborted(state.mission_id, f"sim time limit {self.max_sim_time:.0f} s reached"))
+                state.outcome = "aborted"
+                self._write(ctx.take_outbox(), None)
+                break
+            self.adapter.advance(period)
+        self._write(ctx.take_outbox(), self.recorder.flush())
+        return MissionResult(state.mission_id, state.outcome or "aborted", tuple(sorted(state.delivered)),
+                             self.adapter.now(), ticks, time.perf_counter() - started, dict(ctx.timing))
+
+    def _take_inputs(self) -> None:
+        now = self.adapter.now()
+        arrived: list[tuple[str, Event]] = []
+        while self.inputs and self.inputs[0].at <= now + 1e-9:
+            item = self.inputs.pop(0)
+            arrived.append((item.stream_id, item.event))
+        arrived += observation_events(self.adapter)
+        for stream_id, event in arrived:
+            self._append(stream_id, [event])
+            self.ctx.observe(event)
+        for recorded in self.store.read_stream(WORLD_STREAM, self._world_seen + 1):
+            self._world_seen = recorded.stream_version
+            if isinstance(recorded.event, OperatorResponded):
+                self.ctx.observe(recorded.event)
+
+    def _write(self, decisions: list[PendingEvent], ticked: Event | None) -> None:
+        batches: dict[str, list[Event]] = {}
+        now = self.adapter.now()
+        for pending in decisions:
+            batches.setdefault(pending.stream_id, []).append(pending.event)
+            for responder in self.responders:
+                self.inputs.extend(responder(pending.event, now))
+        if self.responders:
+            self.inputs.sort(key=lambda i: i.at)
+        if ticked is not None:
+            batches.setdefault(self.ctx.mission_stream, []).append(ticked)
+        for stream_id, events in batches.items():
+            self._append(stream_id, events)
+
+    def _append(self, stream_id: str, events: list[Event]) -> None:
+        if not events:
+            return
+        now = self.adapter.now()
+        expected = self._versions.get(stream_id, ANY_VERSION)
+        self.store.append(stream_id, [NewEvent(e, sim_time=now) for e in events], expected,
+                          correlation_id=self.ctx.state.mission_id)
+        if stream_id in self._versions:
+            self._versions[stream_id] = expected + len(events)
+        if stream_id == WORLD_STREAM:
+            self._world_seen = self.store.stream_version(WORLD_STREAM)
+
+
+def observation_events(adapter) -> list[tuple[str, Event]]:  # noqa: ANN001 - a SimAdapter
+    """The simulator's reports since the last call as log events (stream, event)."""
+    if not hasattr(adapter, "observations"):
+        return []
+    out: list[tuple[str, Event]] = []
+    for record in adapter.observations():
+        data = dict(record.data)
+        if record.kind == "inventory":
+            out.append((WORLD_STREAM, InventoryChanged(
+                component=data["component"], component_type=data["type"],
+                location=data.get("location"), previous_location=data.get("previous"))))
+        elif record.kind == "pose":
+            out.append((f"robot-{data['robot']}", ObservationRecorded("sim", "pose", data)))
+        else:
+            out.append((WORLD_STREAM, ObservationRecorded("sim", record.kind, data)))
+    return out
+
+
+__all__ = ["MissionResult", "MissionRunner", "ScheduledInput", "observation_events", "NO_STREAM"]
