@@ -49,12 +49,15 @@ app.add_typer(events_app, name="events")
 # Sub-apps of the areas (their modules import their heavy dependencies lazily).
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
 from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
+from orchestrator.mission.commands import mission_app, operator_app  # noqa: E402
 from sim.commands import sim_app  # noqa: E402
 
 app.add_typer(sparql_app, name="sparql")
 app.add_typer(projection_app, name="projection")
 app.add_typer(ontology_app, name="ontology")
 app.add_typer(sim_app, name="sim")
+app.add_typer(mission_app, name="mission")
+app.add_typer(operator_app, name="operator")
 
 DbOption = Annotated[
     Optional[str],

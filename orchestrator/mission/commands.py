@@ -1,0 +1,110 @@
+"""CLI for missions: run a case study, list missions, audit one, answer a help request."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from orchestrator.errors import ConfigurationError
+
+mission_app = typer.Typer(help="Run and inspect missions.", no_args_is_help=True)
+operator_app = typer.Typer(help="Answer the robots' requests for help (Fig. 14).", no_args_is_help=True)
+
+DbOption = Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")]
+
+
+@mission_app.command("case")
+def run_case_command(
+    case: Annotated[str, typer.Argument(help="Case study: 4.1 or 4.2.")],
+    db: DbOption = None,
+    seed: Annotated[int, typer.Option(help="Simulator seed.")] = 1,
+    mission_id: Annotated[Optional[str], typer.Option("--mission", help="Mission id.")] = None,
+) -> None:
+    """Run a case study of the paper in the simulated lab and print its audit."""
+    from orchestrator.audit import format_timeline, mission_timeline
+    from orchestrator.mission.cases import CASES, run_case
+    from orchestrator.store import open_store
+
+    if case not in CASES:
+        raise ConfigurationError(f"unknown case study {case!r} (known: {', '.join(CASES)})")
+    study = CASES[case](**({"mission_id": mission_id} if mission_id else {}), seed=seed)
+    with open_store(db) as store:
+        if store.stream_version(f"mission-{study.mission_id}"):
+            raise ConfigurationError(
+                f"mission {study.mission_id!r} already exists in {store.url_for_display}; pass --mission NEW_ID")
+        result = run_case(study, store)
+        entries, ticks = mission_timeline(store, study.mission_id)
+    typer.echo(format_timeline(entries, ticks))
+    typer.echo(f"outcome: {result.outcome}; delivered {', '.join(result.delivered) or 'nothing'}")
+    if result.outcome != "completed":
+        raise typer.Exit(1)
+
+
+@mission_app.command("list")
+def list_missions(db: DbOption = None) -> None:
+    """Missions in the log with their state and sim-time duration."""
+    from orchestrator.store import open_store
+
+    with open_store(db) as store:
+        for stream in store.stream_ids("mission-"):
+            events = store.read_stream(stream, decode=False)
+            state = "running"
+            for e in events:
+                if e.event_type == "MissionCompleted":
+                    state = "completed"
+                elif e.event_type == "MissionAborted":
+                    state = "aborted"
+            times = [e.sim_time for e in events if e.sim_time is not None]
+            span = f"{max(times) - min(times):.1f} s" if times else "-"
+            typer.echo(f"{stream.removeprefix('mission-'):<24} {state:<10} {span:>10}  {len(events)} events")
+
+
+@mission_app.command("audit")
+def audit(
+    mission: Annotated[str, typer.Argument(help="Mission id.")],
+    db: DbOption = None,
+    fmt: Annotated[str, typer.Option("--format", help="table, json or md.")] = "table",
+) -> None:
+    """The mission's timeline: goal, plans, failures, diagnoses with the rule that fired, outcome."""
+    from orchestrator.audit import format_timeline, mission_timeline
+    from orchestrator.store import open_store
+
+    if fmt not in ("table", "json", "md"):
+        raise ConfigurationError(f"--format must be table, json or md, not {fmt!r}")
+    with open_store(db) as store:
+        entries, ticks = mission_timeline(store, mission)
+    if not entries:
+        raise ConfigurationError(f"no mission {mission!r} in the log")
+    typer.echo(format_timeline(entries, ticks, fmt))
+
+
+@operator_app.command("answer")
+def answer(
+    request_id: Annotated[str, typer.Argument(help="The HelpRequested request id.")],
+    action: Annotated[str, typer.Option(help="confirm, retry, partial, change_destination or abort.")],
+    db: DbOption = None,
+    quantity: Annotated[Optional[int], typer.Option(help="For partial: how many.")] = None,
+    destination: Annotated[Optional[str], typer.Option(help="For change_destination.")] = None,
+    operator: Annotated[str, typer.Option(help="Who answers.")] = "operator",
+    note: Annotated[str, typer.Option(help="Free text.")] = "",
+) -> None:
+    """Answer a help request; the waiting mission carries on with the fix."""
+    from orchestrator.events import OperatorResponded
+    from orchestrator.mission.adaptation import HELP_OPTIONS
+    from orchestrator.store import ANY_VERSION, open_store
+
+    if action not in HELP_OPTIONS:
+        raise ConfigurationError(f"--action must be one of {', '.join(HELP_OPTIONS)}, not {action!r}")
+    with open_store(db) as store:
+        asked = any(r.event_type == "HelpRequested" and r.payload.get("request_id") == request_id
+                    for s in store.stream_ids("mission-") for r in store.read_stream(s, decode=False))
+        if not asked:
+            raise ConfigurationError(f"no help request {request_id!r} in the log")
+        answered = any(r.event_type == "OperatorResponded" and r.payload.get("request_id") == request_id
+                       for r in store.read_stream("world", decode=False))
+        if answered:
+            raise ConfigurationError(f"help request {request_id!r} is already answered")
+        store.append("world", [OperatorResponded(request_id, action, operator, quantity, destination, note)],
+                     ANY_VERSION, command_id=f"answer-{request_id}")
+    typer.echo(f"answered {request_id}: {action}")
