@@ -225,6 +225,8 @@ class PolicyConfigured(Event):
     global_recovery_attempts: int = 2
     action_retry_attempts: int = 1
     tick_period: float = 0.1
+    #: Sim seconds RepeatLastAction waits before repeating (a temporary issue may pass).
+    repeat_delay: float = 2.0
 
 
 @register

@@ -103,4 +103,6 @@ def test_demo_runs_end_to_end(tmp_path):
     url = f"sqlite:///{tmp_path / 'demo.db'}"
     result = runner.invoke(app, ["demo", "--db", url])
     assert result.exit_code == 0, result.output
-    assert "mission demo: completed" in result.output
+    assert "outcome: completed; delivered order_1" in result.output
+    assert "chosen: workstation_2" in result.output
+    assert "Table2Rule2" in result.output

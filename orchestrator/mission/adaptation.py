@@ -36,6 +36,8 @@ class Adaptation:
     reason: str
     actions: tuple[tuple[str, ...], ...] = ()
     details: dict[str, Any] = field(default_factory=dict)
+    #: Sim seconds to wait before carrying it out (RepeatLastAction lets a temporary issue pass).
+    delay: float = 0.0
 
 
 def _remaining(ctx: MissionContext, failed: tuple[str, ...], *, include_failed: bool) -> tuple[tuple[str, ...], ...]:
@@ -97,7 +99,10 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
             break
         skipped[rule.strategy] = "does not apply here"
     tried.append(rule.strategy)
-    details: dict[str, Any] = {"reason": rule.reason, "table": rule.table, **(adaptation.details if adaptation else {})}
+    details: dict[str, Any] = {"reason": rule.reason, "table": rule.table}
+    if equivalent is not None:
+        details["equivalent"] = equivalent.as_dict()
+    details.update(adaptation.details if adaptation else {})
     if skipped:
         details["not_applicable"] = skipped
     ctx.emit(RecoveryDecided(
@@ -119,7 +124,8 @@ def _apply(ctx: MissionContext, strategy: str, failure: FailureDetected, order: 
     if strategy == REPEAT:
         if not task:
             return None
-        return Adaptation("resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True))
+        return Adaptation("resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True),
+                          delay=ctx.policy.repeat_delay)
     if strategy == IGNORE:
         return Adaptation("resume", f"ignore the failed {task[0] if task else 'task'}",
                           _remaining(ctx, task, include_failed=False))
@@ -135,8 +141,7 @@ def _apply(ctx: MissionContext, strategy: str, failure: FailureDetected, order: 
         return Adaptation(
             "replan",
             f"{order.component_type} for {order.order_id} from {equivalent.location} ({equivalent.component})",
-            details={"chosen": equivalent.location, "equivalent": equivalent.as_dict(),
-                     "unreachable": dict(state.unreachable)},
+            details={"chosen": equivalent.location, "unreachable": dict(state.unreachable)},
         )
     return None
 
@@ -170,7 +175,8 @@ def apply_answer(ctx: MissionContext, answer) -> Adaptation:  # noqa: ANN001 - O
         return Adaptation("resume", f"operator {answer.operator} did {task[0] if task else 'the task'}",
                           _remaining(ctx, task, include_failed=False))
     if answer.action == "retry":
-        return Adaptation("resume", "operator asked to retry", _remaining(ctx, task, include_failed=True))
+        return Adaptation("resume", "operator asked to retry", _remaining(ctx, task, include_failed=True),
+                          delay=ctx.policy.repeat_delay)
     if order is not None and answer.action == "partial" and answer.quantity:
         state.orders[order.order_id] = replace(order, quantity=int(answer.quantity))
     if order is not None and answer.action == "change_destination" and answer.destination:

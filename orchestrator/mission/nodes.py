@@ -150,6 +150,7 @@ def plan_monitor(node) -> bool:  # noqa: ANN001
 def replanning_start(node) -> Status:  # noqa: ANN001
     ctx: MissionContext = node.context
     state = ctx.state
+    state.deferred = None
     failure = state.current_failure
     if failure is None:
         if not state.unplanned_orders:
@@ -162,6 +163,13 @@ def replanning_start(node) -> Status:  # noqa: ANN001
 
 def replanning_running(node) -> Status:  # noqa: ANN001
     ctx: MissionContext = node.context
+    waiting = ctx.state.deferred
+    if waiting is not None:
+        adaptation, failure_id, due = waiting
+        if ctx.now() + 1e-9 < due:
+            return RUNNING
+        ctx.state.deferred = None
+        return _carry_out(ctx, adaptation, failure_id, deferred=True)
     help_request = ctx.state.help
     if help_request is None:
         return FAILURE
@@ -172,9 +180,13 @@ def replanning_running(node) -> Status:  # noqa: ANN001
     return _carry_out(ctx, adapt.apply_answer(ctx, answer), failure_id)
 
 
-def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str) -> Status:
+def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str,
+               deferred: bool = False) -> Status:
     state = ctx.state
     if adaptation.kind == "wait":
+        return RUNNING
+    if adaptation.delay > 0 and not deferred:
+        state.deferred = (adaptation, failure_id, ctx.now() + adaptation.delay)
         return RUNNING
     if adaptation.kind == "fail":
         return FAILURE

@@ -98,6 +98,8 @@ class MissionState:
     planning_failed: bool = False
     abort_reason: str | None = None
     help: HelpRequested | None = None
+    #: An adaptation waiting for its delay to pass: (adaptation, failure id, due sim time).
+    deferred: tuple[Any, str, float] | None = None
     outcome: str | None = None
 
     def next_plan_id(self) -> str:

@@ -1,6 +1,6 @@
 import pytest
 
-from planning_lab import case_4_1, case_4_1_replanned, case_4_2
+from tests.planning.planning_lab import case_4_1, case_4_1_replanned, case_4_2
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ from orchestrator.planning.manager import build_problem, solve
 from orchestrator.planning.outcomes import NoPlanFound, PlanFound, outcome_event
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.pyperplan_planner import Pyperplan
-from planning_lab import case_4_1, closed_warehouse_1
+from tests.planning.planning_lab import case_4_1, closed_warehouse_1
 
 FIG_6 = (
     ("undock", "idmind"),

@@ -3,7 +3,7 @@ import pytest
 from orchestrator.errors import PlanningError
 from orchestrator.planning.problem import ROADS, SHORTEST_PATHS, build_task, input_hash, resolve_orders
 from orchestrator.planning.world import HIGH_PRIORITY, Component, Order, Robot
-from planning_lab import closed_warehouse_1, lab_world
+from tests.planning.planning_lab import closed_warehouse_1, lab_world
 
 
 def test_same_world_gives_same_text_and_hash(world_4_2):

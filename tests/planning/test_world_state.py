@@ -4,7 +4,7 @@ import pytest
 
 from orchestrator.errors import PlanningError
 from orchestrator.planning.world import Component, Location, Order, Road, Robot, WorldState
-from planning_lab import LAB_LOCATIONS, closed_warehouse_1, lab_world
+from tests.planning.planning_lab import LAB_LOCATIONS, closed_warehouse_1, lab_world
 
 
 def test_lab_road_lengths_are_straight_lines_both_ways():

@@ -1,6 +1,6 @@
 import pytest
-from adapter_contract import RobotAdapterContract
-from simkit import lab_adapter, run_to_end
+from tests.sim.adapter_contract import RobotAdapterContract
+from tests.sim.simkit import lab_adapter, run_to_end
 
 from orchestrator.robot import (
     FAILURE_KINDS,

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from simkit import lab_adapter
+from tests.sim.simkit import lab_adapter
 
 from sim.driver import ScriptDriver
 

@@ -1,4 +1,4 @@
-from simkit import fault, lab_adapter, run_to_end
+from tests.sim.simkit import fault, lab_adapter, run_to_end
 
 from orchestrator.robot import ActionStatus
 

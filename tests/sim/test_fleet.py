@@ -1,5 +1,5 @@
 import pytest
-from simkit import lab_adapter, run_to_end
+from tests.sim.simkit import lab_adapter, run_to_end
 
 from orchestrator.robot import ActionStatus
 from sim.adapter import SimAdapter
@@ -87,7 +87,7 @@ def _one_robot_run(faults, until=300.0, battery=1.0):
 
 
 def test_order_driver_recovers_a_lost_robot_and_retires_an_unreachable_one():
-    from simkit import fault
+    from tests.sim.simkit import fault
 
     lost = _one_robot_run([fault(30.0, "drop_localisation", "amr_01")])
     assert lost.failures == {"LocalizationFailures": 1} and lost.delivered >= 1 and not lost.out_of_service

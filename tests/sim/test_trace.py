@@ -1,5 +1,5 @@
 import pytest
-from simkit import lab_adapter, run_to_end
+from tests.sim.simkit import lab_adapter, run_to_end
 
 from orchestrator.events import ActionFinished, ActionStarted, InventoryChanged, ObservationRecorded, encode_event
 from sim.trace import TraceError, TraceRecord, TraceWriter, parse_trace, read_trace, to_events
