@@ -9,8 +9,6 @@ land in one transaction.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
-
 from orchestrator.bt import Registry, TreeSlot
 from orchestrator.events import (
     Event,
@@ -53,7 +51,6 @@ class MissionContext:
     handles: dict[str, ActionHandle] = field(default_factory=dict)
     outbox: list[PendingEvent] = field(default_factory=list)
     answers: dict[str, OperatorResponded] = field(default_factory=dict)
-    timing: dict[str, float] = field(default_factory=dict)
 
     @property
     def mission_stream(self) -> str:
@@ -100,6 +97,3 @@ class MissionContext:
         self.emit(failure)
         self.state.current_failure = failure
         return failure
-
-    def details(self) -> dict[str, Any]:
-        return {"robot": self.state.robot, "plan_id": self.state.plan_id}

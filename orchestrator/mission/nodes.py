@@ -216,7 +216,7 @@ def global_start(node) -> Status:  # noqa: ANN001
     kind = state.current_failure.failure_kind if state.current_failure else None
     action = _GLOBAL_ACTIONS.get(kind or "", "restart_software")
     ctx.handles[node.path] = getattr(ctx.adapter, action)(state.robot)
-    ctx.timing["global_attempts"] = ctx.timing.get("global_attempts", 0) + 1
+    state.global_recoveries += 1
     return RUNNING
 
 
@@ -229,7 +229,7 @@ def global_running(node) -> Status:  # noqa: ANN001
     del ctx.handles[node.path]
     state = ctx.state
     ctx.emit(GlobalRecoveryPerformed(state.mission_id, state.robot, handle.action,
-                                     int(ctx.timing["global_attempts"]), result.status.value))
+                                     state.global_recoveries, result.status.value))
     if ctx.slot is not None:
         ctx.slot.clear()
     state.plan_id, state.steps, state.current_failure = None, [], None

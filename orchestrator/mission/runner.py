@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from orchestrator.bt import Blackboard, Tree, TreeSlot, load_tree_file
 from orchestrator.bt.recording import TickRecorder
+from orchestrator.errors import ConfigurationError
 from orchestrator.events import (
     Event,
     GoalAccepted,
@@ -35,7 +36,7 @@ from orchestrator.planning import Planner
 from orchestrator.planning.tiered import OptimalFirst
 from orchestrator.resources import data_path
 from orchestrator.robot import SteppedAdapter
-from orchestrator.store import ANY_VERSION, NO_STREAM, EventStore, NewEvent
+from orchestrator.store import ANY_VERSION, EventStore, NewEvent
 
 MAIN_TREE = ("trees", "main.xml")
 
@@ -61,7 +62,6 @@ class MissionResult:
     sim_time: float
     ticks: int
     wall_seconds: float
-    timings: dict[str, float] = field(default_factory=dict)
 
 
 class MissionRunner:
@@ -118,8 +118,6 @@ class MissionRunner:
                               clock=self.adapter.now)
         slots = [n for n in tree.nodes() if isinstance(n, TreeSlot)]
         if len(slots) != 1:
-            from orchestrator.errors import ConfigurationError
-
             raise ConfigurationError(f"{path}: the main tree needs exactly one ExecutePlan node, has {len(slots)}")
         self.ctx.slot = slots[0]
         return tree
@@ -154,7 +152,7 @@ class MissionRunner:
             self.adapter.advance(period)
         self._write(ctx.take_outbox(), self.recorder.flush())
         return MissionResult(state.mission_id, state.outcome or "aborted", tuple(sorted(state.delivered)),
-                             self.adapter.now(), ticks, time.perf_counter() - started, dict(ctx.timing))
+                             self.adapter.now(), ticks, time.perf_counter() - started)
 
     def _take_inputs(self) -> None:
         now = self.adapter.now()
@@ -216,4 +214,4 @@ def observation_events(adapter) -> list[tuple[str, Event]]:  # noqa: ANN001 - a 
     return out
 
 
-__all__ = ["MissionResult", "MissionRunner", "ScheduledInput", "observation_events", "NO_STREAM"]
+__all__ = ["MissionResult", "MissionRunner", "Responder", "ScheduledInput", "observation_events"]

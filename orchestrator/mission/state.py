@@ -86,6 +86,7 @@ class MissionState:
     plans_made: int = 0
     failures: int = 0
     help_requests: int = 0
+    global_recoveries: int = 0
     docked: bool = True
     carrying: list[str] = field(default_factory=list)
     current_failure: FailureDetected | None = None
