@@ -40,6 +40,8 @@ Upcaster = Callable[[dict[str, Any]], dict[str, Any]]
 class _EventClassInfo:
     cls: type[Event]
     field_names: tuple[str, ...]
+    #: Builds an instance from a dict holding exactly the fields (None: use the class).
+    build: Callable[[dict[str, Any]], Event] | None
     #: (field name, converter from the decoded JSON list) for tuple-typed fields.
     tuple_fields: tuple[tuple[str, Callable[[list], tuple]], ...]
 
@@ -80,12 +82,39 @@ def register(cls: E) -> E:
     hints = typing.get_type_hints(cls)
     fields = dataclasses.fields(cls)
     converters = ((f.name, _tuple_converter(hints.get(f.name))) for f in fields)
+    field_names = tuple(f.name for f in fields)
     _REGISTRY[name] = _EventClassInfo(
         cls=cls,
-        field_names=tuple(f.name for f in fields),
+        field_names=field_names,
+        build=_slot_builder(cls, field_names),
         tuple_fields=tuple((n, c) for n, c in converters if c is not None),
     )
     return cls
+
+
+def _slot_builder(cls: type[Event], names: tuple[str, ...]) -> Callable[[dict[str, Any]], Event] | None:
+    """A constructor for reading the log: sets the slots directly, skipping the frozen
+    dataclass's per-field `object.__setattr__` (about 1 µs an event). Only for payloads
+    that hold exactly the fields; anything else goes through the class itself."""
+    if "__post_init__" in cls.__dict__ or not all(isinstance(cls.__dict__.get(n), types.MemberDescriptorType)
+                                                   for n in names):
+        return None
+    setters = tuple((n, cls.__dict__[n].__set__) for n in names)
+    count = len(names)
+    new = object.__new__
+
+    def build(payload: dict[str, Any]) -> Event:
+        if len(payload) != count:
+            return cls(**payload)
+        obj = new(cls)
+        try:
+            for name, set_slot in setters:
+                set_slot(obj, payload[name])
+        except KeyError:
+            return cls(**payload)
+        return obj
+
+    return build
 
 
 def upcaster(event_type: str, from_version: int) -> Callable[[Upcaster], Upcaster]:
@@ -114,7 +143,7 @@ def registered_event_types() -> list[str]:
 
 def event_payload(event: Event) -> dict[str, Any]:
     """The event's fields as a plain dict (tuples stay tuples; json encodes them as arrays)."""
-    info = _REGISTRY.get(type(event).event_type)
+    info = _REGISTRY.get(getattr(type(event), "event_type", ""))
     if info is None or info.cls is not type(event):
         raise EventEncodingError(f"{type(event).__name__} is not a registered event type")
     return {name: getattr(event, name) for name in info.field_names}
@@ -151,13 +180,19 @@ def _tuplify(value: Any) -> Any:
     return value
 
 
-def current_decoders() -> dict[str, tuple[type[Event], int, tuple]]:
-    """event_type -> (class, current schema version, tuple-field converters), for fast readers.
+def current_decoders() -> dict[str, tuple[Callable[[dict[str, Any]], Event], int, tuple]]:
+    """event_type -> (builder, current schema version, tuple-field converters), for fast readers.
 
-    A reader may build `cls(**payload)` itself when the stored schema version is the
-    current one and there are no tuple fields; anything else goes through `decode_event`.
+    A reader may call the builder on the payload itself (after converting tuple fields)
+    when the stored schema version is the current one; anything else, and any
+    TypeError, goes through `decode_event`, which names the position.
     """
-    return {name: (i.cls, i.cls.schema_version, i.tuple_fields) for name, i in _REGISTRY.items()}
+    return {name: (i.build or _as_kwargs(i.cls), i.cls.schema_version, i.tuple_fields)
+            for name, i in _REGISTRY.items()}
+
+
+def _as_kwargs(cls: type[Event]) -> Callable[[dict[str, Any]], Event]:
+    return lambda payload: cls(**payload)
 
 
 def decode_event(

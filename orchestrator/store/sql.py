@@ -225,7 +225,7 @@ class SqlEventStore(EventStore):
                             if type(value) is list:
                                 kwargs[name] = convert(value)
                     try:
-                        event = fast[0](**kwargs)
+                        event = fast[0](kwargs)
                     except TypeError:  # let decode_event name the position and the misfit
                         event = decode_event(event_type, schema_version, payload, position)
                 else:

@@ -1,0 +1,52 @@
+"""The event catalogue: encoding, decoding, the fast slot builder used by readers."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from orchestrator.errors import EventDecodingError, EventEncodingError
+from orchestrator.events import (
+    PlanProduced,
+    TreeTicked,
+    current_decoders,
+    decode_event,
+    encode_event,
+    registered_event_types,
+)
+
+
+def test_round_trip_restores_nested_tuples():
+    event = TreeTicked("m1", 3, 2, (("A/B", "IDLE", "RUNNING"),))
+    event_type, version, text = encode_event(event)
+    import json
+
+    assert decode_event(event_type, version, json.loads(text), 1) == event
+
+
+def test_fast_builder_gives_an_equal_frozen_event():
+    build, version, converters = current_decoders()["PlanProduced"]
+    payload = {"mission_id": "m", "plan_id": "p", "actions": (("dock", "r"),), "cost": 1.0,
+               "planner": "x", "planner_version": "1", "wall_time": 0.1, "input_hash": "h", "problem": ""}
+    event = build(payload)
+    assert event == PlanProduced(**payload) and hash(event) == hash(PlanProduced(**payload))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        event.cost = 2.0  # type: ignore[misc]
+
+
+def test_fast_builder_falls_back_for_defaults_and_rejects_misfits():
+    build, _, _ = current_decoders()["PlanProduced"]
+    short = {"mission_id": "m", "plan_id": "p", "actions": (), "cost": 1.0, "planner": "x",
+             "planner_version": "1", "wall_time": 0.1, "input_hash": "h"}
+    assert build(short).problem == ""  # the default, through the class
+    with pytest.raises(TypeError):
+        build({**short, "nope": 1})
+    with pytest.raises(EventDecodingError, match="position 7"):
+        decode_event("PlanProduced", 1, {**short, "nope": 1}, 7)
+
+
+def test_encoding_something_that_is_not_an_event_is_refused():
+    assert "GoalAccepted" in registered_event_types()
+    with pytest.raises(EventEncodingError, match="not a registered event type"):
+        encode_event(object())  # type: ignore[arg-type]
