@@ -47,6 +47,8 @@ class _EventClassInfo:
 
 
 _REGISTRY: dict[str, _EventClassInfo] = {}
+# One encoder for every append: json.dumps with options builds a new encoder per call.
+_encode_json = json.JSONEncoder(allow_nan=False, separators=(",", ":"), check_circular=False).encode
 _UPCASTERS: dict[tuple[str, int], Upcaster] = {}
 
 
@@ -156,7 +158,7 @@ def encode_event(event: Event) -> tuple[str, int, str]:
     """
     payload = event_payload(event)
     try:
-        text = json.dumps(payload, allow_nan=False, separators=(",", ":"))
+        text = _encode_json(payload)
     except (TypeError, ValueError) as exc:
         culprit = _first_unserialisable_field(payload)
         raise EventEncodingError(

@@ -32,6 +32,7 @@ from orchestrator.store.base import (
 from orchestrator.store.dialect import Dialect
 
 _loads = orjson.loads
+_encode_meta = json.JSONEncoder(separators=(",", ":")).encode
 
 _SELECT_COLUMNS = (
     "position, stream_id, stream_version, event_type, schema_version, "
@@ -148,7 +149,7 @@ class SqlEventStore(EventStore):
                 meta["causation_id"] = cause
             if command_id is not None:
                 meta["command_id"] = command_id
-            return json.dumps(meta, separators=(",", ":"))
+            return _encode_meta(meta)
 
         batch_meta = metadata_text(causation_id)
         encoded = []
