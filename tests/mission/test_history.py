@@ -8,8 +8,6 @@ from pathlib import Path
 from orchestrator.knowledge.projection import Projection
 from orchestrator.knowledge.sparql import run_query
 from orchestrator.mission.cases import case_4_2
-from pathlib import Path
-
 from tests.mission.helpers import run, store_at
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "queries"
