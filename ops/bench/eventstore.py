@@ -1,6 +1,6 @@
 """Event-store throughput, side by side with the raw driver (ceiling) and the `eventsourcing` library.
 
-One line per figure: `name: value unit`. SQLite runs on files in a temporary
+One line per figure: `name: value unit`, each the best of 3 rounds. SQLite runs on files in a temporary
 folder (WAL); PostgreSQL runs when AMRORCH_TEST_DATABASE_URL (or
 AMRORCH_BENCH_DATABASE_URL) is set, on a scratch database it creates and drops.
 Usage: python ops/bench/eventstore.py [--quick]
@@ -61,6 +61,20 @@ def line(name: str, value: float, unit: str, note: str = "") -> None:
 
 def rate(n: int, seconds: float) -> float:
     return n / seconds if seconds > 0 else float("inf")
+
+
+ROUNDS = 1 if QUICK else 3
+
+
+def best(measure, *paths_and_args):  # noqa: ANN001, ANN201
+    """Best of ROUNDS runs (fresh files each round): throughput on a shared machine is noisy."""
+    results = []
+    for r in range(ROUNDS):
+        args = [a.with_name(f"{a.stem}-{r}{a.suffix}") if isinstance(a, Path) else
+                a.replace(".db", f"-{r}.db") if isinstance(a, str) and a.startswith("sqlite") else a
+                for a in paths_and_args]
+        results.append(measure(*args))
+    return max(results)
 
 
 # -- amrorch -------------------------------------------------------------------
@@ -251,17 +265,17 @@ def main() -> None:
         d = Path(tmp)
         print(f"# event store benchmark ({'quick' if QUICK else 'full'}), events/s unless noted")
         for sync, n in (("FULL", N_SINGLE_FULL), ("NORMAL", N_SINGLE_NORMAL)):
-            ours = ours_append(f"sqlite:///{d / f'o1{sync}.db'}?synchronous={sync}", n, 1)
-            raw = raw_sqlite_append(d / f"r1{sync}.db", n, 1, sync)
+            ours = best(ours_append, f"sqlite:///{d / f'o1{sync}.db'}?synchronous={sync}", n, 1)
+            raw = best(raw_sqlite_append, d / f"r1{sync}.db", n, 1, sync)
             line(f"sqlite append 1/txn synchronous={sync} amrorch", ours, "events/s",
                  f"{ours / raw:.0%} of raw")
             line(f"sqlite append 1/txn synchronous={sync} raw sqlite3", raw, "events/s")
-        es1 = es_append(d / "es1.db", N_SINGLE_NORMAL, 1)
+        es1 = best(es_append, d / "es1.db", N_SINGLE_NORMAL, 1)
         line("sqlite append 1/txn eventsourcing (its default pragmas)", es1, "events/s")
 
-        ours_b = ours_append(f"sqlite:///{d / 'ob.db'}", N_BATCHED, BATCH)
-        raw_b = raw_sqlite_append(d / "rb.db", N_BATCHED, BATCH, "NORMAL")
-        es_b = es_append(d / "esb.db", N_BATCHED, BATCH)
+        ours_b = best(ours_append, f"sqlite:///{d / 'ob.db'}", N_BATCHED, BATCH)
+        raw_b = best(raw_sqlite_append, d / "rb.db", N_BATCHED, BATCH, "NORMAL")
+        es_b = best(es_append, d / "esb.db", N_BATCHED, BATCH)
         line(f"sqlite append batch={BATCH} amrorch", ours_b, "events/s",
              f"{ours_b / raw_b:.0%} of raw, {ours_b / es_b:.1f}x eventsourcing")
         line(f"sqlite append batch={BATCH} raw sqlite3 executemany", raw_b, "events/s")
@@ -270,9 +284,9 @@ def main() -> None:
         ours_append(f"sqlite:///{d / 'read.db'}", N_READ, 1000)
         raw_sqlite_append(d / "rread.db", N_READ, 1000, "NORMAL")
         es_append(d / "esread.db", N_READ, 1000)
-        ours_r = ours_read(f"sqlite:///{d / 'read.db'}")
-        raw_r = raw_sqlite_read(d / "rread.db")
-        es_r = es_read(d / "esread.db")
+        ours_r = max(ours_read(f"sqlite:///{d / 'read.db'}") for _ in range(ROUNDS))
+        raw_r = max(raw_sqlite_read(d / "rread.db") for _ in range(ROUNDS))
+        es_r = max(es_read(d / "esread.db") for _ in range(ROUNDS))
         line("sqlite read-all decoded into event objects amrorch", ours_r, "events/s",
              f"{ours_r / raw_r:.0%} of raw, {ours_r / es_r:.1f}x eventsourcing")
         line("sqlite read-all raw sqlite3 + json.loads", raw_r, "rows/s")
