@@ -105,6 +105,8 @@ class MissionRunner:
         self.recorder = TickRecorder(mission_id, self.tree)
         self._versions: dict[str, int] = {self.ctx.mission_stream: store.stream_version(self.ctx.mission_stream)}
         self._world_seen = store.stream_version(WORLD_STREAM)
+        self.ticks = 0
+        self.finished = False
 
     def _load_tree(self, tree_file: str | None) -> Tree:
         policy = self.policy
@@ -127,32 +129,67 @@ class MissionRunner:
     def run(self) -> MissionResult:
         """Tick until the mission completes or aborts; returns how it ended."""
         started = time.perf_counter()
+        self.start()
+        while not self.step():
+            pass
+        return self.result(time.perf_counter() - started)
+
+    def start(self, *, announce: bool = True) -> None:
+        """Record the policy and the goal (unless `announce=False`: they are in the log already)."""
         ctx, state = self.ctx, self.ctx.state
-        self._append(ctx.mission_stream, [
-            self.policy,
-            GoalAccepted(state.mission_id, state.robot, tuple(o.payload() for o in self.orders)),
-        ])
+        if announce:
+            self._append(ctx.mission_stream, [
+                self.policy,
+                GoalAccepted(state.mission_id, state.robot, tuple(o.payload() for o in self.orders)),
+            ])
         for order in self.orders:
             state.orders[order.order_id] = order
-        period = self.policy.tick_period
-        ticks = 0
-        while True:
-            self._take_inputs()
-            ticked = self.recorder.tick()
-            ticks += 1
-            self._write(ctx.take_outbox(), ticked)
-            if self.tree.status.name in ("SUCCESS", "FAILURE"):
-                break
-            if self.adapter.now() >= self.max_sim_time:
-                self._write([], self.recorder.halt())
-                ctx.emit(MissionAborted(state.mission_id, f"sim time limit {self.max_sim_time:.0f} s reached"))
-                state.outcome = "aborted"
-                self._write(ctx.take_outbox(), None)
-                break
-            self.adapter.advance(period)
-        self._write(ctx.take_outbox(), self.recorder.flush())
+        self.ticks = 0
+        self.finished = False
+
+    def step(self) -> bool:
+        """One tick: inputs in, tree ticked, decisions written, adapter advanced. True once finished.
+
+        Every append of a tick completes before it returns, so a caller may stop between
+        steps without leaving a tick half-written.
+        """
+        ctx, state = self.ctx, self.ctx.state
+        self._take_inputs()
+        ticked = self.recorder.tick()
+        self.ticks += 1
+        self._write(ctx.take_outbox(), ticked)
+        if self.tree.status.name in ("SUCCESS", "FAILURE"):
+            return self._finish()
+        if self.adapter.now() >= self.max_sim_time:
+            self._write([], self.recorder.halt())
+            ctx.emit(MissionAborted(state.mission_id, f"sim time limit {self.max_sim_time:.0f} s reached"))
+            state.outcome = "aborted"
+            self._write(ctx.take_outbox(), None)
+            return self._finish()
+        self.adapter.advance(self.policy.tick_period)
+        return False
+
+    def _finish(self) -> bool:
+        self._write(self.ctx.take_outbox(), self.recorder.flush())
+        self.finished = True
+        return True
+
+    def halt(self) -> None:
+        """Stop an unfinished mission between ticks: halt the tree and record the halt.
+
+        Writes the halt's TreeTicked (and any pending quiet ticks) and no outcome: the
+        mission stays unfinished in the log, for whoever resumes it.
+        """
+        if self.finished:
+            return
+        self._write(self.ctx.take_outbox(), self.recorder.halt() or self.recorder.flush())
+        self.finished = True
+
+    def result(self, wall_seconds: float = 0.0) -> MissionResult:
+        """How the mission ended (or stands, if halted)."""
+        state = self.ctx.state
         return MissionResult(state.mission_id, state.outcome or "aborted", tuple(sorted(state.delivered)),
-                             self.adapter.now(), ticks, time.perf_counter() - started)
+                             self.adapter.now(), self.ticks, wall_seconds)
 
     def _take_inputs(self) -> None:
         now = self.adapter.now()

@@ -1,0 +1,26 @@
+"""`amrorch serve`: the daemon's command; options override the configuration file and environment."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+
+def serve_command(
+    db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+    fleet: Annotated[Optional[str], typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="0 (API only) or 1 (env AMRORCH_WORKERS_COUNT).")] = None,
+    host: Annotated[Optional[str], typer.Option(help="Bind address (default 127.0.0.1).")] = None,
+    port: Annotated[Optional[int], typer.Option(help="TCP port (default 8080).")] = None,
+    config: Annotated[Optional[str], typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
+) -> None:
+    """Run the daemon: HTTP API and mission worker, until SIGTERM or SIGINT."""
+    from orchestrator.log import configure_logging
+    from orchestrator.service.config import load_config
+    from orchestrator.service.server import Daemon
+
+    settings = load_config(config, overrides={"database.url": db, "fleet.source": fleet,
+                                              "workers.count": workers, "http.host": host, "http.port": port})
+    configure_logging(settings.log.level, settings.log.format)
+    Daemon(settings).serve()

@@ -1,0 +1,193 @@
+"""The daemon's configuration: one TOML file, every key also settable from the environment.
+
+Precedence, highest first: command-line options, `AMRORCH_<SECTION>_<KEY>`
+variables, the TOML file, the defaults below. It validates and types values; it
+does not open databases or sockets (that is `server.py`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import ipaddress
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from orchestrator.errors import ConfigurationError
+from orchestrator.events import PolicyConfigured
+from orchestrator.store import DEFAULT_DATABASE_URL
+
+ENV_PREFIX = "AMRORCH_"
+LOG_FORMATS = ("auto", "json", "console")
+
+
+@dataclass(frozen=True, slots=True)
+class DatabaseConfig:
+    url: str = DEFAULT_DATABASE_URL
+
+
+@dataclass(frozen=True, slots=True)
+class FleetConfig:
+    #: `sim:<scenario>`: every mission runs in a fresh simulation of that shipped scenario.
+    source: str = "sim:lab"
+    seed: int = 1
+    #: Sim seconds per wall second; 0 runs missions in fast-forward.
+    sim_speed: float = 0.0
+    max_sim_time: float = 1800.0
+
+    @property
+    def scenario(self) -> str:
+        return self.source.removeprefix("sim:")
+
+
+@dataclass(frozen=True, slots=True)
+class WorkersConfig:
+    #: 0 accepts goals without driving them (API only); 1 is the single SQLite worker.
+    count: int = 1
+
+
+@dataclass(frozen=True, slots=True)
+class PolicyConfig:
+    """The retry/recovery policy recorded with every accepted goal (PolicyConfigured)."""
+
+    name: str = "default"
+    planning_attempts: int = 3
+    replanning_attempts: int = 3
+    global_recovery_attempts: int = 2
+    action_retry_attempts: int = 1
+    tick_period: float = 0.1
+    repeat_delay: float = 2.0
+
+    def event(self) -> PolicyConfigured:
+        return PolicyConfigured(**dataclasses.asdict(self))
+
+
+@dataclass(frozen=True, slots=True)
+class HttpConfig:
+    host: str = "127.0.0.1"
+    port: int = 8080
+    #: Bearer token; required when `host` is not a loopback address.
+    token: str = ""
+
+    @property
+    def on_loopback(self) -> bool:
+        if self.host == "localhost":
+            return True
+        try:
+            return ipaddress.ip_address(self.host).is_loopback
+        except ValueError:
+            return False
+
+
+@dataclass(frozen=True, slots=True)
+class LogConfig:
+    format: str = "auto"
+    level: str = "info"
+
+
+@dataclass(frozen=True, slots=True)
+class SparqlConfig:
+    #: Directory of the on-disk projection ("" = beside the database).
+    projection: str = ""
+    timeout: float = 10.0
+
+
+@dataclass(frozen=True, slots=True)
+class ServiceConfig:
+    database: DatabaseConfig = field(default_factory=DatabaseConfig)
+    fleet: FleetConfig = field(default_factory=FleetConfig)
+    workers: WorkersConfig = field(default_factory=WorkersConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    http: HttpConfig = field(default_factory=HttpConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+    sparql: SparqlConfig = field(default_factory=SparqlConfig)
+
+    def check(self) -> ServiceConfig:
+        """Raise ConfigurationError for a combination the daemon must refuse; return self."""
+        if not self.fleet.source.startswith("sim:") or not self.fleet.scenario:
+            raise ConfigurationError(f"fleet.source {self.fleet.source!r}: only `sim:<scenario>` fleets exist")
+        if self.workers.count not in (0, 1):
+            raise ConfigurationError(
+                f"workers.count {self.workers.count}: one worker drives every mission; several workers "
+                "need leases on PostgreSQL, which this daemon does not have yet (issue 7, item 3)")
+        if self.fleet.sim_speed < 0:
+            raise ConfigurationError(f"fleet.sim_speed {self.fleet.sim_speed}: must be >= 0 (0 = fast-forward)")
+        if self.log.format not in LOG_FORMATS:
+            raise ConfigurationError(f"log.format {self.log.format!r}: use one of {', '.join(LOG_FORMATS)}")
+        if not 0 <= self.http.port <= 65535:
+            raise ConfigurationError(f"http.port {self.http.port}: not a TCP port")
+        if not self.http.on_loopback and not self.http.token:
+            raise ConfigurationError(
+                f"http.host {self.http.host!r} is not a loopback address: set http.token "
+                f"(or {ENV_PREFIX}HTTP_TOKEN) so clients must send a bearer token")
+        return self
+
+
+SECTIONS: dict[str, type] = {f.name: f.default_factory().__class__ for f in fields(ServiceConfig)}  # type: ignore[misc]
+
+
+def load_config(path: str | os.PathLike[str] | None = None, *, environ: Mapping[str, str] | None = None,
+                overrides: Mapping[str, Any] | None = None) -> ServiceConfig:
+    """The configuration from the TOML file at `path` (or AMRORCH_CONFIG), the environment and `overrides`.
+
+    `overrides` maps "section.key" to a value (the CLI's options; None values are ignored).
+    Raises ConfigurationError naming the file, line or variable and the key.
+    """
+    env = os.environ if environ is None else environ
+    path = path or env.get(f"{ENV_PREFIX}CONFIG") or None
+    values: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
+    if path is not None:
+        for section, table in _read_toml(Path(path)).items():
+            values[section].update(table)
+    for section, cls in SECTIONS.items():
+        for f in fields(cls):
+            name = f"{ENV_PREFIX}{section.upper()}_{f.name.upper()}"
+            if name in env:
+                values[section][f.name] = _convert(f, env[name], name)
+    for dotted, value in (overrides or {}).items():
+        if value is not None:
+            section, key = dotted.split(".", 1)
+            values[section][key] = value
+    built = {}
+    for section, cls in SECTIONS.items():
+        kwargs = {}
+        for f in fields(cls):
+            if f.name in values[section]:
+                kwargs[f.name] = _convert(f, values[section][f.name], f"{section}.{f.name}")
+        built[section] = cls(**kwargs)
+    return ServiceConfig(**built)
+
+
+def _read_toml(path: Path) -> dict[str, dict[str, Any]]:
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigurationError(f"{path}: cannot read the configuration: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigurationError(f"{path}: {exc}") from None
+    for section, table in data.items():
+        if section not in SECTIONS:
+            raise ConfigurationError(f"{path}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
+        if not isinstance(table, dict):
+            raise ConfigurationError(f"{path}: `{section}` must be a table ([{section}])")
+        known = {f.name for f in fields(SECTIONS[section])}
+        for key in table:
+            if key not in known:
+                raise ConfigurationError(
+                    f"{path}: unknown key {section}.{key} (known: {', '.join(sorted(known))})")
+    return data
+
+
+def _convert(f: dataclasses.Field, value: Any, where: str) -> Any:
+    kind = f.type if isinstance(f.type, type) else {"int": int, "float": float, "str": str}[str(f.type)]
+    if kind is int and isinstance(value, bool) or kind is not str and value == "":
+        raise ConfigurationError(f"{where}: expected {kind.__name__}, got {value!r}")
+    try:
+        if kind is int and isinstance(value, float) and not value.is_integer():
+            raise ValueError
+        return kind(value)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{where}: expected {kind.__name__}, got {value!r}") from None

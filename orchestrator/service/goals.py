@@ -1,0 +1,165 @@
+"""Goals as the HTTP API takes them: the request schema, its check against the world model, acceptance.
+
+A goal is accepted by appending `PolicyConfigured` and `GoalAccepted` to a new
+mission stream in one batch; the worker picks it up from the log. An
+`Idempotency-Key` becomes the append's command id, so a repeated request returns
+the first mission and writes nothing. It does not run missions (`worker.py`).
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from orchestrator.errors import ConcurrencyError
+from orchestrator.events import GoalAccepted, PolicyConfigured
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.store import NO_STREAM, EventStore
+
+_ID = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$"
+
+
+class OrderIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    order_id: str = Field(pattern=_ID)
+    component_type: str
+    component: str | None = None
+    destination: str
+    quantity: int = Field(default=1, ge=1, le=1000)
+    priority: Literal["HighPriority", "LowPriority"] = "LowPriority"
+    time_constraint: Literal["TightSchedule", "FlexibleSchedule"] = "FlexibleSchedule"
+
+
+class GoalIn(BaseModel):
+    """POST /goals body."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    robot: str
+    orders: list[OrderIn] = Field(min_length=1, max_length=100)
+    mission_id: str | None = Field(default=None, pattern=_ID)
+
+
+class AnswerIn(BaseModel):
+    """POST /operator/requests/{id} body: one of the actions of Fig. 14."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    action: Literal["confirm", "retry", "partial", "change_destination", "abort"]
+    quantity: int | None = Field(default=None, ge=0)
+    destination: str | None = None
+    operator: str = "operator"
+    note: str = Field(default="", max_length=2000)
+
+
+@dataclass(frozen=True, slots=True)
+class FieldProblem:
+    """What is wrong with one field, as FastAPI reports validation errors (loc, msg, type)."""
+
+    loc: tuple[str | int, ...]
+    msg: str
+    input: Any = None
+
+    def as_json(self) -> dict[str, Any]:
+        return {"loc": list(self.loc), "msg": self.msg, "type": "value_error.unknown_object", "input": self.input}
+
+
+class WorldCatalog:
+    """The names a goal may use: robots, locations, component types and components of the world model.
+
+    Taken once from the world model at start-up: the daemon adds no robots or places.
+    """
+
+    def __init__(self, world: WorldModel) -> None:
+        self.locations = frozenset(loc.name for loc in world.locations())
+        self.components = {c.name: c.type for c in world.components()}
+        self.component_types = frozenset(self.components.values())
+        rows = world.query("SELECT ?r WHERE { ?r a cora:Robot }")
+        self.robots = frozenset(str(r["r"]).rsplit("#", 1)[-1] for r in rows)
+
+    def goal_problems(self, goal: GoalIn) -> list[FieldProblem]:
+        """Every unknown name in `goal`, each with the field it sits in."""
+        out: list[FieldProblem] = []
+        if goal.robot not in self.robots:
+            out.append(FieldProblem(("body", "robot"), f"unknown robot {goal.robot!r} "
+                                    f"(known: {', '.join(sorted(self.robots))})", goal.robot))
+        seen: set[str] = set()
+        for i, order in enumerate(goal.orders):
+            at = ("body", "orders", i)
+            if order.order_id in seen:
+                out.append(FieldProblem((*at, "order_id"), f"order id {order.order_id!r} repeats", order.order_id))
+            seen.add(order.order_id)
+            if order.destination not in self.locations:
+                out.append(FieldProblem((*at, "destination"), f"unknown location {order.destination!r} "
+                                        f"(known: {', '.join(sorted(self.locations))})", order.destination))
+            if order.component_type not in self.component_types:
+                out.append(FieldProblem((*at, "component_type"), f"unknown component type "
+                                        f"{order.component_type!r} (known: {', '.join(sorted(self.component_types))})",
+                                        order.component_type))
+            if order.component is not None:
+                kind = self.components.get(order.component)
+                if kind is None:
+                    out.append(FieldProblem((*at, "component"), f"unknown component {order.component!r}",
+                                            order.component))
+                elif kind != order.component_type:
+                    out.append(FieldProblem((*at, "component"), f"component {order.component!r} is a {kind}, "
+                                            f"not a {order.component_type}", order.component))
+        return out
+
+    def answer_problems(self, answer: AnswerIn, options: list[str]) -> list[FieldProblem]:
+        """What is missing or unknown in an operator's answer to a request offering `options`."""
+        out: list[FieldProblem] = []
+        if options and answer.action not in options:
+            out.append(FieldProblem(("body", "action"), f"this request offers {', '.join(options)}, "
+                                    f"not {answer.action!r}", answer.action))
+        if answer.action == "partial" and answer.quantity is None:
+            out.append(FieldProblem(("body", "quantity"), "partial needs a quantity"))
+        if answer.action == "change_destination":
+            if answer.destination is None:
+                out.append(FieldProblem(("body", "destination"), "change_destination needs a destination"))
+            elif answer.destination not in self.locations:
+                out.append(FieldProblem(("body", "destination"), f"unknown location {answer.destination!r}",
+                                        answer.destination))
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class Acceptance:
+    mission_id: str
+    position: int
+    created: bool
+
+
+class MissionExists(Exception):
+    """The goal names a mission id that is taken (and is not a retry of the same request)."""
+
+
+class IdempotencyConflict(Exception):
+    """The Idempotency-Key was used before for a different goal."""
+
+
+def accept_goal(store: EventStore, goal: GoalIn, policy: PolicyConfigured,
+                idempotency_key: str | None = None) -> Acceptance:
+    """Record the goal as a new mission; a repeated `idempotency_key` returns the first mission."""
+    mission_id = goal.mission_id or f"m-{uuid.uuid4().hex[:12]}"
+    orders = tuple(o.model_dump() for o in goal.orders)
+    command_id = None if idempotency_key is None else f"goal:{idempotency_key}"
+    before = store.last_position()
+    try:
+        positions = store.append(f"mission-{mission_id}", [policy, GoalAccepted(mission_id, goal.robot, orders)],
+                                 NO_STREAM, command_id, correlation_id=mission_id)
+    except ConcurrencyError:
+        raise MissionExists(mission_id) from None
+    (last,) = store.read_all(positions[-1], 1, decode=False)
+    stream = f"mission-{mission_id}"
+    if last.stream_id == stream and (goal.mission_id is None or positions[0] > before):
+        return Acceptance(mission_id, last.position, True)
+    # A retry: the positions are the first request's, and so is the mission.
+    if last.payload.get("robot") != goal.robot or list(last.payload.get("orders", ())) != list(orders) or (
+            goal.mission_id is not None and last.stream_id != stream):
+        raise IdempotencyConflict(idempotency_key or "")
+    return Acceptance(last.stream_id.removeprefix("mission-"), last.position, False)

@@ -1,0 +1,147 @@
+"""What the HTTP API shows: mission summaries and fleet counters folded from raw log records.
+
+Pure folds over `RecordedEvent`s read with `decode=False` (payload dicts), so the
+API never decodes an event it only counts. `MissionBoard` keeps the folds for
+every mission, fed in position order; it is a read model, never a source of truth.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from orchestrator.store import RecordedEvent
+
+ACCEPTED, RUNNING, COMPLETED, ABORTED = "accepted", "running", "completed", "aborted"
+#: Events of a mission stream that mean a worker has started driving it.
+_GOAL_BATCH = ("PolicyConfigured", "GoalAccepted")
+
+
+@dataclass(slots=True)
+class MissionView:
+    """One mission as the log tells it."""
+
+    mission_id: str
+    robot: str = ""
+    state: str = ACCEPTED
+    orders: list[dict[str, Any]] = field(default_factory=list)
+    delivered: list[str] = field(default_factory=list)
+    plans: int = 0
+    failures: list[dict[str, Any]] = field(default_factory=list)
+    recoveries: list[dict[str, Any]] = field(default_factory=list)
+    help_requests: list[dict[str, Any]] = field(default_factory=list)
+    reason: str | None = None
+    events: int = 0
+    first_position: int | None = None
+    last_position: int | None = None
+    sim_started: float | None = None
+    sim_last: float | None = None
+
+    def apply(self, r: RecordedEvent) -> None:
+        """Fold one event of this mission's stream."""
+        p, kind = r.payload, r.event_type
+        self.events += 1
+        self.first_position = self.first_position or r.position
+        self.last_position = r.position
+        if r.sim_time is not None:
+            self.sim_started = r.sim_time if self.sim_started is None else self.sim_started
+            self.sim_last = r.sim_time
+        if kind == "GoalAccepted":
+            self.robot = p["robot"]
+            self.orders = [dict(o) for o in p["orders"]]
+        elif kind == "OrderAdded":
+            self.orders.append(dict(p["order"]))
+        elif kind in _GOAL_BATCH:
+            pass
+        elif kind == "PlanProduced":
+            self.plans += 1
+        elif kind == "FailureDetected":
+            self.failures.append({"failure_id": p["failure_id"], "kind": p.get("failure_kind"),
+                                  "symptom": p.get("symptom"), "task": list(p.get("task", ()))})
+        elif kind == "RecoveryDecided":
+            self.recoveries.append({"failure_id": p["failure_id"], "strategy": p["strategy"], "rule": p["rule"]})
+        elif kind == "HelpRequested":
+            self.help_requests.append({"request_id": p["request_id"], "reason": p["reason"],
+                                       "options": list(p.get("options", ())), "answered": False})
+        elif kind == "MissionCompleted":
+            self.state, self.delivered = COMPLETED, list(p.get("delivered", ()))
+        elif kind == "MissionAborted":
+            self.state, self.reason = ABORTED, p.get("reason")
+        if kind not in _GOAL_BATCH and self.state == ACCEPTED:
+            self.state = RUNNING
+
+    def answered(self, request_id: str) -> None:
+        for request in self.help_requests:
+            if request["request_id"] == request_id:
+                request["answered"] = True
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "mission_id": self.mission_id, "robot": self.robot, "state": self.state, "orders": self.orders,
+            "delivered": self.delivered, "plans": self.plans, "failures": self.failures,
+            "recoveries": self.recoveries, "help_requests": self.help_requests, "reason": self.reason,
+            "events": self.events, "first_position": self.first_position, "last_position": self.last_position,
+            "sim_duration": None if self.sim_started is None else round(self.sim_last - self.sim_started, 3),
+        }
+
+
+def fold_mission(mission_id: str, records: Iterable[RecordedEvent],
+                 answers: Iterable[RecordedEvent] = ()) -> MissionView:
+    """A mission's view from its stream and the `world` stream's OperatorResponded records."""
+    view = MissionView(mission_id)
+    for r in records:
+        view.apply(r)
+    for r in answers:
+        if r.event_type == "OperatorResponded":
+            view.answered(r.payload["request_id"])
+    return view
+
+
+class MissionBoard:
+    """Every mission's view and fleet counters, folded from the log in position order. Thread-safe."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.missions: dict[str, MissionView] = {}
+        self.requests: dict[str, str] = {}
+        self.answered: set[str] = set()
+        self.failures_by_kind: Counter[str] = Counter()
+        self.recoveries_by_strategy: Counter[str] = Counter()
+        self.position = 0
+
+    def apply(self, batch: Iterable[RecordedEvent]) -> None:
+        with self._lock:
+            for r in batch:
+                self.position = r.position
+                if r.stream_id.startswith("mission-"):
+                    mission_id = r.stream_id.removeprefix("mission-")
+                    view = self.missions.get(mission_id)
+                    if view is None:
+                        view = self.missions[mission_id] = MissionView(mission_id)
+                    view.apply(r)
+                    if r.event_type == "FailureDetected":
+                        self.failures_by_kind[r.payload.get("failure_kind") or "unclassified"] += 1
+                    elif r.event_type == "RecoveryDecided":
+                        self.recoveries_by_strategy[r.payload["strategy"]] += 1
+                    elif r.event_type == "HelpRequested":
+                        self.requests[r.payload["request_id"]] = mission_id
+                elif r.event_type == "OperatorResponded":
+                    request_id = r.payload["request_id"]
+                    self.answered.add(request_id)
+                    mission_id = self.requests.get(request_id)
+                    if mission_id is not None:
+                        self.missions[mission_id].answered(request_id)
+
+    def listing(self, state: str | None = None) -> list[dict[str, Any]]:
+        with self._lock:
+            return [v.as_json() for _, v in sorted(self.missions.items()) if state is None or v.state == state]
+
+    def counts(self) -> tuple[dict[str, int], dict[str, int], dict[str, int]]:
+        """(missions by state, failures by kind, recoveries by strategy)."""
+        with self._lock:
+            states = Counter(v.state for v in self.missions.values())
+            by_state = {s: states.get(s, 0) for s in (ACCEPTED, RUNNING, COMPLETED, ABORTED)}
+            return by_state, dict(self.failures_by_kind), dict(self.recoveries_by_strategy)
