@@ -138,25 +138,27 @@ def load_config(path: str | os.PathLike[str] | None = None, *, environ: Mapping[
     """
     env = os.environ if environ is None else environ
     path = path or env.get(f"{ENV_PREFIX}CONFIG") or None
-    values: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
+    # section -> key -> (value, where it came from, for messages)
+    values: dict[str, dict[str, tuple[Any, str]]] = {name: {} for name in SECTIONS}
     if path is not None:
         for section, table in _read_toml(Path(path)).items():
-            values[section].update(table)
+            values[section].update({k: (v, f"{path}: {section}.{k}") for k, v in table.items()})
     for section, cls in SECTIONS.items():
         for f in fields(cls):
             name = f"{ENV_PREFIX}{section.upper()}_{f.name.upper()}"
             if name in env:
-                values[section][f.name] = _convert(f, env[name], name)
+                values[section][f.name] = (env[name], name)
     for dotted, value in (overrides or {}).items():
         if value is not None:
             section, key = dotted.split(".", 1)
-            values[section][key] = value
+            values[section][key] = (value, f"option {dotted}")
     built = {}
     for section, cls in SECTIONS.items():
         kwargs = {}
         for f in fields(cls):
             if f.name in values[section]:
-                kwargs[f.name] = _convert(f, values[section][f.name], f"{section}.{f.name}")
+                value, where = values[section][f.name]
+                kwargs[f.name] = _convert(f, value, where)
         built[section] = cls(**kwargs)
     return ServiceConfig(**built)
 

@@ -1,0 +1,111 @@
+"""The HTTP API against a real daemon on loopback: goals, missions, idempotency, validation, operator answers."""
+
+from __future__ import annotations
+
+import pytest
+
+from orchestrator.events import HelpRequested
+from orchestrator.store import ANY_VERSION, open_store
+from tests.service.conftest import GOAL, wait_for
+
+API_ONLY = [{"workers.count": 0}]
+
+
+def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(running):
+    response = running.client.post("/goals", json=GOAL)
+    assert response.status_code == 201, response.text
+    mission_id = response.json()["mission_id"]
+    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["state"] == "completed"
+                    and v)
+    assert view["delivered"] == ["o1"] and view["robot"] == "idmind" and view["plans"] == 1
+    types = [e["event_type"] for e in running.client.get(f"/missions/{mission_id}/events").json()]
+    assert types[:2] == ["PolicyConfigured", "GoalAccepted"]
+    assert "PlanProduced" in types and types[-2:] == ["MissionCompleted", "TreeTicked"]
+    listed = wait_for(lambda: [m for m in running.client.get("/missions").json()
+                               if m["mission_id"] == mission_id and m["state"] == "completed"])
+    assert listed[0]["delivered"] == ["o1"]
+    metrics = wait_for(lambda: (t := running.client.get("/metrics").text) and
+                       'amrorch_missions{state="completed"} 1.0' in t and t)
+    assert "amrorch_append_seconds_count" in metrics and "amrorch_ticks_total" in metrics
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_idempotency_key_returns_the_first_mission_and_writes_nothing(running):
+    headers = {"Idempotency-Key": "req-1"}
+    first = running.client.post("/goals", json=GOAL, headers=headers)
+    position = running.client.get("/healthz").json()["log_position"]
+    again = running.client.post("/goals", json=GOAL, headers=headers)
+    assert first.status_code == 201 and again.status_code == 200
+    assert again.json()["mission_id"] == first.json()["mission_id"]
+    assert running.client.get("/healthz").json()["log_position"] == position
+    other = dict(GOAL, orders=[dict(GOAL["orders"][0], destination="workstation_2")])
+    conflict = running.client.post("/goals", json=other, headers=headers)
+    assert conflict.status_code == 409 and "different goal" in conflict.json()["detail"]
+    assert running.client.get("/healthz").json()["log_position"] == position
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_a_taken_mission_id_is_a_conflict(running):
+    assert running.client.post("/goals", json=dict(GOAL, mission_id="m1")).status_code == 201
+    response = running.client.post("/goals", json=dict(GOAL, mission_id="m1"))
+    assert response.status_code == 409 and "m1" in response.json()["detail"]
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+@pytest.mark.parametrize(("change", "loc"), [
+    ({"robot": "r2d2"}, ["body", "robot"]),
+    ({"orders": [dict(GOAL["orders"][0], destination="moon")]}, ["body", "orders", 0, "destination"]),
+    ({"orders": [dict(GOAL["orders"][0], component_type="sphere")]}, ["body", "orders", 0, "component_type"]),
+    ({"orders": [dict(GOAL["orders"][0], component="cylinder_1")]}, ["body", "orders", 0, "component"]),
+    ({"orders": [dict(GOAL["orders"][0], quantity=0)]}, ["body", "orders", 0, "quantity"]),
+    ({"orders": [dict(GOAL["orders"][0], priority="Urgent")]}, ["body", "orders", 0, "priority"]),
+    ({"orders": []}, ["body", "orders"]),
+])
+def test_an_invalid_goal_is_refused_with_422_naming_the_field(running, change, loc):
+    before = running.client.get("/healthz").json()["log_position"]
+    response = running.client.post("/goals", json={**GOAL, **change})
+    assert response.status_code == 422
+    assert loc in [d["loc"] for d in response.json()["detail"]]
+    assert running.client.get("/healthz").json()["log_position"] == before
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_malformed_json_is_422_and_an_unknown_mission_is_404(running):
+    response = running.client.post("/goals", content=b"{robot:", headers={"content-type": "application/json"})
+    assert response.status_code == 422 and response.json()["detail"][0]["type"] == "json_invalid"
+    assert running.client.get("/missions/nope").status_code == 404
+    assert running.client.get("/missions/nope/events").status_code == 404
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_operator_answer_is_recorded_once_then_409_and_unknown_requests_are_404(running):
+    mission_id = running.client.post("/goals", json=GOAL).json()["mission_id"]
+    with open_store(running.db_url) as store:
+        store.append(f"mission-{mission_id}", [HelpRequested(mission_id, "h1", "box missing",
+                                                             ("confirm", "partial", "abort"))], ANY_VERSION)
+    answer = running.client.post("/operator/requests/h1", json={"action": "partial"})
+    assert answer.status_code == 422 and answer.json()["detail"][0]["loc"] == ["body", "quantity"]
+    wrong = running.client.post("/operator/requests/h1", json={"action": "change_destination",
+                                                               "destination": "workstation_2"})
+    assert wrong.status_code == 422 and wrong.json()["detail"][0]["loc"] == ["body", "action"]
+    ok = running.client.post("/operator/requests/h1", json={"action": "partial", "quantity": 1})
+    assert ok.status_code == 200, ok.text
+    position = running.client.get("/healthz").json()["log_position"]
+    again = running.client.post("/operator/requests/h1", json={"action": "abort"})
+    assert again.status_code == 409
+    assert running.client.get("/healthz").json()["log_position"] == position
+    with open_store(running.db_url) as store:
+        answers = [r.event for r in store.read_stream("world") if r.event_type == "OperatorResponded"]
+    assert [(a.request_id, a.action, a.quantity) for a in answers] == [("h1", "partial", 1)]
+    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["help_requests"][0]
+                    ["answered"] and v)
+    assert view["help_requests"][0]["request_id"] == "h1"
+    assert running.client.post("/operator/requests/h9", json={"action": "confirm"}).status_code == 404
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_openapi_document_lists_the_endpoints(running):
+    paths = running.client.get("/openapi.json").json()["paths"]
+    for path in ("/goals", "/missions", "/missions/{mission_id}", "/missions/{mission_id}/events",
+                 "/events/stream", "/operator/requests/{request_id}", "/healthz", "/metrics"):
+        assert path in paths

@@ -1,0 +1,71 @@
+"""Configuration: TOML file, environment and CLI overrides, and the checks the daemon refuses to start on."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from orchestrator.cli import app
+from orchestrator.errors import ConfigurationError
+from orchestrator.log import configure_logging
+from orchestrator.service.config import ServiceConfig, load_config
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "ops" / "amrorch.example.toml"
+
+
+def test_the_shipped_example_is_the_defaults():
+    assert load_config(EXAMPLE, environ={}) == ServiceConfig()
+
+
+def test_environment_overrides_the_file_and_options_override_both(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[http]\nport = 9001\nhost = "127.0.0.1"\n[policy]\ntick_period = 0.5\n')
+    env = {"AMRORCH_HTTP_PORT": "9002", "AMRORCH_DATABASE_URL": "sqlite:///x.db",
+           "AMRORCH_FLEET_SIM_SPEED": "4"}
+    config = load_config(path, environ=env, overrides={"http.port": 9003, "http.host": None})
+    assert config.http.port == 9003 and config.http.host == "127.0.0.1"
+    assert config.database.url == "sqlite:///x.db" and config.fleet.sim_speed == 4.0
+    assert config.policy.tick_period == 0.5 and config.policy.event().tick_period == 0.5
+    assert load_config(environ={"AMRORCH_CONFIG": str(path)}).http.port == 9001
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[htp]\nport = 1\n", "unknown section [htp]"),
+    ("[http]\nprot = 1\n", "unknown key http.prot"),
+    ("[http]\nport = 'x'\n", "http.port: expected int"),
+    ("[http\n", "line 1"),
+])
+def test_a_bad_file_names_the_file_and_the_key(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigurationError, match="bad.toml") as info:
+        load_config(path, environ={})
+    assert message in str(info.value)
+
+
+def test_a_bad_environment_value_names_the_variable():
+    with pytest.raises(ConfigurationError, match="AMRORCH_WORKERS_COUNT: expected int"):
+        load_config(environ={"AMRORCH_WORKERS_COUNT": "many"})
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"http.host": "0.0.0.0"}, "set http.token"),
+    ({"workers.count": 3}, "leases on PostgreSQL"),
+    ({"fleet.source": "ros:lab"}, "only `sim:<scenario>`"),
+    ({"fleet.sim_speed": -1.0}, "must be >= 0"),
+])
+def test_refused_combinations(overrides, message):
+    with pytest.raises(ConfigurationError, match=message):
+        load_config(environ={}, overrides=overrides).check()
+
+
+def test_serve_refuses_a_public_bind_without_a_token(tmp_path, monkeypatch):
+    monkeypatch.delenv("AMRORCH_HTTP_TOKEN", raising=False)
+    try:
+        result = CliRunner().invoke(app, ["serve", "--db", f"sqlite:///{tmp_path / 'a.db'}", "--host", "0.0.0.0"])
+    finally:
+        configure_logging("warning")  # the runner's stderr, which logging was bound to, is closed now
+    assert result.exit_code == 2
+    assert "is not a loopback address: set http.token" in result.output
