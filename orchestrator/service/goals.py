@@ -148,14 +148,18 @@ def accept_goal(store: EventStore, goal: GoalIn, policy: PolicyConfigured,
     mission_id = goal.mission_id or f"m-{uuid.uuid4().hex[:12]}"
     orders = tuple(o.model_dump() for o in goal.orders)
     command_id = None if idempotency_key is None else f"goal:{idempotency_key}"
-    before = store.last_position()
+    stream = f"mission-{mission_id}"
+    # Only a retry can return positions written before: a given mission id needs the log's
+    # end to tell a retry from the first call; a fresh random id tells it by the stream.
+    before = store.last_position() if command_id and goal.mission_id else 0
     try:
-        positions = store.append(f"mission-{mission_id}", [policy, GoalAccepted(mission_id, goal.robot, orders)],
+        positions = store.append(stream, [policy, GoalAccepted(mission_id, goal.robot, orders)],
                                  NO_STREAM, command_id, correlation_id=mission_id)
     except ConcurrencyError:
         raise MissionExists(mission_id) from None
+    if command_id is None:
+        return Acceptance(mission_id, positions[-1], True)
     (last,) = store.read_all(positions[-1], 1, decode=False)
-    stream = f"mission-{mission_id}"
     if last.stream_id == stream and (goal.mission_id is None or positions[0] > before):
         return Acceptance(mission_id, last.position, True)
     # A retry: the positions are the first request's, and so is the mission.
