@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from orchestrator.errors import ConcurrencyError
 from orchestrator.events import GoalAccepted, PolicyConfigured
 from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.state import MissionOrder
 from orchestrator.store import NO_STREAM, EventStore
 
 _ID = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$"
@@ -146,7 +147,7 @@ def accept_goal(store: EventStore, goal: GoalIn, policy: PolicyConfigured,
                 idempotency_key: str | None = None) -> Acceptance:
     """Record the goal as a new mission; a repeated `idempotency_key` returns the first mission."""
     mission_id = goal.mission_id or f"m-{uuid.uuid4().hex[:12]}"
-    orders = tuple(o.model_dump() for o in goal.orders)
+    orders = tuple(MissionOrder.from_payload(o.model_dump()).payload() for o in goal.orders)
     command_id = None if idempotency_key is None else f"goal:{idempotency_key}"
     stream = f"mission-{mission_id}"
     # Only a retry can return positions written before: a given mission id needs the log's

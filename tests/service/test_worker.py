@@ -1,0 +1,65 @@
+"""MissionWorker without HTTP: interleaved missions decide as they would alone; stop halts between ticks."""
+
+from __future__ import annotations
+
+import threading
+
+from orchestrator.events import PolicyConfigured
+from orchestrator.mission.runner import MissionRunner
+from orchestrator.mission.state import MissionOrder
+from orchestrator.service.goals import GoalIn, accept_goal
+from orchestrator.service.worker import MissionWorker
+from orchestrator.store import open_store
+from sim.adapter import SimAdapter
+from tests.service.conftest import GOAL
+
+ORDER = MissionOrder.from_payload(GOAL["orders"][0])
+
+
+def decisions(store, mission_id: str) -> list[tuple[str, dict]]:
+    out = []
+    for r in store.read_stream(f"mission-{mission_id}", decode=False):
+        # input_hash covers the PDDL text, which names the mission
+        payload = {k: v for k, v in r.payload.items() if k not in ("wall_time", "mission_id", "plan_id", "input_hash")}
+        out.append((r.event_type, r.sim_time, repr(sorted(payload.items())).replace(mission_id, "M")))
+    return out
+
+
+def lab(robot: str) -> SimAdapter:
+    return SimAdapter.from_scenario("lab", seed=1)
+
+
+def test_two_interleaved_missions_each_decide_as_the_mission_run_alone(tmp_path):
+    alone = open_store(f"sqlite:///{tmp_path / 'alone.db'}")
+    solo = MissionRunner(alone, lab("idmind"), mission_id="m_solo", robot="idmind", orders=[ORDER]).run()
+    store = open_store(f"sqlite:///{tmp_path / 'worker.db'}")
+    goal = GoalIn.model_validate(GOAL)
+    for mission_id in ("m_one", "m_two"):
+        accept_goal(store, goal.model_copy(update={"mission_id": mission_id}), PolicyConfigured())
+    worker = MissionWorker(store, lab)
+    stop = threading.Event()
+    worker.discover()
+    assert sorted(worker.running) == ["m_one", "m_two"]
+    while worker.running:
+        worker.tick_round(stop)
+    # The goal batch differs only in sim time: the API accepts it before the mission's clock starts.
+    expected = decisions(alone, "m_solo")
+    for mission_id in ("m_one", "m_two"):
+        got = decisions(store, mission_id)
+        assert [g[0] for g in got[:2]] == ["PolicyConfigured", "GoalAccepted"] and got[0][1] is None
+        assert got[2:] == expected[2:] and len(got) == len(expected)
+    assert worker.stats.ticks == 2 * solo.ticks
+    alone.close()
+    store.close()
+
+
+def test_a_goal_the_runner_cannot_start_is_aborted_with_the_reason(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    goal = GoalIn.model_validate(dict(GOAL, robot="ghost", mission_id="g"))
+    accept_goal(store, goal, PolicyConfigured())  # the API would have refused it; the log may hold anything
+    worker = MissionWorker(store, lab)
+    worker.discover()
+    (last,) = store.read_stream("mission-g")[-1:]
+    assert last.event_type == "MissionAborted" and "ghost" in last.event.reason
+    assert not worker.running
+    store.close()
