@@ -14,7 +14,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import Annotated, Any
 
-from fastapi import FastAPI, Header, Query, Request
+from fastapi import FastAPI, Header, Query
 from fastapi.responses import JSONResponse, PlainTextResponse, StreamingResponse
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from starlette.concurrency import iterate_in_threadpool
@@ -61,6 +61,29 @@ class _EitherSet:
         return self.a.is_set() or self.b.is_set()
 
 
+class BearerToken:
+    """ASGI middleware: every HTTP request but OPEN_PATHS needs `Authorization: Bearer <token>`.
+
+    Plain ASGI rather than Starlette's BaseHTTPMiddleware, which costs a task per request
+    and would not pass a streaming response through untouched.
+    """
+
+    def __init__(self, app, token: str) -> None:  # noqa: ANN001 - an ASGI app
+        self.app = app
+        self.token = token.encode()
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        if scope["type"] == "http" and scope["path"] not in OPEN_PATHS:
+            given = dict(scope["headers"]).get(b"authorization", b"")
+            scheme, _, token = given.partition(b" ")
+            if scheme.lower() != b"bearer" or not hmac.compare_digest(token.strip(), self.token):
+                response = JSONResponse({"detail": "missing or wrong bearer token"}, status_code=401,
+                                        headers={"WWW-Authenticate": "Bearer"})
+                await response(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
 def record_json(r: RecordedEvent) -> dict[str, Any]:
     return {"position": r.position, "stream_id": r.stream_id, "stream_version": r.stream_version,
             "event_type": r.event_type, "schema_version": r.schema_version, "sim_time": r.sim_time,
@@ -80,15 +103,8 @@ def create_app(service: ServiceState) -> FastAPI:
     app = FastAPI(title="amrorch", version="1", summary="Orchestrate AMR missions over an event log.")
     store, board = service.store, service.board
 
-    @app.middleware("http")
-    async def bearer_token(request: Request, call_next):  # noqa: ANN202
-        if service.token and request.url.path not in OPEN_PATHS:
-            given = request.headers.get("authorization", "")
-            scheme, _, token = given.partition(" ")
-            if scheme.lower() != "bearer" or not hmac.compare_digest(token.strip().encode(), service.token.encode()):
-                return JSONResponse({"detail": "missing or wrong bearer token"}, status_code=401,
-                                    headers={"WWW-Authenticate": "Bearer"})
-        return await call_next(request)
+    if service.token:
+        app.add_middleware(BearerToken, token=service.token)
 
     @app.post("/goals", status_code=201)
     def post_goal(goal: GoalIn, idempotency_key: Annotated[str | None, Header(max_length=200)] = None):
