@@ -192,6 +192,7 @@ def create_app(service: ServiceState) -> FastAPI:
             ANY_VERSION, command_id=f"answer-{request_id}")
         if positions[0] <= before:
             return _error(409, f"help request {request_id!r} is answered already")
+        board.note_answered(request_id)
         return {"request_id": request_id, "action": answer.action, "position": positions[0]}
 
     @app.get("/healthz")

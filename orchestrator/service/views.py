@@ -135,6 +135,14 @@ class MissionBoard:
                     if mission_id is not None:
                         self.missions[mission_id].answered(request_id)
 
+    def note_answered(self, request_id: str) -> None:
+        """Mark an answer this process just appended, before the follower folds it (read-your-writes)."""
+        with self._lock:
+            self.answered.add(request_id)
+            mission_id = self.requests.get(request_id)
+            if mission_id is not None:
+                self.missions[mission_id].answered(request_id)
+
     def listing(self, state: str | None = None) -> list[dict[str, Any]]:
         with self._lock:
             return [v.as_json() for _, v in sorted(self.missions.items()) if state is None or v.state == state]

@@ -109,3 +109,24 @@ def test_openapi_document_lists_the_endpoints(running):
     for path in ("/goals", "/missions", "/missions/{mission_id}", "/missions/{mission_id}/events",
                  "/events/stream", "/operator/requests/{request_id}", "/healthz", "/metrics"):
         assert path in paths
+
+
+SIX_BOXES = {"robot": "idmind", "mission_id": "six", "orders": [{
+    "order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1",
+    "quantity": 6, "priority": "HighPriority", "time_constraint": "TightSchedule"}]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("running", [{"fleet.source": "sim:case_4_1"}], indirect=True)
+def test_a_waiting_mission_takes_the_operator_answer_given_over_http(running):
+    # box_1 is not at warehouse_1 and no equivalent six boxes exist: Table 2 rule 6, CallHelp.
+    running.client.post("/goals", json=SIX_BOXES).raise_for_status()
+    view = wait_for(lambda: (v := running.client.get("/missions/six").json())["help_requests"] and v)
+    assert view["recoveries"] == [{"failure_id": "six-f1", "strategy": "CallHelp", "rule": "Table2Rule6"}]
+    (request,) = view["help_requests"]
+    assert running.client.post(f"/operator/requests/{request['request_id']}",
+                               json={"action": "abort", "note": "no boxes today"}).status_code == 200
+    done = wait_for(lambda: (v := running.client.get("/missions/six").json())["state"] == "aborted" and v)
+    assert "aborted the mission" in done["reason"] and done["help_requests"][0]["answered"]
+    again = running.client.post(f"/operator/requests/{request['request_id']}", json={"action": "confirm"})
+    assert again.status_code == 409

@@ -63,3 +63,20 @@ def test_a_goal_the_runner_cannot_start_is_aborted_with_the_reason(tmp_path):
     assert last.event_type == "MissionAborted" and "ghost" in last.event.reason
     assert not worker.running
     store.close()
+
+
+def test_a_paced_worker_keeps_sim_time_to_sim_speed_times_wall_time(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="paced")), PolicyConfigured())
+    worker = MissionWorker(store, lab, sim_speed=20.0)
+    worker.discover()
+    stop = threading.Event()
+    timer = threading.Timer(1.0, stop.set)
+    timer.start()
+    while not stop.is_set():
+        worker.tick_round(stop)
+    sim_time = worker.running["paced"].adapter.now()
+    worker.halt_all()
+    # 1 s of wall time at x20: never ahead of 20 sim seconds (a loaded machine may lag behind).
+    assert 2.0 < sim_time <= 20.0 + 0.1
+    store.close()
