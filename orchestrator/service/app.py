@@ -139,11 +139,13 @@ def create_app(service: ServiceState) -> FastAPI:
         return view.as_json()
 
     @app.get("/missions/{mission_id}/events")
-    def mission_events(mission_id: str, from_version: Annotated[int, Query(ge=1)] = 1):
-        """The mission stream's events from `from_version`."""
+    def mission_events(mission_id: str, from_version: Annotated[int, Query(ge=1)] = 1,
+                       limit: Annotated[int | None, Query(ge=1)] = None):
+        """The mission stream's events from `from_version`, at most `limit`."""
         if not store.stream_version(f"mission-{mission_id}"):
             return _error(404, f"no mission {mission_id!r}")
-        return [record_json(r) for r in store.read_stream(f"mission-{mission_id}", from_version, decode=False)]
+        records = store.read_stream(f"mission-{mission_id}", from_version, decode=False)
+        return [record_json(r) for r in records[:limit]]
 
     @app.get("/events/stream", response_class=StreamingResponse)
     async def event_stream(
@@ -196,9 +198,15 @@ def create_app(service: ServiceState) -> FastAPI:
         return {"request_id": request_id, "action": answer.action, "position": positions[0]}
 
     @app.get("/healthz")
-    def healthz() -> dict[str, Any]:
-        """Liveness: the log is reachable; the worker's state."""
-        return {"status": "ok", "log_position": store.last_position(), **service.health}
+    def healthz():
+        """Liveness: the log is reachable and the worker (if any) has not failed; 503 otherwise."""
+        try:
+            position = store.last_position()
+        except Exception as exc:  # noqa: BLE001 - a health check reports any failure to reach the log
+            return JSONResponse({"status": "unavailable", "detail": str(exc), **service.health}, status_code=503)
+        failed = service.health.get("worker") == "failed"
+        return JSONResponse({"status": "failed" if failed else "ok", "log_position": position, **service.health},
+                            status_code=503 if failed else 200)
 
     @app.get("/metrics", response_class=PlainTextResponse)
     def metrics():

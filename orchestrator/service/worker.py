@@ -28,6 +28,8 @@ from orchestrator.robot import SteppedAdapter
 from orchestrator.store import ANY_VERSION, EventStore
 
 SYSTEM_STREAM = "system"
+#: Wall seconds between looks for new goals while missions run (a look is one log query).
+DISCOVER_EVERY = 0.05
 #: Why a mission that was mid-run when its worker stopped is aborted on restart.
 INTERRUPTED = ("interrupted: its worker stopped mid-run, and the simulator's state "
                "cannot be rebuilt from the log, so the mission cannot continue")
@@ -100,6 +102,7 @@ class MissionWorker:
         self._known: dict[str, _Known] = {}
         self._position = 1
         self._scanned = False
+        self._discovered = 0.0
 
     # -- the loop ---------------------------------------------------------------------
 
@@ -110,7 +113,10 @@ class MissionWorker:
         reason = "shutdown"
         try:
             while not stop.is_set():
-                self.discover()
+                now = time.perf_counter()
+                if not self.running or now - self._discovered >= DISCOVER_EVERY:
+                    self.discover()
+                    self._discovered = now
                 if not self.running:
                     self.store.wait_for_events(self._position - 1, self.idle_wait)
                     continue

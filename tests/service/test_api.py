@@ -21,6 +21,9 @@ def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(r
     types = [e["event_type"] for e in running.client.get(f"/missions/{mission_id}/events").json()]
     assert types[:2] == ["PolicyConfigured", "GoalAccepted"]
     assert "PlanProduced" in types and types[-2:] == ["MissionCompleted", "TreeTicked"]
+    (goal,) = running.client.get(f"/missions/{mission_id}/events", params={"from_version": 2, "limit": 1}).json()
+    assert goal["event_type"] == "GoalAccepted" and goal["payload"]["robot"] == "idmind"
+    assert goal["metadata"]["correlation_id"] == mission_id
     listed = wait_for(lambda: [m for m in running.client.get("/missions").json()
                                if m["mission_id"] == mission_id and m["state"] == "completed"])
     assert listed[0]["delivered"] == ["o1"]
