@@ -81,9 +81,13 @@ class Daemon:
             self.worker = MissionWorker(self.store, lambda robot: SimAdapter.from_scenario(scenario, seed),
                                         sim_speed=config.fleet.sim_speed, max_sim_time=config.fleet.max_sim_time)
         register_service_metrics(self.registry, self.board, self.worker.stats if self.worker else None)
-        self.sparql = QueryWorker(config.database.url,
-                                  projection_path(config.database.url, config.sparql.projection or None),
-                                  timeout=config.sparql.timeout)
+        try:
+            where = projection_path(config.database.url, config.sparql.projection or None)
+        except ConfigurationError:
+            raise ConfigurationError(
+                "sparql.projection: a database that is not a SQLite file needs a directory for the SPARQL "
+                "projection (set sparql.projection or AMRORCH_SPARQL_PROJECTION)") from None
+        self.sparql = QueryWorker(config.database.url, where, timeout=config.sparql.timeout)
         self.state = ServiceState(
             store=self.store, board=self.board, catalog=WorldCatalog(WorldModel.from_store(self.store)),
             policy=config.policy.event(), registry=self.registry, stop=self.stop, token=config.http.token,
