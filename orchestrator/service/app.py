@@ -120,7 +120,7 @@ def create_app(service: ServiceState) -> FastAPI:
             return _error(409, "this Idempotency-Key was used for a different goal")
         body = {"mission_id": accepted.mission_id, "position": accepted.position, "created": accepted.created,
                 "url": f"/missions/{accepted.mission_id}"}
-        return JSONResponse(body, status_code=201 if accepted.created else 200)
+        return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
     @app.get("/missions")
     def list_missions(state: str | None = None) -> list[dict[str, Any]]:

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 import uvicorn
 from prometheus_client import CollectorRegistry
 
-from orchestrator.errors import ConfigurationError
+from orchestrator.errors import ConfigurationError, OrchestratorError
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.projection import projection_path
 from orchestrator.knowledge.query_worker import QueryWorker
@@ -128,7 +128,10 @@ class Daemon:
             self.server.should_exit = True
 
     def serve(self) -> None:
-        """Run until SIGTERM/SIGINT or `shutdown()`; then stop the worker and close everything."""
+        """Run until SIGTERM/SIGINT or `shutdown()`; then stop the worker and close everything.
+
+        Raises OrchestratorError (the CLI exits 1) when it stopped because the worker failed.
+        """
         follower = threading.Thread(target=follow_log, args=(self.store, self.board, self.stop),
                                     name="amrorch-board", daemon=True)
         follower.start()
@@ -147,7 +150,9 @@ class Daemon:
                 thread.join(60)
             self.sparql.close()
             self.store.close()
-            log.info("daemon.stopped")
+            log.info("daemon.stopped", worker=self.state.health.get("worker"))
+        if self.state.health.get("worker") == "failed":
+            raise OrchestratorError("the mission worker failed (its error is in the log); the daemon stopped")
 
     def shutdown(self) -> None:
         """Ask a serving daemon to stop (from another thread), as SIGTERM does."""

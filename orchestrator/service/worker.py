@@ -213,7 +213,7 @@ class MissionWorker:
                 orders=[MissionOrder.from_payload(o) for o in goal.orders], policy=policy,
                 max_sim_time=self.max_sim_time)
             runner.start(announce=False)
-        except OrchestratorError as exc:
+        except Exception as exc:  # noqa: BLE001 - a goal that cannot start is aborted, the rest go on
             log.warning("mission.not_started", mission=mission_id, error=str(exc))
             self._abort(mission_id, f"could not start: {exc}")
             return

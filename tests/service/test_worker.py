@@ -80,3 +80,32 @@ def test_a_paced_worker_keeps_sim_time_to_sim_speed_times_wall_time(tmp_path):
     # 1 s of wall time at x20: never ahead of 20 sim seconds (a loaded machine may lag behind).
     assert 2.0 < sim_time <= 20.0 + 0.1
     store.close()
+
+
+def test_when_the_worker_fails_the_daemon_stops_with_an_error_and_records_why(tmp_path):
+    from orchestrator.errors import OrchestratorError, StoreUnavailable
+    from orchestrator.service.config import load_config
+    from orchestrator.service.server import Daemon
+
+    db_url = f"sqlite:///{tmp_path / 'log.db'}"
+    daemon = Daemon(load_config(environ={}, overrides={"database.url": db_url, "http.port": 0}))
+
+    def unreadable_log() -> None:
+        raise StoreUnavailable("the log went away")
+
+    daemon.worker.discover = unreadable_log
+    errors: list[BaseException] = []
+
+    def serve() -> None:
+        try:
+            daemon.serve()
+        except OrchestratorError as exc:
+            errors.append(exc)
+
+    thread = threading.Thread(target=serve)
+    thread.start()
+    thread.join(60)
+    assert not thread.is_alive() and "worker failed" in str(errors[0])
+    with open_store(db_url) as store:
+        stopped = store.read_stream("system")[-1].event
+    assert stopped.reason == "error: StoreUnavailable: the log went away"
