@@ -107,6 +107,8 @@ class MissionRunner:
         self._world_seen = store.stream_version(WORLD_STREAM)
         self.ticks = 0
         self.finished = False
+        #: Sim time at start(); `max_sim_time` counts from here (an adapter may carry on from a mission before).
+        self.started_at = adapter.now()
 
     def _load_tree(self, tree_file: str | None) -> Tree:
         policy = self.policy
@@ -146,6 +148,7 @@ class MissionRunner:
             state.orders[order.order_id] = order
         self.ticks = 0
         self.finished = False
+        self.started_at = self.adapter.now()
 
     def step(self) -> bool:
         """One tick: inputs in, tree ticked, decisions written, adapter advanced. True once finished.
@@ -160,7 +163,7 @@ class MissionRunner:
         self._write(ctx.take_outbox(), ticked)
         if self.tree.status.name in ("SUCCESS", "FAILURE"):
             return self._finish()
-        if self.adapter.now() >= self.max_sim_time:
+        if self.adapter.now() - self.started_at >= self.max_sim_time:
             self._write([], self.recorder.halt())
             ctx.emit(MissionAborted(state.mission_id, f"sim time limit {self.max_sim_time:.0f} s reached"))
             state.outcome = "aborted"

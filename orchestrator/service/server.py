@@ -78,7 +78,16 @@ class Daemon:
             from sim.adapter import SimAdapter
 
             seed = config.fleet.seed
-            self.worker = MissionWorker(self.store, lambda robot: SimAdapter.from_scenario(scenario, seed),
+            simulations: dict[str, SimAdapter] = {}
+
+            def simulation(robot: str) -> SimAdapter:
+                # One simulation a robot, carried on from mission to mission, so the simulated
+                # lab stays where the log's world model says it is (the box delivered stays delivered).
+                if robot not in simulations:
+                    simulations[robot] = SimAdapter.from_scenario(scenario, seed)
+                return simulations[robot]
+
+            self.worker = MissionWorker(self.store, simulation,
                                         sim_speed=config.fleet.sim_speed, max_sim_time=config.fleet.max_sim_time)
         register_service_metrics(self.registry, self.board, self.worker.stats if self.worker else None)
         try:

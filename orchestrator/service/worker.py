@@ -1,6 +1,7 @@
 """The worker loop: claims unfinished missions from the log and drives them tick by tick.
 
-One `MissionWorker` interleaves its missions one tick each (round-robin), paced
+One `MissionWorker` interleaves its missions one tick each (round-robin), one
+mission a robot at a time (later goals for a busy robot wait in acceptance order), paced
 to `sim_speed` × real time or in fast-forward, and stops between ticks: running
 trees are halted and recorded, then `WorkerStopped` goes to `system`. Which
 missions a worker may drive is asked of a `MissionClaims` object; the only one
@@ -42,6 +43,8 @@ class _Known:
     """What the worker's scan of the log learned about one mission."""
 
     goal_version: int = 0
+    goal_position: int = 0
+    robot: str = ""
     version: int = 0
     finished: bool = False
 
@@ -184,22 +187,28 @@ class MissionWorker:
                 known = self._known.setdefault(r.stream_id.removeprefix("mission-"), _Known())
                 known.version = r.stream_version
                 if r.event_type == "GoalAccepted":
-                    known.goal_version = r.stream_version
+                    known.goal_version, known.goal_position = r.stream_version, r.position
+                    known.robot = r.payload["robot"]
                 elif r.event_type in ("MissionCompleted", "MissionAborted"):
                     known.finished = True
             self._position = batch[-1].position + 1
         self._scanned = True
-        waiting = [m for m, k in sorted(self._known.items())
-                   if k.goal_version and not k.finished and m not in self.running]
+        waiting = sorted((k.goal_position, m) for m, k in self._known.items()
+                         if k.goal_version and not k.finished and m not in self.running)
         if not waiting:
             return
-        for mission_id in self.claims.claim(self.worker_id, waiting):
+        # A robot does one mission at a time: later goals for it wait, in acceptance order.
+        busy = {self._known[m].robot for m in self.running}
+        for mission_id in self.claims.claim(self.worker_id, [m for _, m in waiting]):
             known = self._known[mission_id]
             if known.version > known.goal_version:
                 if first:
                     self._abort(mission_id, INTERRUPTED)
                     self.stats.missions_interrupted += 1
                 continue
+            if known.robot in busy:
+                continue
+            busy.add(known.robot)
             self._start(mission_id)
 
     def _start(self, mission_id: str) -> None:

@@ -133,3 +133,18 @@ def test_a_waiting_mission_takes_the_operator_answer_given_over_http(running):
     assert "aborted the mission" in done["reason"] and done["help_requests"][0]["answered"]
     again = running.client.post(f"/operator/requests/{request['request_id']}", json={"action": "confirm"})
     assert again.status_code == 409
+
+
+def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):
+    to_ws2 = {"robot": "idmind", "orders": [dict(GOAL["orders"][0], order_id="o2", destination="workstation_2")]}
+    first = running.client.post("/goals", json=dict(GOAL, mission_id="one")).json()["mission_id"]
+    second = running.client.post("/goals", json=dict(to_ws2, mission_id="two")).json()["mission_id"]
+    done = wait_for(lambda: (v := running.client.get(f"/missions/{second}").json())["state"] in
+                    ("completed", "aborted") and v)
+    one = running.client.get(f"/missions/{first}/events").json()
+    two = running.client.get(f"/missions/{second}/events").json()
+    assert done["state"] == "completed" and done["delivered"] == ["o2"]
+    # box_1 is fetched where mission one left it, in the same simulation, after mission one ended.
+    plan = next(e for e in two if e["event_type"] == "PlanProduced")["payload"]["actions"]
+    assert ["wait_until_loading", "workstation_1", "box_1", "idmind"] in plan
+    assert two[2]["sim_time"] >= one[-1]["sim_time"] > 0 and two[2]["position"] > one[-1]["position"]

@@ -1,4 +1,4 @@
-"""MissionWorker without HTTP: interleaved missions decide as they would alone; stop halts between ticks."""
+"""MissionWorker without HTTP: one mission a robot at a time, decisions as alone, pacing, failure."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def lab(robot: str) -> SimAdapter:
     return SimAdapter.from_scenario("lab", seed=1)
 
 
-def test_two_interleaved_missions_each_decide_as_the_mission_run_alone(tmp_path):
+def test_two_goals_for_one_robot_run_one_after_the_other_and_decide_as_alone(tmp_path):
     alone = open_store(f"sqlite:///{tmp_path / 'alone.db'}")
     solo = MissionRunner(alone, lab("idmind"), mission_id="m_solo", robot="idmind", orders=[ORDER]).run()
     store = open_store(f"sqlite:///{tmp_path / 'worker.db'}")
@@ -39,16 +39,24 @@ def test_two_interleaved_missions_each_decide_as_the_mission_run_alone(tmp_path)
     worker = MissionWorker(store, lab)
     stop = threading.Event()
     worker.discover()
-    assert sorted(worker.running) == ["m_one", "m_two"]
+    assert sorted(worker.running) == ["m_one"]  # idmind is busy: m_two waits its turn
+    while "m_one" in worker.running:
+        worker.tick_round(stop)
+        assert "m_two" not in worker.running
+    worker.discover()
+    assert sorted(worker.running) == ["m_two"]
     while worker.running:
         worker.tick_round(stop)
     # The goal batch differs only in sim time: the API accepts it before the mission's clock starts.
     expected = decisions(alone, "m_solo")
-    for mission_id in ("m_one", "m_two"):
-        got = decisions(store, mission_id)
-        assert [g[0] for g in got[:2]] == ["PolicyConfigured", "GoalAccepted"] and got[0][1] is None
-        assert got[2:] == expected[2:] and len(got) == len(expected)
-    assert worker.stats.ticks == 2 * solo.ticks
+    got = decisions(store, "m_one")
+    assert [g[0] for g in got[:2]] == ["PolicyConfigured", "GoalAccepted"] and got[0][1] is None
+    assert got[2:] == expected[2:]
+    # m_two plans on the world m_one left: box_1 is at workstation_1 already, nothing to do.
+    two = [r.event for r in store.read_stream("mission-m_two")]
+    plan = next(e for e in two if type(e).__name__ == "PlanProduced")
+    assert plan.actions == () and type(two[-2]).__name__ == "MissionCompleted"
+    assert worker.stats.ticks > solo.ticks
     alone.close()
     store.close()
 
