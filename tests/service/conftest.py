@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import httpx
 import pytest
 
+from orchestrator.log import configure_logging
 from orchestrator.service.config import load_config
 from orchestrator.service.server import Daemon
 
@@ -36,6 +37,12 @@ def start_daemon(db_url: str, **overrides) -> tuple[Daemon, threading.Thread]:
             raise RuntimeError("daemon did not start")
         time.sleep(0.02)
     return daemon, thread
+
+
+@pytest.fixture(autouse=True)
+def _logging_to_real_stderr():
+    # CLI tests elsewhere leave structlog bound to a CliRunner's closed stream.
+    configure_logging("warning")
 
 
 @pytest.fixture
