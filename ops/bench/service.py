@@ -5,7 +5,8 @@ Throughput: 8 client threads with keep-alive POST distinct goals to an
 `amrorch serve --workers 0` process (acceptance only), next to the peer `accept_goal` called
 directly on the store (what HTTP costs). Latency: goals posted one at a time
 to a daemon with its worker in fast-forward; the clock stops when the
-mission's first PlanProduced arrives on GET /events/stream.
+mission's first PlanProduced arrives on GET /events/stream (box_1 shuttles
+between two workstations, one simulation carried on from mission to mission).
 Prints one line per figure: `name: value unit`.
 """
 
@@ -131,7 +132,9 @@ def plan_latency(directory: Path) -> list[float]:
             mission = f"lat{i}"
             finished = done.setdefault(mission, threading.Event())
             sent = time.perf_counter()
-            http.post("/goals", json=dict(GOAL, mission_id=mission)).raise_for_status()
+            # box_1 shuttles between two workstations, so every mission has a plan to make and drive.
+            order = dict(GOAL["orders"][0], destination=("workstation_2", "workstation_1")[i % 2])
+            http.post("/goals", json=dict(GOAL, mission_id=mission, orders=[order])).raise_for_status()
             if not finished.wait(120):
                 raise SystemExit(f"mission {mission} did not finish")
             latencies.append(seen[mission] - sent)
