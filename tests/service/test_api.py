@@ -133,6 +133,10 @@ def test_a_waiting_mission_takes_the_operator_answer_given_over_http(running):
     assert "aborted the mission" in done["reason"] and done["help_requests"][0]["answered"]
     again = running.client.post(f"/operator/requests/{request['request_id']}", json={"action": "confirm"})
     assert again.status_code == 409
+    metrics = running.client.get("/metrics").text
+    assert 'amrorch_failures_total{kind="ObjectNotFound"} 1.0' in metrics
+    assert 'amrorch_recovery_decisions_total{strategy="CallHelp"} 1.0' in metrics
+    assert 'amrorch_missions{state="aborted"} 1.0' in metrics
 
 
 def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):

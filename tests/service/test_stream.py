@@ -60,3 +60,32 @@ def test_event_stream_delivers_events_appended_while_connected(running):
 def test_a_malformed_last_event_id_is_422(running):
     response = running.client.get("/events/stream", headers={"Last-Event-ID": "abc"})
     assert response.status_code == 422 and response.json()["detail"][0]["loc"] == ["header", "last-event-id"]
+
+
+def test_shutdown_ends_open_event_streams(tmp_path):
+    import threading
+    import time
+
+    from tests.service.conftest import start_daemon
+
+    daemon, thread = start_daemon(f"sqlite:///{tmp_path / 'log.db'}", **{"workers.count": 0})
+    url = f"http://127.0.0.1:{daemon.port}/events/stream"
+    ended = threading.Event()
+
+    def listen() -> None:
+        try:
+            with httpx.stream("GET", url, timeout=30) as response:
+                for _ in response.iter_lines():
+                    pass
+        except httpx.HTTPError:
+            pass
+        ended.set()
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+    time.sleep(0.5)
+    started = time.monotonic()
+    daemon.shutdown()
+    thread.join(20)
+    assert not thread.is_alive() and ended.wait(5)
+    assert time.monotonic() - started < 10
