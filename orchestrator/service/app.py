@@ -12,7 +12,7 @@ import hmac
 import json
 import threading
 from dataclasses import dataclass, field
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import FastAPI, Header, Query
 from fastapi.responses import JSONResponse, PlainTextResponse, StreamingResponse
@@ -123,9 +123,11 @@ def create_app(service: ServiceState) -> FastAPI:
         return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
     @app.get("/missions")
-    def list_missions(state: str | None = None) -> list[dict[str, Any]]:
-        """Every mission the log holds, with its state (from the daemon's read model)."""
-        return board.listing(state)
+    def list_missions(state: Literal["accepted", "running", "completed", "aborted"] | None = None,
+                      offset: Annotated[int, Query(ge=0)] = 0,
+                      limit: Annotated[int, Query(ge=1, le=10_000)] = 1000) -> list[dict[str, Any]]:
+        """Missions the log holds, by id, with their state (from the daemon's read model)."""
+        return board.listing(state)[offset:offset + limit]
 
     @app.get("/missions/{mission_id}")
     def get_mission(mission_id: str):

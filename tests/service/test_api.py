@@ -24,7 +24,7 @@ def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(r
     (goal,) = running.client.get(f"/missions/{mission_id}/events", params={"from_version": 2, "limit": 1}).json()
     assert goal["event_type"] == "GoalAccepted" and goal["payload"]["robot"] == "idmind"
     assert goal["metadata"]["correlation_id"] == mission_id
-    listed = wait_for(lambda: [m for m in running.client.get("/missions").json()
+    listed = wait_for(lambda: [m for m in running.client.get("/missions", params={"state": "completed"}).json()
                                if m["mission_id"] == mission_id and m["state"] == "completed"])
     assert listed[0]["delivered"] == ["o1"]
     metrics = wait_for(lambda: (t := running.client.get("/metrics").text) and
@@ -63,6 +63,8 @@ def test_a_taken_mission_id_is_a_conflict(running):
     ({"orders": [dict(GOAL["orders"][0], quantity=0)]}, ["body", "orders", 0, "quantity"]),
     ({"orders": [dict(GOAL["orders"][0], priority="Urgent")]}, ["body", "orders", 0, "priority"]),
     ({"orders": []}, ["body", "orders"]),
+    ({"mission_id": "no spaces please"}, ["body", "mission_id"]),
+    ({"extra": 1}, ["body", "extra"]),
 ])
 def test_an_invalid_goal_is_refused_with_422_naming_the_field(running, change, loc):
     before = running.client.get("/healthz").json()["log_position"]
@@ -77,6 +79,7 @@ def test_malformed_json_is_422_and_an_unknown_mission_is_404(running):
     response = running.client.post("/goals", content=b"{robot:", headers={"content-type": "application/json"})
     assert response.status_code == 422 and response.json()["detail"][0]["type"] == "json_invalid"
     assert running.client.get("/missions/nope").status_code == 404
+    assert running.client.get("/missions", params={"state": "lost"}).json()["detail"][0]["loc"] == ["query", "state"]
     assert running.client.get("/missions/nope/events").status_code == 404
 
 
@@ -133,10 +136,10 @@ def test_a_waiting_mission_takes_the_operator_answer_given_over_http(running):
     assert "aborted the mission" in done["reason"] and done["help_requests"][0]["answered"]
     again = running.client.post(f"/operator/requests/{request['request_id']}", json={"action": "confirm"})
     assert again.status_code == 409
-    metrics = running.client.get("/metrics").text
+    metrics = wait_for(lambda: (t := running.client.get("/metrics").text) and
+                       'amrorch_missions{state="aborted"} 1.0' in t and t)
     assert 'amrorch_failures_total{kind="ObjectNotFound"} 1.0' in metrics
     assert 'amrorch_recovery_decisions_total{strategy="CallHelp"} 1.0' in metrics
-    assert 'amrorch_missions{state="aborted"} 1.0' in metrics
 
 
 def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):
