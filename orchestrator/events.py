@@ -543,3 +543,17 @@ class MissionCompleted(Event):
 class MissionAborted(Event):
     mission_id: str
     reason: str
+
+
+# -- replay area --------------------------------------------------------------
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class SimulationStarted(Event):
+    """A mission runs in the deterministic simulator: what re-creates the run (what-if replay)."""
+
+    mission_id: str
+    scenario: str
+    seed: int
+    max_sim_time: float = 1800.0

@@ -14,11 +14,18 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-from orchestrator.events import Event, FailureDetected, ObservationRecorded, OrderAdded, PolicyConfigured
+from orchestrator.events import (
+    Event,
+    FailureDetected,
+    ObservationRecorded,
+    OrderAdded,
+    PolicyConfigured,
+    SimulationStarted,
+)
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.mission.runner import MissionResult, MissionRunner, Responder, ScheduledInput
 from orchestrator.mission.state import MissionOrder
-from orchestrator.store import EventStore
+from orchestrator.store import ANY_VERSION, EventStore
 
 
 @dataclass(frozen=True)
@@ -95,9 +102,15 @@ CASES: dict[str, Callable[..., CaseStudy]] = {"4.1": case_4_1, "4.2": case_4_2}
 def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None = None,
              planner=None) -> MissionResult:  # noqa: ANN001
     """Run `case` in a fresh simulation of its scenario, logging everything to `store`."""
+    from orchestrator.knowledge.bootstrap import ensure_world_loaded
     from sim.adapter import SimAdapter
 
     adapter = SimAdapter.from_scenario(case.scenario, seed=case.seed)
+    # What a what-if replay needs to re-create this run (orchestrator.replay), after the world it starts from.
+    ensure_world_loaded(store)
+    store.append(f"mission-{case.mission_id}",
+                 [SimulationStarted(case.mission_id, str(case.scenario), case.seed, case.max_sim_time)],
+                 ANY_VERSION, correlation_id=case.mission_id, sim_time=adapter.now())
     runner = MissionRunner(
         store, adapter, mission_id=case.mission_id, robot=case.robot, orders=case.orders,
         policy=case.policy, planner=planner, rules=rules, inputs=case.inputs,

@@ -82,6 +82,7 @@ class MissionRunner:
         responders: Iterable[Responder] = (),
         max_sim_time: float = 1800.0,
         tree_file: str | None = None,
+        world: WorldModel | None = None,
     ) -> None:
         self.store = store
         self.adapter = adapter
@@ -90,8 +91,9 @@ class MissionRunner:
         self.responders = tuple(responders)
         self.max_sim_time = max_sim_time
         self.orders = tuple(orders)
-        ensure_world_loaded(store)
-        world = WorldModel.from_store(store)
+        if world is None:  # a replay passes the world it folded from the log being verified
+            ensure_world_loaded(store)
+            world = WorldModel.from_store(store)
         self.ctx = MissionContext(
             state=MissionState(mission_id=mission_id, robot=robot, docked=world.robot(robot).docked),
             world=world,

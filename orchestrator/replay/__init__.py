@@ -1,0 +1,10 @@
+"""Replay of the event log: verify that current code re-derives every recorded decision, and what-if runs.
+
+`verify(store, mission_id=None)` -> [ReplayReport] (first Divergence, if any);
+`what_if(store, mission_id, policy, from_position)` -> WhatIfReport;
+`load_policy_file(path, base)` -> PolicyConfigured. CLI: `amrorch replay`.
+"""
+
+from orchestrator.replay.verify import Divergence, ReplayReport, verify
+
+__all__ = ["Divergence", "ReplayReport", "verify"]
