@@ -50,6 +50,7 @@ app.add_typer(events_app, name="events")
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
 from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
 from orchestrator.mission.commands import mission_app, operator_app  # noqa: E402
+from orchestrator.replay.commands import replay_command  # noqa: E402
 from sim.commands import sim_app  # noqa: E402
 
 app.add_typer(sparql_app, name="sparql")
@@ -58,6 +59,7 @@ app.add_typer(ontology_app, name="ontology")
 app.add_typer(sim_app, name="sim")
 app.add_typer(mission_app, name="mission")
 app.add_typer(operator_app, name="operator")
+app.command("replay")(replay_command)
 
 DbOption = Annotated[
     Optional[str],

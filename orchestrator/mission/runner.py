@@ -109,12 +109,7 @@ class MissionRunner:
         self._world_seen = store.stream_version(WORLD_STREAM)
 
     def _load_tree(self, tree_file: str | None) -> Tree:
-        policy = self.policy
-        board = Blackboard({
-            "planning_attempts": policy.planning_attempts,
-            "replanning_attempts": policy.replanning_attempts,
-            "global_recovery_attempts": policy.global_recovery_attempts,
-        })
+        board = Blackboard(_policy_entries(self.policy))
         path = tree_file or str(data_path("domains", *MAIN_TREE))
         tree = load_tree_file(path, self.ctx.registry, blackboard=board, context=self.ctx,
                               clock=self.adapter.now)
@@ -136,7 +131,6 @@ class MissionRunner:
         ])
         for order in self.orders:
             state.orders[order.order_id] = order
-        period = self.policy.tick_period
         ticks = 0
         while True:
             self._take_inputs()
@@ -151,7 +145,7 @@ class MissionRunner:
                 state.outcome = "aborted"
                 self._write(ctx.take_outbox(), None)
                 break
-            self.adapter.advance(period)
+            self.adapter.advance(self.policy.tick_period)
         self._write(ctx.take_outbox(), self.recorder.flush())
         return MissionResult(state.mission_id, state.outcome or "aborted", tuple(sorted(state.delivered)),
                              self.adapter.now(), ticks, time.perf_counter() - started)
@@ -165,11 +159,19 @@ class MissionRunner:
         arrived += observation_events(self.adapter)
         for stream_id, event in arrived:
             self._append(stream_id, [event])
+            if isinstance(event, PolicyConfigured) and stream_id == self.ctx.mission_stream:
+                self._configure(event)
             self.ctx.observe(event)
         for recorded in self.store.read_stream(WORLD_STREAM, self._world_seen + 1):
             self._world_seen = recorded.stream_version
             if isinstance(recorded.event, OperatorResponded):
                 self.ctx.observe(recorded.event)
+
+    def _configure(self, policy: PolicyConfigured) -> None:
+        """A new policy arrived as an input: it holds from now on (retry counts at their next fresh start)."""
+        self.policy = self.ctx.policy = policy
+        for key, value in _policy_entries(policy).items():
+            self.tree.blackboard.set(key, value)
 
     def _write(self, decisions: list[PendingEvent], ticked: Event | None) -> None:
         batches: dict[str, list[Event]] = {}
@@ -196,6 +198,15 @@ class MissionRunner:
             self._versions[stream_id] = expected + len(events)
         if stream_id == WORLD_STREAM:
             self._world_seen = self.store.stream_version(WORLD_STREAM)
+
+
+def _policy_entries(policy: PolicyConfigured) -> dict[str, int]:
+    """The main tree's blackboard entries a policy sets."""
+    return {
+        "planning_attempts": policy.planning_attempts,
+        "replanning_attempts": policy.replanning_attempts,
+        "global_recovery_attempts": policy.global_recovery_attempts,
+    }
 
 
 def observation_events(adapter) -> list[tuple[str, Event]]:  # noqa: ANN001 - a SimAdapter

@@ -6,5 +6,6 @@
 """
 
 from orchestrator.replay.verify import Divergence, ReplayReport, verify
+from orchestrator.replay.whatif import WhatIfReport, load_policy_file, what_if
 
-__all__ = ["Divergence", "ReplayReport", "verify"]
+__all__ = ["Divergence", "ReplayReport", "WhatIfReport", "load_policy_file", "verify", "what_if"]

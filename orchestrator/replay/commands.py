@@ -1,0 +1,62 @@
+"""CLI: `amrorch replay [MISSION|--all] --verify` and `amrorch replay MISSION --policy FILE --from POSITION`."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+from orchestrator.errors import ConfigurationError
+
+
+def replay_command(
+    mission: Annotated[Optional[str], typer.Argument(help="Mission id (without the mission- prefix).")] = None,
+    all_missions: Annotated[bool, typer.Option("--all", help="Every mission in the log, in order.")] = False,
+    verify_log: Annotated[bool, typer.Option("--verify", help="Re-derive every decision and compare.")] = False,
+    policy: Annotated[Optional[str], typer.Option("--policy", help="TOML file of PolicyConfigured fields.")] = None,
+    from_position: Annotated[Optional[int], typer.Option("--from", help="Log position the policy holds from.")] = None,
+    db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+) -> None:
+    """Verify that the log's decisions re-derive from its inputs (exit 1 at the first divergence), or what-if."""
+    from orchestrator.store import open_store
+
+    if verify_log == (policy is not None):
+        raise ConfigurationError("pass either --verify or --policy FILE")
+    if policy is not None:
+        if mission is None or all_missions:
+            raise ConfigurationError("a what-if replays one MISSION (not --all)")
+        _what_if(db, mission, policy, from_position)
+        return
+    if from_position is not None:
+        raise ConfigurationError("--from goes with --policy")
+    if (mission is None) == (not all_missions):
+        raise ConfigurationError("pass a MISSION or --all")
+    from orchestrator.replay.verify import verify
+
+    with open_store(db) as store:
+        if mission is not None and not store.stream_version(f"mission-{mission}"):
+            raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
+        reports = verify(store, mission)
+    for report in reports:
+        if report.identical:
+            typer.echo(f"{report.mission_id}: identical ({report.decisions} decisions of {report.events} events)")
+        else:
+            typer.echo(report.divergence.describe())
+            raise typer.Exit(1)
+    if not reports:
+        typer.echo("no missions in the log")
+
+
+def _what_if(db: str | None, mission: str, policy_file: str, from_position: int | None) -> None:
+    from orchestrator.replay.history import mission_history
+    from orchestrator.replay.whatif import load_policy_file, what_if
+    from orchestrator.store import open_store
+
+    with open_store(db) as store:
+        if not store.stream_version(f"mission-{mission}"):
+            raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
+        records = store.read_all()
+        base = mission_history(records, mission).policy
+        policy = load_policy_file(policy_file, base)
+        report = what_if(store, mission, policy, from_position, records=records)
+    typer.echo(report.describe())
