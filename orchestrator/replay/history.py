@@ -79,6 +79,28 @@ def mission_history(records: Sequence[RecordedEvent], mission_id: str) -> Missio
     """
     stream = f"mission-{mission_id}"
     own = [r for r in records if r.correlation_id == mission_id or r.stream_id == stream]
+    return history_of(mission_id, own, outside_answers(records))
+
+
+def index_missions(records: Sequence[RecordedEvent]) -> dict[str, list[RecordedEvent]]:
+    """Each mission's own events (its stream, and what its runner appended elsewhere), in one pass."""
+    own: dict[str, list[RecordedEvent]] = {}
+    for r in records:
+        if r.stream_id.startswith("mission-"):
+            own.setdefault(r.stream_id.removeprefix("mission-"), []).append(r)
+        elif r.correlation_id is not None:
+            own.setdefault(r.correlation_id, []).append(r)
+    return own
+
+
+def outside_answers(records: Sequence[RecordedEvent]) -> list[RecordedEvent]:
+    """Operator answers appended to the world stream from outside any mission's runner."""
+    return [r for r in records if r.stream_id == WORLD_STREAM and r.correlation_id is None
+            and isinstance(r.event, OperatorResponded)]
+
+
+def history_of(mission_id: str, own: list[RecordedEvent], answers: Sequence[RecordedEvent]) -> MissionHistory:
+    """The MissionHistory of a mission's own events and the log's outside answers (see mission_history)."""
     if not own:
         raise ConfigurationError(f"no mission {mission_id!r} in the log")
     policy = next((r.event for r in own if isinstance(r.event, PolicyConfigured)), None)
@@ -102,18 +124,16 @@ def mission_history(records: Sequence[RecordedEvent], mission_id: str) -> Missio
             history.inputs.append(TimedInput(r.position, ScheduledInput(r.sim_time or 0.0, r.stream_id, r.event)))
         else:
             history.decisions.append(r)
-    _add_outside_answers(history, records, own)
+    _add_outside_answers(history, answers, own)
     return history
 
 
-def _add_outside_answers(history: MissionHistory, records: Sequence[RecordedEvent],
+def _add_outside_answers(history: MissionHistory, answers: Sequence[RecordedEvent],
                          own: list[RecordedEvent]) -> None:
     times = [(r.position, r.sim_time or 0.0) for r in own]
     k = 0
-    for r in records:
+    for r in answers:
         if not (history.first_position < r.position < history.last_position):
-            continue
-        if r.stream_id != WORLD_STREAM or r.correlation_id is not None or not isinstance(r.event, OperatorResponded):
             continue
         while times[k][0] < r.position:
             k += 1
@@ -137,12 +157,7 @@ def fold_world(model: WorldModel | None, records: Iterable[RecordedEvent], skip:
     return model
 
 
-def records_before(records: Sequence[RecordedEvent], position: int) -> list[RecordedEvent]:
-    """The log prefix before `position` (records are in position order)."""
-    return [r for r in records if r.position < position]
-
-
 __all__ = [
-    "INPUT_TYPES", "WALL_CLOCK_FIELDS", "MissionHistory", "TimedInput", "fold_world",
-    "mission_history", "mission_ids", "records_before", "world_streams",
+    "INPUT_TYPES", "WALL_CLOCK_FIELDS", "MissionHistory", "TimedInput", "fold_world", "history_of",
+    "index_missions", "mission_history", "mission_ids", "outside_answers", "world_streams",
 ]  # fmt: skip

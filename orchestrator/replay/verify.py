@@ -22,8 +22,11 @@ from orchestrator.replay.history import (
     WALL_CLOCK_FIELDS,
     MissionHistory,
     fold_world,
+    history_of,
+    index_missions,
     mission_history,
     mission_ids,
+    outside_answers,
 )
 from orchestrator.replay.memlog import MemoryLog
 from orchestrator.replay.recorded import RecordedAdapter, RecordedPlanner
@@ -196,8 +199,10 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
     world: WorldModel | None = None
     done: set[int] = set()  # positions re-created by the replays so far
     index = 0
+    own = index_missions(records)
+    answers = outside_answers(records)
     for mid in mission_ids(records):
-        history = mission_history(records, mid)
+        history = history_of(mid, own[mid], answers)
         prefix = []
         while index < len(records) and records[index].position < history.first_position:
             prefix.append(records[index])

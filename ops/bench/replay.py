@@ -1,0 +1,74 @@
+"""Replay-verify speed on a log of >= 100k events, next to plain `read_all` of the same log.
+
+Builds one SQLite log by running case study 4.1 again and again (the lab restocked
+between missions by a WorldLoaded event), with the simulator sampling the robot's
+pose every 0.1 s instead of every 1 s so a mission holds several hundred events;
+then times `store.read_all()` and `orchestrator.replay.verify(store)` (which reads
+the log itself, folds it and re-ticks every mission's tree). Figures are noisy on a
+shared machine. Usage: python ops/bench/replay.py [EVENTS] [--db PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from orchestrator.knowledge.bootstrap import lab_world_event
+from orchestrator.knowledge.rules import RecoveryRules
+from orchestrator.log import configure_logging
+from orchestrator.mission.cases import case_4_1, run_case
+from orchestrator.replay import verify
+from orchestrator.resources import data_path
+from orchestrator.store import ANY_VERSION, open_store
+
+
+def build_log(url: str, events: int, folder: Path) -> int:
+    """Run case 4.1 until the log holds `events` events; returns the number of missions."""
+    scenario = folder / "dense_poses.yaml"
+    scenario.write_text(f"name: dense_poses\nbase: {data_path('domains', 'lab', 'case_4_1.yaml')}\npose_period: 0.1\n")
+    missions = 0
+    with open_store(url) as store:
+        while store.last_position() < events:
+            if missions:
+                store.append("world", [lab_world_event()], ANY_VERSION, sim_time=0.0)
+            run_case(replace(case_4_1(f"m{missions:04d}"), scenario=str(scenario)), store)
+            missions += 1
+    return missions
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("events", nargs="?", type=int, default=100_000)
+    parser.add_argument("--db", help="an existing log to measure (else one is built in a temporary folder)")
+    args = parser.parse_args()
+    configure_logging("error", "console")
+    with tempfile.TemporaryDirectory() as tmp:
+        url = f"sqlite:///{args.db}" if args.db else f"sqlite:///{Path(tmp) / 'log.db'}"
+        if not args.db:
+            started = time.perf_counter()
+            missions = build_log(url, args.events, Path(tmp))
+            print(f"replay_log_build: {time.perf_counter() - started:.1f} s ({missions} missions)")
+        rules = RecoveryRules.load()
+        with open_store(url) as store:
+            started = time.perf_counter()
+            records = store.read_all()
+            read_seconds = time.perf_counter() - started
+            n = len(records)
+            del records
+            started = time.perf_counter()
+            reports = verify(store, rules=rules)
+            verify_seconds = time.perf_counter() - started
+    identical = sum(r.identical for r in reports)
+    decisions = sum(r.decisions for r in reports)
+    print(f"replay_log_events: {n} events")
+    print(f"replay_missions_identical: {identical}/{len(reports)} missions ({decisions} decisions compared)")
+    print(f"read_all_speed: {n / read_seconds:.0f} events/s")
+    print(f"replay_verify_speed: {n / verify_seconds:.0f} events/s")
+    print(f"replay_verify_vs_read_all: {read_seconds / verify_seconds:.4f} ratio")
+
+
+if __name__ == "__main__":
+    main()
