@@ -9,7 +9,7 @@ recorded adapter and planner (`recorded.py`) read them back. Pure data, no I/O.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from orchestrator.errors import ConfigurationError
@@ -148,7 +148,7 @@ def world_streams(stream_id: str) -> bool:
     return stream_id == WORLD_STREAM or stream_id.startswith("robot-")
 
 
-def fold_world(model: WorldModel | None, records: Iterable[RecordedEvent], skip: set[int] = frozenset()) -> WorldModel:  # type: ignore[assignment]
+def fold_world(model: WorldModel | None, records: Iterable[RecordedEvent], skip: Collection[int] = ()) -> WorldModel:
     """Fold world and robot events of `records` into `model` (a new one if None), except `skip`."""
     model = WorldModel() if model is None else model
     for r in records:

@@ -113,15 +113,16 @@ class RecordedAdapter:
 
     def start(self, action: str, args: Mapping[str, str]) -> ActionHandle:
         ordered = check_action(action, args)
-        ports = ACTION_PORTS.get(action) or ("r",)
-        key = (action, *(dict(ordered)[p] for p in ports)) if action in ACTION_PORTS else (action,)
+        values = dict(ordered)
+        # Keyed as the recorded events name them: plan actions with their port values, recoveries by name.
+        key = (action, *(values[p] for p in ACTION_PORTS[action])) if action in ACTION_PORTS else (action,)
         queue = self._queues.get(key)
         result = queue.popleft() if queue else None
         if (result is not None and result.status is ActionStatus.FAILURE and result.failure_kind == SOFTWARE_ERROR
                 and abs(result.at - self._now) < _EPS):
             # A result in the tick of the start: the robot refused the call (plan_nodes.action_start).
             raise ActionRejected(result.detail)
-        handle = ActionHandle(self._next_id, dict(ordered)["r"], action, ordered)
+        handle = ActionHandle(self._next_id, values["r"], action, ordered)
         self._next_id += 1
         self._handles[handle.id] = result
         return handle

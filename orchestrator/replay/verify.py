@@ -33,6 +33,7 @@ from orchestrator.replay.recorded import RecordedAdapter, RecordedPlanner
 from orchestrator.store import EventStore, RecordedEvent
 
 _EPS = 1e-9
+_ENDS = frozenset({"MissionCompleted", "MissionAborted"})
 _SHOWN = 300  # characters of a payload value shown in a diff
 
 
@@ -104,6 +105,8 @@ class ReplayReport:
     events: int
     decisions: int
     divergence: Divergence | None
+    #: False for a mission the log shows still running: the replay stops where the log ends.
+    finished: bool = True
 
     @property
     def identical(self) -> bool:
@@ -118,12 +121,17 @@ class _Diverged(Exception):
         self.divergence = divergence
 
 
+class _LogEnded(Exception):
+    """Stops the replay of an unfinished mission once it has made every recorded decision."""
+
+
 class DecisionChecker:
     """Compares the decisions appended to a MemoryLog, in order, with the recorded ones."""
 
     def __init__(self, history: MissionHistory) -> None:
         self.history = history
         self.expected: Sequence[RecordedEvent] = history.decisions
+        self.finished = any(r.event_type in _ENDS for r in history.decisions)
         self.matched = 0
 
     def __call__(self, stream_id: str, items: list[tuple[Event, float | None]]) -> None:
@@ -132,6 +140,8 @@ class DecisionChecker:
                 continue
             actual = comparable(event_payload(event))
             if self.matched >= len(self.expected):
+                if not self.finished:
+                    raise _LogEnded()
                 raise _Diverged(Divergence(self.history.mission_id, None, self.history.last_position, stream_id,
                                            None, event.event_type, None, actual, None, at))
             rec = self.expected[self.matched]
@@ -159,11 +169,14 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
     checker = DecisionChecker(history)
     poses = [_as_record(i) for i in history.inputs if i.scheduled.stream_id == f"robot-{history.robot}"]
     adapter = RecordedAdapter(history.robot, history.decisions, poses)
+    limit = history.simulation.max_sim_time if history.simulation else 1800.0
+    if not checker.finished:  # still running when the log was read: replay up to its last tick
+        last = max((r.sim_time or 0.0 for r in history.decisions), default=0.0)
+        limit = min(limit, last + history.policy.tick_period)
     runner = MissionRunner(
         MemoryLog(checker), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
         policy=history.policy, planner=RecordedPlanner(history.decisions), rules=rules,
-        inputs=[i.scheduled for i in history.inputs],
-        max_sim_time=history.simulation.max_sim_time if history.simulation else 1800.0, world=world,
+        inputs=[i.scheduled for i in history.inputs], max_sim_time=limit, world=world,
     )
     divergence: Divergence | None
     events = len(history.covered)
@@ -172,9 +185,11 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
         divergence = checker.missing()
     except _Diverged as stop:
         divergence = stop.divergence
+    except _LogEnded:
+        divergence = None
     except (OrchestratorError, ValueError, KeyError) as exc:  # the replayed tree failed: the log and code disagree
         divergence = checker.missing(f"the replay failed: {type(exc).__name__}: {exc}")
-    return ReplayReport(history.mission_id, events, checker.matched, divergence)
+    return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished)
 
 
 def _as_record(item) -> RecordedEvent:  # noqa: ANN001 - a TimedInput

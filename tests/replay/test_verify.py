@@ -101,3 +101,16 @@ def test_verify_never_writes_to_the_log_it_verifies(case_log):
         before = store.last_position()
         verify(store, "m42")
         assert store.last_position() == before
+
+
+def test_a_mission_still_running_verifies_up_to_where_its_log_ends(case_log, tmp_path):
+    db = _copy(case_log, tmp_path)
+    cut = _position(db, "ActionStarted", nth=3)  # m41 is moving to the workstation, m42 not begun
+    with sqlite3.connect(db) as conn:
+        conn.execute("DELETE FROM events WHERE position > ?", (cut,))
+    with open_store(f"sqlite:///{db}") as store:
+        (report,) = verify(store)
+        recorded = [r for r in store.read_stream("mission-m41")
+                    if r.event_type not in ("SimulationStarted", "PolicyConfigured", "GoalAccepted")]
+    assert report.identical and not report.finished
+    assert report.decisions == len(recorded)
