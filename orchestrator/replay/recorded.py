@@ -55,7 +55,13 @@ class _Result:
 
 
 class RecordedAdapter:
-    """SteppedAdapter over one robot's recorded action results (see module docstring)."""
+    """SteppedAdapter over one robot's recorded action results (see module docstring).
+
+    Each start takes the next recorded result of the same action and arguments. Two
+    recorded results are the mission's own doing and are re-created, not returned: a
+    HALTED "halted by the mission" (poll reads RUNNING until the node halts it) and a
+    SoftwareError in the tick of the start (the robot refused the call: start raises).
+    """
 
     def __init__(self, robot: str, decisions: Iterable[RecordedEvent], poses: Iterable[RecordedEvent] = ()) -> None:
         self.robot = robot
