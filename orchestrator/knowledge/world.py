@@ -115,6 +115,8 @@ class WorldModel:
         # replace only the default graph. Queries see the union of both.
         self._store.extend(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
         self.position = 0
+        # Every component, as of the last change: the plan monitor asks each tick.
+        self._components: tuple[Component, ...] | None = None
 
     # -- building ---------------------------------------------------------------
 
@@ -176,6 +178,7 @@ class WorldModel:
     def _apply_delta(self, delta: WorldDelta) -> None:
         if delta.empty:
             return
+        self._components = None
         if delta.reset:
             self._store.clear_graph(DefaultGraph())
         for subject, predicate in delta.remove:
@@ -226,17 +229,18 @@ class WorldModel:
 
     def components(self, type: str | None = None, location: str | None = None) -> list[Component]:  # noqa: A002
         """Components by type and known location (None: any), ordered by name."""
-        found = []
-        for row in self.query(_COMPONENTS):
-            item = Component(
-                local_name(row["c"]),
-                local_name(row["type"]),
-                local_name(row["loc"]) if row["loc"] is not None else None,
-                local_name(row["expected"]) if row["expected"] is not None else None,
+        if self._components is None:
+            self._components = tuple(
+                Component(
+                    local_name(row["c"]),
+                    local_name(row["type"]),
+                    local_name(row["loc"]) if row["loc"] is not None else None,
+                    local_name(row["expected"]) if row["expected"] is not None else None,
+                )
+                for row in self.query(_COMPONENTS)
             )
-            if (type is None or item.type == type) and (location is None or item.location == location):
-                found.append(item)
-        return found
+        return [item for item in self._components
+                if (type is None or item.type == type) and (location is None or item.location == location)]
 
     def component(self, name: str) -> Component:
         for item in self.components():
