@@ -1,15 +1,8 @@
 from orchestrator.planning.manager import build_problem, check_task
 from orchestrator.planning.problem import ROADS, SHORTEST_PATHS
 from orchestrator.planning.validate import check_plan
+from tests.paper_plans import FIG_6
 
-FIG_6 = (
-    ("undock", "idmind"),
-    ("move_base", "dock", "warehouse_1", "idmind"),
-    ("wait_until_loading", "warehouse_1", "box_1", "idmind"),
-    ("move_base", "warehouse_1", "workstation_1", "idmind"),
-    ("wait_until_unload", "workstation_1", "box_1", "idmind"),
-    ("dock", "idmind"),
-)
 
 
 def _parsed(world, moves=SHORTEST_PATHS):

@@ -9,15 +9,8 @@ from orchestrator.planning.outcomes import NoPlanFound, PlanFound, outcome_event
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.pyperplan_planner import Pyperplan
 from tests.planning.planning_lab import case_4_1, closed_warehouse_1
+from tests.paper_plans import FIG_6
 
-FIG_6 = (
-    ("undock", "idmind"),
-    ("move_base", "dock", "warehouse_1", "idmind"),
-    ("wait_until_loading", "warehouse_1", "box_1", "idmind"),
-    ("move_base", "warehouse_1", "workstation_1", "idmind"),
-    ("wait_until_unload", "workstation_1", "box_1", "idmind"),
-    ("dock", "idmind"),
-)
 
 
 @pytest.fixture(params=[LAMA_FIRST, LAZY_GREEDY_FF, Pyperplan(), PerRobot(LAMA_FIRST)], ids=lambda p: p.name)
