@@ -24,7 +24,7 @@ from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import Planner
-from orchestrator.robot import ActionHandle, RobotAdapter
+from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
 
 WORLD_STREAM = "world"
 
@@ -64,6 +64,16 @@ class MissionContext:
         self.outbox.append(PendingEvent(stream_id or self.mission_stream, event))
         if isinstance(event, (InventoryChanged, ObservationRecorded, RobotStatusChanged)):
             self.world.apply(event)
+
+    def poll_finished(self, path: str) -> tuple[ActionHandle, ActionResult] | None:
+        """The robot's result for the action the node at `path` started, once it is done
+        (the handle is then released); None while it still runs."""
+        handle = self.handles[path]
+        result = self.adapter.poll(handle)
+        if result.status is ActionStatus.RUNNING:
+            return None
+        del self.handles[path]
+        return handle, result
 
     def take_outbox(self) -> list[PendingEvent]:
         out, self.outbox = self.outbox, []

@@ -222,11 +222,10 @@ def global_start(node) -> Status:  # noqa: ANN001
 
 def global_running(node) -> Status:  # noqa: ANN001
     ctx: MissionContext = node.context
-    handle = ctx.handles[node.path]
-    result = ctx.adapter.poll(handle)
-    if result.status is ActionStatus.RUNNING:
+    finished = ctx.poll_finished(node.path)
+    if finished is None:
         return RUNNING
-    del ctx.handles[node.path]
+    handle, result = finished
     state = ctx.state
     ctx.emit(GlobalRecoveryPerformed(state.mission_id, state.robot, handle.action,
                                      state.global_recoveries, result.status.value))

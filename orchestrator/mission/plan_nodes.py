@@ -49,13 +49,11 @@ def action_start(node) -> Status:  # noqa: ANN001
 
 def action_running(node) -> Status:  # noqa: ANN001
     ctx: MissionContext = node.context
-    handle = ctx.handles[node.path]
-    result = ctx.adapter.poll(handle)
-    if result.status is ActionStatus.RUNNING:
+    finished = ctx.poll_finished(node.path)
+    if finished is None:
         return RUNNING
-    del ctx.handles[node.path]
     action = _action_of(node)
-    return _finish(ctx, action, _step_for(ctx, action), result)
+    return _finish(ctx, action, _step_for(ctx, action), finished[1])
 
 
 def action_halted(node) -> None:  # noqa: ANN001
