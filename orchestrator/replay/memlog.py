@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 
 from orchestrator.errors import ConcurrencyError
 from orchestrator.events import Event, event_payload
-from orchestrator.store import ANY_VERSION, EventStore, NewEvent, RecordedEvent
+from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
 from orchestrator.store.base import StoreStats
 
 #: Called with (stream_id, [(event, sim_time)]) before an append is written.
@@ -32,7 +32,8 @@ class MemoryLog(EventStore):
 
     def append(self, stream_id: str, events: Sequence[Event | NewEvent], expected_version: int,
                command_id: str | None = None, *, correlation_id: str | None = None,
-               causation_id: int | None = None, sim_time: float | None = None) -> list[int]:
+               causation_id: int | None = None, sim_time: float | None = None,
+               fence: Fence | None = None) -> list[int]:  # noqa: ARG002 - nothing to fence in memory
         if command_id is not None and command_id in self._commands:
             return self._commands[command_id]
         stream = self._streams.setdefault(stream_id, [])

@@ -18,7 +18,7 @@ from prometheus_client.registry import Collector
 from orchestrator.events import Event
 from orchestrator.service.views import MissionBoard
 from orchestrator.service.worker import WorkerStats
-from orchestrator.store import EventStore, NewEvent, RecordedEvent, StoreStats
+from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent, StoreStats
 
 _LATENCY_BUCKETS = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5)
 
@@ -33,11 +33,12 @@ class TimedStore(EventStore):
 
     def append(self, stream_id: str, events: Sequence[Event | NewEvent], expected_version: int,
                command_id: str | None = None, *, correlation_id: str | None = None,
-               causation_id: int | None = None, sim_time: float | None = None) -> list[int]:
+               causation_id: int | None = None, sim_time: float | None = None,
+               fence: Fence | None = None) -> list[int]:
         started = time.perf_counter()
         try:
-            return self.inner.append(stream_id, events, expected_version, command_id,
-                                     correlation_id=correlation_id, causation_id=causation_id, sim_time=sim_time)
+            return self.inner.append(stream_id, events, expected_version, command_id, correlation_id=correlation_id,
+                                     causation_id=causation_id, sim_time=sim_time, fence=fence)
         finally:
             self.histogram.observe(time.perf_counter() - started)
 

@@ -30,6 +30,14 @@ class NewEvent:
     causation_id: int | None = None
 
 
+@dataclass(frozen=True, slots=True)
+class Fence:
+    """An append's claim to hold lease `lease` at `epoch`; the store refuses it once the epoch moved on."""
+
+    lease: str
+    epoch: int
+
+
 class RecordedEvent(NamedTuple):
     """A stored event and its envelope. `event` is None when read with `decode=False`.
 
@@ -88,6 +96,7 @@ class EventStore(abc.ABC):
         correlation_id: str | None = None,
         causation_id: int | None = None,
         sim_time: float | None = None,
+        fence: Fence | None = None,
     ) -> list[int]:
         """Append events to a stream atomically; return their global positions.
 
@@ -95,7 +104,8 @@ class EventStore(abc.ABC):
         stream, ANY_VERSION to skip the check); a mismatch raises ConcurrencyError
         and writes nothing. A `command_id` seen before returns the first call's
         positions and writes nothing. `sim_time` is the default for events given
-        without their own.
+        without their own. With a `fence`, the append is refused (FencingError,
+        nothing written) unless that lease is still at that epoch.
         """
 
     @abc.abstractmethod

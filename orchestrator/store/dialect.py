@@ -23,10 +23,19 @@ class Dialect(abc.ABC):
     placeholder: str
     #: SQL expression wrapping a placeholder that carries JSON text.
     json_placeholder: str
+    #: Row-lock suffix of the fence check (empty where the write lock already serialises everything).
+    share_lock: str = ""
+    #: SQL expression of the server's clock in seconds since the epoch (lease expiry).
+    now_sql: str
+    #: Suffix of the lease acquisition SELECT that locks the rows it returns, skipping locked ones.
+    skip_locked: str = ""
 
     @abc.abstractmethod
     def begin_write(self, cursor: Any) -> None:
         """Start the append transaction and take the store-wide write lock."""
+
+    def begin_lease(self, cursor: Any) -> None:
+        """Start a lease-table transaction (serialised with other writers where there are no row locks)."""
 
     def after_append(self, cursor: Any, last_position: int) -> None:
         """Called inside the append transaction after the rows are inserted."""

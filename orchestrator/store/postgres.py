@@ -30,6 +30,9 @@ class PostgresDialect(Dialect):
     name = "postgresql"
     placeholder = "%s"
     json_placeholder = "%s::jsonb"
+    share_lock = " FOR SHARE"
+    now_sql = "extract(epoch from clock_timestamp())::float8"
+    skip_locked = " FOR UPDATE SKIP LOCKED"
 
     def __init__(self, conninfo: str) -> None:
         self._conninfo = conninfo

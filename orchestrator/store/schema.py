@@ -67,3 +67,15 @@ events = sa.Table(
     sa.Index("ix_events_command_id", "command_id"),
     sa.Index("ix_events_event_type", "event_type"),
 )
+
+#: Leases: who holds a named role (a mission, the projector) until when, and the fencing
+#: epoch that grows on every acquisition (`orchestrator.store.leases`).
+leases = sa.Table(
+    "leases",
+    metadata,
+    sa.Column("name", sa.String(200), primary_key=True),
+    sa.Column("holder", sa.String(200), nullable=True),
+    sa.Column("epoch", sa.BigInteger(), nullable=False),
+    sa.Column("expires_at", sa.Float(), nullable=False),
+    sa.Column("address", sa.String(500), nullable=True),
+)

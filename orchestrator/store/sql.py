@@ -20,11 +20,12 @@ from typing import Any
 
 import sqlalchemy as sa
 
-from orchestrator.errors import ConcurrencyError, EventEncodingError
+from orchestrator.errors import ConcurrencyError, EventEncodingError, FencingError
 from orchestrator.events import Event, current_decoders, decode_event, encode_event
 from orchestrator.store.base import (
     ANY_VERSION,
     EventStore,
+    Fence,
     NewEvent,
     RecordedEvent,
     StoreStats,
@@ -52,6 +53,9 @@ class SqlEventStore(EventStore):
             f"SELECT (SELECT max(stream_version) FROM events WHERE stream_id = {p}), "
             "(SELECT max(position) FROM events)"
         )
+        # FOR SHARE on PostgreSQL: a takeover that has the row locked FOR UPDATE makes this
+        # wait for its commit, so an append never slips in under an epoch being replaced.
+        self._sql_fence = f"SELECT holder, epoch FROM leases WHERE name = {p}{dialect.share_lock}"
         self._sql_command = f"SELECT position FROM events WHERE command_id = {p} ORDER BY position"
         self._sql_insert = (
             "INSERT INTO events (position, stream_id, stream_version, event_type, schema_version, "
@@ -89,6 +93,7 @@ class SqlEventStore(EventStore):
         correlation_id: str | None = None,
         causation_id: int | None = None,
         sim_time: float | None = None,
+        fence: Fence | None = None,
     ) -> list[int]:
         if not events:
             return []
@@ -99,6 +104,14 @@ class SqlEventStore(EventStore):
             cursor = raw.cursor()
             try:
                 dialect.begin_write(cursor)
+                if fence is not None:
+                    cursor.execute(self._sql_fence, (fence.lease,))
+                    held = cursor.fetchone()
+                    if held is None or held[1] != fence.epoch:
+                        raise FencingError(
+                            f"stream {stream_id!r}: lease {fence.lease!r} epoch {fence.epoch} is no longer "
+                            + ("held (no such lease)" if held is None else
+                               f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"))
                 if command_id is not None:
                     cursor.execute(self._sql_command, (command_id,))
                     seen = [row[0] for row in cursor.fetchall()]

@@ -24,6 +24,7 @@ class SqliteDialect(Dialect):
     name = "sqlite"
     placeholder = "?"
     json_placeholder = "?"
+    now_sql = "((julianday('now') - 2440587.5) * 86400.0)"
 
     def __init__(self, poll_interval: float = 0.05) -> None:
         self.poll_interval = poll_interval
@@ -52,6 +53,9 @@ class SqliteDialect(Dialect):
             conn.exec_driver_sql("BEGIN")
 
     def begin_write(self, cursor: Any) -> None:
+        cursor.execute("BEGIN IMMEDIATE")
+
+    def begin_lease(self, cursor: Any) -> None:
         cursor.execute("BEGIN IMMEDIATE")
 
     def commit(self, connection: Any, cursor: Any) -> None:

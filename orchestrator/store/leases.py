@@ -1,0 +1,161 @@
+"""Leases: a named role (a mission, the projector) held by one worker until it expires.
+
+A lease row holds its holder, an expiry on the database server's clock (one clock
+for every worker, whatever their hosts say) and a fencing epoch that grows by one
+on every acquisition. Appends that carry a `Fence` (lease, epoch) are refused by
+the store once the epoch moved on (`SqlEventStore.append`), so a worker whose lease
+was taken over cannot write another event for what it held, even if it does not
+know yet. Acquisition is `SELECT ... FOR UPDATE SKIP LOCKED` on PostgreSQL (workers
+never wait on each other's candidates) and `BEGIN IMMEDIATE` on SQLite.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from orchestrator.errors import ConfigurationError
+from orchestrator.store.base import EventStore, Fence
+
+
+@dataclass(frozen=True, slots=True)
+class Lease:
+    """One lease row; `expires_at` is seconds since the epoch on the database server's clock."""
+
+    name: str
+    holder: str | None
+    epoch: int
+    expires_at: float
+    address: str | None = None
+
+    @property
+    def fence(self) -> Fence:
+        return Fence(self.name, self.epoch)
+
+
+@dataclass(frozen=True, slots=True)
+class Acquired:
+    """A lease just acquired (or renewed, if `previous_holder` is the holder itself)."""
+
+    lease: Lease
+    previous_holder: str | None
+
+
+class LeaseTable:
+    """The `leases` table of a SQL event store (see module docstring)."""
+
+    def __init__(self, store: EventStore) -> None:
+        inner = store
+        while not hasattr(inner, "engine") and hasattr(inner, "inner"):
+            inner = inner.inner  # a wrapping store (metrics)
+        if not hasattr(inner, "engine"):
+            raise ConfigurationError(f"{type(store).__name__} has no lease table (a SQL event store has)")
+        self._engine = inner.engine
+        self._dialect = inner._dialect  # noqa: SLF001 - the store's own dialect object
+        self._p = self._dialect.placeholder
+        self._now = self._dialect.now_sql
+
+    def _run(self, work) -> Any:  # noqa: ANN001 - work(cursor) -> result
+        raw = self._engine.raw_connection()
+        try:
+            cursor = raw.cursor()
+            try:
+                self._dialect.begin_lease(cursor)
+                result = work(cursor)
+                self._dialect.commit(raw.driver_connection, cursor)
+                return result
+            except BaseException:
+                self._dialect.rollback(raw.driver_connection, cursor)
+                raise
+            finally:
+                cursor.close()
+        finally:
+            raw.close()
+
+    def acquire(self, holder: str, names: Iterable[str], ttl: float, *, limit: int | None = None,
+                address: str | None = None) -> list[Acquired]:
+        """Take the free, expired or already own leases among `names` (at most `limit`), in name order.
+
+        A lease that changes hands gets epoch + 1; one already held is renewed with its
+        epoch. Rows are created on first sight. Leases another transaction is taking
+        right now are skipped, not waited for.
+        """
+        wanted = sorted(set(names))
+        if not wanted:
+            return []
+        p, now = self._p, self._now
+        marks = ", ".join([p] * len(wanted))
+        select = (f"SELECT name, holder, epoch FROM leases WHERE name IN ({marks}) "
+                  f"AND (holder IS NULL OR holder = {p} OR expires_at < {now}) ORDER BY name"
+                  + (f" LIMIT {int(limit)}" if limit is not None else "") + self._dialect.skip_locked)
+        update = (f"UPDATE leases SET holder = {p}, epoch = {p}, expires_at = {now} + {p}, address = {p} "
+                  f"WHERE name = {p} RETURNING expires_at")
+
+        def work(cursor) -> list[Acquired]:  # noqa: ANN001
+            cursor.executemany(f"INSERT INTO leases (name, holder, epoch, expires_at) VALUES ({p}, NULL, 0, 0) "
+                               "ON CONFLICT (name) DO NOTHING", [(n,) for n in wanted])
+            cursor.execute(select, (*wanted, holder))
+            out = []
+            for name, previous, epoch in cursor.fetchall():
+                epoch = epoch if previous == holder else epoch + 1
+                cursor.execute(update, (holder, epoch, float(ttl), address, name))
+                (expires_at,) = cursor.fetchone()
+                out.append(Acquired(Lease(name, holder, epoch, expires_at, address), previous))
+            return out
+
+        return self._run(work)
+
+    def renew(self, holder: str, held: Mapping[str, int], ttl: float) -> set[str]:
+        """Extend `holder`'s leases `held` (name -> epoch); returns the names it no longer holds."""
+        if not held:
+            return set()
+        p, now = self._p, self._now
+
+        def work(cursor) -> set[str]:  # noqa: ANN001
+            lost = set()
+            for name in sorted(held):
+                cursor.execute(f"UPDATE leases SET expires_at = {now} + {p} "
+                               f"WHERE name = {p} AND holder = {p} AND epoch = {p}",
+                               (float(ttl), name, holder, held[name]))
+                if cursor.rowcount != 1:
+                    lost.add(name)
+            return lost
+
+        return self._run(work)
+
+    def release(self, holder: str, held: Mapping[str, int]) -> None:
+        """Give leases back (free at once for the next taker); ones already taken over are left alone."""
+        if not held:
+            return
+        p = self._p
+
+        def work(cursor) -> None:  # noqa: ANN001
+            cursor.executemany(f"UPDATE leases SET holder = NULL, expires_at = 0 "
+                               f"WHERE name = {p} AND holder = {p} AND epoch = {p}",
+                               [(name, holder, held[name]) for name in sorted(held)])
+
+        self._run(work)
+
+    def leases(self, prefix: str = "") -> list[Lease]:
+        """Every lease whose name starts with `prefix`, in name order."""
+        p = self._p
+
+        def work(cursor) -> list[Lease]:  # noqa: ANN001
+            cursor.execute(f"SELECT name, holder, epoch, expires_at, address FROM leases "
+                           f"WHERE substr(name, 1, {len(prefix)}) = {p} ORDER BY name", (prefix,))
+            return [Lease(*row) for row in cursor.fetchall()]
+
+        return self._run(work)
+
+    def server_time(self) -> float:
+        """The database server's clock, the one expiries are on."""
+
+        def work(cursor) -> float:  # noqa: ANN001
+            cursor.execute(f"SELECT {self._now}")
+            return float(cursor.fetchone()[0])
+
+        return self._run(work)
+
+
+__all__ = ["Acquired", "Lease", "LeaseTable"]
