@@ -50,7 +50,7 @@ app.add_typer(events_app, name="events")
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
 from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
 from orchestrator.mission.commands import mission_app, operator_app  # noqa: E402
-from orchestrator.service.commands import serve_command  # noqa: E402
+from orchestrator.service.commands import serve_command, worker_command  # noqa: E402
 from orchestrator.replay.commands import replay_command  # noqa: E402
 from sim.commands import sim_app  # noqa: E402
 
@@ -61,6 +61,7 @@ app.add_typer(sim_app, name="sim")
 app.add_typer(mission_app, name="mission")
 app.add_typer(operator_app, name="operator")
 app.command("serve")(serve_command)
+app.command("worker")(worker_command)
 app.command("replay")(replay_command)
 
 DbOption = Annotated[

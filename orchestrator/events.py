@@ -288,6 +288,17 @@ class WorkerStopped(Event):
     reason: str = "shutdown"
 
 
+@register
+@dataclass(frozen=True, slots=True)
+class LeaseTaken(Event):
+    """A worker took a lease (`mission:<id>`, `projector`) at a new fencing epoch, from `previous_holder`."""
+
+    lease: str
+    worker_id: str
+    epoch: int
+    previous_holder: str | None = None
+
+
 # -- world ------------------------------------------------------------------
 
 
@@ -545,15 +556,31 @@ class MissionAborted(Event):
     reason: str
 
 
+@register
+@dataclass(frozen=True, slots=True)
+class MissionHalted(Event):
+    """The mission's tree was halted between ticks (its worker stopped); it stays unfinished, to be resumed."""
+
+    mission_id: str
+    worker_id: str
+    reason: str = "shutdown"
+
+
 # -- replay area --------------------------------------------------------------
 
 
 @register
 @dataclass(frozen=True, slots=True)
 class SimulationStarted(Event):
-    """A mission runs in the deterministic simulator: what re-creates the run (what-if replay)."""
+    """A mission runs in the deterministic simulator: what re-creates the run (resume, what-if replay).
+
+    `world_position`: the simulation starts where the log's world model has robots and
+    components at that position (`orchestrator.mission.simulation`); None: as the scenario
+    file says (the case studies).
+    """
 
     mission_id: str
     scenario: str
     seed: int
     max_sim_time: float = 1800.0
+    world_position: int | None = None

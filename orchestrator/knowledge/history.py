@@ -280,6 +280,12 @@ def _mission_aborted(t: _Triples, e: ev.MissionAborted) -> None:
     t.add(t.event, amr("reason"), text(e.reason))
 
 
+def _mission_halted(t: _Triples, e: ev.MissionHalted) -> None:
+    t.add(t.event, OF_MISSION, _mission(e.mission_id))
+    t.add(t.event, amr("worker"), text(e.worker_id))
+    t.add(t.event, amr("reason"), text(e.reason))
+
+
 def _world_loaded(t: _Triples, e: ev.WorldLoaded) -> None:
     t.add(t.event, amr("worldName"), text(e.name))
     t.add(t.event, amr("digest"), text(e.digest))
@@ -318,7 +324,7 @@ def _policy(t: _Triples, e: ev.PolicyConfigured) -> None:
     t.add(t.event, amr("globalRecoveryAttempts"), integer(e.global_recovery_attempts))
 
 
-def _worker(t: _Triples, e: ev.WorkerStarted | ev.WorkerHeartbeat | ev.WorkerStopped) -> None:
+def _worker(t: _Triples, e: ev.WorkerStarted | ev.WorkerHeartbeat | ev.WorkerStopped | ev.LeaseTaken) -> None:
     t.add(t.event, amr("worker"), text(e.worker_id))
 
 
@@ -342,6 +348,7 @@ _MAPPERS: dict[type[ev.Event], Callable[[_Triples, Any], None]] = {
     ev.GlobalRecoveryPerformed: _global_recovery,
     ev.MissionCompleted: _mission_completed,
     ev.MissionAborted: _mission_aborted,
+    ev.MissionHalted: _mission_halted,
     ev.WorldLoaded: _world_loaded,
     ev.InventoryChanged: _inventory_changed,
     ev.ObservationRecorded: _observation,
@@ -350,6 +357,7 @@ _MAPPERS: dict[type[ev.Event], Callable[[_Triples, Any], None]] = {
     ev.WorkerStarted: _worker,
     ev.WorkerHeartbeat: _worker,
     ev.WorkerStopped: _worker,
+    ev.LeaseTaken: _worker,
 }
 
 

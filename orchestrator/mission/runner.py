@@ -22,6 +22,7 @@ from orchestrator.events import (
     GoalAccepted,
     InventoryChanged,
     MissionAborted,
+    MissionHalted,
     ObservationRecorded,
     OperatorResponded,
     PolicyConfigured,
@@ -83,11 +84,14 @@ class MissionRunner:
         max_sim_time: float = 1800.0,
         tree_file: str | None = None,
         world: WorldModel | None = None,
+        halts: Iterable[tuple[float, MissionHalted]] = (),
     ) -> None:
         self.store = store
         self.adapter = adapter
         self.policy = policy or PolicyConfigured()
         self.inputs = sorted(inputs, key=lambda i: i.at)
+        #: Recorded halts (sim time, marker) a re-run repeats where they happened (resume, replay).
+        self.halts = sorted(halts, key=lambda h: h[0])
         self.responders = tuple(responders)
         self.max_sim_time = max_sim_time
         self.orders = tuple(orders)
@@ -154,6 +158,10 @@ class MissionRunner:
         steps without leaving a tick half-written.
         """
         ctx, state = self.ctx, self.ctx.state
+        while self.halts and self.halts[0][0] <= self.adapter.now() + 1e-9:
+            _, marker = self.halts.pop(0)
+            self.halt(marker.worker_id, marker.reason)
+            self.finished = False
         self._take_inputs()
         ticked = self.recorder.tick()
         self.ticks += 1
@@ -174,15 +182,18 @@ class MissionRunner:
         self.finished = True
         return True
 
-    def halt(self) -> None:
+    def halt(self, worker_id: str = "", reason: str = "shutdown") -> None:
         """Stop an unfinished mission between ticks: halt the tree and record the halt.
 
-        Writes the halt's TreeTicked (and any pending quiet ticks) and no outcome: the
-        mission stays unfinished in the log, for whoever resumes it.
+        Writes what the halted nodes decided, a MissionHalted and the halt's TreeTicked (with
+        any pending quiet ticks) in one batch, and no outcome: the mission stays unfinished in the log, for whoever
+        resumes it (a re-run repeats the halt at its sim time: `halts`).
         """
         if self.finished:
             return
-        self._write(self.ctx.take_outbox(), self.recorder.halt() or self.recorder.flush())
+        ticked = self.recorder.halt() or self.recorder.flush()  # halted actions record their end
+        self.ctx.emit(MissionHalted(self.ctx.state.mission_id, worker_id, reason))
+        self._write(self.ctx.take_outbox(), ticked)
         self.finished = True
 
     def result(self, wall_seconds: float = 0.0) -> MissionResult:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import (
     GoalAccepted,
+    MissionHalted,
     OperatorResponded,
     PolicyConfigured,
     SimulationStarted,
@@ -59,6 +60,11 @@ class MissionHistory:
     decisions: list[RecordedEvent] = field(default_factory=list)
     #: Positions this mission's replay re-creates (its own events and the answers it was fed).
     covered: set[int] = field(default_factory=set)
+
+    @property
+    def halts(self) -> list[tuple[float, MissionHalted]]:
+        """Where the mission was halted between ticks (sim time, marker): a re-run halts there too."""
+        return [(r.sim_time or 0.0, r.event) for r in self.decisions if isinstance(r.event, MissionHalted)]
 
 
 def mission_ids(records: Iterable[RecordedEvent]) -> list[str]:

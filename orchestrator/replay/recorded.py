@@ -181,6 +181,11 @@ class RecordedPlanner:
         crashed = [e.planner for e in events if isinstance(e, PlannerCrashed) and not e.input_hash]
         self.name = crashed[0] if crashed else "recorded"
 
+    @property
+    def remaining(self) -> int:
+        """Recorded outcomes not handed out yet."""
+        return len(self._outcomes)
+
     def plan(self, task: PlanningTask, time_limit: float = 60.0, memory_limit_mb: int = 2048) -> PlanOutcome:
         asked = task.input_hash
         if not self._outcomes:

@@ -176,7 +176,7 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
     runner = MissionRunner(
         MemoryLog(checker), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
         policy=history.policy, planner=RecordedPlanner(history.decisions), rules=rules,
-        inputs=[i.scheduled for i in history.inputs], max_sim_time=limit, world=world,
+        inputs=[i.scheduled for i in history.inputs], max_sim_time=limit, world=world, halts=history.halts,
     )
     divergence: Divergence | None
     events = len(history.covered)

@@ -10,7 +10,9 @@ import typer
 def serve_command(
     db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
     fleet: Annotated[Optional[str], typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
-    workers: Annotated[Optional[int], typer.Option(help="0 (API only) or 1 (env AMRORCH_WORKERS_COUNT).")] = None,
+    workers: Annotated[Optional[int], typer.Option(
+        help="Mission workers: 0 (API only), 1 (in process), N (N-1 child processes) (env AMRORCH_WORKERS_COUNT).",
+    )] = None,
     host: Annotated[Optional[str], typer.Option(help="Bind address (default 127.0.0.1).")] = None,
     port: Annotated[Optional[int], typer.Option(help="TCP port (default 8080).")] = None,
     config: Annotated[Optional[str], typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
@@ -24,3 +26,19 @@ def serve_command(
                                               "workers.count": workers, "http.host": host, "http.port": port})
     configure_logging(settings.log.level, settings.log.format)
     Daemon(settings).serve()
+
+
+def worker_command(
+    db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+    fleet: Annotated[Optional[str], typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
+    worker_id: Annotated[Optional[str], typer.Option("--id", help="Worker id (default: <host>-<pid>).")] = None,
+    config: Annotated[Optional[str], typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
+) -> None:
+    """Run one mission worker without HTTP (another host, or a child of `serve --workers N`), until SIGTERM."""
+    from orchestrator.log import configure_logging
+    from orchestrator.service.config import load_config
+    from orchestrator.service.server import run_worker
+
+    settings = load_config(config, overrides={"database.url": db, "fleet.source": fleet})
+    configure_logging(settings.log.level, settings.log.format)
+    run_worker(settings, worker_id)

@@ -45,8 +45,15 @@ class FleetConfig:
 
 @dataclass(frozen=True, slots=True)
 class WorkersConfig:
-    #: 0 accepts goals without driving them (API only); 1 is the single SQLite worker.
+    #: Mission workers of this daemon: 0 accepts goals without driving them (API only); 1 runs
+    #: in the daemon's process; each one more is an `amrorch worker` child process.
     count: int = 1
+    #: Seconds a worker's mission lease lasts without renewal; a dead worker's missions move after it.
+    lease_ttl: float = 10.0
+    #: Seconds between a worker's lease renewals (each records a WorkerHeartbeat).
+    heartbeat: float = 3.0
+    #: Missions one worker drives at most at once.
+    capacity: int = 16
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,10 +116,14 @@ class ServiceConfig:
         """Raise ConfigurationError for a combination the daemon must refuse; return self."""
         if not self.fleet.source.startswith("sim:") or not self.fleet.scenario:
             raise ConfigurationError(f"fleet.source {self.fleet.source!r}: only `sim:<scenario>` fleets exist")
-        if self.workers.count not in (0, 1):
+        if self.workers.count < 0:
+            raise ConfigurationError(f"workers.count {self.workers.count}: must be >= 0")
+        if not 0 < self.workers.heartbeat <= self.workers.lease_ttl / 2:
             raise ConfigurationError(
-                f"workers.count {self.workers.count}: one worker drives every mission; several workers "
-                "need leases on PostgreSQL, which this daemon does not have yet (issue 7, item 3)")
+                f"workers.heartbeat {self.workers.heartbeat}: must be > 0 and at most half of workers.lease_ttl "
+                f"({self.workers.lease_ttl}), or leases expire between renewals")
+        if self.workers.capacity < 1:
+            raise ConfigurationError(f"workers.capacity {self.workers.capacity}: must be >= 1")
         if self.fleet.sim_speed < 0:
             raise ConfigurationError(f"fleet.sim_speed {self.fleet.sim_speed}: must be >= 0 (0 = fast-forward)")
         if self.log.format not in LOG_FORMATS:
@@ -161,6 +172,16 @@ def load_config(path: str | os.PathLike[str] | None = None, *, environ: Mapping[
                 kwargs[f.name] = _convert(f, value, where)
         built[section] = cls(**kwargs)
     return ServiceConfig(**built)
+
+
+def config_environment(config: ServiceConfig) -> dict[str, str]:
+    """Every option of `config` as `AMRORCH_<SECTION>_<KEY>` variables (what a child worker is started with)."""
+    out = {}
+    for section in SECTIONS:
+        part = getattr(config, section)
+        for f in fields(part):
+            out[f"{ENV_PREFIX}{section.upper()}_{f.name.upper()}"] = str(getattr(part, f.name))
+    return out
 
 
 def _read_toml(path: Path) -> dict[str, dict[str, Any]]:

@@ -1,18 +1,23 @@
-"""The daemon: the HTTP API on uvicorn, the mission worker and the API's read model, stopped together.
+"""The daemon: the HTTP API on uvicorn, the mission workers and the API's read model, stopped together.
 
 SIGTERM or SIGINT sets one stop event: the worker finishes its current tick,
-halts every running tree (recorded) and appends `WorkerStopped`; live event
-streams end; uvicorn drains and returns; the process exits 0. On start, the
-worker resumes the log: goals accepted and not yet started are driven, and
-missions interrupted mid-run are aborted (see `worker.INTERRUPTED` for why).
+halts every running tree (recorded) and appends `WorkerStopped`; child workers
+get SIGTERM and do the same; live event streams end; uvicorn drains and returns;
+the process exits 0. On start, the workers take up the log: goals accepted and
+not yet started are started, and missions left mid-run are resumed from the log
+(`orchestrator.replay.resume`). A child worker that dies is started again.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import subprocess
+import sys
 import threading
 from collections.abc import Iterator
+from pathlib import Path
 
 import uvicorn
 from prometheus_client import CollectorRegistry
@@ -24,14 +29,79 @@ from orchestrator.knowledge.query_worker import QueryWorker
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
 from orchestrator.service.app import ServiceState, create_app
-from orchestrator.service.config import ServiceConfig
+from orchestrator.service.config import ServiceConfig, config_environment
 from orchestrator.service.goals import WorldCatalog
 from orchestrator.service.metrics import TimedStore, append_histogram, follow_log, register_service_metrics
 from orchestrator.service.views import MissionBoard
-from orchestrator.service.worker import MissionWorker
-from orchestrator.store import open_store
+from orchestrator.service.worker import MissionWorker, default_claims
+from orchestrator.store import EventStore, open_store
 
 log = get_logger("service.server")
+
+
+#: Wall seconds before a child worker that died is started again.
+RESPAWN_DELAY = 1.0
+
+
+def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None = None) -> MissionWorker:
+    """A mission worker of `config` on `store`, leasing its missions."""
+    from orchestrator.mission.simulation import SimulatedFleet
+
+    fleet = SimulatedFleet(config.fleet.scenario, config.fleet.seed, config.fleet.max_sim_time)
+    return MissionWorker(store, fleet, worker_id=worker_id, claims=default_claims(store, config.workers.lease_ttl),
+                         sim_speed=config.fleet.sim_speed, heartbeat_every=config.workers.heartbeat,
+                         capacity=config.workers.capacity)
+
+
+def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
+    """`amrorch worker`: one headless mission worker until SIGTERM/SIGINT (then halts, records, exits 0)."""
+    config = config.check()
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    store = open_store(config.database.url)
+    try:
+        ensure_world_loaded(store)
+        build_worker(store, config, worker_id).run(stop)
+    finally:
+        store.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+class ChildWorkers:
+    """The `workers.count - 1` `amrorch worker` processes of a daemon, started again when one dies."""
+
+    def __init__(self, config: ServiceConfig, count: int) -> None:
+        self.count = count
+        self.command = [str(Path(sys.executable).parent / "amrorch"), "worker"]
+        self.env = dict(os.environ, **config_environment(config))
+        self.env.pop("AMRORCH_CONFIG", None)  # the variables carry the whole configuration
+        self.processes: list[subprocess.Popen] = []
+        self.restarts = 0
+
+    def start(self) -> None:
+        self.processes = [subprocess.Popen(self.command, env=self.env) for _ in range(self.count)]
+
+    def watch(self, stop: threading.Event) -> None:
+        """Start again every child that exited while the daemon runs (a thread)."""
+        while not stop.wait(RESPAWN_DELAY):
+            for i, process in enumerate(self.processes):
+                if process.poll() is not None:
+                    log.warning("worker.child_exited", pid=process.pid, returncode=process.returncode)
+                    self.processes[i] = subprocess.Popen(self.command, env=self.env)
+                    self.restarts += 1
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """SIGTERM every child and wait for each (SIGKILL after `timeout`)."""
+        for process in self.processes:
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+        for process in self.processes:
+            try:
+                process.wait(timeout)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
 
 
 class _Server(uvicorn.Server):
@@ -75,20 +145,7 @@ class Daemon:
         self._check_scenario(scenario)
         self.worker = None
         if config.workers.count:
-            from sim.adapter import SimAdapter
-
-            seed = config.fleet.seed
-            simulations: dict[str, SimAdapter] = {}
-
-            def simulation(robot: str) -> SimAdapter:
-                # One simulation a robot, carried on from mission to mission, so the simulated
-                # lab stays where the log's world model says it is (the box delivered stays delivered).
-                if robot not in simulations:
-                    simulations[robot] = SimAdapter.from_scenario(scenario, seed)
-                return simulations[robot]
-
-            self.worker = MissionWorker(self.store, simulation,
-                                        sim_speed=config.fleet.sim_speed, max_sim_time=config.fleet.max_sim_time)
+            self.worker = build_worker(self.store, config)
         register_service_metrics(self.registry, self.board, self.worker.stats if self.worker else None)
         try:
             where = projection_path(config.database.url, config.sparql.projection or None)
@@ -106,6 +163,7 @@ class Daemon:
                                              log_config=None, access_log=False, lifespan="off",
                                              timeout_graceful_shutdown=10), self.stop)
         self._threads: list[threading.Thread] = []
+        self.children = ChildWorkers(config, config.workers.count - 1) if config.workers.count > 1 else None
 
     @staticmethod
     def _check_scenario(scenario: str) -> None:
@@ -149,12 +207,19 @@ class Daemon:
             worker = threading.Thread(target=self._run_worker, name="amrorch-worker")
             worker.start()
             self._threads.append(worker)
+        if self.children is not None:
+            self.children.start()
+            watcher = threading.Thread(target=self.children.watch, args=(self.stop,), name="amrorch-children",
+                                       daemon=True)
+            watcher.start()
         log.info("daemon.serving", host=self.config.http.host, port=self.config.http.port,
                  db=self.store.url_for_display, workers=self.config.workers.count)
         try:
             self.server.run()
         finally:
             self.stop.set()
+            if self.children is not None:
+                self.children.stop()
             for thread in self._threads:
                 thread.join(60)
             self.sparql.close()

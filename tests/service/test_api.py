@@ -151,7 +151,9 @@ def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):
     one = running.client.get(f"/missions/{first}/events").json()
     two = running.client.get(f"/missions/{second}/events").json()
     assert done["state"] == "completed" and done["delivered"] == ["o2"]
-    # box_1 is fetched where mission one left it, in the same simulation, after mission one ended.
+    # box_1 is fetched where mission one left it: mission two's simulation starts from the world
+    # the log holds after mission one ended.
     plan = next(e for e in two if e["event_type"] == "PlanProduced")["payload"]["actions"]
     assert ["wait_until_loading", "workstation_1", "box_1", "idmind"] in plan
-    assert two[2]["sim_time"] >= one[-1]["sim_time"] > 0 and two[2]["position"] > one[-1]["position"]
+    started = two[2]
+    assert started["event_type"] == "SimulationStarted" and started["payload"]["world_position"] >= one[-1]["position"]

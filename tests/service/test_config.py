@@ -52,7 +52,9 @@ def test_a_bad_environment_value_names_the_variable():
 
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"http.host": "0.0.0.0"}, "set http.token"),
-    ({"workers.count": 3}, "leases on PostgreSQL"),
+    ({"workers.count": -1}, "must be >= 0"),
+    ({"workers.heartbeat": 6.0}, "at most half of workers.lease_ttl"),
+    ({"workers.capacity": 0}, "must be >= 1"),
     ({"fleet.source": "ros:lab"}, "only `sim:<scenario>`"),
     ({"fleet.sim_speed": -1.0}, "must be >= 0"),
 ])

@@ -12,7 +12,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from orchestrator.service.worker import INTERRUPTED
+from orchestrator.replay import verify
 from orchestrator.store import open_store
 from tests.service.conftest import GOAL, start_daemon, wait_for
 
@@ -46,12 +46,18 @@ def test_sigterm_halts_the_running_mission_between_ticks_and_exits_0(tmp_path):
     with open_store(db_url) as store:
         system = [r.event for r in store.read_stream("system")]
         stream = store.read_stream("mission-term")
-    assert [type(e).__name__ for e in system] == ["WorkerStarted", "WorkerStopped"]
-    assert system[1].reason == "shutdown" and system[1].worker_id == system[0].worker_id
+    lifecycle = [e for e in system if type(e).__name__ in ("WorkerStarted", "WorkerStopped")]
+    assert [type(e).__name__ for e in lifecycle] == ["WorkerStarted", "WorkerStopped"]
+    assert lifecycle[1].reason == "shutdown" and lifecycle[1].worker_id == lifecycle[0].worker_id
+    taken = [e for e in system if type(e).__name__ == "LeaseTaken"]
+    assert [(e.lease, e.worker_id, e.epoch) for e in taken] == [("mission:term", lifecycle[0].worker_id, 1)]
     assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
     assert not {"MissionCompleted", "MissionAborted"} & {r.event_type for r in stream}
-    # The last event is the halt: no tick of its own (its number is the last tick's, the quiet
-    # ticks since the previous event folded in), every running node to IDLE.
+    # The halt closes the stream: a MissionHalted naming the worker, then the halt's TreeTicked
+    # (no tick of its own: its number is the last tick's, the quiet ticks since folded in),
+    # every running node to IDLE, all at the sim time the next tick would have run.
+    assert stream[-2].event_type == "MissionHalted" and stream[-2].event.worker_id == lifecycle[0].worker_id
+    assert stream[-2].sim_time == stream[-1].sim_time
     ticks = [r.event for r in stream if r.event_type == "TreeTicked"]
     halt, before = ticks[-1], ticks[-2]
     assert stream[-1].event is halt and halt.tick == before.tick + halt.idle_ticks
@@ -67,7 +73,7 @@ def _up(client: httpx.Client) -> bool:
 
 
 @pytest.mark.slow
-def test_restart_starts_accepted_goals_and_aborts_missions_interrupted_mid_run(tmp_path):
+def test_restart_starts_accepted_goals_and_resumes_missions_halted_mid_run(tmp_path):
     db_url = f"sqlite:///{tmp_path / 'log.db'}"
     # A mission that ran a while, then its worker stopped (paced, so it is mid-run).
     daemon, thread = start_daemon(db_url, **{"fleet.sim_speed": 20.0})
@@ -78,7 +84,9 @@ def test_restart_starts_accepted_goals_and_aborts_missions_interrupted_mid_run(t
     thread.join(30)
     # A goal accepted while no worker ran.
     daemon, thread = start_daemon(db_url, **{"workers.count": 0})
-    httpx.post(f"http://127.0.0.1:{daemon.port}/goals", json=dict(GOAL, mission_id="later"))
+    # (box_1 on to workstation_2, from where `cut`, resumed first, leaves it.)
+    onward = [dict(GOAL["orders"][0], destination="workstation_2")]
+    httpx.post(f"http://127.0.0.1:{daemon.port}/goals", json=dict(GOAL, mission_id="later", orders=onward))
     daemon.shutdown()
     thread.join(30)
     daemon, thread = start_daemon(db_url)
@@ -90,7 +98,16 @@ def test_restart_starts_accepted_goals_and_aborts_missions_interrupted_mid_run(t
         daemon.shutdown()
         thread.join(30)
     assert later["delivered"] == ["o1"]
-    assert cut["state"] == "aborted" and cut["reason"] == INTERRUPTED
+    assert cut["state"] == "completed" and cut["delivered"] == ["o1"]
     with open_store(db_url) as store:
-        kinds = [r.event_type for r in store.read_stream("system")]
+        kinds = [r.event_type for r in store.read_stream("system")
+                 if r.event_type in ("WorkerStarted", "WorkerStopped")]
+        stream = store.read_stream("mission-cut")
+        # One history: the halt, then the resumed ticks, versions without a gap; and a replay
+        # re-derives every decision of it, the halt included.
+        assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
+        assert [r.event_type for r in stream].count("MissionHalted") == 1
+        reports = verify(store)
     assert kinds == ["WorkerStarted", "WorkerStopped"] * 2
+    assert [r.mission_id for r in reports] == ["cut", "later"] and all(r.identical for r in reports), \
+        [r.divergence.describe() for r in reports if r.divergence]

@@ -5,12 +5,15 @@ from __future__ import annotations
 import threading
 
 from orchestrator.events import PolicyConfigured
+from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.runner import MissionRunner
+from orchestrator.mission.simulation import SimulatedFleet, mission_seed, scenario_at
 from orchestrator.mission.state import MissionOrder
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.worker import MissionWorker
 from orchestrator.store import open_store
 from sim.adapter import SimAdapter
+from sim.scenario import load_scenario
 from tests.service.conftest import GOAL
 
 ORDER = MissionOrder.from_payload(GOAL["orders"][0])
@@ -25,18 +28,19 @@ def decisions(store, mission_id: str) -> list[tuple[str, dict]]:
     return out
 
 
-def lab(robot: str) -> SimAdapter:
-    return SimAdapter.from_scenario("lab", seed=1)
+LAB = SimulatedFleet("lab", seed=1)
 
 
 def test_two_goals_for_one_robot_run_one_after_the_other_and_decide_as_alone(tmp_path):
     alone = open_store(f"sqlite:///{tmp_path / 'alone.db'}")
-    solo = MissionRunner(alone, lab("idmind"), mission_id="m_solo", robot="idmind", orders=[ORDER]).run()
+    # What the worker's simulation of m_one is: the lab where the shipped world has things, its seed.
+    sim = SimAdapter.from_scenario(scenario_at(load_scenario("lab"), WorldModel.lab()), mission_seed(1, "m_one"))
+    solo = MissionRunner(alone, sim, mission_id="m_solo", robot="idmind", orders=[ORDER]).run()
     store = open_store(f"sqlite:///{tmp_path / 'worker.db'}")
     goal = GoalIn.model_validate(GOAL)
     for mission_id in ("m_one", "m_two"):
         accept_goal(store, goal.model_copy(update={"mission_id": mission_id}), PolicyConfigured())
-    worker = MissionWorker(store, lab)
+    worker = MissionWorker(store, LAB)
     stop = threading.Event()
     worker.discover()
     assert sorted(worker.running) == ["m_one"]  # idmind is busy: m_two waits its turn
@@ -50,8 +54,9 @@ def test_two_goals_for_one_robot_run_one_after_the_other_and_decide_as_alone(tmp
     # The goal batch differs only in sim time: the API accepts it before the mission's clock starts.
     expected = decisions(alone, "m_solo")
     got = decisions(store, "m_one")
-    assert [g[0] for g in got[:2]] == ["PolicyConfigured", "GoalAccepted"] and got[0][1] is None
-    assert got[2:] == expected[2:]
+    assert [g[0] for g in got[:3]] == ["PolicyConfigured", "GoalAccepted", "SimulationStarted"]
+    assert got[0][1] is None
+    assert got[3:] == expected[2:]
     # m_two plans on the world m_one left: box_1 is at workstation_1 already, nothing to do.
     two = [r.event for r in store.read_stream("mission-m_two")]
     plan = next(e for e in two if type(e).__name__ == "PlanProduced")
@@ -65,7 +70,7 @@ def test_a_goal_the_runner_cannot_start_is_aborted_with_the_reason(tmp_path):
     store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
     goal = GoalIn.model_validate(dict(GOAL, robot="ghost", mission_id="g"))
     accept_goal(store, goal, PolicyConfigured())  # the API would have refused it; the log may hold anything
-    worker = MissionWorker(store, lab)
+    worker = MissionWorker(store, LAB)
     worker.discover()
     (last,) = store.read_stream("mission-g")[-1:]
     assert last.event_type == "MissionAborted" and "ghost" in last.event.reason
@@ -76,7 +81,7 @@ def test_a_goal_the_runner_cannot_start_is_aborted_with_the_reason(tmp_path):
 def test_a_paced_worker_keeps_sim_time_to_sim_speed_times_wall_time(tmp_path):
     store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
     accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="paced")), PolicyConfigured())
-    worker = MissionWorker(store, lab, sim_speed=20.0)
+    worker = MissionWorker(store, LAB, sim_speed=20.0)
     worker.discover()
     stop = threading.Event()
     timer = threading.Timer(1.0, stop.set)
