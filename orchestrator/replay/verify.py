@@ -208,7 +208,8 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
     rules = rules or RecoveryRules.load()
     if mission_id is not None:
         history = mission_history(records, mission_id)
-        world = fold_world(None, (r for r in records if r.position < history.first_position))
+        start = world_start(history)
+        world = fold_world(None, (r for r in records if r.position < start))
         return [replay_history(history, world, rules)]
     reports: list[ReplayReport] = []
     world: WorldModel | None = None
@@ -218,8 +219,12 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
     answers = outside_answers(records)
     for mid in mission_ids(records):
         history = history_of(mid, own[mid], answers)
+        start = world_start(history)
+        if done and max(done) >= start:
+            # Missions overlapped: an earlier replay folded what this mission could not have seen yet.
+            world, done, index = None, set(), 0
         prefix = []
-        while index < len(records) and records[index].position < history.first_position:
+        while index < len(records) and records[index].position < start:
             prefix.append(records[index])
             index += 1
         # The world as the log says at the mission's start; earlier missions' replays folded their own part.
@@ -230,6 +235,15 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
         if not report.identical:
             break
     return reports
+
+
+def world_start(history: MissionHistory) -> int:
+    """The first position a mission's world does not hold: after its SimulationStarted's world
+    position (a daemon's mission), else its first event (the world it was run against)."""
+    simulation = history.simulation
+    if simulation is not None and simulation.world_position is not None:
+        return simulation.world_position + 1
+    return history.first_position
 
 
 __all__ = ["DecisionChecker", "Divergence", "ReplayReport", "comparable", "plain", "replay_history", "verify"]

@@ -1,8 +1,8 @@
 """What-if replay: re-run a simulated mission under another retry/recovery policy and compare histories.
 
 The case studies run in the deterministic simulator, so the faithful alternative
-re-runs the mission from the start in a fresh simulation of the same scenario and
-seed (its `SimulationStarted` event), with the same goal and the same outside
+re-runs the mission from the start in a fresh simulation of the same scenario,
+seed and starting world (its `SimulationStarted` event), with the same goal and the same outside
 inputs at their recorded sim times (stock reports, new orders, operator answers),
 and the other policy from the tick of POSITION on (a PolicyConfigured input; retry
 counts take effect at their node's next fresh start, as BTCPP reads ports). It uses
@@ -21,10 +21,11 @@ from orchestrator.errors import ConfigurationError
 from orchestrator.events import PolicyConfigured
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.mission.runner import MissionRunner, Responder, ScheduledInput
+from orchestrator.mission.simulation import start_simulation
 from orchestrator.planning import Planner
 from orchestrator.replay.history import MissionHistory, fold_world, mission_history
 from orchestrator.replay.memlog import MemoryLog
-from orchestrator.replay.verify import comparable
+from orchestrator.replay.verify import comparable, world_start
 from orchestrator.store import EventStore, RecordedEvent
 
 _EPS = 1e-9
@@ -117,8 +118,6 @@ def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_p
     Raises ConfigurationError for an unknown mission, a mission not run in the simulator,
     or a position outside the mission.
     """
-    from sim.adapter import SimAdapter
-
     records = list(store.read_all()) if records is None else records
     history = mission_history(records, mission_id)
     if history.simulation is None:
@@ -132,7 +131,7 @@ def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_p
         raise ConfigurationError(
             f"position {position} is not an event of mission {mission_id!r} (its events: {start}..{history.last_position})")
     policy_position = next(r.position for r in own if r.event_type == "PolicyConfigured")
-    world = fold_world(None, (r for r in records if r.position < start))
+    world = fold_world(None, (r for r in records if r.position < world_start(history)))
     scheduled = list(outside_inputs(history) if inputs is None else inputs)
     initial = policy
     if position > policy_position:
@@ -142,9 +141,9 @@ def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_p
     sim = history.simulation
     log = MemoryLog()
     result = MissionRunner(
-        log, SimAdapter.from_scenario(sim.scenario, seed=sim.seed), mission_id=mission_id, robot=history.robot,
+        log, start_simulation(sim, world), mission_id=mission_id, robot=history.robot,
         orders=history.orders, policy=initial, planner=planner, rules=rules, inputs=scheduled,
-        responders=responders, max_sim_time=sim.max_sim_time, world=world,
+        responders=responders, max_sim_time=sim.max_sim_time, world=world, halts=history.halts,
     ).run()
     parted = _parting(own, log.records)
     recorded_end = next((r for r in reversed(own) if r.event_type in ("MissionCompleted", "MissionAborted")), None)

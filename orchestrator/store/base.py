@@ -105,7 +105,8 @@ class EventStore(abc.ABC):
         and writes nothing. A `command_id` seen before returns the first call's
         positions and writes nothing. `sim_time` is the default for events given
         without their own. With a `fence`, the append is refused (FencingError,
-        nothing written) unless that lease is still at that epoch.
+        nothing written) unless that lease is still at that epoch; its events carry
+        the epoch in their metadata (`epoch`), so the log says which holder wrote them.
         """
 
     @abc.abstractmethod

@@ -97,7 +97,8 @@ class SqlEventStore(EventStore):
     ) -> list[int]:
         if not events:
             return []
-        encoded = self._encode(events, correlation_id, causation_id, command_id, sim_time)
+        encoded = self._encode(events, correlation_id, causation_id, command_id, sim_time,
+                               None if fence is None else fence.epoch)
         dialect = self._dialect
         raw = self._engine.raw_connection()
         try:
@@ -153,6 +154,7 @@ class SqlEventStore(EventStore):
         causation_id: int | None,
         command_id: str | None,
         sim_time: float | None,
+        epoch: int | None = None,
     ) -> list[tuple[str, int, str, str, float | None]]:
         def metadata_text(cause: int | None) -> str:
             meta: dict[str, Any] = {}
@@ -162,6 +164,8 @@ class SqlEventStore(EventStore):
                 meta["causation_id"] = cause
             if command_id is not None:
                 meta["command_id"] = command_id
+            if epoch is not None:  # which lease holder wrote it (the audit's "which worker")
+                meta["epoch"] = epoch
             return _encode_meta(meta)
 
         batch_meta = metadata_text(causation_id)

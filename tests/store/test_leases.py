@@ -56,7 +56,8 @@ def test_a_fenced_append_is_refused_once_the_lease_moved_on_and_writes_nothing(s
     store.append("mission-m1", [WorkerHeartbeat("w2")], ANY_VERSION, fence=new.lease.fence)
     with pytest.raises(FencingError, match="no such lease"):
         store.append("mission-m2", [WorkerHeartbeat("w1")], ANY_VERSION, fence=Fence("mission:m2", 1))
-    assert [r.event.worker_id for r in store.read_stream("mission-m1")] == ["w1", "w2"]
+    written = store.read_stream("mission-m1")
+    assert [(r.event.worker_id, r.metadata["epoch"]) for r in written] == [("w1", 1), ("w2", 2)]
 
 
 def test_concurrent_claims_never_give_one_lease_to_two_workers(store) -> None:

@@ -1,0 +1,117 @@
+"""Three `amrorch worker` processes on one PostgreSQL log; one is killed -9 mid-mission.
+
+Every mission completes; every stream's versions run 1..n; each mission's events were
+written by one lease holder at a time (epochs never interleave); the killed worker's
+mission was taken over at the next epoch and resumed, and replaying the whole log
+re-derives every decision, so no decision was taken twice.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestrator.events import PolicyConfigured
+from orchestrator.replay import verify
+from orchestrator.service.goals import GoalIn, accept_goal
+from orchestrator.store import open_store
+from orchestrator.store.leases import LeaseTable
+from tests.service.conftest import wait_for
+
+AMRORCH = str(Path(sys.executable).parent / "amrorch")
+MISSIONS = 30
+WORKERS = 3
+
+
+def shuttle(i: int) -> GoalIn:
+    """box_1 back and forth between two workstations: each goal needs the one before it done."""
+    destination = "workstation_2" if i % 2 == 0 else "workstation_1"
+    return GoalIn.model_validate({"robot": "idmind", "mission_id": f"m{i:02d}", "orders": [
+        {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": destination}]})
+
+
+def start_worker(db_url: str, name: str, log_dir: Path) -> subprocess.Popen:
+    env = dict(os.environ, AMRORCH_WORKERS_LEASE_TTL="2", AMRORCH_WORKERS_HEARTBEAT="0.5",
+               AMRORCH_LOG_FORMAT="json", AMRORCH_LOG_LEVEL="info")
+    with open(log_dir / f"{name}.log", "wb") as out:
+        return subprocess.Popen([AMRORCH, "worker", "--db", db_url, "--id", name], env=env,
+                                stdout=subprocess.DEVNULL, stderr=out)
+
+
+def running_mission(store) -> tuple[str, str] | None:  # noqa: ANN001
+    """(mission, holder) of a mission that has planned and not ended, held by a live lease."""
+    for lease in LeaseTable(store).leases("mission:"):
+        if lease.holder is None:
+            continue
+        stream = store.read_stream(f"mission-{lease.name.removeprefix('mission:')}", decode=False)
+        kinds = {r.event_type for r in stream}
+        if "ActionStarted" in kinds and not kinds & {"MissionCompleted", "MissionAborted"}:
+            return lease.name.removeprefix("mission:"), lease.holder
+    return None
+
+
+@pytest.mark.slow
+def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
+    store = open_store(pg_url)
+    for i in range(MISSIONS):
+        accept_goal(store, shuttle(i), PolicyConfigured())
+    workers = {f"w{i}": start_worker(pg_url, f"w{i}", tmp_path) for i in range(1, WORKERS + 1)}
+    try:
+        # Let a few missions pass, then kill whoever drives the current one mid-run.
+        wait_for(lambda: len(store.stream_ids("mission-")) and _completed(store) >= 3, timeout=120)
+        victim_mission, victim = wait_for(lambda: running_mission(store), timeout=60, interval=0.01)
+        workers[victim].send_signal(signal.SIGKILL)
+        workers[victim].wait(10)
+        wait_for(lambda: _completed(store) == MISSIONS, timeout=300, interval=0.2)
+    finally:
+        for name, process in workers.items():
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+        codes = {name: process.wait(60) for name, process in workers.items()}
+    logs = "\n".join((tmp_path / f"{n}.log").read_text()[-3000:] for n in workers)
+    assert codes[victim] == -signal.SIGKILL
+    assert all(code == 0 for name, code in codes.items() if name != victim), (codes, logs)
+
+    records = store.read_all()
+    by_stream: dict[str, list] = {}
+    for r in records:
+        by_stream.setdefault(r.stream_id, []).append(r)
+    for stream_id, items in by_stream.items():
+        assert [r.stream_version for r in items] == list(range(1, len(items) + 1)), stream_id
+    outcomes = {s: [r.event_type for r in items if r.event_type in ("MissionCompleted", "MissionAborted")]
+                for s, items in by_stream.items() if s.startswith("mission-")}
+    assert outcomes == {f"mission-m{i:02d}": ["MissionCompleted"] for i in range(MISSIONS)}, logs
+
+    # One holder at a time: along each mission's events the lease epoch never goes back.
+    taken = [r.event for r in by_stream["system"] if r.event_type == "LeaseTaken"]
+    holder_of = {(e.lease, e.epoch): e.worker_id for e in taken}
+    for i in range(MISSIONS):
+        mission_id = f"m{i:02d}"
+        epochs = [r.metadata.get("epoch") for r in records
+                  if r.correlation_id == mission_id and r.event_type not in ("PolicyConfigured", "GoalAccepted")]
+        assert None not in epochs and epochs == sorted(epochs), (mission_id, epochs)
+    victim_epochs = sorted(e.epoch for e in taken if e.lease == f"mission:{victim_mission}")
+    assert victim_epochs[:2] == [1, 2], victim_epochs
+    assert holder_of[(f"mission:{victim_mission}", 1)] == victim
+    assert holder_of[(f"mission:{victim_mission}", 2)] != victim
+    stream = by_stream[f"mission-{victim_mission}"]
+    assert {r.metadata.get("epoch") for r in stream[3:]} >= {1, 2}, "the mission was resumed, not restarted"
+    assert [r.event_type for r in stream].count("SimulationStarted") == 1
+
+    # The whole log replays: every decision re-derived once, in order.
+    reports = verify(store, records=records)
+    assert len(reports) == MISSIONS and all(r.identical for r in reports), \
+        [r.divergence.describe() for r in reports if r.divergence]
+    beats = [r.event for r in by_stream["system"] if r.event_type == "WorkerHeartbeat"]
+    assert {b.worker_id for b in beats} == set(workers)
+    store.close()
+
+
+def _completed(store) -> int:  # noqa: ANN001
+    return sum(1 for r in store.read_all(decode=False) if r.event_type == "MissionCompleted")
