@@ -11,7 +11,9 @@ not yet started are started, and missions left mid-run are resumed from the log
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
+import socket
 import signal
 import subprocess
 import sys
@@ -32,6 +34,7 @@ from orchestrator.service.app import ServiceState, create_app
 from orchestrator.service.config import ServiceConfig, config_environment
 from orchestrator.service.goals import WorldCatalog
 from orchestrator.service.metrics import TimedStore, append_histogram, follow_log, register_service_metrics
+from orchestrator.service.projector import ProjectorRole
 from orchestrator.service.views import MissionBoard
 from orchestrator.service.worker import MissionWorker, default_claims
 from orchestrator.store import EventStore, open_store
@@ -41,6 +44,7 @@ log = get_logger("service.server")
 
 #: Wall seconds before a child worker that died is started again.
 RESPAWN_DELAY = 1.0
+_DAEMONS = itertools.count(1)
 
 
 def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None = None) -> MissionWorker:
@@ -153,7 +157,10 @@ class Daemon:
             raise ConfigurationError(
                 "sparql.projection: a database that is not a SQLite file needs a directory for the SPARQL "
                 "projection (set sparql.projection or AMRORCH_SPARQL_PROJECTION)") from None
-        self.sparql = QueryWorker(config.database.url, where, timeout=config.sparql.timeout)
+        self.daemon_id = f"{socket.gethostname()}-{os.getpid()}-{next(_DAEMONS)}"
+        self.sparql = ProjectorRole(self.store, QueryWorker(config.database.url, where, timeout=config.sparql.timeout),
+                                    self.daemon_id, ttl=config.workers.lease_ttl, token=config.http.token,
+                                    timeout=config.sparql.timeout)
         self.state = ServiceState(
             store=self.store, board=self.board, catalog=WorldCatalog(WorldModel.from_store(self.store)),
             policy=config.policy.event(), registry=self.registry, stop=self.stop, token=config.http.token,
@@ -194,6 +201,19 @@ class Daemon:
             self.stop.set()
             self.server.should_exit = True
 
+    def _hold_projector(self) -> None:
+        """Once the server is bound, take or renew the projector role every heartbeat (see projector.py)."""
+        while not self.server.started and not self.stop.wait(0.05):
+            pass
+        host = self.config.http.host
+        address = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::', '') else host}:{self.port}"
+        while not self.stop.is_set():
+            try:
+                self.sparql.maintain(address)
+            except OrchestratorError:
+                log.exception("projector.maintain_failed")
+            self.stop.wait(self.config.workers.heartbeat)
+
     def serve(self) -> None:
         """Run until SIGTERM/SIGINT or `shutdown()`; then stop the worker and close everything.
 
@@ -212,6 +232,9 @@ class Daemon:
             watcher = threading.Thread(target=self.children.watch, args=(self.stop,), name="amrorch-children",
                                        daemon=True)
             watcher.start()
+        projector = threading.Thread(target=self._hold_projector, name="amrorch-projector", daemon=True)
+        projector.start()
+        self._threads.append(projector)
         log.info("daemon.serving", host=self.config.http.host, port=self.config.http.port,
                  db=self.store.url_for_display, workers=self.config.workers.count)
         try:

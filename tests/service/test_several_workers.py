@@ -115,3 +115,43 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
 
 def _completed(store) -> int:  # noqa: ANN001
     return sum(1 for r in store.read_all(decode=False) if r.event_type == "MissionCompleted")
+
+
+def test_a_worker_whose_lease_was_taken_over_writes_nothing_more_for_that_mission(any_url):
+    """w1 stalls past its lease (no heartbeat); w2 takes the mission over and resumes it; w1's next
+    tick is refused by the store, and w1 drops the mission without writing anything."""
+    import threading
+
+    from orchestrator.mission.simulation import SimulatedFleet
+    from orchestrator.service.worker import LeasedClaims, MissionWorker
+
+    store = open_store(any_url)
+    accept_goal(store, shuttle(0), PolicyConfigured())
+    fleet = SimulatedFleet("lab", seed=1)
+    stop = threading.Event()
+    w1 = MissionWorker(store, fleet, worker_id="w1", claims=LeasedClaims(store, ttl=0.3))
+    w1.discover()
+    for _ in range(300):
+        w1.tick_round(stop)
+    assert "m00" in w1.running
+    time.sleep(0.4)  # w1 stalls: its lease expires unrenewed
+    w2 = MissionWorker(store, fleet, worker_id="w2", claims=LeasedClaims(store, ttl=60))
+    w2.discover()
+    assert "m00" in w2.running and w2.stats.missions_resumed == 1
+    before = store.last_position()
+    for _ in range(1000):  # quiet ticks write nothing; the first tick with something to write is refused
+        w1.tick_round(stop)
+        if "m00" not in w1.running:
+            break
+    assert "m00" not in w1.running and w1.stats.leases_lost == 1
+    assert store.last_position() == before, "the stale worker appended nothing"
+    while w2.running:
+        w2.tick_round(stop)
+    stream = store.read_stream("mission-m00")
+    assert [r.event_type for r in stream].count("MissionCompleted") == 1
+    epochs = [r.metadata.get("epoch") for r in stream[3:]]
+    assert epochs == sorted(epochs) and set(epochs) == {1, 2}
+    assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
+    (report,) = verify(store, "m00")
+    assert report.identical, report.divergence and report.divergence.describe()
+    store.close()
