@@ -155,3 +155,42 @@ def test_a_worker_whose_lease_was_taken_over_writes_nothing_more_for_that_missio
     (report,) = verify(store, "m00")
     assert report.identical, report.divergence and report.divergence.describe()
     store.close()
+
+
+@pytest.mark.slow
+def test_serve_with_workers_3_runs_two_child_workers_restarts_a_dead_one_and_stops_them(pg_url, tmp_path):
+    import httpx
+
+    from tests.service.test_shutdown import free_port
+
+    port = free_port()
+    env = dict(os.environ, AMRORCH_WORKERS_LEASE_TTL="2", AMRORCH_WORKERS_HEARTBEAT="0.5",
+               AMRORCH_SPARQL_PROJECTION=str(tmp_path / "projection"))
+    daemon = subprocess.Popen([AMRORCH, "serve", "--db", pg_url, "--port", str(port), "--workers", "3"], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    store = open_store(pg_url)
+
+    def started() -> list:
+        return [r.event for r in store.read_stream("system") if r.event_type == "WorkerStarted"]
+
+    try:
+        wait_for(lambda: len(started()) == 3, timeout=60)
+        children = [e for e in started() if e.pid != daemon.pid]
+        assert len(children) == 2
+        os.kill(children[0].pid, signal.SIGKILL)
+        wait_for(lambda: len(started()) == 4, timeout=30)  # the daemon started another
+        client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
+        for i in range(4):
+            client.post("/goals", json=shuttle(i).model_dump(exclude_none=True)).raise_for_status()
+        wait_for(lambda: _completed(store) == 4, timeout=120)
+        daemon.send_signal(signal.SIGTERM)
+        _, stderr = daemon.communicate(timeout=60)
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+    assert daemon.returncode == 0, stderr.decode()[-2000:]
+    system = [r.event for r in store.read_stream("system")]
+    stopped = {e.worker_id for e in system if type(e).__name__ == "WorkerStopped"}
+    alive = {e.worker_id for e in system if type(e).__name__ == "WorkerStarted" and e.pid != children[0].pid}
+    assert len(alive) == 3 and alive <= stopped, "every worker that was not killed recorded its stop"
+    store.close()
