@@ -214,6 +214,8 @@ class MissionRunner:
             if isinstance(event, PolicyConfigured) and stream_id == self.ctx.mission_stream:
                 self._configure(event)
             self.ctx.observe(event)
+        if self.ctx.state.help is None:
+            return  # answers only matter to a pending help request: no log query on other ticks
         for recorded in self.store.read_stream(WORLD_STREAM, self._world_seen + 1):
             self._world_seen = recorded.stream_version
             if isinstance(recorded.event, OperatorResponded):
