@@ -43,21 +43,25 @@ def run_case_command(
 
 @mission_app.command("list")
 def list_missions(db: DbOption = None) -> None:
-    """Missions in the log with their state and sim-time duration."""
+    """Missions in the log with their state, sim-time and wall-clock durations, and who drove them last."""
     from orchestrator.store import open_store
 
     with open_store(db) as store:
+        typer.echo(f"{'MISSION':<24} {'STATE':<10} {'SIM':>10} {'WALL':>10}  EVENTS")
         for stream in store.stream_ids("mission-"):
             events = store.read_stream(stream, decode=False)
-            state = "running"
-            for e in events:
-                if e.event_type == "MissionCompleted":
-                    state = "completed"
-                elif e.event_type == "MissionAborted":
-                    state = "aborted"
+            kinds = [e.event_type for e in events]
+            state = "accepted" if "SimulationStarted" not in kinds and len(kinds) <= 2 else "running"
+            if "MissionCompleted" in kinds:
+                state = "completed"
+            elif "MissionAborted" in kinds:
+                state = "aborted"
+            elif "MissionHalted" in kinds[-2:]:
+                state = "halted"
             times = [e.sim_time for e in events if e.sim_time is not None]
             span = f"{max(times) - min(times):.1f} s" if times else "-"
-            typer.echo(f"{stream.removeprefix('mission-'):<24} {state:<10} {span:>10}  {len(events)} events")
+            wall = f"{events[-1].recorded_at - events[0].recorded_at:.1f} s"
+            typer.echo(f"{stream.removeprefix('mission-'):<24} {state:<10} {span:>10} {wall:>10}  {len(events)}")
 
 
 @mission_app.command("audit")
