@@ -60,6 +60,7 @@ def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None
 def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
     """`amrorch worker`: one headless mission worker until SIGTERM/SIGINT (then halts, records, exits 0)."""
     config = config.check()
+    Daemon._check_scenario(config.fleet.scenario)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     store = open_store(config.database.url)
