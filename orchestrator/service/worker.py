@@ -165,6 +165,8 @@ class MissionWorker:
         self._position = 1
         self._discovered = 0.0
         self._beat = time.perf_counter()
+        self._asked: tuple[tuple[str, ...], int] = ((), 0)
+        self._asked_at = 0.0
 
     # -- the loop ---------------------------------------------------------------------
 
@@ -266,6 +268,12 @@ class MissionWorker:
         candidates = sorted(m for m in first.values() if m not in self.held)
         if not candidates:
             return
+        # Candidates another worker holds only come free by expiry: ask again each heartbeat,
+        # not at every look for new goals.
+        asked = (tuple(candidates), len(self.held))
+        if asked == self._asked and time.perf_counter() - self._asked_at < self.heartbeat_every:
+            return
+        self._asked, self._asked_at = asked, time.perf_counter()
         for mission_id, fence in sorted(self.claims.claim(self.worker_id, candidates,
                                                                   self.capacity - len(self.held)).items()):
             self.held[mission_id] = fence
