@@ -43,7 +43,7 @@ app = typer.Typer(
     add_completion=False,
 )
 db_app = typer.Typer(help="Database schema (Alembic revisions).", no_args_is_help=True)
-events_app = typer.Typer(help="Read the event log.", no_args_is_help=True)
+events_app = typer.Typer(help="Read the event log; export and import it as JSON Lines.", no_args_is_help=True)
 app.add_typer(db_app, name="db")
 app.add_typer(events_app, name="events")
 # Sub-apps of the areas (their modules import their heavy dependencies lazily).
@@ -217,6 +217,49 @@ def events_stats(
         typer.echo(f"  stream kind {kind:<12} {n}")
     for event_type, n in stats.by_type.items():
         typer.echo(f"  {event_type:<24} {n}")
+
+
+@events_app.command("export")
+def events_export(
+    db: DbOption = None,
+    out: Annotated[Optional[str], typer.Option("--out", "-o", help="File to write (default: stdout).")] = None,
+    zero_wall_clock: Annotated[bool, typer.Option(
+        "--zero-wall-clock", help="Write wall-clock payload fields (planner wall_time) as 0.0.")] = False,
+) -> None:
+    """Write the whole log as JSON Lines, one event a line (line n is position n; no recorded_at)."""
+    from orchestrator.logfile import export_lines
+
+    with open_store(db) as store:
+        lines = list(export_lines(store.read_all(decode=False), zero_wall_clock=zero_wall_clock))
+    text = "".join(line + "\n" for line in lines)
+    if out is None:
+        typer.echo(text, nl=False)
+        return
+    try:
+        with open(out, "w", encoding="utf-8") as handle:
+            handle.write(text)
+    except OSError as exc:
+        raise ConfigurationError(f"cannot write {out}: {exc.strerror}") from None
+    typer.echo(f"exported {len(lines)} events to {out}", err=True)
+
+
+@events_app.command("import")
+def events_import(
+    file: Annotated[str, typer.Argument(help="JSON Lines file written by `amrorch events export`.")],
+    db: DbOption = None,
+) -> None:
+    """Append a JSON Lines log to an empty database (line n becomes position n); checks every line first.
+
+    A bad line is reported as FILE:LINE and nothing is written. A database that holds
+    a prefix of the file (e.g. the lab world `amrorch db upgrade` loads) gets the rest.
+    """
+    from orchestrator.logfile import import_lines, read_log_file
+
+    lines = read_log_file(file)
+    with open_store(db) as store:
+        appended = import_lines(store, lines, file)
+        where = store.url_for_display
+    typer.echo(f"imported {appended} of {len(lines)} events from {file} into {where}")
 
 
 # -- demo -------------------------------------------------------------------------

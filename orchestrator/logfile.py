@@ -1,0 +1,215 @@
+"""The event log as a JSON Lines file: export, check and import (`amrorch events export|import`).
+
+One event a line, keys `stream, version, type, schema_version, payload, metadata,
+sim_time`; line n is log position n (a file is a whole log, from position 1).
+The wall clock is left out (`recorded_at`) or, with `zero_wall_clock`, zeroed
+(payload fields such as PlanProduced.wall_time), so a re-run exports the same bytes.
+It is not a backup: an imported event's `recorded_at` is the time of the import.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from orchestrator.errors import ConfigurationError, EventDecodingError, StoreError
+from orchestrator.events import Event, decode_event, event_class, event_payload
+from orchestrator.replay.history import WALL_CLOCK_FIELDS
+from orchestrator.store import EventStore, NewEvent, RecordedEvent
+
+#: The keys of a line, in the order they are written.
+KEYS = ("stream", "version", "type", "schema_version", "payload", "metadata", "sim_time")
+#: Metadata the store's append can write (anything else could not be imported faithfully).
+METADATA_KEYS = frozenset({"correlation_id", "causation_id", "command_id"})
+
+
+class LogFileError(ConfigurationError):
+    """A line of a log file is not an event this code can import; names the file and line."""
+
+    def __init__(self, source: str, line: int, message: str) -> None:
+        self.source = source
+        self.line = line
+        super().__init__(f"{source}:{line}: {message}")
+
+
+@dataclass(frozen=True, slots=True)
+class LogLine:
+    """One checked line of a log file: the envelope as written, and the decoded event."""
+
+    line: int
+    stream: str
+    version: int
+    type: str
+    schema_version: int
+    payload: dict[str, Any]
+    metadata: dict[str, Any]
+    sim_time: float | None
+    event: Event
+
+    def as_json(self) -> dict[str, Any]:
+        return {"stream": self.stream, "version": self.version, "type": self.type,
+                "schema_version": self.schema_version, "payload": self.payload,
+                "metadata": self.metadata, "sim_time": self.sim_time}
+
+
+def record_json(record: RecordedEvent, *, zero_wall_clock: bool = False) -> dict[str, Any]:
+    """The line object of a stored event (read with or without decoding)."""
+    payload = record.payload
+    if zero_wall_clock and WALL_CLOCK_FIELDS.intersection(payload):
+        payload = {k: (0.0 if k in WALL_CLOCK_FIELDS else v) for k, v in payload.items()}
+    return {"stream": record.stream_id, "version": record.stream_version, "type": record.event_type,
+            "schema_version": record.schema_version, "payload": payload, "metadata": record.metadata,
+            "sim_time": record.sim_time}
+
+
+def dump_line(obj: dict[str, Any]) -> str:
+    """A line object as its one line of text (no newline)."""
+    return json.dumps(obj, ensure_ascii=False, allow_nan=False)
+
+
+def export_lines(records: Iterable[RecordedEvent], *, zero_wall_clock: bool = False) -> Iterator[str]:
+    """The lines (without newlines) of a whole log, `records` in position order from 1.
+
+    Raises StoreError if the positions are not 1, 2, 3, ... (a file's line numbers are its positions).
+    """
+    for n, record in enumerate(records, start=1):
+        if record.position != n:
+            raise StoreError(f"the log has no event at position {n} (next is {record.position}): "
+                             "a log file's line numbers are its positions")
+        yield dump_line(record_json(record, zero_wall_clock=zero_wall_clock))
+
+
+def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
+    """Check every line of a log file and decode its event; raises LogFileError at the first bad line.
+
+    Checked: a JSON object with exactly KEYS; a registered event type whose payload decodes
+    (older schema versions are upcast) and, at the current version, writes back unchanged;
+    stream versions 1, 2, ... per stream; metadata within METADATA_KEYS, a causation id
+    naming an earlier line, and a command id on one run of consecutive lines of one stream.
+    """
+    out: list[LogLine] = []
+    versions: dict[str, int] = {}
+    commands: dict[str, int] = {}  # command id -> line of its last use
+    for n, text in enumerate(lines, start=1):
+        parsed = _parse_line(text, n, source)
+        expected = versions.get(parsed.stream, 0) + 1
+        if parsed.version != expected:
+            raise LogFileError(source, n, f"stream {parsed.stream!r} version {parsed.version}, "
+                               f"expected {expected} (versions of a stream go 1, 2, 3, ...)")
+        versions[parsed.stream] = parsed.version
+        cause = parsed.metadata.get("causation_id")
+        if cause is not None and not (isinstance(cause, int) and 1 <= cause < n):
+            raise LogFileError(source, n, f"causation_id {cause!r} is not the position of an earlier line")
+        command = parsed.metadata.get("command_id")
+        if command is not None:
+            last = commands.get(command)
+            if last is not None and (last != n - 1 or out[-1].stream != parsed.stream
+                                     or _append_key(out[-1]) != _append_key(parsed)):
+                raise LogFileError(source, n, f"command_id {command!r} was used for another append "
+                                   f"(line {last}); a command appends once")
+            commands[command] = n
+        out.append(parsed)
+    return out
+
+
+def _parse_line(text: str, n: int, source: str) -> LogLine:
+    try:
+        obj = json.loads(text)
+    except ValueError as exc:
+        raise LogFileError(source, n, f"not JSON: {exc}") from None
+    if not isinstance(obj, dict):
+        raise LogFileError(source, n, f"expected a JSON object, got {type(obj).__name__}")
+    if set(obj) != set(KEYS):
+        missing, extra = sorted(set(KEYS) - set(obj)), sorted(set(obj) - set(KEYS))
+        raise LogFileError(source, n, "keys must be " + ", ".join(KEYS)
+                           + (f"; missing {', '.join(missing)}" if missing else "")
+                           + (f"; unexpected {', '.join(extra)}" if extra else ""))
+    for key, kind in (("stream", str), ("version", int), ("type", str), ("schema_version", int),
+                      ("payload", dict), ("metadata", dict)):
+        value = obj[key]
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise LogFileError(source, n, f"{key} must be a {kind.__name__}, got {value!r}")
+    sim_time = obj["sim_time"]
+    if sim_time is not None and (isinstance(sim_time, bool) or not isinstance(sim_time, (int, float))):
+        raise LogFileError(source, n, f"sim_time must be a number or null, got {sim_time!r}")
+    unknown = sorted(set(obj["metadata"]) - METADATA_KEYS)
+    if unknown:
+        raise LogFileError(source, n, f"metadata {', '.join(unknown)} cannot be imported "
+                           f"(known: {', '.join(sorted(METADATA_KEYS))})")
+    try:
+        event = decode_event(obj["type"], obj["schema_version"], obj["payload"], n)
+    except EventDecodingError as exc:
+        raise LogFileError(source, n, str(exc).removeprefix(f"event at position {n}: ")) from None
+    cls = event_class(obj["type"])
+    if cls is not None and obj["schema_version"] == cls.schema_version:
+        written = json.loads(dump_line(event_payload(event)))
+        if written != obj["payload"]:
+            field = next(k for k in sorted(set(written) | set(obj["payload"]))
+                         if written.get(k, ...) != obj["payload"].get(k, ...))
+            raise LogFileError(source, n, f"{obj['type']} payload field {field!r} would be stored as "
+                               f"{written.get(field, '<absent>')!r}, not {obj['payload'].get(field, '<absent>')!r}")
+    return LogLine(n, obj["stream"], obj["version"], obj["type"], obj["schema_version"], obj["payload"],
+                   obj["metadata"], None if sim_time is None else float(sim_time), event)
+
+
+def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> int:
+    """Append checked `lines` to `store` so that line n is position n; how many were appended.
+
+    The store must be empty or hold a prefix of the file (e.g. the lab world that
+    `amrorch db upgrade` loads): those lines are skipped. Otherwise LogFileError at the
+    first line that differs, before anything is written. Consecutive lines of one stream
+    with the same correlation and command id go in one append.
+    """
+    existing = store.read_all(1, len(lines) + 1, decode=False)
+    if len(existing) > len(lines):
+        raise LogFileError(source, len(lines), f"{store.url_for_display} holds more events than the file "
+                           f"({store.last_position()} > {len(lines)}): import into an empty database")
+    for record, line in zip(existing, lines):
+        if record.position != line.line or record_json(record) != line.as_json():
+            raise LogFileError(source, line.line, f"{store.url_for_display} already holds a different event "
+                               f"at position {record.position}: import into an empty database")
+    appended = 0
+    for batch in _batches(lines[len(existing):]):
+        head = batch[0]
+        positions = store.append(
+            head.stream, [NewEvent(x.event, x.sim_time, x.metadata.get("causation_id")) for x in batch],
+            head.version - 1, head.metadata.get("command_id"),
+            correlation_id=head.metadata.get("correlation_id"))
+        if positions != [x.line for x in batch]:
+            raise StoreError(f"{source}:{head.line}: {store.url_for_display} stored lines {head.line}-"
+                             f"{batch[-1].line} at positions {positions[0]}-{positions[-1]}: "
+                             "another writer appended during the import")
+        appended += len(batch)
+    return appended
+
+
+def _batches(lines: Sequence[LogLine]) -> Iterator[list[LogLine]]:
+    batch: list[LogLine] = []
+    for line in lines:
+        if batch and (line.stream != batch[0].stream or _append_key(line) != _append_key(batch[0])):
+            yield batch
+            batch = []
+        batch.append(line)
+    if batch:
+        yield batch
+
+
+def _append_key(line: LogLine) -> tuple[Any, Any]:
+    return line.metadata.get("correlation_id"), line.metadata.get("command_id")
+
+
+def read_log_file(path: str) -> list[LogLine]:
+    """parse_lines of a file (UTF-8); a missing file is a ConfigurationError naming it."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            return parse_lines((text.rstrip("\n") for text in handle), path)
+    except FileNotFoundError:
+        raise ConfigurationError(f"{path}: no such file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigurationError(f"{path}: not UTF-8 text ({exc})") from None
+
+
+__all__ = ["KEYS", "LogFileError", "LogLine", "dump_line", "export_lines", "import_lines", "parse_lines",
+           "read_log_file", "record_json"]

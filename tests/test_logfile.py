@@ -1,0 +1,132 @@
+"""`amrorch events export|import`: JSON Lines out and back in, and bad input named by file and line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from orchestrator.cli import app
+from orchestrator.store import open_store
+from tests.golden.goldens import golden_lines, golden_path
+
+runner = CliRunner()
+GOLDEN = golden_path("case_4_1")
+
+
+def _write(tmp_path, lines: list[str], name: str = "log.jsonl"):
+    path = tmp_path / name
+    path.write_text("".join(t + "\n" for t in lines))
+    return path
+
+
+def _events(url: str) -> int:
+    with open_store(url) as store:
+        return store.last_position()
+
+
+def test_import_then_export_gives_the_file_back(tmp_path, sqlite_url):
+    result = runner.invoke(app, ["events", "import", str(GOLDEN), "--db", sqlite_url])
+    assert result.exit_code == 0, result.output
+    lines = golden_lines(GOLDEN)
+    assert f"imported {len(lines)} of {len(lines)} events" in result.output
+    out = tmp_path / "out.jsonl"
+    result = runner.invoke(app, ["events", "export", "--zero-wall-clock", "--out", str(out), "--db", sqlite_url])
+    assert result.exit_code == 0, result.output
+    assert out.read_text() == GOLDEN.read_text()
+    result = runner.invoke(app, ["events", "export", "--db", sqlite_url])
+    assert result.output.splitlines() == lines
+
+
+def test_export_zeroes_the_wall_clock_only_when_asked(tmp_path, sqlite_url):
+    lines = golden_lines(GOLDEN)
+    n = next(i for i, t in enumerate(lines, start=1) if json.loads(t)["type"] == "PlanProduced")
+    path = _write(tmp_path, _mutate(lines, n, lambda o: o["payload"].update(wall_time=1.25)))
+    assert runner.invoke(app, ["events", "import", str(path), "--db", sqlite_url]).exit_code == 0
+
+    def wall_time(*flags: str) -> float:
+        result = runner.invoke(app, ["events", "export", *flags, "--db", sqlite_url])
+        assert "recorded_at" not in result.output
+        return json.loads(result.output.splitlines()[n - 1])["payload"]["wall_time"]
+
+    assert (wall_time(), wall_time("--zero-wall-clock")) == (1.25, 0.0)
+
+
+def test_import_keeps_metadata_and_sim_time(sqlite_url):
+    runner.invoke(app, ["events", "import", str(GOLDEN), "--db", sqlite_url])
+    lines = [json.loads(t) for t in golden_lines(GOLDEN)]
+    with open_store(sqlite_url) as store:
+        records = store.read_all(decode=False)
+    assert [(r.stream_id, r.stream_version, r.metadata, r.sim_time) for r in records] == \
+        [(x["stream"], x["version"], x["metadata"], x["sim_time"]) for x in lines]
+    assert any(r.causation_id for r in records) or all("causation_id" not in x["metadata"] for x in lines)
+
+
+def _mutate(lines: list[str], n: int, change) -> list[str]:  # noqa: ANN001
+    obj = json.loads(lines[n - 1])
+    change(obj)
+    return [*lines[:n - 1], json.dumps(obj), *lines[n:]]
+
+
+BAD_LINES = {
+    "not json": (lambda lines: [*lines[:4], "{not json", *lines[5:]], 5, "not JSON"),
+    "version gap": (lambda lines: _mutate(lines, 5, lambda o: o.update(version=o["version"] + 1)), 5,
+                    "expected"),
+    "unknown type": (lambda lines: _mutate(lines, 7, lambda o: o.update(type="RobotTeleported")), 7,
+                     "unknown event type 'RobotTeleported'"),
+    "missing key": (lambda lines: _mutate(lines, 3, lambda o: o.pop("sim_time")), 3, "missing sim_time"),
+    "bad payload": (lambda lines: _mutate(lines, 4, lambda o: o["payload"].update(bogus=1)), 4,
+                    "payload does not fit"),
+    "unknown metadata": (lambda lines: _mutate(lines, 6, lambda o: o["metadata"].update(user="x")), 6,
+                         "metadata user cannot be imported"),
+    "default filled in": (lambda lines: _mutate(lines, 3, lambda o: o["payload"].pop("name")), 3,
+                          "payload field 'name' would be stored as 'default', not '<absent>'"),
+    "newer schema": (lambda lines: _mutate(lines, 8, lambda o: o.update(schema_version=99)), 8,
+                     "newer than this code knows"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_LINES))
+def test_a_bad_line_names_the_file_and_line_exits_2_and_writes_nothing(case, tmp_path, sqlite_url):
+    make, n, words = BAD_LINES[case]
+    path = _write(tmp_path, make(golden_lines(GOLDEN)))
+    result = runner.invoke(app, ["events", "import", str(path), "--db", sqlite_url])
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith(f"amrorch: error: {path}:{n}: ")
+    assert words in result.output
+    assert _events(sqlite_url) == 0
+
+
+def test_a_command_id_used_twice_is_refused(tmp_path, sqlite_url):
+    lines = golden_lines(GOLDEN)
+    lines = _mutate(lines, 9, lambda o: o["metadata"].update(command_id="c1"))
+    lines = _mutate(lines, 11, lambda o: o["metadata"].update(command_id="c1"))
+    result = runner.invoke(app, ["events", "import", str(_write(tmp_path, lines)), "--db", sqlite_url])
+    assert result.exit_code == 2 and ":11: command_id 'c1' was used for another append (line 9)" in result.output
+
+
+def test_import_after_db_upgrade_skips_the_lab_world_it_already_holds(sqlite_url):
+    assert runner.invoke(app, ["db", "upgrade", "--db", sqlite_url]).exit_code == 0
+    assert _events(sqlite_url) == 1
+    result = runner.invoke(app, ["events", "import", str(GOLDEN), "--db", sqlite_url])
+    assert result.exit_code == 0, result.output
+    total = len(golden_lines(GOLDEN))
+    assert f"imported {total - 1} of {total} events" in result.output
+    assert _events(sqlite_url) == total
+
+
+def test_import_into_a_log_that_holds_other_events_is_refused(sqlite_url):
+    other = golden_path("case_4_2")
+    assert runner.invoke(app, ["events", "import", str(other), "--db", sqlite_url]).exit_code == 0
+    before = _events(sqlite_url)
+    result = runner.invoke(app, ["events", "import", str(GOLDEN), "--db", sqlite_url])
+    assert result.exit_code == 2
+    assert f"{GOLDEN}:" in result.output and "import into an empty database" in result.output
+    assert _events(sqlite_url) == before
+
+
+def test_a_missing_file_is_a_one_line_error(tmp_path, sqlite_url):
+    result = runner.invoke(app, ["events", "import", str(tmp_path / "nope.jsonl"), "--db", sqlite_url])
+    assert result.exit_code == 2
+    assert result.output.strip() == f"amrorch: error: {tmp_path / 'nope.jsonl'}: no such file"
