@@ -116,7 +116,7 @@ def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
 
 def _parse_line(text: str, n: int, source: str) -> LogLine:
     try:
-        obj = json.loads(text)
+        obj = json.loads(text, parse_constant=_no_constant)
     except ValueError as exc:
         raise LogFileError(source, n, f"not JSON: {exc}") from None
     if not isinstance(obj, dict):
@@ -152,6 +152,10 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
                                f"{written.get(field, '<absent>')!r}, not {obj['payload'].get(field, '<absent>')!r}")
     return LogLine(n, obj["stream"], obj["version"], obj["type"], obj["schema_version"], obj["payload"],
                    obj["metadata"], None if sim_time is None else float(sim_time), event)
+
+
+def _no_constant(name: str) -> None:
+    raise ValueError(f"{name} is not a JSON value")
 
 
 def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> int:

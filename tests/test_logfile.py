@@ -71,6 +71,8 @@ def _mutate(lines: list[str], n: int, change) -> list[str]:  # noqa: ANN001
 
 BAD_LINES = {
     "not json": (lambda lines: [*lines[:4], "{not json", *lines[5:]], 5, "not JSON"),
+    "NaN": (lambda lines: [*lines[:5], lines[5].replace('"sim_time": 0.0', '"sim_time": NaN'), *lines[6:]], 6,
+            "NaN is not a JSON value"),
     "version gap": (lambda lines: _mutate(lines, 5, lambda o: o.update(version=o["version"] + 1)), 5,
                     "expected"),
     "unknown type": (lambda lines: _mutate(lines, 7, lambda o: o.update(type="RobotTeleported")), 7,

@@ -7,11 +7,17 @@ directly on the store (what HTTP costs). Latency: goals posted one at a time
 to a daemon with its worker in fast-forward; the clock stops when the
 mission's first PlanProduced arrives on GET /events/stream (box_1 shuttles
 between two workstations, one simulation carried on from mission to mission).
-Prints one line per figure: `name: value unit`.
+Sustained: a fleet of 10 robots (the lab world with nine more robots, built here in
+temporary files) driven by the real MissionWorker in fast-forward for one simulated
+hour, each robot given its next shuttle goal (`accept_goal`) when its last one ends;
+every event stored: events per robot-hour, bytes per event, database size.
+Prints one line per figure: `name: value unit`. `--only sustained` runs one group.
 """
 
 from __future__ import annotations
 
+import argparse
+import hashlib
 import json
 import os
 import signal
@@ -26,15 +32,24 @@ from pathlib import Path
 
 import httpx
 
+import sqlalchemy as sa
+
+from orchestrator.events import WorldLoaded
+from orchestrator.knowledge.world import lab_world_path
 from orchestrator.log import configure_logging
+from orchestrator.logfile import export_lines, import_lines, parse_lines
+from orchestrator.resources import data_path
 from orchestrator.service.config import load_config
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.server import Daemon
-from orchestrator.store import open_store
+from orchestrator.service.worker import MissionWorker
+from orchestrator.store import NO_STREAM, open_store
 
 GOALS = 3000
 CLIENTS = 8
 LATENCY_MISSIONS = 15
+FLEET = 10
+SUSTAINED_SIM_SECONDS = 3600.0
 GOAL = {"robot": "idmind", "orders": [{"order_id": "o1", "component_type": "box", "component": "box_1",
                                        "destination": "workstation_1"}]}
 
@@ -143,20 +158,165 @@ def plan_latency(directory: Path) -> list[float]:
     return latencies
 
 
+def fleet_names(count: int) -> list[str]:
+    """idmind (the lab's robot) and count - 1 more."""
+    return ["idmind", *(f"amr_{i:02d}" for i in range(2, count + 1))]
+
+
+def fleet_world(robots: list[str]) -> WorldLoaded:
+    """The lab world of world.ttl with every robot but idmind added, docked at the dock."""
+    extra = "".join(
+        f"\non:{r} a cora:Robot ; rdfs:label \"{r}\" ; on:hasLocation on:dock ; amr:docked true ;\n"
+        f"    amr:batteryLevel \"1.0\"^^xsd:decimal ; amr:hasAgentStatus amr:CandidateForMission .\n"
+        f"on:lab_fleet dul:hasMember on:{r} .\n" for r in robots if r != "idmind")
+    text = lab_world_path().read_text(encoding="utf-8") + "\n# -- the bench's fleet --" + extra
+    return WorldLoaded(name=f"lab{len(robots)}", turtle=text, digest=hashlib.sha256(text.encode()).hexdigest())
+
+
+def robot_scenario(directory: Path, robot: str) -> str:
+    """The lab scenario with `robot` as its only robot (each robot drives its own simulation, as in the daemon)."""
+    path = directory / f"lab-{robot}.yaml"
+    path.write_text(f"name: lab-{robot}\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
+                    f"robots:\n  - {{name: {robot}, start: dock}}\nscripts: {{}}\n")
+    return str(path)
+
+
+def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | None) -> dict[str, float]:
+    """The fleet run of the module docstring; its figures."""
+    from sim.adapter import SimAdapter
+
+    db = directory / "sustained.db"
+    store = open_store(f"sqlite:///{db}")
+    names = fleet_names(robots)
+    store.append("world", [fleet_world(names)], NO_STREAM, "world-load-lab", sim_time=0.0)
+    adapters = {r: SimAdapter.from_scenario(robot_scenario(directory, r), seed=1) for r in names}
+    worker = MissionWorker(store, adapters.__getitem__, worker_id="bench", sim_speed=0.0)
+    policy = load_config(environ={}).policy.event()
+    # Robot k shuttles its own box between workstations 2 and 1: no two robots want one component.
+    box = {r: f"box_ws2_{k:02d}" for k, r in enumerate(names, start=1)}
+    trips = {r: 0 for r in names}
+    robot_of: dict[str, str] = {}
+
+    def post(robot: str) -> None:
+        trips[robot] += 1
+        mission = f"{robot}-{trips[robot]}"
+        order = {"order_id": "o1", "component_type": "box", "component": box[robot],
+                 "destination": ("workstation_1", "workstation_2")[(trips[robot] - 1) % 2]}
+        accept_goal(store, GoalIn.model_validate({"robot": robot, "orders": [order], "mission_id": mission}), policy)
+        robot_of[mission] = robot
+
+    stop = threading.Event()
+    failed: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            worker.run(stop)
+        except BaseException as exc:  # noqa: BLE001 - reported by the bench below
+            failed.append(exc)
+            stop.set()
+
+    started = time.perf_counter()
+    for r in names:
+        post(r)
+    thread = threading.Thread(target=work, name="bench-worker")
+    thread.start()
+    position, busy, outcomes = 1, set(names), {"completed": 0, "aborted": 0}
+    while busy and not stop.is_set():
+        store.wait_for_events(position - 1, 0.5)
+        for r in store.read_all(position, decode=False):
+            position = r.position + 1
+            if r.event_type in ("MissionCompleted", "MissionAborted"):
+                outcomes["completed" if r.event_type == "MissionCompleted" else "aborted"] += 1
+                robot = robot_of[r.stream_id.removeprefix("mission-")]
+                if adapters[robot].now() < sim_seconds:
+                    post(robot)
+                else:
+                    busy.discard(robot)
+    stop.set()
+    thread.join()
+    wall = time.perf_counter() - started
+    if failed:
+        raise SystemExit(f"the worker failed: {failed[0]!r}")
+    records = store.read_all(decode=False)
+    stats = store.stats()
+    store.close()
+    payload_bytes = sum(len(json.dumps(r.payload, separators=(",", ":"))) for r in records)
+    robot_hours = sum(a.now() for a in adapters.values()) / 3600.0
+    figures = {
+        "events": len(records), "robot_hours": robot_hours, "wall": wall,
+        "missions": sum(trips.values()), **outcomes,
+        "events_per_robot_hour": len(records) / robot_hours,
+        "db_bytes": db.stat().st_size, "payload_bytes_per_event": payload_bytes / len(records),
+        "ticks": stats.by_type.get("TreeTicked", 0), "poses": stats.by_type.get("ObservationRecorded", 0),
+    }
+    figures["db_bytes_per_event"] = figures["db_bytes"] / len(records)
+    if pg_url:
+        figures["pg_bytes"] = postgres_size(pg_url, records)
+    return figures
+
+
+def postgres_size(admin_url: str, records) -> int:  # noqa: ANN001 - RecordedEvents
+    """pg_total_relation_size of `events` after importing the log into a scratch database (then dropped)."""
+    admin = sa.make_url(admin_url).set(drivername="postgresql+psycopg")
+    name = f"amrorch_bench_{os.getpid()}"
+    engine = sa.create_engine(admin, isolation_level="AUTOCOMMIT")
+    with engine.connect() as conn:
+        conn.execute(sa.text(f'CREATE DATABASE "{name}"'))
+    try:
+        url = admin.set(database=name).render_as_string(hide_password=False)
+        with open_store(url) as pg:
+            import_lines(pg, parse_lines(export_lines(records), "sustained log"), "sustained log")
+            with pg.engine.connect() as conn:  # type: ignore[attr-defined]
+                return int(conn.execute(sa.text("SELECT pg_total_relation_size('events')")).scalar_one())
+    finally:
+        with engine.connect() as conn:
+            conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        engine.dispose()
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=("goals", "latency", "sustained"), help="run one group of figures")
+    parser.add_argument("--robots", type=int, default=FLEET, help="sustained: fleet size")
+    parser.add_argument("--sim-seconds", type=float, default=SUSTAINED_SIM_SECONDS,
+                        help="sustained: simulated seconds each robot keeps shuttling")
+    parser.add_argument("--pg", default=os.environ.get("AMRORCH_BENCH_DATABASE_URL")
+                        or os.environ.get("AMRORCH_TEST_DATABASE_URL"),
+                        help="sustained: also the PostgreSQL size of the log, imported into a scratch database "
+                             "(admin URL; default AMRORCH_BENCH_DATABASE_URL, else AMRORCH_TEST_DATABASE_URL)")
+    args = parser.parse_args()
     configure_logging("warning", "console")
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
-        http = http_throughput(directory)
-        direct = direct_throughput(directory)
-        latencies = sorted(plan_latency(directory))
-    p99 = latencies[min(len(latencies) - 1, round(0.99 * (len(latencies) - 1)))]
-    print(f"service_goals_accepted_http: {http:.0f} goals/s (target >= 500; SQLite, {CLIENTS} clients)")
-    print(f"service_goals_accepted_direct_peer: {direct:.0f} goals/s (accept_goal without HTTP)")
-    print(f"service_http_overhead_ratio: {direct / http:.2f} x")
-    print(f"service_post_to_first_plan_median: {statistics.median(latencies) * 1000:.0f} ms "
-          f"({len(latencies)} missions, fast-forward, lab)")
-    print(f"service_post_to_first_plan_p99: {p99 * 1000:.0f} ms")
+        if args.only in (None, "goals"):
+            http = http_throughput(directory)
+            direct = direct_throughput(directory)
+            print(f"service_goals_accepted_http: {http:.0f} goals/s (target >= 500; SQLite, {CLIENTS} clients)")
+            print(f"service_goals_accepted_direct_peer: {direct:.0f} goals/s (accept_goal without HTTP)")
+            print(f"service_http_overhead_ratio: {direct / http:.2f} x")
+        if args.only in (None, "latency"):
+            latencies = sorted(plan_latency(directory))
+            p99 = latencies[min(len(latencies) - 1, round(0.99 * (len(latencies) - 1)))]
+            print(f"service_post_to_first_plan_median: {statistics.median(latencies) * 1000:.0f} ms "
+                  f"({len(latencies)} missions, fast-forward, lab)")
+            print(f"service_post_to_first_plan_p99: {p99 * 1000:.0f} ms")
+        if args.only in (None, "sustained"):
+            print_sustained(sustained(directory, args.robots, args.sim_seconds, args.pg), args.robots)
+
+
+def print_sustained(f: dict[str, float], robots: int) -> None:
+    where = f"{robots} robots, {f['robot_hours']:.2f} robot-hours, {f['missions']} missions"
+    print(f"service_sustained_events_per_robot_hour: {f['events_per_robot_hour']:.0f} events/robot-h ({where})")
+    print(f"service_sustained_events: {f['events']} events ({f['ticks']} TreeTicked, {f['poses']} "
+          f"ObservationRecorded; {f['completed']} missions completed, {f['aborted']} aborted)")
+    print(f"service_sustained_payload_bytes_per_event: {f['payload_bytes_per_event']:.0f} B (JSON payload)")
+    print(f"service_sustained_sqlite_bytes_per_event: {f['db_bytes_per_event']:.0f} B (file / events)")
+    print(f"service_sustained_sqlite_size: {f['db_bytes'] / 1e6:.1f} MB")
+    if "pg_bytes" in f:
+        print(f"service_sustained_postgres_size: {f['pg_bytes'] / 1e6:.1f} MB "
+              f"(pg_total_relation_size('events'), {f['pg_bytes'] / f['events']:.0f} B/event)")
+    print(f"service_sustained_wall_time: {f['wall']:.0f} s (fast-forward, one MissionWorker, SQLite)")
+    print(f"service_sustained_speedup: {f['robot_hours'] * 3600 / robots / f['wall']:.0f} x real time")
 
 
 if __name__ == "__main__":

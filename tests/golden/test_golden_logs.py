@@ -12,6 +12,19 @@ from orchestrator.replay import verify
 from tests.golden.goldens import CASES, first_difference, golden_lines, golden_path, load_golden, record
 
 
+@pytest.fixture(scope="module")
+def rerun(tmp_path_factory):
+    """The case's log as the current code writes it, recorded once per module."""
+    runs: dict[str, list[str]] = {}
+
+    def get(name: str) -> list[str]:
+        if name not in runs:
+            runs[name] = record(name, tmp_path_factory.mktemp(name))
+        return runs[name]
+
+    return get
+
+
 def _describe(reports) -> str:
     return "\n".join(r.divergence.describe() for r in reports if not r.identical)
 
@@ -35,9 +48,9 @@ def test_golden_log_replays_on_postgresql(pg_url):
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_running_the_case_now_logs_the_golden_log(name, tmp_path):
+def test_running_the_case_now_logs_the_golden_log(name, rerun):
     path = golden_path(name)
-    difference = first_difference(golden_lines(path), record(name, tmp_path), str(path))
+    difference = first_difference(golden_lines(path), rerun(name), str(path))
     assert difference is None, difference
 
 
@@ -45,7 +58,7 @@ def _line_of(lines: list[str], event_type: str) -> int:
     return next(n for n, text in enumerate(lines, start=1) if json.loads(text)["type"] == event_type)
 
 
-def test_a_mutated_golden_line_is_reported_at_that_line(tmp_path, sqlite_url):
+def test_a_mutated_golden_line_is_reported_at_that_line(tmp_path, sqlite_url, rerun):
     path = golden_path("case_4_1")
     lines = golden_lines(path)
     n = _line_of(lines, "RecoveryDecided")
@@ -60,7 +73,7 @@ def test_a_mutated_golden_line_is_reported_at_that_line(tmp_path, sqlite_url):
     assert report.divergence is not None and report.divergence.position == n
     assert "strategy: expected 'RetryTask', actual 'ChangeForEquivalentTask'" in report.divergence.describe()
 
-    difference = first_difference(golden_lines(mutated), record("case_4_1", tmp_path), str(mutated))
+    difference = first_difference(golden_lines(mutated), rerun("case_4_1"), str(mutated))
     assert difference is not None
     assert difference.startswith(f"{mutated}:{n}: RecoveryDecided on mission-case-4-1 differs in "
                                  "payload.strategy: golden 'RetryTask', now 'ChangeForEquivalentTask'")
