@@ -35,7 +35,8 @@ import httpx
 import sqlalchemy as sa
 
 from orchestrator.events import WorldLoaded
-from orchestrator.knowledge.world import lab_world_path
+from orchestrator.knowledge.bootstrap import LOAD_COMMAND_ID, WORLD_STREAM
+from orchestrator.knowledge.world import WorldModel, lab_world_path
 from orchestrator.log import configure_logging
 from orchestrator.logfile import export_lines, import_lines, parse_lines
 from orchestrator.resources import data_path
@@ -188,7 +189,7 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     db = directory / "sustained.db"
     store = open_store(f"sqlite:///{db}")
     names = fleet_names(robots)
-    store.append("world", [fleet_world(names)], NO_STREAM, "world-load-lab", sim_time=0.0)
+    store.append(WORLD_STREAM, [fleet_world(names)], NO_STREAM, LOAD_COMMAND_ID, sim_time=0.0)
     adapters = {r: SimAdapter.from_scenario(robot_scenario(directory, r), seed=1) for r in names}
     worker = MissionWorker(store, adapters.__getitem__, worker_id="bench", sim_speed=0.0)
     policy = load_config(environ={}).policy.event()
@@ -239,14 +240,19 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
         raise SystemExit(f"the worker failed: {failed[0]!r}")
     records = store.read_all(decode=False)
     stats = store.stats()
+    # What MissionWorker._start pays for every new mission (MissionRunner folds the world from the log).
+    fold_started = time.perf_counter()
+    WorldModel.from_store(store)
+    fold = time.perf_counter() - fold_started
     store.close()
     payload_bytes = sum(len(json.dumps(r.payload, separators=(",", ":"))) for r in records)
     robot_hours = sum(a.now() for a in adapters.values()) / 3600.0
     figures = {
         "events": len(records), "robot_hours": robot_hours, "wall": wall,
-        "missions": sum(trips.values()), **outcomes,
+        "missions": sum(trips.values()), **outcomes, "fold": fold,
         "events_per_robot_hour": len(records) / robot_hours,
-        "db_bytes": db.stat().st_size, "payload_bytes_per_event": payload_bytes / len(records),
+        "db_bytes": sum(p.stat().st_size for p in directory.glob(f"{db.name}*")),
+        "payload_bytes_per_event": payload_bytes / len(records),
         "ticks": stats.by_type.get("TreeTicked", 0), "poses": stats.by_type.get("ObservationRecorded", 0),
     }
     figures["db_bytes_per_event"] = figures["db_bytes"] / len(records)
@@ -316,6 +322,8 @@ def print_sustained(f: dict[str, float], robots: int) -> None:
         print(f"service_sustained_postgres_size: {f['pg_bytes'] / 1e6:.1f} MB "
               f"(pg_total_relation_size('events'), {f['pg_bytes'] / f['events']:.0f} B/event)")
     print(f"service_sustained_wall_time: {f['wall']:.0f} s (fast-forward, one MissionWorker, SQLite)")
+    print(f"service_sustained_world_fold_at_end: {f['fold']:.1f} s (WorldModel.from_store over the whole log: "
+          "what each new mission's start costs the worker by the end)")
     print(f"service_sustained_speedup: {f['robot_hours'] * 3600 / robots / f['wall']:.0f} x real time")
 
 
