@@ -85,7 +85,8 @@ def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
     """Check every line of a log file and decode its event; raises LogFileError at the first bad line.
 
     Checked: a JSON object with exactly KEYS; a registered event type whose payload decodes
-    (older schema versions are upcast) and, at the current version, writes back unchanged;
+    (older schema versions are upcast; a field missing at the current version takes its
+    default) and writes back with the values the file holds;
     stream versions 1, 2, ... per stream; metadata within METADATA_KEYS, a causation id
     naming an earlier line, and a command id on one run of consecutive lines of one stream.
     """
@@ -144,12 +145,12 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
         raise LogFileError(source, n, str(exc).removeprefix(f"event at position {n}: ")) from None
     cls = event_class(obj["type"])
     if cls is not None and obj["schema_version"] == cls.schema_version:
+        # A field the file lacks takes its default (added since, e.g.); one it holds must survive as written.
         written = json.loads(dump_line(event_payload(event)))
-        if written != obj["payload"]:
-            field = next(k for k in sorted(set(written) | set(obj["payload"]))
-                         if written.get(k, ...) != obj["payload"].get(k, ...))
-            raise LogFileError(source, n, f"{obj['type']} payload field {field!r} would be stored as "
-                               f"{written.get(field, '<absent>')!r}, not {obj['payload'].get(field, '<absent>')!r}")
+        for field, value in obj["payload"].items():
+            if written.get(field) != value:
+                raise LogFileError(source, n, f"{obj['type']} payload field {field!r} would be stored as "
+                                   f"{written.get(field)!r}, not {value!r}")
     return LogLine(n, obj["stream"], obj["version"], obj["type"], obj["schema_version"], obj["payload"],
                    obj["metadata"], None if sim_time is None else float(sim_time), event)
 

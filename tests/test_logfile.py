@@ -82,8 +82,6 @@ BAD_LINES = {
                     "payload does not fit"),
     "unknown metadata": (lambda lines: _mutate(lines, 6, lambda o: o["metadata"].update(user="x")), 6,
                          "metadata user cannot be imported"),
-    "default filled in": (lambda lines: _mutate(lines, 3, lambda o: o["payload"].pop("name")), 3,
-                          "payload field 'name' would be stored as 'default', not '<absent>'"),
     "newer schema": (lambda lines: _mutate(lines, 8, lambda o: o.update(schema_version=99)), 8,
                      "newer than this code knows"),
 }
@@ -98,6 +96,14 @@ def test_a_bad_line_names_the_file_and_line_exits_2_and_writes_nothing(case, tmp
     assert result.output.startswith(f"amrorch: error: {path}:{n}: ")
     assert words in result.output
     assert _events(sqlite_url) == 0
+
+
+def test_a_payload_field_the_file_lacks_takes_its_default(tmp_path, sqlite_url):
+    # An export from before a field with a default was added still imports.
+    path = _write(tmp_path, _mutate(golden_lines(GOLDEN), 3, lambda o: o["payload"].pop("name")))
+    assert runner.invoke(app, ["events", "import", str(path), "--db", sqlite_url]).exit_code == 0
+    with open_store(sqlite_url) as store:
+        assert store.read_all(3, 1, decode=False)[0].payload["name"] == "default"
 
 
 def test_a_command_id_used_twice_is_refused(tmp_path, sqlite_url):
