@@ -576,11 +576,18 @@ class SimulationStarted(Event):
 
     `world_position`: the simulation starts where the log's world model has robots and
     components at that position (`orchestrator.mission.simulation`); None: as the scenario
-    file says (the case studies).
+    file says (the case studies). Schema v2 added it; v1 events are upcast with None.
     """
 
+    schema_version = 2
     mission_id: str
     scenario: str
     seed: int
     max_sim_time: float = 1800.0
     world_position: int | None = None
+
+
+@upcaster("SimulationStarted", 1)
+def _simulation_started_v1(payload: dict) -> dict:
+    """v1 had no world position: those simulations started as the scenario file says."""
+    return {**payload, "world_position": None}

@@ -50,3 +50,11 @@ def test_encoding_something_that_is_not_an_event_is_refused():
     assert "GoalAccepted" in registered_event_types()
     with pytest.raises(EventEncodingError, match="not a registered event type"):
         encode_event(object())  # type: ignore[arg-type]
+
+
+def test_a_v1_simulation_started_is_upcast_with_no_world_position():
+    from orchestrator.events import SimulationStarted, decode_event
+
+    event = decode_event("SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3,
+                                                  "max_sim_time": 900.0}, position=7)
+    assert event == SimulationStarted("m", "lab", 3, 900.0, None) and event.schema_version == 2

@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Variable
+from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
@@ -166,6 +166,15 @@ class WorldModel:
             for q in projection.store.quads_for_pattern(None, None, None, WORLD_GRAPH)
         )
         model.position = projection.position()
+        return model
+
+    def copy(self) -> WorldModel:
+        """An independent model of the same world (cheap: the world graph is small, history is not in it)."""
+        model = WorldModel()
+        triples = tuple(Triple(q.subject, q.predicate, q.object)
+                        for q in self._store.quads_for_pattern(None, None, None, DefaultGraph()))
+        model._apply_delta(WorldDelta(reset=True, add=triples))
+        model.position = self.position
         return model
 
     def apply(self, event: Event | None, position: int = 0) -> None:

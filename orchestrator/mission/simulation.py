@@ -1,7 +1,8 @@
 """The simulated fleet a daemon drives: each mission in a fresh simulation started where the log left the lab.
 
-A mission's simulation is the shipped scenario with its robots and components
-moved to where the log's world model has them at `world_position` (robots at
+A mission's simulation is the shipped scenario with the mission's robot only
+(robots do not meet: each mission has a simulation of its own) and it and the
+components moved to where the log's world model has them at `world_position` (robots at
 their location, docked or not; components at their known or carrying holder;
 one the world only expects somewhere stays where the scenario has it), seeded from the fleet's seed and the mission id. Its `SimulationStarted`
 event records exactly that, so the log alone re-creates the simulation: a worker
@@ -30,10 +31,13 @@ def mission_seed(fleet_seed: int, mission_id: str) -> int:
     return zlib.crc32(f"{fleet_seed}:{mission_id}".encode())
 
 
-def scenario_at(scenario: Scenario, world: WorldModel) -> Scenario:
-    """`scenario` with its robots and components where `world` has them (see module docstring)."""
+def scenario_at(scenario: Scenario, world: WorldModel, robot: str) -> Scenario:
+    """`scenario` with only `robot`, and it and the components where `world` has them (see module docstring)."""
+    if robot not in {spec.name for spec in scenario.robots}:
+        known = ", ".join(spec.name for spec in scenario.robots)
+        raise ValueError(f"scenario {scenario.name!r} has no robot {robot!r} (it has: {known})")
     robots = []
-    for spec in scenario.robots:
+    for spec in (s for s in scenario.robots if s.name == robot):
         state = world._robot_or_none(spec.name)  # noqa: SLF001 - None for a robot the world lacks
         if state is None:
             robots.append(spec)
@@ -44,10 +48,11 @@ def scenario_at(scenario: Scenario, world: WorldModel) -> Scenario:
             robots.append(replace(spec, start="", pose=Pose(state.x, state.y, 0.0), docked=False))
         else:
             robots.append(spec)
-    carried = {c: r.name for r in scenario.robots if (state := world._robot_or_none(r.name))  # noqa: SLF001
+    carried = {c: r.name for r in robots if (state := world._robot_or_none(r.name))  # noqa: SLF001
                for c in state.carrying}
-    holders = {s.name for s in scenario.robots} | set(scenario.locations)
-    items: dict[str, ItemSpec] = {i.id: i for i in scenario.items}
+    holders = {robot} | set(scenario.locations)
+    # What another robot carries stays with it, out of this simulation.
+    items: dict[str, ItemSpec] = {i.id: i for i in scenario.items if i.location in holders}
     for component in world.components():
         # Only what the log knows: an expected location is a belief the simulation may prove wrong.
         holder = carried.get(component.name) or component.location
@@ -70,14 +75,15 @@ class SimulatedFleet:
                                  self.max_sim_time, world_position)
 
 
-def start_simulation(started: SimulationStarted, world: WorldModel | None = None) -> SimAdapter:
-    """The simulation `started` records; `world` is the log's world at its `world_position` (if it has one)."""
+def start_simulation(started: SimulationStarted, world: WorldModel | None = None, robot: str = "") -> SimAdapter:
+    """The simulation `started` records for the mission of `robot`; `world` is the log's world at its
+    `world_position` (if it has one)."""
     scenario = load_scenario(started.scenario)
     if started.world_position is not None:
         if world is None:
             raise ValueError(f"mission {started.mission_id}: its simulation starts from the world at position "
                              f"{started.world_position}; pass that world")
-        scenario = scenario_at(scenario, world)
+        scenario = scenario_at(scenario, world, robot)
     return SimAdapter.from_scenario(scenario, seed=started.seed)
 
 

@@ -190,7 +190,7 @@ def resume_runner(store: EventStore, mission_id: str, fence: Fence | None, *, pl
     simulation: SimulationStarted = started.event
     journal = [r for r in mission_records(store, mission_id, goal.robot) if r.position > started.position]
     world = WorldModel.from_store(store, simulation.world_position)
-    adapter = start_simulation(simulation, world)
+    adapter = start_simulation(simulation, world, goal.robot)
     view = MissionStore(store, fence, journal, mission_id=mission_id, start_position=started.position)
     runner = MissionRunner(
         view, adapter, mission_id=mission_id, robot=goal.robot,

@@ -141,7 +141,7 @@ def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_p
     sim = history.simulation
     log = MemoryLog()
     result = MissionRunner(
-        log, start_simulation(sim, world), mission_id=mission_id, robot=history.robot,
+        log, start_simulation(sim, world, history.robot), mission_id=mission_id, robot=history.robot,
         orders=history.orders, policy=initial, planner=planner, rules=rules, inputs=scheduled,
         responders=responders, max_sim_time=sim.max_sim_time, world=world, halts=history.halts,
     ).run()

@@ -28,6 +28,7 @@ from typing import Protocol
 from orchestrator.errors import FencingError, OrchestratorError
 from orchestrator.events import (
     LeaseTaken,
+    decode_event,
     MissionAborted,
     PolicyConfigured,
     WorkerHeartbeat,
@@ -40,6 +41,7 @@ from orchestrator.log import get_logger
 from orchestrator.mission.runner import MissionRunner
 from orchestrator.mission.simulation import SimulatedFleet, start_simulation
 from orchestrator.mission.state import MissionOrder
+from orchestrator.replay.history import world_streams
 from orchestrator.replay.resume import MissionStore, ResumeDiverged, resume_runner
 from orchestrator.store import ANY_VERSION, EventStore, Fence
 from orchestrator.store.leases import LeaseTable
@@ -162,6 +164,8 @@ class MissionWorker:
         #: The fence of every mission this worker holds (running, or being re-made).
         self.held: dict[str, Fence | None] = {}
         self._known: dict[str, _Known] = {}
+        #: The world as the log says at `_position - 1`, folded as the log grows (copied for each mission).
+        self._world: WorldModel | None = None
         self._position = 1
         self._discovered = 0.0
         self._beat = time.perf_counter()
@@ -245,22 +249,7 @@ class MissionWorker:
 
     def discover(self) -> None:
         """Fold new log records; claim the eligible missions (see module docstring) and start or resume them."""
-        while True:
-            batch = self.store.read_all(self._position, 5000, decode=False)
-            if not batch:
-                break
-            for r in batch:
-                if not r.stream_id.startswith("mission-"):
-                    continue
-                mission_id = r.stream_id.removeprefix("mission-")
-                known = self._known.setdefault(mission_id, _Known())
-                if r.event_type == "GoalAccepted":
-                    known.goal_position, known.robot = r.position, r.payload["robot"]
-                elif r.event_type in ("MissionCompleted", "MissionAborted"):
-                    known.finished = True
-                    if mission_id in self.running:  # ended by someone else (an operator's abort)
-                        self._done(mission_id)
-            self._position = batch[-1].position + 1
+        self._scan()
         first: dict[str, str] = {}  # robot -> its earliest unfinished mission
         for goal_position, mission_id in sorted((k.goal_position, m) for m, k in self._known.items()
                                                 if k.goal_position and not k.finished):
@@ -274,10 +263,44 @@ class MissionWorker:
         if asked == self._asked and time.perf_counter() - self._asked_at < self.heartbeat_every:
             return
         self._asked, self._asked_at = asked, time.perf_counter()
-        for mission_id, fence in sorted(self.claims.claim(self.worker_id, candidates,
-                                                                  self.capacity - len(self.held)).items()):
+        claimed = self.claims.claim(self.worker_id, candidates, self.capacity - len(self.held))
+        for mission_id, fence in sorted(claimed.items()):
             self.held[mission_id] = fence
             self._take(mission_id, fence)
+
+    def _scan(self) -> None:
+        """Fold the log's new records: missions' goals and ends, and the world (decoding only its events)."""
+        while True:
+            batch = self.store.read_all(self._position, 5000, decode=False)
+            if not batch:
+                break
+            for r in batch:
+                if world_streams(r.stream_id):
+                    if r.event_type == "WorldLoaded" and self._world is None:
+                        self._world = WorldModel()
+                    if self._world is not None:
+                        self._world.apply(decode_event(r.event_type, r.schema_version, r.payload, r.position),
+                                          r.position)
+                    continue
+                if not r.stream_id.startswith("mission-"):
+                    continue
+                mission_id = r.stream_id.removeprefix("mission-")
+                known = self._known.setdefault(mission_id, _Known())
+                if r.event_type == "GoalAccepted":
+                    known.goal_position, known.robot = r.position, r.payload["robot"]
+                elif r.event_type in ("MissionCompleted", "MissionAborted"):
+                    known.finished = True
+                    if mission_id in self.running:  # ended by someone else (an operator's abort)
+                        self._done(mission_id)
+            self._position = batch[-1].position + 1
+
+    def world_now(self) -> tuple[WorldModel, int]:
+        """A private copy of the world as the log says now, and the position it is at."""
+        ensure_world_loaded(self.store)
+        self._scan()
+        if self._world is None:
+            raise OrchestratorError(f"{self.store.url_for_display}: the log holds no WorldLoaded event")
+        return self._world.copy(), self._position - 1
 
     def _take(self, mission_id: str, fence: Fence | None) -> None:
         """Start or resume a mission just claimed, from what the log says now (another worker may have moved it on)."""
@@ -300,11 +323,9 @@ class MissionWorker:
         goal = next(r.event for r in records if r.event_type == "GoalAccepted")
         policy = next((r.event for r in records if isinstance(r.event, PolicyConfigured)), None)
         try:
-            ensure_world_loaded(self.store)
-            world_position = self.store.last_position()
-            world = WorldModel.from_store(self.store, world_position)
+            world, world_position = self.world_now()
             started = self.fleet.begin(mission_id, world_position)
-            adapter = start_simulation(started, world)
+            adapter = start_simulation(started, world, goal.robot)
             view = MissionStore(self.store, fence, mission_id=mission_id)
             view.append(stream, [started], records[-1].stream_version, correlation_id=mission_id)
             runner = MissionRunner(
