@@ -6,7 +6,7 @@ Throughput: 8 client threads with keep-alive POST distinct goals to an
 directly on the store (what HTTP costs). Latency: goals posted one at a time
 to a daemon with its worker in fast-forward; the clock stops when the
 mission's first PlanProduced arrives on GET /events/stream (box_1 shuttles
-between two workstations, one simulation carried on from mission to mission).
+between two workstations, each mission's simulation started where the log left it).
 Sustained: a fleet of 10 robots (the lab world with nine more robots, built here in
 temporary files) driven by the real MissionWorker in fast-forward for one simulated
 hour, each robot given its next shuttle goal (`accept_goal`) when its last one ends;
@@ -43,6 +43,7 @@ from orchestrator.resources import data_path
 from orchestrator.service.config import load_config
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.server import Daemon
+from orchestrator.mission.simulation import SimulatedFleet
 from orchestrator.service.worker import MissionWorker
 from orchestrator.store import NO_STREAM, open_store
 
@@ -174,29 +175,30 @@ def fleet_world(robots: list[str]) -> WorldLoaded:
     return WorldLoaded(name=f"lab{len(robots)}", turtle=text, digest=hashlib.sha256(text.encode()).hexdigest())
 
 
-def robot_scenario(directory: Path, robot: str) -> str:
-    """The lab scenario with `robot` as its only robot (each robot drives its own simulation, as in the daemon)."""
-    path = directory / f"lab-{robot}.yaml"
-    path.write_text(f"name: lab-{robot}\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
-                    f"robots:\n  - {{name: {robot}, start: dock}}\nscripts: {{}}\n")
+def fleet_scenario(directory: Path, robots: list[str]) -> str:
+    """The lab scenario with `robots`, all at the dock (each mission's simulation holds its own robot only)."""
+    path = directory / f"lab{len(robots)}.yaml"
+    listed = "".join(f"  - {{name: {r}, start: dock}}\n" for r in robots)
+    path.write_text(f"name: lab{len(robots)}\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
+                    f"robots:\n{listed}scripts: {{}}\n")
     return str(path)
 
 
 def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | None) -> dict[str, float]:
     """The fleet run of the module docstring; its figures."""
-    from sim.adapter import SimAdapter
-
     db = directory / "sustained.db"
     store = open_store(f"sqlite:///{db}")
     names = fleet_names(robots)
     store.append(WORLD_STREAM, [fleet_world(names)], NO_STREAM, LOAD_COMMAND_ID, sim_time=0.0)
-    adapters = {r: SimAdapter.from_scenario(robot_scenario(directory, r), seed=1) for r in names}
-    worker = MissionWorker(store, adapters.__getitem__, worker_id="bench", sim_speed=0.0)
+    fleet = SimulatedFleet(fleet_scenario(directory, names), seed=1)
+    worker = MissionWorker(store, fleet, worker_id="bench", sim_speed=0.0)
     policy = load_config(environ={}).policy.event()
     # Robot k shuttles its own box between workstations 2 and 1: no two robots want one component.
     box = {r: f"box_ws2_{k:02d}" for k, r in enumerate(names, start=1)}
     trips = {r: 0 for r in names}
     robot_of: dict[str, str] = {}
+    # Each mission's simulation starts at sim time 0: a robot's hour is the sum of its missions.
+    robot_time = dict.fromkeys(names, 0.0)
 
     def post(robot: str) -> None:
         trips[robot] += 1
@@ -229,7 +231,8 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
             if r.event_type in ("MissionCompleted", "MissionAborted"):
                 outcomes["completed" if r.event_type == "MissionCompleted" else "aborted"] += 1
                 robot = robot_of[r.stream_id.removeprefix("mission-")]
-                if adapters[robot].now() < sim_seconds:
+                robot_time[robot] += r.sim_time or 0.0
+                if robot_time[robot] < sim_seconds:
                     post(robot)
                 else:
                     busy.discard(robot)
@@ -240,13 +243,13 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
         raise SystemExit(f"the worker failed: {failed[0]!r}")
     records = store.read_all(decode=False)
     stats = store.stats()
-    # What MissionWorker._start pays for every new mission (MissionRunner folds the world from the log).
+    # What a takeover pays to rebuild a mission's world at its start (a new mission copies the worker's).
     fold_started = time.perf_counter()
     WorldModel.from_store(store)
     fold = time.perf_counter() - fold_started
     store.close()
     payload_bytes = sum(len(json.dumps(r.payload, separators=(",", ":"))) for r in records)
-    robot_hours = sum(a.now() for a in adapters.values()) / 3600.0
+    robot_hours = sum(robot_time.values()) / 3600.0
     figures = {
         "events": len(records), "robot_hours": robot_hours, "wall": wall,
         "missions": sum(trips.values()), **outcomes, "fold": fold,
@@ -323,7 +326,7 @@ def print_sustained(f: dict[str, float], robots: int) -> None:
               f"(pg_total_relation_size('events'), {f['pg_bytes'] / f['events']:.0f} B/event)")
     print(f"service_sustained_wall_time: {f['wall']:.0f} s (fast-forward, one MissionWorker, SQLite)")
     print(f"service_sustained_world_fold_at_end: {f['fold']:.1f} s (WorldModel.from_store over the whole log: "
-          "what each new mission's start costs the worker by the end)")
+          "what resuming a mission taken over costs by the end)")
     print(f"service_sustained_speedup: {f['robot_hours'] * 3600 / robots / f['wall']:.0f} x real time")
 
 

@@ -56,6 +56,7 @@ def planning_world(world: WorldModel, state: MissionState) -> WorldState:
     wanted_types = {o.component_type for o in orders}
     wanted_names = {o.component for o in orders if o.component}
     carried = set(state.carrying)
+    places = {loc.name for loc in locations}
     components = []
     for c in world.components():
         if c.name in state.missing and c.name not in carried:
@@ -63,8 +64,8 @@ def planning_world(world: WorldModel, state: MissionState) -> WorldState:
         if c.name not in wanted_names and c.type not in wanted_types and c.name not in carried:
             continue
         location = None if c.name in carried else c.believed_location
-        if location is None and c.name not in carried:
-            continue
+        if c.name not in carried and location not in places:
+            continue  # nowhere known, or on another robot: out of this robot's reach
         components.append(Component(c.name, c.type, location))
     carrying = state.carrying[0] if state.carrying else None
     return WorldState(
