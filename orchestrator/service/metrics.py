@@ -98,6 +98,10 @@ class _ServiceCollector(Collector):
                                     value=self.worker.tick_rate)
             yield GaugeMetricFamily("amrorch_missions_driven", "Missions this worker is driving now.",
                                     value=self.worker.running)
+            yield CounterMetricFamily("amrorch_missions_resumed", "Missions this worker resumed from the log.",
+                                      value=self.worker.missions_resumed)
+            yield CounterMetricFamily("amrorch_leases_lost", "Mission leases this worker lost to another.",
+                                      value=self.worker.leases_lost)
 
 
 def append_histogram(registry: CollectorRegistry) -> Histogram:

@@ -30,6 +30,7 @@ def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(r
     metrics = wait_for(lambda: (t := running.client.get("/metrics").text) and
                        'amrorch_missions{state="completed"} 1.0' in t and t)
     assert "amrorch_append_seconds_count" in metrics and "amrorch_ticks_total" in metrics
+    assert "amrorch_missions_resumed_total 0.0" in metrics and "amrorch_leases_lost_total 0.0" in metrics
 
 
 @pytest.mark.parametrize("running", API_ONLY, indirect=True)
