@@ -19,8 +19,14 @@ from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
 from orchestrator.knowledge.namespaces import PREFIXES
 from orchestrator.knowledge.tbox import world_vocabulary_triples
-from orchestrator.knowledge.terms import hist, local_name, on
-from orchestrator.knowledge.world_delta import WorldDelta, parse_world, world_delta
+from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local_name, on
+from orchestrator.knowledge.world_delta import (
+    EXPECTED_LOCATION,
+    HAS_LOCATION,
+    WorldDelta,
+    parse_world,
+    world_delta,
+)
 from orchestrator.resources import data_path
 
 #: Listing 1 of the paper (its `{{ }}` are Python format escapes, as in the paper's code).
@@ -46,6 +52,9 @@ WHERE {{
 
 _VOCABULARY = hist("graph/vocabulary")
 WORLD_STREAM = "world"
+#: Predicates whose triples decide what `components()` answers (see `_COMPONENTS`).
+_COMPONENT_PREDICATES = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
+_COMPONENT_PLACES = frozenset({HAS_LOCATION, EXPECTED_LOCATION})
 
 _LOCATIONS = """
 SELECT ?loc ?kind ?x ?y WHERE {
@@ -115,8 +124,16 @@ class WorldModel:
         # replace only the default graph. Queries see the union of both.
         self._store.extend(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
         self.position = 0
-        # Every component, as of the last change: the plan monitor asks each tick.
+        # Every component, as of the last change that could alter the answer: the plan monitor asks each tick.
         self._components: tuple[Component, ...] | None = None
+        self._component_names: frozenset[str] = frozenset()
+        # Value replacements not yet written to the graph, by (subject, predicate): a robot's
+        # pose arrives several times a second and is rarely read, so only the newest is written.
+        self._pending: dict[tuple[NamedNode, NamedNode], list[Quad]] = {}
+        #: Reads of the graph (every question but `components()` answered from its cache).
+        self.reads = 0
+        #: Bumped whenever the cached `components()` answer is dropped.
+        self.components_generation = 0
 
     # -- building ---------------------------------------------------------------
 
@@ -148,7 +165,7 @@ class WorldModel:
         )
         for item in recorded:
             model.apply(item.event, item.position)
-        if not any(True for _ in model._store.quads_for_pattern(None, None, None, DefaultGraph())):
+        if not any(True for _ in model._graph().quads_for_pattern(None, None, None, DefaultGraph())):
             raise ConfigurationError(
                 f"{event_store.url_for_display}: no WorldLoaded event up to position {last}; "
                 "run `amrorch db upgrade` to load the lab world"
@@ -178,13 +195,52 @@ class WorldModel:
     def _apply_delta(self, delta: WorldDelta) -> None:
         if delta.empty:
             return
-        self._components = None
+        if self._components is not None and self._changes_components(delta):
+            self._components = None
+            self.components_generation += 1
+        keys = set(delta.remove)
+        if not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add):
+            # It sets the values of `keys` whatever they were: a later replacement of the same keys
+            # overrides it, one of other keys commutes with it, so it can wait for the next read.
+            for key in delta.remove:
+                self._pending[key] = []
+            for t in delta.add:
+                self._pending[(t.subject, t.predicate)].append(Quad(t.subject, t.predicate, t.object, DefaultGraph()))
+            return
+        store = self._flush()
         if delta.reset:
-            self._store.clear_graph(DefaultGraph())
+            store.clear_graph(DefaultGraph())
         for subject, predicate in delta.remove:
-            for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
-                self._store.remove(quad)
-        self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+            for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                store.remove(quad)
+        store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+
+    def _changes_components(self, delta: WorldDelta) -> bool:
+        """Whether `delta` may change what `components()` answers.
+
+        Only types, the class hierarchy and the places of components count: a thing
+        becomes a component only through a type or subclass triple, so a place change
+        of anything else (a robot's location) leaves the answer as it was.
+        """
+        if delta.reset:
+            return True
+        touched = [*delta.remove, *((t.subject, t.predicate) for t in delta.add)]
+        return any(p in _COMPONENT_PREDICATES or (p in _COMPONENT_PLACES and local_name(s) in self._component_names)
+                   for s, p in touched)
+
+    def _graph(self) -> Store:
+        """The graph to read, every pending value replacement written."""
+        self.reads += 1
+        return self._flush()
+
+    def _flush(self) -> Store:
+        if self._pending:
+            pending, self._pending = self._pending, {}
+            for (subject, predicate), quads in pending.items():
+                for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                    self._store.remove(quad)
+                self._store.extend(quads)
+        return self._store
 
     # -- questions ----------------------------------------------------------------
 
@@ -192,7 +248,7 @@ class WorldModel:
         """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared);
         `bindings` substitute variables, e.g. `query("SELECT ?x WHERE { ?r ?p ?x }", r=node)`."""
         try:
-            solutions = self._store.query(
+            solutions = self._graph().query(
                 sparql, prefixes=PREFIXES, use_default_graph_as_union=True,
                 substitutions={Variable(k): v for k, v in bindings.items()},
             )
@@ -239,6 +295,7 @@ class WorldModel:
                 )
                 for row in self.query(_COMPONENTS)
             )
+            self._component_names = frozenset(c.name for c in self._components)
         return [item for item in self._components
                 if (type is None or item.type == type) and (location is None or item.location == location)]
 
@@ -277,7 +334,7 @@ class WorldModel:
 
     def _robot_or_none(self, name: str) -> RobotState | None:
         subject = on(name)
-        if not any(True for _ in self._store.quads_for_pattern(subject, None, None, DefaultGraph())):
+        if not any(True for _ in self._graph().quads_for_pattern(subject, None, None, DefaultGraph())):
             return None
         rows = self.query(_ROBOT, r=subject)
         row = rows[0] if rows else {}
@@ -296,7 +353,7 @@ class WorldModel:
     def triples(self) -> set[tuple[str, str, str]]:
         """Every triple as N-Triples term strings (for comparisons in tests and audits)."""
         return {(str(q.subject), str(q.predicate), str(q.object))
-                for q in self._store.quads_for_pattern(None, None, None, DefaultGraph())}
+                for q in self._graph().quads_for_pattern(None, None, None, DefaultGraph())}
 
 
 def lab_world_path() -> Path:
