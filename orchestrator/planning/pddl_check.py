@@ -57,13 +57,39 @@ def parse_domain(text: str, file: str) -> Domain:
 
 def parse_problem(text: str, file: str, domain: Domain) -> Problem:
     """The problem object, checked against `domain`; PlanningError naming `file` on bad PDDL."""
+    header = _GENERATED_HEADER.match(text)
+    if header is not None:
+        seen = _checked_problems.get(text[header.end():])
+        if seen is not None and seen[0] is domain:
+            return _renamed(seen[1], header.group(1))
     problem = _parse(_problem_parser(), text, file, "problem")
     if problem.domain_name != domain.name:
         raise PlanningError(
             f"{file}: problem is for domain {problem.domain_name!r}, not {domain.name!r}"
         )
     _check_problem_symbols(text, file, domain, problem)
+    if header is not None:
+        if len(_checked_problems) >= _CHECKED_PROBLEMS_KEPT:
+            _checked_problems.pop(next(iter(_checked_problems)), None)
+        _checked_problems[text[header.end():]] = (domain, problem)
     return problem
+
+
+# The plan manager names each problem after its mission, so texts that differ only in that
+# name recur (every mission of a replayed log plans from the same world). The name is one
+# NAME token that only sets Problem.name, and no PDDL keyword ends in "_problem", so such a
+# text parses and checks exactly as one already checked with another name; the library
+# validates the new name when the problem is rebuilt with it.
+_GENERATED_HEADER = re.compile(r"\(define \(problem ([A-Za-z][A-Za-z0-9_\-]*_problem)\)\n")
+_CHECKED_PROBLEMS_KEPT = 64
+_checked_problems: dict[str, tuple[Domain, Problem]] = {}
+
+
+def _renamed(problem: Problem, name: str) -> Problem:
+    if problem.name == name:
+        return problem
+    return Problem(name, domain_name=problem.domain_name, requirements=problem.requirements,
+                   objects=problem.objects, init=problem.init, goal=problem.goal, metric=problem.metric)
 
 
 @functools.lru_cache(maxsize=8)
