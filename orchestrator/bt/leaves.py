@@ -121,6 +121,7 @@ class LeafNode(TreeNode):
                 raise TreeExecutionError(self.path, f"output port {name!r} is not connected") from None
             raise TreeExecutionError(self.path, f"no output port {name!r}") from None
         self.blackboard.set(key, value)  # type: ignore[union-attr]
+        self.tree.writes += 1  # type: ignore[union-attr]
 
 
 class Condition(LeafNode):

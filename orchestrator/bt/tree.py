@@ -125,6 +125,8 @@ class Tree:
         self.context = context
         self.clock = clock
         self.tick_count = 0
+        #: Blackboard entries its nodes wrote (set_output), for a replay that skips settled ticks.
+        self.writes = 0
         self._log: list[Transition] = []
         self._nodes: dict[str, TreeNode] = {}
         self._bind(root, f"{tree_id}/{self._segment(root)}", self.blackboard)

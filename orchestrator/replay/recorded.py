@@ -11,6 +11,7 @@ or plans anything: a replay re-derives decisions, not the world.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -44,6 +45,7 @@ REPAIR_PLANNER = "amrorch-plan-repair"
 #: ActionFinished.detail of an action the mission halted while it ran (plan_nodes.action_halted).
 HALTED_BY_MISSION = "halted by the mission"
 _EPS = 1e-9
+_RUNNING = ActionResult(ActionStatus.RUNNING)
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,11 +87,20 @@ class RecordedAdapter:
         self._handles: dict[int, _Result | None] = {}
         self._halted: set[int] = set()
         self._next_id = 1
+        #: Clock readings and robot calls, but for polls of actions still running (settled.py reads it).
+        self.reads = 0
+        #: The earliest sim time at which an action polled RUNNING since it was last reset has its result.
+        self.settles_at = math.inf
 
     # -- clock -------------------------------------------------------------------------
 
     def now(self) -> float:
+        self.reads += 1
         return self._now
+
+    def polls_unchanged(self) -> bool:
+        """Whether every action polled RUNNING since `settles_at` was reset would still poll RUNNING now."""
+        return self.settles_at > self._now + _EPS
 
     def advance(self, dt: float) -> float:
         if not dt >= 0:
@@ -108,6 +119,7 @@ class RecordedAdapter:
 
     def robot_state(self, robot: str) -> RobotState:
         """The last recorded pose at or before now (what it carries is not in pose reports)."""
+        self.reads += 1
         if robot != self.robot:
             raise ActionRejected(f"unknown robot {robot!r} (known: {self.robot})")
         seen = [data for at, data in self._poses if at <= self._now + _EPS]
@@ -118,6 +130,7 @@ class RecordedAdapter:
                           bool(d.get("docked", False)), bool(d.get("localised", True)))
 
     def start(self, action: str, args: Mapping[str, str]) -> ActionHandle:
+        self.reads += 1
         ordered = check_action(action, args)
         values = dict(ordered)
         # Keyed as the recorded events name them: plan actions with their port values, recoveries by name.
@@ -137,15 +150,21 @@ class RecordedAdapter:
         if handle.id not in self._handles:
             raise ActionRejected(f"handle {handle.id} was not issued by this adapter")
         if handle.id in self._halted:
+            self.reads += 1
             return ActionResult(ActionStatus.HALTED, None, "halted")
         result = self._handles[handle.id]
-        if result is None or result.at > self._now + _EPS:
-            return ActionResult(ActionStatus.RUNNING)
+        if result is None:
+            return _RUNNING  # no result recorded: it runs until halted
+        if result.at > self._now + _EPS:
+            self.settles_at = min(self.settles_at, result.at)
+            return _RUNNING
         if result.status is ActionStatus.HALTED and result.detail == HALTED_BY_MISSION:
-            return ActionResult(ActionStatus.RUNNING)  # the node itself wrote that result on halt
+            return _RUNNING  # the node itself wrote that result on halt
+        self.reads += 1
         return ActionResult(result.status, result.failure_kind, result.detail)
 
     def halt(self, handle: ActionHandle) -> None:
+        self.reads += 1
         self._halted.add(handle.id)
 
     def relocalise(self, robot: str) -> ActionHandle:

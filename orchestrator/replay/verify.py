@@ -30,6 +30,7 @@ from orchestrator.replay.history import (
 )
 from orchestrator.replay.memlog import MemoryLog
 from orchestrator.replay.recorded import RecordedAdapter, RecordedPlanner
+from orchestrator.replay.settled import SettledTickRecorder
 from orchestrator.store import EventStore, RecordedEvent
 
 _EPS = 1e-9
@@ -164,8 +165,12 @@ class DecisionChecker:
                           note or "the replay ended without making this decision")
 
 
-def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRules) -> ReplayReport:
-    """Re-run one mission from its history against `world` (folded up to its start; it is changed)."""
+def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRules, *,
+                   skip_settled: bool = True) -> ReplayReport:
+    """Re-run one mission from its history against `world` (folded up to its start; it is changed).
+
+    With `skip_settled` the ticks that provably repeat a settled tick are counted, not run (settled.py).
+    """
     checker = DecisionChecker(history)
     poses = [_as_record(i) for i in history.inputs if i.scheduled.stream_id == f"robot-{history.robot}"]
     adapter = RecordedAdapter(history.robot, history.decisions, poses)
@@ -173,11 +178,22 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
     if not checker.finished:  # still running when the log was read: replay up to its last tick
         last = max((r.sim_time or 0.0 for r in history.decisions), default=0.0)
         limit = min(limit, last + history.policy.tick_period)
+    recorder: SettledTickRecorder | None = None
+
+    def observe(stream_id: str, items: list[tuple[Event, float | None]]) -> None:
+        if recorder is not None:
+            for event, _ in items:
+                if event.event_type in INPUT_TYPES:
+                    recorder.input_arrived(event)
+        checker(stream_id, items)
+
     runner = MissionRunner(
-        MemoryLog(checker), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
+        MemoryLog(observe), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
         policy=history.policy, planner=RecordedPlanner(history.decisions), rules=rules,
         inputs=[i.scheduled for i in history.inputs], max_sim_time=limit, world=world,
     )
+    if skip_settled:
+        recorder = runner.recorder = SettledTickRecorder(history.mission_id, runner.tree, runner.ctx, adapter)
     divergence: Divergence | None
     events = len(history.covered)
     try:
