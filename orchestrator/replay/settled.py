@@ -10,9 +10,10 @@ from outside (the clock, the robot, the world model, the inputs fed to the
 mission). Call a tick *settled* when it changed no node status, emitted no event,
 wrote no blackboard entry, read neither the clock nor the world graph (only the
 cached `components()` answer), and called the robot only to poll actions still
-running. Engine nodes change their memory only along with a status change, and
-the mission's nodes change the mission's state only when they emit an event or
-change status, so a settled tick leaves the state as it found it. The next tick
+running. The engine's nodes change their memory only along with a status change,
+and the nodes of `mission_registry()` (the only ones a mission's tree is built
+from) change the mission's state only when they emit an event, change status or
+call the robot, so a settled tick leaves the state as it found it. The next tick
 then reads the same things and is settled again, unless something it read
 changed in between: an input other than a world report arrived (an order, an
 answer, a policy), the components answer changed, or a polled action reached its

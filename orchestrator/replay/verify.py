@@ -108,6 +108,8 @@ class ReplayReport:
     divergence: Divergence | None
     #: False for a mission the log shows still running: the replay stops where the log ends.
     finished: bool = True
+    #: Ticks counted without running them: they repeated a settled tick (settled.py).
+    skipped_ticks: int = 0
 
     @property
     def identical(self) -> bool:
@@ -205,7 +207,8 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
         divergence = None
     except (OrchestratorError, ValueError, KeyError) as exc:  # the replayed tree failed: the log and code disagree
         divergence = checker.missing(f"the replay failed: {type(exc).__name__}: {exc}")
-    return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished)
+    skipped = recorder.skipped if recorder is not None else 0
+    return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished, skipped)
 
 
 def _as_record(item) -> RecordedEvent:  # noqa: ANN001 - a TimedInput
@@ -215,9 +218,10 @@ def _as_record(item) -> RecordedEvent:  # noqa: ANN001 - a TimedInput
 
 
 def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryRules | None = None,
-           records: Sequence[RecordedEvent] | None = None) -> list[ReplayReport]:
+           records: Sequence[RecordedEvent] | None = None, skip_settled: bool = True) -> list[ReplayReport]:
     """Replay one mission (or every mission, in order of their start) and compare; stops at a divergence.
 
+    `skip_settled=False` runs every tick (the same reports, slower; see settled.py).
     Raises ConfigurationError for a mission the log does not hold.
     """
     records = list(store.read_all()) if records is None else records
@@ -225,7 +229,7 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
     if mission_id is not None:
         history = mission_history(records, mission_id)
         world = fold_world(None, (r for r in records if r.position < history.first_position))
-        return [replay_history(history, world, rules)]
+        return [replay_history(history, world, rules, skip_settled=skip_settled)]
     reports: list[ReplayReport] = []
     world: WorldModel | None = None
     done: set[int] = set()  # positions re-created by the replays so far
@@ -240,7 +244,7 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
             index += 1
         # The world as the log says at the mission's start; earlier missions' replays folded their own part.
         world = fold_world(world, prefix, done)
-        report = replay_history(history, world, rules)
+        report = replay_history(history, world, rules, skip_settled=skip_settled)
         reports.append(report)
         done |= history.covered
         if not report.identical:

@@ -52,6 +52,7 @@ def test_stateful_action_calls_on_start_then_on_running_and_writes_output():
     tree.tick()
     assert tree.status is SUCCESS and tree.blackboard["where"] == "dock"
     assert move.log == [("start", "dock")]
+    assert tree.writes == 1  # counted for a replay that skips ticks which change nothing
 
 
 def test_input_port_reads_blackboard_reference_and_converts_strings():

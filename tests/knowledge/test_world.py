@@ -181,3 +181,36 @@ def test_listing_parameters_must_be_class_names() -> None:
         WorldModel.lab().count_by_location("box . ?x ?y ?z")
     with pytest.raises(ConfigurationError, match="not a class name"):
         WorldModel.lab().minima("")
+
+
+def _pose(x: float, y: float, **extra) -> ev.ObservationRecorded:
+    return ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "x": x, "y": y, **extra})
+
+
+def test_pose_reports_keep_the_components_answer_and_a_component_change_drops_it() -> None:
+    world = WorldModel.lab()
+    first = world.components()
+    generation = world.components_generation
+    for i in range(5):
+        world.apply(_pose(1.0 + i, 2.0), 2 + i)
+    world.apply(_pose(3.0, 4.0, location="workstation_2"), 7)  # the robot's place is no component's
+    assert world.components() == first and world.components_generation == generation
+    world.apply(ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}), 8)
+    assert world.components_generation == generation + 1
+    assert world.component("box_1").believed_location is None
+    world.apply(ev.InventoryChanged("box_9", "box", "workstation_3", None), 9)  # a new component
+    assert "box_9" in {c.name for c in world.components()}
+
+
+def test_folding_reports_without_reading_in_between_ends_in_the_same_world() -> None:
+    reports = [_pose(0.5 * i, 1.0, location="dock" if i % 3 else None) for i in range(8)]
+    reports[4:4] = [ev.InventoryChanged("box_ws2_01", "box", None, "workstation_2"),
+                    ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}),
+                    ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.7})]
+    lazy, eager = WorldModel.lab(), WorldModel.lab()
+    for position, event in enumerate(reports, start=2):
+        lazy.apply(event, position)
+        eager.apply(event, position)
+        eager.triples()  # a read writes every pending replacement
+    assert lazy.triples() == eager.triples()
+    assert lazy.coordinates("idmind") == (3.5, 1.0) and lazy.robot("idmind").location == "dock"

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import pytest
 
 from orchestrator.errors import PlanningError
@@ -107,3 +109,20 @@ def test_duplicate_type_is_a_pddl_error_not_a_crash():
     broken = _domain_text().replace("(:types location robot component)", "(:types location robot component location)")
     with pytest.raises(PlanningError, match="duplicate name 'location'"):
         parse_domain(broken, "d.pddl")
+
+
+def test_a_problem_differing_only_in_its_generated_name_is_not_parsed_again(world_4_1, monkeypatch):
+    from orchestrator.planning import pddl_check
+
+    domain = parse_domain(_domain_text(), domain_file())
+    text = build_task(replace(world_4_1, name="m41_problem")).problem_text  # as planning_world names it
+    first = parse_problem(text, "p.pddl", domain)
+    def parse_again(*args):
+        raise RuntimeError("parsed again")
+
+    monkeypatch.setattr(pddl_check, "_parse", parse_again)
+    again = parse_problem(text.replace("m41_problem", "m0099_problem", 1), "p.pddl", domain)
+    assert again.name == "m0099_problem"
+    assert (again.objects, again.init, again.goal, again.metric) == (first.objects, first.init, first.goal, first.metric)
+    with pytest.raises(RuntimeError, match="parsed again"):  # any other change is parsed
+        parse_problem(text.replace("(:init", "(:init\n    (docked idmind)", 1), "p.pddl", domain)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import shutil
 import sqlite3
+from dataclasses import replace
 
 import pytest
 
@@ -114,3 +115,62 @@ def test_a_mission_still_running_verifies_up_to_where_its_log_ends(case_log, tmp
                     if r.event_type not in ("SimulationStarted", "PolicyConfigured", "GoalAccepted")]
     assert report.identical and not report.finished
     assert report.decisions == len(recorded)
+
+
+def _reports(db, mission_id=None, *, skip_settled=True):
+    with open_store(f"sqlite:///{db}") as store:
+        return verify(store, mission_id, skip_settled=skip_settled)
+
+
+def _same_without_skipping(db, mission_id=None):
+    """The reports of a replay that skips settled ticks, checked against one that runs every tick."""
+    fast = _reports(db, mission_id)
+    slow = _reports(db, mission_id, skip_settled=False)
+    assert [replace(r, skipped_ticks=0) for r in fast] == slow
+    assert all(r.skipped_ticks == 0 for r in slow)
+    return fast
+
+
+def test_skipping_settled_ticks_changes_no_report_and_skips_most_ticks(case_log):
+    reports = _same_without_skipping(case_log)
+    assert all(r.identical for r in reports)
+    with open_store(f"sqlite:///{case_log}") as store:
+        ticks = [max(r.event.tick for r in store.read_stream(f"mission-{m}") if r.event_type == "TreeTicked")
+                 for m in ("m41", "m42")]
+    assert [r.skipped_ticks > 0.8 * n for r, n in zip(reports, ticks)] == [True, True]
+
+
+def _set_sim_time(db, position: int, delta: float) -> None:
+    with sqlite3.connect(db) as conn:
+        conn.execute("UPDATE events SET sim_time = sim_time + ? WHERE position = ?", (delta, position))
+
+
+def test_an_action_result_recorded_later_diverges_at_its_position_when_ticks_are_skipped(case_log, tmp_path):
+    db = _copy(case_log, tmp_path)
+    position = _position(db, "ActionFinished", where=lambda p: p["action"] == "move_base")
+    _set_sim_time(db, position, 3.0)  # mid-way through a settled stretch
+    (report,) = _same_without_skipping(db, "m41")
+    d = report.divergence
+    # The replay finishes the action when the log now says it did; the next start then comes late.
+    assert d is not None and d.position == position + 1 and d.expected_type == d.actual_type == "ActionStarted"
+    assert d.actual_sim_time == pytest.approx(d.expected_sim_time + 3.0)
+
+
+def test_an_order_recorded_later_diverges_where_it_was_planned_in_when_ticks_are_skipped(case_log, tmp_path):
+    db = _copy(case_log, tmp_path)
+    position = _position(db, "OrderAdded", stream="mission-m42")
+    _set_sim_time(db, position, 5.0)
+    reports = _same_without_skipping(db)
+    d = reports[1].divergence
+    # The mission halts its running action for the new order only once the order has arrived.
+    assert reports[0].identical and d is not None and d.position == position + 1
+    assert d.expected_type == d.actual_type == "ActionFinished"
+    assert d.actual_sim_time == pytest.approx(d.expected_sim_time + 5.0)
+
+
+def test_a_rewritten_action_result_diverges_alike_with_and_without_skipping(case_log, tmp_path):
+    db = _copy(case_log, tmp_path)
+    position = _position(db, "ActionFinished", stream="mission-m42", nth=2)
+    _rewrite(db, position, status="FAILURE", failure_kind="PathPlanningProblem", detail="no path")
+    reports = _same_without_skipping(db)
+    assert reports[1].divergence is not None and reports[1].divergence.position == position + 1
