@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
+from itertools import chain
 from pathlib import Path
 
-from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Variable
+from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
@@ -23,6 +25,8 @@ from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local
 from orchestrator.knowledge.world_delta import (
     EXPECTED_LOCATION,
     HAS_LOCATION,
+    X,
+    Y,
     WorldDelta,
     parse_world,
     world_delta,
@@ -52,15 +56,42 @@ WHERE {{
 
 _VOCABULARY = hist("graph/vocabulary")
 WORLD_STREAM = "world"
-#: Predicates whose triples decide what `components()` answers (see `_COMPONENTS`).
-_COMPONENT_PREDICATES = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
-_COMPONENT_PLACES = frozenset({HAS_LOCATION, EXPECTED_LOCATION})
+_KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
+
+
+@dataclass(slots=True)
+class _Answer:
+    """A question's answer kept until the world changes in a way that may alter it.
+
+    A thing is among the answer's `members` only through a type or subclass triple, so
+    a change of any of those drops it; a change of an `attributes` predicate drops it
+    only when its subject is a member (a robot's new pose leaves the locations as they
+    were).
+    """
+
+    attributes: frozenset[NamedNode]
+    value: tuple | None = None
+    members: frozenset[str] = frozenset()
+
+    def keep(self, value: tuple, members: Iterable[str]) -> tuple:
+        self.value, self.members = value, frozenset(members)
+        return value
+
+    def changed_by(self, delta: WorldDelta) -> bool:
+        if delta.reset:
+            return True
+        attributes, members = self.attributes, self.members
+        touched = chain(delta.remove, ((t.subject, t.predicate) for t in delta.add))
+        return any(p in _KINDS or (p in attributes and local_name(s) in members) for s, p in touched)
 
 _LOCATIONS = """
 SELECT ?loc ?kind ?x ?y WHERE {
   ?loc a ?kind . ?kind rdfs:subClassOf* on:location .
   ?loc amr:xCoordinate ?x ; amr:yCoordinate ?y .
 } ORDER BY ?loc ?kind"""
+
+_LOCATION_THINGS = """
+SELECT DISTINCT ?loc WHERE { ?loc a ?kind . ?kind rdfs:subClassOf* on:location . }"""
 
 _COMPONENTS = """
 SELECT ?c ?type ?loc ?expected WHERE {
@@ -124,12 +155,12 @@ class WorldModel:
         # replace only the default graph. Queries see the union of both.
         self._store.extend(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
         self.position = 0
-        # Every component, as of the last change that could alter the answer: the plan monitor asks each tick.
-        self._components: tuple[Component, ...] | None = None
-        self._component_names: frozenset[str] = frozenset()
+        # The plan monitor asks for every component each tick, planning and recovery for the locations.
+        self._components = _Answer(frozenset({HAS_LOCATION, EXPECTED_LOCATION}))
+        self._locations = _Answer(frozenset({X, Y}))
         # Value replacements not yet written to the graph, by (subject, predicate): a robot's
         # pose arrives several times a second and is rarely read, so only the newest is written.
-        self._pending: dict[tuple[NamedNode, NamedNode], list[Quad]] = {}
+        self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
         #: Reads of the graph (every question but `components()` answered from its cache).
         self.reads = 0
         #: Bumped whenever the cached `components()` answer is dropped.
@@ -195,17 +226,20 @@ class WorldModel:
     def _apply_delta(self, delta: WorldDelta) -> None:
         if delta.empty:
             return
-        if self._components is not None and self._changes_components(delta):
-            self._components = None
+        if self._components.value is not None and self._components.changed_by(delta):
+            self._components.value = None
             self.components_generation += 1
-        keys = set(delta.remove)
+        if self._locations.value is not None and self._locations.changed_by(delta):
+            self._locations.value = None
+        keys = delta.remove
         if not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add):
             # It sets the values of `keys` whatever they were: a later replacement of the same keys
             # overrides it, one of other keys commutes with it, so it can wait for the next read.
-            for key in delta.remove:
-                self._pending[key] = []
+            pending = self._pending
+            for key in keys:
+                pending[key] = []
             for t in delta.add:
-                self._pending[(t.subject, t.predicate)].append(Quad(t.subject, t.predicate, t.object, DefaultGraph()))
+                pending[(t.subject, t.predicate)].append(t)
             return
         store = self._flush()
         if delta.reset:
@@ -215,19 +249,6 @@ class WorldModel:
                 store.remove(quad)
         store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
 
-    def _changes_components(self, delta: WorldDelta) -> bool:
-        """Whether `delta` may change what `components()` answers.
-
-        Only types, the class hierarchy and the places of components count: a thing
-        becomes a component only through a type or subclass triple, so a place change
-        of anything else (a robot's location) leaves the answer as it was.
-        """
-        if delta.reset:
-            return True
-        touched = [*delta.remove, *((t.subject, t.predicate) for t in delta.add)]
-        return any(p in _COMPONENT_PREDICATES or (p in _COMPONENT_PLACES and local_name(s) in self._component_names)
-                   for s, p in touched)
-
     def _graph(self) -> Store:
         """The graph to read, every pending value replacement written."""
         self.reads += 1
@@ -236,10 +257,10 @@ class WorldModel:
     def _flush(self) -> Store:
         if self._pending:
             pending, self._pending = self._pending, {}
-            for (subject, predicate), quads in pending.items():
+            for (subject, predicate), triples in pending.items():
                 for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                     self._store.remove(quad)
-                self._store.extend(quads)
+                self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in triples)
         return self._store
 
     # -- questions ----------------------------------------------------------------
@@ -258,12 +279,17 @@ class WorldModel:
         return [{n: _python(row[n]) for n in names} for row in solutions]
 
     def locations(self) -> list[Location]:
-        seen: dict[str, Location] = {}
-        for row in self.query(_LOCATIONS):
-            name = local_name(row["loc"])
-            if name not in seen or row["kind"] != "location":
-                seen[name] = Location(name, str(row["kind"]), float(row["x"]), float(row["y"]))
-        return sorted(seen.values(), key=lambda loc: loc.name)
+        if self._locations.value is None:
+            seen: dict[str, Location] = {}
+            for row in self.query(_LOCATIONS):
+                name = local_name(row["loc"])
+                if name not in seen or row["kind"] != "location":
+                    seen[name] = Location(name, str(row["kind"]), float(row["x"]), float(row["y"]))
+            # Members are all things typed as locations: one without coordinates yet joins the
+            # answer when it gets them.
+            things = (local_name(row["loc"]) for row in self.query(_LOCATION_THINGS))
+            self._locations.keep(tuple(sorted(seen.values(), key=lambda loc: loc.name)), things)
+        return list(self._locations.value)
 
     def coordinates(self, name: str) -> tuple[float, float]:
         """(x, y) of a location, or of a robot (its observed pose, else its location's)."""
@@ -285,8 +311,9 @@ class WorldModel:
 
     def components(self, type: str | None = None, location: str | None = None) -> list[Component]:  # noqa: A002
         """Components by type and known location (None: any), ordered by name."""
-        if self._components is None:
-            self._components = tuple(
+        answer = self._components.value
+        if answer is None:
+            answer = tuple(
                 Component(
                     local_name(row["c"]),
                     local_name(row["type"]),
@@ -295,8 +322,8 @@ class WorldModel:
                 )
                 for row in self.query(_COMPONENTS)
             )
-            self._component_names = frozenset(c.name for c in self._components)
-        return [item for item in self._components
+            self._components.keep(answer, (c.name for c in answer))
+        return [item for item in answer
                 if (type is None or item.type == type) and (location is None or item.location == location)]
 
     def component(self, name: str) -> Component:

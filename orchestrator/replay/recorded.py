@@ -82,7 +82,7 @@ class RecordedAdapter:
             else:
                 continue
             self._queues.setdefault(key, deque()).append(result)
-        self._poses = [(r.sim_time or 0.0, dict(r.event.data)) for r in poses
+        self._poses = [(r.sim_time or 0.0, r.event.data) for r in poses
                        if isinstance(r.event, ObservationRecorded) and r.event.kind == "pose"]
         self._handles: dict[int, _Result | None] = {}
         self._halted: set[int] = set()

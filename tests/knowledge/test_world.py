@@ -214,3 +214,14 @@ def test_folding_reports_without_reading_in_between_ends_in_the_same_world() -> 
         eager.triples()  # a read writes every pending replacement
     assert lazy.triples() == eager.triples()
     assert lazy.coordinates("idmind") == (3.5, 1.0) and lazy.robot("idmind").location == "dock"
+
+
+def test_the_locations_answer_follows_coordinates_of_locations_only() -> None:
+    world = WorldModel.lab()
+    before = world.coordinates("workstation_2")
+    world.apply(_pose(7.0, 8.0), 2)
+    assert world.coordinates("workstation_2") == before and world.coordinates("idmind") == (7.0, 8.0)
+    # A location whose coordinates are reported (here as a robot's pose would be) moves.
+    moved = ev.ObservationRecorded("sim", "pose", {"robot": "workstation_2", "x": 1.5, "y": 2.5})
+    world.apply(moved, 3)
+    assert world.coordinates("workstation_2") == (1.5, 2.5)
