@@ -8,6 +8,7 @@ It never writes the event log; `from_store` only reads it.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Iterable
@@ -82,7 +83,12 @@ class _Answer:
             return True
         attributes, members = self.attributes, self.members
         touched = chain(delta.remove, ((t.subject, t.predicate) for t in delta.add))
-        return any(p in _KINDS or (p in attributes and local_name(s) in members) for s, p in touched)
+        return any(p in _KINDS or (p in attributes and _subject_name(s) in members) for s, p in touched)
+
+
+@functools.lru_cache(maxsize=1024)
+def _subject_name(node: NamedNode) -> str:
+    return local_name(node)  # a robot's pose names the same robot several times a second
 
 _LOCATIONS = """
 SELECT ?loc ?kind ?x ?y WHERE {
