@@ -35,27 +35,33 @@ class MemoryLog(EventStore):
                causation_id: int | None = None, sim_time: float | None = None) -> list[int]:
         if command_id is not None and command_id in self._commands:
             return self._commands[command_id]
-        stream = self._streams.setdefault(stream_id, [])
+        stream = self._streams.get(stream_id)
+        if stream is None:
+            stream = self._streams[stream_id] = []
         if expected_version != ANY_VERSION and expected_version != len(stream):
-            raise ConcurrencyError(f"{stream_id}: expected version {expected_version}, stream is at {len(stream)}")
-        items = [(e.event, e.sim_time if e.sim_time is not None else sim_time) if isinstance(e, NewEvent)
+            raise ConcurrencyError(stream_id, expected_version, len(stream))
+        items = [(e.event, sim_time if e.sim_time is None else e.sim_time) if isinstance(e, NewEvent)
                  else (e, sim_time) for e in events]
         if self.observer is not None:
             self.observer(stream_id, items)
-        positions = []
+        records = self.records
+        first = len(records) + 1
         for event, at in items:
-            meta = {"correlation_id": correlation_id, "causation_id": causation_id}
-            record = RecordedEvent(len(self.records) + 1, stream_id, len(stream) + 1, event.event_type,
-                                   event.schema_version, event_payload(event), meta, at, 0.0, event)
-            self.records.append(record)
+            record = RecordedEvent(len(records) + 1, stream_id, len(stream) + 1, event.event_type,
+                                   event.schema_version, event_payload(event),
+                                   {"correlation_id": correlation_id, "causation_id": causation_id}, at, 0.0, event)
+            records.append(record)
             stream.append(record)
-            positions.append(record.position)
+        positions = list(range(first, len(records) + 1))
         if command_id is not None:
             self._commands[command_id] = positions
         return positions
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
-        return self._streams.get(stream_id, [])[max(from_version, 1) - 1:]
+        stream = self._streams.get(stream_id)
+        if stream is None or len(stream) < from_version:
+            return []  # what a runner asks every tick: nothing new
+        return stream[max(from_version, 1) - 1:]
 
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         start = max(from_position, 1) - 1
