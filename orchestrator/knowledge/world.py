@@ -167,10 +167,10 @@ class WorldModel:
         # Value replacements not yet written to the graph, by (subject, predicate): a robot's
         # pose arrives several times a second and is rarely read, so only the newest is written.
         self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
-        #: Reads of the graph (every question but `components()` answered from its cache).
+        #: Reads of the graph (every question but those answered from a kept answer).
         self.reads = 0
-        #: Bumped whenever the cached `components()` answer is dropped.
-        self.components_generation = 0
+        #: Bumped whenever a kept answer (components, locations) is dropped.
+        self.answers_dropped = 0
 
     # -- building ---------------------------------------------------------------
 
@@ -232,11 +232,10 @@ class WorldModel:
     def _apply_delta(self, delta: WorldDelta) -> None:
         if delta.empty:
             return
-        if self._components.value is not None and self._components.changed_by(delta):
-            self._components.value = None
-            self.components_generation += 1
-        if self._locations.value is not None and self._locations.changed_by(delta):
-            self._locations.value = None
+        for answer in (self._components, self._locations):
+            if answer.value is not None and answer.changed_by(delta):
+                answer.value = None
+                self.answers_dropped += 1
         keys = delta.remove
         if not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add):
             # It sets the values of `keys` whatever they were: a later replacement of the same keys

@@ -8,18 +8,19 @@ skips one only when it must repeat the one before, by this argument:
 A tick is a function of the tree's and the mission's state and of what it reads
 from outside (the clock, the robot, the world model, the inputs fed to the
 mission). Call a tick *settled* when it changed no node status, emitted no event,
-wrote no blackboard entry, read neither the clock nor the world graph (only the
-cached `components()` answer), and called the robot only to poll actions still
-running. The engine's nodes change their memory only along with a status change,
-and the nodes of `mission_registry()` (the only ones a mission's tree is built
-from) change the mission's state only when they emit an event, change status or
-call the robot, so a settled tick leaves the state as it found it. The next tick
-then reads the same things and is settled again, unless something it read
-changed in between: an input other than a world report arrived (an order, an
-answer, a policy), the components answer changed, or a polled action reached its
-recorded result. Only then does the replay tick the tree again. The skipped tick
-still counts: the tree's tick number and the recorder's quiet ticks advance as
-if it ran, so every TreeTicked is compared exactly as before.
+wrote no blackboard entry, read neither the clock nor the world graph (only
+answers the world model keeps, such as its components), and called the robot
+only to poll actions still running. The engine's nodes change their memory only
+along with a status change, and the nodes of `mission_registry()` (the only ones
+a mission's tree is built from) change the mission's state only when they emit
+an event, change status or call the robot, so a settled tick leaves the state as
+it found it. The next tick then reads the same things and is settled again,
+unless something it read changed in between: an input other than a world report
+arrived (an order, an answer, a policy), the world model dropped a kept answer,
+or a polled action reached its recorded result. Only then does the replay tick
+the tree again. The skipped tick still counts: the tree's tick number and the
+recorder's quiet ticks advance as if it ran, so every TreeTicked is compared
+exactly as before.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ class SettledTickRecorder(TickRecorder):
 
     def tick(self) -> TreeTicked | None:
         tree, ctx, adapter, world = self.tree, self.ctx, self.adapter, self.ctx.world
-        if self._settled and world.components_generation == self._generation and adapter.polls_unchanged():
+        if self._settled and world.answers_dropped == self._generation and adapter.polls_unchanged():
             tree.tick_count += 1
             self.skipped += 1
             return self._record([])
@@ -61,7 +62,7 @@ class SettledTickRecorder(TickRecorder):
         transitions = tree.tick()
         self._settled = (not transitions and len(ctx.outbox) == emitted and adapter.reads == reads
                          and world.reads == world_reads and tree.writes == writes)
-        self._generation = world.components_generation
+        self._generation = world.answers_dropped
         return self._record(transitions)
 
     def halt(self) -> TreeTicked | None:

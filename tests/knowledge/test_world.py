@@ -190,13 +190,13 @@ def _pose(x: float, y: float, **extra) -> ev.ObservationRecorded:
 def test_pose_reports_keep_the_components_answer_and_a_component_change_drops_it() -> None:
     world = WorldModel.lab()
     first = world.components()
-    generation = world.components_generation
+    generation = world.answers_dropped
     for i in range(5):
         world.apply(_pose(1.0 + i, 2.0), 2 + i)
     world.apply(_pose(3.0, 4.0, location="workstation_2"), 7)  # the robot's place is no component's
-    assert world.components() == first and world.components_generation == generation
+    assert world.components() == first and world.answers_dropped == generation
     world.apply(ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}), 8)
-    assert world.components_generation == generation + 1
+    assert world.answers_dropped == generation + 1
     assert world.component("box_1").believed_location is None
     world.apply(ev.InventoryChanged("box_9", "box", "workstation_3", None), 9)  # a new component
     assert "box_9" in {c.name for c in world.components()}
