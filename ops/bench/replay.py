@@ -4,8 +4,8 @@ Builds one SQLite log by running case study 4.1 again and again (the lab restock
 between missions by a WorldLoaded event), with the simulator sampling the robot's
 pose every 0.1 s instead of every 1 s so a mission holds several hundred events;
 then times `store.read_all()` and `orchestrator.replay.verify(store)` (which reads
-the log itself, folds it and re-ticks every mission's tree). Figures are noisy on a
-shared machine. Usage: python ops/bench/replay.py [EVENTS] [--db PATH]
+the log itself, folds it and re-ticks every mission's tree, counting without running
+the ticks that repeat a settled one). Figures are noisy on a shared machine. Usage: python ops/bench/replay.py [EVENTS] [--db PATH]
 """
 
 from __future__ import annotations
@@ -63,8 +63,10 @@ def main() -> None:
             verify_seconds = time.perf_counter() - started
     identical = sum(r.identical for r in reports)
     decisions = sum(r.decisions for r in reports)
+    skipped = sum(r.skipped_ticks for r in reports)
     print(f"replay_log_events: {n} events")
     print(f"replay_missions_identical: {identical}/{len(reports)} missions ({decisions} decisions compared)")
+    print(f"replay_settled_ticks_skipped: {skipped} ticks")
     print(f"read_all_speed: {n / read_seconds:.0f} events/s")
     print(f"replay_verify_speed: {n / verify_seconds:.0f} events/s")
     print(f"replay_verify_vs_read_all: {read_seconds / verify_seconds:.4f} ratio")

@@ -65,7 +65,9 @@ class RecordedAdapter:
     SoftwareError in the tick of the start (the robot refused the call: start raises).
     """
 
-    def __init__(self, robot: str, decisions: Iterable[RecordedEvent], poses: Iterable[RecordedEvent] = ()) -> None:
+    def __init__(self, robot: str, decisions: Iterable[RecordedEvent],
+                 poses: Iterable[tuple[float, Event]] = ()) -> None:
+        """`poses`: the robot's recorded reports as (sim time, event); its pose reports answer robot_state."""
         self.robot = robot
         self._now = 0.0
         self._queues: dict[tuple[str, ...], deque[_Result]] = {}
@@ -82,8 +84,8 @@ class RecordedAdapter:
             else:
                 continue
             self._queues.setdefault(key, deque()).append(result)
-        self._poses = [(r.sim_time or 0.0, r.event.data) for r in poses
-                       if isinstance(r.event, ObservationRecorded) and r.event.kind == "pose"]
+        self._poses = [(at, event.data) for at, event in poses
+                       if isinstance(event, ObservationRecorded) and event.kind == "pose"]
         self._handles: dict[int, _Result | None] = {}
         self._halted: set[int] = set()
         self._next_id = 1

@@ -174,7 +174,8 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
     With `skip_settled` the ticks that provably repeat a settled tick are counted, not run (settled.py).
     """
     checker = DecisionChecker(history)
-    poses = [_as_record(i) for i in history.inputs if i.scheduled.stream_id == f"robot-{history.robot}"]
+    robot_stream = f"robot-{history.robot}"
+    poses = [(i.scheduled.at, i.scheduled.event) for i in history.inputs if i.scheduled.stream_id == robot_stream]
     adapter = RecordedAdapter(history.robot, history.decisions, poses)
     limit = history.simulation.max_sim_time if history.simulation else 1800.0
     if not checker.finished:  # still running when the log was read: replay up to its last tick
@@ -209,12 +210,6 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
         divergence = checker.missing(f"the replay failed: {type(exc).__name__}: {exc}")
     skipped = recorder.skipped if recorder is not None else 0
     return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished, skipped)
-
-
-def _as_record(item) -> RecordedEvent:  # noqa: ANN001 - a TimedInput
-    s = item.scheduled
-    return RecordedEvent(item.position, s.stream_id, 0, s.event.event_type, s.event.schema_version, {}, {},
-                         s.at, 0.0, s.event)
 
 
 def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryRules | None = None,
