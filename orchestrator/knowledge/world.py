@@ -57,6 +57,32 @@ WHERE {{
 
 _VOCABULARY = hist("graph/vocabulary")
 WORLD_STREAM = "world"
+
+_LOCATIONS = """
+SELECT ?loc ?kind ?x ?y WHERE {
+  ?loc a ?kind . ?kind rdfs:subClassOf* on:location .
+  ?loc amr:xCoordinate ?x ; amr:yCoordinate ?y .
+} ORDER BY ?loc ?kind"""
+
+_LOCATION_THINGS = """
+SELECT DISTINCT ?loc WHERE { ?loc a ?kind . ?kind rdfs:subClassOf* on:location . }"""
+
+_COMPONENTS = """
+SELECT ?c ?type ?loc ?expected WHERE {
+  ?c a ?type . ?type rdfs:subClassOf* on:component . FILTER(?type != on:component)
+  OPTIONAL { ?c on:hasLocation ?loc }
+  OPTIONAL { ?c amr:expectedLocation ?expected }
+} ORDER BY ?c ?type"""
+
+_ROBOT = """
+SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
+  OPTIONAL { ?r on:hasLocation ?loc }
+  OPTIONAL { ?r amr:docked ?docked }
+  OPTIONAL { ?r amr:batteryLevel ?battery }
+  OPTIONAL { ?r amr:hasAgentStatus ?status }
+  OPTIONAL { ?r amr:xCoordinate ?x ; amr:yCoordinate ?y }
+}"""
+
 _KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
 
 
@@ -89,31 +115,6 @@ class _Answer:
 @functools.lru_cache(maxsize=1024)
 def _subject_name(node: NamedNode) -> str:
     return local_name(node)  # a robot's pose names the same robot several times a second
-
-_LOCATIONS = """
-SELECT ?loc ?kind ?x ?y WHERE {
-  ?loc a ?kind . ?kind rdfs:subClassOf* on:location .
-  ?loc amr:xCoordinate ?x ; amr:yCoordinate ?y .
-} ORDER BY ?loc ?kind"""
-
-_LOCATION_THINGS = """
-SELECT DISTINCT ?loc WHERE { ?loc a ?kind . ?kind rdfs:subClassOf* on:location . }"""
-
-_COMPONENTS = """
-SELECT ?c ?type ?loc ?expected WHERE {
-  ?c a ?type . ?type rdfs:subClassOf* on:component . FILTER(?type != on:component)
-  OPTIONAL { ?c on:hasLocation ?loc }
-  OPTIONAL { ?c amr:expectedLocation ?expected }
-} ORDER BY ?c ?type"""
-
-_ROBOT = """
-SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
-  OPTIONAL { ?r on:hasLocation ?loc }
-  OPTIONAL { ?r amr:docked ?docked }
-  OPTIONAL { ?r amr:batteryLevel ?battery }
-  OPTIONAL { ?r amr:hasAgentStatus ?status }
-  OPTIONAL { ?r amr:xCoordinate ?x ; amr:yCoordinate ?y }
-}"""
 
 
 @dataclass(frozen=True, slots=True)

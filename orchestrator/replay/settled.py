@@ -25,6 +25,8 @@ exactly as before.
 
 from __future__ import annotations
 
+import math
+
 from orchestrator.bt import Tree
 from orchestrator.bt.recording import TickRecorder
 from orchestrator.events import Event, InventoryChanged, ObservationRecorded, RobotStatusChanged, TreeTicked
@@ -44,7 +46,7 @@ class SettledTickRecorder(TickRecorder):
         self.adapter = adapter
         self.skipped = 0
         self._settled = False
-        self._generation = -1
+        self._dropped = -1
 
     def input_arrived(self, event: Event) -> None:
         """The runner is feeding `event` to the mission: unless it only changes the world, tick again."""
@@ -53,16 +55,16 @@ class SettledTickRecorder(TickRecorder):
 
     def tick(self) -> TreeTicked | None:
         tree, ctx, adapter, world = self.tree, self.ctx, self.adapter, self.ctx.world
-        if self._settled and world.answers_dropped == self._generation and adapter.polls_unchanged():
+        if self._settled and world.answers_dropped == self._dropped and adapter.polls_unchanged():
             tree.tick_count += 1
             self.skipped += 1
             return self._record([])
         reads, world_reads, writes, emitted = adapter.reads, world.reads, tree.writes, len(ctx.outbox)
-        adapter.settles_at = float("inf")
+        adapter.settles_at = math.inf
         transitions = tree.tick()
         self._settled = (not transitions and len(ctx.outbox) == emitted and adapter.reads == reads
                          and world.reads == world_reads and tree.writes == writes)
-        self._generation = world.answers_dropped
+        self._dropped = world.answers_dropped
         return self._record(transitions)
 
     def halt(self) -> TreeTicked | None:
