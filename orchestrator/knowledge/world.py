@@ -8,9 +8,12 @@ It never writes the event log; `from_store` only reads it.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
+from itertools import chain
 from pathlib import Path
 
 from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
@@ -19,8 +22,16 @@ from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
 from orchestrator.knowledge.namespaces import PREFIXES
 from orchestrator.knowledge.tbox import world_vocabulary_triples
-from orchestrator.knowledge.terms import hist, local_name, on
-from orchestrator.knowledge.world_delta import WorldDelta, parse_world, world_delta
+from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local_name, on
+from orchestrator.knowledge.world_delta import (
+    EXPECTED_LOCATION,
+    HAS_LOCATION,
+    X,
+    Y,
+    WorldDelta,
+    parse_world,
+    world_delta,
+)
 from orchestrator.resources import data_path
 
 #: Listing 1 of the paper (its `{{ }}` are Python format escapes, as in the paper's code).
@@ -53,6 +64,9 @@ SELECT ?loc ?kind ?x ?y WHERE {
   ?loc amr:xCoordinate ?x ; amr:yCoordinate ?y .
 } ORDER BY ?loc ?kind"""
 
+_LOCATION_THINGS = """
+SELECT DISTINCT ?loc WHERE { ?loc a ?kind . ?kind rdfs:subClassOf* on:location . }"""
+
 _COMPONENTS = """
 SELECT ?c ?type ?loc ?expected WHERE {
   ?c a ?type . ?type rdfs:subClassOf* on:component . FILTER(?type != on:component)
@@ -68,6 +82,39 @@ SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
   OPTIONAL { ?r amr:hasAgentStatus ?status }
   OPTIONAL { ?r amr:xCoordinate ?x ; amr:yCoordinate ?y }
 }"""
+
+_KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
+
+
+@dataclass(slots=True)
+class _Answer:
+    """A question's answer kept until the world changes in a way that may alter it.
+
+    A thing is among the answer's `members` only through a type or subclass triple, so
+    a change of any of those drops it; a change of an `attributes` predicate drops it
+    only when its subject is a member (a robot's new pose leaves the locations as they
+    were).
+    """
+
+    attributes: frozenset[NamedNode]
+    value: tuple | None = None
+    members: frozenset[str] = frozenset()
+
+    def keep(self, value: tuple, members: Iterable[str]) -> tuple:
+        self.value, self.members = value, frozenset(members)
+        return value
+
+    def changed_by(self, delta: WorldDelta) -> bool:
+        if delta.reset:
+            return True
+        attributes, members = self.attributes, self.members
+        touched = chain(delta.remove, ((t.subject, t.predicate) for t in delta.add))
+        return any(p in _KINDS or (p in attributes and _subject_name(s) in members) for s, p in touched)
+
+
+@functools.lru_cache(maxsize=1024)
+def _subject_name(node: NamedNode) -> str:
+    return local_name(node)  # a robot's pose names the same robot several times a second
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,8 +162,16 @@ class WorldModel:
         # replace only the default graph. Queries see the union of both.
         self._store.extend(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
         self.position = 0
-        # Every component, as of the last change: the plan monitor asks each tick.
-        self._components: tuple[Component, ...] | None = None
+        # The plan monitor asks for every component each tick, planning and recovery for the locations.
+        self._components = _Answer(frozenset({HAS_LOCATION, EXPECTED_LOCATION}))
+        self._locations = _Answer(frozenset({X, Y}))
+        # Value replacements not yet written to the graph, by (subject, predicate): a robot's
+        # pose arrives several times a second and is rarely read, so only the newest is written.
+        self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
+        #: Reads of the graph (every question but those answered from a kept answer).
+        self.reads = 0
+        #: Bumped whenever a kept answer (components, locations) is dropped.
+        self.answers_dropped = 0
 
     # -- building ---------------------------------------------------------------
 
@@ -148,7 +203,7 @@ class WorldModel:
         )
         for item in recorded:
             model.apply(item.event, item.position)
-        if not any(True for _ in model._store.quads_for_pattern(None, None, None, DefaultGraph())):
+        if not any(True for _ in model._graph().quads_for_pattern(None, None, None, DefaultGraph())):
             raise ConfigurationError(
                 f"{event_store.url_for_display}: no WorldLoaded event up to position {last}; "
                 "run `amrorch db upgrade` to load the lab world"
@@ -172,7 +227,7 @@ class WorldModel:
         """An independent model of the same world (cheap: the world graph is small, history is not in it)."""
         model = WorldModel()
         triples = tuple(Triple(q.subject, q.predicate, q.object)
-                        for q in self._store.quads_for_pattern(None, None, None, DefaultGraph()))
+                        for q in self._flush().quads_for_pattern(None, None, None, DefaultGraph()))
         model._apply_delta(WorldDelta(reset=True, add=triples))
         model.position = self.position
         return model
@@ -187,13 +242,41 @@ class WorldModel:
     def _apply_delta(self, delta: WorldDelta) -> None:
         if delta.empty:
             return
-        self._components = None
+        for answer in (self._components, self._locations):
+            if answer.value is not None and answer.changed_by(delta):
+                answer.value = None
+                self.answers_dropped += 1
+        keys = delta.remove
+        if not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add):
+            # It sets the values of `keys` whatever they were: a later replacement of the same keys
+            # overrides it, one of other keys commutes with it, so it can wait for the next read.
+            pending = self._pending
+            for key in keys:
+                pending[key] = []
+            for t in delta.add:
+                pending[(t.subject, t.predicate)].append(t)
+            return
+        store = self._flush()
         if delta.reset:
-            self._store.clear_graph(DefaultGraph())
+            store.clear_graph(DefaultGraph())
         for subject, predicate in delta.remove:
-            for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
-                self._store.remove(quad)
-        self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+            for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                store.remove(quad)
+        store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+
+    def _graph(self) -> Store:
+        """The graph to read, every pending value replacement written."""
+        self.reads += 1
+        return self._flush()
+
+    def _flush(self) -> Store:
+        if self._pending:
+            pending, self._pending = self._pending, {}
+            for (subject, predicate), triples in pending.items():
+                for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                    self._store.remove(quad)
+                self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in triples)
+        return self._store
 
     # -- questions ----------------------------------------------------------------
 
@@ -201,7 +284,7 @@ class WorldModel:
         """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared);
         `bindings` substitute variables, e.g. `query("SELECT ?x WHERE { ?r ?p ?x }", r=node)`."""
         try:
-            solutions = self._store.query(
+            solutions = self._graph().query(
                 sparql, prefixes=PREFIXES, use_default_graph_as_union=True,
                 substitutions={Variable(k): v for k, v in bindings.items()},
             )
@@ -211,12 +294,17 @@ class WorldModel:
         return [{n: _python(row[n]) for n in names} for row in solutions]
 
     def locations(self) -> list[Location]:
-        seen: dict[str, Location] = {}
-        for row in self.query(_LOCATIONS):
-            name = local_name(row["loc"])
-            if name not in seen or row["kind"] != "location":
-                seen[name] = Location(name, str(row["kind"]), float(row["x"]), float(row["y"]))
-        return sorted(seen.values(), key=lambda loc: loc.name)
+        if self._locations.value is None:
+            seen: dict[str, Location] = {}
+            for row in self.query(_LOCATIONS):
+                name = local_name(row["loc"])
+                if name not in seen or row["kind"] != "location":
+                    seen[name] = Location(name, str(row["kind"]), float(row["x"]), float(row["y"]))
+            # Members are all things typed as locations: one without coordinates yet joins the
+            # answer when it gets them.
+            things = (local_name(row["loc"]) for row in self.query(_LOCATION_THINGS))
+            self._locations.keep(tuple(sorted(seen.values(), key=lambda loc: loc.name)), things)
+        return list(self._locations.value)
 
     def coordinates(self, name: str) -> tuple[float, float]:
         """(x, y) of a location, or of a robot (its observed pose, else its location's)."""
@@ -238,8 +326,9 @@ class WorldModel:
 
     def components(self, type: str | None = None, location: str | None = None) -> list[Component]:  # noqa: A002
         """Components by type and known location (None: any), ordered by name."""
-        if self._components is None:
-            self._components = tuple(
+        answer = self._components.value
+        if answer is None:
+            answer = tuple(
                 Component(
                     local_name(row["c"]),
                     local_name(row["type"]),
@@ -248,7 +337,8 @@ class WorldModel:
                 )
                 for row in self.query(_COMPONENTS)
             )
-        return [item for item in self._components
+            self._components.keep(answer, (c.name for c in answer))
+        return [item for item in answer
                 if (type is None or item.type == type) and (location is None or item.location == location)]
 
     def component(self, name: str) -> Component:
@@ -286,7 +376,7 @@ class WorldModel:
 
     def _robot_or_none(self, name: str) -> RobotState | None:
         subject = on(name)
-        if not any(True for _ in self._store.quads_for_pattern(subject, None, None, DefaultGraph())):
+        if not any(True for _ in self._graph().quads_for_pattern(subject, None, None, DefaultGraph())):
             return None
         rows = self.query(_ROBOT, r=subject)
         row = rows[0] if rows else {}
@@ -305,7 +395,7 @@ class WorldModel:
     def triples(self) -> set[tuple[str, str, str]]:
         """Every triple as N-Triples term strings (for comparisons in tests and audits)."""
         return {(str(q.subject), str(q.predicate), str(q.object))
-                for q in self._store.quads_for_pattern(None, None, None, DefaultGraph())}
+                for q in self._graph().quads_for_pattern(None, None, None, DefaultGraph())}
 
 
 def lab_world_path() -> Path:

@@ -30,6 +30,7 @@ from orchestrator.replay.history import (
 )
 from orchestrator.replay.memlog import MemoryLog
 from orchestrator.replay.recorded import RecordedAdapter, RecordedPlanner
+from orchestrator.replay.settled import SettledTickRecorder
 from orchestrator.store import EventStore, RecordedEvent
 
 _EPS = 1e-9
@@ -107,6 +108,8 @@ class ReplayReport:
     divergence: Divergence | None
     #: False for a mission the log shows still running: the replay stops where the log ends.
     finished: bool = True
+    #: Ticks counted without running them: they repeated a settled tick (settled.py).
+    skipped_ticks: int = 0
 
     @property
     def identical(self) -> bool:
@@ -164,20 +167,36 @@ class DecisionChecker:
                           note or "the replay ended without making this decision")
 
 
-def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRules) -> ReplayReport:
-    """Re-run one mission from its history against `world` (folded up to its start; it is changed)."""
+def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRules, *,
+                   skip_settled: bool = True) -> ReplayReport:
+    """Re-run one mission from its history against `world` (folded up to its start; it is changed).
+
+    With `skip_settled` the ticks that provably repeat a settled tick are counted, not run (settled.py).
+    """
     checker = DecisionChecker(history)
-    poses = [_as_record(i) for i in history.inputs if i.scheduled.stream_id == f"robot-{history.robot}"]
+    robot_stream = f"robot-{history.robot}"
+    poses = [(i.scheduled.at, i.scheduled.event) for i in history.inputs if i.scheduled.stream_id == robot_stream]
     adapter = RecordedAdapter(history.robot, history.decisions, poses)
     limit = history.simulation.max_sim_time if history.simulation else 1800.0
     if not checker.finished:  # still running when the log was read: replay up to its last tick
         last = max((r.sim_time or 0.0 for r in history.decisions), default=0.0)
         limit = min(limit, last + history.policy.tick_period)
+    recorder: SettledTickRecorder | None = None
+
+    def observe(stream_id: str, items: list[tuple[Event, float | None]]) -> None:
+        if recorder is not None:
+            for event, _ in items:
+                if event.event_type in INPUT_TYPES:
+                    recorder.input_arrived(event)
+        checker(stream_id, items)
+
     runner = MissionRunner(
-        MemoryLog(checker), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
+        MemoryLog(observe), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
         policy=history.policy, planner=RecordedPlanner(history.decisions), rules=rules,
         inputs=[i.scheduled for i in history.inputs], max_sim_time=limit, world=world, halts=history.halts,
     )
+    if skip_settled:
+        recorder = runner.recorder = SettledTickRecorder(history.mission_id, runner.tree, runner.ctx, adapter)
     divergence: Divergence | None
     events = len(history.covered)
     try:
@@ -189,19 +208,15 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
         divergence = None
     except (OrchestratorError, ValueError, KeyError) as exc:  # the replayed tree failed: the log and code disagree
         divergence = checker.missing(f"the replay failed: {type(exc).__name__}: {exc}")
-    return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished)
-
-
-def _as_record(item) -> RecordedEvent:  # noqa: ANN001 - a TimedInput
-    s = item.scheduled
-    return RecordedEvent(item.position, s.stream_id, 0, s.event.event_type, s.event.schema_version, {}, {},
-                         s.at, 0.0, s.event)
+    skipped = recorder.skipped if recorder is not None else 0
+    return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished, skipped)
 
 
 def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryRules | None = None,
-           records: Sequence[RecordedEvent] | None = None) -> list[ReplayReport]:
+           records: Sequence[RecordedEvent] | None = None, skip_settled: bool = True) -> list[ReplayReport]:
     """Replay one mission (or every mission, in order of their start) and compare; stops at a divergence.
 
+    `skip_settled=False` runs every tick (the same reports, slower; see settled.py).
     Raises ConfigurationError for a mission the log does not hold.
     """
     records = list(store.read_all()) if records is None else records
@@ -210,7 +225,7 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
         history = mission_history(records, mission_id)
         start = world_start(history)
         world = fold_world(None, (r for r in records if r.position < start))
-        return [replay_history(history, world, rules)]
+        return [replay_history(history, world, rules, skip_settled=skip_settled)]
     reports: list[ReplayReport] = []
     world: WorldModel | None = None
     done: set[int] = set()  # positions re-created by the replays so far
@@ -229,7 +244,7 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
             index += 1
         # The world as the log says at the mission's start; earlier missions' replays folded their own part.
         world = fold_world(world, prefix, done)
-        report = replay_history(history, world, rules)
+        report = replay_history(history, world, rules, skip_settled=skip_settled)
         reports.append(report)
         done |= history.covered
         if not report.identical:

@@ -181,3 +181,59 @@ def test_listing_parameters_must_be_class_names() -> None:
         WorldModel.lab().count_by_location("box . ?x ?y ?z")
     with pytest.raises(ConfigurationError, match="not a class name"):
         WorldModel.lab().minima("")
+
+
+def _pose(x: float, y: float, **extra) -> ev.ObservationRecorded:
+    return ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "x": x, "y": y, **extra})
+
+
+def test_pose_reports_keep_the_components_answer_and_a_component_change_drops_it() -> None:
+    world = WorldModel.lab()
+    first = world.components()
+    generation = world.answers_dropped
+    for i in range(5):
+        world.apply(_pose(1.0 + i, 2.0), 2 + i)
+    world.apply(_pose(3.0, 4.0, location="workstation_2"), 7)  # the robot's place is no component's
+    assert world.components() == first and world.answers_dropped == generation
+    world.apply(ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}), 8)
+    assert world.answers_dropped == generation + 1
+    assert world.component("box_1").believed_location is None
+    world.apply(ev.InventoryChanged("box_9", "box", "workstation_3", None), 9)  # a new component
+    assert "box_9" in {c.name for c in world.components()}
+
+
+def test_folding_reports_without_reading_in_between_ends_in_the_same_world() -> None:
+    reports = [_pose(0.5 * i, 1.0, location="dock" if i % 3 else None) for i in range(8)]
+    reports[4:4] = [ev.InventoryChanged("box_ws2_01", "box", None, "workstation_2"),
+                    ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}),
+                    ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.7})]
+    lazy, eager = WorldModel.lab(), WorldModel.lab()
+    for position, event in enumerate(reports, start=2):
+        lazy.apply(event, position)
+        eager.apply(event, position)
+        eager.triples()  # a read writes every pending replacement
+    assert lazy.triples() == eager.triples()
+    assert lazy.coordinates("idmind") == (3.5, 1.0) and lazy.robot("idmind").location == "dock"
+
+
+def test_the_locations_answer_follows_coordinates_of_locations_only() -> None:
+    world = WorldModel.lab()
+    before = world.coordinates("workstation_2")
+    world.apply(_pose(7.0, 8.0), 2)
+    assert world.coordinates("workstation_2") == before and world.coordinates("idmind") == (7.0, 8.0)
+    # A location whose coordinates are reported (here as a robot's pose would be) moves.
+    moved = ev.ObservationRecorded("sim", "pose", {"robot": "workstation_2", "x": 1.5, "y": 2.5})
+    world.apply(moved, 3)
+    assert world.coordinates("workstation_2") == (1.5, 2.5)
+
+
+def test_a_copy_holds_the_same_world_pending_pose_reports_included_and_is_independent():
+    from orchestrator.events import InventoryChanged, ObservationRecorded
+
+    world = WorldModel.lab()
+    world.apply(ObservationRecorded("sim", "pose", {"robot": "idmind", "x": 3.0, "y": 4.0}), 5)
+    copy = world.copy()
+    assert copy.triples() == world.triples() and copy.position == world.position
+    assert (copy.robot("idmind").x, copy.robot("idmind").y) == (3.0, 4.0)
+    copy.apply(InventoryChanged("box_1", "box", "workstation_2", "warehouse_1"), 6)
+    assert world.component("box_1") != copy.component("box_1")
