@@ -18,11 +18,12 @@ from orchestrator.errors import ConfigurationError, EventDecodingError, StoreErr
 from orchestrator.events import Event, decode_event, event_class, event_payload
 from orchestrator.replay.history import WALL_CLOCK_FIELDS
 from orchestrator.store import EventStore, NewEvent, RecordedEvent
+from orchestrator.store.leases import MISSION_LEASE, LeaseTable
 
 #: The keys of a line, in the order they are written.
 KEYS = ("stream", "version", "type", "schema_version", "payload", "metadata", "sim_time")
 #: Metadata the store's append can write (anything else could not be imported faithfully).
-METADATA_KEYS = frozenset({"correlation_id", "causation_id", "command_id"})
+METADATA_KEYS = frozenset({"correlation_id", "causation_id", "command_id", "epoch"})
 
 
 class LogFileError(ConfigurationError):
@@ -139,6 +140,11 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
     if unknown:
         raise LogFileError(source, n, f"metadata {', '.join(unknown)} cannot be imported "
                            f"(known: {', '.join(sorted(METADATA_KEYS))})")
+    epoch = obj["metadata"].get("epoch")
+    if epoch is not None and (isinstance(epoch, bool) or not isinstance(epoch, int) or epoch < 1
+                              or not isinstance(obj["metadata"].get("correlation_id"), str)):
+        raise LogFileError(source, n, f"metadata epoch must be a positive integer with a correlation_id "
+                           f"(the mission whose lease it was), got {epoch!r}")
     try:
         event = decode_event(obj["type"], obj["schema_version"], obj["payload"], n)
     except EventDecodingError as exc:
@@ -176,12 +182,18 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
             raise LogFileError(source, line.line, f"{store.url_for_display} already holds a different event "
                                f"at position {record.position}: import into an empty database")
     appended = 0
+    leases = None
     for batch in _batches(lines[len(existing):]):
         head = batch[0]
+        fence = None
+        if head.metadata.get("epoch") is not None:
+            # A lease holder wrote it: the epoch comes back through the lease, at that epoch again.
+            leases = leases or LeaseTable(store)
+            fence = leases.restore(f"{MISSION_LEASE}{head.metadata['correlation_id']}", head.metadata["epoch"])
         positions = store.append(
             head.stream, [NewEvent(x.event, x.sim_time, x.metadata.get("causation_id")) for x in batch],
             head.version - 1, head.metadata.get("command_id"),
-            correlation_id=head.metadata.get("correlation_id"))
+            correlation_id=head.metadata.get("correlation_id"), fence=fence)
         if positions != [x.line for x in batch]:
             raise StoreError(f"{source}:{head.line}: {store.url_for_display} stored lines {head.line}-"
                              f"{batch[-1].line} at positions {positions[0]}-{positions[-1]}: "
@@ -201,8 +213,8 @@ def _batches(lines: Sequence[LogLine]) -> Iterator[list[LogLine]]:
         yield batch
 
 
-def _append_key(line: LogLine) -> tuple[Any, Any]:
-    return line.metadata.get("correlation_id"), line.metadata.get("command_id")
+def _append_key(line: LogLine) -> tuple[Any, Any, Any]:
+    return line.metadata.get("correlation_id"), line.metadata.get("command_id"), line.metadata.get("epoch")
 
 
 def read_log_file(path: str) -> list[LogLine]:

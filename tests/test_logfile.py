@@ -84,6 +84,8 @@ BAD_LINES = {
                          "metadata user cannot be imported"),
     "newer schema": (lambda lines: _mutate(lines, 8, lambda o: o.update(schema_version=99)), 8,
                      "newer than this code knows"),
+    "bad epoch": (lambda lines: _mutate(lines, 9, lambda o: o["metadata"].update(epoch="two")), 9,
+                  "metadata epoch must be a positive integer"),
 }
 
 
@@ -138,3 +140,38 @@ def test_a_missing_file_is_a_one_line_error(tmp_path, sqlite_url):
     result = runner.invoke(app, ["events", "import", str(tmp_path / "nope.jsonl"), "--db", sqlite_url])
     assert result.exit_code == 2
     assert result.output.strip() == f"amrorch: error: {tmp_path / 'nope.jsonl'}: no such file"
+
+
+def test_a_log_written_by_leased_workers_imports_with_its_epochs(tmp_path, sqlite_url):
+    """Events a lease holder wrote carry its epoch; an import writes them again under that epoch."""
+    import threading
+    import time
+
+    from orchestrator.events import PolicyConfigured
+    from orchestrator.mission.simulation import SimulatedFleet
+    from orchestrator.service.goals import GoalIn, accept_goal
+    from orchestrator.service.worker import LeasedClaims, MissionWorker
+
+    source = f"sqlite:///{tmp_path / 'source.db'}"
+    with open_store(source) as store:
+        goal = {"robot": "idmind", "mission_id": "m1", "orders": [
+            {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}]}
+        accept_goal(store, GoalIn.model_validate(goal), PolicyConfigured())
+        fleet, stop = SimulatedFleet("lab", seed=1), threading.Event()
+        first = MissionWorker(store, fleet, worker_id="w1", claims=LeasedClaims(store, ttl=0.2))
+        first.discover()
+        for _ in range(200):
+            first.tick_round(stop)
+        time.sleep(0.3)
+        second = MissionWorker(store, fleet, worker_id="w2", claims=LeasedClaims(store, ttl=60))
+        second.discover()
+        while second.running:
+            second.tick_round(stop)
+        written = [(r.stream_id, r.metadata) for r in store.read_all(decode=False)]
+    assert {m.get("epoch") for _, m in written} >= {1, 2}
+    out = tmp_path / "leased.jsonl"
+    assert runner.invoke(app, ["events", "export", "--out", str(out), "--db", source]).exit_code == 0
+    result = runner.invoke(app, ["events", "import", str(out), "--db", sqlite_url])
+    assert result.exit_code == 0, result.output
+    with open_store(sqlite_url) as store:
+        assert [(r.stream_id, r.metadata) for r in store.read_all(decode=False)] == written

@@ -44,7 +44,7 @@ from orchestrator.mission.state import MissionOrder
 from orchestrator.replay.history import world_streams
 from orchestrator.replay.resume import MissionStore, ResumeDiverged, resume_runner
 from orchestrator.store import ANY_VERSION, EventStore, Fence
-from orchestrator.store.leases import LeaseTable
+from orchestrator.store.leases import MISSION_LEASE, LeaseTable
 
 SYSTEM_STREAM = "system"
 #: Wall seconds between looks for new goals while missions run (a look is one log query).
@@ -52,8 +52,6 @@ DISCOVER_EVERY = 0.05
 #: Why a mission started before simulations were recorded is aborted when it is found unfinished.
 INTERRUPTED = ("interrupted: its worker stopped mid-run and the log holds no SimulationStarted for it "
                "(it was started by an older version), so its simulation cannot be re-created")
-#: The lease name of a mission.
-LEASE_PREFIX = "mission:"
 
 log = get_logger("service.worker")
 
@@ -104,10 +102,10 @@ class LeasedClaims:
     def claim(self, worker_id: str, candidates: list[str], limit: int) -> dict[str, Fence | None]:
         if limit <= 0 or not candidates:
             return {}
-        taken = self.table.acquire(worker_id, [LEASE_PREFIX + m for m in candidates], self.ttl, limit=limit)
+        taken = self.table.acquire(worker_id, [MISSION_LEASE + m for m in candidates], self.ttl, limit=limit)
         out: dict[str, Fence | None] = {}
         for item in taken:
-            out[item.lease.name.removeprefix(LEASE_PREFIX)] = item.lease.fence
+            out[item.lease.name.removeprefix(MISSION_LEASE)] = item.lease.fence
             if item.previous_holder != worker_id:
                 self.store.append(SYSTEM_STREAM, [LeaseTaken(item.lease.name, worker_id, item.lease.epoch,
                                                              item.previous_holder)],
@@ -115,11 +113,11 @@ class LeasedClaims:
         return out
 
     def renew(self, worker_id: str, held: dict[str, Fence | None]) -> set[str]:
-        lost = self.table.renew(worker_id, {LEASE_PREFIX + m: f.epoch for m, f in held.items() if f}, self.ttl)
-        return {name.removeprefix(LEASE_PREFIX) for name in lost}
+        lost = self.table.renew(worker_id, {MISSION_LEASE + m: f.epoch for m, f in held.items() if f}, self.ttl)
+        return {name.removeprefix(MISSION_LEASE) for name in lost}
 
     def release(self, worker_id: str, held: dict[str, Fence | None]) -> None:
-        self.table.release(worker_id, {LEASE_PREFIX + m: f.epoch for m, f in held.items() if f})
+        self.table.release(worker_id, {MISSION_LEASE + m: f.epoch for m, f in held.items() if f})
 
 
 def default_claims(store: EventStore, ttl: float = 10.0) -> MissionClaims:

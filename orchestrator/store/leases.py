@@ -18,6 +18,9 @@ from typing import Any
 from orchestrator.errors import ConfigurationError
 from orchestrator.store.base import EventStore, Fence
 
+#: Lease names of missions are this prefix and the mission id.
+MISSION_LEASE = "mission:"
+
 
 @dataclass(frozen=True, slots=True)
 class Lease:
@@ -137,6 +140,18 @@ class LeaseTable:
 
         self._run(work)
 
+    def restore(self, name: str, epoch: int) -> Fence:
+        """Set lease `name` free at `epoch` (importing a log its holders wrote); the fence of that epoch."""
+        p = self._p
+
+        def work(cursor) -> None:  # noqa: ANN001
+            cursor.execute(f"INSERT INTO leases (name, holder, epoch, expires_at) VALUES ({p}, NULL, {p}, 0) "
+                           "ON CONFLICT (name) DO UPDATE SET holder = NULL, epoch = excluded.epoch, expires_at = 0",
+                           (name, int(epoch)))
+
+        self._run(work)
+        return Fence(name, int(epoch))
+
     def leases(self, prefix: str = "") -> list[Lease]:
         """Every lease whose name starts with `prefix`, in name order."""
         p = self._p
@@ -158,4 +173,4 @@ class LeaseTable:
         return self._run(work)
 
 
-__all__ = ["Acquired", "Lease", "LeaseTable"]
+__all__ = ["MISSION_LEASE", "Acquired", "Lease", "LeaseTable"]
