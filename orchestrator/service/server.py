@@ -91,7 +91,7 @@ class ChildWorkers:
         """Start again every child that exited while the daemon runs (a thread)."""
         while not stop.wait(RESPAWN_DELAY):
             for i, process in enumerate(self.processes):
-                if process.poll() is not None:
+                if process.poll() is not None and not stop.is_set():
                     log.warning("worker.child_exited", pid=process.pid, returncode=process.returncode)
                     self.processes[i] = subprocess.Popen(self.command, env=self.env)
                     self.restarts += 1
@@ -230,9 +230,9 @@ class Daemon:
             self._threads.append(worker)
         if self.children is not None:
             self.children.start()
-            watcher = threading.Thread(target=self.children.watch, args=(self.stop,), name="amrorch-children",
-                                       daemon=True)
-            watcher.start()
+            self._watcher = threading.Thread(target=self.children.watch, args=(self.stop,),
+                                             name="amrorch-children", daemon=True)
+            self._watcher.start()
         projector = threading.Thread(target=self._hold_projector, name="amrorch-projector", daemon=True)
         projector.start()
         self._threads.append(projector)
@@ -243,6 +243,7 @@ class Daemon:
         finally:
             self.stop.set()
             if self.children is not None:
+                self._watcher.join(RESPAWN_DELAY + 5)  # no child is started again from here on
                 self.children.stop()
             for thread in self._threads:
                 thread.join(60)

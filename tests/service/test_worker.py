@@ -122,3 +122,19 @@ def test_when_the_worker_fails_the_daemon_stops_with_an_error_and_records_why(tm
     with open_store(db_url) as store:
         stopped = store.read_stream("system")[-1].event
     assert stopped.reason == "error: StoreUnavailable: the log went away"
+
+
+def test_a_mission_started_by_an_older_version_without_its_simulation_is_aborted_as_interrupted(tmp_path):
+    from orchestrator.events import TreeTicked
+    from orchestrator.service.worker import INTERRUPTED
+    from orchestrator.store import ANY_VERSION
+
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="old")), PolicyConfigured())
+    store.append("mission-old", [TreeTicked("old", 1, 0, ())], ANY_VERSION, correlation_id="old")
+    worker = MissionWorker(store, LAB)
+    worker.discover()
+    last = store.read_stream("mission-old")[-1]
+    assert last.event_type == "MissionAborted" and last.event.reason == INTERRUPTED
+    assert not worker.running and worker.stats.missions_interrupted == 1
+    store.close()
