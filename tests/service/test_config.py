@@ -71,3 +71,18 @@ def test_serve_refuses_a_public_bind_without_a_token(tmp_path, monkeypatch):
         configure_logging("warning")  # the runner's stderr, which logging was bound to, is closed now
     assert result.exit_code == 2
     assert "is not a loopback address: set http.token" in result.output
+
+
+@pytest.mark.parametrize("unit", ["amrorch.service", "amrorch-worker@.service"])
+def test_the_systemd_units_start_commands_with_options_the_cli_has(unit):
+    from typer.testing import CliRunner
+
+    from orchestrator.cli import app
+
+    text = (EXAMPLE.parent / unit).read_text()
+    (exec_start,) = [line for line in text.splitlines() if line.startswith("ExecStart=")]
+    command, *args = exec_start.removeprefix("ExecStart=").split()[1:]
+    helped = CliRunner().invoke(app, [command, "--help"])
+    assert helped.exit_code == 0, helped.output
+    for option in (a for a in args if a.startswith("--")):
+        assert option in helped.output, f"{unit}: {command} has no option {option}"
