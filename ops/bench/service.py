@@ -17,7 +17,6 @@ Prints one line per figure: `name: value unit`. `--only sustained` runs one grou
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import signal
@@ -34,18 +33,16 @@ import httpx
 
 import sqlalchemy as sa
 
-from orchestrator.events import WorldLoaded
-from orchestrator.knowledge.bootstrap import LOAD_COMMAND_ID, WORLD_STREAM
-from orchestrator.knowledge.world import WorldModel, lab_world_path
+from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import configure_logging
 from orchestrator.logfile import export_lines, import_lines, parse_lines
-from orchestrator.resources import data_path
 from orchestrator.service.config import load_config
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.server import Daemon
+from orchestrator.mission.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.mission.simulation import SimulatedFleet
 from orchestrator.service.worker import MissionWorker
-from orchestrator.store import NO_STREAM, open_store
+from orchestrator.store import open_store
 
 GOALS = 3000
 CLIENTS = 8
@@ -160,37 +157,13 @@ def plan_latency(directory: Path) -> list[float]:
     return latencies
 
 
-def fleet_names(count: int) -> list[str]:
-    """idmind (the lab's robot) and count - 1 more."""
-    return ["idmind", *(f"amr_{i:02d}" for i in range(2, count + 1))]
-
-
-def fleet_world(robots: list[str]) -> WorldLoaded:
-    """The lab world of world.ttl with every robot but idmind added, docked at the dock."""
-    extra = "".join(
-        f"\non:{r} a cora:Robot ; rdfs:label \"{r}\" ; on:hasLocation on:dock ; amr:docked true ;\n"
-        f"    amr:batteryLevel \"1.0\"^^xsd:decimal ; amr:hasAgentStatus amr:CandidateForMission .\n"
-        f"on:lab_fleet dul:hasMember on:{r} .\n" for r in robots if r != "idmind")
-    text = lab_world_path().read_text(encoding="utf-8") + "\n# -- the bench's fleet --" + extra
-    return WorldLoaded(name=f"lab{len(robots)}", turtle=text, digest=hashlib.sha256(text.encode()).hexdigest())
-
-
-def fleet_scenario(directory: Path, robots: list[str]) -> str:
-    """The lab scenario with `robots`, all at the dock (each mission's simulation holds its own robot only)."""
-    path = directory / f"lab{len(robots)}.yaml"
-    listed = "".join(f"  - {{name: {r}, start: dock}}\n" for r in robots)
-    path.write_text(f"name: lab{len(robots)}\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
-                    f"robots:\n{listed}scripts: {{}}\n")
-    return str(path)
-
-
 def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | None) -> dict[str, float]:
     """The fleet run of the module docstring; its figures."""
     db = directory / "sustained.db"
     store = open_store(f"sqlite:///{db}")
     names = fleet_names(robots)
-    store.append(WORLD_STREAM, [fleet_world(names)], NO_STREAM, LOAD_COMMAND_ID, sim_time=0.0)
-    fleet = SimulatedFleet(fleet_scenario(directory, names), seed=1)
+    load_fleet_world(store, names)
+    fleet = SimulatedFleet(str(write_fleet_scenario(directory, names)), seed=1)
     worker = MissionWorker(store, fleet, worker_id="bench", sim_speed=0.0)
     policy = load_config(environ={}).policy.event()
     # Robot k shuttles its own box between workstations 2 and 1: no two robots want one component.

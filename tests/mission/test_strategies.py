@@ -6,7 +6,7 @@ import re
 
 from orchestrator.events import OperatorResponded
 from orchestrator.knowledge.rules import RecoveryRules
-from orchestrator.mission.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, case_4_1, stock_report_missing
+from orchestrator.mission.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
 from orchestrator.mission.runner import ScheduledInput
 from orchestrator.mission.state import MissionOrder
 from tests.mission.helpers import events, ontology_copy, run, scenario_file, store_at
