@@ -1,6 +1,6 @@
 """Three `amrorch worker` processes on one PostgreSQL log; one is killed -9 mid-mission.
 
-Every mission completes; every stream's versions run 1..n; each mission's events were
+Thirty missions of a three-robot fleet, so the workers drive missions at once. Every mission completes; every stream's versions run 1..n; each mission's events were
 written by one lease holder at a time (epochs never interleave); the killed worker's
 mission was taken over at the next epoch and resumed, and replaying the whole log
 re-derives every decision, so no decision was taken twice.
@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator.events import PolicyConfigured
+from orchestrator.mission.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.replay import verify
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.store import open_store
@@ -29,6 +30,9 @@ MISSIONS = 30
 WORKERS = 3
 
 
+ROBOTS = fleet_names(3)
+
+
 def shuttle(i: int) -> GoalIn:
     """box_1 back and forth between two workstations: each goal needs the one before it done."""
     destination = "workstation_2" if i % 2 == 0 else "workstation_1"
@@ -36,8 +40,18 @@ def shuttle(i: int) -> GoalIn:
         {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": destination}]})
 
 
-def start_worker(db_url: str, name: str, log_dir: Path) -> subprocess.Popen:
+def fleet_shuttle(i: int) -> GoalIn:
+    """Mission i of the three-robot fleet: robot i % 3 moves its own box to the other workstation."""
+    k = i % len(ROBOTS)
+    trip = i // len(ROBOTS)
+    return GoalIn.model_validate({"robot": ROBOTS[k], "mission_id": f"m{i:02d}", "orders": [
+        {"order_id": "o1", "component_type": "box", "component": f"box_ws2_{k + 1:02d}",
+         "destination": ("workstation_1", "workstation_2")[trip % 2]}]})
+
+
+def start_worker(db_url: str, name: str, log_dir: Path, scenario: Path) -> subprocess.Popen:
     env = dict(os.environ, AMRORCH_WORKERS_LEASE_TTL="2", AMRORCH_WORKERS_HEARTBEAT="0.5",
+               AMRORCH_FLEET_SOURCE=f"sim:{scenario}", AMRORCH_WORKERS_CAPACITY="1",  # one mission a worker
                AMRORCH_LOG_FORMAT="json", AMRORCH_LOG_LEVEL="info")
     with open(log_dir / f"{name}.log", "wb") as out:
         return subprocess.Popen([AMRORCH, "worker", "--db", db_url, "--id", name], env=env,
@@ -59,9 +73,11 @@ def running_mission(store) -> tuple[str, str] | None:  # noqa: ANN001
 @pytest.mark.slow
 def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
     store = open_store(pg_url)
+    load_fleet_world(store, ROBOTS)
+    scenario = write_fleet_scenario(tmp_path, ROBOTS)
     for i in range(MISSIONS):
-        accept_goal(store, shuttle(i), PolicyConfigured())
-    workers = {f"w{i}": start_worker(pg_url, f"w{i}", tmp_path) for i in range(1, WORKERS + 1)}
+        accept_goal(store, fleet_shuttle(i), PolicyConfigured())
+    workers = {f"w{i}": start_worker(pg_url, f"w{i}", tmp_path, scenario) for i in range(1, WORKERS + 1)}
     try:
         # Let a few missions pass, then kill whoever drives the current one mid-run.
         wait_for(lambda: len(store.stream_ids("mission-")) and _completed(store) >= 3, timeout=120)
@@ -88,8 +104,18 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
                 for s, items in by_stream.items() if s.startswith("mission-")}
     assert outcomes == {f"mission-m{i:02d}": ["MissionCompleted"] for i in range(MISSIONS)}, logs
 
-    # One holder at a time: along each mission's events the lease epoch never goes back.
+    # The workers shared the fleet: every one drove missions, and missions ran at the same time.
     taken = [r.event for r in by_stream["system"] if r.event_type == "LeaseTaken"]
+    assert {e.worker_id for e in taken} == set(workers)
+    spans = {}
+    for r in records:
+        if r.correlation_id in {f"m{i:02d}" for i in range(MISSIONS)} and r.event_type == "SimulationStarted" \
+                or r.event_type in ("MissionCompleted",):
+            start, _ = spans.get(r.correlation_id, (r.position, r.position))
+            spans[r.correlation_id] = (start, r.position)
+    assert any(a[0] < b[1] and b[0] < a[1] for m, a in spans.items() for n, b in spans.items() if m < n)
+
+    # One holder at a time: along each mission's events the lease epoch never goes back.
     holder_of = {(e.lease, e.epoch): e.worker_id for e in taken}
     for i in range(MISSIONS):
         mission_id = f"m{i:02d}"
