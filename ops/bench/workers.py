@@ -34,7 +34,7 @@ from orchestrator.store import ANY_VERSION, open_store
 from orchestrator.store.leases import LeaseTable
 
 QUICK = "--quick" in sys.argv
-APPENDS = 300 if QUICK else 2000
+APPENDS = 300 if QUICK else 1000
 LEASES = 300 if QUICK else 2000
 
 
@@ -104,8 +104,10 @@ def main() -> None:
         urls["postgresql"] = lambda tag: pg_url
     try:
         for dialect, url_for in urls.items():
-            print(f"{dialect} append 1 event/txn unfenced: {appends(url_for('plain'), False):,.0f} events/s")
-            print(f"{dialect} append 1 event/txn fenced: {appends(url_for('fenced'), True):,.0f} events/s")
+            rounds = [(appends(url_for("plain"), False), appends(url_for("fenced"), True)) for _ in range(3)]
+            plain, fenced = max(r[0] for r in rounds), max(r[1] for r in rounds)
+            print(f"{dialect} append 1 event/txn unfenced: {plain:,.0f} events/s (best of 3, alternating)")
+            print(f"{dialect} append 1 event/txn fenced: {fenced:,.0f} events/s ({100 * fenced / plain:.0f} % of unfenced)")
             print(f"{dialect} lease acquisitions: {acquisitions(url_for('leases')):,.0f} /s")
             original, rerun, events, sim = takeover(url_for("takeover"))
             print(f"{dialect} mission to {sim:.0f} s sim, first run: {original:.2f} s wall")
