@@ -123,7 +123,7 @@ def create_app(service: ServiceState) -> FastAPI:
         return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
     @app.get("/missions")
-    def list_missions(state: Literal["accepted", "running", "completed", "aborted"] | None = None,
+    def list_missions(state: Literal["accepted", "running", "halted", "completed", "aborted"] | None = None,
                       offset: Annotated[int, Query(ge=0)] = 0,
                       limit: Annotated[int, Query(ge=1, le=10_000)] = 1000) -> list[dict[str, Any]]:
         """Missions the log holds, by id, with their state (from the daemon's read model)."""

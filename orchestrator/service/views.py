@@ -15,7 +15,9 @@ from typing import Any
 
 from orchestrator.store import RecordedEvent
 
-ACCEPTED, RUNNING, COMPLETED, ABORTED = "accepted", "running", "completed", "aborted"
+ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED = "accepted", "running", "halted", "completed", "aborted"
+#: Every state a mission view can be in.
+STATES = (ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED)
 #: Events of a mission stream that mean a worker has started driving it.
 _GOAL_BATCH = ("PolicyConfigured", "GoalAccepted")
 
@@ -39,6 +41,7 @@ class MissionView:
     last_position: int | None = None
     sim_started: float | None = None
     sim_last: float | None = None
+    _halted_at: float | None = None
 
     def apply(self, r: RecordedEvent) -> None:
         """Fold one event of this mission's stream."""
@@ -70,6 +73,11 @@ class MissionView:
             self.state, self.delivered = COMPLETED, list(p.get("delivered", ()))
         elif kind == "MissionAborted":
             self.state, self.reason = ABORTED, p.get("reason")
+        elif kind == "MissionHalted":
+            self.state, self._halted_at = HALTED, r.sim_time
+            return
+        if self.state == HALTED and not (kind == "TreeTicked" and r.sim_time == self._halted_at):
+            self.state = RUNNING  # resumed (the halt's own TreeTicked closes the halt batch)
         if kind not in _GOAL_BATCH and self.state == ACCEPTED:
             self.state = RUNNING
 
@@ -151,5 +159,5 @@ class MissionBoard:
         """(missions by state, failures by kind, recoveries by strategy)."""
         with self._lock:
             states = Counter(v.state for v in self.missions.values())
-            by_state = {s: states.get(s, 0) for s in (ACCEPTED, RUNNING, COMPLETED, ABORTED)}
+            by_state = {s: states.get(s, 0) for s in STATES}
             return by_state, dict(self.failures_by_kind), dict(self.recoveries_by_strategy)

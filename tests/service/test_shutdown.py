@@ -13,6 +13,7 @@ import httpx
 import pytest
 
 from orchestrator.replay import verify
+from orchestrator.service.views import fold_mission
 from orchestrator.store import open_store
 from tests.service.conftest import GOAL, start_daemon, wait_for
 
@@ -57,6 +58,8 @@ def test_sigterm_halts_the_running_mission_between_ticks_and_exits_0(tmp_path):
     # (no tick of its own: its number is the last tick's, the quiet ticks since folded in),
     # every running node to IDLE, all at the sim time the next tick would have run.
     assert stream[-2].event_type == "MissionHalted" and stream[-2].event.worker_id == lifecycle[0].worker_id
+    assert fold_mission("term", stream).state == "halted"
+    assert fold_mission("term", [*stream, stream[-3]._replace(position=stream[-1].position + 1)]).state == "running"
     assert stream[-2].sim_time == stream[-1].sim_time
     ticks = [r.event for r in stream if r.event_type == "TreeTicked"]
     halt, before = ticks[-1], ticks[-2]
