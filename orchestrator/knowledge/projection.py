@@ -29,7 +29,8 @@ from orchestrator.errors import ConfigurationError, StoreError
 from orchestrator.knowledge.history import event_lines, is_mapped
 from orchestrator.knowledge.tbox import ontology_triples
 from orchestrator.knowledge.terms import amr, hist, integer
-from orchestrator.knowledge.world_delta import world_delta
+from orchestrator.knowledge.world_delta import WorldDelta, world_delta
+from orchestrator.knowledge.world_edits import net_world_edits
 from orchestrator.store import EventStore, RecordedEvent
 
 WORLD_GRAPH = hist("graph/world")
@@ -291,43 +292,41 @@ def prepare_batch(batch: Sequence[RecordedEvent], *, first: bool) -> PreparedBat
         # taxonomy (rdfs:subClassOf*) and a rebuild refreshes it.
         lines.extend(f"{t.subject} {t.predicate} {t.object} ." for t in ontology_triples())
         lines.append(f'{_PROJECTION} {_FORMAT} "{projection_format()}" {CHECKPOINT_GRAPH} .')
-    world_ops: list[str] = []
-    world_lines: list[str] = []
+    deltas: list[WorldDelta] = []
     skipped: Counter[str] = Counter()
     for recorded in batch:
         if not is_mapped(recorded.event):
             skipped[recorded.event_type] += 1
         lines.extend(event_lines(recorded))
         delta = world_delta(recorded.event, recorded.position) if recorded.event else None
-        if delta is None or delta.empty:
-            continue
-        # Each world triple goes to the default graph and to the world graph's copy.
-        adds = [
-            line
-            for t in delta.add
-            for line in (f"{t.subject} {t.predicate} {t.object} .", f"{t.subject} {t.predicate} {t.object} {WORLD_GRAPH} .")
-        ]
-        if delta.reset:
-            world_ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
-            world_ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
-        for subject, predicate in delta.remove:
-            # World subjects are on: individuals; history subjects are all hist: IRIs.
-            world_ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
-            world_ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
-        if adds:
-            world_ops.append(_insert_data(adds))
-        world_lines.extend(adds)
+        if delta is not None and not delta.empty:
+            deltas.append(delta)
+    segments = net_world_edits(deltas)
     checkpoint = f"{_PROJECTION} {_CHECKPOINT} {integer(batch[-1].position)} {CHECKPOINT_GRAPH} ."
-    removes = any(not op.startswith("INSERT DATA") for op in world_ops)
-    if removes:
-        # A SPARQL update request is one transaction: world edits in event order,
-        # then the history and the checkpoint.
-        text = " ;\n".join([*world_ops, _insert_data([*lines, checkpoint])])
-    else:
-        # One load is one transaction too: history, world additions and checkpoint.
-        text = "\n".join([*lines, *world_lines, checkpoint])
-    return PreparedBatch(text, removes, batch[0].position, batch[-1].position, len(batch),
-                         len(lines) + len(world_lines), skipped)
+    if any(s.reset or s.removes for s in segments):
+        # A SPARQL update request is one transaction: world edits in order,
+        # then the last segment's additions, the history and the checkpoint.
+        ops: list[str] = []
+        for index, segment in enumerate(segments):
+            if segment.reset:
+                ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
+                ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
+            for subject, predicate in segment.removes:
+                # World subjects are on: individuals; history subjects are all hist: IRIs.
+                ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
+                ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
+            if index < len(segments) - 1 and segment.adds:
+                ops.append(_insert_data([], segment.added()))
+        last = segments[-1].added()
+        ops.append(_insert_data([*lines, checkpoint], last))
+        return PreparedBatch(" ;\n".join(ops), True, batch[0].position, batch[-1].position, len(batch),
+                             len(lines) + 2 * sum(len(s.added()) for s in segments), skipped)
+    # One load is one transaction too: history, world additions (each to the default
+    # graph and to the world graph's copy) and checkpoint.
+    world = segments[0].added() if segments else []
+    text = "\n".join([*lines, *world, *(f"{line[:-1]}{WORLD_GRAPH} ." for line in world), checkpoint])
+    return PreparedBatch(text, False, batch[0].position, batch[-1].position, len(batch),
+                         len(lines) + 2 * len(world), skipped)
 
 
 def _then_none(items: Iterable[Sequence[RecordedEvent]]) -> Iterator[Sequence[RecordedEvent] | None]:
@@ -335,10 +334,11 @@ def _then_none(items: Iterable[Sequence[RecordedEvent]]) -> Iterator[Sequence[Re
     yield None
 
 
-def _insert_data(lines: Iterable[str]) -> str:
-    """INSERT DATA for N-Quads lines: default-graph lines as they are, others under GRAPH."""
-    default: list[str] = []
-    named: dict[str, list[str]] = {}
+def _insert_data(lines: Iterable[str], world: Sequence[str]) -> str:
+    """INSERT DATA for N-Quads `lines` (default-graph lines as they are, others under GRAPH)
+    and N-Triples `world` statements, each to the default graph and to the world graph."""
+    default: list[str] = [*world]
+    named: dict[str, list[str]] = {str(WORLD_GRAPH): [*world]} if world else {}
     for line in lines:
         graph = _graph_of(line)
         if graph is None:

@@ -67,6 +67,39 @@ def test_world_changes_replace_triples_while_history_keeps_every_move(store, tmp
         assert [m.rsplit("#", 1)[1] for m in moves] == ["workstation_1", "warehouse_2", "workstation_3"]
 
 
+def test_world_edits_netted_in_a_batch_equal_folding_event_by_event(store, tmp_path) -> None:
+    other = """@prefix on: <http://www.semanticweb.org/idmind#> .
+    @prefix amr: <https://w3id.org/amrorch/ontology#> .
+    on:bay a on:warehouse . on:idmind amr:batteryLevel 0.5 ."""
+    pose = lambda **data: ev.ObservationRecorded("sim", "pose", {"robot": "idmind", **data})  # noqa: E731
+    world = [
+        pose(x=1.0, y=2.0), pose(x=1.5, y=2.5, location="warehouse_1"),
+        ev.InventoryChanged("box_1", "box", "workstation_1"), ev.InventoryChanged("box_1", "box", None),
+        ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": ["box_1", "box_2"]}),
+        ev.RobotStatusChanged("idmind", "NonCandidateForMission"), pose(x=3.0, y=4.0),
+        ev.WorldLoaded("other", other, "d"), pose(x=5.0, y=6.0),
+        ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.25}),
+        ev.InventoryChanged("box_9", "box", "bay"), ev.InventoryChanged("box_9", "box", "bay"),
+        ev.ObservationRecorded("sim", "object_not_found", {"component": "box_9"}),
+        ev.WorldLoaded("other", other, "d"),
+        ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": ["box_3"]}),
+        ev.ObservationRecorded("sim", "docked", {"robot": "idmind", "docked": True}), pose(x=7.0, y=8.0),
+        ev.InventoryChanged("box_3", "box", "bay"), pose(x=9.0, y=8.0), ev.InventoryChanged("box_3", "box", "dock"),
+        ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": []}),
+    ]
+    for i, event in enumerate(world):
+        store.append("world", [event], ANY_VERSION, sim_time=float(i))
+    with Projection(tmp_path / "one-by-one") as one_by_one:
+        one_by_one.catch_up(store, batch_size=1)
+        expected = one_by_one.nquads()
+    for size in (1000, 4, 7):
+        with Projection(tmp_path / f"batch-{size}") as batched:
+            batched.catch_up(store, batch_size=size)
+            assert batched.nquads() == expected, size
+    xs = [q for q in expected if "idmind#idmind> <https://w3id.org/amrorch/ontology#xCoordinate>" in q]
+    assert [x.split('"')[1] for x in xs] == ["9", "9"]  # the last pose, in the default and the world graph
+
+
 def test_incremental_catch_up_and_rebuild_give_identical_triples(store, tmp_path) -> None:
     with Projection(tmp_path / "inc") as incremental:
         append_case_41(store, "m1")
