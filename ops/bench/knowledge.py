@@ -36,8 +36,9 @@ ROBOTS = tuple(f"robot_{i}" for i in range(5))
 STRATEGIES = ("RepeatLastAction", "ChangeForEquivalentTask", "RemoveFailureTask", "IgnoreFailure", "CallHelp")
 
 
-def mission_events(rng: random.Random, n: int, t0: float) -> list[tuple[str, float, ev.Event]]:
-    """One mission: goal, plan, dispatch, ticks and actions, sometimes a failure and its recovery."""
+def mission_events(rng: random.Random, n: int, t0: float, poses: bool = False) -> list[tuple[str, float, ev.Event]]:
+    """One mission: goal, plan, dispatch, ticks and actions, sometimes a failure and its recovery;
+    with `poses`, the robot's pose observed at each tick, as the simulator reports it."""
     m, robot = f"m{n}", rng.choice(ROBOTS)
     stream = f"mission-{m}"
     plan = (("undock", robot), ("move_base", robot, "dock", "warehouse_1"),
@@ -61,6 +62,10 @@ def mission_events(rng: random.Random, n: int, t0: float) -> list[tuple[str, flo
         for _ in range(5):
             tick += 1
             put(ev.TreeTicked(m, tick, 9, (("root/seq", "RUNNING", "RUNNING"),)))
+            if poses:
+                put(ev.ObservationRecorded("sim", "pose", {
+                    "robot": robot, "x": round(rng.uniform(0, 20), 3), "y": round(rng.uniform(0, 10), 3),
+                    "theta": 0.0, "battery": 0.9, "docked": False, "localised": True}), 0.0, f"robot-{robot}")
         put(ev.ActionFinished(m, robot, action[0], action[1:], "SUCCESS"))
     if rng.random() < 0.5:
         kind = rng.choice(KINDS)
@@ -73,12 +78,12 @@ def mission_events(rng: random.Random, n: int, t0: float) -> list[tuple[str, flo
     return out
 
 
-def synthetic_log(missions: int, seed: int = 7) -> list[RecordedEvent]:
+def synthetic_log(missions: int, seed: int = 7, poses: bool = False) -> list[RecordedEvent]:
     """The lab world then `missions` missions, as recorded events with positions."""
     rng = random.Random(seed)
     raw: list[tuple[str, float, ev.Event]] = [("world", 0.0, lab_world_event())]
     for n in range(missions):
-        raw.extend(mission_events(rng, n, n * 60.0))
+        raw.extend(mission_events(rng, n, n * 60.0, poses))
     return [RecordedEvent(i + 1, s, 1, type(e).event_type, 1, {}, {}, t, 0.0, e) for i, (s, t, e) in enumerate(raw)]
 
 
@@ -116,6 +121,13 @@ def main() -> None:
         projection, seconds = fold(work / "full", log)
         triples = len(projection.store)
         print(f"projection_fold_throughput: {len(log) / seconds:.0f} events/s ({len(log)} events, {triples} triples, on disk)")
+
+        # The case-study logs are mostly pose observations, each a world edit (remove and add x, y).
+        posed = synthetic_log(max(1, args.missions // 3), poses=True)
+        with_poses, posed_seconds = fold(work / "poses", posed)
+        print(f"projection_fold_throughput_with_poses: {len(posed) / posed_seconds:.0f} events/s "
+              f"({len(posed)} events, a pose observation per tick, {len(with_poses.store)} triples)")
+        with_poses.close()
 
         sample = log[: min(len(log), 20000)]
         with open_store(f"sqlite:///{work / 'log.db'}") as store:
