@@ -5,8 +5,9 @@ triples, `history.py`, all with `hist:` subjects), the current world
 (`world_delta.py`, `on:` subjects) and the shipped ontology. `hist:graph/world`
 keeps a copy of the current world alone (to reset it, and to ask about the world
 only); `hist:graph/checkpoint` the checkpoint. Each batch of events and its checkpoint are written in
-one store transaction, so a crash never double-applies or skips a batch. It is
-derived data: `rebuild` recreates it from the log. Querying is `sparql.py`.
+one store transaction, so a crash never double-applies or skips a batch; a batch's
+world deltas are first netted (`world_edits.py`). It is derived data: `rebuild`
+recreates it from the log. Querying is `sparql.py`.
 """
 
 from __future__ import annotations
