@@ -206,13 +206,23 @@ def failure_taxonomy(kind: str, paths: PathsArg = None) -> tuple[str, ...]:
     `failure_taxonomy("ObjectNotFound")` is `("ObjectNotFound", "InaccurateInventory",
     "TaskFailure")`. Accepts a local name, `amr:`/`fro:` prefixed name or full IRI.
     """
-    graph = read_graph(paths)
+    return _taxonomy(_files_key(paths), kind)
+
+
+@lru_cache(maxsize=256)
+def _taxonomy(key: tuple[tuple[str, int, int], ...], kind: str) -> tuple[str, ...]:
+    graph = _union_graph(key)
     return tuple(_local(c) for c in _ancestors(graph, _resolve_kind(graph, kind)))
 
 
 def default_narrative(kind: str, paths: PathsArg = None) -> str:
     """Local name of the narrative the nearest class in the kind's taxonomy names as its default."""
-    graph = read_graph(paths)
+    return _default_narrative(_files_key(paths), kind)
+
+
+@lru_cache(maxsize=256)
+def _default_narrative(key: tuple[tuple[str, int, int], ...], kind: str) -> str:
+    graph = _union_graph(key)
     for cls in _ancestors(graph, _resolve_kind(graph, kind)):
         narratives = sorted(graph.objects(cls, DEFAULT_NARRATIVE))
         if len(narratives) > 1:

@@ -12,7 +12,7 @@ import functools
 import math
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
 
@@ -99,17 +99,26 @@ class _Answer:
     attributes: frozenset[NamedNode]
     value: tuple | None = None
     members: frozenset[str] = frozenset()
+    #: Whether a change of (subject, predicate) may alter the kept answer, by key, until the next keep.
+    touches: dict[tuple[NamedNode, NamedNode], bool] = field(default_factory=dict)
 
     def keep(self, value: tuple, members: Iterable[str]) -> tuple:
-        self.value, self.members = value, frozenset(members)
+        self.value, self.members, self.touches = value, frozenset(members), {}
         return value
 
     def changed_by(self, delta: WorldDelta) -> bool:
         if delta.reset:
             return True
-        attributes, members = self.attributes, self.members
-        touched = chain(delta.remove, ((t.subject, t.predicate) for t in delta.add))
-        return any(p in _KINDS or (p in attributes and _subject_name(s) in members) for s, p in touched)
+        touches = self.touches
+        for key in chain(delta.remove, ((t.subject, t.predicate) for t in delta.add)):
+            hit = touches.get(key)
+            if hit is None:
+                subject, predicate = key
+                hit = touches[key] = predicate in _KINDS or (
+                    predicate in self.attributes and _subject_name(subject) in self.members)
+            if hit:
+                return True
+        return False
 
 
 @functools.lru_cache(maxsize=1024)

@@ -115,14 +115,18 @@ def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
         return NO_CHANGE
     robot = on(str(data["robot"]))
     if kind in ("pose", "robot_location"):
+        location, x, y = data.get("location"), data.get("x"), data.get("y")
+        if location is None and x is not None and y is not None:  # the simulator's pose, several a second
+            return WorldDelta(remove=((robot, X), (robot, Y)),
+                              add=(Triple(robot, X, double(x)), Triple(robot, Y, double(y))))
         remove: list[tuple[NamedNode, NamedNode]] = []
         add: list[Triple] = []
-        if data.get("location") is not None:
+        if location is not None:
             remove.append((robot, HAS_LOCATION))
-            add.append(Triple(robot, HAS_LOCATION, on(str(data["location"]))))
-        if data.get("x") is not None and data.get("y") is not None:
+            add.append(Triple(robot, HAS_LOCATION, on(str(location))))
+        if x is not None and y is not None:
             remove += [(robot, X), (robot, Y)]
-            add += [Triple(robot, X, double(data["x"])), Triple(robot, Y, double(data["y"]))]
+            add += [Triple(robot, X, double(x)), Triple(robot, Y, double(y))]
         return WorldDelta(remove=tuple(remove), add=tuple(add))
     if kind == "battery" and "level" in data:
         return WorldDelta(remove=((robot, BATTERY),), add=(Triple(robot, BATTERY, double(data["level"])),))

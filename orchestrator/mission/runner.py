@@ -134,7 +134,7 @@ class MissionRunner:
         started = time.perf_counter()
         self.start()
         while not self.step():
-            pass
+            self._skip_settled()
         return self.result(time.perf_counter() - started)
 
     def start(self, *, announce: bool = True) -> None:
@@ -176,6 +176,30 @@ class MissionRunner:
             return self._finish()
         self.adapter.advance(self.policy.tick_period)
         return False
+
+    def _skip_settled(self) -> None:
+        """Count, in one go, the ticks the recorder can count without ticking (a replay's
+        SettledTickRecorder: `skips_next`), each as `step` would: inputs due taken, the clock
+        advanced by one tick period. Stops before any tick `step` must run in full: a halt or a
+        pending help request, a tick the recorder cannot skip (its inputs are then already in),
+        or the sim time limit.
+        """
+        skips_next = getattr(self.recorder, "skips_next", None)
+        if skips_next is None:
+            return
+        adapter, state, halts, inputs = self.adapter, self.ctx.state, self.halts, self.inputs
+        skip_tick, limit, period = self.recorder.skip_tick, self.max_sim_time, self.policy.tick_period
+        while True:
+            now = adapter.now()
+            if (halts and halts[0][0] <= now + 1e-9) or state.help is not None:
+                return
+            if inputs and inputs[0].at <= now + 1e-9:
+                self._take_inputs()
+            if not skips_next() or now - self.started_at >= limit or self.policy.tick_period != period:
+                return
+            skip_tick()
+            self.ticks += 1
+            adapter.advance(period)
 
     def _finish(self) -> bool:
         self._write(self.ctx.take_outbox(), self.recorder.flush())

@@ -11,6 +11,7 @@ inputs: it records every candidate with its distance and why others were exclude
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -91,6 +92,23 @@ def _exclusion(
     return None
 
 
+_SOLVERS = threading.local()
+
+
+def _scip() -> pywraplp.Solver:
+    """This thread's SCIP solver, cleared of any earlier model (creating and deleting one costs
+    milliseconds, several times the solve; Clear keeps no variable, constraint or objective)."""
+    solver = getattr(_SOLVERS, "scip", None)
+    if solver is None:
+        solver = pywraplp.Solver.CreateSolver("SCIP")
+        if solver is None:
+            raise OptimisationError("OR-Tools has no SCIP solver in this build")
+        _SOLVERS.scip = solver
+    else:
+        solver.Clear()
+    return solver
+
+
 def choose_pickup_location(
     candidates: Sequence[PickupCandidate],
     robot_xy: tuple[float, float],
@@ -121,9 +139,7 @@ def choose_pickup_location(
         )
         for c in ordered
     ]
-    solver = pywraplp.Solver.CreateSolver("SCIP")
-    if solver is None:
-        raise OptimisationError("OR-Tools has no SCIP solver in this build")
+    solver = _scip()
     u = [solver.BoolVar(f"u_{i}") for i in range(len(ordered))]
     for i, (c, s) in enumerate(zip(ordered, scored, strict=True)):
         # (2a) linear in u_i: (c_i - w_i) u_i >= q u_i

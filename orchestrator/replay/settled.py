@@ -53,12 +53,21 @@ class SettledTickRecorder(TickRecorder):
         if not isinstance(event, _WORLD_REPORTS):
             self._settled = False
 
+    def skips_next(self) -> bool:
+        """Whether the next tick repeats the settled one before it (so `tick` would skip it)."""
+        return self._settled and self.ctx.world.answers_dropped == self._dropped and self.adapter.polls_unchanged()
+
+    def skip_tick(self) -> None:
+        """Count the next tick without running it; only when `skips_next()`."""
+        self.tree.tick_count += 1
+        self.skipped += 1
+        self._quiet += 1
+
     def tick(self) -> TreeTicked | None:
+        if self.skips_next():
+            self.skip_tick()
+            return None
         tree, ctx, adapter, world = self.tree, self.ctx, self.adapter, self.ctx.world
-        if self._settled and world.answers_dropped == self._dropped and adapter.polls_unchanged():
-            tree.tick_count += 1
-            self.skipped += 1
-            return self._record([])
         reads, world_reads, writes, emitted = adapter.reads, world.reads, tree.writes, len(ctx.outbox)
         adapter.settles_at = math.inf
         transitions = tree.tick()

@@ -229,15 +229,16 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
     reports: list[ReplayReport] = []
     world: WorldModel | None = None
     done: set[int] = set()  # positions re-created by the replays so far
+    done_last = 0  # the greatest of them
     index = 0
     own = index_missions(records)
     answers = outside_answers(records)
     for mid in mission_ids(records):
         history = history_of(mid, own[mid], answers)
         start = world_start(history)
-        if done and max(done) >= start:
+        if done and done_last >= start:
             # Missions overlapped: an earlier replay folded what this mission could not have seen yet.
-            world, done, index = None, set(), 0
+            world, done, done_last, index = None, set(), 0, 0
         prefix = []
         while index < len(records) and records[index].position < start:
             prefix.append(records[index])
@@ -247,6 +248,7 @@ def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryR
         report = replay_history(history, world, rules, skip_settled=skip_settled)
         reports.append(report)
         done |= history.covered
+        done_last = max(done_last, max(history.covered, default=0))
         if not report.identical:
             break
     return reports
