@@ -13,7 +13,6 @@ import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from itertools import chain
 from pathlib import Path
 
 from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
@@ -106,11 +105,10 @@ class _Answer:
         self.value, self.members, self.touches = value, frozenset(members), {}
         return value
 
-    def changed_by(self, delta: WorldDelta) -> bool:
-        if delta.reset:
-            return True
+    def changed_by(self, keys: Iterable[tuple[NamedNode, NamedNode]]) -> bool:
+        """Whether changing the values of `keys` (subject, predicate) may alter the kept answer."""
         touches = self.touches
-        for key in chain(delta.remove, ((t.subject, t.predicate) for t in delta.add)):
+        for key in keys:
             hit = touches.get(key)
             if hit is None:
                 subject, predicate = key
@@ -251,12 +249,14 @@ class WorldModel:
     def _apply_delta(self, delta: WorldDelta) -> None:
         if delta.empty:
             return
+        keys = delta.remove
+        replaces = not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add)
+        touched = keys if replaces else (*keys, *((t.subject, t.predicate) for t in delta.add))
         for answer in (self._components, self._locations):
-            if answer.value is not None and answer.changed_by(delta):
+            if answer.value is not None and (delta.reset or answer.changed_by(touched)):
                 answer.value = None
                 self.answers_dropped += 1
-        keys = delta.remove
-        if not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add):
+        if replaces:
             # It sets the values of `keys` whatever they were: a later replacement of the same keys
             # overrides it, one of other keys commutes with it, so it can wait for the next read.
             pending = self._pending

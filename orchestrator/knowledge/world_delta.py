@@ -18,9 +18,10 @@ World events and their effect:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from functools import lru_cache
+from typing import Any, NamedTuple
 
-from pyoxigraph import BlankNode, NamedNode, RdfFormat, Triple, parse
+from pyoxigraph import BlankNode, Literal, NamedNode, RdfFormat, Triple, parse
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import (
@@ -42,13 +43,22 @@ X = amr("xCoordinate")
 Y = amr("yCoordinate")
 
 
+class Statement(NamedTuple):
+    """A triple as its three terms: what a delta adds, read as `.subject`, `.predicate`, `.object` as
+    a pyoxigraph Triple is (building a Triple costs microseconds; a robot's pose adds two, several a second)."""
+
+    subject: NamedNode
+    predicate: NamedNode
+    object: NamedNode | Literal
+
+
 @dataclass(frozen=True, slots=True)
 class WorldDelta:
     """Replace the whole world (`reset`), drop every (subject, predicate) in `remove`, then add `add`."""
 
     reset: bool = False
     remove: tuple[tuple[NamedNode, NamedNode], ...] = ()
-    add: tuple[Triple, ...] = field(default_factory=tuple)
+    add: tuple[Triple | Statement, ...] = field(default_factory=tuple)
 
     @property
     def empty(self) -> bool:
@@ -91,20 +101,25 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
         return WorldDelta(reset=True, add=parse_world(event.turtle, position, f"world {event.name!r}"))
     if isinstance(event, InventoryChanged):
         component = on(event.component)
-        add = [Triple(component, RDF_TYPE, on(event.component_type))]
+        add = [Statement(component, RDF_TYPE, on(event.component_type))]
         if event.location is not None:
-            add.append(Triple(component, HAS_LOCATION, on(event.location)))
+            add.append(Statement(component, HAS_LOCATION, on(event.location)))
         return WorldDelta(
             remove=((component, HAS_LOCATION), (component, EXPECTED_LOCATION)), add=tuple(add)
         )
     if isinstance(event, RobotStatusChanged):
         robot = on(event.robot)
         return WorldDelta(
-            remove=((robot, AGENT_STATUS),), add=(Triple(robot, AGENT_STATUS, amr(event.status)),)
+            remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(event.status)),)
         )
     if isinstance(event, ObservationRecorded):
         return _observation_delta(event.kind, event.data)
     return NO_CHANGE
+
+
+@lru_cache(maxsize=1024)
+def _xy_keys(robot: NamedNode) -> tuple[tuple[NamedNode, NamedNode], ...]:
+    return ((robot, X), (robot, Y))
 
 
 def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
@@ -117,22 +132,21 @@ def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
     if kind in ("pose", "robot_location"):
         location, x, y = data.get("location"), data.get("x"), data.get("y")
         if location is None and x is not None and y is not None:  # the simulator's pose, several a second
-            return WorldDelta(remove=((robot, X), (robot, Y)),
-                              add=(Triple(robot, X, double(x)), Triple(robot, Y, double(y))))
+            return WorldDelta(remove=_xy_keys(robot), add=(Statement(robot, X, double(x)), Statement(robot, Y, double(y))))
         remove: list[tuple[NamedNode, NamedNode]] = []
-        add: list[Triple] = []
+        add: list[Statement] = []
         if location is not None:
             remove.append((robot, HAS_LOCATION))
-            add.append(Triple(robot, HAS_LOCATION, on(str(location))))
+            add.append(Statement(robot, HAS_LOCATION, on(str(location))))
         if x is not None and y is not None:
             remove += [(robot, X), (robot, Y)]
-            add += [Triple(robot, X, double(x)), Triple(robot, Y, double(y))]
+            add += [Statement(robot, X, double(x)), Statement(robot, Y, double(y))]
         return WorldDelta(remove=tuple(remove), add=tuple(add))
     if kind == "battery" and "level" in data:
-        return WorldDelta(remove=((robot, BATTERY),), add=(Triple(robot, BATTERY, double(data["level"])),))
+        return WorldDelta(remove=((robot, BATTERY),), add=(Statement(robot, BATTERY, double(data["level"])),))
     if kind == "docked" and "docked" in data:
-        return WorldDelta(remove=((robot, DOCKED),), add=(Triple(robot, DOCKED, boolean(bool(data["docked"]))),))
+        return WorldDelta(remove=((robot, DOCKED),), add=(Statement(robot, DOCKED, boolean(bool(data["docked"]))),))
     if kind == "carrying":
-        items = tuple(Triple(robot, CARRIES, on(str(c))) for c in data.get("components", ()))
+        items = tuple(Statement(robot, CARRIES, on(str(c))) for c in data.get("components", ()))
         return WorldDelta(remove=((robot, CARRIES),), add=items)
     return NO_CHANGE

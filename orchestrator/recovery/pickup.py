@@ -10,6 +10,7 @@ inputs: it records every candidate with its distance and why others were exclude
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections.abc import Mapping, Sequence
@@ -126,6 +127,21 @@ def choose_pickup_location(
     Candidates are considered in name order and exact distance ties go to the first
     name, so the answer never depends on input order or solver internals.
     """
+    return _choose(tuple(candidates), tuple(robot_xy), quantity, robot_location, ordering_location,
+                   tuple(sorted((unavailable or {}).items())))
+
+
+@functools.lru_cache(maxsize=256)
+def _choose(
+    candidates: tuple[PickupCandidate, ...],
+    robot_xy: tuple[float, float],
+    quantity: int,
+    robot_location: str | None,
+    ordering_location: str | None,
+    unavailable_items: tuple[tuple[str, str], ...],
+) -> PickupChoice:
+    # Kept per inputs: a replay, or a fleet meeting the same failure, asks again (the answer is immutable).
+    unavailable = dict(unavailable_items)
     ordered = sorted(candidates, key=lambda c: c.location)
     xr, yr = robot_xy
     scored = [
