@@ -119,9 +119,10 @@ class _Answer:
         return False
 
 
-@functools.lru_cache(maxsize=1024)
+@functools.lru_cache(maxsize=4096)
 def _subject_name(node: NamedNode) -> str:
-    return local_name(node)  # a robot's pose names the same robot several times a second
+    # A robot's pose names the same robot several times a second; each answer row names its terms.
+    return local_name(node)
 
 
 @dataclass(frozen=True, slots=True)
@@ -247,13 +248,17 @@ class WorldModel:
         self.position = max(self.position, position)
 
     def _apply_delta(self, delta: WorldDelta) -> None:
-        if delta.empty:
+        reset, keys, add = delta.reset, delta.remove, delta.add
+        if not (reset or keys or add):
             return
-        keys = delta.remove
-        replaces = not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add)
-        touched = keys if replaces else (*keys, *((t.subject, t.predicate) for t in delta.add))
+        replaces = not reset and bool(keys)
+        for t in add if replaces else ():
+            if (t.subject, t.predicate) not in keys:
+                replaces = False
+                break
+        touched = keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
         for answer in (self._components, self._locations):
-            if answer.value is not None and (delta.reset or answer.changed_by(touched)):
+            if answer.value is not None and (reset or answer.changed_by(touched)):
                 answer.value = None
                 self.answers_dropped += 1
         if replaces:
@@ -441,4 +446,4 @@ def _python(term: object) -> object:
         if dt == "boolean":
             return term.value == "true"
         return term.value
-    return local_name(term)
+    return _subject_name(term)

@@ -97,6 +97,8 @@ def parse_rdf(data: str | bytes, fmt: RdfFormat, skolem_base: str, source: str) 
 
 def world_delta(event: Event, position: int = 0) -> WorldDelta:
     """The change `event` makes to the current world; NO_CHANGE for non-world events."""
+    if isinstance(event, ObservationRecorded):  # first: most world events are a robot's pose
+        return _observation_delta(event.kind, event.data)
     if isinstance(event, WorldLoaded):
         return WorldDelta(reset=True, add=parse_world(event.turtle, position, f"world {event.name!r}"))
     if isinstance(event, InventoryChanged):
@@ -112,8 +114,6 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
         return WorldDelta(
             remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(event.status)),)
         )
-    if isinstance(event, ObservationRecorded):
-        return _observation_delta(event.kind, event.data)
     return NO_CHANGE
 
 
