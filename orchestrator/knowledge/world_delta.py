@@ -79,10 +79,6 @@ def parse_world(turtle: str, position: int, source: str = "world") -> tuple[Trip
 def parse_rdf(data: str | bytes, fmt: RdfFormat, skolem_base: str, source: str) -> tuple[Triple, ...]:
     """Triples of an RDF text with blank nodes skolemised in order as `hist:<skolem_base>/<n>`,
     so folding the same text twice yields the same triples."""
-    try:
-        triples = list(parse(data, fmt))
-    except SyntaxError as exc:
-        raise ConfigurationError(f"{source}: invalid {fmt.name}: {exc}") from None
     names: dict[str, NamedNode] = {}
 
     def skolem(term: Any) -> Any:
@@ -92,7 +88,20 @@ def parse_rdf(data: str | bytes, fmt: RdfFormat, skolem_base: str, source: str) 
             return names[term.value]
         return term
 
-    return tuple(Triple(skolem(t.subject), t.predicate, skolem(t.object)) for t in triples)
+    return tuple(Triple(skolem(t.subject), t.predicate, skolem(t.object)) if blank else t
+                 for t, blank in _parsed(data, fmt, source))
+
+
+@lru_cache(maxsize=16)
+def _parsed(data: str | bytes, fmt: RdfFormat, source: str) -> tuple[tuple[Triple, bool], ...]:
+    """The triples of an RDF text, each with whether it names a blank node (kept: every mission's
+    WorldLoaded of a replayed log carries the same world, and building Triples is not cheap)."""
+    try:
+        quads = list(parse(data, fmt))
+    except SyntaxError as exc:
+        raise ConfigurationError(f"{source}: invalid {fmt.name}: {exc}") from None
+    return tuple((Triple(q.subject, q.predicate, q.object), isinstance(q.subject, BlankNode) or isinstance(q.object, BlankNode))
+                 for q in quads)
 
 
 def world_delta(event: Event, position: int = 0) -> WorldDelta:
