@@ -10,6 +10,7 @@ contract"), so the same seed and scenario give the same log, `recorded_at` aside
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -188,18 +189,27 @@ class MissionRunner:
         if skips_next is None:
             return
         adapter, state, halts, inputs = self.adapter, self.ctx.state, self.halts, self.inputs
-        skip_tick, limit, period = self.recorder.skip_tick, self.max_sim_time, self.policy.tick_period
+        skip_ticks, limit, period = self.recorder.skip_ticks, self.max_sim_time, self.policy.tick_period
+        started = self.started_at
         while True:
             now = adapter.now()
             if (halts and halts[0][0] <= now + 1e-9) or state.help is not None:
                 return
             if inputs and inputs[0].at <= now + 1e-9:
                 self._take_inputs()
-            if not skips_next() or now - self.started_at >= limit or self.policy.tick_period != period:
+            if not skips_next() or now - started >= limit or self.policy.tick_period != period:
                 return
-            skip_tick()
-            self.ticks += 1
-            adapter.advance(period)
+            # Until the next input or halt is due, nothing but the clock changes what the tests above say.
+            due = min(inputs[0].at if inputs else math.inf, halts[0][0] if halts else math.inf)
+            count = 0
+            while True:
+                count += 1
+                adapter.advance(period)
+                now = adapter.now()
+                if due <= now + 1e-9 or now - started >= limit or not skips_next():
+                    break
+            skip_ticks(count)
+            self.ticks += count
 
     def _finish(self) -> bool:
         self._write(self.ctx.take_outbox(), self.recorder.flush())

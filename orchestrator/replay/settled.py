@@ -57,15 +57,15 @@ class SettledTickRecorder(TickRecorder):
         """Whether the next tick repeats the settled one before it (so `tick` would skip it)."""
         return self._settled and self.ctx.world.answers_dropped == self._dropped and self.adapter.polls_unchanged()
 
-    def skip_tick(self) -> None:
-        """Count the next tick without running it; only when `skips_next()`."""
-        self.tree.tick_count += 1
-        self.skipped += 1
-        self._quiet += 1
+    def skip_ticks(self, count: int = 1) -> None:
+        """Count the next `count` ticks without running them; only when `skips_next()` holds before each."""
+        self.tree.tick_count += count
+        self.skipped += count
+        self._quiet += count
 
     def tick(self) -> TreeTicked | None:
         if self.skips_next():
-            self.skip_tick()
+            self.skip_ticks()
             return None
         tree, ctx, adapter, world = self.tree, self.ctx, self.adapter, self.ctx.world
         reads, world_reads, writes, emitted = adapter.reads, world.reads, tree.writes, len(ctx.outbox)
