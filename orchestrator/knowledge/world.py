@@ -276,7 +276,7 @@ class WorldModel:
         for subject, predicate in delta.remove:
             for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                 store.remove(quad)
-        store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+        store.extend(Quad(t.subject, t.predicate, t.object) for t in delta.add)  # in the default graph
 
     def _graph(self) -> Store:
         """The graph to read, every pending value replacement written."""
@@ -289,7 +289,7 @@ class WorldModel:
             for (subject, predicate), triples in pending.items():
                 for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                     self._store.remove(quad)
-                self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in triples)
+                self._store.extend(Quad(t.subject, t.predicate, t.object) for t in triples)
         return self._store
 
     # -- questions ----------------------------------------------------------------
