@@ -107,7 +107,10 @@ class RecordedAdapter:
     def advance(self, dt: float) -> float:
         if not dt >= 0:
             raise ValueError(f"advance needs dt >= 0, got {dt}")
-        return self.run_until(self._now + dt)
+        t = self._now + dt  # run_until inlined: a replay advances once per tick, settled or not
+        if t > self._now:
+            self._now = float(t)
+        return self._now
 
     def run_until(self, t: float) -> float:
         if t > self._now:  # the same float arithmetic as sim.kernel, so times match bit for bit
