@@ -305,7 +305,7 @@ class WorldModel:
         except SyntaxError as exc:
             raise ConfigurationError(f"world query: {exc}") from None
         names = [v.value for v in solutions.variables]
-        return [{n: _python(row[n]) for n in names} for row in solutions]
+        return [dict(zip(names, map(_python, row))) for row in solutions]  # a row iterates in variable order
 
     def locations(self) -> list[Location]:
         if self._locations.value is None:
