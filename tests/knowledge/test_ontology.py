@@ -135,6 +135,15 @@ def test_a_kind_without_its_own_default_inherits_the_nearest_one(tmp_path: Path)
     )
     assert default_narrative("ShelfEmpty", [copy]) == "LackOfResources"
     assert failure_taxonomy("ShelfEmpty", [copy])[:2] == ("ShelfEmpty", "Stockouts")
+    # Answers are kept per file set: an edited file is read again.
+    (copy / "extra.ttl").write_text(
+        "@prefix amr: <https://w3id.org/amrorch/ontology#> .\n"
+        "@prefix owl: <http://www.w3.org/2002/07/owl#> .\n"
+        "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .\n"
+        "amr:ShelfEmpty a owl:Class ; rdfs:subClassOf amr:NetworkOutage .\n"
+    )
+    assert default_narrative("ShelfEmpty", [copy]) == "TemporaryIssue"
+    assert failure_taxonomy("ShelfEmpty", [copy])[:2] == ("ShelfEmpty", "NetworkOutage")
 
 
 def test_an_unknown_failure_kind_is_an_error_listing_the_known_ones():

@@ -61,3 +61,17 @@ def test_ties_and_input_order_do_not_change_the_answer():
 
 def test_no_candidates_is_infeasible_not_an_error():
     assert choose_pickup_location([], (0.0, 0.0)).chosen is None
+
+
+def test_a_model_solved_after_another_gives_what_it_gives_alone():
+    # The solver is reused between models and answers are kept per inputs: neither may leak.
+    alone = choose_pickup_location(_candidates(), (13.0, 2.0), 2, ordering_location="workstation_1")
+    choose_pickup_location(_candidates(), (0.0, 0.0), 6, ordering_location="workstation_1")
+    choose_pickup_location([PickupCandidate("shelf_a", -1.0, 0.0, 10, 0)], (0.0, 0.0))
+    after = choose_pickup_location(_candidates(), (13.0, 2.0), 2, ordering_location="workstation_1")
+    assert alone.chosen == after.chosen == "workstation_3"
+    assert alone.as_dict() == after.as_dict()
+    cut = choose_pickup_location(_candidates(), (13.0, 2.0), 2, ordering_location="workstation_1",
+                                 unavailable={"workstation_3": "corridor closed"})
+    assert cut.chosen == "workstation_2"
+    assert {c.location: c for c in cut.candidates}["workstation_3"].excluded == "corridor closed (2c)"
