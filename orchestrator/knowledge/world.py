@@ -12,8 +12,7 @@ import functools
 import math
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
-from itertools import chain
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
@@ -99,22 +98,31 @@ class _Answer:
     attributes: frozenset[NamedNode]
     value: tuple | None = None
     members: frozenset[str] = frozenset()
+    #: Whether a change of (subject, predicate) may alter the kept answer, by key, until the next keep.
+    touches: dict[tuple[NamedNode, NamedNode], bool] = field(default_factory=dict)
 
     def keep(self, value: tuple, members: Iterable[str]) -> tuple:
-        self.value, self.members = value, frozenset(members)
+        self.value, self.members, self.touches = value, frozenset(members), {}
         return value
 
-    def changed_by(self, delta: WorldDelta) -> bool:
-        if delta.reset:
-            return True
-        attributes, members = self.attributes, self.members
-        touched = chain(delta.remove, ((t.subject, t.predicate) for t in delta.add))
-        return any(p in _KINDS or (p in attributes and _subject_name(s) in members) for s, p in touched)
+    def changed_by(self, keys: Iterable[tuple[NamedNode, NamedNode]]) -> bool:
+        """Whether changing the values of `keys` (subject, predicate) may alter the kept answer."""
+        touches = self.touches
+        for key in keys:
+            hit = touches.get(key)
+            if hit is None:
+                subject, predicate = key
+                hit = touches[key] = predicate in _KINDS or (
+                    predicate in self.attributes and _subject_name(subject) in self.members)
+            if hit:
+                return True
+        return False
 
 
-@functools.lru_cache(maxsize=1024)
+@functools.lru_cache(maxsize=4096)
 def _subject_name(node: NamedNode) -> str:
-    return local_name(node)  # a robot's pose names the same robot several times a second
+    # A robot's pose names the same robot several times a second; each answer row names its terms.
+    return local_name(node)
 
 
 @dataclass(frozen=True, slots=True)
@@ -240,14 +248,20 @@ class WorldModel:
         self.position = max(self.position, position)
 
     def _apply_delta(self, delta: WorldDelta) -> None:
-        if delta.empty:
+        reset, keys, add = delta.reset, delta.remove, delta.add
+        if not (reset or keys or add):
             return
+        replaces = not reset and bool(keys)
+        for t in add if replaces else ():
+            if (t.subject, t.predicate) not in keys:
+                replaces = False
+                break
+        touched = keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
         for answer in (self._components, self._locations):
-            if answer.value is not None and answer.changed_by(delta):
+            if answer.value is not None and (reset or answer.changed_by(touched)):
                 answer.value = None
                 self.answers_dropped += 1
-        keys = delta.remove
-        if not delta.reset and keys and all((t.subject, t.predicate) in keys for t in delta.add):
+        if replaces:
             # It sets the values of `keys` whatever they were: a later replacement of the same keys
             # overrides it, one of other keys commutes with it, so it can wait for the next read.
             pending = self._pending
@@ -262,7 +276,7 @@ class WorldModel:
         for subject, predicate in delta.remove:
             for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                 store.remove(quad)
-        store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in delta.add)
+        store.extend(Quad(t.subject, t.predicate, t.object) for t in delta.add)  # in the default graph
 
     def _graph(self) -> Store:
         """The graph to read, every pending value replacement written."""
@@ -275,7 +289,7 @@ class WorldModel:
             for (subject, predicate), triples in pending.items():
                 for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                     self._store.remove(quad)
-                self._store.extend(Quad(t.subject, t.predicate, t.object, DefaultGraph()) for t in triples)
+                self._store.extend(Quad(t.subject, t.predicate, t.object) for t in triples)
         return self._store
 
     # -- questions ----------------------------------------------------------------
@@ -291,7 +305,7 @@ class WorldModel:
         except SyntaxError as exc:
             raise ConfigurationError(f"world query: {exc}") from None
         names = [v.value for v in solutions.variables]
-        return [{n: _python(row[n]) for n in names} for row in solutions]
+        return [dict(zip(names, map(_python, row))) for row in solutions]  # a row iterates in variable order
 
     def locations(self) -> list[Location]:
         if self._locations.value is None:
@@ -432,4 +446,4 @@ def _python(term: object) -> object:
         if dt == "boolean":
             return term.value == "true"
         return term.value
-    return local_name(term)
+    return _subject_name(term)

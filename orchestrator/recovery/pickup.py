@@ -10,7 +10,9 @@ inputs: it records every candidate with its distance and why others were exclude
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -91,6 +93,23 @@ def _exclusion(
     return None
 
 
+_SOLVERS = threading.local()
+
+
+def _scip() -> pywraplp.Solver:
+    """This thread's SCIP solver, cleared of any earlier model (creating and deleting one costs
+    milliseconds, several times the solve; Clear keeps no variable, constraint or objective)."""
+    solver = getattr(_SOLVERS, "scip", None)
+    if solver is None:
+        solver = pywraplp.Solver.CreateSolver("SCIP")
+        if solver is None:
+            raise OptimisationError("OR-Tools has no SCIP solver in this build")
+        _SOLVERS.scip = solver
+    else:
+        solver.Clear()
+    return solver
+
+
 def choose_pickup_location(
     candidates: Sequence[PickupCandidate],
     robot_xy: tuple[float, float],
@@ -108,6 +127,21 @@ def choose_pickup_location(
     Candidates are considered in name order and exact distance ties go to the first
     name, so the answer never depends on input order or solver internals.
     """
+    return _choose(tuple(candidates), tuple(robot_xy), quantity, robot_location, ordering_location,
+                   tuple(sorted((unavailable or {}).items())))
+
+
+@functools.lru_cache(maxsize=256)
+def _choose(
+    candidates: tuple[PickupCandidate, ...],
+    robot_xy: tuple[float, float],
+    quantity: int,
+    robot_location: str | None,
+    ordering_location: str | None,
+    unavailable_items: tuple[tuple[str, str], ...],
+) -> PickupChoice:
+    # Kept per inputs: a replay, or a fleet meeting the same failure, asks again (the answer is immutable).
+    unavailable = dict(unavailable_items)
     ordered = sorted(candidates, key=lambda c: c.location)
     xr, yr = robot_xy
     scored = [
@@ -121,9 +155,7 @@ def choose_pickup_location(
         )
         for c in ordered
     ]
-    solver = pywraplp.Solver.CreateSolver("SCIP")
-    if solver is None:
-        raise OptimisationError("OR-Tools has no SCIP solver in this build")
+    solver = _scip()
     u = [solver.BoolVar(f"u_{i}") for i in range(len(ordered))]
     for i, (c, s) in enumerate(zip(ordered, scored, strict=True)):
         # (2a) linear in u_i: (c_i - w_i) u_i >= q u_i
