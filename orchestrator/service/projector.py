@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import socket
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import httpx
@@ -44,7 +45,7 @@ class ProjectorRole:
     """A QueryRunner for `/sparql`: the local QueryWorker while holding the role, else the holder's endpoint."""
 
     def __init__(self, store: EventStore, worker: QueryWorker, holder: str, *, ttl: float = 10.0,
-                 token: str = "", timeout: float = 10.0) -> None:
+                 token: str = "", timeout: float = 10.0, address: Callable[[], str | None] = lambda: None) -> None:
         self.table = LeaseTable(store)
         self.worker = worker
         self.holder = holder
@@ -52,6 +53,8 @@ class ProjectorRole:
         self.ttl = ttl
         self.token = token
         self.timeout = timeout
+        #: This daemon's own base URL once it is bound (what the others forward to).
+        self.own_address = address
         self.address: str | None = None
         self.epoch: int | None = None  # set while this daemon holds the role
         self._lock = threading.Lock()
@@ -82,8 +85,9 @@ class ProjectorRole:
                 self.epoch = None
 
     def run(self, query: str, fmt: str = "json") -> QueryOutput:
-        if not self.holding and self.address is not None:
-            self.maintain(self.address)  # free or expired: take it now rather than fail the query
+        address = self.address or self.own_address()
+        if not self.holding and address is not None:
+            self.maintain(address)  # free or expired: take it now rather than fail the query
         if self.holding:
             return self.worker.run(query, fmt)
         lease = next((x for x in self.table.leases(self.name) if x.name == self.name), None)

@@ -161,7 +161,7 @@ class Daemon:
         self.daemon_id = f"{socket.gethostname()}-{os.getpid()}-{next(_DAEMONS)}"
         self.sparql = ProjectorRole(self.store, QueryWorker(config.database.url, where, timeout=config.sparql.timeout),
                                     self.daemon_id, ttl=config.workers.lease_ttl, token=config.http.token,
-                                    timeout=config.sparql.timeout)
+                                    timeout=config.sparql.timeout, address=self.address)
         self.state = ServiceState(
             store=self.store, board=self.board, catalog=WorldCatalog(WorldModel.from_store(self.store)),
             policy=config.policy.event(), registry=self.registry, stop=self.stop, token=config.http.token,
@@ -202,13 +202,20 @@ class Daemon:
             self.stop.set()
             self.server.should_exit = True
 
+    def address(self) -> str | None:
+        """This daemon's base URL for other daemons on its host, once it is bound."""
+        port = self.port
+        if port is None:
+            return None
+        host = self.config.http.host
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '::', '') else host}:{port}"
+
     def _hold_projector(self) -> None:
         """Once the server is bound, take or renew the projector role every heartbeat (see projector.py)."""
         while not self.server.started and not self.stop.wait(0.05):
             pass
-        host = self.config.http.host
-        address = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::', '') else host}:{self.port}"
-        while not self.stop.is_set():
+        address = self.address()
+        while not self.stop.is_set() and address is not None:
             try:
                 self.sparql.maintain(address)
             except OrchestratorError:
