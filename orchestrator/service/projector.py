@@ -6,10 +6,11 @@ directory (several `amrorch serve` on one host and one database) lease the role
 owns the store and follows the log. A daemon without the role forwards each query
 to the holder's `/sparql` (the address in the lease row) and relays the answer.
 
-Forwarding, not a read-only copy: pyoxigraph 0.4 has no read-only or secondary
-opening of a store another process writes, and a private copy per daemon would
-fold the whole log again in each (about 5-9k events/s) and hold it twice on
-disk. A forwarded query costs one loopback HTTP round trip. When the holder dies
+Forwarding, not a read-only copy: pyoxigraph's `Store.read_only` is undefined
+behaviour while another process writes the store; a `backup` snapshot is a copy
+as of one moment that each daemon would have to refresh (and answers lag); and a
+private projection per daemon would fold the whole log again in each (about
+9k events/s) and hold it twice on disk. A forwarded query costs one loopback HTTP round trip. When the holder dies
 its lease expires and the next daemon to renew takes the role and starts its own
 QueryWorker on the same directory (the projection resumes from its checkpoint).
 Daemons whose projection directories differ (other hosts) each hold their own.
