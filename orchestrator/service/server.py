@@ -47,6 +47,16 @@ RESPAWN_DELAY = 1.0
 _DAEMONS = itertools.count(1)
 
 
+def check_scenario(scenario: str) -> None:
+    """Raise ConfigurationError naming `fleet.source` if its scenario does not load."""
+    from sim.scenario import load_scenario
+
+    try:
+        load_scenario(scenario)
+    except Exception as exc:  # noqa: BLE001 - any failure to load is a configuration problem
+        raise ConfigurationError(f"fleet.source sim:{scenario}: {exc}") from None
+
+
 def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None = None) -> MissionWorker:
     """A mission worker of `config` on `store`, leasing its missions."""
     from orchestrator.mission.simulation import SimulatedFleet
@@ -60,7 +70,7 @@ def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None
 def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
     """`amrorch worker`: one headless mission worker until SIGTERM/SIGINT (then halts, records, exits 0)."""
     config = config.check()
-    Daemon._check_scenario(config.fleet.scenario)
+    check_scenario(config.fleet.scenario)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     store = open_store(config.database.url)
@@ -146,8 +156,7 @@ class Daemon:
         self.store = TimedStore(open_store(config.database.url), append_histogram(self.registry))
         ensure_world_loaded(self.store)
         self.board = MissionBoard()
-        scenario = config.fleet.scenario
-        self._check_scenario(scenario)
+        check_scenario(config.fleet.scenario)
         self.worker = None
         if config.workers.count:
             self.worker = build_worker(self.store, config)
@@ -172,15 +181,6 @@ class Daemon:
                                              timeout_graceful_shutdown=10), self.stop)
         self._threads: list[threading.Thread] = []
         self.children = ChildWorkers(config, config.workers.count - 1) if config.workers.count > 1 else None
-
-    @staticmethod
-    def _check_scenario(scenario: str) -> None:
-        from sim.scenario import load_scenario
-
-        try:
-            load_scenario(scenario)
-        except Exception as exc:  # noqa: BLE001 - any failure to load is a configuration problem
-            raise ConfigurationError(f"fleet.source sim:{scenario}: {exc}") from None
 
     @property
     def port(self) -> int | None:
