@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 from orchestrator.events import (
     ActionFinished,
@@ -60,8 +60,11 @@ def describe(recorded: RecordedEvent) -> str | None:
     """One sentence for an event worth a line in the audit (None: fold it into the tick count)."""
     e = recorded.event
     if isinstance(e, GoalAccepted):
-        orders = "; ".join(f"{o['order_id']}: {o.get('component') or o['component_type']} -> {o['destination']} "
-                           f"({o.get('priority', '')})" for o in e.orders)
+        orders = "; ".join(
+            f"{o['order_id']}: {o.get('component') or o['component_type']} -> {o['destination']} "
+            f"({o.get('priority', '')})"
+            for o in e.orders
+        )
         return f"goal for {e.robot}: {orders}"
     if isinstance(e, OrderAdded):
         o = e.order
@@ -77,8 +80,10 @@ def describe(recorded: RecordedEvent) -> str | None:
     if isinstance(e, FailureDetected):
         return f"failure {e.failure_id} ({e.source}): {e.failure_kind} - {e.symptom}"
     if isinstance(e, FailureDiagnosed):
-        return (f"diagnosis: {e.failure_class} in {' < '.join(e.taxonomy)}; narrative {e.narrative}; "
-                f"context {e.priority}/{e.time_constraint}/{e.resources}")
+        return (
+            f"diagnosis: {e.failure_class} in {' < '.join(e.taxonomy)}; narrative {e.narrative}; "
+            f"context {e.priority}/{e.time_constraint}/{e.resources}"
+        )
     if isinstance(e, RecoveryDecided):
         text = f"decision: {e.strategy} (rule {e.rule}: {e.details.get('reason', '')})"
         equivalent = e.details.get("equivalent")
@@ -86,7 +91,8 @@ def describe(recorded: RecordedEvent) -> str | None:
             cands = ", ".join(
                 f"{c['location']} {c['distance']:.2f} m (has {c['available']}, min {c['minimum']})"
                 + (f" excluded: {c['excluded']}" if c["excluded"] else "")
-                for c in equivalent["candidates"])
+                for c in equivalent["candidates"]
+            )
             text += f"; Listing 1 {equivalent['listing_1']}; Listing 2 {equivalent['listing_2']}"
             text += f"; candidates: {cands}; chosen: {equivalent['chosen']} ({equivalent['component']})"
         return text
@@ -115,8 +121,9 @@ def mission_timeline(store: EventStore, mission_id: str) -> tuple[list[AuditEntr
             continue
         text = describe(recorded)
         if text is not None:
-            entries.append(AuditEntry(recorded.position, recorded.sim_time, recorded.recorded_at,
-                                      recorded.event_type, text))
+            entries.append(
+                AuditEntry(recorded.position, recorded.sim_time, recorded.recorded_at, recorded.event_type, text)
+            )
     return entries, ticks
 
 
@@ -126,7 +133,7 @@ def format_timeline(entries: list[AuditEntry], ticks: int, fmt: str = "table") -
         return json.dumps({"ticks": ticks, "entries": [asdict(e) for e in entries]}, indent=2)
     rows = []
     for e in entries:
-        wall = datetime.fromtimestamp(e.recorded_at, tz=timezone.utc).strftime("%H:%M:%S.%f")[:-3]
+        wall = datetime.fromtimestamp(e.recorded_at, tz=UTC).strftime("%H:%M:%S.%f")[:-3]
         sim = "-" if e.sim_time is None else f"{e.sim_time:7.1f}"
         rows.append((sim, wall, e.kind, e.text))
     if fmt == "md":

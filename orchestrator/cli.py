@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 import threading
-from typing import Annotated, Optional
+from typing import Annotated
 
 import click
 import typer
@@ -19,6 +19,7 @@ from typer.core import TyperGroup
 from orchestrator.errors import ConfigurationError, OrchestratorError, StoreUnavailable
 from orchestrator.log import configure_logging
 from orchestrator.store import RecordedEvent, open_store
+
 
 class _ErrorTranslatingGroup(TyperGroup):
     """Turns project errors into one line on stderr and an exit code, for every subcommand."""
@@ -50,8 +51,8 @@ app.add_typer(events_app, name="events")
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
 from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
 from orchestrator.mission.commands import audit, list_missions, mission_app, operator_app  # noqa: E402
-from orchestrator.service.commands import serve_command, worker_command  # noqa: E402
 from orchestrator.replay.commands import replay_command  # noqa: E402
+from orchestrator.service.commands import serve_command, worker_command  # noqa: E402
 from sim.commands import sim_app  # noqa: E402
 
 app.add_typer(sparql_app, name="sparql")
@@ -67,7 +68,7 @@ app.command("audit")(audit)  # also `mission audit`
 app.command("missions")(list_missions)  # also `mission list`
 
 DbOption = Annotated[
-    Optional[str],
+    str | None,
     typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL; default sqlite:///./amrorch.db)."),
 ]
 
@@ -225,9 +226,10 @@ def events_stats(
 @events_app.command("export")
 def events_export(
     db: DbOption = None,
-    out: Annotated[Optional[str], typer.Option("--out", "-o", help="File to write (default: stdout).")] = None,
-    zero_wall_clock: Annotated[bool, typer.Option(
-        "--zero-wall-clock", help="Write wall-clock payload fields (planner wall_time) as 0.0.")] = False,
+    out: Annotated[str | None, typer.Option("--out", "-o", help="File to write (default: stdout).")] = None,
+    zero_wall_clock: Annotated[
+        bool, typer.Option("--zero-wall-clock", help="Write wall-clock payload fields (planner wall_time) as 0.0.")
+    ] = False,
 ) -> None:
     """Write the whole log as JSON Lines, one event a line (line n is position n; no recorded_at)."""
     from orchestrator.logfile import export_lines

@@ -32,7 +32,9 @@ def run_demo(url: str, echo: Callable[[str], None] = print) -> MissionResult:
     echo(f"case study {case.name}: mission {case.mission_id} on {store.url_for_display}")
     echo(format_timeline(entries, ticks))
     echo("")
-    echo(f"outcome: {result.outcome}; delivered {', '.join(result.delivered) or 'nothing'}; "
-         f"{result.sim_time:.1f} s of sim time in {result.wall_seconds:.1f} s wall; "
-         f"{stats.events} events in {stats.streams} streams")
+    echo(
+        f"outcome: {result.outcome}; delivered {', '.join(result.delivered) or 'nothing'}; "
+        f"{result.sim_time:.1f} s of sim time in {result.wall_seconds:.1f} s wall; "
+        f"{stats.events} events in {stats.streams} streams"
+    )
     return result

@@ -31,9 +31,7 @@ class ConcurrencyError(StoreError):
         self.stream_id = stream_id
         self.expected = expected
         self.actual = actual
-        super().__init__(
-            f"stream {stream_id!r}: expected version {expected}, actual version {actual}"
-        )
+        super().__init__(f"stream {stream_id!r}: expected version {expected}, actual version {actual}")
 
 
 class FencingError(StoreError):

@@ -98,8 +98,9 @@ def _slot_builder(cls: type[Event], names: tuple[str, ...]) -> Callable[[dict[st
     """A constructor for reading the log: sets the slots directly, skipping the frozen
     dataclass's per-field `object.__setattr__` (about 1 µs an event). Only for payloads
     that hold exactly the fields; anything else goes through the class itself."""
-    if "__post_init__" in cls.__dict__ or not all(isinstance(cls.__dict__.get(n), types.MemberDescriptorType)
-                                                   for n in names):
+    if "__post_init__" in cls.__dict__ or not all(
+        isinstance(cls.__dict__.get(n), types.MemberDescriptorType) for n in names
+    ):
         return None
     setters = tuple((n, cls.__dict__[n].__set__) for n in names)
     count = len(names)
@@ -189,17 +190,14 @@ def current_decoders() -> dict[str, tuple[Callable[[dict[str, Any]], Event], int
     when the stored schema version is the current one; anything else, and any
     TypeError, goes through `decode_event`, which names the position.
     """
-    return {name: (i.build or _as_kwargs(i.cls), i.cls.schema_version, i.tuple_fields)
-            for name, i in _REGISTRY.items()}
+    return {name: (i.build or _as_kwargs(i.cls), i.cls.schema_version, i.tuple_fields) for name, i in _REGISTRY.items()}
 
 
 def _as_kwargs(cls: type[Event]) -> Callable[[dict[str, Any]], Event]:
     return lambda payload: cls(**payload)
 
 
-def decode_event(
-    event_type: str, schema_version: int, payload: dict[str, Any], position: int
-) -> Event:
+def decode_event(event_type: str, schema_version: int, payload: dict[str, Any], position: int) -> Event:
     """Build the event object from a stored payload, upcasting older schema versions.
 
     Raises EventDecodingError naming the position for an unknown type or version.
@@ -219,14 +217,10 @@ def decode_event(
                     payload[name] = convert(value)
         return cls(**payload)
     except TypeError as exc:
-        raise EventDecodingError(
-            position, f"payload does not fit {event_type} v{cls.schema_version}: {exc}"
-        ) from None
+        raise EventDecodingError(position, f"payload does not fit {event_type} v{cls.schema_version}: {exc}") from None
 
 
-def _upcast(
-    event_type: str, version: int, target: int, payload: dict[str, Any], position: int
-) -> dict[str, Any]:
+def _upcast(event_type: str, version: int, target: int, payload: dict[str, Any], position: int) -> dict[str, Any]:
     if version > target:
         raise EventDecodingError(
             position,
@@ -235,9 +229,7 @@ def _upcast(
     while version < target:
         step = _UPCASTERS.get((event_type, version))
         if step is None:
-            raise EventDecodingError(
-                position, f"no upcaster for {event_type} from schema version {version}"
-            )
+            raise EventDecodingError(position, f"no upcaster for {event_type} from schema version {version}")
         payload = step(dict(payload))
         version += 1
     return payload

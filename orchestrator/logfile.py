@@ -50,9 +50,15 @@ class LogLine:
     event: Event
 
     def as_json(self) -> dict[str, Any]:
-        return {"stream": self.stream, "version": self.version, "type": self.type,
-                "schema_version": self.schema_version, "payload": self.payload,
-                "metadata": self.metadata, "sim_time": self.sim_time}
+        return {
+            "stream": self.stream,
+            "version": self.version,
+            "type": self.type,
+            "schema_version": self.schema_version,
+            "payload": self.payload,
+            "metadata": self.metadata,
+            "sim_time": self.sim_time,
+        }
 
 
 def record_json(record: RecordedEvent, *, zero_wall_clock: bool = False) -> dict[str, Any]:
@@ -60,9 +66,15 @@ def record_json(record: RecordedEvent, *, zero_wall_clock: bool = False) -> dict
     payload = record.payload
     if zero_wall_clock and WALL_CLOCK_FIELDS.intersection(payload):
         payload = {k: (0.0 if k in WALL_CLOCK_FIELDS else v) for k, v in payload.items()}
-    return {"stream": record.stream_id, "version": record.stream_version, "type": record.event_type,
-            "schema_version": record.schema_version, "payload": payload, "metadata": record.metadata,
-            "sim_time": record.sim_time}
+    return {
+        "stream": record.stream_id,
+        "version": record.stream_version,
+        "type": record.event_type,
+        "schema_version": record.schema_version,
+        "payload": payload,
+        "metadata": record.metadata,
+        "sim_time": record.sim_time,
+    }
 
 
 def dump_line(obj: dict[str, Any]) -> str:
@@ -77,8 +89,10 @@ def export_lines(records: Iterable[RecordedEvent], *, zero_wall_clock: bool = Fa
     """
     for n, record in enumerate(records, start=1):
         if record.position != n:
-            raise StoreError(f"the log has no event at position {n} (next is {record.position}): "
-                             "a log file's line numbers are its positions")
+            raise StoreError(
+                f"the log has no event at position {n} (next is {record.position}): "
+                "a log file's line numbers are its positions"
+            )
         yield dump_line(record_json(record, zero_wall_clock=zero_wall_clock))
 
 
@@ -98,8 +112,12 @@ def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
         parsed = _parse_line(text, n, source)
         expected = versions.get(parsed.stream, 0) + 1
         if parsed.version != expected:
-            raise LogFileError(source, n, f"stream {parsed.stream!r} version {parsed.version}, "
-                               f"expected {expected} (versions of a stream go 1, 2, 3, ...)")
+            raise LogFileError(
+                source,
+                n,
+                f"stream {parsed.stream!r} version {parsed.version}, "
+                f"expected {expected} (versions of a stream go 1, 2, 3, ...)",
+            )
         versions[parsed.stream] = parsed.version
         cause = parsed.metadata.get("causation_id")
         if cause is not None and not (isinstance(cause, int) and 1 <= cause < n):
@@ -107,10 +125,14 @@ def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
         command = parsed.metadata.get("command_id")
         if command is not None:
             last = commands.get(command)
-            if last is not None and (last != n - 1 or out[-1].stream != parsed.stream
-                                     or _append_key(out[-1]) != _append_key(parsed)):
-                raise LogFileError(source, n, f"command_id {command!r} was used for another append "
-                                   f"(line {last}); a command appends once")
+            if last is not None and (
+                last != n - 1 or out[-1].stream != parsed.stream or _append_key(out[-1]) != _append_key(parsed)
+            ):
+                raise LogFileError(
+                    source,
+                    n,
+                    f"command_id {command!r} was used for another append (line {last}); a command appends once",
+                )
             commands[command] = n
         out.append(parsed)
     return out
@@ -125,11 +147,22 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
         raise LogFileError(source, n, f"expected a JSON object, got {type(obj).__name__}")
     if set(obj) != set(KEYS):
         missing, extra = sorted(set(KEYS) - set(obj)), sorted(set(obj) - set(KEYS))
-        raise LogFileError(source, n, "keys must be " + ", ".join(KEYS)
-                           + (f"; missing {', '.join(missing)}" if missing else "")
-                           + (f"; unexpected {', '.join(extra)}" if extra else ""))
-    for key, kind in (("stream", str), ("version", int), ("type", str), ("schema_version", int),
-                      ("payload", dict), ("metadata", dict)):
+        raise LogFileError(
+            source,
+            n,
+            "keys must be "
+            + ", ".join(KEYS)
+            + (f"; missing {', '.join(missing)}" if missing else "")
+            + (f"; unexpected {', '.join(extra)}" if extra else ""),
+        )
+    for key, kind in (
+        ("stream", str),
+        ("version", int),
+        ("type", str),
+        ("schema_version", int),
+        ("payload", dict),
+        ("metadata", dict),
+    ):
         value = obj[key]
         if not isinstance(value, kind) or isinstance(value, bool):
             raise LogFileError(source, n, f"{key} must be a {kind.__name__}, got {value!r}")
@@ -138,13 +171,22 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
         raise LogFileError(source, n, f"sim_time must be a number or null, got {sim_time!r}")
     unknown = sorted(set(obj["metadata"]) - METADATA_KEYS)
     if unknown:
-        raise LogFileError(source, n, f"metadata {', '.join(unknown)} cannot be imported "
-                           f"(known: {', '.join(sorted(METADATA_KEYS))})")
+        raise LogFileError(
+            source, n, f"metadata {', '.join(unknown)} cannot be imported (known: {', '.join(sorted(METADATA_KEYS))})"
+        )
     epoch = obj["metadata"].get("epoch")
-    if epoch is not None and (isinstance(epoch, bool) or not isinstance(epoch, int) or epoch < 1
-                              or not isinstance(obj["metadata"].get("correlation_id"), str)):
-        raise LogFileError(source, n, f"metadata epoch must be a positive integer with a correlation_id "
-                           f"(the mission whose lease it was), got {epoch!r}")
+    if epoch is not None and (
+        isinstance(epoch, bool)
+        or not isinstance(epoch, int)
+        or epoch < 1
+        or not isinstance(obj["metadata"].get("correlation_id"), str)
+    ):
+        raise LogFileError(
+            source,
+            n,
+            f"metadata epoch must be a positive integer with a correlation_id "
+            f"(the mission whose lease it was), got {epoch!r}",
+        )
     try:
         event = decode_event(obj["type"], obj["schema_version"], obj["payload"], n)
     except EventDecodingError as exc:
@@ -155,10 +197,22 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
         written = json.loads(dump_line(event_payload(event)))
         for field, value in obj["payload"].items():
             if written.get(field) != value:
-                raise LogFileError(source, n, f"{obj['type']} payload field {field!r} would be stored as "
-                                   f"{written.get(field)!r}, not {value!r}")
-    return LogLine(n, obj["stream"], obj["version"], obj["type"], obj["schema_version"], obj["payload"],
-                   obj["metadata"], None if sim_time is None else float(sim_time), event)
+                raise LogFileError(
+                    source,
+                    n,
+                    f"{obj['type']} payload field {field!r} would be stored as {written.get(field)!r}, not {value!r}",
+                )
+    return LogLine(
+        n,
+        obj["stream"],
+        obj["version"],
+        obj["type"],
+        obj["schema_version"],
+        obj["payload"],
+        obj["metadata"],
+        None if sim_time is None else float(sim_time),
+        event,
+    )
 
 
 def _no_constant(name: str) -> None:
@@ -175,15 +229,23 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
     """
     existing = store.read_all(1, len(lines) + 1, decode=False)
     if len(existing) > len(lines):
-        raise LogFileError(source, len(lines), f"{store.url_for_display} holds more events than the file "
-                           f"({store.last_position()} > {len(lines)}): import into an empty database")
+        raise LogFileError(
+            source,
+            len(lines),
+            f"{store.url_for_display} holds more events than the file "
+            f"({store.last_position()} > {len(lines)}): import into an empty database",
+        )
     for record, line in zip(existing, lines):
         if record.position != line.line or record_json(record) != line.as_json():
-            raise LogFileError(source, line.line, f"{store.url_for_display} already holds a different event "
-                               f"at position {record.position}: import into an empty database")
+            raise LogFileError(
+                source,
+                line.line,
+                f"{store.url_for_display} already holds a different event "
+                f"at position {record.position}: import into an empty database",
+            )
     appended = 0
     leases = None
-    for batch in _batches(lines[len(existing):]):
+    for batch in _batches(lines[len(existing) :]):
         head = batch[0]
         fence = None
         if head.metadata.get("epoch") is not None:
@@ -191,13 +253,19 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
             leases = leases or LeaseTable(store)
             fence = leases.restore(f"{MISSION_LEASE}{head.metadata['correlation_id']}", head.metadata["epoch"])
         positions = store.append(
-            head.stream, [NewEvent(x.event, x.sim_time, x.metadata.get("causation_id")) for x in batch],
-            head.version - 1, head.metadata.get("command_id"),
-            correlation_id=head.metadata.get("correlation_id"), fence=fence)
+            head.stream,
+            [NewEvent(x.event, x.sim_time, x.metadata.get("causation_id")) for x in batch],
+            head.version - 1,
+            head.metadata.get("command_id"),
+            correlation_id=head.metadata.get("correlation_id"),
+            fence=fence,
+        )
         if positions != [x.line for x in batch]:
-            raise StoreError(f"{source}:{head.line}: {store.url_for_display} stored lines {head.line}-"
-                             f"{batch[-1].line} at positions {positions[0]}-{positions[-1]}: "
-                             "another writer appended during the import")
+            raise StoreError(
+                f"{source}:{head.line}: {store.url_for_display} stored lines {head.line}-"
+                f"{batch[-1].line} at positions {positions[0]}-{positions[-1]}: "
+                "another writer appended during the import"
+            )
         appended += len(batch)
     return appended
 
@@ -228,5 +296,14 @@ def read_log_file(path: str) -> list[LogLine]:
         raise ConfigurationError(f"{path}: not UTF-8 text ({exc})") from None
 
 
-__all__ = ["KEYS", "LogFileError", "LogLine", "dump_line", "export_lines", "import_lines", "parse_lines",
-           "read_log_file", "record_json"]
+__all__ = [
+    "KEYS",
+    "LogFileError",
+    "LogLine",
+    "dump_line",
+    "export_lines",
+    "import_lines",
+    "parse_lines",
+    "read_log_file",
+    "record_json",
+]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any, Protocol, runtime_checkable
 
 from orchestrator.errors import ConfigurationError
@@ -71,7 +71,7 @@ class ActionRejected(ConfigurationError):
     """An action could not be started: unknown action, missing or unknown argument."""
 
 
-class ActionStatus(str, Enum):
+class ActionStatus(StrEnum):
     """RUNNING until the action ends in SUCCESS or FAILURE; HALTED when stopped by `halt`
     or preempted by a newer action of the same robot (not a failure of the robot)."""
 

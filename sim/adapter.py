@@ -54,7 +54,7 @@ class SimAdapter:
         trace = self.fleet.trace
         if trace is None:
             raise ActionRejected("this fleet was built without a trace: no observations to read")
-        new = trace.records[self._seen:]
+        new = trace.records[self._seen :]
         self._seen = len(trace.records)
         return [r for r in new if r.kind in kinds]
 
@@ -70,9 +70,17 @@ class SimAdapter:
             raise ActionRejected(f"unknown robot {robot!r} (known: {', '.join(self.robots())})")
         body = fleet.robots[robot]
         x, y, theta = body.pose
-        return RobotState(robot=robot, x=x, y=y, theta=theta, battery=body.battery_at(fleet.now),
-                          docked=body.docked, localised=body.localised,
-                          carrying=fleet.inventory.at(robot), location=fleet.location_of(robot))
+        return RobotState(
+            robot=robot,
+            x=x,
+            y=y,
+            theta=theta,
+            battery=body.battery_at(fleet.now),
+            docked=body.docked,
+            localised=body.localised,
+            carrying=fleet.inventory.at(robot),
+            location=fleet.location_of(robot),
+        )
 
     def start(self, action: str, args: Mapping[str, str]) -> ActionHandle:
         ordered = check_action(action, args)
@@ -119,4 +127,3 @@ class SimAdapter:
         if job is None or job.handle != handle:
             raise ActionRejected(f"handle {handle.id} was not issued by this adapter")
         return job
-

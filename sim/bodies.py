@@ -57,8 +57,7 @@ class RobotIndex:
         hit = self._drop(dx * dx + dy * dy < (self.r + radius) ** 2, exclude)
         return self.names[int(np.argmax(hit))] if hit.any() else None
 
-    def any_near(self, x: float, y: float, dist: float, exclude: str | None = None,
-                 predict: float = 0.0) -> bool:
+    def any_near(self, x: float, y: float, dist: float, exclude: str | None = None, predict: float = 0.0) -> bool:
         """True if a robot (or where it will be within `predict` s) may be within `dist` of (x, y)."""
         if not self.names:
             return False
@@ -66,16 +65,25 @@ class RobotIndex:
         near = self._drop((np.abs(self.x - x) < reach) & (np.abs(self.y - y) < reach), exclude)
         return bool(near.any())
 
-    def discs_near(self, x0: float, y0: float, x1: float, y1: float, exclude: str | None = None,
-                   predict: float = 0.0, stationary_only: bool = False) -> list[tuple[float, float, float, str]]:
+    def discs_near(
+        self,
+        x0: float,
+        y0: float,
+        x1: float,
+        y1: float,
+        exclude: str | None = None,
+        predict: float = 0.0,
+        stationary_only: bool = False,
+    ) -> list[tuple[float, float, float, str]]:
         """(x, y, radius, name) discs of robots that may reach the box [x0, x1] x [y0, y1]:
         each robot now and, if moving and predict > 0, where it will be in predict/2 and predict s.
         stationary_only leaves out robots that are moving."""
         if not self.names:
             return []
         reach = self.r + (np.maximum(self.v, 0.0) * predict if predict > 0 else 0.0)
-        near = self._drop((self.x > x0 - reach) & (self.x < x1 + reach) & (self.y > y0 - reach)
-                          & (self.y < y1 + reach), exclude)
+        near = self._drop(
+            (self.x > x0 - reach) & (self.x < x1 + reach) & (self.y > y0 - reach) & (self.y < y1 + reach), exclude
+        )
         if stationary_only:
             near &= self.v == 0.0
         out = []

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -24,10 +24,10 @@ def run(
     scenario: Annotated[str, typer.Argument(help=f"A shipped scenario ({', '.join(shipped_scenarios())}) or a path.")],
     out: Annotated[Path, typer.Option("-o", "--out", help="Trace file to write (JSON lines).")],
     seed: Annotated[int, typer.Option("--seed", help="Seed of every random source.")] = 0,
-    until: Annotated[Optional[float], typer.Option(help="Stop at this sim time (default: its duration).")] = None,
-    db: Annotated[Optional[str], typer.Option("--db", help="Also append the trace as events to this database.")] = None,
+    until: Annotated[float | None, typer.Option(help="Stop at this sim time (default: its duration).")] = None,
+    db: Annotated[str | None, typer.Option("--db", help="Also append the trace as events to this database.")] = None,
     mission: Annotated[str, typer.Option(help="Mission id for the appended action events.")] = "sim",
-    pose_period: Annotated[Optional[float], typer.Option(help="Seconds between pose samples.")] = None,
+    pose_period: Annotated[float | None, typer.Option(help="Seconds between pose samples.")] = None,
 ) -> None:
     """Run SCENARIO's scripted actions per robot and write the trace."""
     from sim.adapter import SimAdapter  # the robot model pulls in OSQP: load it only when running
@@ -46,9 +46,14 @@ def run(
     out.write_text(writer.dumps(), encoding="utf-8")
     for run_ in runs.values():
         last = run_.last
-        outcome = "no steps" if last is None else (
-            f"last {run_.last_action} {last.status.value}"
-            + (f" ({last.failure_kind}: {last.detail})" if last.failure_kind else ""))
+        outcome = (
+            "no steps"
+            if last is None
+            else (
+                f"last {run_.last_action} {last.status.value}"
+                + (f" ({last.failure_kind}: {last.detail})" if last.failure_kind else "")
+            )
+        )
         typer.echo(f"{run_.robot}: {run_.done}/{run_.steps} steps done, {outcome}")
     typer.echo(f"t={fleet.now:.1f}s  {len(writer.records)} records -> {out}")
     if db is not None:
@@ -67,7 +72,7 @@ def run(
 def plot(
     trace: Annotated[Path, typer.Argument(help="A trace written by `amrorch sim run`.")],
     out: Annotated[Path, typer.Option("-o", "--out", help="Image to write (PNG).")],
-    map_file: Annotated[Optional[Path], typer.Option("--map", help="Map YAML, if not the trace's.")] = None,
+    map_file: Annotated[Path | None, typer.Option("--map", help="Map YAML, if not the trace's.")] = None,
 ) -> None:
     """Draw the map, planned paths, trajectories and failures of TRACE."""
     from sim.plot import plot_trace

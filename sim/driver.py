@@ -203,8 +203,11 @@ class OrderDriver:
                 del self._current[robot]
                 self._finished(robot, handle, result)
             plan = self._plans[robot]
-            if (not plan or plan[0][0] in ("move_base", "dock")) and self._is_idle_or_homing(robot) \
-                    and self._charged(robot):
+            if (
+                (not plan or plan[0][0] in ("move_base", "dock"))
+                and self._is_idle_or_homing(robot)
+                and self._charged(robot)
+            ):
                 self._assign(robot)
             if plan:
                 action, args = plan[0]
@@ -247,8 +250,9 @@ class OrderDriver:
             elif handle.action == "wait_until_unload":
                 self.stats.delivered += 1
         if not plan and not docked:
-            plan.extend([("move_base", {"source": "", "destination": self._home[robot], "r": robot}),
-                         ("dock", {"r": robot})])
+            plan.extend(
+                [("move_base", {"source": "", "destination": self._home[robot], "r": robot}), ("dock", {"r": robot})]
+            )
 
     def _charged(self, robot: str) -> bool:
         """Enough battery for an order: below LOW_BATTERY a robot goes home; docked, it charges to RESUME."""
@@ -272,9 +276,11 @@ class OrderDriver:
         if self.adapter.fleet.robots[robot].docked:
             plan.append(("undock", {"r": robot}))
         o = order.component_type
-        plan.extend([
-            ("move_base", {"source": "", "destination": pick, "r": robot}),
-            ("wait_until_loading", {"l": pick, "o": o, "r": robot}),
-            ("move_base", {"source": "", "destination": order.drop, "r": robot}),
-            ("wait_until_unload", {"l": order.drop, "o": o, "r": robot}),
-        ])
+        plan.extend(
+            [
+                ("move_base", {"source": "", "destination": pick, "r": robot}),
+                ("wait_until_loading", {"l": pick, "o": o, "r": robot}),
+                ("move_base", {"source": "", "destination": order.drop, "r": robot}),
+                ("wait_until_unload", {"l": order.drop, "o": o, "r": robot}),
+            ]
+        )

@@ -101,9 +101,7 @@ def parse_faults(spec: Spec, names: dict[str, set[str]]) -> tuple[Fault, ...]:
                 text = value.str()
                 known = names.get(field_kind, set())
                 if text not in known:
-                    raise value.error(
-                        f"unknown {field_kind} {text!r} (known: {', '.join(sorted(known)) or 'none'})"
-                    )
+                    raise value.error(f"unknown {field_kind} {text!r} (known: {', '.join(sorted(known)) or 'none'})")
                 target = text
         if kind == "place_obstacle":
             names["obstacle"].add(target)

@@ -81,8 +81,7 @@ class Fleet:
         for name, rect in scenario.obstacles.items():
             self.place_obstacle(name, rect)
         for person in scenario.people:
-            self.world.add_person(person.name, person.waypoints, person.speed, person.start, person.radius,
-                                  person.loop)
+            self.world.add_person(person.name, person.waypoints, person.speed, person.start, person.radius, person.loop)
         self.inventory = Inventory(((i.id, i.type, i.location) for i in scenario.items), scenario.catalogue)
         self.operators = {o.location: Operator(o, self.sched, self.inventory) for o in scenario.operators}
         self.operator_by_name = {o.name: o for o in self.operators.values()}
@@ -129,8 +128,7 @@ class Fleet:
             self._finish(previous, None, f"preempted by {handle.action} (handle {handle.id})", halted=True)
         job = Job(handle, self.now)
         self.jobs[robot] = job
-        self.record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values),
-                     handle=handle.id)
+        self.record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values), handle=handle.id)
         if self.network_down(robot):
             self._finish(job, NETWORK_OUTAGE, f"no link to {robot} until t={self.network_down_until[robot]:g}")
         elif robot in self.software_failed and handle.action != "restart_software":
@@ -147,8 +145,9 @@ class Fleet:
     def network_down(self, robot: str) -> bool:
         return self.now < self.network_down_until.get(robot, -math.inf)
 
-    def _finish(self, job: Job, failure_kind: str | None = None, detail: str = "", *, halted: bool = False,
-                **data) -> None:
+    def _finish(
+        self, job: Job, failure_kind: str | None = None, detail: str = "", *, halted: bool = False, **data
+    ) -> None:
         if job.result.done:
             return
         if job.stop is not None:
@@ -160,9 +159,18 @@ class Fleet:
         job.result = ActionResult(status, failure_kind, detail, data)
         self._moving.pop(job.handle.robot, None)
         h = job.handle
-        self.record("action_finished", robot=h.robot, action=h.action, args=list(h.arg_values),
-                     handle=h.id, status=status.value, failure_kind=failure_kind, detail=detail,
-                     duration=self.now - job.started, **data)
+        self.record(
+            "action_finished",
+            robot=h.robot,
+            action=h.action,
+            args=list(h.arg_values),
+            handle=h.id,
+            status=status.value,
+            failure_kind=failure_kind,
+            detail=detail,
+            duration=self.now - job.started,
+            **data,
+        )
 
     def _after(self, job: Job, delay: float, effect: Callable[[], None] | None = None) -> None:
         """Finish `job` successfully after `delay` seconds, running `effect` first."""
@@ -252,8 +260,14 @@ class Fleet:
             job.stop = None
             for change in outcome.changes:
                 self.record_change(change)
-            self._finish(job, outcome.failure_kind, outcome.detail, components=list(outcome.components),
-                         requested=outcome.requested, operator=outcome.operator)
+            self._finish(
+                job,
+                outcome.failure_kind,
+                outcome.detail,
+                components=list(outcome.components),
+                requested=outcome.requested,
+                operator=outcome.operator,
+            )
 
         request = Request(kind, h.robot, h.arg("o"), quantity, done)
         job.stop = lambda: operator.withdraw(request)
@@ -352,8 +366,13 @@ class Fleet:
             self.trace.emit(self.now, kind, **data)
 
     def record_change(self, change: InventoryChange) -> None:
-        self.record("inventory", component=change.component, type=change.component_type,
-                     location=change.location, previous=change.previous)
+        self.record(
+            "inventory",
+            component=change.component,
+            type=change.component_type,
+            location=change.location,
+            previous=change.previous,
+        )
 
     def _record_path(self, robot: str) -> None:
         path = self.robots[robot].path
@@ -367,7 +386,11 @@ class Fleet:
     def _emit_meta(self) -> None:
         s = self.scenario
         self.record(
-            "meta", scenario=s.name, seed=self.seed, map=str(s.map_file), dt=DT,
+            "meta",
+            scenario=s.name,
+            seed=self.seed,
+            map=str(s.map_file),
+            dt=DT,
             locations={n: [loc.pose.x, loc.pose.y, loc.pose.theta] for n, loc in s.locations.items()},
             robots=[r.name for r in s.robots],
             walls={n: r.as_list() for n, r in s.walls.items()},
@@ -380,10 +403,17 @@ class Fleet:
             robot = self.robots[name]
             x, y, theta = robot.pose
             battery = robot.battery_at(self.now)
-            state = (round(x, 3), round(y, 3), round(theta, 3), round(battery, 3),
-                     robot.localised, robot.docked)
+            state = (round(x, 3), round(y, 3), round(theta, 3), round(battery, 3), robot.localised, robot.docked)
             if self._last_pose.get(name) != state:
                 self._last_pose[name] = state
-                self.record("pose", robot=name, x=x, y=y, theta=theta, battery=battery,
-                             localised=robot.localised, docked=robot.docked)
+                self.record(
+                    "pose",
+                    robot=name,
+                    x=x,
+                    y=y,
+                    theta=theta,
+                    battery=battery,
+                    localised=robot.localised,
+                    docked=robot.docked,
+                )
         self.sched.schedule_in(self.scenario.pose_period, self._sample_poses)

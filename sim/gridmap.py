@@ -30,7 +30,7 @@ class MapError(ConfigurationError):
 class OccupancyGrid:
     """A 2-D grid of FREE / OCCUPIED / UNKNOWN cells with a resolution (m/cell) and an origin."""
 
-    __slots__ = ("state", "blocked", "resolution", "origin", "_cache")
+    __slots__ = ("_cache", "blocked", "origin", "resolution", "state")
 
     def __init__(self, state: np.ndarray, resolution: float, origin: tuple[float, float]) -> None:
         if state.ndim != 2:
@@ -75,8 +75,11 @@ class OccupancyGrid:
                 raise MapError(f"{path}: missing field {key!r}")
         resolution = _number(path, meta, "resolution", positive=True)
         origin = meta["origin"]
-        if not (isinstance(origin, list) and len(origin) == 3
-                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin)):
+        if not (
+            isinstance(origin, list)
+            and len(origin) == 3
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in origin)
+        ):
             raise MapError(f"{path}: field 'origin' must be [x, y, yaw], got {origin!r}")
         if origin[2] != 0:
             raise MapError(f"{path}: field 'origin' has yaw {origin[2]}; rotated maps are not supported")
@@ -86,8 +89,10 @@ class OccupancyGrid:
         occ_t = _number(path, meta, "occupied_thresh")
         free_t = _number(path, meta, "free_thresh")
         if not 0 <= free_t < occ_t <= 1:
-            raise MapError(f"{path}: need 0 <= free_thresh < occupied_thresh <= 1, "
-                           f"got free_thresh={free_t}, occupied_thresh={occ_t}")
+            raise MapError(
+                f"{path}: need 0 <= free_thresh < occupied_thresh <= 1, "
+                f"got free_thresh={free_t}, occupied_thresh={occ_t}"
+            )
         mode = meta.get("mode", "trinary")
         if mode != "trinary":
             raise MapError(f"{path}: field 'mode' {mode!r} is not supported (only 'trinary')")
@@ -139,13 +144,11 @@ class OccupancyGrid:
 
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
         """(row, col) of the cell containing world point (x, y); may lie outside the grid."""
-        return (math.floor((y - self.origin[1]) / self.resolution),
-                math.floor((x - self.origin[0]) / self.resolution))
+        return (math.floor((y - self.origin[1]) / self.resolution), math.floor((x - self.origin[0]) / self.resolution))
 
     def cell_to_world(self, row: int, col: int) -> tuple[float, float]:
         """World coordinates of the centre of cell (row, col)."""
-        return (self.origin[0] + (col + 0.5) * self.resolution,
-                self.origin[1] + (row + 0.5) * self.resolution)
+        return (self.origin[0] + (col + 0.5) * self.resolution, self.origin[1] + (row + 0.5) * self.resolution)
 
     def in_bounds(self, row: int, col: int) -> bool:
         h, w = self.state.shape
@@ -224,8 +227,12 @@ class OccupancyGrid:
         return OccupancyGrid(state, self.resolution, self.origin)
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, OccupancyGrid) and self.resolution == other.resolution
-                and self.origin == other.origin and np.array_equal(self.state, other.state))
+        return (
+            isinstance(other, OccupancyGrid)
+            and self.resolution == other.resolution
+            and self.origin == other.origin
+            and np.array_equal(self.state, other.state)
+        )
 
     def __repr__(self) -> str:
         h, w = self.state.shape

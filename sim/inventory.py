@@ -114,5 +114,6 @@ class Inventory:
 
     def empty(self, holder: str, component_type: str | None = None) -> list[InventoryChange]:
         """Remove every component (of a type) from a holder: an emptied shelf."""
-        return [self.move(c, None) for c in self.at(holder)
-                if component_type is None or self._type[c] == component_type]
+        return [
+            self.move(c, None) for c in self.at(holder) if component_type is None or self._type[c] == component_type
+        ]

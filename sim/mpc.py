@@ -42,7 +42,6 @@ class MpcParams:
     scaling: int = 0  # rescaling on every matrix update costs more than it saves here
     rho: float = 0.1
 
-
     def __post_init__(self) -> None:
         if not (isinstance(self.horizon, int) and self.horizon >= 1):
             raise ValueError(f"MpcParams.horizon must be an integer >= 1, got {self.horizon!r}")
@@ -150,11 +149,22 @@ class LtvMpc:
         self._rate = np.tile([p.a_max * dt, p.alpha_max * dt], N)
         self.solver = osqp.OSQP()
         self.solver.setup(
-            P, np.zeros(n), A, self._l, self._u,
-            verbose=False, warm_starting=True, polishing=False,
-            eps_abs=p.eps, eps_rel=p.eps, max_iter=p.max_iter, rho=p.rho,
-            check_termination=p.check_termination, scaling=p.scaling,
-            adaptive_rho=True, adaptive_rho_interval=25,  # a fixed interval: no timing-based rho
+            P,
+            np.zeros(n),
+            A,
+            self._l,
+            self._u,
+            verbose=False,
+            warm_starting=True,
+            polishing=False,
+            eps_abs=p.eps,
+            eps_rel=p.eps,
+            max_iter=p.max_iter,
+            rho=p.rho,
+            check_termination=p.check_termination,
+            scaling=p.scaling,
+            adaptive_rho=True,
+            adaptive_rho_interval=25,  # a fixed interval: no timing-based rho
         )
         self.m, self.n = m, n
         self._xs, self._ys = np.zeros(n), np.zeros(m)
@@ -302,8 +312,9 @@ def build_qp_loops(p: MpcParams, e0, th_ref, v_ref, w_ref, residual, u_prev):
     for k in range(N):
         ur = (v_ref[k], w_ref[k])
         ur_prev = prev if k == 0 else (v_ref[k - 1], w_ref[k - 1])
-        for j, (lim_lo, lim_hi, rate) in enumerate(((p.v_min, p.v_max, p.a_max * dt),
-                                                    (-p.w_max, p.w_max, p.alpha_max * dt))):
+        for j, (lim_lo, lim_hi, rate) in enumerate(
+            ((p.v_min, p.v_max, p.a_max * dt), (-p.w_max, p.w_max, p.alpha_max * dt))
+        ):
             put(r_in + 2 * k + j, nx + 2 * k + j, 1.0)
             lo[r_in + 2 * k + j], hi[r_in + 2 * k + j] = lim_lo - ur[j], lim_hi - ur[j]
             put(r_rate + 2 * k + j, nx + 2 * k + j, 1.0)

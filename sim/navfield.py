@@ -59,8 +59,9 @@ class NavFieldCache:
         self._fields[goal] = tree
         return tree
 
-    def path(self, start: tuple[float, float], goal: tuple[float, float],
-             snap: float = 0.3) -> list[tuple[float, float]] | None:
+    def path(
+        self, start: tuple[float, float], goal: tuple[float, float], snap: float = 0.3
+    ) -> list[tuple[float, float]] | None:
         """Like `plan_path` on this grid (snapping, string pulling), or None if unreachable."""
         grid = self.grid
         s = snap_to_free(grid, *start, snap)

@@ -116,9 +116,14 @@ class Operator:
         request.timer = None
         if request in self._queue:
             self._queue.remove(request)
-        request.on_done(Outcome(self.name, HUMAN_ROBOT_INTERACTION_FAILURES,
-                                f"no operator at {self.location} within {self.spec.patience:g} s",
-                                requested=request.quantity))
+        request.on_done(
+            Outcome(
+                self.name,
+                HUMAN_ROBOT_INTERACTION_FAILURES,
+                f"no operator at {self.location} within {self.spec.patience:g} s",
+                requested=request.quantity,
+            )
+        )
 
     def _next(self) -> None:
         if not self.present or self._serving is not None or not self._queue:
@@ -140,8 +145,12 @@ class Operator:
     def _serve(self, request: Request, u_refuse: float, u_partial: float, u_amount: float) -> Outcome:
         q = request.quantity
         if u_refuse < self.spec.refuse_probability:
-            return Outcome(self.name, HUMAN_ROBOT_INTERACTION_FAILURES,
-                           f"{self.name} refused to {request.kind} {request.component}", requested=q)
+            return Outcome(
+                self.name,
+                HUMAN_ROBOT_INTERACTION_FAILURES,
+                f"{self.name} refused to {request.kind} {request.component}",
+                requested=q,
+            )
         if request.kind == LOAD:
             pick = self._inventory.pick(self.location, request.component, q)
             destination = request.robot

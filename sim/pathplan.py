@@ -233,8 +233,9 @@ def plan_path(
     return finish_path(grid, start, goal, points)
 
 
-def finish_path(grid: OccupancyGrid, start: tuple[float, float], goal: tuple[float, float],
-                points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+def finish_path(
+    grid: OccupancyGrid, start: tuple[float, float], goal: tuple[float, float], points: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
     """Put the exact start/goal on a cell path's ends (where free) and string-pull it."""
     points[0] = start if grid.is_free(*start) else points[0]
     points[-1] = goal if grid.is_free(*goal) else points[-1]

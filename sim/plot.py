@@ -14,11 +14,11 @@ import matplotlib
 
 matplotlib.use("Agg")  # headless: never open a window, never need a display
 
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.patches import Rectangle
 
-from sim.gridmap import FREE, OccupancyGrid  # noqa: E402
-from sim.trace import TraceError, TraceRecord  # noqa: E402
+from sim.gridmap import FREE, OccupancyGrid
+from sim.trace import TraceError, TraceRecord
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 
@@ -34,8 +34,9 @@ def plot_trace(records: Sequence[TraceRecord], out: Path, map_file: Path | None 
     grid = OccupancyGrid.load(map_path)
 
     fig, ax = plt.subplots(figsize=(8, 8 * (grid.extent[3] - grid.extent[2]) / (grid.extent[1] - grid.extent[0]) + 0.6))
-    ax.imshow(grid.state != FREE, cmap="Greys", origin="lower", extent=grid.extent, vmin=0, vmax=1.6,
-              interpolation="nearest")
+    ax.imshow(
+        grid.state != FREE, cmap="Greys", origin="lower", extent=grid.extent, vmin=0, vmax=1.6, interpolation="nearest"
+    )
     moved = {r.data["target"] for r in records if r.kind == "fault" and r.data["type"] == "move_wall"}
     for label, rect in meta.get("walls", {}).items():
         if label in moved:
@@ -56,24 +57,34 @@ def plot_trace(records: Sequence[TraceRecord], out: Path, map_file: Path | None 
             ax.plot(xs, ys, linestyle="--", linewidth=0.9, color=colour.get(r.data["robot"], "grey"), alpha=0.6)
     for robot, samples in poses.items():
         if samples:
-            ax.plot([s[1] for s in samples], [s[2] for s in samples], linewidth=2.0,
-                    color=colour.get(robot, "grey"), label=f"{robot} trajectory")
+            ax.plot(
+                [s[1] for s in samples],
+                [s[2] for s in samples],
+                linewidth=2.0,
+                color=colour.get(robot, "grey"),
+                label=f"{robot} trajectory",
+            )
 
     stock = meta.get("inventory", {})
     for name_, pose in meta.get("locations", {}).items():
         ax.plot(pose[0], pose[1], marker="s", markersize=7, color="tab:cyan", markeredgecolor="black")
         held = ", ".join(f"{n} {t}" for t, n in stock.get(name_, {}).items())
         label = f"{name_}\n[{held}]" if held else name_
-        ax.annotate(label, (pose[0], pose[1]), textcoords="offset points", xytext=(6, -18 if held else -12),
-                    fontsize=8)
+        ax.annotate(label, (pose[0], pose[1]), textcoords="offset points", xytext=(6, -18 if held else -12), fontsize=8)
 
     for r in records:
         if r.kind == "action_finished" and r.data["status"] == "FAILURE":
             x, y = _pose_at(poses.get(r.data["robot"], []), r.t)
             ax.plot(x, y, marker="X", markersize=14, color="red", markeredgecolor="black")
-            ax.annotate(f"{r.data['failure_kind']}\n{r.data['action']} t={r.t:.1f}s", (x, y),
-                        textcoords="offset points", xytext=(8, 6), fontsize=8, color="darkred",
-                        bbox={"boxstyle": "round", "fc": "white", "ec": "darkred", "alpha": 0.85})
+            ax.annotate(
+                f"{r.data['failure_kind']}\n{r.data['action']} t={r.t:.1f}s",
+                (x, y),
+                textcoords="offset points",
+                xytext=(8, 6),
+                fontsize=8,
+                color="darkred",
+                bbox={"boxstyle": "round", "fc": "white", "ec": "darkred", "alpha": 0.85},
+            )
         elif r.kind == "fault":
             if "rect" in r.data:
                 _rect(ax, r.data["rect"], "red", 0.45, f"{r.data['type']} {r.data['target']} t={r.t:.0f}s")
@@ -98,9 +109,18 @@ def plot_trace(records: Sequence[TraceRecord], out: Path, map_file: Path | None 
 
 def _rect(ax, rect: Sequence[float], colour: str, alpha: float, label: str, fill: bool = True) -> None:
     x0, y0, x1, y1 = rect
-    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=colour if fill else "none",
-                           edgecolor=colour, alpha=alpha if fill else 0.9, linewidth=1.2,
-                           linestyle="-" if fill else ":"))
+    ax.add_patch(
+        Rectangle(
+            (x0, y0),
+            x1 - x0,
+            y1 - y0,
+            facecolor=colour if fill else "none",
+            edgecolor=colour,
+            alpha=alpha if fill else 0.9,
+            linewidth=1.2,
+            linestyle="-" if fill else ":",
+        )
+    )
     ax.annotate(label, (x0, y1), textcoords="offset points", xytext=(0, 2), fontsize=6, color=colour)
 
 

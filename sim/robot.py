@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.mpc import LtvMpc, MpcParams, wrap_angle
-from sim.navstatus import (  # noqa: F401 (re-exported: callers import them from sim.robot)
+from sim.navstatus import (
     ARRIVED,
     COLLISION_FIXED,
     COLLISION_MOVABLE,
@@ -51,8 +51,17 @@ class RobotParams:
     lookahead: float = 1.5
 
     def __post_init__(self) -> None:
-        for name in ("v_max", "w_max", "a_max", "alpha_max", "radius", "goal_tolerance",
-                     "stuck_timeout", "replan_interval", "lookahead"):
+        for name in (
+            "v_max",
+            "w_max",
+            "a_max",
+            "alpha_max",
+            "radius",
+            "goal_tolerance",
+            "stuck_timeout",
+            "replan_interval",
+            "lookahead",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"RobotParams.{name} must be a positive number, got {value!r}")
@@ -62,8 +71,7 @@ class RobotParams:
                 raise ValueError(f"RobotParams.{name} must be a number >= 0, got {value!r}")
 
     def mpc(self, dt: float) -> MpcParams:
-        return MpcParams(dt=dt, v_max=self.v_max, w_max=self.w_max,
-                         a_max=self.a_max, alpha_max=self.alpha_max)
+        return MpcParams(dt=dt, v_max=self.v_max, w_max=self.w_max, a_max=self.a_max, alpha_max=self.alpha_max)
 
 
 _ALIGN_START, _ALIGN_DONE = 0.35, 0.05  # rad: rotate in place before tracking when off by more
@@ -74,8 +82,9 @@ _LOCAL_RANGE = 5.0  # m: people and parked robots farther along the path are not
 class Robot:
     """One robot in a World. Pose is (x, y, theta); velocity is (v, omega)."""
 
-    def __init__(self, name: str, params: RobotParams, pose: tuple[float, float, float],
-                 world: World, now: float = 0.0) -> None:
+    def __init__(
+        self, name: str, params: RobotParams, pose: tuple[float, float, float], world: World, now: float = 0.0
+    ) -> None:
         self.name = name
         self.params = params
         self.world = world
@@ -195,20 +204,25 @@ class Robot:
         p, world = self.params, self.world
         start, goal = (self._x, self._y), self.goal
         inflate = p.radius + p.planning_margin
-        persistent = world.persistent_path(start, goal, inflate) or \
-            world.persistent_path(start, goal, p.radius)
+        persistent = world.persistent_path(start, goal, inflate) or world.persistent_path(start, goal, p.radius)
         if persistent is None:
-            self._fail(PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) "
-                                      f"to ({goal[0]:.2f}, {goal[1]:.2f})")
+            self._fail(
+                PATH_PLANNING, f"no path from ({start[0]:.2f}, {start[1]:.2f}) to ({goal[0]:.2f}, {goal[1]:.2f})"
+            )
             return
         # Plan round people and parked robots near us only: robots on their way, and
         # anything farther than _LOCAL_RANGE, will likely have moved when we get there
         # (the look-ahead stops us if not, and we replan then).
         in_way = self._what_blocks(persistent, now, stationary_robots_only=True, within=_LOCAL_RANGE)
         near = (start[0], start[1], _LOCAL_RANGE)
-        points = persistent if in_way is None else (
-            plan_path(world.planning_grid(now, inflate, self.name, near=near), start, goal)
-            or plan_path(world.planning_grid(now, p.radius, self.name, near=near), start, goal))
+        points = (
+            persistent
+            if in_way is None
+            else (
+                plan_path(world.planning_grid(now, inflate, self.name, near=near), start, goal)
+                or plan_path(world.planning_grid(now, p.radius, self.name, near=near), start, goal)
+            )
+        )
         if points is None:
             if self._blocker is None:
                 self._blocker = in_way or self._what_blocks(persistent, now)
@@ -219,18 +233,25 @@ class Robot:
         self._wait_backoff = 0.5
         # Fillets keep clear of walls and boxes, and of the people and robots planned round.
         keep_off = p.radius + p.planning_margin / 2
-        check = world.planning_grid(now, keep_off, transient=False) if in_way is None else \
-            world.planning_grid(now, keep_off, self.name, near=near)
+        check = (
+            world.planning_grid(now, keep_off, transient=False)
+            if in_way is None
+            else world.planning_grid(now, keep_off, self.name, near=near)
+        )
         self._path_version = world.version
-        self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max,
-                                   v_start=0.0, check=check)
+        self.path = path = RefPath(points, v_max=p.v_max, w_max=p.w_max, a_max=0.8 * p.a_max, v_start=0.0, check=check)
         self._index = 0
         self._tau = 0.0
         err = float(wrap_angle(path.theta[min(len(path) - 1, 10)] - self._th))
         self._mode = "align" if abs(err) > _ALIGN_START else "track"
 
-    def _what_blocks(self, points: list[tuple[float, float]], now: float,
-                     stationary_robots_only: bool = False, within: float = math.inf) -> tuple[str, str] | None:
+    def _what_blocks(
+        self,
+        points: list[tuple[float, float]],
+        now: float,
+        stationary_robots_only: bool = False,
+        within: float = math.inf,
+    ) -> tuple[str, str] | None:
         """The first person or robot on the path within `within` metres along it, or None."""
         pts = np.asarray(points)
         seg = [np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.05) + 1)) for a, b in zip(pts, pts[1:])]
@@ -238,9 +259,15 @@ class Robot:
         if math.isfinite(within):
             along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))))
             xy = xy[: int(np.searchsorted(along, within, side="right"))]
-        hit = self.world.first_blocked(xy[:, 0], xy[:, 1], self.params.radius + 0.02, now, self.name,
-                                       origin=(self._x, self._y),
-                                       stationary_robots_only=stationary_robots_only)
+        hit = self.world.first_blocked(
+            xy[:, 0],
+            xy[:, 1],
+            self.params.radius + 0.02,
+            now,
+            self.name,
+            origin=(self._x, self._y),
+            stationary_robots_only=stationary_robots_only,
+        )
         return None if hit is None or hit[1][0] == "fixed" else hit[1]
 
     def control_step(self, now: float, dt: float = 0.1) -> NavStatus:
@@ -256,8 +283,7 @@ class Robot:
         if self.battery_at(now) <= 0.0:
             return self._fail(MECHANICAL, f"robot {self.name}: battery empty")
         if not self.localised:
-            return self._fail(LOCALIZATION, f"robot {self.name} lost localisation at "
-                                            f"({self._x:.2f}, {self._y:.2f})")
+            return self._fail(LOCALIZATION, f"robot {self.name} lost localisation at ({self._x:.2f}, {self._y:.2f})")
         wx, wy, wt = self._watch
         if math.hypot(self._x - wx, self._y - wy) > 0.25:
             self._watch = (self._x, self._y, now)
@@ -265,8 +291,7 @@ class Robot:
         elif now - wt > p.stuck_timeout:
             if self._blocker is not None:
                 kind, name = self._blocker
-                return self._fail(PATH_PLANNING, f"blocked by {kind} {name} for "
-                                                 f"{now - self._blocked_since:.0f} s")
+                return self._fail(PATH_PLANNING, f"blocked by {kind} {name} for {now - self._blocked_since:.0f} s")
             return self._fail(PATH_PLANNING, f"no progress for {now - wt:.0f} s")
 
         if self._mode == "wait":
@@ -306,11 +331,19 @@ class Robot:
         # The path was clear of walls and boxes when planned: while the geometry is unchanged
         # and no person or robot is within reach, there is nothing to look at.
         if self.world.version == self._path_version and not self.world.transient_near(
-                self._x, self._y, dist + self.params.radius + 0.02, now, self.name, predict=1.0):
+            self._x, self._y, dist + self.params.radius + 0.02, now, self.name, predict=1.0
+        ):
             return
         sl = path.points_ahead(self._index, dist, 3)
-        hit = self.world.first_blocked(path.x[sl], path.y[sl], self.params.radius + 0.02, now,
-                                       exclude_robot=self.name, origin=(self._x, self._y), predict=1.0)
+        hit = self.world.first_blocked(
+            path.x[sl],
+            path.y[sl],
+            self.params.radius + 0.02,
+            now,
+            exclude_robot=self.name,
+            origin=(self._x, self._y),
+            predict=1.0,
+        )
         if hit is not None:
             if self._blocker is None:
                 self._blocked_since = now
@@ -345,9 +378,8 @@ class Robot:
         ref = path.window(self._tau, self._mpc.p.horizon, dt)
         res = self._mpc.control((self._x, self._y, self._th), ref, (self.v, self.w))
         self._tau += dt
-        self.v = max(max(0.0, self.v - p.a_max * dt), min(min(p.v_max, self.v + p.a_max * dt), res.v))
-        self.w = max(max(-p.w_max, self.w - p.alpha_max * dt),
-                     min(min(p.w_max, self.w + p.alpha_max * dt), res.w))
+        self.v = max(0.0, self.v - p.a_max * dt, min(p.v_max, self.v + p.a_max * dt, res.v))
+        self.w = max(-p.w_max, self.w - p.alpha_max * dt, min(p.w_max, self.w + p.alpha_max * dt, res.w))
 
     def _integrate(self, dt: float) -> None:
         v, w, th = self.v, self.w, self._th
@@ -369,15 +401,16 @@ class Robot:
         if hit is not None:
             kind, name = hit
             if kind == "fixed":
-                return self._fail(COLLISION_FIXED, f"robot {self.name} hit the {name} at "
-                                                   f"({self._x:.2f}, {self._y:.2f})")
+                return self._fail(
+                    COLLISION_FIXED, f"robot {self.name} hit the {name} at ({self._x:.2f}, {self._y:.2f})"
+                )
             if kind == "movable" or self._closing_on(kind, name, t):
                 # A person or robot walking into this robot's side or back is not its collision.
-                return self._fail(COLLISION_MOVABLE, f"robot {self.name} touched {kind} {name} at "
-                                                     f"({self._x:.2f}, {self._y:.2f})")
+                return self._fail(
+                    COLLISION_MOVABLE, f"robot {self.name} touched {kind} {name} at ({self._x:.2f}, {self._y:.2f})"
+                )
         gx, gy = self.path.goal if self.path is not None else self.goal
-        if self._mode == "track" and math.hypot(self._x - gx, self._y - gy) < p.goal_tolerance \
-                and self.v < 0.1:
+        if self._mode == "track" and math.hypot(self._x - gx, self._y - gy) < p.goal_tolerance and self.v < 0.1:
             self.v = self.w = 0.0
             self._publish()
             self.status = ARRIVED

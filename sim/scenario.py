@@ -30,18 +30,54 @@ from sim.specs import (
 from sim.yamlspec import ScenarioError, Spec, load_spec
 
 __all__ = [
-    "ItemSpec", "Location", "OperatorSpec", "OrderSpec", "PersonSpec", "Pose", "Rect", "RobotSpec",
-    "Scenario", "ScenarioError", "ScriptStep", "load_scenario", "resolve_scenario", "shipped_scenarios",
+    "ItemSpec",
+    "Location",
+    "OperatorSpec",
+    "OrderSpec",
+    "PersonSpec",
+    "Pose",
+    "Rect",
+    "RobotSpec",
+    "Scenario",
+    "ScenarioError",
+    "ScriptStep",
+    "load_scenario",
+    "resolve_scenario",
+    "shipped_scenarios",
 ]
 
 SECTIONS = (
-    "name", "base", "map", "duration", "pose_period", "locations", "corridors", "walls",
-    "obstacles", "people", "robots", "operators", "inventory", "catalogue", "faults", "scripts", "orders",
+    "name",
+    "base",
+    "map",
+    "duration",
+    "pose_period",
+    "locations",
+    "corridors",
+    "walls",
+    "obstacles",
+    "people",
+    "robots",
+    "operators",
+    "inventory",
+    "catalogue",
+    "faults",
+    "scripts",
+    "orders",
 )
 LOCATION_KINDS = ("dock", "warehouse", "workstation", "waypoint")
 # Fields of sim.robot.RobotParams a scenario may set per robot.
-ROBOT_PARAMS = ("v_max", "w_max", "a_max", "alpha_max", "radius", "drain_per_m", "drain_per_s",
-                "charge_per_s", "stuck_timeout")
+ROBOT_PARAMS = (
+    "v_max",
+    "w_max",
+    "a_max",
+    "alpha_max",
+    "radius",
+    "drain_per_m",
+    "drain_per_s",
+    "charge_per_s",
+    "stuck_timeout",
+)
 
 
 def shipped_scenarios() -> list[str]:
@@ -62,8 +98,7 @@ def resolve_scenario(name_or_path: str) -> Path:
     if "/" not in name_or_path and shipped.is_file():
         return shipped
     raise ScenarioError(
-        f"scenario {name_or_path!r}: no such file and not a shipped name "
-        f"(shipped: {', '.join(shipped_scenarios())})"
+        f"scenario {name_or_path!r}: no such file and not a shipped name (shipped: {', '.join(shipped_scenarios())})"
     )
 
 
@@ -245,8 +280,9 @@ def _operators(spec: Spec | None, locations: dict[str, Location]) -> tuple[Opera
     out = []
     at: dict[str, str] = {}
     for item in spec.seq():
-        item.only("name", "location", "load_time", "unload_time", "refuse_probability",
-                  "partial_probability", "patience")
+        item.only(
+            "name", "location", "load_time", "unload_time", "refuse_probability", "partial_probability", "patience"
+        )
         name = item.req("name").str()
         location = _name_in(item.req("location"), locations, "location")
         if location in at:
@@ -285,8 +321,9 @@ def _inventory(
                     count = entry.req("count").int(min_value=0) if entry.has("count") else 1
                     pattern = entry.req("names").str() if entry.has("names") else "{type}_{location}_{n}"
                     try:
-                        ids = [pattern.format(type=type_name.lower(), location=location, n=i)
-                               for i in range(1, count + 1)]
+                        ids = [
+                            pattern.format(type=type_name.lower(), location=location, n=i) for i in range(1, count + 1)
+                        ]
                     except (KeyError, IndexError, ValueError) as exc:
                         raise entry.req("names").error(
                             f"a name pattern may use {{type}}, {{location}} and {{n}} (e.g. 'box_ws2_{{n:02d}}'): {exc}"
@@ -312,8 +349,9 @@ def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, .
     out = []
     seen: set[str] = set()
     for item in spec.seq():
-        item.only("at", "id", "component_type", "destination", "quantity", "priority",
-                  "time_constraint", "component", "robot")
+        item.only(
+            "at", "id", "component_type", "destination", "quantity", "priority", "time_constraint", "component", "robot"
+        )
         order_id = item.req("id").str()
         if order_id in seen:
             raise item.req("id").error(f"order {order_id!r} is listed twice")
@@ -331,13 +369,15 @@ def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, .
             kwargs["component"] = item.req("component").str()
         if item.has("robot"):
             kwargs["robot"] = _name_in(item.req("robot"), names["robot"], "robot")
-        out.append(OrderSpec(
-            at=item.req("at").float(min_value=0.0) if item.has("at") else 0.0,
-            order_id=order_id,
-            component_type=item.req("component_type").str(),
-            destination=_name_in(item.req("destination"), names["location"], "location"),
-            **kwargs,
-        ))
+        out.append(
+            OrderSpec(
+                at=item.req("at").float(min_value=0.0) if item.has("at") else 0.0,
+                order_id=order_id,
+                component_type=item.req("component_type").str(),
+                destination=_name_in(item.req("destination"), names["location"], "location"),
+                **kwargs,
+            )
+        )
     return tuple(out)
 
 
@@ -352,9 +392,7 @@ def _scripts(spec: Spec | None, names: dict[str, set[str]]) -> dict[str, tuple[S
             action_spec = step.req("action")
             action = action_spec.str()
             if action not in ACTION_PORTS:
-                raise action_spec.error(
-                    f"unknown action {action!r} (expected one of: {', '.join(ACTION_PORTS)})"
-                )
+                raise action_spec.error(f"unknown action {action!r} (expected one of: {', '.join(ACTION_PORTS)})")
             ports = ACTION_PORTS[action]
             step.only("action", *ports, "quantity")
             args = []

@@ -88,9 +88,12 @@ class OrderSpec:
     def as_order(self) -> dict[str, object]:
         """The order dict GoalAccepted / OrderAdded carry."""
         out: dict[str, object] = {
-            "order_id": self.order_id, "component_type": self.component_type,
-            "destination": self.destination, "quantity": self.quantity,
-            "priority": self.priority, "time_constraint": self.time_constraint,
+            "order_id": self.order_id,
+            "component_type": self.component_type,
+            "destination": self.destination,
+            "quantity": self.quantity,
+            "priority": self.priority,
+            "time_constraint": self.time_constraint,
         }
         if self.component is not None:
             out["component"] = self.component

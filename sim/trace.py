@@ -122,16 +122,42 @@ def to_events(records: Iterable[TraceRecord], mission_id: str = "sim") -> list[T
     for r in records:
         d = r.data
         if r.kind == "action_started":
-            out.append(TraceEvent(mission_stream, r.t, ActionStarted(
-                mission_id=mission_id, robot=d["robot"], action=d["action"], args=tuple(d["args"]))))
+            out.append(
+                TraceEvent(
+                    mission_stream,
+                    r.t,
+                    ActionStarted(mission_id=mission_id, robot=d["robot"], action=d["action"], args=tuple(d["args"])),
+                )
+            )
         elif r.kind == "action_finished":
-            out.append(TraceEvent(mission_stream, r.t, ActionFinished(
-                mission_id=mission_id, robot=d["robot"], action=d["action"], args=tuple(d["args"]),
-                status=d["status"], failure_kind=d.get("failure_kind"), detail=d.get("detail", ""))))
+            out.append(
+                TraceEvent(
+                    mission_stream,
+                    r.t,
+                    ActionFinished(
+                        mission_id=mission_id,
+                        robot=d["robot"],
+                        action=d["action"],
+                        args=tuple(d["args"]),
+                        status=d["status"],
+                        failure_kind=d.get("failure_kind"),
+                        detail=d.get("detail", ""),
+                    ),
+                )
+            )
         elif r.kind == "inventory":
-            out.append(TraceEvent("world", r.t, InventoryChanged(
-                component=d["component"], component_type=d["type"],
-                location=d.get("location"), previous_location=d.get("previous"))))
+            out.append(
+                TraceEvent(
+                    "world",
+                    r.t,
+                    InventoryChanged(
+                        component=d["component"],
+                        component_type=d["type"],
+                        location=d.get("location"),
+                        previous_location=d.get("previous"),
+                    ),
+                )
+            )
         elif r.kind in ("pose", "path"):
             robot = d["robot"]
             data = {k: v for k, v in _rounded(d).items() if k != "robot"}

@@ -28,8 +28,12 @@ def _grid() -> OccupancyGrid:
     cells_w = round((WIDTH + 2 * WALL) / RESOLUTION)
     cells_h = round((HEIGHT + 2 * WALL) / RESOLUTION)
     grid = OccupancyGrid.from_array(np.zeros((cells_h, cells_w), dtype=bool), RESOLUTION, (-WALL, -WALL))
-    for x0, y0, x1, y1 in [(-WALL, -WALL, WIDTH + WALL, 0.0), (-WALL, HEIGHT, WIDTH + WALL, HEIGHT + WALL),
-                           (-WALL, -WALL, 0.0, HEIGHT + WALL), (WIDTH, -WALL, WIDTH + WALL, HEIGHT + WALL)]:
+    for x0, y0, x1, y1 in [
+        (-WALL, -WALL, WIDTH + WALL, 0.0),
+        (-WALL, HEIGHT, WIDTH + WALL, HEIGHT + WALL),
+        (-WALL, -WALL, 0.0, HEIGHT + WALL),
+        (WIDTH, -WALL, WIDTH + WALL, HEIGHT + WALL),
+    ]:
         grid = grid.with_rect(x0, y0, x1, y1)
     for x in RACKS_X:
         for y0, y1 in RACK_BANKS:
@@ -44,8 +48,9 @@ def generate_warehouse(robots: int, boxes_per_pick: int = 200) -> tuple[Occupanc
     locations: dict[str, Location] = {}
     for i in range(50):
         col, row = divmod(i, 10)
-        locations[f"dock_{i + 1}"] = Location(f"dock_{i + 1}", "dock",
-                                              Pose(1.5 + DOCK_SPACING * col, 2.5 + DOCK_SPACING * row, 0.0))
+        locations[f"dock_{i + 1}"] = Location(
+            f"dock_{i + 1}", "dock", Pose(1.5 + DOCK_SPACING * col, 2.5 + DOCK_SPACING * row, 0.0)
+        )
     picks = []
     for k in range(len(RACKS_X) - 1):
         west_face = RACKS_X[k] + 1.0
@@ -74,8 +79,9 @@ def generate_warehouse(robots: int, boxes_per_pick: int = 200) -> tuple[Occupanc
         duration=3600.0,
         pose_period=1.0,
         locations=locations,
-        robots=tuple(RobotSpec(f"amr_{i + 1:02d}", f"dock_{i + 1}", locations[f"dock_{i + 1}"].pose)
-                     for i in range(robots)),
+        robots=tuple(
+            RobotSpec(f"amr_{i + 1:02d}", f"dock_{i + 1}", locations[f"dock_{i + 1}"].pose) for i in range(robots)
+        ),
         operators=operators,
         items=items,
     )

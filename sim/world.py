@@ -56,8 +56,9 @@ class Movable:
 class Person:
     """A person walking a polyline; waypoints are (x, y) or (x, y, speed of the leg that starts there)."""
 
-    def __init__(self, name: str, waypoints: Sequence[Sequence[float]], speed: float,
-                 start: float, radius: float, loop: bool) -> None:
+    def __init__(
+        self, name: str, waypoints: Sequence[Sequence[float]], speed: float, start: float, radius: float, loop: bool
+    ) -> None:
         if len(waypoints) < 1:
             raise ValueError(f"person {name!r}: needs at least one waypoint")
         pts = [(float(w[0]), float(w[1])) for w in waypoints]
@@ -140,8 +141,15 @@ class World:
         del self.movables[name]
         self.version += 1
 
-    def add_person(self, name: str, waypoints: Sequence[Sequence[float]], speed: float = 1.0,
-                   start: float = 0.0, radius: float = 0.3, loop: bool = False) -> None:
+    def add_person(
+        self,
+        name: str,
+        waypoints: Sequence[Sequence[float]],
+        speed: float = 1.0,
+        start: float = 0.0,
+        radius: float = 0.3,
+        loop: bool = False,
+    ) -> None:
         """A person walking `waypoints` from sim time `start` (see Person)."""
         if name in self.people:
             raise ValueError(f"person {name!r} already exists")
@@ -183,9 +191,14 @@ class World:
         mask |= self._paint(discs, boxes=False)
         return self._static.with_cells(mask)
 
-    def planning_grid(self, now: float, inflate: float, exclude_robot: str | None = None,
-                      transient: bool = True, near: tuple[float, float, float] | None = None,
-                      ) -> OccupancyGrid:
+    def planning_grid(
+        self,
+        now: float,
+        inflate: float,
+        exclude_robot: str | None = None,
+        transient: bool = True,
+        near: tuple[float, float, float] | None = None,
+    ) -> OccupancyGrid:
         """The obstacle grid already inflated by `inflate`: the static grid's cached inflation
         plus every object painted enlarged by `inflate` (no distance transform per call).
 
@@ -204,16 +217,18 @@ class World:
                 nx, ny, nd = near
                 others = [o for o in others if math.hypot(o[0] - nx, o[1] - ny) <= nd + o[2]]
             discs += [(x, y, r + inflate) for x, y, r in others]
-        grid = base if not discs and not self.movables else \
-            base.with_cells(self._paint(discs, boxes=True, grow=inflate))
+        grid = (
+            base if not discs and not self.movables else base.with_cells(self._paint(discs, boxes=True, grow=inflate))
+        )
         if not transient:
             if any(k[0] != self.version for k in self._still_grids):
                 self._still_grids = {}
             self._still_grids[key] = grid
         return grid
 
-    def persistent_path(self, start: tuple[float, float], goal: tuple[float, float],
-                        inflate: float) -> list[tuple[float, float]] | None:
+    def persistent_path(
+        self, start: tuple[float, float], goal: tuple[float, float], inflate: float
+    ) -> list[tuple[float, float]] | None:
         """Shortest path on the static + movable grid inflated by `inflate` (people and robots
         ignored), from a cached tree per goal that lives until the geometry changes."""
         key = (self.version, round(inflate, 9))
@@ -242,8 +257,9 @@ class World:
             mask[rs, cs] |= (cx - x) ** 2 + (cy - y) ** 2 <= r * r
         return mask
 
-    def collision(self, x: float, y: float, radius: float, now: float,
-                  exclude_robot: str | None = None) -> Contact | None:
+    def collision(
+        self, x: float, y: float, radius: float, now: float, exclude_robot: str | None = None
+    ) -> Contact | None:
         """The first thing a disc at (x, y) touches: fixed, then movable, robot, person; or None."""
         g = self._static
         r, c = g.world_to_cell(x, y)
@@ -265,8 +281,9 @@ class World:
                 return ("person", p.name)
         return None
 
-    def transient_near(self, x: float, y: float, dist: float, now: float,
-                       exclude_robot: str | None = None, predict: float = 0.0) -> bool:
+    def transient_near(
+        self, x: float, y: float, dist: float, now: float, exclude_robot: str | None = None, predict: float = 0.0
+    ) -> bool:
         """True if a person or another robot (or where it will be in `predict` s) may be
         within `dist` of (x, y); a cheap, conservative pre-check for first_blocked."""
         if self.bodies.any_near(x, y, dist, exclude_robot, predict):
@@ -277,10 +294,17 @@ class World:
                 return True
         return False
 
-    def first_blocked(self, xs: np.ndarray, ys: np.ndarray, radius: float, now: float,
-                      exclude_robot: str | None = None, origin: tuple[float, float] | None = None,
-                      predict: float = 0.0, stationary_robots_only: bool = False,
-                      ) -> tuple[int, Contact] | None:
+    def first_blocked(
+        self,
+        xs: np.ndarray,
+        ys: np.ndarray,
+        radius: float,
+        now: float,
+        exclude_robot: str | None = None,
+        origin: tuple[float, float] | None = None,
+        predict: float = 0.0,
+        stationary_robots_only: bool = False,
+    ) -> tuple[int, Contact] | None:
         """Index of the first point (in order) where a disc of `radius` touches something, and what.
 
         At the same point, fixed beats movable beats robot beats person. With
@@ -315,8 +339,7 @@ class World:
                 hits.append(m.distance(xs, ys) < radius)
                 names.append(("movable", m.name))
         n_fixed = len(discs)
-        for rx, ry, rr, n in self.bodies.discs_near(x0, y0, x1, y1, exclude_robot, predict,
-                                                    stationary_robots_only):
+        for rx, ry, rr, n in self.bodies.discs_near(x0, y0, x1, y1, exclude_robot, predict, stationary_robots_only):
             discs.append((rx, ry, rr))
             disc_names.append(("robot", n))
         for p in self.people.values():

@@ -23,7 +23,7 @@ class ScenarioError(ConfigurationError):
 class Spec:
     """One YAML node with its file and field path; accessors raise ScenarioError naming them."""
 
-    __slots__ = ("node", "file", "path")
+    __slots__ = ("file", "node", "path")
 
     def __init__(self, node: yaml.Node, file: str, path: str) -> None:
         self.node = node
@@ -86,7 +86,7 @@ class Spec:
 
     def only(self, *allowed: str) -> None:
         """Reject keys other than `allowed` (typos are errors, not silently ignored)."""
-        for key, value in self._mapping():
+        for key, _value in self._mapping():
             if key.value not in allowed:
                 raise Spec(key, self.file, self._child(key.value)).error(
                     f"unknown field {key.value!r} (expected one of: {', '.join(allowed)})"

@@ -21,7 +21,10 @@ runner = CliRunner()
 def _amrorch(*args: str, env: dict | None = None, timeout: float = 60) -> subprocess.CompletedProcess:
     amrorch = Path(sys.executable).with_name("amrorch")
     return subprocess.run(
-        [str(amrorch), *args], capture_output=True, text=True, timeout=timeout,
+        [str(amrorch), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
         env={**os.environ, **(env or {})},
     )
 
@@ -77,7 +80,8 @@ def test_events_tail_follow_prints_new_events_live(sqlite_url):
         amrorch = Path(sys.executable).with_name("amrorch")
         proc = subprocess.Popen(
             [str(amrorch), "events", "tail", "--follow", "--json", "--db", sqlite_url],
-            stdout=subprocess.PIPE, text=True,
+            stdout=subprocess.PIPE,
+            text=True,
         )
         try:
             first = json.loads(proc.stdout.readline())

@@ -25,8 +25,7 @@ SCANNED = [
 
 _CLOCK_CALLS = {"time", "time_ns", "monotonic", "perf_counter", "sleep"}
 _DATE_CALLS = {"now", "utcnow", "today"}
-_NUMPY_GLOBAL = {"rand", "randn", "randint", "random", "choice", "shuffle", "seed", "uniform", "normal",
-                 "permutation"}
+_NUMPY_GLOBAL = {"rand", "randn", "randint", "random", "choice", "shuffle", "seed", "uniform", "normal", "permutation"}
 
 
 def offences_in(source: str) -> list[tuple[int, str, str]]:
@@ -46,9 +45,14 @@ def offences_in(source: str) -> list[tuple[int, str, str]]:
                 found.append((node.lineno, "stdlib random", f"random.{attr}"))
             elif owner == "uuid" and attr in ("uuid1", "uuid4"):
                 found.append((node.lineno, "random ids", f"uuid.{attr}"))
-        elif (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute)
-              and node.value.attr == "random" and isinstance(node.value.value, ast.Name)
-              and node.value.value.id in ("np", "numpy") and node.attr in _NUMPY_GLOBAL):
+        elif (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Attribute)
+            and node.value.attr == "random"
+            and isinstance(node.value.value, ast.Name)
+            and node.value.value.id in ("np", "numpy")
+            and node.attr in _NUMPY_GLOBAL
+        ):
             found.append((node.lineno, "numpy global RNG", f"np.random.{node.attr}"))
         elif isinstance(node, ast.Import) and any(a.name == "random" for a in node.names):
             found.append((node.lineno, "stdlib random", "import random"))

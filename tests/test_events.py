@@ -26,9 +26,18 @@ def test_round_trip_restores_nested_tuples():
 
 
 def test_fast_builder_gives_an_equal_frozen_event():
-    build, version, converters = current_decoders()["PlanProduced"]
-    payload = {"mission_id": "m", "plan_id": "p", "actions": (("dock", "r"),), "cost": 1.0,
-               "planner": "x", "planner_version": "1", "wall_time": 0.1, "input_hash": "h", "problem": ""}
+    build, _version, _converters = current_decoders()["PlanProduced"]
+    payload = {
+        "mission_id": "m",
+        "plan_id": "p",
+        "actions": (("dock", "r"),),
+        "cost": 1.0,
+        "planner": "x",
+        "planner_version": "1",
+        "wall_time": 0.1,
+        "input_hash": "h",
+        "problem": "",
+    }
     event = build(payload)
     assert event == PlanProduced(**payload) and hash(event) == hash(PlanProduced(**payload))
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -37,8 +46,16 @@ def test_fast_builder_gives_an_equal_frozen_event():
 
 def test_fast_builder_falls_back_for_defaults_and_rejects_misfits():
     build, _, _ = current_decoders()["PlanProduced"]
-    short = {"mission_id": "m", "plan_id": "p", "actions": (), "cost": 1.0, "planner": "x",
-             "planner_version": "1", "wall_time": 0.1, "input_hash": "h"}
+    short = {
+        "mission_id": "m",
+        "plan_id": "p",
+        "actions": (),
+        "cost": 1.0,
+        "planner": "x",
+        "planner_version": "1",
+        "wall_time": 0.1,
+        "input_hash": "h",
+    }
     assert build(short).problem == ""  # the default, through the class
     with pytest.raises(TypeError):
         build({**short, "nope": 1})
@@ -55,6 +72,7 @@ def test_encoding_something_that_is_not_an_event_is_refused():
 def test_a_v1_simulation_started_is_upcast_with_no_world_position():
     from orchestrator.events import SimulationStarted, decode_event
 
-    event = decode_event("SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3,
-                                                  "max_sim_time": 900.0}, position=7)
+    event = decode_event(
+        "SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3, "max_sim_time": 900.0}, position=7
+    )
     assert event == SimulationStarted("m", "lab", 3, 900.0, None) and event.schema_version == 2

@@ -58,34 +58,48 @@ def test_import_keeps_metadata_and_sim_time(sqlite_url):
     lines = [json.loads(t) for t in golden_lines(GOLDEN)]
     with open_store(sqlite_url) as store:
         records = store.read_all(decode=False)
-    assert [(r.stream_id, r.stream_version, r.metadata, r.sim_time) for r in records] == \
-        [(x["stream"], x["version"], x["metadata"], x["sim_time"]) for x in lines]
+    assert [(r.stream_id, r.stream_version, r.metadata, r.sim_time) for r in records] == [
+        (x["stream"], x["version"], x["metadata"], x["sim_time"]) for x in lines
+    ]
     assert any(r.causation_id for r in records) or all("causation_id" not in x["metadata"] for x in lines)
 
 
-def _mutate(lines: list[str], n: int, change) -> list[str]:  # noqa: ANN001
+def _mutate(lines: list[str], n: int, change) -> list[str]:
     obj = json.loads(lines[n - 1])
     change(obj)
-    return [*lines[:n - 1], json.dumps(obj), *lines[n:]]
+    return [*lines[: n - 1], json.dumps(obj), *lines[n:]]
 
 
 BAD_LINES = {
     "not json": (lambda lines: [*lines[:4], "{not json", *lines[5:]], 5, "not JSON"),
-    "NaN": (lambda lines: [*lines[:5], lines[5].replace('"sim_time": 0.0', '"sim_time": NaN'), *lines[6:]], 6,
-            "NaN is not a JSON value"),
-    "version gap": (lambda lines: _mutate(lines, 5, lambda o: o.update(version=o["version"] + 1)), 5,
-                    "expected"),
-    "unknown type": (lambda lines: _mutate(lines, 7, lambda o: o.update(type="RobotTeleported")), 7,
-                     "unknown event type 'RobotTeleported'"),
+    "NaN": (
+        lambda lines: [*lines[:5], lines[5].replace('"sim_time": 0.0', '"sim_time": NaN'), *lines[6:]],
+        6,
+        "NaN is not a JSON value",
+    ),
+    "version gap": (lambda lines: _mutate(lines, 5, lambda o: o.update(version=o["version"] + 1)), 5, "expected"),
+    "unknown type": (
+        lambda lines: _mutate(lines, 7, lambda o: o.update(type="RobotTeleported")),
+        7,
+        "unknown event type 'RobotTeleported'",
+    ),
     "missing key": (lambda lines: _mutate(lines, 3, lambda o: o.pop("sim_time")), 3, "missing sim_time"),
-    "bad payload": (lambda lines: _mutate(lines, 4, lambda o: o["payload"].update(bogus=1)), 4,
-                    "payload does not fit"),
-    "unknown metadata": (lambda lines: _mutate(lines, 6, lambda o: o["metadata"].update(user="x")), 6,
-                         "metadata user cannot be imported"),
-    "newer schema": (lambda lines: _mutate(lines, 8, lambda o: o.update(schema_version=99)), 8,
-                     "newer than this code knows"),
-    "bad epoch": (lambda lines: _mutate(lines, 9, lambda o: o["metadata"].update(epoch="two")), 9,
-                  "metadata epoch must be a positive integer"),
+    "bad payload": (lambda lines: _mutate(lines, 4, lambda o: o["payload"].update(bogus=1)), 4, "payload does not fit"),
+    "unknown metadata": (
+        lambda lines: _mutate(lines, 6, lambda o: o["metadata"].update(user="x")),
+        6,
+        "metadata user cannot be imported",
+    ),
+    "newer schema": (
+        lambda lines: _mutate(lines, 8, lambda o: o.update(schema_version=99)),
+        8,
+        "newer than this code knows",
+    ),
+    "bad epoch": (
+        lambda lines: _mutate(lines, 9, lambda o: o["metadata"].update(epoch="two")),
+        9,
+        "metadata epoch must be a positive integer",
+    ),
 }
 
 
@@ -154,8 +168,13 @@ def test_a_log_written_by_leased_workers_imports_with_its_epochs(tmp_path, sqlit
 
     source = f"sqlite:///{tmp_path / 'source.db'}"
     with open_store(source) as store:
-        goal = {"robot": "idmind", "mission_id": "m1", "orders": [
-            {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}]}
+        goal = {
+            "robot": "idmind",
+            "mission_id": "m1",
+            "orders": [
+                {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}
+            ],
+        }
         accept_goal(store, GoalIn.model_validate(goal), PolicyConfigured())
         fleet, stop = SimulatedFleet("lab", seed=1), threading.Event()
         first = MissionWorker(store, fleet, worker_id="w1", claims=LeasedClaims(store, ttl=0.2))

@@ -12,7 +12,7 @@ import time
 
 import py_trees
 
-from orchestrator.bt import Condition, ReactiveSequence, Sequence, StatefulAction, SUCCESS, Tree
+from orchestrator.bt import SUCCESS, Condition, ReactiveSequence, Sequence, StatefulAction, Tree
 
 ACTIONS = 48
 ROUNDS = 3
@@ -36,14 +36,14 @@ class Instant(StatefulAction):
 
 
 def ours() -> tuple[callable, int]:
-    tree = Tree(ReactiveSequence(Ready(), Sequence(*(Instant() for _ in range(ACTIONS)))),
-                tree_id="Bench")
+    tree = Tree(ReactiveSequence(Ready(), Sequence(*(Instant() for _ in range(ACTIONS)))), tree_id="Bench")
     recorded = []
 
     def tick() -> None:
         recorded.append(len(tree.tick()))
         if len(recorded) > 10_000:
             recorded.clear()
+
     tick()
     assert tree.status is SUCCESS
     return tick, len(tree.tick())
@@ -51,9 +51,14 @@ def ours() -> tuple[callable, int]:
 
 def theirs() -> callable:
     children = [py_trees.behaviours.Success(name=f"a{i}") for i in range(ACTIONS)]
-    root = py_trees.composites.Sequence(name="root", memory=False, children=[
-        py_trees.behaviours.Success(name="cond"),
-        py_trees.composites.Sequence(name="seq", memory=True, children=children)])
+    root = py_trees.composites.Sequence(
+        name="root",
+        memory=False,
+        children=[
+            py_trees.behaviours.Success(name="cond"),
+            py_trees.composites.Sequence(name="seq", memory=True, children=children),
+        ],
+    )
     root.setup_with_descendants()
     root.tick_once()
     assert root.status == py_trees.common.Status.SUCCESS

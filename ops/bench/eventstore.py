@@ -17,7 +17,7 @@ import tempfile
 import time
 import uuid
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import sqlalchemy as sa
@@ -66,13 +66,18 @@ def rate(n: int, seconds: float) -> float:
 ROUNDS = 1 if QUICK else 3
 
 
-def best(measure, *paths_and_args):  # noqa: ANN001, ANN201
+def best(measure, *paths_and_args):
     """Best of ROUNDS runs (fresh files each round): throughput on a shared machine is noisy."""
     results = []
     for r in range(ROUNDS):
-        args = [a.with_name(f"{a.stem}-{r}{a.suffix}") if isinstance(a, Path) else
-                a.replace(".db", f"-{r}.db") if isinstance(a, str) and a.startswith("sqlite") else a
-                for a in paths_and_args]
+        args = [
+            a.with_name(f"{a.stem}-{r}{a.suffix}")
+            if isinstance(a, Path)
+            else a.replace(".db", f"-{r}.db")
+            if isinstance(a, str) and a.startswith("sqlite")
+            else a
+            for a in paths_and_args
+        ]
         results.append(measure(*args))
     return max(results)
 
@@ -136,9 +141,11 @@ def raw_sqlite_read(path: Path) -> float:
     start = time.perf_counter()
     total = 0
     loads = json.loads
-    for row in conn.execute("SELECT position, stream_id, stream_version, event_type, "
-                            "schema_version, payload, metadata, sim_time, recorded_at "
-                            "FROM events ORDER BY position"):
+    for row in conn.execute(
+        "SELECT position, stream_id, stream_version, event_type, "
+        "schema_version, payload, metadata, sim_time, recorded_at "
+        "FROM events ORDER BY position"
+    ):
         loads(row[5])
         loads(row[6])
         total += 1
@@ -183,21 +190,22 @@ def es_append(path: Path, n: int, batch: int) -> float:
     EsPinged, mapper, recorder = _es_parts(path)
     ids = [uuid.UUID(int=k + 1) for k in range(7)]
     versions = [0] * 7
-    now = datetime.now(timezone.utc)
+    now = datetime.now(UTC)
     start = time.perf_counter()
     for b in range(0, n, batch):
         k = b % 7
         stored = []
         for i in range(b, b + batch):
             versions[k] += 1
-            stored.append(mapper.to_stored_event(
-                EsPinged(ids[k], versions[k], now, "idmind", i, i * 0.5, -i * 0.25, ["a", "b"])))
+            stored.append(
+                mapper.to_stored_event(EsPinged(ids[k], versions[k], now, "idmind", i, i * 0.5, -i * 0.25, ["a", "b"]))
+            )
         recorder.insert_events(stored)
     return rate(n, time.perf_counter() - start)
 
 
 def es_read(path: Path) -> float:
-    EsPinged, mapper, recorder = _es_parts(path)
+    _EsPinged, mapper, recorder = _es_parts(path)
     start = time.perf_counter()
     position, total = 1, 0
     while True:
@@ -228,18 +236,21 @@ def raw_pg_append(url: str, n: int, batch: int) -> float:
 
     conninfo = sa.make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
     with psycopg.connect(conninfo) as conn:
-        conn.execute("CREATE TABLE raw_events (position bigint PRIMARY KEY, stream_id varchar(200), "
-                     "stream_version int, event_type varchar(100), schema_version int, payload jsonb, "
-                     "metadata jsonb, command_id varchar(200), sim_time float8, recorded_at float8, "
-                     "UNIQUE (stream_id, stream_version))")
+        conn.execute(
+            "CREATE TABLE raw_events (position bigint PRIMARY KEY, stream_id varchar(200), "
+            "stream_version int, event_type varchar(100), schema_version int, payload jsonb, "
+            "metadata jsonb, command_id varchar(200), sim_time float8, recorded_at float8, "
+            "UNIQUE (stream_id, stream_version))"
+        )
         conn.commit()
         start = time.perf_counter()
         with conn.cursor() as cur:
             for b in range(0, n, batch):
-                rows = [(i + 1, f"mission-{b % 7}", i + 1, "BenchPinged", 1, _payload(i), "{}",
-                         None, None, 0.0) for i in range(b, b + batch)]
-                cur.executemany("INSERT INTO raw_events VALUES (%s,%s,%s,%s,%s,%s::jsonb,%s::jsonb,"
-                                "%s,%s,%s)", rows)
+                rows = [
+                    (i + 1, f"mission-{b % 7}", i + 1, "BenchPinged", 1, _payload(i), "{}", None, None, 0.0)
+                    for i in range(b, b + batch)
+                ]
+                cur.executemany("INSERT INTO raw_events VALUES (%s,%s,%s,%s,%s,%s::jsonb,%s::jsonb,%s,%s,%s)", rows)
                 conn.commit()
         return rate(n, time.perf_counter() - start)
 
@@ -252,8 +263,10 @@ def raw_pg_read(url: str) -> float:
         start = time.perf_counter()
         total = 0
         with conn.cursor() as cur:
-            cur.execute("SELECT position, stream_id, stream_version, event_type, schema_version, "
-                        "payload, metadata, sim_time, recorded_at FROM events ORDER BY position")
+            cur.execute(
+                "SELECT position, stream_id, stream_version, event_type, schema_version, "
+                "payload, metadata, sim_time, recorded_at FROM events ORDER BY position"
+            )
             for _ in cur:
                 total += 1
         return rate(total, time.perf_counter() - start)
@@ -267,8 +280,7 @@ def main() -> None:
         for sync, n in (("FULL", N_SINGLE_FULL), ("NORMAL", N_SINGLE_NORMAL)):
             ours = best(ours_append, f"sqlite:///{d / f'o1{sync}.db'}?synchronous={sync}", n, 1)
             raw = best(raw_sqlite_append, d / f"r1{sync}.db", n, 1, sync)
-            line(f"sqlite append 1/txn synchronous={sync} amrorch", ours, "events/s",
-                 f"{ours / raw:.0%} of raw")
+            line(f"sqlite append 1/txn synchronous={sync} amrorch", ours, "events/s", f"{ours / raw:.0%} of raw")
             line(f"sqlite append 1/txn synchronous={sync} raw sqlite3", raw, "events/s")
         es1 = best(es_append, d / "es1.db", N_SINGLE_NORMAL, 1)
         line("sqlite append 1/txn eventsourcing (its default pragmas)", es1, "events/s")
@@ -276,8 +288,12 @@ def main() -> None:
         ours_b = best(ours_append, f"sqlite:///{d / 'ob.db'}", N_BATCHED, BATCH)
         raw_b = best(raw_sqlite_append, d / "rb.db", N_BATCHED, BATCH, "NORMAL")
         es_b = best(es_append, d / "esb.db", N_BATCHED, BATCH)
-        line(f"sqlite append batch={BATCH} amrorch", ours_b, "events/s",
-             f"{ours_b / raw_b:.0%} of raw, {ours_b / es_b:.1f}x eventsourcing")
+        line(
+            f"sqlite append batch={BATCH} amrorch",
+            ours_b,
+            "events/s",
+            f"{ours_b / raw_b:.0%} of raw, {ours_b / es_b:.1f}x eventsourcing",
+        )
         line(f"sqlite append batch={BATCH} raw sqlite3 executemany", raw_b, "events/s")
         line(f"sqlite append batch={BATCH} eventsourcing", es_b, "events/s")
 
@@ -287,8 +303,12 @@ def main() -> None:
         ours_r = max(ours_read(f"sqlite:///{d / 'read.db'}") for _ in range(ROUNDS))
         raw_r = max(raw_sqlite_read(d / "rread.db") for _ in range(ROUNDS))
         es_r = max(es_read(d / "esread.db") for _ in range(ROUNDS))
-        line("sqlite read-all decoded into event objects amrorch", ours_r, "events/s",
-             f"{ours_r / raw_r:.0%} of raw, {ours_r / es_r:.1f}x eventsourcing")
+        line(
+            "sqlite read-all decoded into event objects amrorch",
+            ours_r,
+            "events/s",
+            f"{ours_r / raw_r:.0%} of raw, {ours_r / es_r:.1f}x eventsourcing",
+        )
         line("sqlite read-all raw sqlite3 + json.loads", raw_r, "rows/s")
         line("sqlite read-all eventsourcing decoded", es_r, "events/s")
 
@@ -310,8 +330,12 @@ def main() -> None:
         line(f"postgresql append batch={BATCH} raw psycopg executemany", rawb, "events/s")
         ours_pr = ours_read(url)
         raw_pr = raw_pg_read(url)
-        line("postgresql read-all decoded into event objects amrorch", ours_pr, "events/s",
-             f"{ours_pr / raw_pr:.0%} of raw")
+        line(
+            "postgresql read-all decoded into event objects amrorch",
+            ours_pr,
+            "events/s",
+            f"{ours_pr / raw_pr:.0%} of raw",
+        )
         line("postgresql read-all raw psycopg (jsonb parsed by the driver)", raw_pr, "rows/s")
         print("# eventsourcing's PostgreSQL module needs psycopg_pool; the issue compares its SQLite module")
     finally:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import rdflib
 from pyoxigraph import DefaultGraph
+
 from orchestrator import events as ev
 from orchestrator.knowledge.history import event_triples
 from orchestrator.knowledge.namespaces import PREFIXES
@@ -29,9 +30,18 @@ from orchestrator.store import NewEvent, RecordedEvent, open_store
 ROOT = Path(__file__).resolve().parents[2]
 AGGREGATE = (ROOT / "docs" / "queries" / "failures-by-kind-and-robot.rq").read_text()
 LISTING = LISTING_1.format(component_type="box")
-KINDS = ("ObjectNotFound", "Stockouts", "PathPlanningProblem", "CollisionWithMovableObject",
-         "CollisionWithFixedObject", "LocalizationFailures", "SchedulingFailures", "PerceptionFailures",
-         "MechanicalError", "SoftwareError")
+KINDS = (
+    "ObjectNotFound",
+    "Stockouts",
+    "PathPlanningProblem",
+    "CollisionWithMovableObject",
+    "CollisionWithFixedObject",
+    "LocalizationFailures",
+    "SchedulingFailures",
+    "PerceptionFailures",
+    "MechanicalError",
+    "SoftwareError",
+)
 ROBOTS = tuple(f"robot_{i}" for i in range(5))
 STRATEGIES = ("RepeatLastAction", "ChangeForEquivalentTask", "RemoveFailureTask", "IgnoreFailure", "CallHelp")
 
@@ -41,9 +51,14 @@ def mission_events(rng: random.Random, n: int, t0: float, poses: bool = False) -
     with `poses`, the robot's pose observed at each tick, as the simulator reports it."""
     m, robot = f"m{n}", rng.choice(ROBOTS)
     stream = f"mission-{m}"
-    plan = (("undock", robot), ("move_base", robot, "dock", "warehouse_1"),
-            ("wait_until_loading", robot, "warehouse_1", "box_1"), ("move_base", robot, "warehouse_1", "workstation_1"),
-            ("wait_until_unload", robot, "workstation_1", "box_1"), ("dock", robot))
+    plan = (
+        ("undock", robot),
+        ("move_base", robot, "dock", "warehouse_1"),
+        ("wait_until_loading", robot, "warehouse_1", "box_1"),
+        ("move_base", robot, "warehouse_1", "workstation_1"),
+        ("wait_until_unload", robot, "workstation_1", "box_1"),
+        ("dock", robot),
+    )
     out: list[tuple[str, float, ev.Event]] = []
     t = t0
 
@@ -52,8 +67,22 @@ def mission_events(rng: random.Random, n: int, t0: float, poses: bool = False) -
         t += dt
         out.append((s, t, event))
 
-    put(ev.GoalAccepted(m, robot, ({"order_id": f"{m}-o1", "component_type": "box", "destination": "workstation_1",
-                                    "quantity": 1, "priority": "High", "time_constraint": "Tight"},)))
+    put(
+        ev.GoalAccepted(
+            m,
+            robot,
+            (
+                {
+                    "order_id": f"{m}-o1",
+                    "component_type": "box",
+                    "destination": "workstation_1",
+                    "quantity": 1,
+                    "priority": "High",
+                    "time_constraint": "Tight",
+                },
+            ),
+        )
+    )
     put(ev.PlanProduced(m, "p1", plan, 6.0, "fast-downward", "24.06", 0.05, "h"))
     put(ev.TreeDispatched(m, "p1", "<root/>"))
     tick = 0
@@ -63,9 +92,23 @@ def mission_events(rng: random.Random, n: int, t0: float, poses: bool = False) -
             tick += 1
             put(ev.TreeTicked(m, tick, 9, (("root/seq", "RUNNING", "RUNNING"),)))
             if poses:
-                put(ev.ObservationRecorded("sim", "pose", {
-                    "robot": robot, "x": round(rng.uniform(0, 20), 3), "y": round(rng.uniform(0, 10), 3),
-                    "theta": 0.0, "battery": 0.9, "docked": False, "localised": True}), 0.0, f"robot-{robot}")
+                put(
+                    ev.ObservationRecorded(
+                        "sim",
+                        "pose",
+                        {
+                            "robot": robot,
+                            "x": round(rng.uniform(0, 20), 3),
+                            "y": round(rng.uniform(0, 10), 3),
+                            "theta": 0.0,
+                            "battery": 0.9,
+                            "docked": False,
+                            "localised": True,
+                        },
+                    ),
+                    0.0,
+                    f"robot-{robot}",
+                )
         put(ev.ActionFinished(m, robot, action[0], action[1:], "SUCCESS"))
     if rng.random() < 0.5:
         kind = rng.choice(KINDS)
@@ -113,20 +156,26 @@ def oxigraph_query(projection: Projection, text: str):
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--missions", type=int, default=2700, help="missions of synthetic history (2700: about 1M triples)")
+    parser.add_argument(
+        "--missions", type=int, default=2700, help="missions of synthetic history (2700: about 1M triples)"
+    )
     args = parser.parse_args()
     log = synthetic_log(args.missions)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         projection, seconds = fold(work / "full", log)
         triples = len(projection.store)
-        print(f"projection_fold_throughput: {len(log) / seconds:.0f} events/s ({len(log)} events, {triples} triples, on disk)")
+        print(
+            f"projection_fold_throughput: {len(log) / seconds:.0f} events/s ({len(log)} events, {triples} triples, on disk)"
+        )
 
         # The case-study logs are mostly pose observations, each a world edit (remove and add x, y).
         posed = synthetic_log(max(1, args.missions // 3), poses=True)
         with_poses, posed_seconds = fold(work / "poses", posed)
-        print(f"projection_fold_throughput_with_poses: {len(posed) / posed_seconds:.0f} events/s "
-              f"({len(posed)} events, a pose observation per tick, {len(with_poses.store)} triples)")
+        print(
+            f"projection_fold_throughput_with_poses: {len(posed) / posed_seconds:.0f} events/s "
+            f"({len(posed)} events, a pose observation per tick, {len(with_poses.store)} triples)"
+        )
         with_poses.close()
 
         sample = log[: min(len(log), 20000)]
@@ -139,7 +188,9 @@ def main() -> None:
                 started = time.perf_counter()
                 from_log.catch_up(store, batch_size=2000)
                 catch_up = time.perf_counter() - started
-        print(f"projection_catch_up_throughput: {len(sample) / catch_up:.0f} events/s (read from SQLite and folded, {len(sample)} events)")
+        print(
+            f"projection_catch_up_throughput: {len(sample) / catch_up:.0f} events/s (read from SQLite and folded, {len(sample)} events)"
+        )
 
         best, median = best_ms(oxigraph_query(projection, LISTING), 50)
         print(f"listing_1_latency_at_{triples // 1000}k_triples: {best:.2f} ms (median {median:.2f})")
@@ -159,7 +210,7 @@ def main() -> None:
         print(f"subset_triples: {len(graph)} triples")
         for name, text in (("listing_1", LISTING), ("history_aggregate", AGGREGATE)):
             ox, _ = best_ms(oxigraph_query(small, text), 30)
-            lib, _ = best_ms(lambda: list(graph.query(text, initNs=PREFIXES)), 5)
+            lib, _ = best_ms(lambda text=text: list(graph.query(text, initNs=PREFIXES)), 5)
             assert len(list(graph.query(text, initNs=PREFIXES))) == len(oxigraph_query(small, text)())
             print(f"{name}_subset_pyoxigraph: {ox:.2f} ms (best of 30)")
             print(f"{name}_subset_rdflib: {lib:.1f} ms (best of 5)")
@@ -174,8 +225,9 @@ def _rdflib(term):
         return rdflib.URIRef(term.value)
     if kind == "BlankNode":
         return rdflib.BNode(term.value)
-    return rdflib.Literal(term.value, datatype=rdflib.URIRef(term.datatype.value) if term.language is None else None,
-                          lang=term.language)
+    return rdflib.Literal(
+        term.value, datatype=rdflib.URIRef(term.datatype.value) if term.language is None else None, lang=term.language
+    )
 
 
 if __name__ == "__main__":

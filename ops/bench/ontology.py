@@ -18,21 +18,33 @@ from orchestrator.knowledge.ontology import check_consistency, ontology_files, p
 from orchestrator.knowledge.rules import RecoveryRules
 
 NARRATIVES = (
-    "IncompleteDiagnosis", "EquivalentTaskExists", "RemovableTask", "IrrelevantFailure",
-    "AllStrategiesTried", "LackOfResources", "EnvironmentalConstraint", "TemporaryIssue",
-    "CriticalSystemError", "MechanicalErrorNarrative", "SoftwareErrorNarrative",
+    "IncompleteDiagnosis",
+    "EquivalentTaskExists",
+    "RemovableTask",
+    "IrrelevantFailure",
+    "AllStrategiesTried",
+    "LackOfResources",
+    "EnvironmentalConstraint",
+    "TemporaryIssue",
+    "CriticalSystemError",
+    "MechanicalErrorNarrative",
+    "SoftwareErrorNarrative",
 )
 CONTEXTS = tuple(
     itertools.product(
-        ("HighPriority", "LowPriority"), ("TightSchedule", "FlexibleSchedule"),
+        ("HighPriority", "LowPriority"),
+        ("TightSchedule", "FlexibleSchedule"),
         ("ResourcesAvailable", "ResourcesNotAvailable"),
     )
 )
-QUERY = sparql_prefixes() + """
+QUERY = (
+    sparql_prefixes()
+    + """
 SELECT ?strategy ?number WHERE {
   ?rule a amr:RecoveryRule ; amr:ruleTable 2 ; amr:ruleNumber ?number ;
         amr:forNarrative ?narrative ; amr:recommendsStrategy ?strategy .
 } ORDER BY ?number"""
+)
 
 
 def _timed(fn, repeat: int = 1) -> float:

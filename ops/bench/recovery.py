@@ -17,10 +17,10 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.log import configure_logging
 from orchestrator.mission import adaptation, nodes
 from orchestrator.mission.cases import case_4_1, run_case
-from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.store import open_store
 
 TIMES: dict[str, list[float]] = defaultdict(list)
@@ -29,9 +29,10 @@ _inside: list[bool] = []
 REPLANNING = "replanning (failure -> new tree dispatched)"
 
 
-def timed(name: str, fn):  # noqa: ANN001, ANN201
+def timed(name: str, fn):
     """Wrap `fn`; parts count only while the Replanning step runs (not the initial plan)."""
-    def wrapper(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+
+    def wrapper(*args, **kwargs):
         if name != REPLANNING and not _inside:
             return fn(*args, **kwargs)
         if name == REPLANNING:
@@ -43,6 +44,7 @@ def timed(name: str, fn):  # noqa: ANN001, ANN201
             _current[name] = _current.get(name, 0.0) + time.perf_counter() - start
             if name == REPLANNING:
                 _inside.pop()
+
     return wrapper
 
 
@@ -77,8 +79,10 @@ def main() -> None:
         values = sorted(values)
         p90 = values[min(len(values) - 1, int(0.9 * len(values)))]
         print(f"{name}: {statistics.median(values) * 1000:.1f} ms ({p90 * 1000:.1f} ms)")
-    print(f"whole case 4.1 in fast-forward (114 s of sim time): {statistics.median(whole):.2f} s wall "
-          f"({max(whole):.2f} s max)")
+    print(
+        f"whole case 4.1 in fast-forward (114 s of sim time): {statistics.median(whole):.2f} s wall "
+        f"({max(whole):.2f} s max)"
+    )
 
 
 if __name__ == "__main__":

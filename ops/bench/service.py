@@ -21,26 +21,25 @@ import json
 import os
 import signal
 import socket
+import statistics
 import subprocess
 import sys
-import statistics
 import tempfile
 import threading
 import time
 from pathlib import Path
 
 import httpx
-
 import sqlalchemy as sa
 
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import configure_logging
 from orchestrator.logfile import export_lines, import_lines, parse_lines
+from orchestrator.mission.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
+from orchestrator.mission.simulation import SimulatedFleet
 from orchestrator.service.config import load_config
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.server import Daemon
-from orchestrator.mission.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
-from orchestrator.mission.simulation import SimulatedFleet
 from orchestrator.service.worker import MissionWorker
 from orchestrator.store import open_store
 
@@ -49,13 +48,16 @@ CLIENTS = 8
 LATENCY_MISSIONS = 15
 FLEET = 10
 SUSTAINED_SIM_SECONDS = 3600.0
-GOAL = {"robot": "idmind", "orders": [{"order_id": "o1", "component_type": "box", "component": "box_1",
-                                       "destination": "workstation_1"}]}
+GOAL = {
+    "robot": "idmind",
+    "orders": [{"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}],
+}
 
 
 def start(db_url: str, workers: int) -> tuple[Daemon, threading.Thread]:
-    daemon = Daemon(load_config(environ={}, overrides={"database.url": db_url, "http.port": 0,
-                                                      "workers.count": workers}))
+    daemon = Daemon(
+        load_config(environ={}, overrides={"database.url": db_url, "http.port": 0, "workers.count": workers})
+    )
     thread = threading.Thread(target=daemon.serve, daemon=True)
     thread.start()
     while not daemon.server.started:
@@ -68,10 +70,19 @@ def http_throughput(directory: Path) -> float:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
-    command = [str(Path(sys.executable).parent / "amrorch"), "serve", "--workers", "0", "--port", str(port),
-               "--db", f"sqlite:///{directory / 'accept.db'}"]
-    daemon = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              env=dict(os.environ, AMRORCH_LOG_LEVEL="warning"))
+    command = [
+        str(Path(sys.executable).parent / "amrorch"),
+        "serve",
+        "--workers",
+        "0",
+        "--port",
+        str(port),
+        "--db",
+        f"sqlite:///{directory / 'accept.db'}",
+    ]
+    daemon = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ, AMRORCH_LOG_LEVEL="warning")
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         for _ in range(600):
@@ -176,8 +187,12 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     def post(robot: str) -> None:
         trips[robot] += 1
         mission = f"{robot}-{trips[robot]}"
-        order = {"order_id": "o1", "component_type": "box", "component": box[robot],
-                 "destination": ("workstation_1", "workstation_2")[(trips[robot] - 1) % 2]}
+        order = {
+            "order_id": "o1",
+            "component_type": "box",
+            "component": box[robot],
+            "destination": ("workstation_1", "workstation_2")[(trips[robot] - 1) % 2],
+        }
         accept_goal(store, GoalIn.model_validate({"robot": robot, "orders": [order], "mission_id": mission}), policy)
         robot_of[mission] = robot
 
@@ -187,7 +202,7 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     def work() -> None:
         try:
             worker.run(stop)
-        except BaseException as exc:  # noqa: BLE001 - reported by the bench below
+        except BaseException as exc:
             failed.append(exc)
             stop.set()
 
@@ -224,12 +239,17 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     payload_bytes = sum(len(json.dumps(r.payload, separators=(",", ":"))) for r in records)
     robot_hours = sum(robot_time.values()) / 3600.0
     figures = {
-        "events": len(records), "robot_hours": robot_hours, "wall": wall,
-        "missions": sum(trips.values()), **outcomes, "fold": fold,
+        "events": len(records),
+        "robot_hours": robot_hours,
+        "wall": wall,
+        "missions": sum(trips.values()),
+        **outcomes,
+        "fold": fold,
         "events_per_robot_hour": len(records) / robot_hours,
         "db_bytes": sum(p.stat().st_size for p in directory.glob(f"{db.name}*")),
         "payload_bytes_per_event": payload_bytes / len(records),
-        "ticks": stats.by_type.get("TreeTicked", 0), "poses": stats.by_type.get("ObservationRecorded", 0),
+        "ticks": stats.by_type.get("TreeTicked", 0),
+        "poses": stats.by_type.get("ObservationRecorded", 0),
     }
     figures["db_bytes_per_event"] = figures["db_bytes"] / len(records)
     if pg_url:
@@ -237,7 +257,7 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     return figures
 
 
-def postgres_size(admin_url: str, records) -> int:  # noqa: ANN001 - RecordedEvents
+def postgres_size(admin_url: str, records) -> int:
     """pg_total_relation_size of `events` after importing the log into a scratch database (then dropped)."""
     admin = sa.make_url(admin_url).set(drivername="postgresql+psycopg")
     name = f"amrorch_bench_{os.getpid()}"
@@ -260,12 +280,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=("goals", "latency", "sustained"), help="run one group of figures")
     parser.add_argument("--robots", type=int, default=FLEET, help="sustained: fleet size")
-    parser.add_argument("--sim-seconds", type=float, default=SUSTAINED_SIM_SECONDS,
-                        help="sustained: simulated seconds each robot keeps shuttling")
-    parser.add_argument("--pg", default=os.environ.get("AMRORCH_BENCH_DATABASE_URL")
-                        or os.environ.get("AMRORCH_TEST_DATABASE_URL"),
-                        help="sustained: also the PostgreSQL size of the log, imported into a scratch database "
-                             "(admin URL; default AMRORCH_BENCH_DATABASE_URL, else AMRORCH_TEST_DATABASE_URL)")
+    parser.add_argument(
+        "--sim-seconds",
+        type=float,
+        default=SUSTAINED_SIM_SECONDS,
+        help="sustained: simulated seconds each robot keeps shuttling",
+    )
+    parser.add_argument(
+        "--pg",
+        default=os.environ.get("AMRORCH_BENCH_DATABASE_URL") or os.environ.get("AMRORCH_TEST_DATABASE_URL"),
+        help="sustained: also the PostgreSQL size of the log, imported into a scratch database "
+        "(admin URL; default AMRORCH_BENCH_DATABASE_URL, else AMRORCH_TEST_DATABASE_URL)",
+    )
     args = parser.parse_args()
     configure_logging("warning", "console")
     with tempfile.TemporaryDirectory() as tmp:
@@ -279,8 +305,10 @@ def main() -> None:
         if args.only in (None, "latency"):
             latencies = sorted(plan_latency(directory))
             p99 = latencies[min(len(latencies) - 1, round(0.99 * (len(latencies) - 1)))]
-            print(f"service_post_to_first_plan_median: {statistics.median(latencies) * 1000:.0f} ms "
-                  f"({len(latencies)} missions, fast-forward, lab)")
+            print(
+                f"service_post_to_first_plan_median: {statistics.median(latencies) * 1000:.0f} ms "
+                f"({len(latencies)} missions, fast-forward, lab)"
+            )
             print(f"service_post_to_first_plan_p99: {p99 * 1000:.0f} ms")
         if args.only in (None, "sustained"):
             print_sustained(sustained(directory, args.robots, args.sim_seconds, args.pg), args.robots)
@@ -289,17 +317,23 @@ def main() -> None:
 def print_sustained(f: dict[str, float], robots: int) -> None:
     where = f"{robots} robots, {f['robot_hours']:.2f} robot-hours, {f['missions']} missions"
     print(f"service_sustained_events_per_robot_hour: {f['events_per_robot_hour']:.0f} events/robot-h ({where})")
-    print(f"service_sustained_events: {f['events']} events ({f['ticks']} TreeTicked, {f['poses']} "
-          f"ObservationRecorded; {f['completed']} missions completed, {f['aborted']} aborted)")
+    print(
+        f"service_sustained_events: {f['events']} events ({f['ticks']} TreeTicked, {f['poses']} "
+        f"ObservationRecorded; {f['completed']} missions completed, {f['aborted']} aborted)"
+    )
     print(f"service_sustained_payload_bytes_per_event: {f['payload_bytes_per_event']:.0f} B (JSON payload)")
     print(f"service_sustained_sqlite_bytes_per_event: {f['db_bytes_per_event']:.0f} B (file / events)")
     print(f"service_sustained_sqlite_size: {f['db_bytes'] / 1e6:.1f} MB")
     if "pg_bytes" in f:
-        print(f"service_sustained_postgres_size: {f['pg_bytes'] / 1e6:.1f} MB "
-              f"(pg_total_relation_size('events'), {f['pg_bytes'] / f['events']:.0f} B/event)")
+        print(
+            f"service_sustained_postgres_size: {f['pg_bytes'] / 1e6:.1f} MB "
+            f"(pg_total_relation_size('events'), {f['pg_bytes'] / f['events']:.0f} B/event)"
+        )
     print(f"service_sustained_wall_time: {f['wall']:.0f} s (fast-forward, one MissionWorker, SQLite)")
-    print(f"service_sustained_world_fold_at_end: {f['fold']:.1f} s (WorldModel.from_store over the whole log: "
-          "what resuming a mission taken over costs by the end)")
+    print(
+        f"service_sustained_world_fold_at_end: {f['fold']:.1f} s (WorldModel.from_store over the whole log: "
+        "what resuming a mission taken over costs by the end)"
+    )
     print(f"service_sustained_speedup: {f['robot_hours'] * 3600 / robots / f['wall']:.0f} x real time")
 
 

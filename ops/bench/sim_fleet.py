@@ -23,8 +23,9 @@ TARGETS = {10: 100.0, 50: 20.0}
 def run(robots: int, sim_seconds: float, seed: int) -> None:
     grid, scenario = generate_warehouse(robots)
     fleet = Fleet(scenario, seed, grid=grid)
-    driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario),
-                         rate=0.8 * robots / 120.0, seed=seed)
+    driver = OrderDriver(
+        SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario), rate=0.8 * robots / 120.0, seed=seed
+    )
     start = time.perf_counter()
     stats = driver.run(sim_seconds)
     wall = time.perf_counter() - start
@@ -34,13 +35,19 @@ def run(robots: int, sim_seconds: float, seed: int) -> None:
     verdict = "" if target is None else f" (target >= {target:g}x: {'met' if met else 'MISSED'})"
     print(f"fleet_{robots}_robots_wall: {wall:.2f} s")
     print(f"fleet_{robots}_robots_speedup: {sim_seconds / wall:.1f} x real time{verdict}")
-    print(f"fleet_{robots}_robots_control_steps: {fleet.control_steps} steps "
-          f"(fixed-step peer: {fixed_steps}, {fleet.control_steps / fixed_steps:.0%} of it)")
-    print(f"fleet_{robots}_robots_wall_per_step: {1e6 * wall / max(1, fleet.control_steps):.0f} us "
-          "(everything: control, planning, operators, driver)")
+    print(
+        f"fleet_{robots}_robots_control_steps: {fleet.control_steps} steps "
+        f"(fixed-step peer: {fixed_steps}, {fleet.control_steps / fixed_steps:.0%} of it)"
+    )
+    print(
+        f"fleet_{robots}_robots_wall_per_step: {1e6 * wall / max(1, fleet.control_steps):.0f} us "
+        "(everything: control, planning, operators, driver)"
+    )
     failures = ", ".join(f"{k} {v}" for k, v in sorted(stats.failures.items())) or "none"
-    print(f"fleet_{robots}_robots_orders: {stats.delivered} delivered of {stats.arrived} arrived "
-          f"({stats.failed} failed steps: {failures}; out of service: {len(stats.out_of_service)})")
+    print(
+        f"fleet_{robots}_robots_orders: {stats.delivered} delivered of {stats.arrived} arrived "
+        f"({stats.failed} failed steps: {failures}; out of service: {len(stats.out_of_service)})"
+    )
 
 
 def main() -> None:

@@ -23,8 +23,14 @@ from sim.pathplan import astar_grid, astar_networkx, grid_graph, plan_path
 from sim.robot import NavState, Robot, RobotParams
 from sim.world import World
 
-LAB = {"dock": (0, 0), "warehouse_1": (8, 6), "warehouse_2": (8, -6), "workstation_1": (2, 8),
-       "workstation_2": (4, 3), "workstation_3": (12, 2)}
+LAB = {
+    "dock": (0, 0),
+    "warehouse_1": (8, 6),
+    "warehouse_2": (8, -6),
+    "workstation_1": (2, 8),
+    "workstation_2": (4, 3),
+    "workstation_3": (12, 2),
+}
 
 
 def line(name: str, value: float, unit: str) -> None:
@@ -93,16 +99,34 @@ def naive_replay(mpc: RecordingMpc):
         t0 = time.perf_counter()
         xr, yr, thr, vr, wr = ref
         e0 = [state[0] - xr[0], state[1] - yr[0], float(wrap_angle(state[2] - thr[0]))]
-        residual = [(xr[k] + dt * vr[k] * math.cos(thr[k]) - xr[k + 1],
-                     yr[k] + dt * vr[k] * math.sin(thr[k]) - yr[k + 1],
-                     thr[k] + dt * wr[k] - thr[k + 1]) for k in range(N)]
+        residual = [
+            (
+                xr[k] + dt * vr[k] * math.cos(thr[k]) - xr[k + 1],
+                yr[k] + dt * vr[k] * math.sin(thr[k]) - yr[k + 1],
+                thr[k] + dt * wr[k] - thr[k + 1],
+            )
+            for k in range(N)
+        ]
         P, q, A, lo, hi = build_qp_loops(p, e0, thr, vr, wr, residual, u_prev)
         t1 = time.perf_counter()
         if solver is None:
             solver = osqp.OSQP()
-            solver.setup(P, q, A, lo, hi, verbose=False, warm_starting=True, polishing=False,
-                         eps_abs=p.eps, eps_rel=p.eps, max_iter=p.max_iter, scaling=p.scaling,
-                         check_termination=p.check_termination, adaptive_rho_interval=25)
+            solver.setup(
+                P,
+                q,
+                A,
+                lo,
+                hi,
+                verbose=False,
+                warm_starting=True,
+                polishing=False,
+                eps_abs=p.eps,
+                eps_rel=p.eps,
+                max_iter=p.max_iter,
+                scaling=p.scaling,
+                check_termination=p.check_termination,
+                adaptive_rho_interval=25,
+            )
         else:
             solver.update(Px=P.data, Ax=A.data, l=lo, u=hi)
         res = solver.solve(raise_error=False)

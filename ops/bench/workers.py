@@ -62,8 +62,15 @@ def acquisitions(url: str) -> float:
 
 def takeover(url: str) -> tuple[float, float, int, float]:
     """(first run wall s, re-run wall s, events re-made, sim s) for one mission stopped 100 sim s in."""
-    goal = GoalIn.model_validate({"robot": "idmind", "mission_id": "bench", "orders": [
-        {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}]})
+    goal = GoalIn.model_validate(
+        {
+            "robot": "idmind",
+            "mission_id": "bench",
+            "orders": [
+                {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}
+            ],
+        }
+    )
     with open_store(url) as store:
         accept_goal(store, goal, PolicyConfigured())
         fleet = SimulatedFleet("lab", seed=1)
@@ -107,12 +114,16 @@ def main() -> None:
             rounds = [(appends(url_for("plain"), False), appends(url_for("fenced"), True)) for _ in range(3)]
             plain, fenced = max(r[0] for r in rounds), max(r[1] for r in rounds)
             print(f"{dialect} append 1 event/txn unfenced: {plain:,.0f} events/s (best of 3, alternating)")
-            print(f"{dialect} append 1 event/txn fenced: {fenced:,.0f} events/s ({100 * fenced / plain:.0f} % of unfenced)")
+            print(
+                f"{dialect} append 1 event/txn fenced: {fenced:,.0f} events/s ({100 * fenced / plain:.0f} % of unfenced)"
+            )
             print(f"{dialect} lease acquisitions: {acquisitions(url_for('leases')):,.0f} /s")
             original, rerun, events, sim = takeover(url_for("takeover"))
             print(f"{dialect} mission to {sim:.0f} s sim, first run: {original:.2f} s wall")
-            print(f"{dialect} takeover re-run of it: {rerun:.2f} s wall ({sim / rerun:,.0f}x real time, "
-                  f"{events} events re-made, {100 * rerun / original:.0f} % of the first run)")
+            print(
+                f"{dialect} takeover re-run of it: {rerun:.2f} s wall ({sim / rerun:,.0f}x real time, "
+                f"{events} events re-made, {100 * rerun / original:.0f} % of the first run)"
+            )
     finally:
         if pg is not None:
             with engine.connect() as conn:

@@ -8,9 +8,17 @@ anyway), so a steadily running tree records no transitions.
 
 from __future__ import annotations
 
-from orchestrator.bt.core import (FAILURE, IDLE, RUNNING, SUCCESS, Status, TreeDefinitionError,
-                                  TreeExecutionError,
-                                  TreeNode, check_children)
+from orchestrator.bt.core import (
+    FAILURE,
+    IDLE,
+    RUNNING,
+    SUCCESS,
+    Status,
+    TreeDefinitionError,
+    TreeExecutionError,
+    TreeNode,
+    check_children,
+)
 from orchestrator.bt.ports import InputPort, blackboard_key, format_value
 
 
@@ -38,8 +46,7 @@ class ControlNode(TreeNode):
         except KeyError:
             raise TreeExecutionError(self.path, f"port {port!r}: blackboard has no entry {key!r}") from None
         except (TypeError, ValueError):
-            raise TreeExecutionError(
-                self.path, f"port {port!r}: blackboard entry {key!r} is not an integer") from None
+            raise TreeExecutionError(self.path, f"port {port!r}: blackboard entry {key!r} is not an integer") from None
 
     def __init__(self, *children: TreeNode, name: str | None = None) -> None:
         super().__init__(name)
@@ -126,7 +133,7 @@ class SequenceWithMemory(ControlNode):
             elif st is RUNNING:
                 return RUNNING
             else:
-                for child in children[self._index:]:
+                for child in children[self._index :]:
                     child.halt()
                 return FAILURE
         self._index = 0
@@ -236,13 +243,16 @@ class Parallel(ControlNode):
     completion or halt every child is reset (running ones halted).
     """
 
-    __slots__ = ("success_count", "failure_count", "_need_s", "_need_f", "_done", "_ns", "_nf")
+    __slots__ = ("_done", "_need_f", "_need_s", "_nf", "_ns", "failure_count", "success_count")
     registration_id = "Parallel"
-    ports = (InputPort("success_count", int, -1, "children that must succeed (-1: all)"),
-             InputPort("failure_count", int, 1, "children that may fail before FAILURE (-1: all)"))
+    ports = (
+        InputPort("success_count", int, -1, "children that must succeed (-1: all)"),
+        InputPort("failure_count", int, 1, "children that may fail before FAILURE (-1: all)"),
+    )
 
-    def __init__(self, *children: TreeNode, success_count: int = -1, failure_count: int = 1,
-                 name: str | None = None) -> None:
+    def __init__(
+        self, *children: TreeNode, success_count: int = -1, failure_count: int = 1, name: str | None = None
+    ) -> None:
         super().__init__(*children, name=name)
         n = len(self.children)
         self.success_count = success_count
@@ -252,7 +262,8 @@ class Parallel(ControlNode):
         for port, need in (("success_count", self._need_s), ("failure_count", self._need_f)):
             if not 0 < need <= n:
                 raise TreeDefinitionError(
-                    f"Parallel {self.name!r}: {port}={getattr(self, port)} does not fit {n} children")
+                    f"Parallel {self.name!r}: {port}={getattr(self, port)} does not fit {n} children"
+                )
         self._done = [False] * n
         self._ns = self._nf = 0
 
@@ -291,14 +302,15 @@ class RecoveryNode(ControlNode):
     RUNNING while either runs. Completion or halt resets the retry count.
     """
 
-    __slots__ = ("number_of_retries", "_current", "_retries", "_limit")
+    __slots__ = ("_current", "_limit", "_retries", "number_of_retries")
     registration_id = "RecoveryNode"
     min_children = max_children = 2
     ports = (InputPort("number_of_retries", int, 1, "times the primary is retried after a recovery"),)
     blackboard_ports = frozenset({"number_of_retries"})
 
-    def __init__(self, primary: TreeNode, recovery: TreeNode, *, number_of_retries: int | str = 1,
-                 name: str | None = None) -> None:
+    def __init__(
+        self, primary: TreeNode, recovery: TreeNode, *, number_of_retries: int | str = 1, name: str | None = None
+    ) -> None:
         super().__init__(primary, recovery, name=name)
         if isinstance(number_of_retries, int) and number_of_retries < 0:
             raise TreeDefinitionError(f"RecoveryNode {self.name!r}: number_of_retries must be >= 0")

@@ -85,8 +85,18 @@ class TreeNode:
     its own change to IDLE; an IDLE node ignores it, so on_halted runs once.
     """
 
-    __slots__ = ("id", "name", "status", "children", "path", "tree", "blackboard",
-                 "line", "_log", "_trans")
+    __slots__ = (
+        "_log",
+        "_trans",
+        "blackboard",
+        "children",
+        "id",
+        "line",
+        "name",
+        "path",
+        "status",
+        "tree",
+    )
 
     #: "Action", "Condition", "Control", "Decorator" or "SubTree" (Groot2's categories).
     kind: ClassVar[str] = "Action"

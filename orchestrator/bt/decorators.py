@@ -8,8 +8,7 @@ Every decorator resets its child when the child completes.
 from __future__ import annotations
 
 from orchestrator.bt.controls import ControlNode
-from orchestrator.bt.core import (FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError,
-                                  TreeExecutionError, TreeNode)
+from orchestrator.bt.core import FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError, TreeExecutionError, TreeNode
 from orchestrator.bt.ports import InputPort
 
 
@@ -87,7 +86,7 @@ class RetryUntilSuccessful(DecoratorNode):
     within the same tick. Completion or halt resets the attempt count.
     """
 
-    __slots__ = ("num_attempts", "_tries", "_limit")
+    __slots__ = ("_limit", "_tries", "num_attempts")
     registration_id = "RetryUntilSuccessful"
     ports = (InputPort("num_attempts", int, description="tries before FAILURE (-1: forever)"),)
     blackboard_ports = frozenset({"num_attempts"})
@@ -133,7 +132,7 @@ class Repeat(DecoratorNode):
     within the same tick. Completion or halt resets the cycle count.
     """
 
-    __slots__ = ("num_cycles", "_count")
+    __slots__ = ("_count", "num_cycles")
     registration_id = "Repeat"
     ports = (InputPort("num_cycles", int, description="successes before SUCCESS (-1: forever)"),)
 
@@ -172,7 +171,7 @@ class Timeout(DecoratorNode):
     it, the child's status is returned. `msec=0` disables the limit.
     """
 
-    __slots__ = ("msec", "_start")
+    __slots__ = ("_start", "msec")
     registration_id = "Timeout"
     ports = (InputPort("msec", int, description="limit in milliseconds of sim time"),)
 

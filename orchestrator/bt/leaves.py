@@ -9,10 +9,10 @@ injected context object) and `self.now()` (its sim clock); no globals.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
-from orchestrator.bt.core import (FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError,
-                                  TreeExecutionError, TreeNode)
+from orchestrator.bt.core import FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError, TreeExecutionError, TreeNode
 from orchestrator.bt.ports import INPUT, OUTPUT, Port, blackboard_key
 
 _LITERAL, _KEY, _DEFAULT = 0, 1, 2
@@ -21,10 +21,16 @@ _LITERAL, _KEY, _DEFAULT = 0, 1, 2
 class LeafNode(TreeNode):
     """Base of leaves: validates and resolves port values (literal or `{key}`)."""
 
-    __slots__ = ("_given", "_inputs", "_outputs", "_decl")
+    __slots__ = ("_decl", "_given", "_inputs", "_outputs")
 
-    def __init__(self, name: str | None = None, *, ports: Mapping[str, str] | None = None,
-                 id: str | None = None, declared: tuple[Port, ...] | None = None) -> None:
+    def __init__(
+        self,
+        name: str | None = None,
+        *,
+        ports: Mapping[str, str] | None = None,
+        id: str | None = None,
+        declared: tuple[Port, ...] | None = None,
+    ) -> None:
         super().__init__(name, id=id)
         decl = type(self).ports if declared is None else tuple(declared)
         self._decl = {p.name: p for p in decl}
@@ -36,7 +42,8 @@ class LeafNode(TreeNode):
             port = self._decl.get(key)
             if port is None:
                 raise TreeDefinitionError(
-                    f"{self.id} {self.name!r}: unknown port {key!r} (declared: {sorted(self._decl) or 'none'})")
+                    f"{self.id} {self.name!r}: unknown port {key!r} (declared: {sorted(self._decl) or 'none'})"
+                )
             if not isinstance(value, str):
                 raise TreeDefinitionError(f"{self.id} {self.name!r}: port {key!r} value must be a string")
             ref = blackboard_key(value)
@@ -45,7 +52,8 @@ class LeafNode(TreeNode):
             if port.direction == OUTPUT:
                 if ref is None:
                     raise TreeDefinitionError(
-                        f"{self.id} {self.name!r}: output port {key!r} needs a {{key}} reference, got {value!r}")
+                        f"{self.id} {self.name!r}: output port {key!r} needs a {{key}} reference, got {value!r}"
+                    )
                 self._outputs[key] = ref
                 continue
             if port.direction != INPUT and ref is not None:
@@ -57,8 +65,8 @@ class LeafNode(TreeNode):
                     self._inputs[key] = (_LITERAL, port.convert(value), port)
                 except (TypeError, ValueError) as exc:
                     raise TreeDefinitionError(
-                        f"{self.id} {self.name!r}: port {key!r}={value!r} is not a valid "
-                        f"{port.groot_type}: {exc}") from None
+                        f"{self.id} {self.name!r}: port {key!r}={value!r} is not a valid {port.groot_type}: {exc}"
+                    ) from None
         for port in decl:
             if port.name in given or port.direction == OUTPUT:
                 continue
@@ -178,11 +186,19 @@ NodeFn = Callable[[Any], Any]
 class FunctionAction(StatefulAction):
     """A StatefulAction whose hooks are plain callables taking the node."""
 
-    __slots__ = ("_start", "_running", "_halted")
+    __slots__ = ("_halted", "_running", "_start")
 
-    def __init__(self, id: str, on_start: NodeFn, on_running: NodeFn | None = None,
-                 on_halted: NodeFn | None = None, *, declared: tuple[Port, ...] = (),
-                 name: str | None = None, ports: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        id: str,
+        on_start: NodeFn,
+        on_running: NodeFn | None = None,
+        on_halted: NodeFn | None = None,
+        *,
+        declared: tuple[Port, ...] = (),
+        name: str | None = None,
+        ports: Mapping[str, str] | None = None,
+    ) -> None:
         super().__init__(name, ports=ports, id=id, declared=declared)
         self._start, self._running, self._halted = on_start, on_running, on_halted
 
@@ -204,8 +220,15 @@ class FunctionCondition(Condition):
 
     __slots__ = ("_check",)
 
-    def __init__(self, id: str, check: NodeFn, *, declared: tuple[Port, ...] = (),
-                 name: str | None = None, ports: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        id: str,
+        check: NodeFn,
+        *,
+        declared: tuple[Port, ...] = (),
+        name: str | None = None,
+        ports: Mapping[str, str] | None = None,
+    ) -> None:
         super().__init__(name, ports=ports, id=id, declared=declared)
         self._check = check
 
@@ -233,5 +256,12 @@ class AlwaysFailure(StatefulAction):
         return FAILURE
 
 
-__all__ = ["LeafNode", "Condition", "StatefulAction", "FunctionAction", "FunctionCondition",
-           "AlwaysSuccess", "AlwaysFailure"]
+__all__ = [
+    "AlwaysFailure",
+    "AlwaysSuccess",
+    "Condition",
+    "FunctionAction",
+    "FunctionCondition",
+    "LeafNode",
+    "StatefulAction",
+]

@@ -7,8 +7,9 @@ BehaviorTree.CPP v4. This module holds no node logic and no global state.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any
 
 INPUT = "input"
 OUTPUT = "output"
@@ -67,8 +68,7 @@ class Port:
         return _GROOT_TYPES.get(self.type, name if name.isidentifier() else "std::string")
 
 
-def InputPort(name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT,
-              description: str = "") -> Port:
+def InputPort(name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT, description: str = "") -> Port:
     """Declare an input port; without `default` it is required."""
     return Port(name, INPUT, type, default, description)
 
@@ -78,8 +78,9 @@ def OutputPort(name: str, description: str = "") -> Port:
     return Port(name, OUTPUT, str, _NO_DEFAULT, description)
 
 
-def BidirectionalPort(name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT,
-                      description: str = "") -> Port:
+def BidirectionalPort(
+    name: str, type: Callable[[str], Any] = str, default: Any = _NO_DEFAULT, description: str = ""
+) -> Port:
     return Port(name, INOUT, type, default, description)
 
 
@@ -102,11 +103,16 @@ class Blackboard:
     names a key of the root blackboard, as in BTCPP v4.
     """
 
-    __slots__ = ("_data", "_parent", "_remap", "_autoremap")
+    __slots__ = ("_autoremap", "_data", "_parent", "_remap")
 
-    def __init__(self, initial: Mapping[str, Any] | None = None, *,
-                 parent: Blackboard | None = None, remap: Mapping[str, str] | None = None,
-                 autoremap: bool = False) -> None:
+    def __init__(
+        self,
+        initial: Mapping[str, Any] | None = None,
+        *,
+        parent: Blackboard | None = None,
+        remap: Mapping[str, str] | None = None,
+        autoremap: bool = False,
+    ) -> None:
         self._data: dict[str, Any] = dict(initial or {})
         self._parent = parent
         self._remap = dict(remap or {})

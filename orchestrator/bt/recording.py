@@ -46,7 +46,11 @@ class TickRecorder:
         if not transitions and not force:
             self._quiet += 1
             return None
-        event = TreeTicked(mission_id=self.mission_id, tick=self.tree.tick_count,
-                           idle_ticks=self._quiet, transitions=as_event_transitions(transitions))
+        event = TreeTicked(
+            mission_id=self.mission_id,
+            tick=self.tree.tick_count,
+            idle_ticks=self._quiet,
+            transitions=as_event_transitions(transitions),
+        )
         self._quiet = 0
         return event

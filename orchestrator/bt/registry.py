@@ -8,8 +8,8 @@ nodes; it does not parse XML (xml.py) or hold any global state.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Iterable, Mapping
 
 from orchestrator.bt import controls, decorators, leaves
 from orchestrator.bt.core import TreeDefinitionError, TreeNode
@@ -23,7 +23,7 @@ class NodeSpec:
     """What the registry knows of one node type."""
 
     id: str
-    kind: str                      # Action, Condition, Control, Decorator
+    kind: str  # Action, Condition, Control, Decorator
     ports: tuple[Port, ...]
     factory: Factory
     min_children: int = 0
@@ -55,32 +55,47 @@ def _composite_factory(cls: type[controls.ControlNode]) -> Factory:
                 continue
             if blackboard_key(text) is not None:
                 raise TreeDefinitionError(
-                    f"{cls.registration_id}: port {key!r} takes a literal, not a blackboard reference {text!r}")
+                    f"{cls.registration_id}: port {key!r} takes a literal, not a blackboard reference {text!r}"
+                )
             try:
                 values[key] = port.convert(text)
             except (TypeError, ValueError):
                 raise TreeDefinitionError(
-                    f"{cls.registration_id}: port {key!r}={text!r} is not a valid {port.groot_type}") from None
+                    f"{cls.registration_id}: port {key!r}={text!r} is not a valid {port.groot_type}"
+                ) from None
         return cls(*children, name=name, **values)
+
     return build
 
 
 def _leaf_factory(cls: type[leaves.LeafNode], id: str) -> Factory:
     def build(name: str | None, attrs: Mapping[str, str], children: list[TreeNode]) -> TreeNode:
         return cls(name, ports=attrs, id=id)
+
     return build
 
 
 _BUILTIN_COMPOSITES: tuple[type[controls.ControlNode], ...] = (
-    controls.Sequence, controls.SequenceWithMemory, controls.ReactiveSequence, controls.Fallback,
-    controls.ReactiveFallback, controls.Parallel, controls.RecoveryNode,
-    decorators.Inverter, decorators.ForceSuccess, decorators.ForceFailure,
-    decorators.KeepRunningUntilFailure, decorators.RetryUntilSuccessful, decorators.Repeat,
+    controls.Sequence,
+    controls.SequenceWithMemory,
+    controls.ReactiveSequence,
+    controls.Fallback,
+    controls.ReactiveFallback,
+    controls.Parallel,
+    controls.RecoveryNode,
+    decorators.Inverter,
+    decorators.ForceSuccess,
+    decorators.ForceFailure,
+    decorators.KeepRunningUntilFailure,
+    decorators.RetryUntilSuccessful,
+    decorators.Repeat,
     decorators.Timeout,
 )
 #: Node classes Groot2 knows without a TreeNodesModel entry (RecoveryNode is Nav2's).
 BTCPP_BUILTIN_TYPES = frozenset(c for c in _BUILTIN_COMPOSITES if c is not controls.RecoveryNode) | {
-    leaves.AlwaysSuccess, leaves.AlwaysFailure}
+    leaves.AlwaysSuccess,
+    leaves.AlwaysFailure,
+}
 # BehaviorTree.CPP v3 spellings still seen in the wild.
 _ALIASES = {"SequenceStar": "SequenceWithMemory", "RetryUntilSuccesful": "RetryUntilSuccessful"}
 
@@ -93,11 +108,20 @@ class Registry:
         self._aliases: dict[str, str] = {}
         if builtins:
             for cls in _BUILTIN_COMPOSITES:
-                self._add(NodeSpec(cls.registration_id, cls.kind, cls.ports, _composite_factory(cls),
-                                   cls.min_children, cls.max_children, literal_ports=True,
-                                   blackboard_ports=cls.blackboard_ports,
-                                   btcpp_builtin=cls is not controls.RecoveryNode,
-                                   description=(cls.__doc__ or "").strip().splitlines()[0]))
+                self._add(
+                    NodeSpec(
+                        cls.registration_id,
+                        cls.kind,
+                        cls.ports,
+                        _composite_factory(cls),
+                        cls.min_children,
+                        cls.max_children,
+                        literal_ports=True,
+                        blackboard_ports=cls.blackboard_ports,
+                        btcpp_builtin=cls is not controls.RecoveryNode,
+                        description=(cls.__doc__ or "").strip().splitlines()[0],
+                    )
+                )
             for leaf in (leaves.AlwaysSuccess, leaves.AlwaysFailure):
                 self.register(leaf, btcpp_builtin=True)
             for old, new in _ALIASES.items():
@@ -110,8 +134,9 @@ class Registry:
             raise TreeDefinitionError(f"node id {spec.id!r} is already registered")
         self._specs[spec.id] = spec
 
-    def register(self, cls: type[leaves.LeafNode], id: str | None = None, *,
-                 btcpp_builtin: bool = False, description: str = "") -> NodeSpec:
+    def register(
+        self, cls: type[leaves.LeafNode], id: str | None = None, *, btcpp_builtin: bool = False, description: str = ""
+    ) -> NodeSpec:
         """Register a Condition or StatefulAction subclass (ports from its `ports` attribute).
 
         The class must accept `cls(name, ports=..., id=...)` like LeafNode does.
@@ -119,15 +144,27 @@ class Registry:
         if not (isinstance(cls, type) and issubclass(cls, leaves.LeafNode)):
             raise TreeDefinitionError(f"{cls!r} is not a Condition or StatefulAction class")
         node_id = id or cls.registration_id or cls.__name__
-        spec = NodeSpec(node_id, cls.kind, tuple(cls.ports), _leaf_factory(cls, node_id),
-                        btcpp_builtin=btcpp_builtin,
-                        description=description or (cls.__doc__ or "").strip().split("\n")[0])
+        spec = NodeSpec(
+            node_id,
+            cls.kind,
+            tuple(cls.ports),
+            _leaf_factory(cls, node_id),
+            btcpp_builtin=btcpp_builtin,
+            description=description or (cls.__doc__ or "").strip().split("\n")[0],
+        )
         self._add(spec)
         return spec
 
-    def register_action(self, id: str, on_start: Callable, on_running: Callable | None = None,
-                        on_halted: Callable | None = None, *, ports: Iterable[Port] = (),
-                        description: str = "") -> NodeSpec:
+    def register_action(
+        self,
+        id: str,
+        on_start: Callable,
+        on_running: Callable | None = None,
+        on_halted: Callable | None = None,
+        *,
+        ports: Iterable[Port] = (),
+        description: str = "",
+    ) -> NodeSpec:
         """Register a StatefulAction made of callables, each called with the node.
 
         `on_start(node)` and `on_running(node)` return a Status; `on_halted(node)`
@@ -136,19 +173,21 @@ class Registry:
         declared = tuple(ports)
 
         def build(name: str | None, attrs: Mapping[str, str], children: list[TreeNode]) -> TreeNode:
-            return leaves.FunctionAction(id, on_start, on_running, on_halted, declared=declared,
-                                         name=name, ports=attrs)
+            return leaves.FunctionAction(id, on_start, on_running, on_halted, declared=declared, name=name, ports=attrs)
+
         spec = NodeSpec(id, "Action", declared, build, description=description)
         self._add(spec)
         return spec
 
-    def register_condition(self, id: str, check: Callable, *, ports: Iterable[Port] = (),
-                           description: str = "") -> NodeSpec:
+    def register_condition(
+        self, id: str, check: Callable, *, ports: Iterable[Port] = (), description: str = ""
+    ) -> NodeSpec:
         """Register a Condition whose `check(node)` returns a bool."""
         declared = tuple(ports)
 
         def build(name: str | None, attrs: Mapping[str, str], children: list[TreeNode]) -> TreeNode:
             return leaves.FunctionCondition(id, check, declared=declared, name=name, ports=attrs)
+
         spec = NodeSpec(id, "Condition", declared, build, description=description)
         self._add(spec)
         return spec
@@ -178,8 +217,13 @@ class Registry:
         """Registered ids (no aliases), in registration order."""
         return list(self._specs)
 
-    def build(self, id: str, name: str | None = None, attrs: Mapping[str, str] | None = None,
-              children: Iterable[TreeNode] = ()) -> TreeNode:
+    def build(
+        self,
+        id: str,
+        name: str | None = None,
+        attrs: Mapping[str, str] | None = None,
+        children: Iterable[TreeNode] = (),
+    ) -> TreeNode:
         """Build one node from its id, instance name, raw port strings and children."""
         spec = self[id]
         return spec.factory(name, dict(attrs or {}), list(children))

@@ -6,7 +6,7 @@ every node's status after each tick. Not for production trees.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 from orchestrator.bt.core import FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError
 from orchestrator.bt.leaves import Condition, StatefulAction
@@ -34,7 +34,7 @@ class ScriptedAction(StatefulAction):
     Counts `starts`, `ticks` and `halts` (on_halted calls) for assertions.
     """
 
-    __slots__ = ("script", "ticks", "starts", "halts", "_pos")
+    __slots__ = ("_pos", "halts", "script", "starts", "ticks")
     registration_id = "ScriptedAction"
 
     def __init__(self, name: str | None = None, script: Iterable[Status] | str = "S") -> None:

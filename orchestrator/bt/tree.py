@@ -9,10 +9,19 @@ e.g. `PlanManagerTree/ReactiveSequence/Sequence/move_base[2]`.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any, Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
 
-from orchestrator.bt.core import (FAILURE, RUNNING, Status, Transition, TreeDefinitionError,
-                                  TreeExecutionError, TreeNode, check_children)
+from orchestrator.bt.core import (
+    FAILURE,
+    RUNNING,
+    Status,
+    Transition,
+    TreeDefinitionError,
+    TreeExecutionError,
+    TreeNode,
+    check_children,
+)
 from orchestrator.bt.leaves import LeafNode
 from orchestrator.bt.ports import Blackboard, blackboard_key
 
@@ -25,12 +34,19 @@ class SubTree(TreeNode):
     (`{key}` values) or sets them to literals; `autoremap` shares every key.
     """
 
-    __slots__ = ("subtree_id", "remap", "autoremap")
+    __slots__ = ("autoremap", "remap", "subtree_id")
     kind = "SubTree"
     registration_id = "SubTree"
 
-    def __init__(self, child: TreeNode, subtree_id: str, *, remap: Mapping[str, str] | None = None,
-                 autoremap: bool = False, name: str | None = None) -> None:
+    def __init__(
+        self,
+        child: TreeNode,
+        subtree_id: str,
+        *,
+        remap: Mapping[str, str] | None = None,
+        autoremap: bool = False,
+        name: str | None = None,
+    ) -> None:
         super().__init__(name or subtree_id)
         check_children(self, (child,), 1, 1)
         self.children = (child,)
@@ -114,9 +130,15 @@ class Tree:
     changed. `halt()` halts every RUNNING node once; returns the same way.
     """
 
-    def __init__(self, root: TreeNode, *, tree_id: str = "MainTree",
-                 blackboard: Blackboard | None = None, context: Any = None,
-                 clock: Callable[[], float] | None = None) -> None:
+    def __init__(
+        self,
+        root: TreeNode,
+        *,
+        tree_id: str = "MainTree",
+        blackboard: Blackboard | None = None,
+        context: Any = None,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
         if "/" in tree_id:
             raise TreeDefinitionError(f"tree id {tree_id!r} must not contain '/'")
         self.root = root
@@ -215,9 +237,11 @@ class Tree:
 
     def structure(self) -> tuple:
         """The tree's shape as nested tuples (id, name, attributes, children): equal shape, equal tree."""
+
         def walk(node: TreeNode) -> tuple:
             children = () if isinstance(node, TreeSlot) else node.children  # runtime content
             return (node.id, node.name, tuple(node.attributes().items()), tuple(walk(c) for c in children))
+
         return (self.tree_id, walk(self.root))
 
     def __repr__(self) -> str:
@@ -229,4 +253,4 @@ def as_event_transitions(transitions: list[Transition]) -> tuple[tuple[str, str,
     return tuple((t.path, t.before, t.after) for t in transitions)
 
 
-__all__ = ["Tree", "SubTree", "TreeSlot", "as_event_transitions"]
+__all__ = ["SubTree", "Tree", "TreeSlot", "as_event_transitions"]

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import difflib
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 from xml.parsers import expat
 
 from orchestrator.bt.core import TreeDefinitionError, TreeNode, TreeXmlError
@@ -47,8 +48,9 @@ def _parse(text: str, source: str) -> _El:
     try:
         parser.Parse(text, True)
     except expat.ExpatError as exc:
-        raise TreeXmlError(f"not well-formed XML: {expat.errors.messages[exc.code]}",
-                           source=source, line=exc.lineno) from None
+        raise TreeXmlError(
+            f"not well-formed XML: {expat.errors.messages[exc.code]}", source=source, line=exc.lineno
+        ) from None
     return top[0]
 
 
@@ -192,25 +194,34 @@ def _main_id(doc: _Doc, main_tree: str | None) -> str:
     tid = main_tree or doc.main
     if tid is None:
         if len(doc.trees) > 1:
-            raise TreeXmlError(f"several BehaviorTrees ({', '.join(doc.trees)}) and no main_tree_to_execute",
-                               source=doc.source, line=1)
+            raise TreeXmlError(
+                f"several BehaviorTrees ({', '.join(doc.trees)}) and no main_tree_to_execute", source=doc.source, line=1
+            )
         tid = next(iter(doc.trees))
     if tid not in doc.trees:
         raise TreeXmlError(f"main tree {tid!r} is not defined", source=doc.source, line=1)
     return tid
 
 
-def load_root(xml: str, registry: Registry, *, source: str = "<string>",
-              main_tree: str | None = None) -> tuple[str, TreeNode]:
+def load_root(
+    xml: str, registry: Registry, *, source: str = "<string>", main_tree: str | None = None
+) -> tuple[str, TreeNode]:
     """Validate a document and build its main tree's root, unbound (for `TreeSlot.install`)."""
     doc = _document(xml, registry, source)
     tid = _main_id(doc, main_tree)
     return tid, _build(doc, doc.trees[tid].children[0])
 
 
-def load_tree(xml: str, registry: Registry, *, source: str = "<string>", main_tree: str | None = None,
-              blackboard: Blackboard | None = None, context: Any = None,
-              clock: Callable[[], float] | None = None) -> Tree:
+def load_tree(
+    xml: str,
+    registry: Registry,
+    *,
+    source: str = "<string>",
+    main_tree: str | None = None,
+    blackboard: Blackboard | None = None,
+    context: Any = None,
+    clock: Callable[[], float] | None = None,
+) -> Tree:
     """Validate a BTCPP v4 document against `registry`, then build its main tree."""
     tid, root = load_root(xml, registry, source=source, main_tree=main_tree)
     try:
@@ -299,6 +310,5 @@ def _is_btcpp_builtin(node: TreeNode) -> bool:
 def tree_nodes_model(registry: Registry) -> str:
     """A BTCPP v4 document holding only the TreeNodesModel of the registry's non-BTCPP nodes (for Groot2)."""
     root = ET.Element("root", {"BTCPP_format": "4"})
-    root.append(_model((s.kind, s.id, s.ports)
-                       for s in (registry[i] for i in registry.ids()) if not s.btcpp_builtin))
+    root.append(_model((s.kind, s.id, s.ports) for s in (registry[i] for i in registry.ids()) if not s.btcpp_builtin))
     return _tostring(root)

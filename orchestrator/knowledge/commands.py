@@ -7,7 +7,7 @@ commands only wire options to the public API of `orchestrator.knowledge`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import click
 import typer
@@ -33,23 +33,29 @@ sparql_app = typer.Typer(
 projection_app = typer.Typer(help="The SPARQL projection of the event log.", no_args_is_help=True)
 
 DbOption = Annotated[
-    Optional[str],
+    str | None,
     typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL; default sqlite:///./amrorch.db)."),
 ]
 ProjectionOption = Annotated[
-    Optional[str],
-    typer.Option("--projection", help="Projection directory (env AMRORCH_PROJECTION_PATH; default beside a SQLite file)."),
+    str | None,
+    typer.Option(
+        "--projection", help="Projection directory (env AMRORCH_PROJECTION_PATH; default beside a SQLite file)."
+    ),
 ]
 
 
 @sparql_app.command("query")
 def sparql_query(
-    query: Annotated[Optional[str], typer.Argument(help="A SPARQL 1.1 query (prefixes of amr:, on:, hist:, ... are predeclared).")] = None,
-    file: Annotated[Optional[Path], typer.Option("--file", "-f", help="Read the query from this file instead.")] = None,
+    query: Annotated[
+        str | None, typer.Argument(help="A SPARQL 1.1 query (prefixes of amr:, on:, hist:, ... are predeclared).")
+    ] = None,
+    file: Annotated[Path | None, typer.Option("--file", "-f", help="Read the query from this file instead.")] = None,
     db: DbOption = None,
     projection: ProjectionOption = None,
     fmt: Annotated[str, typer.Option("--format", help="table, json, csv, tsv or xml.")] = "table",
-    timeout: Annotated[Optional[float], typer.Option(help="Cancel the query after this many seconds (runs it in a worker process).")] = None,
+    timeout: Annotated[
+        float | None, typer.Option(help="Cancel the query after this many seconds (runs it in a worker process).")
+    ] = None,
 ) -> None:
     """Run a read-only QUERY over the projection of the database's log (caught up first)."""
     from orchestrator.errors import ConfigurationError
@@ -130,7 +136,9 @@ def projection_rebuild(db: DbOption = None, projection: ProjectionOption = None)
     finally:
         store.close()
     skipped = ", ".join(f"{k} {v}" for k, v in sorted(stats.skipped.items())) or "none"
-    typer.echo(f"{target}: folded {stats.events} events into {stats.quads} quads up to position {stats.position} (skipped: {skipped})")
+    typer.echo(
+        f"{target}: folded {stats.events} events into {stats.quads} quads up to position {stats.position} (skipped: {skipped})"
+    )
 
 
 @projection_app.command("status")

@@ -41,14 +41,13 @@ from orchestrator.knowledge.ntriples import (
 )
 from orchestrator.store import RecordedEvent
 
-
 NamedNode = str  # an IRI in N-Triples syntax, "<...>"
 
 
 class _Triples:
     """Collects the N-Triples lines of one event; `derive` makes an individual linked to the event."""
 
-    __slots__ = ("lines", "event", "position", "sim", "pos")
+    __slots__ = ("event", "lines", "pos", "position", "sim")
 
     def __init__(self, recorded: RecordedEvent) -> None:
         self.position = recorded.position

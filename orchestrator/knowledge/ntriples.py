@@ -16,7 +16,6 @@ from orchestrator.knowledge.namespaces import AMR, DUL, FRO, HIST, OCRA, ON, RDF
 from orchestrator.knowledge.terms import IRI_SAFE
 
 
-
 @lru_cache(maxsize=65536)
 def _iri(namespace: str, local: str) -> str:
     return f"<{namespace}{quote(local, safe=IRI_SAFE)}>"
@@ -52,7 +51,9 @@ def integer(value: int) -> str:
 
 def double(value: float) -> str:
     number = float(value)
-    lexical = repr(number) if math.isfinite(number) else ("NaN" if number != number else ("INF" if number > 0 else "-INF"))
+    lexical = (
+        repr(number) if math.isfinite(number) else ("NaN" if number != number else ("INF" if number > 0 else "-INF"))
+    )
     return f'"{lexical}"^^<{XSD}double>'
 
 
@@ -70,4 +71,3 @@ SOSA = "http://www.w3.org/ns/sosa/"
 SOSA_OBSERVATION = f"<{SOSA}Observation>"
 SOSA_RESULT = f"<{SOSA}hasSimpleResult>"
 SOSA_FEATURE = f"<{SOSA}hasFeatureOfInterest>"
-

@@ -57,9 +57,7 @@ def parse_file(path: Path) -> rdflib.Graph:
         why = getattr(exc, "_why", "bad syntax")
         raise OntologyError(f"{path}:{_bad_syntax_line(exc)}: Turtle syntax error: {why}") from exc
     except xml.sax.SAXParseException as exc:
-        raise OntologyError(
-            f"{path}:{exc.getLineNumber()}: RDF/XML syntax error: {exc.getMessage()}"
-        ) from exc
+        raise OntologyError(f"{path}:{exc.getLineNumber()}: RDF/XML syntax error: {exc.getMessage()}") from exc
     except Exception as exc:  # rdflib raises plain exceptions for bad RDF/XML structure
         raise OntologyError(f"{path}: cannot parse: {exc}") from exc
     return graph

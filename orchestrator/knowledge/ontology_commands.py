@@ -8,7 +8,7 @@ the CLI's error-translating group.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -16,10 +16,12 @@ from orchestrator.knowledge.ontology import check_consistency, default_narrative
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.resources import data_path
 
-ontology_app = typer.Typer(help="The domain ontology: HermiT check, recovery rules, failure taxonomy.", no_args_is_help=True)
+ontology_app = typer.Typer(
+    help="The domain ontology: HermiT check, recovery rules, failure taxonomy.", no_args_is_help=True
+)
 
 FilesOption = Annotated[
-    Optional[list[Path]],
+    list[Path] | None,
     typer.Option("--file", "-f", help="Ontology file or folder (repeatable); default: the shipped ontology/."),
 ]
 

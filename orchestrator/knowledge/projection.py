@@ -127,8 +127,7 @@ class Projection:
         start = self.position()
         if batch[0].position <= start:
             raise StoreError(
-                f"projection {self.path}: batch starts at position {batch[0].position}, "
-                f"already folded up to {start}"
+                f"projection {self.path}: batch starts at position {batch[0].position}, already folded up to {start}"
             )
         prepared = prepare_batch(batch, first=start == 0)
         self._commit(prepared)
@@ -334,14 +333,28 @@ def prepare_batch(batch: Sequence[RecordedEvent], *, first: bool) -> PreparedBat
             if index < len(segments) - 1 and segment.adds:
                 ops.append(_insert_data(segment.added()))
         ops.append(_insert_data(segments[-1].added(), lines, marks))
-        return PreparedBatch(" ;\n".join(ops), True, batch[0].position, batch[-1].position, len(batch),
-                             len(lines) + len(marks) + 2 * sum(len(s.added()) for s in segments), skipped)
+        return PreparedBatch(
+            " ;\n".join(ops),
+            True,
+            batch[0].position,
+            batch[-1].position,
+            len(batch),
+            len(lines) + len(marks) + 2 * sum(len(s.added()) for s in segments),
+            skipped,
+        )
     # One load is one transaction too: history, world additions (each to the default
     # graph and to the world graph's copy) and checkpoint.
     world = segments[0].added() if segments else []
     text = "\n".join([*lines, *world, *_in_graph(world, WORLD_GRAPH), *_in_graph(marks, CHECKPOINT_GRAPH)])
-    return PreparedBatch(text, False, batch[0].position, batch[-1].position, len(batch),
-                         len(lines) + len(marks) + 2 * len(world), skipped)
+    return PreparedBatch(
+        text,
+        False,
+        batch[0].position,
+        batch[-1].position,
+        len(batch),
+        len(lines) + len(marks) + 2 * len(world),
+        skipped,
+    )
 
 
 def _then_none(items: Iterable[Sequence[RecordedEvent]]) -> Iterator[Sequence[RecordedEvent] | None]:
@@ -358,7 +371,9 @@ def _insert_data(world: Sequence[str], history: Sequence[str] = (), marks: Seque
     """INSERT DATA for N-Triples statements: `world` to the default graph and to the
     world graph, `history` to the default graph, `marks` to the checkpoint graph."""
     default = " ".join([*world, *history])
-    named = [f"GRAPH {g} {{ {' '.join(body)} }}" for g, body in ((WORLD_GRAPH, world), (CHECKPOINT_GRAPH, marks)) if body]
+    named = [
+        f"GRAPH {g} {{ {' '.join(body)} }}" for g, body in ((WORLD_GRAPH, world), (CHECKPOINT_GRAPH, marks)) if body
+    ]
     return f"INSERT DATA {{ {default} {' '.join(named)} }}"
 
 

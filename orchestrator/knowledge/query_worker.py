@@ -66,7 +66,7 @@ def _serve(conn: Connection, database_url: str, projection_path: str) -> None:
             conn.send(("error", str(exc)))
 
 
-def _follow(projection, event_store, stop: threading.Event) -> None:  # noqa: ANN001
+def _follow(projection, event_store, stop: threading.Event) -> None:
     try:
         projection.follow(event_store, stop)
     except OrchestratorError:
@@ -79,8 +79,9 @@ class QueryWorker:
     Calls are serialised (the child owns the projection's lock). Thread-safe.
     """
 
-    def __init__(self, database_url: str, projection_path: str | Path, *, timeout: float = 10.0,
-                 start_timeout: float = 120.0) -> None:
+    def __init__(
+        self, database_url: str, projection_path: str | Path, *, timeout: float = 10.0, start_timeout: float = 120.0
+    ) -> None:
         self.database_url = database_url
         self.projection_path = str(projection_path)
         self.timeout = timeout
@@ -93,9 +94,7 @@ class QueryWorker:
     def _start(self) -> Connection:
         context = multiprocessing.get_context("spawn")
         parent, child = context.Pipe()
-        process = context.Process(
-            target=_serve, args=(child, self.database_url, self.projection_path), daemon=True
-        )
+        process = context.Process(target=_serve, args=(child, self.database_url, self.projection_path), daemon=True)
         process.start()
         child.close()
         if not parent.poll(self.start_timeout):

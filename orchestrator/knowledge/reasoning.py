@@ -50,7 +50,7 @@ def short_name(iri: str) -> str:
     """`amr:ObjectNotFound` for a known namespace, else the IRI in angle brackets."""
     for prefix, namespace in sorted(_ALL_PREFIXES.items(), key=lambda kv: -len(kv[1])):
         if iri.startswith(namespace):
-            return f"{prefix}:{iri[len(namespace):]}"
+            return f"{prefix}:{iri[len(namespace) :]}"
     return f"<{iri}>"
 
 
@@ -91,7 +91,8 @@ def _probe_graph(graph: rdflib.Graph) -> tuple[rdflib.Graph, dict[rdflib.URIRef,
         {
             s
             for s, o in graph.subject_objects(RDF.type)
-            if isinstance(s, rdflib.URIRef) and isinstance(o, rdflib.URIRef)
+            if isinstance(s, rdflib.URIRef)
+            and isinstance(o, rdflib.URIRef)
             and (o == OWL.NamedIndividual or not str(o).startswith(_BUILTIN))
         }
         - set(graph.subjects(RDF.type, OWL.Class))

@@ -136,7 +136,10 @@ class RecoveryRules:
 
     @staticmethod
     def _read_rule(
-        graph: rdflib.Graph, node: rdflib.term.Node, narratives: set[rdflib.term.Node], strategies: set[rdflib.term.Node]
+        graph: rdflib.Graph,
+        node: rdflib.term.Node,
+        narratives: set[rdflib.term.Node],
+        strategies: set[rdflib.term.Node],
     ) -> RecoveryRule:
         rule_id = _local(node)
         table = _require(graph, node, _A.ruleTable)
@@ -166,7 +169,9 @@ class RecoveryRules:
         """The Table 1 rule for this task context, or None for a context Table 1 leaves out."""
         for rule in self.rules:
             if rule.table == 1 and (rule.priority, rule.time_constraint, rule.resources) == (
-                priority, time_constraint, resources,
+                priority,
+                time_constraint,
+                resources,
             ):
                 return rule
         return None
@@ -213,26 +218,34 @@ class RecoveryRules:
         if candidates:
             if context is not None and any(c.strategy == context.strategy for c in candidates):
                 return RuleDecision(
-                    context.strategy, context.rule_id, 1,
+                    context.strategy,
+                    context.rule_id,
+                    1,
                     f"narrative {narrative} admits {', '.join(c.strategy for c in candidates)}; "
                     f"context {context_text} -> {context.strategy}",
                 )
             rule = candidates[0]
             why = "not in Table 1" if context is None else f"-> {context.strategy}, not admitted"
             return RuleDecision(
-                rule.strategy, rule.rule_id, 2,
+                rule.strategy,
+                rule.rule_id,
+                2,
                 f"narrative {narrative} admits {', '.join(c.strategy for c in candidates)}; "
                 f"context {context_text} {why}; first in Table 2",
             )
         if rules and context is not None and context.strategy not in tried:
             return RuleDecision(
-                context.strategy, context.rule_id, 1,
+                context.strategy,
+                context.rule_id,
+                1,
                 f"narrative {narrative}: {', '.join(sorted({r.strategy for r in rules}))} already tried; "
                 f"context {context_text} -> {context.strategy}",
             )
         last = self.table2(ALL_STRATEGIES_TRIED)[0]
         return RuleDecision(
-            last.strategy, last.rule_id, 2,
+            last.strategy,
+            last.rule_id,
+            2,
             f"narrative {narrative}: tried {', '.join(sorted(tried)) or 'nothing'}; "
             f"no strategy left -> {last.strategy}",
         )

@@ -72,7 +72,9 @@ def is_update(query: str) -> bool:
     return bool(word) and word.group(0).upper() in _UPDATE_FORMS
 
 
-_LEXICAL_NOISE = re.compile(r'<[^<>"{}|^`\\\s]*>|"""(?:.|\n)*?"""|\'\'\'(?:.|\n)*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|#[^\n]*')
+_LEXICAL_NOISE = re.compile(
+    r'<[^<>"{}|^`\\\s]*>|"""(?:.|\n)*?"""|\'\'\'(?:.|\n)*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'|#[^\n]*'
+)
 _SERVICE = re.compile(r"(?<![:\w])SERVICE\b", re.IGNORECASE)
 
 
@@ -119,7 +121,9 @@ def _serialise(result: QuerySolutions | QueryBoolean | QueryTriples, fmt: str) -
         return QueryOutput(render_table(result).encode(), media_type)
     if isinstance(result, QueryTriples):
         rdf_media = {RdfFormat.TURTLE: "text/turtle", RdfFormat.RDF_XML: "application/rdf+xml"}
-        return QueryOutput(result.serialize(format=rdf_format) or b"", rdf_media.get(rdf_format, "application/n-triples"))
+        return QueryOutput(
+            result.serialize(format=rdf_format) or b"", rdf_media.get(rdf_format, "application/n-triples")
+        )
     assert results_format is not None
     return QueryOutput(result.serialize(format=results_format) or b"", media_type)
 
@@ -146,7 +150,7 @@ def _short(term: object) -> str:
     if isinstance(term, NamedNode):
         for prefix, namespace in PREFIXES.items():
             if term.value.startswith(namespace):
-                return f"{prefix}:{term.value[len(namespace):]}"
+                return f"{prefix}:{term.value[len(namespace) :]}"
         return f"<{term.value}>"
     if isinstance(term, Literal):
         return term.value

@@ -25,9 +25,9 @@ from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local
 from orchestrator.knowledge.world_delta import (
     EXPECTED_LOCATION,
     HAS_LOCATION,
+    WorldDelta,
     X,
     Y,
-    WorldDelta,
     parse_world,
     world_delta,
 )
@@ -113,7 +113,8 @@ class _Answer:
             if hit is None:
                 subject, predicate = key
                 hit = touches[key] = predicate in _KINDS or (
-                    predicate in self.attributes and _subject_name(subject) in self.members)
+                    predicate in self.attributes and _subject_name(subject) in self.members
+                )
             if hit:
                 return True
         return False
@@ -197,7 +198,7 @@ class WorldModel:
         return cls.from_turtle(path.read_text(encoding="utf-8"), str(path))
 
     @classmethod
-    def from_store(cls, event_store, up_to_position: int | None = None) -> WorldModel:  # noqa: ANN001
+    def from_store(cls, event_store, up_to_position: int | None = None) -> WorldModel:
         """The world as the log says at `up_to_position` (default: the newest event).
 
         Folds the `world` stream and the `robot-<id>` streams in position order.
@@ -219,7 +220,7 @@ class WorldModel:
         return model
 
     @classmethod
-    def from_projection(cls, projection) -> WorldModel:  # noqa: ANN001
+    def from_projection(cls, projection) -> WorldModel:
         """The current world held in a projection's world graph (no log read)."""
         from orchestrator.knowledge.projection import WORLD_GRAPH
 
@@ -234,8 +235,10 @@ class WorldModel:
     def copy(self) -> WorldModel:
         """An independent model of the same world (cheap: the world graph is small, history is not in it)."""
         model = WorldModel()
-        triples = tuple(Triple(q.subject, q.predicate, q.object)
-                        for q in self._flush().quads_for_pattern(None, None, None, DefaultGraph()))
+        triples = tuple(
+            Triple(q.subject, q.predicate, q.object)
+            for q in self._flush().quads_for_pattern(None, None, None, DefaultGraph())
+        )
         model._apply_delta(WorldDelta(reset=True, add=triples))
         model.position = self.position
         return model
@@ -299,7 +302,9 @@ class WorldModel:
         `bindings` substitute variables, e.g. `query("SELECT ?x WHERE { ?r ?p ?x }", r=node)`."""
         try:
             solutions = self._graph().query(
-                sparql, prefixes=PREFIXES, use_default_graph_as_union=True,
+                sparql,
+                prefixes=PREFIXES,
+                use_default_graph_as_union=True,
                 substitutions={Variable(k): v for k, v in bindings.items()},
             )
         except SyntaxError as exc:
@@ -338,7 +343,7 @@ class WorldModel:
         (xa, ya), (xb, yb) = self.coordinates(a), self.coordinates(b)
         return math.hypot(xa - xb, ya - yb)
 
-    def components(self, type: str | None = None, location: str | None = None) -> list[Component]:  # noqa: A002
+    def components(self, type: str | None = None, location: str | None = None) -> list[Component]:
         """Components by type and known location (None: any), ordered by name."""
         answer = self._components.value
         if answer is None:
@@ -352,8 +357,11 @@ class WorldModel:
                 for row in self.query(_COMPONENTS)
             )
             self._components.keep(answer, (c.name for c in answer))
-        return [item for item in answer
-                if (type is None or item.type == type) and (location is None or item.location == location)]
+        return [
+            item
+            for item in answer
+            if (type is None or item.type == type) and (location is None or item.location == location)
+        ]
 
     def component(self, name: str) -> Component:
         for item in self.components():
@@ -408,8 +416,10 @@ class WorldModel:
 
     def triples(self) -> set[tuple[str, str, str]]:
         """Every triple as N-Triples term strings (for comparisons in tests and audits)."""
-        return {(str(q.subject), str(q.predicate), str(q.object))
-                for q in self._graph().quads_for_pattern(None, None, None, DefaultGraph())}
+        return {
+            (str(q.subject), str(q.predicate), str(q.object))
+            for q in self._graph().quads_for_pattern(None, None, None, DefaultGraph())
+        }
 
 
 def lab_world_path() -> Path:

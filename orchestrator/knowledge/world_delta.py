@@ -88,8 +88,10 @@ def parse_rdf(data: str | bytes, fmt: RdfFormat, skolem_base: str, source: str) 
             return names[term.value]
         return term
 
-    return tuple(Triple(skolem(t.subject), t.predicate, skolem(t.object)) if blank else t
-                 for t, blank in _parsed(data, fmt, source))
+    return tuple(
+        Triple(skolem(t.subject), t.predicate, skolem(t.object)) if blank else t
+        for t, blank in _parsed(data, fmt, source)
+    )
 
 
 @lru_cache(maxsize=16)
@@ -100,8 +102,10 @@ def _parsed(data: str | bytes, fmt: RdfFormat, source: str) -> tuple[tuple[Tripl
         quads = list(parse(data, fmt))
     except SyntaxError as exc:
         raise ConfigurationError(f"{source}: invalid {fmt.name}: {exc}") from None
-    return tuple((Triple(q.subject, q.predicate, q.object), isinstance(q.subject, BlankNode) or isinstance(q.object, BlankNode))
-                 for q in quads)
+    return tuple(
+        (Triple(q.subject, q.predicate, q.object), isinstance(q.subject, BlankNode) or isinstance(q.object, BlankNode))
+        for q in quads
+    )
 
 
 def world_delta(event: Event, position: int = 0) -> WorldDelta:
@@ -115,14 +119,10 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
         add = [Statement(component, RDF_TYPE, on(event.component_type))]
         if event.location is not None:
             add.append(Statement(component, HAS_LOCATION, on(event.location)))
-        return WorldDelta(
-            remove=((component, HAS_LOCATION), (component, EXPECTED_LOCATION)), add=tuple(add)
-        )
+        return WorldDelta(remove=((component, HAS_LOCATION), (component, EXPECTED_LOCATION)), add=tuple(add))
     if isinstance(event, RobotStatusChanged):
         robot = on(event.robot)
-        return WorldDelta(
-            remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(event.status)),)
-        )
+        return WorldDelta(remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(event.status)),))
     return NO_CHANGE
 
 
@@ -141,7 +141,9 @@ def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
     if kind in ("pose", "robot_location"):
         location, x, y = data.get("location"), data.get("x"), data.get("y")
         if location is None and x is not None and y is not None:  # the simulator's pose, several a second
-            return WorldDelta(remove=_xy_keys(robot), add=(Statement(robot, X, double(x)), Statement(robot, Y, double(y))))
+            return WorldDelta(
+                remove=_xy_keys(robot), add=(Statement(robot, X, double(x)), Statement(robot, Y, double(y)))
+            )
         remove: list[tuple[NamedNode, NamedNode]] = []
         add: list[Statement] = []
         if location is not None:

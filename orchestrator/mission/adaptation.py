@@ -15,14 +15,19 @@ from typing import Any
 from orchestrator.events import FailureDetected, HelpRequested, RecoveryDecided
 from orchestrator.knowledge.ontology import default_narrative
 from orchestrator.mission.context import MissionContext
-from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.plan_nodes import apply_success
+from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.state import DONE, FAILED, PENDING, MissionOrder
 from orchestrator.recovery.diagnosis import NEEDS_EQUIVALENT, TaskContext, diagnose
 from orchestrator.recovery.equivalent import EquivalentTask, find_equivalent
 
 REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP = (
-    "RepeatLastAction", "ChangeForEquivalentTask", "RemoveFailureTask", "IgnoreFailure", "CallHelp")
+    "RepeatLastAction",
+    "ChangeForEquivalentTask",
+    "RemoveFailureTask",
+    "IgnoreFailure",
+    "CallHelp",
+)
 PATH_PLANNING_PROBLEM = "PathPlanningProblem"
 OBJECT_NOT_FOUND = "ObjectNotFound"
 HELP_OPTIONS = ("confirm", "retry", "partial", "change_destination", "abort")
@@ -60,7 +65,10 @@ def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrd
         return None
     here, xy = robot_location(ctx.world, ctx.state)
     return find_equivalent(
-        ctx.world, order.component_type, order.quantity, xy,
+        ctx.world,
+        order.component_type,
+        order.quantity,
+        xy,
         robot_location=here if failure.failure_kind == OBJECT_NOT_FOUND else None,
         ordering_location=order.destination,
         unavailable=ctx.state.unreachable,
@@ -92,8 +100,13 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     tried = state.tried.setdefault(key, [])
     skipped: dict[str, str] = {}
     while True:
-        rule = ctx.rules.select(diagnosis.narrative, diagnosis.priority, diagnosis.time_constraint,
-                                diagnosis.resources, frozenset(tried) | frozenset(skipped))
+        rule = ctx.rules.select(
+            diagnosis.narrative,
+            diagnosis.priority,
+            diagnosis.time_constraint,
+            diagnosis.resources,
+            frozenset(tried) | frozenset(skipped),
+        )
         adaptation = _apply(ctx, rule.strategy, failure, order, equivalent)
         if adaptation is not None or rule.strategy == HELP:
             break
@@ -105,30 +118,42 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     details.update(adaptation.details if adaptation else {})
     if skipped:
         details["not_applicable"] = skipped
-    ctx.emit(RecoveryDecided(
-        mission_id=state.mission_id, failure_id=failure.failure_id, strategy=rule.strategy,
-        rule=rule.rule_id, excluded_strategies=tuple(sorted(set(tried[:-1]) | set(skipped))),
-        details=details,
-    ))
+    ctx.emit(
+        RecoveryDecided(
+            mission_id=state.mission_id,
+            failure_id=failure.failure_id,
+            strategy=rule.strategy,
+            rule=rule.rule_id,
+            excluded_strategies=tuple(sorted(set(tried[:-1]) | set(skipped))),
+            details=details,
+        )
+    )
     if rule.strategy == HELP:
         return request_help(ctx, failure, f"{diagnosis.failure_class}: {failure.symptom}")
     assert adaptation is not None
     return adaptation
 
 
-def _apply(ctx: MissionContext, strategy: str, failure: FailureDetected, order: MissionOrder | None,
-           equivalent: EquivalentTask | None) -> Adaptation | None:
+def _apply(
+    ctx: MissionContext,
+    strategy: str,
+    failure: FailureDetected,
+    order: MissionOrder | None,
+    equivalent: EquivalentTask | None,
+) -> Adaptation | None:
     """The adaptation a strategy makes, or None when it cannot apply to this failure."""
     state = ctx.state
     task = tuple(failure.task)
     if strategy == REPEAT:
         if not task:
             return None
-        return Adaptation("resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True),
-                          delay=ctx.policy.repeat_delay)
+        return Adaptation(
+            "resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True), delay=ctx.policy.repeat_delay
+        )
     if strategy == IGNORE:
-        return Adaptation("resume", f"ignore the failed {task[0] if task else 'task'}",
-                          _remaining(ctx, task, include_failed=False))
+        return Adaptation(
+            "resume", f"ignore the failed {task[0] if task else 'task'}", _remaining(ctx, task, include_failed=False)
+        )
     if strategy == REMOVE:
         if order is None or order.component in state.carrying:
             return None
@@ -155,7 +180,7 @@ def request_help(ctx: MissionContext, failure: FailureDetected | None, reason: s
     return Adaptation("wait", reason, details={"request_id": request.request_id})
 
 
-def apply_answer(ctx: MissionContext, answer) -> Adaptation:  # noqa: ANN001 - OperatorResponded
+def apply_answer(ctx: MissionContext, answer) -> Adaptation:
     """Carry on with the human's fix (Fig. 14's actions)."""
     state = ctx.state
     failure = state.current_failure
@@ -172,11 +197,18 @@ def apply_answer(ctx: MissionContext, answer) -> Adaptation:  # noqa: ANN001 - O
                     step.status = DONE
                     break
             apply_success(ctx, task)
-        return Adaptation("resume", f"operator {answer.operator} did {task[0] if task else 'the task'}",
-                          _remaining(ctx, task, include_failed=False))
+        return Adaptation(
+            "resume",
+            f"operator {answer.operator} did {task[0] if task else 'the task'}",
+            _remaining(ctx, task, include_failed=False),
+        )
     if answer.action == "retry":
-        return Adaptation("resume", "operator asked to retry", _remaining(ctx, task, include_failed=True),
-                          delay=ctx.policy.repeat_delay)
+        return Adaptation(
+            "resume",
+            "operator asked to retry",
+            _remaining(ctx, task, include_failed=True),
+            delay=ctx.policy.repeat_delay,
+        )
     if order is not None and answer.action == "partial" and answer.quantity:
         state.orders[order.order_id] = replace(order, quantity=int(answer.quantity))
     if order is not None and answer.action == "change_destination" and answer.destination:

@@ -50,8 +50,13 @@ CYLINDER_ORDER = MissionOrder("order_2", "workstation_2", "cylinder", None, 1, "
 
 def stock_report_missing(component: str, location: str, at: float) -> ScheduledInput:
     """A warehouse stock check saying `component` is not at `location`."""
-    return ScheduledInput(at, "world", ObservationRecorded(
-        f"{location}_inventory", "object_not_found", {"component": component, "location": location}))
+    return ScheduledInput(
+        at,
+        "world",
+        ObservationRecorded(
+            f"{location}_inventory", "object_not_found", {"component": component, "location": location}
+        ),
+    )
 
 
 def on_first(event_type: type[Event], make: Callable[[Event, float], Iterable[ScheduledInput]]) -> Responder:
@@ -99,8 +104,7 @@ def case_4_2(mission_id: str = "case-4-2", seed: int = 1) -> CaseStudy:
 CASES: dict[str, Callable[..., CaseStudy]] = {"4.1": case_4_1, "4.2": case_4_2}
 
 
-def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None = None,
-             planner=None) -> MissionResult:  # noqa: ANN001
+def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None = None, planner=None) -> MissionResult:
     """Run `case` in a fresh simulation of its scenario, logging everything to `store`."""
     from orchestrator.knowledge.bootstrap import ensure_world_loaded
     from sim.adapter import SimAdapter
@@ -108,12 +112,24 @@ def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None 
     adapter = SimAdapter.from_scenario(case.scenario, seed=case.seed)
     # What a what-if replay needs to re-create this run (orchestrator.replay), after the world it starts from.
     ensure_world_loaded(store)
-    store.append(f"mission-{case.mission_id}",
-                 [SimulationStarted(case.mission_id, str(case.scenario), case.seed, case.max_sim_time)],
-                 ANY_VERSION, correlation_id=case.mission_id, sim_time=adapter.now())
+    store.append(
+        f"mission-{case.mission_id}",
+        [SimulationStarted(case.mission_id, str(case.scenario), case.seed, case.max_sim_time)],
+        ANY_VERSION,
+        correlation_id=case.mission_id,
+        sim_time=adapter.now(),
+    )
     runner = MissionRunner(
-        store, adapter, mission_id=case.mission_id, robot=case.robot, orders=case.orders,
-        policy=case.policy, planner=planner, rules=rules, inputs=case.inputs,
-        responders=case.responders, max_sim_time=case.max_sim_time,
+        store,
+        adapter,
+        mission_id=case.mission_id,
+        robot=case.robot,
+        orders=case.orders,
+        policy=case.policy,
+        planner=planner,
+        rules=rules,
+        inputs=case.inputs,
+        responders=case.responders,
+        max_sim_time=case.max_sim_time,
     )
     return runner.run()

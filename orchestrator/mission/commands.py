@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -11,7 +11,7 @@ from orchestrator.errors import ConfigurationError
 mission_app = typer.Typer(help="Run and inspect missions.", no_args_is_help=True)
 operator_app = typer.Typer(help="Answer the robots' requests for help (Fig. 14).", no_args_is_help=True)
 
-DbOption = Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")]
+DbOption = Annotated[str | None, typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")]
 
 
 @mission_app.command("case")
@@ -19,7 +19,7 @@ def run_case_command(
     case: Annotated[str, typer.Argument(help="Case study: 4.1 or 4.2.")],
     db: DbOption = None,
     seed: Annotated[int, typer.Option(help="Simulator seed.")] = 1,
-    mission_id: Annotated[Optional[str], typer.Option("--mission", help="Mission id.")] = None,
+    mission_id: Annotated[str | None, typer.Option("--mission", help="Mission id.")] = None,
 ) -> None:
     """Run a case study of the paper in the simulated lab and print its audit."""
     from orchestrator.audit import format_timeline, mission_timeline
@@ -32,7 +32,8 @@ def run_case_command(
     with open_store(db) as store:
         if store.stream_version(f"mission-{study.mission_id}"):
             raise ConfigurationError(
-                f"mission {study.mission_id!r} already exists in {store.url_for_display}; pass --mission NEW_ID")
+                f"mission {study.mission_id!r} already exists in {store.url_for_display}; pass --mission NEW_ID"
+            )
         result = run_case(study, store)
         entries, ticks = mission_timeline(store, study.mission_id)
     typer.echo(format_timeline(entries, ticks))
@@ -88,8 +89,8 @@ def answer(
     request_id: Annotated[str, typer.Argument(help="The HelpRequested request id.")],
     action: Annotated[str, typer.Option(help="confirm, retry, partial, change_destination or abort.")],
     db: DbOption = None,
-    quantity: Annotated[Optional[int], typer.Option(help="For partial: how many.")] = None,
-    destination: Annotated[Optional[str], typer.Option(help="For change_destination.")] = None,
+    quantity: Annotated[int | None, typer.Option(help="For partial: how many.")] = None,
+    destination: Annotated[str | None, typer.Option(help="For change_destination.")] = None,
     operator: Annotated[str, typer.Option(help="Who answers.")] = "operator",
     note: Annotated[str, typer.Option(help="Free text.")] = "",
 ) -> None:
@@ -101,14 +102,23 @@ def answer(
     if action not in HELP_OPTIONS:
         raise ConfigurationError(f"--action must be one of {', '.join(HELP_OPTIONS)}, not {action!r}")
     with open_store(db) as store:
-        asked = any(r.event_type == "HelpRequested" and r.payload.get("request_id") == request_id
-                    for s in store.stream_ids("mission-") for r in store.read_stream(s, decode=False))
+        asked = any(
+            r.event_type == "HelpRequested" and r.payload.get("request_id") == request_id
+            for s in store.stream_ids("mission-")
+            for r in store.read_stream(s, decode=False)
+        )
         if not asked:
             raise ConfigurationError(f"no help request {request_id!r} in the log")
-        answered = any(r.event_type == "OperatorResponded" and r.payload.get("request_id") == request_id
-                       for r in store.read_stream("world", decode=False))
+        answered = any(
+            r.event_type == "OperatorResponded" and r.payload.get("request_id") == request_id
+            for r in store.read_stream("world", decode=False)
+        )
         if answered:
             raise ConfigurationError(f"help request {request_id!r} is already answered")
-        store.append("world", [OperatorResponded(request_id, action, operator, quantity, destination, note)],
-                     ANY_VERSION, command_id=f"answer-{request_id}")
+        store.append(
+            "world",
+            [OperatorResponded(request_id, action, operator, quantity, destination, note)],
+            ANY_VERSION,
+            command_id=f"answer-{request_id}",
+        )
     typer.echo(f"answered {request_id}: {action}")

@@ -9,6 +9,7 @@ land in one transaction.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
 from orchestrator.bt import Registry, TreeSlot
 from orchestrator.events import (
     Event,
@@ -92,8 +93,9 @@ class MissionContext:
         if isinstance(event, OperatorResponded):
             self.answers[event.request_id] = event
 
-    def fail(self, source: str, task: tuple[str, ...], symptom: str, kind: str | None,
-             detail: str = "") -> FailureDetected:
+    def fail(
+        self, source: str, task: tuple[str, ...], symptom: str, kind: str | None, detail: str = ""
+    ) -> FailureDetected:
         """Record a detected failure and make it the one the next Replanning handles."""
         failure = FailureDetected(
             mission_id=self.state.mission_id,

@@ -27,9 +27,12 @@ def fleet_names(count: int) -> list[str]:
 def fleet_world(robots: list[str]) -> WorldLoaded:
     """The lab world with every robot of `robots` but idmind added, docked at the dock."""
     extra = "".join(
-        f"\non:{r} a cora:Robot ; rdfs:label \"{r}\" ; on:hasLocation on:dock ; amr:docked true ;\n"
-        f"    amr:batteryLevel \"1.0\"^^xsd:decimal ; amr:hasAgentStatus amr:CandidateForMission .\n"
-        f"on:lab_fleet dul:hasMember on:{r} .\n" for r in robots if r != "idmind")
+        f'\non:{r} a cora:Robot ; rdfs:label "{r}" ; on:hasLocation on:dock ; amr:docked true ;\n'
+        f'    amr:batteryLevel "1.0"^^xsd:decimal ; amr:hasAgentStatus amr:CandidateForMission .\n'
+        f"on:lab_fleet dul:hasMember on:{r} .\n"
+        for r in robots
+        if r != "idmind"
+    )
     text = lab_world_path().read_text(encoding="utf-8") + "\n# -- the fleet --" + extra
     return WorldLoaded(name=f"lab{len(robots)}", turtle=text, digest=hashlib.sha256(text.encode()).hexdigest())
 
@@ -38,8 +41,10 @@ def write_fleet_scenario(directory: Path, robots: list[str]) -> Path:
     """The lab scenario with `robots`, all at the dock, as a file in `directory` (a `fleet.source` path)."""
     path = directory / f"lab{len(robots)}.yaml"
     listed = "".join(f"  - {{name: {r}, start: dock}}\n" for r in robots)
-    path.write_text(f"name: lab{len(robots)}\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
-                    f"robots:\n{listed}scripts: {{}}\n")
+    path.write_text(
+        f"name: lab{len(robots)}\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
+        f"robots:\n{listed}scripts: {{}}\n"
+    )
     return path
 
 

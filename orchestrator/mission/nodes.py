@@ -58,12 +58,20 @@ def mission_registry() -> Registry:
     reg.register_action("Planning", planning, description="plan_manager: world -> PDDL -> plan -> BT")
     reg.register(TreeSlot, "ExecutePlan")
     reg.register_condition("PlanMonitor", plan_monitor, description="no new order waits to be planned in")
-    reg.register_action("Replanning", replanning_start, replanning_running,
-                        description="diagnose, choose a strategy by the ontology's rules, adapt")
-    reg.register_condition("RecoverableBySystem", recoverable_by_system,
-                           description="a system-level recovery can help")
-    reg.register_action("GlobalRecovery", global_start, global_running, global_halted,
-                        description="system-level recovery (relocalise, back up and clear, restart)")
+    reg.register_action(
+        "Replanning",
+        replanning_start,
+        replanning_running,
+        description="diagnose, choose a strategy by the ontology's rules, adapt",
+    )
+    reg.register_condition("RecoverableBySystem", recoverable_by_system, description="a system-level recovery can help")
+    reg.register_action(
+        "GlobalRecovery",
+        global_start,
+        global_running,
+        global_halted,
+        description="system-level recovery (relocalise, back up and clear, restart)",
+    )
     reg.register_action("AbortMission", abort_mission, description="CallHelp, NonCandidateForMission, abort")
     reg.register_action("MissionComplete", mission_complete, description="record the mission's success")
     register_plan_actions(reg, action_start, action_running, action_halted)
@@ -74,16 +82,16 @@ def mission_registry() -> Registry:
 # -- goal and planning ----------------------------------------------------------------
 
 
-def wait_for_goal(node) -> Status:  # noqa: ANN001
+def wait_for_goal(node) -> Status:
     return SUCCESS if node.context.state.orders else RUNNING
 
 
-def plan_valid(node) -> bool:  # noqa: ANN001
+def plan_valid(node) -> bool:
     ctx: MissionContext = node.context
     return ctx.state.plan_id is not None and infeasibility(ctx) is None
 
 
-def planning(node) -> Status:  # noqa: ANN001
+def planning(node) -> Status:
     """One plan_manager attempt; SUCCESS with the plan's tree dispatched."""
     ctx: MissionContext = node.context
     return SUCCESS if plan_and_dispatch(ctx, old_plan=None, reason="") else FAILURE
@@ -110,17 +118,21 @@ def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, fa
     return True
 
 
-def resume_with(ctx: MissionContext, actions: tuple[tuple[str, ...], ...], old_plan: str | None,
-                reason: str, failure_id: str) -> None:
+def resume_with(
+    ctx: MissionContext, actions: tuple[tuple[str, ...], ...], old_plan: str | None, reason: str, failure_id: str
+) -> None:
     """Dispatch a repaired plan (the rest of the old one) without calling the planner."""
     state = ctx.state
     plan_id = state.next_plan_id()
-    ctx.emit(PlanProduced(state.mission_id, plan_id, actions, float(len(actions)), REPAIR_PLANNER, "1",
-                          0.0, f"repair-of-{old_plan}"))
+    ctx.emit(
+        PlanProduced(
+            state.mission_id, plan_id, actions, float(len(actions)), REPAIR_PLANNER, "1", 0.0, f"repair-of-{old_plan}"
+        )
+    )
     _dispatch(ctx, plan_id, actions, old_plan, reason, failure_id, planning_world(ctx.world, state))
 
 
-def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, failure_id, world) -> None:  # noqa: ANN001
+def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, failure_id, world) -> None:
     state = ctx.state
     xml = plan_to_bt_xml(actions, world) if actions else _empty_plan_xml()
     _, root = load_root(xml, ctx.registry)
@@ -135,19 +147,21 @@ def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, fail
 
 
 def _empty_plan_xml() -> str:
-    return ('<root BTCPP_format="4"><BehaviorTree ID="PlanManagerTree"><ReactiveSequence>'
-            "<PlanFeasible/><AlwaysSuccess/></ReactiveSequence></BehaviorTree></root>")
+    return (
+        '<root BTCPP_format="4"><BehaviorTree ID="PlanManagerTree"><ReactiveSequence>'
+        "<PlanFeasible/><AlwaysSuccess/></ReactiveSequence></BehaviorTree></root>"
+    )
 
 
 # -- monitoring and replanning ---------------------------------------------------------
 
 
-def plan_monitor(node) -> bool:  # noqa: ANN001
+def plan_monitor(node) -> bool:
     """FAILURE (so Replanning runs) when an order arrived that the plan does not serve yet."""
     return not node.context.state.unplanned_orders
 
 
-def replanning_start(node) -> Status:  # noqa: ANN001
+def replanning_start(node) -> Status:
     ctx: MissionContext = node.context
     state = ctx.state
     state.deferred = None
@@ -161,7 +175,7 @@ def replanning_start(node) -> Status:  # noqa: ANN001
     return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
 
 
-def replanning_running(node) -> Status:  # noqa: ANN001
+def replanning_running(node) -> Status:
     ctx: MissionContext = node.context
     waiting = ctx.state.deferred
     if waiting is not None:
@@ -180,8 +194,7 @@ def replanning_running(node) -> Status:  # noqa: ANN001
     return _carry_out(ctx, adapt.apply_answer(ctx, answer), failure_id)
 
 
-def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str,
-               deferred: bool = False) -> Status:
+def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str, deferred: bool = False) -> Status:
     state = ctx.state
     if adaptation.kind == "wait":
         return RUNNING
@@ -204,13 +217,13 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
 # -- global recovery and the end -------------------------------------------------------
 
 
-def recoverable_by_system(node) -> bool:  # noqa: ANN001
+def recoverable_by_system(node) -> bool:
     """System-level recovery cannot help a goal no plan reaches, or a mission a human aborted."""
     state = node.context.state
     return not state.planning_failed and state.abort_reason is None
 
 
-def global_start(node) -> Status:  # noqa: ANN001
+def global_start(node) -> Status:
     ctx: MissionContext = node.context
     state = ctx.state
     kind = state.current_failure.failure_kind if state.current_failure else None
@@ -220,34 +233,38 @@ def global_start(node) -> Status:  # noqa: ANN001
     return RUNNING
 
 
-def global_running(node) -> Status:  # noqa: ANN001
+def global_running(node) -> Status:
     ctx: MissionContext = node.context
     finished = ctx.poll_finished(node.path)
     if finished is None:
         return RUNNING
     handle, result = finished
     state = ctx.state
-    ctx.emit(GlobalRecoveryPerformed(state.mission_id, state.robot, handle.action,
-                                     state.global_recoveries, result.status.value))
+    ctx.emit(
+        GlobalRecoveryPerformed(
+            state.mission_id, state.robot, handle.action, state.global_recoveries, result.status.value
+        )
+    )
     if ctx.slot is not None:
         ctx.slot.clear()
     state.plan_id, state.steps, state.current_failure = None, [], None
     return SUCCESS if result.status is ActionStatus.SUCCESS else FAILURE
 
 
-def global_halted(node) -> None:  # noqa: ANN001
+def global_halted(node) -> None:
     ctx: MissionContext = node.context
     handle = ctx.handles.pop(node.path, None)
     if handle is not None:
         ctx.adapter.halt(handle)
 
 
-def abort_mission(node) -> Status:  # noqa: ANN001
+def abort_mission(node) -> Status:
     """Out of recoveries: ask a human, take the robot out of service, end the mission."""
     ctx: MissionContext = node.context
     state = ctx.state
-    reason = state.abort_reason or ("no feasible plan" if state.planning_failed
-                                    else "contextual and global recoveries exhausted")
+    reason = state.abort_reason or (
+        "no feasible plan" if state.planning_failed else "contextual and global recoveries exhausted"
+    )
     ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", ("reboot",)))
     ctx.emit(RobotStatusChanged(state.robot, "NonCandidateForMission", reason), WORLD_STREAM)
     ctx.emit(MissionAborted(state.mission_id, reason))
@@ -255,7 +272,7 @@ def abort_mission(node) -> Status:  # noqa: ANN001
     return FAILURE
 
 
-def mission_complete(node) -> Status:  # noqa: ANN001
+def mission_complete(node) -> Status:
     ctx: MissionContext = node.context
     ctx.emit(MissionCompleted(ctx.state.mission_id, tuple(sorted(ctx.state.delivered))))
     ctx.state.outcome = "completed"

@@ -13,14 +13,15 @@ from __future__ import annotations
 from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Status
 from orchestrator.events import ActionFinished, ActionStarted
 from orchestrator.mission.context import MissionContext
-from orchestrator.mission.state import DONE, FAILED, PENDING, RUNNING as STEP_RUNNING, PlanStep
+from orchestrator.mission.state import DONE, FAILED, PENDING, PlanStep
+from orchestrator.mission.state import RUNNING as STEP_RUNNING
 from orchestrator.planning.actions import ACTION_PORTS
 from orchestrator.robot import ActionRejected, ActionResult, ActionStatus
 
 OBJECT_NOT_FOUND = "ObjectNotFound"
 
 
-def _action_of(node) -> tuple[str, ...]:  # noqa: ANN001 - a bt leaf
+def _action_of(node) -> tuple[str, ...]:
     return (node.id, *(node.get_input(port) for _, port in ACTION_PORTS[node.id]))
 
 
@@ -31,7 +32,7 @@ def _step_for(ctx: MissionContext, action: tuple[str, ...]) -> PlanStep | None:
     return None
 
 
-def action_start(node) -> Status:  # noqa: ANN001
+def action_start(node) -> Status:
     ctx: MissionContext = node.context
     action = _action_of(node)
     step = _step_for(ctx, action)
@@ -47,7 +48,7 @@ def action_start(node) -> Status:  # noqa: ANN001
     return RUNNING
 
 
-def action_running(node) -> Status:  # noqa: ANN001
+def action_running(node) -> Status:
     ctx: MissionContext = node.context
     finished = ctx.poll_finished(node.path)
     if finished is None:
@@ -56,7 +57,7 @@ def action_running(node) -> Status:  # noqa: ANN001
     return _finish(ctx, action, _step_for(ctx, action), finished[1])
 
 
-def action_halted(node) -> None:  # noqa: ANN001
+def action_halted(node) -> None:
     ctx: MissionContext = node.context
     handle = ctx.handles.pop(node.path, None)
     if handle is None:
@@ -72,11 +73,19 @@ def action_halted(node) -> None:  # noqa: ANN001
     _finish(ctx, action, step, result)
 
 
-def _finish(ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None,
-            result: ActionResult) -> Status:
+def _finish(ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None, result: ActionResult) -> Status:
     state = ctx.state
-    ctx.emit(ActionFinished(state.mission_id, state.robot, action[0], action[1:],
-                            result.status.value, result.failure_kind, result.detail))
+    ctx.emit(
+        ActionFinished(
+            state.mission_id,
+            state.robot,
+            action[0],
+            action[1:],
+            result.status.value,
+            result.failure_kind,
+            result.detail,
+        )
+    )
     if result.status is ActionStatus.SUCCESS:
         if step is not None:
             step.status = DONE
@@ -87,8 +96,13 @@ def _finish(ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None,
     if step is not None:
         step.status = FAILED
     if state.current_failure is None:
-        ctx.fail("action", action, f"{action[0]} failed: {result.detail or result.failure_kind}",
-                 result.failure_kind, result.detail)
+        ctx.fail(
+            "action",
+            action,
+            f"{action[0]} failed: {result.detail or result.failure_kind}",
+            result.failure_kind,
+            result.detail,
+        )
     return FAILURE
 
 
@@ -111,7 +125,7 @@ def apply_success(ctx: MissionContext, action: tuple[str, ...]) -> None:
             state.delivered.append(order.order_id)
 
 
-def plan_feasible(node) -> bool:  # noqa: ANN001
+def plan_feasible(node) -> bool:
     """Fig. 6's PlanFeasible: every component the rest of the plan loads is where it is believed."""
     ctx: MissionContext = node.context
     problem = infeasibility(ctx)
@@ -119,8 +133,13 @@ def plan_feasible(node) -> bool:  # noqa: ANN001
         return True
     step, symptom = problem
     if ctx.state.current_failure is None:
-        ctx.fail("monitor", step.action, symptom, OBJECT_NOT_FOUND,
-                 "the world model no longer places the component where the plan loads it")
+        ctx.fail(
+            "monitor",
+            step.action,
+            symptom,
+            OBJECT_NOT_FOUND,
+            "the world model no longer places the component where the plan loads it",
+        )
     return False
 
 

@@ -15,7 +15,6 @@ from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionState
 from orchestrator.planning import Component, Location, Robot, WorldState, complete_roads
 
-
 #: How near a location the robot must be to count as at it (the simulator's own tolerance).
 AT_LOCATION = 0.5
 
@@ -36,9 +35,7 @@ def robot_location(world: WorldModel, state: MissionState) -> tuple[str, tuple[f
         xy = (0.0, 0.0)
     if robot.location is not None and robot.x is None:
         return robot.location, xy
-    nearest = min(
-        world.locations(), key=lambda loc: (math.hypot(loc.x - xy[0], loc.y - xy[1]), loc.name)
-    )
+    nearest = min(world.locations(), key=lambda loc: (math.hypot(loc.x - xy[0], loc.y - xy[1]), loc.name))
     if math.hypot(nearest.x - xy[0], nearest.y - xy[1]) <= AT_LOCATION:
         return nearest.name, xy
     return pose_location(state.robot), xy

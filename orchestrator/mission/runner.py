@@ -120,8 +120,7 @@ class MissionRunner:
     def _load_tree(self, tree_file: str | None) -> Tree:
         board = Blackboard(_policy_entries(self.policy))
         path = tree_file or str(data_path("domains", *MAIN_TREE))
-        tree = load_tree_file(path, self.ctx.registry, blackboard=board, context=self.ctx,
-                              clock=self.adapter.now)
+        tree = load_tree_file(path, self.ctx.registry, blackboard=board, context=self.ctx, clock=self.adapter.now)
         slots = [n for n in tree.nodes() if isinstance(n, TreeSlot)]
         if len(slots) != 1:
             raise ConfigurationError(f"{path}: the main tree needs exactly one ExecutePlan node, has {len(slots)}")
@@ -142,10 +141,13 @@ class MissionRunner:
         """Record the policy and the goal (unless `announce=False`: they are in the log already)."""
         ctx, state = self.ctx, self.ctx.state
         if announce:
-            self._append(ctx.mission_stream, [
-                self.policy,
-                GoalAccepted(state.mission_id, state.robot, tuple(o.payload() for o in self.orders)),
-            ])
+            self._append(
+                ctx.mission_stream,
+                [
+                    self.policy,
+                    GoalAccepted(state.mission_id, state.robot, tuple(o.payload() for o in self.orders)),
+                ],
+            )
         for order in self.orders:
             state.orders[order.order_id] = order
         self.ticks = 0
@@ -233,8 +235,14 @@ class MissionRunner:
     def result(self, wall_seconds: float = 0.0) -> MissionResult:
         """How the mission ended (or stands, if halted)."""
         state = self.ctx.state
-        return MissionResult(state.mission_id, state.outcome or "aborted", tuple(sorted(state.delivered)),
-                             self.adapter.now(), self.ticks, wall_seconds)
+        return MissionResult(
+            state.mission_id,
+            state.outcome or "aborted",
+            tuple(sorted(state.delivered)),
+            self.adapter.now(),
+            self.ticks,
+            wall_seconds,
+        )
 
     def _take_inputs(self) -> None:
         now = self.adapter.now()
@@ -280,8 +288,9 @@ class MissionRunner:
             return
         now = self.adapter.now()
         expected = self._versions.get(stream_id, ANY_VERSION)
-        self.store.append(stream_id, [NewEvent(e, sim_time=now) for e in events], expected,
-                          correlation_id=self.ctx.state.mission_id)
+        self.store.append(
+            stream_id, [NewEvent(e, sim_time=now) for e in events], expected, correlation_id=self.ctx.state.mission_id
+        )
         if stream_id in self._versions:
             self._versions[stream_id] = expected + len(events)
         if stream_id == WORLD_STREAM:
@@ -297,7 +306,7 @@ def _policy_entries(policy: PolicyConfigured) -> dict[str, int]:
     }
 
 
-def observation_events(adapter) -> list[tuple[str, Event]]:  # noqa: ANN001 - a SimAdapter
+def observation_events(adapter) -> list[tuple[str, Event]]:
     """The simulator's reports since the last call as log events (stream, event)."""
     if not hasattr(adapter, "observations"):
         return []
@@ -305,9 +314,17 @@ def observation_events(adapter) -> list[tuple[str, Event]]:  # noqa: ANN001 - a 
     for record in adapter.observations():
         data = dict(record.data)
         if record.kind == "inventory":
-            out.append((WORLD_STREAM, InventoryChanged(
-                component=data["component"], component_type=data["type"],
-                location=data.get("location"), previous_location=data.get("previous"))))
+            out.append(
+                (
+                    WORLD_STREAM,
+                    InventoryChanged(
+                        component=data["component"],
+                        component_type=data["type"],
+                        location=data.get("location"),
+                        previous_location=data.get("previous"),
+                    ),
+                )
+            )
         elif record.kind == "pose":
             out.append((f"robot-{data['robot']}", ObservationRecorded("sim", "pose", data)))
         else:

@@ -38,18 +38,18 @@ def scenario_at(scenario: Scenario, world: WorldModel, robot: str) -> Scenario:
         raise ValueError(f"scenario {scenario.name!r} has no robot {robot!r} (it has: {known})")
     robots = []
     for spec in (s for s in scenario.robots if s.name == robot):
-        state = world._robot_or_none(spec.name)  # noqa: SLF001 - None for a robot the world lacks
+        state = world._robot_or_none(spec.name)
         if state is None:
             robots.append(spec)
         elif state.location in scenario.locations:
-            robots.append(replace(spec, start=state.location, pose=scenario.locations[state.location].pose,
-                                  docked=state.docked))
+            robots.append(
+                replace(spec, start=state.location, pose=scenario.locations[state.location].pose, docked=state.docked)
+            )
         elif state.x is not None and state.y is not None:
             robots.append(replace(spec, start="", pose=Pose(state.x, state.y, 0.0), docked=False))
         else:
             robots.append(spec)
-    carried = {c: r.name for r in robots if (state := world._robot_or_none(r.name))  # noqa: SLF001
-               for c in state.carrying}
+    carried = {c: r.name for r in robots if (state := world._robot_or_none(r.name)) for c in state.carrying}
     holders = {robot} | set(scenario.locations)
     # What another robot carries stays with it, out of this simulation.
     items: dict[str, ItemSpec] = {i.id: i for i in scenario.items if i.location in holders}
@@ -71,8 +71,9 @@ class SimulatedFleet:
 
     def begin(self, mission_id: str, world_position: int) -> SimulationStarted:
         """The event that records the simulation a mission starts now, from the world at `world_position`."""
-        return SimulationStarted(mission_id, self.scenario, mission_seed(self.seed, mission_id),
-                                 self.max_sim_time, world_position)
+        return SimulationStarted(
+            mission_id, self.scenario, mission_seed(self.seed, mission_id), self.max_sim_time, world_position
+        )
 
 
 def start_simulation(started: SimulationStarted, world: WorldModel | None = None, robot: str = "") -> SimAdapter:
@@ -81,8 +82,10 @@ def start_simulation(started: SimulationStarted, world: WorldModel | None = None
     scenario = load_scenario(started.scenario)
     if started.world_position is not None:
         if world is None:
-            raise ValueError(f"mission {started.mission_id}: its simulation starts from the world at position "
-                             f"{started.world_position}; pass that world")
+            raise ValueError(
+                f"mission {started.mission_id}: its simulation starts from the world at position "
+                f"{started.world_position}; pass that world"
+            )
         scenario = scenario_at(scenario, world, robot)
     return SimAdapter.from_scenario(scenario, seed=started.seed)
 

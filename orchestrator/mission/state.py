@@ -133,7 +133,7 @@ class MissionState:
         component = _component_of(task) if task else None
         if component is None and task:
             start = next((i for i, s in enumerate(self.steps) if s.action == task), 0)
-            later = [s.action for s in self.steps[start + 1:] if _component_of(s.action)]
+            later = [s.action for s in self.steps[start + 1 :] if _component_of(s.action)]
             if task[0] == "move_base":
                 at_destination = [a for a in later if a[1] == task[2]]
                 later = at_destination or later

@@ -32,9 +32,7 @@ def plan_to_bt_xml(actions: Sequence[tuple[str, ...]], world: WorldState, *, tre
         for name, ports in steps:
             ET.SubElement(sequence, name, ports)
     else:
-        parallel = ET.SubElement(
-            sequence, "Parallel", {"success_count": str(len(branches)), "failure_count": "1"}
-        )
+        parallel = ET.SubElement(sequence, "Parallel", {"success_count": str(len(branches)), "failure_count": "1"})
         for _, branch in branches:
             robot_sequence = ET.SubElement(parallel, "Sequence")
             for name, ports in branch:
@@ -48,9 +46,7 @@ def check_plan_objects(actions: Sequence[tuple[str, ...]], world: WorldState) ->
     known = world.object_names()
     unknown = sorted({arg for action in actions for arg in action[1:] if arg not in known})
     if unknown:
-        raise PlanningError(
-            f"the plan names objects the world state does not know: {', '.join(unknown)}"
-        )
+        raise PlanningError(f"the plan names objects the world state does not know: {', '.join(unknown)}")
     unknown_actions = sorted({a[0] for a in actions if a[0] not in ACTION_PORTS})
     if unknown_actions:
         raise PlanningError(f"the plan has actions with no BT node: {', '.join(unknown_actions)}")
@@ -70,10 +66,9 @@ def split_by_robot(
         robot = ports[ROBOT_PORT]
         branches.setdefault(robot, []).append((name, ports))
         component = ports.get("o")
-        if component is not None:
-            if handler.setdefault(component, robot) != robot:
-                raise PlanningError(
-                    f"the plan hands {component!r} from robot {handler[component]!r} to {robot!r}; "
-                    "per-robot Parallel branches cannot order that"
-                )
+        if component is not None and handler.setdefault(component, robot) != robot:
+            raise PlanningError(
+                f"the plan hands {component!r} from robot {handler[component]!r} to {robot!r}; "
+                "per-robot Parallel branches cannot order that"
+            )
     return list(branches.items())

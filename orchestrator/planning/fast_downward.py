@@ -88,7 +88,7 @@ def downward_dir() -> Path:
     spec = importlib.util.find_spec("up_fast_downward")
     if spec is None or not spec.submodule_search_locations:
         raise PlanningError("Fast Downward is not installed: the up-fast-downward wheel is missing")
-    folder = Path(list(spec.submodule_search_locations)[0]) / "downward"
+    folder = Path(next(iter(spec.submodule_search_locations))) / "downward"
     if not (folder / "fast-downward.py").is_file():
         raise PlanningError(f"Fast Downward driver not found in {folder}")
     return folder
@@ -98,9 +98,7 @@ def downward_dir() -> Path:
 def fast_downward_version() -> str:
     """The driver's version line, e.g. "Fast Downward 26.6 (git revision [release]: 7ea275526)"."""
     driver = downward_dir() / "fast-downward.py"
-    result = subprocess.run(
-        [sys.executable, str(driver), "--version"], capture_output=True, text=True, timeout=60
-    )
+    result = subprocess.run([sys.executable, str(driver), "--version"], capture_output=True, text=True, timeout=60)
     lines = [line.strip() for line in result.stdout.splitlines() if line.strip()]
     if result.returncode != 0 or not lines:
         raise PlanningError(f"{driver} --version failed: {result.stderr.strip()[-300:]}")
@@ -193,14 +191,10 @@ def _last_plan_file(workdir: Path) -> Path | None:
     single = workdir / "plan"
     if single.is_file():
         return single
-    numbered = sorted(
-        (p for p in workdir.glob("plan.*") if p.suffix[1:].isdigit()), key=lambda p: int(p.suffix[1:])
-    )
+    numbered = sorted((p for p in workdir.glob("plan.*") if p.suffix[1:].isdigit()), key=lambda p: int(p.suffix[1:]))
     return numbered[-1] if numbered else None
 
 
 #: Configurations the benchmark and the tests compare.
-LAZY_GREEDY_FF = FastDownward(
-    alias=None, search="lazy_greedy([ff()], preferred=[ff()])", label="lazy-greedy-ff"
-)
+LAZY_GREEDY_FF = FastDownward(alias=None, search="lazy_greedy([ff()], preferred=[ff()])", label="lazy-greedy-ff")
 LAMA_FIRST = FastDownward(alias="lama-first")

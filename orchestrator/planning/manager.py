@@ -12,7 +12,7 @@ from orchestrator.errors import PlanningError
 from orchestrator.planning.actions import check_domain_parameters
 from orchestrator.planning.bt_export import check_plan_objects, plan_to_bt_xml
 from orchestrator.planning.fast_downward import LAMA_FIRST
-from orchestrator.planning.outcomes import PlanFound, PlannerFailure, PlanOutcome, Planner
+from orchestrator.planning.outcomes import PlanFound, Planner, PlannerFailure, PlanOutcome
 from orchestrator.planning.pddl_check import ParsedTask, parse_task
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.problem import SHORTEST_PATHS, PlanningTask, build_task
@@ -28,9 +28,7 @@ DEFAULT_TIME_LIMIT = 60.0
 DEFAULT_MEMORY_LIMIT_MB = 2048
 
 
-def build_problem(
-    world: WorldState, domain_path: str | None = None, *, moves: str = DEFAULT_MOVES
-) -> PlanningTask:
+def build_problem(world: WorldState, domain_path: str | None = None, *, moves: str = DEFAULT_MOVES) -> PlanningTask:
     """The PDDL task for `world`, parsed and checked; PlanningError names file and line."""
     task = build_task(world, domain_path, moves=moves)
     check_task(task)
@@ -40,9 +38,7 @@ def build_problem(
 def check_task(task: PlanningTask) -> ParsedTask:
     """Parse domain and problem with the `pddl` library and check the action port table."""
     parsed = parse_task(task.domain_text, task.domain_file, task.problem_text, task.problem_file)
-    check_domain_parameters(
-        {a.name: tuple(f"?{p.name}" for p in a.parameters) for a in parsed.domain.actions}
-    )
+    check_domain_parameters({a.name: tuple(f"?{p.name}" for p in a.parameters) for a in parsed.domain.actions})
     return parsed
 
 

@@ -9,9 +9,9 @@ recorded for the log and never used in a decision.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, Union
+from typing import Protocol
 
-from orchestrator.events import Event, PlannerCrashed, PlanNotFound, PlanningTimedOut, PlanProduced
+from orchestrator.events import Event, PlannerCrashed, PlanningTimedOut, PlanNotFound, PlanProduced
 from orchestrator.planning.problem import PlanningTask
 
 
@@ -50,7 +50,7 @@ class PlannerFailure:
     input_hash: str
 
 
-PlanOutcome = Union[PlanFound, NoPlanFound, PlanningTimeout, PlannerFailure]
+PlanOutcome = PlanFound | NoPlanFound | PlanningTimeout | PlannerFailure
 
 
 class Planner(Protocol):

@@ -59,19 +59,17 @@ def parse_problem(text: str, file: str, domain: Domain) -> Problem:
     """The problem object, checked against `domain`; PlanningError naming `file` on bad PDDL."""
     header = _GENERATED_HEADER.match(text)
     if header is not None:
-        seen = _checked_problems.get(text[header.end():])
+        seen = _checked_problems.get(text[header.end() :])
         if seen is not None and seen[0] is domain:
             return _renamed(seen[1], header.group(1))
     problem = _parse(_problem_parser(), text, file, "problem")
     if problem.domain_name != domain.name:
-        raise PlanningError(
-            f"{file}: problem is for domain {problem.domain_name!r}, not {domain.name!r}"
-        )
+        raise PlanningError(f"{file}: problem is for domain {problem.domain_name!r}, not {domain.name!r}")
     _check_problem_symbols(text, file, domain, problem)
     if header is not None:
         if len(_checked_problems) >= _CHECKED_PROBLEMS_KEPT:
             _checked_problems.pop(next(iter(_checked_problems)), None)
-        _checked_problems[text[header.end():]] = (domain, problem)
+        _checked_problems[text[header.end() :]] = (domain, problem)
     return problem
 
 
@@ -88,8 +86,15 @@ _checked_problems: dict[str, tuple[Domain, Problem]] = {}
 def _renamed(problem: Problem, name: str) -> Problem:
     if problem.name == name:
         return problem
-    return Problem(name, domain_name=problem.domain_name, requirements=problem.requirements,
-                   objects=problem.objects, init=problem.init, goal=problem.goal, metric=problem.metric)
+    return Problem(
+        name,
+        domain_name=problem.domain_name,
+        requirements=problem.requirements,
+        objects=problem.objects,
+        init=problem.init,
+        goal=problem.goal,
+        metric=problem.metric,
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -104,9 +109,7 @@ def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-
         return _call(parser, text)
     except lark.exceptions.UnexpectedInput as exc:
         detail = str(exc).splitlines()[0]
-        raise PlanningError(
-            f"{file}:{exc.line}:{exc.column}: PDDL syntax error in {what}: {detail}"
-        ) from None
+        raise PlanningError(f"{file}:{exc.line}:{exc.column}: PDDL syntax error in {what}: {detail}") from None
     except lark.exceptions.VisitError as exc:
         inner = exc.orig_exc
         line = getattr(getattr(exc, "obj", None), "meta", None)

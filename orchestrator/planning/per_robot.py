@@ -19,10 +19,10 @@ import networkx as nx
 from orchestrator.planning.outcomes import (
     NoPlanFound,
     PlanFound,
+    Planner,
     PlannerFailure,
     PlanningTimeout,
     PlanOutcome,
-    Planner,
 )
 from orchestrator.planning.problem import Delivery, PlanningTask, build_task, road_graph
 from orchestrator.planning.world import HIGH_PRIORITY, Order, WorldState
@@ -46,9 +46,7 @@ def assign_deliveries(world: WorldState, deliveries: tuple[Delivery, ...]) -> di
             pickup = where[d.component]
             best: tuple[float, str] | None = None
             for r in robots:
-                cost = distance[position[r.name]].get(pickup, math.inf) + distance[pickup].get(
-                    d.destination, math.inf
-                )
+                cost = distance[position[r.name]].get(pickup, math.inf) + distance[pickup].get(d.destination, math.inf)
                 key = (route[r.name] + cost, r.name)
                 if best is None or key < best:
                     best = key

@@ -25,9 +25,7 @@ def parse_plan_text(text: str, source: str) -> tuple[tuple[str, ...], ...]:
     except lark.exceptions.LarkError as exc:
         line = getattr(exc, "line", "?")
         raise PlanningError(f"{source}:{line}: not a plan: {str(exc).splitlines()[0]}") from None
-    return tuple(
-        (str(name).lower(), *(str(term.name).lower() for term in terms)) for name, terms in plan.actions
-    )
+    return tuple((str(name).lower(), *(str(term.name).lower() for term in terms)) for name, terms in plan.actions)
 
 
 def plan_cost_comment(text: str) -> float | None:

@@ -32,9 +32,7 @@ def synthetic_world(robots: int, boxes: int, locations: int, *, seed: int = 7, n
             complete.add_edge(a.name, b.name, length=math.hypot(a.x - b.x, a.y - b.y))
     edges = set()
     for a in points:
-        nearest = sorted(
-            (complete[a.name][b.name]["length"], b.name) for b in points if b.name != a.name
-        )[:neighbours]
+        nearest = sorted((complete[a.name][b.name]["length"], b.name) for b in points if b.name != a.name)[:neighbours]
         edges.update(tuple(sorted((a.name, b))) for _, b in nearest)
     edges.update(tuple(sorted(e)) for e in nx.minimum_spanning_edges(complete, weight="length", data=False))
     roads = tuple(Road(a, b) for a, b in sorted(edges))

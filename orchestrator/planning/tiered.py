@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from orchestrator.planning.fast_downward import LAMA_FIRST, FastDownward
-from orchestrator.planning.outcomes import NoPlanFound, PlanFound, PlanOutcome, Planner
+from orchestrator.planning.outcomes import NoPlanFound, PlanFound, Planner, PlanOutcome
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.problem import PlanningTask
 

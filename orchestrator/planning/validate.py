@@ -116,13 +116,9 @@ def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) ->
             if guard is not None:
                 # only the bindings that make the guard true can falsify the implication
                 return all(
-                    _holds(right, b, state, objects)
-                    for b in _matches(guard, dict(binding), variables, state, objects)
+                    _holds(right, b, state, objects) for b in _matches(guard, dict(binding), variables, state, objects)
                 )
-        domains = [
-            sorted(o for o, tags in objects.items() if tags & set(v.type_tags or {"object"}))
-            for v in variables
-        ]
+        domains = [sorted(o for o, tags in objects.items() if tags & set(v.type_tags or {"object"})) for v in variables]
         results = (
             _holds(f.condition, {**binding, **{str(v.name): a for v, a in zip(variables, combo)}}, state, objects)
             for combo in product(*domains)

@@ -127,9 +127,7 @@ class WorldState:
     def object_names(self) -> frozenset[str]:
         """Every name the world knows: locations, robots, components."""
         return frozenset(
-            [loc.name for loc in self.locations]
-            + [r.name for r in self.robots]
-            + [c.name for c in self.components]
+            [loc.name for loc in self.locations] + [r.name for r in self.robots] + [c.name for c in self.components]
         )
 
     def without_roads(self, *pairs: tuple[str, str]) -> WorldState:
@@ -141,9 +139,7 @@ class WorldState:
         return replace(self, orders=tuple(orders))
 
     def with_component_at(self, component: str, location: str | None) -> WorldState:
-        comps = tuple(
-            replace(c, location=location) if c.name == component else c for c in self.components
-        )
+        comps = tuple(replace(c, location=location) if c.name == component else c for c in self.components)
         return replace(self, components=comps)
 
 
@@ -163,9 +159,7 @@ def _validate(world: WorldState) -> None:
         for index, item in enumerate(items):
             where = f"world state {kind}[{index}].name"
             if not isinstance(item.name, str) or not _NAME.match(item.name):
-                raise PlanningError(
-                    f"{where}: {item.name!r} is not a PDDL name (lowercase letter, then a-z 0-9 _ -)"
-                )
+                raise PlanningError(f"{where}: {item.name!r} is not a PDDL name (lowercase letter, then a-z 0-9 _ -)")
             if item.name in seen:
                 raise PlanningError(f"{where}: {item.name!r} is already used by {seen[item.name]}")
             seen[item.name] = kind
@@ -182,14 +176,10 @@ def _validate(world: WorldState) -> None:
     carried: dict[str, str] = {}
     for index, robot in enumerate(world.robots):
         if robot.location not in locations:
-            raise PlanningError(
-                f"world state robots[{index}].location: unknown location {robot.location!r}"
-            )
+            raise PlanningError(f"world state robots[{index}].location: unknown location {robot.location!r}")
         if robot.carrying is not None:
             if robot.carrying not in components:
-                raise PlanningError(
-                    f"world state robots[{index}].carrying: unknown component {robot.carrying!r}"
-                )
+                raise PlanningError(f"world state robots[{index}].carrying: unknown component {robot.carrying!r}")
             carried[robot.carrying] = robot.name
     for index, comp in enumerate(world.components):
         if comp.location is None and comp.name not in carried:
@@ -197,9 +187,7 @@ def _validate(world: WorldState) -> None:
                 f"world state components[{index}]: {comp.name!r} has no location and no robot carries it"
             )
         if comp.location is not None and comp.location not in locations:
-            raise PlanningError(
-                f"world state components[{index}].location: unknown location {comp.location!r}"
-            )
+            raise PlanningError(f"world state components[{index}].location: unknown location {comp.location!r}")
         if comp.location is not None and comp.name in carried:
             raise PlanningError(
                 f"world state components[{index}]: {comp.name!r} is at {comp.location!r} "

@@ -127,8 +127,14 @@ def choose_pickup_location(
     Candidates are considered in name order and exact distance ties go to the first
     name, so the answer never depends on input order or solver internals.
     """
-    return _choose(tuple(candidates), tuple(robot_xy), quantity, robot_location, ordering_location,
-                   tuple(sorted((unavailable or {}).items())))
+    return _choose(
+        tuple(candidates),
+        tuple(robot_xy),
+        quantity,
+        robot_location,
+        ordering_location,
+        tuple(sorted((unavailable or {}).items())),
+    )
 
 
 @functools.lru_cache(maxsize=256)
@@ -157,7 +163,7 @@ def _choose(
     ]
     solver = _scip()
     u = [solver.BoolVar(f"u_{i}") for i in range(len(ordered))]
-    for i, (c, s) in enumerate(zip(ordered, scored, strict=True)):
+    for i, (c, _s) in enumerate(zip(ordered, scored, strict=True)):
         # (2a) linear in u_i: (c_i - w_i) u_i >= q u_i
         solver.Add((c.available - c.minimum) * u[i] >= quantity * u[i])
         if c.location in (robot_location, ordering_location) or c.location in (unavailable or {}):

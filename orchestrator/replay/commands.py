@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -10,12 +10,12 @@ from orchestrator.errors import ConfigurationError
 
 
 def replay_command(
-    mission: Annotated[Optional[str], typer.Argument(help="Mission id (without the mission- prefix).")] = None,
+    mission: Annotated[str | None, typer.Argument(help="Mission id (without the mission- prefix).")] = None,
     all_missions: Annotated[bool, typer.Option("--all", help="Every mission in the log, in order.")] = False,
     verify_log: Annotated[bool, typer.Option("--verify", help="Re-derive every decision and compare.")] = False,
-    policy: Annotated[Optional[str], typer.Option("--policy", help="TOML file of PolicyConfigured fields.")] = None,
-    from_position: Annotated[Optional[int], typer.Option("--from", help="Log position the policy holds from.")] = None,
-    db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+    policy: Annotated[str | None, typer.Option("--policy", help="TOML file of PolicyConfigured fields.")] = None,
+    from_position: Annotated[int | None, typer.Option("--from", help="Log position the policy holds from.")] = None,
+    db: Annotated[str | None, typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
 ) -> None:
     """Verify that the log's decisions re-derive from its inputs (exit 1 at the first divergence), or what-if."""
     from orchestrator.store import open_store

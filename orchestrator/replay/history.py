@@ -27,10 +27,18 @@ from orchestrator.mission.state import MissionOrder
 from orchestrator.store import RecordedEvent
 
 #: Event types that enter a mission's log from outside its decisions.
-INPUT_TYPES = frozenset({
-    "PolicyConfigured", "GoalAccepted", "OrderAdded", "ObservationRecorded", "InventoryChanged",
-    "OperatorResponded", "WorldLoaded", "SimulationStarted",
-})
+INPUT_TYPES = frozenset(
+    {
+        "PolicyConfigured",
+        "GoalAccepted",
+        "OrderAdded",
+        "ObservationRecorded",
+        "InventoryChanged",
+        "OperatorResponded",
+        "WorldLoaded",
+        "SimulationStarted",
+    }
+)
 #: Inputs the runner appends itself when it starts (not fed back as ScheduledInput).
 _START_TYPES = frozenset({"PolicyConfigured", "GoalAccepted", "SimulationStarted"})
 #: Payload fields that hold wall-clock readings; never part of a comparison.
@@ -101,8 +109,11 @@ def index_missions(records: Sequence[RecordedEvent]) -> dict[str, list[RecordedE
 
 def outside_answers(records: Sequence[RecordedEvent]) -> list[RecordedEvent]:
     """Operator answers appended to the world stream from outside any mission's runner."""
-    return [r for r in records if r.stream_id == WORLD_STREAM and r.correlation_id is None
-            and isinstance(r.event, OperatorResponded)]
+    return [
+        r
+        for r in records
+        if r.stream_id == WORLD_STREAM and r.correlation_id is None and isinstance(r.event, OperatorResponded)
+    ]
 
 
 def history_of(mission_id: str, own: list[RecordedEvent], answers: Sequence[RecordedEvent]) -> MissionHistory:
@@ -116,9 +127,13 @@ def history_of(mission_id: str, own: list[RecordedEvent], answers: Sequence[Reco
         raise ConfigurationError(f"mission {mission_id!r}: the log holds no {missing}, nothing to replay")
     simulation = next((r.event for r in own if isinstance(r.event, SimulationStarted)), None)
     history = MissionHistory(
-        mission_id=mission_id, robot=goal.robot, policy=policy,
-        orders=tuple(MissionOrder.from_payload(dict(o)) for o in goal.orders), simulation=simulation,
-        first_position=own[0].position, last_position=own[-1].position,
+        mission_id=mission_id,
+        robot=goal.robot,
+        policy=policy,
+        orders=tuple(MissionOrder.from_payload(dict(o)) for o in goal.orders),
+        simulation=simulation,
+        first_position=own[0].position,
+        last_position=own[-1].position,
         covered={r.position for r in own},
     )
     started: set[str] = set()
@@ -134,8 +149,7 @@ def history_of(mission_id: str, own: list[RecordedEvent], answers: Sequence[Reco
     return history
 
 
-def _add_outside_answers(history: MissionHistory, answers: Sequence[RecordedEvent],
-                         own: list[RecordedEvent]) -> None:
+def _add_outside_answers(history: MissionHistory, answers: Sequence[RecordedEvent], own: list[RecordedEvent]) -> None:
     times = [(r.position, r.sim_time or 0.0) for r in own]
     k = 0
     for r in answers:

@@ -30,10 +30,18 @@ class MemoryLog(EventStore):
         self._streams: dict[str, list[RecordedEvent]] = {}
         self._commands: dict[str, list[int]] = {}
 
-    def append(self, stream_id: str, events: Sequence[Event | NewEvent], expected_version: int,
-               command_id: str | None = None, *, correlation_id: str | None = None,
-               causation_id: int | None = None, sim_time: float | None = None,
-               fence: Fence | None = None) -> list[int]:  # noqa: ARG002 - nothing to fence in memory
+    def append(
+        self,
+        stream_id: str,
+        events: Sequence[Event | NewEvent],
+        expected_version: int,
+        command_id: str | None = None,
+        *,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+        fence: Fence | None = None,
+    ) -> list[int]:
         if command_id is not None and command_id in self._commands:
             return self._commands[command_id]
         stream = self._streams.get(stream_id)
@@ -41,16 +49,27 @@ class MemoryLog(EventStore):
             stream = self._streams[stream_id] = []
         if expected_version != ANY_VERSION and expected_version != len(stream):
             raise ConcurrencyError(stream_id, expected_version, len(stream))
-        items = [(e.event, sim_time if e.sim_time is None else e.sim_time) if isinstance(e, NewEvent)
-                 else (e, sim_time) for e in events]
+        items = [
+            (e.event, sim_time if e.sim_time is None else e.sim_time) if isinstance(e, NewEvent) else (e, sim_time)
+            for e in events
+        ]
         if self.observer is not None:
             self.observer(stream_id, items)
         records = self.records
         first = len(records) + 1
         for event, at in items:
-            record = RecordedEvent(len(records) + 1, stream_id, len(stream) + 1, event.event_type,
-                                   event.schema_version, event_payload(event),
-                                   {"correlation_id": correlation_id, "causation_id": causation_id}, at, 0.0, event)
+            record = RecordedEvent(
+                len(records) + 1,
+                stream_id,
+                len(stream) + 1,
+                event.event_type,
+                event.schema_version,
+                event_payload(event),
+                {"correlation_id": correlation_id, "causation_id": causation_id},
+                at,
+                0.0,
+                event,
+            )
             records.append(record)
             stream.append(record)
         positions = list(range(first, len(records) + 1))
@@ -62,11 +81,11 @@ class MemoryLog(EventStore):
         stream = self._streams.get(stream_id)
         if stream is None or len(stream) < from_version:
             return []  # what a runner asks every tick: nothing new
-        return stream[max(from_version, 1) - 1:]
+        return stream[max(from_version, 1) - 1 :]
 
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         start = max(from_position, 1) - 1
-        return self.records[start:None if limit is None else start + limit]
+        return self.records[start : None if limit is None else start + limit]
 
     def stream_version(self, stream_id: str) -> int:
         return len(self._streams.get(stream_id, ()))

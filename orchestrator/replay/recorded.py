@@ -22,8 +22,8 @@ from orchestrator.events import (
     GlobalRecoveryPerformed,
     ObservationRecorded,
     PlannerCrashed,
-    PlanNotFound,
     PlanningTimedOut,
+    PlanNotFound,
     PlanProduced,
 )
 from orchestrator.planning import NoPlanFound, PlanFound, PlannerFailure, PlanningTimeout, PlanOutcome
@@ -65,8 +65,9 @@ class RecordedAdapter:
     SoftwareError in the tick of the start (the robot refused the call: start raises).
     """
 
-    def __init__(self, robot: str, decisions: Iterable[RecordedEvent],
-                 poses: Iterable[tuple[float, Event]] = ()) -> None:
+    def __init__(
+        self, robot: str, decisions: Iterable[RecordedEvent], poses: Iterable[tuple[float, Event]] = ()
+    ) -> None:
         """`poses`: the robot's recorded reports as (sim time, event); its pose reports answer robot_state."""
         self.robot = robot
         self._now = 0.0
@@ -80,12 +81,15 @@ class RecordedAdapter:
                 status = ActionStatus(event.status)
                 key = (event.action,)
                 # The event keeps only the status; the taxonomy demands some kind for a failure.
-                result = _Result(r.sim_time or 0.0, status, SOFTWARE_ERROR if status is ActionStatus.FAILURE else None, "")
+                result = _Result(
+                    r.sim_time or 0.0, status, SOFTWARE_ERROR if status is ActionStatus.FAILURE else None, ""
+                )
             else:
                 continue
             self._queues.setdefault(key, deque()).append(result)
-        self._poses = [(at, event.data) for at, event in poses
-                       if isinstance(event, ObservationRecorded) and event.kind == "pose"]
+        self._poses = [
+            (at, event.data) for at, event in poses if isinstance(event, ObservationRecorded) and event.kind == "pose"
+        ]
         self._handles: dict[int, _Result | None] = {}
         self._halted: set[int] = set()
         self._next_id = 1
@@ -131,8 +135,15 @@ class RecordedAdapter:
         if not seen:
             raise ActionRejected(f"no pose of {robot!r} recorded up to sim time {self._now:.2f}")
         d = seen[-1]
-        return RobotState(robot, float(d["x"]), float(d["y"]), float(d["theta"]), float(d.get("battery", 1.0)),
-                          bool(d.get("docked", False)), bool(d.get("localised", True)))
+        return RobotState(
+            robot,
+            float(d["x"]),
+            float(d["y"]),
+            float(d["theta"]),
+            float(d.get("battery", 1.0)),
+            bool(d.get("docked", False)),
+            bool(d.get("localised", True)),
+        )
 
     def start(self, action: str, args: Mapping[str, str]) -> ActionHandle:
         self.reads += 1
@@ -142,8 +153,12 @@ class RecordedAdapter:
         key = (action, *(values[p] for p in ACTION_PORTS[action])) if action in ACTION_PORTS else (action,)
         queue = self._queues.get(key)
         result = queue.popleft() if queue else None
-        if (result is not None and result.status is ActionStatus.FAILURE and result.failure_kind == SOFTWARE_ERROR
-                and abs(result.at - self._now) < _EPS):
+        if (
+            result is not None
+            and result.status is ActionStatus.FAILURE
+            and result.failure_kind == SOFTWARE_ERROR
+            and abs(result.at - self._now) < _EPS
+        ):
             # A result in the tick of the start: the robot refused the call (plan_nodes.action_start).
             raise ActionRejected(result.detail)
         handle = ActionHandle(self._next_id, values["r"], action, ordered)
@@ -185,8 +200,9 @@ class RecordedAdapter:
 def planner_outcome(event: Event) -> PlanOutcome | None:
     """The planner outcome a recorded event holds (None: not a planner's output)."""
     if isinstance(event, PlanProduced) and event.planner != REPAIR_PLANNER:
-        return PlanFound(event.actions, event.cost, event.planner, event.planner_version, event.wall_time,
-                         event.input_hash)
+        return PlanFound(
+            event.actions, event.cost, event.planner, event.planner_version, event.wall_time, event.input_hash
+        )
     if isinstance(event, PlanNotFound):
         return NoPlanFound(event.planner, event.reason, event.input_hash, event.wall_time)
     if isinstance(event, PlanningTimedOut):
@@ -218,8 +234,9 @@ class RecordedPlanner:
         if outcome.input_hash == asked:
             return outcome
         if isinstance(outcome, PlanFound):
-            return PlanFound(outcome.actions, outcome.cost, outcome.planner, outcome.planner_version,
-                             outcome.wall_time, asked)
+            return PlanFound(
+                outcome.actions, outcome.cost, outcome.planner, outcome.planner_version, outcome.wall_time, asked
+            )
         return PlannerFailure(outcome.planner, 0, "replay: the planner was asked another task", asked)
 
 

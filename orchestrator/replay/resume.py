@@ -43,8 +43,10 @@ class ResumeDiverged(OrchestratorError):
     def __init__(self, mission_id: str, position: int | None, message: str) -> None:
         self.mission_id = mission_id
         self.position = position
-        super().__init__(f"mission {mission_id}: cannot resume, the re-run diverges from the log "
-                         f"{'at position ' + str(position) if position else 'at its end'}: {message}")
+        super().__init__(
+            f"mission {mission_id}: cannot resume, the re-run diverges from the log "
+            f"{'at position ' + str(position) if position else 'at its end'}: {message}"
+        )
 
 
 class MissionStore(EventStore):
@@ -56,8 +58,15 @@ class MissionStore(EventStore):
     next record (from `start_position` on, before anything was re-made).
     """
 
-    def __init__(self, live: EventStore, fence: Fence | None, journal: Sequence[RecordedEvent] = (), *,
-                 mission_id: str = "", start_position: int = 0) -> None:
+    def __init__(
+        self,
+        live: EventStore,
+        fence: Fence | None,
+        journal: Sequence[RecordedEvent] = (),
+        *,
+        mission_id: str = "",
+        start_position: int = 0,
+    ) -> None:
         self.live = live
         self.fence = fence
         self.mission_id = mission_id
@@ -81,20 +90,42 @@ class MissionStore(EventStore):
             return None
         return self._journal[self._next].position if self._next else self._start_bound
 
-    def append(self, stream_id: str, events: Sequence[Event | NewEvent], expected_version: int,
-               command_id: str | None = None, *, correlation_id: str | None = None,
-               causation_id: int | None = None, sim_time: float | None = None,
-               fence: Fence | None = None) -> list[int]:
+    def append(
+        self,
+        stream_id: str,
+        events: Sequence[Event | NewEvent],
+        expected_version: int,
+        command_id: str | None = None,
+        *,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+        fence: Fence | None = None,
+    ) -> list[int]:
         if self.caught_up:
-            return self.live.append(stream_id, events, expected_version, command_id, correlation_id=correlation_id,
-                                    causation_id=causation_id, sim_time=sim_time, fence=fence or self.fence)
+            return self.live.append(
+                stream_id,
+                events,
+                expected_version,
+                command_id,
+                correlation_id=correlation_id,
+                causation_id=causation_id,
+                sim_time=sim_time,
+                fence=fence or self.fence,
+            )
         positions = []
         for item in events:
-            event, at = ((item.event, item.sim_time if item.sim_time is not None else sim_time)
-                         if isinstance(item, NewEvent) else (item, sim_time))
+            event, at = (
+                (item.event, item.sim_time if item.sim_time is not None else sim_time)
+                if isinstance(item, NewEvent)
+                else (item, sim_time)
+            )
             if self.caught_up:
-                raise ResumeDiverged(self.mission_id, None, f"the re-run goes on with {event.event_type} inside "
-                                     "a batch the log holds only part of")
+                raise ResumeDiverged(
+                    self.mission_id,
+                    None,
+                    f"the re-run goes on with {event.event_type} inside a batch the log holds only part of",
+                )
             rec = self._journal[self._next]
             self._check(rec, stream_id, event, at)
             positions.append(rec.position)
@@ -103,17 +134,22 @@ class MissionStore(EventStore):
 
     def _check(self, rec: RecordedEvent, stream_id: str, event: Event, at: float | None) -> None:
         if rec.stream_id != stream_id or rec.event_type != event.event_type:
-            raise ResumeDiverged(self.mission_id, rec.position, f"the log holds {rec.event_type} on {rec.stream_id}, "
-                                 f"the re-run appended {event.event_type} on {stream_id}")
-        if not (at == rec.sim_time or (at is not None and rec.sim_time is not None
-                                       and abs(at - rec.sim_time) <= _EPS)):
-            raise ResumeDiverged(self.mission_id, rec.position,
-                                 f"{rec.event_type} at sim time {rec.sim_time!r} in the log, {at!r} in the re-run")
+            raise ResumeDiverged(
+                self.mission_id,
+                rec.position,
+                f"the log holds {rec.event_type} on {rec.stream_id}, "
+                f"the re-run appended {event.event_type} on {stream_id}",
+            )
+        if not (at == rec.sim_time or (at is not None and rec.sim_time is not None and abs(at - rec.sim_time) <= _EPS)):
+            raise ResumeDiverged(
+                self.mission_id,
+                rec.position,
+                f"{rec.event_type} at sim time {rec.sim_time!r} in the log, {at!r} in the re-run",
+            )
         expected, actual = comparable(rec.payload), comparable(event_payload(event))
         if expected != actual:
             fields = sorted(k for k in set(expected) | set(actual) if expected.get(k) != actual.get(k))
-            raise ResumeDiverged(self.mission_id, rec.position,
-                                 f"{rec.event_type} differs in {', '.join(fields)}")
+            raise ResumeDiverged(self.mission_id, rec.position, f"{rec.event_type} differs in {', '.join(fields)}")
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         records = self.live.read_stream(stream_id, from_version, decode=decode)
@@ -124,11 +160,11 @@ class MissionStore(EventStore):
         bound = self._bound()
         if bound is None:
             return self.live.stream_version(stream_id)
-        return max((r.stream_version for r in self.live.read_stream(stream_id, decode=False)
-                    if r.position < bound), default=0)
+        return max(
+            (r.stream_version for r in self.live.read_stream(stream_id, decode=False) if r.position < bound), default=0
+        )
 
-    def read_all(self, from_position: int = 1, limit: int | None = None, *,
-                 decode: bool = True) -> list[RecordedEvent]:
+    def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         return self.live.read_all(from_position, limit, decode=decode)
 
     def last_position(self) -> int:
@@ -169,9 +205,16 @@ def mission_records(store: EventStore, mission_id: str, robot: str) -> list[Reco
     return sorted(own, key=lambda r: r.position)
 
 
-def resume_runner(store: EventStore, mission_id: str, fence: Fence | None, *, planner: Planner | None = None,
-                  max_sim_time: float | None = None, heartbeat: Callable[[], None] | None = None,
-                  heartbeat_every: int = 500) -> MissionRunner:
+def resume_runner(
+    store: EventStore,
+    mission_id: str,
+    fence: Fence | None,
+    *,
+    planner: Planner | None = None,
+    max_sim_time: float | None = None,
+    heartbeat: Callable[[], None] | None = None,
+    heartbeat_every: int = 500,
+) -> MissionRunner:
     """A runner for `mission_id` re-made up to where its log ends, writing on to `store` (see module docstring).
 
     `heartbeat` is called every `heartbeat_every` re-made ticks (a worker renews its leases).
@@ -182,8 +225,10 @@ def resume_runner(store: EventStore, mission_id: str, fence: Fence | None, *, pl
     goal = next((r.event for r in stream if isinstance(r.event, GoalAccepted)), None)
     started = next((r for r in stream if isinstance(r.event, SimulationStarted)), None)
     if goal is None or started is None:
-        raise OrchestratorError(f"mission {mission_id}: no {'GoalAccepted' if goal is None else 'SimulationStarted'} "
-                                "in its log, nothing to resume")
+        raise OrchestratorError(
+            f"mission {mission_id}: no {'GoalAccepted' if goal is None else 'SimulationStarted'} "
+            "in its log, nothing to resume"
+        )
     if any(r.event_type in _ENDS for r in stream):
         raise OrchestratorError(f"mission {mission_id}: it has ended, nothing to resume")
     policy = next(r.event for r in stream if isinstance(r.event, PolicyConfigured))
@@ -193,18 +238,27 @@ def resume_runner(store: EventStore, mission_id: str, fence: Fence | None, *, pl
     adapter = start_simulation(simulation, world, goal.robot)
     view = MissionStore(store, fence, journal, mission_id=mission_id, start_position=started.position)
     runner = MissionRunner(
-        view, adapter, mission_id=mission_id, robot=goal.robot,
-        orders=[MissionOrder.from_payload(o) for o in goal.orders], policy=policy,
+        view,
+        adapter,
+        mission_id=mission_id,
+        robot=goal.robot,
+        orders=[MissionOrder.from_payload(o) for o in goal.orders],
+        policy=policy,
         planner=RecordedThenLive(RecordedPlanner(journal), planner or OptimalFirst()),
-        max_sim_time=simulation.max_sim_time if max_sim_time is None else max_sim_time, world=world,
+        max_sim_time=simulation.max_sim_time if max_sim_time is None else max_sim_time,
+        world=world,
         halts=[(r.sim_time or 0.0, r.event) for r in journal if isinstance(r.event, MissionHalted)],
     )
     runner.start(announce=False)
     ticks = 0
     while not view.caught_up:
         if runner.step():
-            raise ResumeDiverged(mission_id, None, f"the re-run ended ({runner.ctx.state.outcome}) with "
-                                 f"{len(journal) - view.remade} recorded events not re-made")
+            raise ResumeDiverged(
+                mission_id,
+                None,
+                f"the re-run ended ({runner.ctx.state.outcome}) with "
+                f"{len(journal) - view.remade} recorded events not re-made",
+            )
         ticks += 1
         if heartbeat is not None and ticks % heartbeat_every == 0:
             heartbeat()

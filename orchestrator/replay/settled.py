@@ -71,8 +71,13 @@ class SettledTickRecorder(TickRecorder):
         reads, world_reads, writes, emitted = adapter.reads, world.reads, tree.writes, len(ctx.outbox)
         adapter.settles_at = math.inf
         transitions = tree.tick()
-        self._settled = (not transitions and len(ctx.outbox) == emitted and adapter.reads == reads
-                         and world.reads == world_reads and tree.writes == writes)
+        self._settled = (
+            not transitions
+            and len(ctx.outbox) == emitted
+            and adapter.reads == reads
+            and world.reads == world_reads
+            and tree.writes == writes
+        )
         self._dropped = world.answers_dropped
         return self._record(transitions)
 

@@ -38,7 +38,7 @@ _ENDS = frozenset({"MissionCompleted", "MissionAborted"})
 _SHOWN = 300  # characters of a payload value shown in a diff
 
 
-def plain(value):  # noqa: ANN001, ANN201 - any JSON value
+def plain(value):
     """`value` as JSON would give it back: tuples become lists, all the way down."""
     if isinstance(value, (tuple, list)):
         return [plain(v) for v in value]
@@ -86,16 +86,21 @@ class Divergence:
         return lines
 
     def describe(self) -> str:
-        where = (f"position {self.position}" if self.position is not None
-                 else f"after position {self.after_position} (end of the recorded mission)")
-        head = (f"mission {self.mission_id}: first divergence at {where} ({self.stream_id}): "
-                f"expected {self.expected_type or 'nothing'}, replay gave {self.actual_type or 'nothing'}")
+        where = (
+            f"position {self.position}"
+            if self.position is not None
+            else f"after position {self.after_position} (end of the recorded mission)"
+        )
+        head = (
+            f"mission {self.mission_id}: first divergence at {where} ({self.stream_id}): "
+            f"expected {self.expected_type or 'nothing'}, replay gave {self.actual_type or 'nothing'}"
+        )
         return "\n".join([head, *([f"  {self.note}"] if self.note else []), *self.differences()])
 
 
-def _short(value) -> str:  # noqa: ANN001
+def _short(value) -> str:
     text = repr(value)
-    return text if len(text) <= _SHOWN else text[:_SHOWN - 3] + "..."
+    return text if len(text) <= _SHOWN else text[: _SHOWN - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -145,16 +150,44 @@ class DecisionChecker:
             if self.matched >= len(self.expected):
                 if not self.finished:
                     raise _LogEnded()
-                raise _Diverged(Divergence(self.history.mission_id, None, self.history.last_position, stream_id,
-                                           None, event.event_type, None, actual, None, at))
+                raise _Diverged(
+                    Divergence(
+                        self.history.mission_id,
+                        None,
+                        self.history.last_position,
+                        stream_id,
+                        None,
+                        event.event_type,
+                        None,
+                        actual,
+                        None,
+                        at,
+                    )
+                )
             rec = self.expected[self.matched]
             expected = comparable(rec.payload)
             same_time = at is not None and rec.sim_time is not None and abs(at - rec.sim_time) <= _EPS
-            if (rec.event_type != event.event_type or rec.stream_id != stream_id or expected != actual
-                    or not (same_time or at == rec.sim_time)):
-                raise _Diverged(Divergence(self.history.mission_id, rec.position, rec.position - 1, rec.stream_id,
-                                           rec.event_type, event.event_type, expected, actual, rec.sim_time, at,
-                                           "" if rec.stream_id == stream_id else f"replay appended to {stream_id}"))
+            if (
+                rec.event_type != event.event_type
+                or rec.stream_id != stream_id
+                or expected != actual
+                or not (same_time or at == rec.sim_time)
+            ):
+                raise _Diverged(
+                    Divergence(
+                        self.history.mission_id,
+                        rec.position,
+                        rec.position - 1,
+                        rec.stream_id,
+                        rec.event_type,
+                        event.event_type,
+                        expected,
+                        actual,
+                        rec.sim_time,
+                        at,
+                        "" if rec.stream_id == stream_id else f"replay appended to {stream_id}",
+                    )
+                )
             self.matched += 1
 
     def missing(self, note: str = "") -> Divergence | None:
@@ -162,13 +195,24 @@ class DecisionChecker:
         if self.matched >= len(self.expected):
             return None
         rec = self.expected[self.matched]
-        return Divergence(self.history.mission_id, rec.position, rec.position - 1, rec.stream_id, rec.event_type,
-                          None, comparable(rec.payload), None, rec.sim_time, None,
-                          note or "the replay ended without making this decision")
+        return Divergence(
+            self.history.mission_id,
+            rec.position,
+            rec.position - 1,
+            rec.stream_id,
+            rec.event_type,
+            None,
+            comparable(rec.payload),
+            None,
+            rec.sim_time,
+            None,
+            note or "the replay ended without making this decision",
+        )
 
 
-def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRules, *,
-                   skip_settled: bool = True) -> ReplayReport:
+def replay_history(
+    history: MissionHistory, world: WorldModel, rules: RecoveryRules, *, skip_settled: bool = True
+) -> ReplayReport:
     """Re-run one mission from its history against `world` (folded up to its start; it is changed).
 
     With `skip_settled` the ticks that provably repeat a settled tick are counted, not run (settled.py).
@@ -191,9 +235,18 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
         checker(stream_id, items)
 
     runner = MissionRunner(
-        MemoryLog(observe), adapter, mission_id=history.mission_id, robot=history.robot, orders=history.orders,
-        policy=history.policy, planner=RecordedPlanner(history.decisions), rules=rules,
-        inputs=[i.scheduled for i in history.inputs], max_sim_time=limit, world=world, halts=history.halts,
+        MemoryLog(observe),
+        adapter,
+        mission_id=history.mission_id,
+        robot=history.robot,
+        orders=history.orders,
+        policy=history.policy,
+        planner=RecordedPlanner(history.decisions),
+        rules=rules,
+        inputs=[i.scheduled for i in history.inputs],
+        max_sim_time=limit,
+        world=world,
+        halts=history.halts,
     )
     if skip_settled:
         recorder = runner.recorder = SettledTickRecorder(history.mission_id, runner.tree, runner.ctx, adapter)
@@ -212,8 +265,14 @@ def replay_history(history: MissionHistory, world: WorldModel, rules: RecoveryRu
     return ReplayReport(history.mission_id, events, checker.matched, divergence, checker.finished, skipped)
 
 
-def verify(store: EventStore, mission_id: str | None = None, *, rules: RecoveryRules | None = None,
-           records: Sequence[RecordedEvent] | None = None, skip_settled: bool = True) -> list[ReplayReport]:
+def verify(
+    store: EventStore,
+    mission_id: str | None = None,
+    *,
+    rules: RecoveryRules | None = None,
+    records: Sequence[RecordedEvent] | None = None,
+    skip_settled: bool = True,
+) -> list[ReplayReport]:
     """Replay one mission (or every mission, in order of their start) and compare; stops at a divergence.
 
     `skip_settled=False` runs every tick (the same reports, slower; see settled.py).

@@ -56,17 +56,23 @@ class WhatIfReport:
         if self.parted_at is None and self.recorded_event is None and self.alternative_event is None:
             parting = "the histories do not part"
         elif self.parted_at is None:
-            parting = f"the histories part after the recorded end: the alternative goes on with {self.alternative_event}"
+            parting = (
+                f"the histories part after the recorded end: the alternative goes on with {self.alternative_event}"
+            )
         else:
             alt = self.alternative_event or "nothing (it ended)"
             at = "" if self.alternative_sim_time is None else f" at sim time {self.alternative_sim_time:.1f} s"
-            parting = (f"the histories part at position {self.parted_at}: recorded {self.recorded_event}, "
-                       f"alternative {alt}{at}")
-        return (f"mission {self.mission_id}, policy from position {self.from_position}: {self.policy}\n"
-                f"{parting}\n"
-                f"recorded:    {self.recorded_outcome} at sim time {self.recorded_sim_time:.1f} s\n"
-                f"alternative: {self.outcome} at sim time {self.sim_time:.1f} s, delivered "
-                f"{', '.join(self.delivered) or 'nothing'} ({self.events} events)")
+            parting = (
+                f"the histories part at position {self.parted_at}: recorded {self.recorded_event}, "
+                f"alternative {alt}{at}"
+            )
+        return (
+            f"mission {self.mission_id}, policy from position {self.from_position}: {self.policy}\n"
+            f"{parting}\n"
+            f"recorded:    {self.recorded_outcome} at sim time {self.recorded_sim_time:.1f} s\n"
+            f"alternative: {self.outcome} at sim time {self.sim_time:.1f} s, delivered "
+            f"{', '.join(self.delivered) or 'nothing'} ({self.events} events)"
+        )
 
 
 def load_policy_file(path: str | Path, base: PolicyConfigured) -> PolicyConfigured:
@@ -86,7 +92,8 @@ def load_policy_file(path: str | Path, base: PolicyConfigured) -> PolicyConfigur
             raise ConfigurationError(f"{path}: unknown field {key!r} (known: {', '.join(fields)})")
         kind = type(getattr(defaults, key))
         ok = (isinstance(value, kind) and not isinstance(value, bool)) or (
-            kind is float and isinstance(value, int) and not isinstance(value, bool))
+            kind is float and isinstance(value, int) and not isinstance(value, bool)
+        )
         if not ok:
             raise ConfigurationError(f"{path}: field {key!r} must be {kind.__name__}, got {value!r}")
         if kind is int and value < 0:
@@ -108,10 +115,18 @@ def outside_inputs(history: MissionHistory) -> list[ScheduledInput]:
     return out
 
 
-def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_position: int | None = None, *,
-            inputs: Iterable[ScheduledInput] | None = None, responders: Iterable[Responder] = (),
-            rules: RecoveryRules | None = None, planner: Planner | None = None,
-            records: Sequence[RecordedEvent] | None = None) -> WhatIfReport:
+def what_if(
+    store: EventStore,
+    mission_id: str,
+    policy: PolicyConfigured,
+    from_position: int | None = None,
+    *,
+    inputs: Iterable[ScheduledInput] | None = None,
+    responders: Iterable[Responder] = (),
+    rules: RecoveryRules | None = None,
+    planner: Planner | None = None,
+    records: Sequence[RecordedEvent] | None = None,
+) -> WhatIfReport:
     """Re-run `mission_id` under `policy` from `from_position` (default: its start); see module docstring.
 
     `inputs` replaces the recorded outside inputs (and `responders` adds scripted ones).
@@ -122,14 +137,16 @@ def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_p
     history = mission_history(records, mission_id)
     if history.simulation is None:
         raise ConfigurationError(
-            f"mission {mission_id!r} has no SimulationStarted event: a what-if needs its scenario and seed")
+            f"mission {mission_id!r} has no SimulationStarted event: a what-if needs its scenario and seed"
+        )
     own = [r for r in records if r.position in history.covered and r.correlation_id == mission_id]
     start = history.first_position
     position = start if from_position is None else from_position
     at = next((r.sim_time or 0.0 for r in own if r.position == position), None)
     if at is None:
         raise ConfigurationError(
-            f"position {position} is not an event of mission {mission_id!r} (its events: {start}..{history.last_position})")
+            f"position {position} is not an event of mission {mission_id!r} (its events: {start}..{history.last_position})"
+        )
     policy_position = next(r.position for r in own if r.event_type == "PolicyConfigured")
     world = fold_world(None, (r for r in records if r.position < world_start(history)))
     scheduled = list(outside_inputs(history) if inputs is None else inputs)
@@ -141,21 +158,40 @@ def what_if(store: EventStore, mission_id: str, policy: PolicyConfigured, from_p
     sim = history.simulation
     log = MemoryLog()
     result = MissionRunner(
-        log, start_simulation(sim, world, history.robot), mission_id=mission_id, robot=history.robot,
-        orders=history.orders, policy=initial, planner=planner, rules=rules, inputs=scheduled,
-        responders=responders, max_sim_time=sim.max_sim_time, world=world, halts=history.halts,
+        log,
+        start_simulation(sim, world, history.robot),
+        mission_id=mission_id,
+        robot=history.robot,
+        orders=history.orders,
+        policy=initial,
+        planner=planner,
+        rules=rules,
+        inputs=scheduled,
+        responders=responders,
+        max_sim_time=sim.max_sim_time,
+        world=world,
+        halts=history.halts,
     ).run()
     parted = _parting(own, log.records)
     recorded_end = next((r for r in reversed(own) if r.event_type in ("MissionCompleted", "MissionAborted")), None)
     recorded_outcome = {"MissionCompleted": "completed", "MissionAborted": "aborted"}.get(
-        recorded_end.event_type if recorded_end else "", "unfinished")
+        recorded_end.event_type if recorded_end else "", "unfinished"
+    )
     return WhatIfReport(
-        mission_id, policy, position, *parted, recorded_outcome, max((r.sim_time or 0.0) for r in own),
-        result.outcome, result.delivered, result.sim_time, len(log.records),
+        mission_id,
+        policy,
+        position,
+        *parted,
+        recorded_outcome,
+        max((r.sim_time or 0.0) for r in own),
+        result.outcome,
+        result.delivered,
+        result.sim_time,
+        len(log.records),
     )
 
 
-def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):  # noqa: ANN202
+def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):
     """(recorded position, recorded type, alternative type, alternative sim time) of the first difference."""
     rec = [r for r in recorded if r.event_type not in _NOT_COMPARED]
     alt = [r for r in alternative if r.event_type not in _NOT_COMPARED]
@@ -164,15 +200,22 @@ def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):  
         a = alt[i] if i < len(alt) else None
         if r is not None and a is not None and _same(r, a):
             continue
-        return (r.position if r else None, r.event_type if r else None, a.event_type if a else None,
-                a.sim_time if a else None)
+        return (
+            r.position if r else None,
+            r.event_type if r else None,
+            a.event_type if a else None,
+            a.sim_time if a else None,
+        )
     return (None, None, None, None)
 
 
 def _same(r: RecordedEvent, a: RecordedEvent) -> bool:
-    return (r.stream_id == a.stream_id and r.event_type == a.event_type
-            and abs((r.sim_time or 0.0) - (a.sim_time or 0.0)) <= _EPS
-            and comparable(r.payload) == comparable(a.payload))
+    return (
+        r.stream_id == a.stream_id
+        and r.event_type == a.event_type
+        and abs((r.sim_time or 0.0) - (a.sim_time or 0.0)) <= _EPS
+        and comparable(r.payload) == comparable(a.payload)
+    )
 
 
 __all__ = ["WhatIfReport", "load_policy_file", "outside_inputs", "what_if"]

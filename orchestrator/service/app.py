@@ -68,26 +68,35 @@ class BearerToken:
     and would not pass a streaming response through untouched.
     """
 
-    def __init__(self, app, token: str) -> None:  # noqa: ANN001 - an ASGI app
+    def __init__(self, app, token: str) -> None:
         self.app = app
         self.token = token.encode()
 
-    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+    async def __call__(self, scope, receive, send) -> None:
         if scope["type"] == "http" and scope["path"] not in OPEN_PATHS:
             given = dict(scope["headers"]).get(b"authorization", b"")
             scheme, _, token = given.partition(b" ")
             if scheme.lower() != b"bearer" or not hmac.compare_digest(token.strip(), self.token):
-                response = JSONResponse({"detail": "missing or wrong bearer token"}, status_code=401,
-                                        headers={"WWW-Authenticate": "Bearer"})
+                response = JSONResponse(
+                    {"detail": "missing or wrong bearer token"}, status_code=401, headers={"WWW-Authenticate": "Bearer"}
+                )
                 await response(scope, receive, send)
                 return
         await self.app(scope, receive, send)
 
 
 def record_json(r: RecordedEvent) -> dict[str, Any]:
-    return {"position": r.position, "stream_id": r.stream_id, "stream_version": r.stream_version,
-            "event_type": r.event_type, "schema_version": r.schema_version, "sim_time": r.sim_time,
-            "recorded_at": r.recorded_at, "metadata": r.metadata, "payload": r.payload}
+    return {
+        "position": r.position,
+        "stream_id": r.stream_id,
+        "stream_version": r.stream_version,
+        "event_type": r.event_type,
+        "schema_version": r.schema_version,
+        "sim_time": r.sim_time,
+        "recorded_at": r.recorded_at,
+        "metadata": r.metadata,
+        "payload": r.payload,
+    }
 
 
 def _problems(problems: list[FieldProblem]) -> JSONResponse:
@@ -118,16 +127,22 @@ def create_app(service: ServiceState) -> FastAPI:
             return _error(409, f"mission {exc.args[0]!r} exists already")
         except IdempotencyConflict:
             return _error(409, "this Idempotency-Key was used for a different goal")
-        body = {"mission_id": accepted.mission_id, "position": accepted.position, "created": accepted.created,
-                "url": f"/missions/{accepted.mission_id}"}
+        body = {
+            "mission_id": accepted.mission_id,
+            "position": accepted.position,
+            "created": accepted.created,
+            "url": f"/missions/{accepted.mission_id}",
+        }
         return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
     @app.get("/missions")
-    def list_missions(state: Literal["accepted", "running", "halted", "completed", "aborted"] | None = None,
-                      offset: Annotated[int, Query(ge=0)] = 0,
-                      limit: Annotated[int, Query(ge=1, le=10_000)] = 1000) -> list[dict[str, Any]]:
+    def list_missions(
+        state: Literal["accepted", "running", "halted", "completed", "aborted"] | None = None,
+        offset: Annotated[int, Query(ge=0)] = 0,
+        limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+    ) -> list[dict[str, Any]]:
         """Missions the log holds, by id, with their state (from the daemon's read model)."""
-        return board.listing(state)[offset:offset + limit]
+        return board.listing(state)[offset : offset + limit]
 
     @app.get("/missions/{mission_id}")
     def get_mission(mission_id: str):
@@ -141,8 +156,9 @@ def create_app(service: ServiceState) -> FastAPI:
         return view.as_json()
 
     @app.get("/missions/{mission_id}/events")
-    def mission_events(mission_id: str, from_version: Annotated[int, Query(ge=1)] = 1,
-                       limit: Annotated[int | None, Query(ge=1)] = None):
+    def mission_events(
+        mission_id: str, from_version: Annotated[int, Query(ge=1)] = 1, limit: Annotated[int | None, Query(ge=1)] = None
+    ):
         """The mission stream's events from `from_version`, at most `limit`."""
         if not store.stream_version(f"mission-{mission_id}"):
             return _error(404, f"no mission {mission_id!r}")
@@ -158,12 +174,21 @@ def create_app(service: ServiceState) -> FastAPI:
         """Server-Sent Events of the log from position `from` (or after `Last-Event-ID`), live."""
         if last_event_id is not None:
             if not last_event_id.strip().isdigit():
-                return _problems([FieldProblem(("header", "last-event-id"),
-                                               "Last-Event-ID must be an event position", last_event_id)])
+                return _problems(
+                    [
+                        FieldProblem(
+                            ("header", "last-event-id"), "Last-Event-ID must be an event position", last_event_id
+                        )
+                    ]
+                )
             start = int(last_event_id) + 1
         closed = threading.Event()
-        records = store.subscribe(start, stop=_EitherSet(closed, service.stop), decode=False,  # type: ignore[arg-type]
-                                  idle_timeout=0.5)
+        records = store.subscribe(
+            start,
+            stop=_EitherSet(closed, service.stop),
+            decode=False,  # type: ignore[arg-type]
+            idle_timeout=0.5,
+        )
         stream = None if mission is None else f"mission-{mission}"
 
         async def frames():
@@ -176,8 +201,9 @@ def create_app(service: ServiceState) -> FastAPI:
             finally:
                 closed.set()
 
-        return StreamingResponse(frames(), media_type="text/event-stream",
-                                 headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+        return StreamingResponse(
+            frames(), media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
+        )
 
     @app.post("/operator/requests/{request_id}")
     def answer_request(request_id: str, answer: AnswerIn):
@@ -191,9 +217,16 @@ def create_app(service: ServiceState) -> FastAPI:
         if problems:
             return _problems(problems)
         before = store.last_position()
-        positions = store.append("world", [OperatorResponded(
-            request_id, answer.action, answer.operator, answer.quantity, answer.destination, answer.note)],
-            ANY_VERSION, command_id=f"answer-{request_id}")
+        positions = store.append(
+            "world",
+            [
+                OperatorResponded(
+                    request_id, answer.action, answer.operator, answer.quantity, answer.destination, answer.note
+                )
+            ],
+            ANY_VERSION,
+            command_id=f"answer-{request_id}",
+        )
         if positions[0] <= before:
             return _error(409, f"help request {request_id!r} is answered already")
         board.note_answered(request_id)
@@ -204,11 +237,13 @@ def create_app(service: ServiceState) -> FastAPI:
         """Liveness: the log is reachable and the worker (if any) has not failed; 503 otherwise."""
         try:
             position = store.last_position()
-        except Exception as exc:  # noqa: BLE001 - a health check reports any failure to reach the log
+        except Exception as exc:
             return JSONResponse({"status": "unavailable", "detail": str(exc), **service.health}, status_code=503)
         failed = service.health.get("worker") == "failed"
-        return JSONResponse({"status": "failed" if failed else "ok", "log_position": position, **service.health},
-                            status_code=503 if failed else 200)
+        return JSONResponse(
+            {"status": "failed" if failed else "ok", "log_position": position, **service.health},
+            status_code=503 if failed else 200,
+        )
 
     @app.get("/metrics", response_class=PlainTextResponse)
     def metrics():

@@ -2,37 +2,48 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
 
 def serve_command(
-    db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
-    fleet: Annotated[Optional[str], typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
-    workers: Annotated[Optional[int], typer.Option(
-        help="Mission workers: 0 (API only), 1 (in process), N (N-1 child processes) (env AMRORCH_WORKERS_COUNT).",
-    )] = None,
-    host: Annotated[Optional[str], typer.Option(help="Bind address (default 127.0.0.1).")] = None,
-    port: Annotated[Optional[int], typer.Option(help="TCP port (default 8080).")] = None,
-    config: Annotated[Optional[str], typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
+    db: Annotated[str | None, typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+    fleet: Annotated[str | None, typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            help="Mission workers: 0 (API only), 1 (in process), N (N-1 child processes) (env AMRORCH_WORKERS_COUNT).",
+        ),
+    ] = None,
+    host: Annotated[str | None, typer.Option(help="Bind address (default 127.0.0.1).")] = None,
+    port: Annotated[int | None, typer.Option(help="TCP port (default 8080).")] = None,
+    config: Annotated[str | None, typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
 ) -> None:
     """Run the daemon: HTTP API and mission worker, until SIGTERM or SIGINT."""
     from orchestrator.log import configure_logging
     from orchestrator.service.config import load_config
     from orchestrator.service.server import Daemon
 
-    settings = load_config(config, overrides={"database.url": db, "fleet.source": fleet,
-                                              "workers.count": workers, "http.host": host, "http.port": port})
+    settings = load_config(
+        config,
+        overrides={
+            "database.url": db,
+            "fleet.source": fleet,
+            "workers.count": workers,
+            "http.host": host,
+            "http.port": port,
+        },
+    )
     configure_logging(settings.log.level, settings.log.format)
     Daemon(settings).serve()
 
 
 def worker_command(
-    db: Annotated[Optional[str], typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
-    fleet: Annotated[Optional[str], typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
-    worker_id: Annotated[Optional[str], typer.Option("--id", help="Worker id (default: <host>-<pid>).")] = None,
-    config: Annotated[Optional[str], typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
+    db: Annotated[str | None, typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+    fleet: Annotated[str | None, typer.Option(help="Fleet: sim:<scenario> (env AMRORCH_FLEET_SOURCE).")] = None,
+    worker_id: Annotated[str | None, typer.Option("--id", help="Worker id (default: <host>-<pid>).")] = None,
+    config: Annotated[str | None, typer.Option("--config", help="TOML file (env AMRORCH_CONFIG).")] = None,
 ) -> None:
     """Run one mission worker without HTTP (another host, or a child of `serve --workers N`), until SIGTERM."""
     from orchestrator.log import configure_logging

@@ -121,7 +121,8 @@ class ServiceConfig:
         if not 0 < self.workers.heartbeat <= self.workers.lease_ttl / 2:
             raise ConfigurationError(
                 f"workers.heartbeat {self.workers.heartbeat}: must be > 0 and at most half of workers.lease_ttl "
-                f"({self.workers.lease_ttl}), or leases expire between renewals")
+                f"({self.workers.lease_ttl}), or leases expire between renewals"
+            )
         if self.workers.capacity < 1:
             raise ConfigurationError(f"workers.capacity {self.workers.capacity}: must be >= 1")
         if self.fleet.sim_speed < 0:
@@ -133,15 +134,20 @@ class ServiceConfig:
         if not self.http.on_loopback and not self.http.token:
             raise ConfigurationError(
                 f"http.host {self.http.host!r} is not a loopback address: set http.token "
-                f"(or {ENV_PREFIX}HTTP_TOKEN) so clients must send a bearer token")
+                f"(or {ENV_PREFIX}HTTP_TOKEN) so clients must send a bearer token"
+            )
         return self
 
 
 SECTIONS: dict[str, type] = {f.name: f.default_factory().__class__ for f in fields(ServiceConfig)}  # type: ignore[misc]
 
 
-def load_config(path: str | os.PathLike[str] | None = None, *, environ: Mapping[str, str] | None = None,
-                overrides: Mapping[str, Any] | None = None) -> ServiceConfig:
+def load_config(
+    path: str | os.PathLike[str] | None = None,
+    *,
+    environ: Mapping[str, str] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> ServiceConfig:
     """The configuration from the TOML file at `path` (or AMRORCH_CONFIG), the environment and `overrides`.
 
     `overrides` maps "section.key" to a value (the CLI's options; None values are ignored).
@@ -199,14 +205,13 @@ def _read_toml(path: Path) -> dict[str, dict[str, Any]]:
         known = {f.name for f in fields(SECTIONS[section])}
         for key in table:
             if key not in known:
-                raise ConfigurationError(
-                    f"{path}: unknown key {section}.{key} (known: {', '.join(sorted(known))})")
+                raise ConfigurationError(f"{path}: unknown key {section}.{key} (known: {', '.join(sorted(known))})")
     return data
 
 
 def _convert(f: dataclasses.Field, value: Any, where: str) -> Any:
     kind = f.type if isinstance(f.type, type) else {"int": int, "float": float, "str": str}[str(f.type)]
-    if kind is int and isinstance(value, bool) or kind is not str and value == "":
+    if (kind is int and isinstance(value, bool)) or (kind is not str and value == ""):
         raise ConfigurationError(f"{where}: expected {kind.__name__}, got {value!r}")
     try:
         if kind is int and isinstance(value, float) and not value.is_integer():

@@ -86,8 +86,13 @@ class WorldCatalog:
         """Every unknown name in `goal`, each with the field it sits in."""
         out: list[FieldProblem] = []
         if goal.robot not in self.robots:
-            out.append(FieldProblem(("body", "robot"), f"unknown robot {goal.robot!r} "
-                                    f"(known: {', '.join(sorted(self.robots))})", goal.robot))
+            out.append(
+                FieldProblem(
+                    ("body", "robot"),
+                    f"unknown robot {goal.robot!r} (known: {', '.join(sorted(self.robots))})",
+                    goal.robot,
+                )
+            )
         seen: set[str] = set()
         for i, order in enumerate(goal.orders):
             at = ("body", "orders", i)
@@ -95,36 +100,60 @@ class WorldCatalog:
                 out.append(FieldProblem((*at, "order_id"), f"order id {order.order_id!r} repeats", order.order_id))
             seen.add(order.order_id)
             if order.destination not in self.locations:
-                out.append(FieldProblem((*at, "destination"), f"unknown location {order.destination!r} "
-                                        f"(known: {', '.join(sorted(self.locations))})", order.destination))
+                out.append(
+                    FieldProblem(
+                        (*at, "destination"),
+                        f"unknown location {order.destination!r} (known: {', '.join(sorted(self.locations))})",
+                        order.destination,
+                    )
+                )
             if order.component_type not in self.component_types:
-                out.append(FieldProblem((*at, "component_type"), f"unknown component type "
-                                        f"{order.component_type!r} (known: {', '.join(sorted(self.component_types))})",
-                                        order.component_type))
+                out.append(
+                    FieldProblem(
+                        (*at, "component_type"),
+                        f"unknown component type "
+                        f"{order.component_type!r} (known: {', '.join(sorted(self.component_types))})",
+                        order.component_type,
+                    )
+                )
             if order.component is not None:
                 kind = self.components.get(order.component)
                 if kind is None:
-                    out.append(FieldProblem((*at, "component"), f"unknown component {order.component!r}",
-                                            order.component))
+                    out.append(
+                        FieldProblem((*at, "component"), f"unknown component {order.component!r}", order.component)
+                    )
                 elif kind != order.component_type:
-                    out.append(FieldProblem((*at, "component"), f"component {order.component!r} is a {kind}, "
-                                            f"not a {order.component_type}", order.component))
+                    out.append(
+                        FieldProblem(
+                            (*at, "component"),
+                            f"component {order.component!r} is a {kind}, not a {order.component_type}",
+                            order.component,
+                        )
+                    )
         return out
 
     def answer_problems(self, answer: AnswerIn, options: list[str]) -> list[FieldProblem]:
         """What is missing or unknown in an operator's answer to a request offering `options`."""
         out: list[FieldProblem] = []
         if options and answer.action not in options:
-            out.append(FieldProblem(("body", "action"), f"this request offers {', '.join(options)}, "
-                                    f"not {answer.action!r}", answer.action))
+            out.append(
+                FieldProblem(
+                    ("body", "action"),
+                    f"this request offers {', '.join(options)}, not {answer.action!r}",
+                    answer.action,
+                )
+            )
         if answer.action == "partial" and answer.quantity is None:
             out.append(FieldProblem(("body", "quantity"), "partial needs a quantity"))
         if answer.action == "change_destination":
             if answer.destination is None:
                 out.append(FieldProblem(("body", "destination"), "change_destination needs a destination"))
             elif answer.destination not in self.locations:
-                out.append(FieldProblem(("body", "destination"), f"unknown location {answer.destination!r}",
-                                        answer.destination))
+                out.append(
+                    FieldProblem(
+                        ("body", "destination"), f"unknown location {answer.destination!r}", answer.destination
+                    )
+                )
         return out
 
 
@@ -143,8 +172,9 @@ class IdempotencyConflict(Exception):
     """The Idempotency-Key was used before for a different goal."""
 
 
-def accept_goal(store: EventStore, goal: GoalIn, policy: PolicyConfigured,
-                idempotency_key: str | None = None) -> Acceptance:
+def accept_goal(
+    store: EventStore, goal: GoalIn, policy: PolicyConfigured, idempotency_key: str | None = None
+) -> Acceptance:
     """Record the goal as a new mission; a repeated `idempotency_key` returns the first mission."""
     mission_id = goal.mission_id or f"m-{uuid.uuid4().hex[:12]}"
     orders = tuple(MissionOrder.from_payload(o.model_dump()).payload() for o in goal.orders)
@@ -154,8 +184,13 @@ def accept_goal(store: EventStore, goal: GoalIn, policy: PolicyConfigured,
     # end to tell a retry from the first call; a fresh random id tells it by the stream.
     before = store.last_position() if command_id and goal.mission_id else 0
     try:
-        positions = store.append(stream, [policy, GoalAccepted(mission_id, goal.robot, orders)],
-                                 NO_STREAM, command_id, correlation_id=mission_id)
+        positions = store.append(
+            stream,
+            [policy, GoalAccepted(mission_id, goal.robot, orders)],
+            NO_STREAM,
+            command_id,
+            correlation_id=mission_id,
+        )
     except ConcurrencyError:
         raise MissionExists(mission_id) from None
     if command_id is None:
@@ -164,7 +199,10 @@ def accept_goal(store: EventStore, goal: GoalIn, policy: PolicyConfigured,
     if last.stream_id == stream and (goal.mission_id is None or positions[0] > before):
         return Acceptance(mission_id, last.position, True)
     # A retry: the positions are the first request's, and so is the mission.
-    if last.payload.get("robot") != goal.robot or list(last.payload.get("orders", ())) != list(orders) or (
-            goal.mission_id is not None and last.stream_id != stream):
+    if (
+        last.payload.get("robot") != goal.robot
+        or list(last.payload.get("orders", ())) != list(orders)
+        or (goal.mission_id is not None and last.stream_id != stream)
+    ):
         raise IdempotencyConflict(idempotency_key or "")
     return Acceptance(last.stream_id.removeprefix("mission-"), last.position, False)

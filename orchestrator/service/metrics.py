@@ -31,22 +31,37 @@ class TimedStore(EventStore):
         self.histogram = histogram
         self.url_for_display = inner.url_for_display
 
-    def append(self, stream_id: str, events: Sequence[Event | NewEvent], expected_version: int,
-               command_id: str | None = None, *, correlation_id: str | None = None,
-               causation_id: int | None = None, sim_time: float | None = None,
-               fence: Fence | None = None) -> list[int]:
+    def append(
+        self,
+        stream_id: str,
+        events: Sequence[Event | NewEvent],
+        expected_version: int,
+        command_id: str | None = None,
+        *,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+        fence: Fence | None = None,
+    ) -> list[int]:
         started = time.perf_counter()
         try:
-            return self.inner.append(stream_id, events, expected_version, command_id, correlation_id=correlation_id,
-                                     causation_id=causation_id, sim_time=sim_time, fence=fence)
+            return self.inner.append(
+                stream_id,
+                events,
+                expected_version,
+                command_id,
+                correlation_id=correlation_id,
+                causation_id=causation_id,
+                sim_time=sim_time,
+                fence=fence,
+            )
         finally:
             self.histogram.observe(time.perf_counter() - started)
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         return self.inner.read_stream(stream_id, from_version, decode=decode)
 
-    def read_all(self, from_position: int = 1, limit: int | None = None, *,
-                 decode: bool = True) -> list[RecordedEvent]:
+    def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         return self.inner.read_all(from_position, limit, decode=decode)
 
     def stream_version(self, stream_id: str) -> int:
@@ -75,8 +90,7 @@ class _ServiceCollector(Collector):
 
     def collect(self) -> Iterator:
         by_state, by_kind, by_strategy = self.board.counts()
-        missions = GaugeMetricFamily("amrorch_missions", "Missions by state, folded from the log.",
-                                     labels=["state"])
+        missions = GaugeMetricFamily("amrorch_missions", "Missions by state, folded from the log.", labels=["state"])
         for state, n in by_state.items():
             missions.add_metric([state], n)
         yield missions
@@ -84,33 +98,40 @@ class _ServiceCollector(Collector):
         for kind, n in sorted(by_kind.items()):
             failures.add_metric([kind], n)
         yield failures
-        recoveries = CounterMetricFamily("amrorch_recovery_decisions", "Recovery decisions by strategy.",
-                                         labels=["strategy"])
+        recoveries = CounterMetricFamily(
+            "amrorch_recovery_decisions", "Recovery decisions by strategy.", labels=["strategy"]
+        )
         for strategy, n in sorted(by_strategy.items()):
             recoveries.add_metric([strategy], n)
         yield recoveries
-        yield GaugeMetricFamily("amrorch_log_position", "Newest log position the board has folded.",
-                                value=self.board.position)
+        yield GaugeMetricFamily(
+            "amrorch_log_position", "Newest log position the board has folded.", value=self.board.position
+        )
         if self.worker is not None:
-            yield CounterMetricFamily("amrorch_ticks", "Mission ticks driven by this worker.",
-                                      value=self.worker.ticks)
-            yield GaugeMetricFamily("amrorch_tick_rate", "Mission ticks per wall second (last second).",
-                                    value=self.worker.tick_rate)
-            yield GaugeMetricFamily("amrorch_missions_driven", "Missions this worker is driving now.",
-                                    value=self.worker.running)
-            yield CounterMetricFamily("amrorch_missions_resumed", "Missions this worker resumed from the log.",
-                                      value=self.worker.missions_resumed)
-            yield CounterMetricFamily("amrorch_leases_lost", "Mission leases this worker lost to another.",
-                                      value=self.worker.leases_lost)
+            yield CounterMetricFamily("amrorch_ticks", "Mission ticks driven by this worker.", value=self.worker.ticks)
+            yield GaugeMetricFamily(
+                "amrorch_tick_rate", "Mission ticks per wall second (last second).", value=self.worker.tick_rate
+            )
+            yield GaugeMetricFamily(
+                "amrorch_missions_driven", "Missions this worker is driving now.", value=self.worker.running
+            )
+            yield CounterMetricFamily(
+                "amrorch_missions_resumed",
+                "Missions this worker resumed from the log.",
+                value=self.worker.missions_resumed,
+            )
+            yield CounterMetricFamily(
+                "amrorch_leases_lost", "Mission leases this worker lost to another.", value=self.worker.leases_lost
+            )
 
 
 def append_histogram(registry: CollectorRegistry) -> Histogram:
-    return Histogram("amrorch_append_seconds", "Event store append latency.", registry=registry,
-                     buckets=_LATENCY_BUCKETS)
+    return Histogram(
+        "amrorch_append_seconds", "Event store append latency.", registry=registry, buckets=_LATENCY_BUCKETS
+    )
 
 
-def register_service_metrics(registry: CollectorRegistry, board: MissionBoard,
-                             worker: WorkerStats | None) -> None:
+def register_service_metrics(registry: CollectorRegistry, board: MissionBoard, worker: WorkerStats | None) -> None:
     """Add the board's and the worker's numbers to `registry`."""
     registry.register(_ServiceCollector(board, worker))
 

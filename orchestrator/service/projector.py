@@ -33,8 +33,12 @@ from orchestrator.store import EventStore
 from orchestrator.store.leases import LeaseTable
 
 log = get_logger("service.projector")
-_MEDIA = {"json": "application/sparql-results+json", "xml": "application/sparql-results+xml",
-          "csv": "text/csv", "tsv": "text/tab-separated-values"}
+_MEDIA = {
+    "json": "application/sparql-results+json",
+    "xml": "application/sparql-results+xml",
+    "csv": "text/csv",
+    "tsv": "text/tab-separated-values",
+}
 
 
 def projector_lease(directory: str | Path) -> str:
@@ -45,8 +49,17 @@ def projector_lease(directory: str | Path) -> str:
 class ProjectorRole:
     """A QueryRunner for `/sparql`: the local QueryWorker while holding the role, else the holder's endpoint."""
 
-    def __init__(self, store: EventStore, worker: QueryWorker, holder: str, *, ttl: float = 10.0,
-                 token: str = "", timeout: float = 10.0, address: Callable[[], str | None] = lambda: None) -> None:
+    def __init__(
+        self,
+        store: EventStore,
+        worker: QueryWorker,
+        holder: str,
+        *,
+        ttl: float = 10.0,
+        token: str = "",
+        timeout: float = 10.0,
+        address: Callable[[], str | None] = lambda: None,
+    ) -> None:
         self.table = LeaseTable(store)
         self.worker = worker
         self.holder = holder
@@ -101,8 +114,9 @@ class ProjectorRole:
         if self.token:
             headers["Authorization"] = f"Bearer {self.token}"
         try:
-            response = httpx.post(f"{address}/sparql", data={"query": query, "format": fmt}, headers=headers,
-                                  timeout=self.timeout + 5)
+            response = httpx.post(
+                f"{address}/sparql", data={"query": query, "format": fmt}, headers=headers, timeout=self.timeout + 5
+            )
         except httpx.HTTPError as exc:
             raise StoreError(f"the SPARQL projector at {address} did not answer: {exc}") from None
         text = response.text.strip()

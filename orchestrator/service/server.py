@@ -13,8 +13,8 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
-import socket
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -53,7 +53,7 @@ def check_scenario(scenario: str) -> None:
 
     try:
         load_scenario(scenario)
-    except Exception as exc:  # noqa: BLE001 - any failure to load is a configuration problem
+    except Exception as exc:
         raise ConfigurationError(f"fleet.source sim:{scenario}: {exc}") from None
 
 
@@ -62,9 +62,15 @@ def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None
     from orchestrator.mission.simulation import SimulatedFleet
 
     fleet = SimulatedFleet(config.fleet.scenario, config.fleet.seed, config.fleet.max_sim_time)
-    return MissionWorker(store, fleet, worker_id=worker_id, claims=default_claims(store, config.workers.lease_ttl),
-                         sim_speed=config.fleet.sim_speed, heartbeat_every=config.workers.heartbeat,
-                         capacity=config.workers.capacity)
+    return MissionWorker(
+        store,
+        fleet,
+        worker_id=worker_id,
+        claims=default_claims(store, config.workers.lease_ttl),
+        sim_speed=config.fleet.sim_speed,
+        heartbeat_every=config.workers.heartbeat,
+        capacity=config.workers.capacity,
+    )
 
 
 def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
@@ -126,7 +132,7 @@ class _Server(uvicorn.Server):
         super().__init__(config)
         self.stop = stop
 
-    def handle_exit(self, sig: int, frame) -> None:  # noqa: ANN001
+    def handle_exit(self, sig: int, frame) -> None:
         self.stop.set()
         super().handle_exit(sig, frame)
 
@@ -166,19 +172,42 @@ class Daemon:
         except ConfigurationError:
             raise ConfigurationError(
                 "sparql.projection: a database that is not a SQLite file needs a directory for the SPARQL "
-                "projection (set sparql.projection or AMRORCH_SPARQL_PROJECTION)") from None
+                "projection (set sparql.projection or AMRORCH_SPARQL_PROJECTION)"
+            ) from None
         self.daemon_id = f"{socket.gethostname()}-{os.getpid()}-{next(_DAEMONS)}"
-        self.sparql = ProjectorRole(self.store, QueryWorker(config.database.url, where, timeout=config.sparql.timeout),
-                                    self.daemon_id, ttl=config.workers.lease_ttl, token=config.http.token,
-                                    timeout=config.sparql.timeout, address=self.address)
+        self.sparql = ProjectorRole(
+            self.store,
+            QueryWorker(config.database.url, where, timeout=config.sparql.timeout),
+            self.daemon_id,
+            ttl=config.workers.lease_ttl,
+            token=config.http.token,
+            timeout=config.sparql.timeout,
+            address=self.address,
+        )
         self.state = ServiceState(
-            store=self.store, board=self.board, catalog=WorldCatalog(WorldModel.from_store(self.store)),
-            policy=config.policy.event(), registry=self.registry, stop=self.stop, token=config.http.token,
-            sparql=self.sparql, health={"worker": "none" if self.worker is None else "starting"})
+            store=self.store,
+            board=self.board,
+            catalog=WorldCatalog(WorldModel.from_store(self.store)),
+            policy=config.policy.event(),
+            registry=self.registry,
+            stop=self.stop,
+            token=config.http.token,
+            sparql=self.sparql,
+            health={"worker": "none" if self.worker is None else "starting"},
+        )
         self.app = create_app(self.state)
-        self.server = _Server(uvicorn.Config(self.app, host=config.http.host, port=config.http.port,
-                                             log_config=None, access_log=False, lifespan="off",
-                                             timeout_graceful_shutdown=10), self.stop)
+        self.server = _Server(
+            uvicorn.Config(
+                self.app,
+                host=config.http.host,
+                port=config.http.port,
+                log_config=None,
+                access_log=False,
+                lifespan="off",
+                timeout_graceful_shutdown=10,
+            ),
+            self.stop,
+        )
         self._threads: list[threading.Thread] = []
         self.children = ChildWorkers(config, config.workers.count - 1) if config.workers.count > 1 else None
 
@@ -227,8 +256,9 @@ class Daemon:
 
         Raises OrchestratorError (the CLI exits 1) when it stopped because the worker failed.
         """
-        follower = threading.Thread(target=follow_log, args=(self.store, self.board, self.stop),
-                                    name="amrorch-board", daemon=True)
+        follower = threading.Thread(
+            target=follow_log, args=(self.store, self.board, self.stop), name="amrorch-board", daemon=True
+        )
         follower.start()
         self._threads.append(follower)
         if self.worker is not None:
@@ -237,14 +267,20 @@ class Daemon:
             self._threads.append(worker)
         if self.children is not None:
             self.children.start()
-            self._watcher = threading.Thread(target=self.children.watch, args=(self.stop,),
-                                             name="amrorch-children", daemon=True)
+            self._watcher = threading.Thread(
+                target=self.children.watch, args=(self.stop,), name="amrorch-children", daemon=True
+            )
             self._watcher.start()
         projector = threading.Thread(target=self._hold_projector, name="amrorch-projector", daemon=True)
         projector.start()
         self._threads.append(projector)
-        log.info("daemon.serving", host=self.config.http.host, port=self.config.http.port,
-                 db=self.store.url_for_display, workers=self.config.workers.count)
+        log.info(
+            "daemon.serving",
+            host=self.config.http.host,
+            port=self.config.http.port,
+            db=self.store.url_for_display,
+            workers=self.config.workers.count,
+        )
         try:
             self.server.run()
         finally:

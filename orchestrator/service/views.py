@@ -62,13 +62,25 @@ class MissionView:
         elif kind == "PlanProduced":
             self.plans += 1
         elif kind == "FailureDetected":
-            self.failures.append({"failure_id": p["failure_id"], "kind": p.get("failure_kind"),
-                                  "symptom": p.get("symptom"), "task": list(p.get("task", ()))})
+            self.failures.append(
+                {
+                    "failure_id": p["failure_id"],
+                    "kind": p.get("failure_kind"),
+                    "symptom": p.get("symptom"),
+                    "task": list(p.get("task", ())),
+                }
+            )
         elif kind == "RecoveryDecided":
             self.recoveries.append({"failure_id": p["failure_id"], "strategy": p["strategy"], "rule": p["rule"]})
         elif kind == "HelpRequested":
-            self.help_requests.append({"request_id": p["request_id"], "reason": p["reason"],
-                                       "options": list(p.get("options", ())), "answered": False})
+            self.help_requests.append(
+                {
+                    "request_id": p["request_id"],
+                    "reason": p["reason"],
+                    "options": list(p.get("options", ())),
+                    "answered": False,
+                }
+            )
         elif kind == "MissionCompleted":
             self.state, self.delivered = COMPLETED, list(p.get("delivered", ()))
         elif kind == "MissionAborted":
@@ -88,16 +100,26 @@ class MissionView:
 
     def as_json(self) -> dict[str, Any]:
         return {
-            "mission_id": self.mission_id, "robot": self.robot, "state": self.state, "orders": self.orders,
-            "delivered": self.delivered, "plans": self.plans, "failures": self.failures,
-            "recoveries": self.recoveries, "help_requests": self.help_requests, "reason": self.reason,
-            "events": self.events, "first_position": self.first_position, "last_position": self.last_position,
+            "mission_id": self.mission_id,
+            "robot": self.robot,
+            "state": self.state,
+            "orders": self.orders,
+            "delivered": self.delivered,
+            "plans": self.plans,
+            "failures": self.failures,
+            "recoveries": self.recoveries,
+            "help_requests": self.help_requests,
+            "reason": self.reason,
+            "events": self.events,
+            "first_position": self.first_position,
+            "last_position": self.last_position,
             "sim_duration": None if self.sim_started is None else round(self.sim_last - self.sim_started, 3),
         }
 
 
-def fold_mission(mission_id: str, records: Iterable[RecordedEvent],
-                 answers: Iterable[RecordedEvent] = ()) -> MissionView:
+def fold_mission(
+    mission_id: str, records: Iterable[RecordedEvent], answers: Iterable[RecordedEvent] = ()
+) -> MissionView:
     """A mission's view from its stream and the `world` stream's OperatorResponded records."""
     view = MissionView(mission_id)
     for r in records:

@@ -28,12 +28,12 @@ from typing import Protocol
 from orchestrator.errors import FencingError, OrchestratorError
 from orchestrator.events import (
     LeaseTaken,
-    decode_event,
     MissionAborted,
     PolicyConfigured,
     WorkerHeartbeat,
     WorkerStarted,
     WorkerStopped,
+    decode_event,
 )
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.world import WorldModel
@@ -50,8 +50,10 @@ SYSTEM_STREAM = "system"
 #: Wall seconds between looks for new goals while missions run (a look is one log query).
 DISCOVER_EVERY = 0.05
 #: Why a mission started before simulations were recorded is aborted when it is found unfinished.
-INTERRUPTED = ("interrupted: its worker stopped mid-run and the log holds no SimulationStarted for it "
-               "(it was started by an older version), so its simulation cannot be re-created")
+INTERRUPTED = (
+    "interrupted: its worker stopped mid-run and the log holds no SimulationStarted for it "
+    "(it was started by an older version), so its simulation cannot be re-created"
+)
 
 log = get_logger("service.worker")
 
@@ -107,9 +109,12 @@ class LeasedClaims:
         for item in taken:
             out[item.lease.name.removeprefix(MISSION_LEASE)] = item.lease.fence
             if item.previous_holder != worker_id:
-                self.store.append(SYSTEM_STREAM, [LeaseTaken(item.lease.name, worker_id, item.lease.epoch,
-                                                             item.previous_holder)],
-                                  ANY_VERSION, correlation_id=worker_id)
+                self.store.append(
+                    SYSTEM_STREAM,
+                    [LeaseTaken(item.lease.name, worker_id, item.lease.epoch, item.previous_holder)],
+                    ANY_VERSION,
+                    correlation_id=worker_id,
+                )
         return out
 
     def renew(self, worker_id: str, held: dict[str, Fence | None]) -> set[str]:
@@ -145,9 +150,18 @@ class WorkerStats:
 class MissionWorker:
     """Drives every mission it claims (see module docstring). Run `run(stop)` in a thread."""
 
-    def __init__(self, store: EventStore, fleet: SimulatedFleet, *, worker_id: str | None = None,
-                 claims: MissionClaims | None = None, sim_speed: float = 0.0, idle_wait: float = 0.2,
-                 heartbeat_every: float = 3.0, capacity: int = 16) -> None:
+    def __init__(
+        self,
+        store: EventStore,
+        fleet: SimulatedFleet,
+        *,
+        worker_id: str | None = None,
+        claims: MissionClaims | None = None,
+        sim_speed: float = 0.0,
+        idle_wait: float = 0.2,
+        heartbeat_every: float = 3.0,
+        capacity: int = 16,
+    ) -> None:
         self.store = store
         self.fleet = fleet
         self.worker_id = worker_id or f"{socket.gethostname()}-{os.getpid()}"
@@ -249,8 +263,9 @@ class MissionWorker:
         """Fold new log records; claim the eligible missions (see module docstring) and start or resume them."""
         self._scan()
         first: dict[str, str] = {}  # robot -> its earliest unfinished mission
-        for goal_position, mission_id in sorted((k.goal_position, m) for m, k in self._known.items()
-                                                if k.goal_position and not k.finished):
+        for _goal_position, mission_id in sorted(
+            (k.goal_position, m) for m, k in self._known.items() if k.goal_position and not k.finished
+        ):
             first.setdefault(self._known[mission_id].robot, mission_id)
         candidates = sorted(m for m in first.values() if m not in self.held)
         if not candidates:
@@ -277,8 +292,9 @@ class MissionWorker:
                     if r.event_type == "WorldLoaded" and self._world is None:
                         self._world = WorldModel()
                     if self._world is not None:
-                        self._world.apply(decode_event(r.event_type, r.schema_version, r.payload, r.position),
-                                          r.position)
+                        self._world.apply(
+                            decode_event(r.event_type, r.schema_version, r.payload, r.position), r.position
+                        )
                     continue
                 if not r.stream_id.startswith("mission-"):
                     continue
@@ -316,7 +332,7 @@ class MissionWorker:
         else:
             self._start(mission_id, fence, records)
 
-    def _start(self, mission_id: str, fence: Fence | None, records) -> None:  # noqa: ANN001
+    def _start(self, mission_id: str, fence: Fence | None, records) -> None:
         stream = f"mission-{mission_id}"
         goal = next(r.event for r in records if r.event_type == "GoalAccepted")
         policy = next((r.event for r in records if isinstance(r.event, PolicyConfigured)), None)
@@ -327,14 +343,20 @@ class MissionWorker:
             view = MissionStore(self.store, fence, mission_id=mission_id)
             view.append(stream, [started], records[-1].stream_version, correlation_id=mission_id)
             runner = MissionRunner(
-                view, adapter, mission_id=mission_id, robot=goal.robot,
-                orders=[MissionOrder.from_payload(o) for o in goal.orders], policy=policy,
-                max_sim_time=started.max_sim_time, world=world)
+                view,
+                adapter,
+                mission_id=mission_id,
+                robot=goal.robot,
+                orders=[MissionOrder.from_payload(o) for o in goal.orders],
+                policy=policy,
+                max_sim_time=started.max_sim_time,
+                world=world,
+            )
             runner.start(announce=False)
         except FencingError as exc:
             self._lost(mission_id, str(exc))
             return
-        except Exception as exc:  # noqa: BLE001 - a goal that cannot start is aborted, the rest go on
+        except Exception as exc:
             log.warning("mission.not_started", mission=mission_id, error=str(exc))
             self._abort(mission_id, f"could not start: {exc}")
             self._release(mission_id)
@@ -359,8 +381,14 @@ class MissionWorker:
         self.running[mission_id] = runner
         self.stats.missions_resumed += 1
         self.stats.running = len(self.running)
-        log.info("mission.resumed", mission=mission_id, worker=self.worker_id, sim_time=runner.adapter.now(),
-                 remade_events=runner.store.remade, seconds=round(time.perf_counter() - began, 3))
+        log.info(
+            "mission.resumed",
+            mission=mission_id,
+            worker=self.worker_id,
+            sim_time=runner.adapter.now(),
+            remade_events=runner.store.remade,
+            seconds=round(time.perf_counter() - began, 3),
+        )
 
     def _done(self, mission_id: str) -> None:
         self.running.pop(mission_id, None)
@@ -381,15 +409,20 @@ class MissionWorker:
     def _abort(self, mission_id: str, reason: str) -> None:
         stream = f"mission-{mission_id}"
         try:
-            self.store.append(stream, [MissionAborted(mission_id, reason)], ANY_VERSION,
-                              command_id=f"abort-{mission_id}-{self.store.stream_version(stream)}",
-                              correlation_id=mission_id, fence=self.held.get(mission_id))
+            self.store.append(
+                stream,
+                [MissionAborted(mission_id, reason)],
+                ANY_VERSION,
+                command_id=f"abort-{mission_id}-{self.store.stream_version(stream)}",
+                correlation_id=mission_id,
+                fence=self.held.get(mission_id),
+            )
         except FencingError as exc:
             self._lost(mission_id, str(exc))
             return
         self._known.setdefault(mission_id, _Known()).finished = True
 
-    def _system(self, event) -> None:  # noqa: ANN001 - a system Event
+    def _system(self, event) -> None:
         self.store.append(SYSTEM_STREAM, [event], ANY_VERSION, correlation_id=self.worker_id)
 
     def _measure(self) -> None:
@@ -401,5 +434,12 @@ class MissionWorker:
             self.stats._window = (now, self.stats.ticks)
 
 
-__all__ = ["INTERRUPTED", "LeasedClaims", "MissionClaims", "MissionWorker", "SoleWorkerClaims", "WorkerStats",
-           "default_claims"]
+__all__ = [
+    "INTERRUPTED",
+    "LeasedClaims",
+    "MissionClaims",
+    "MissionWorker",
+    "SoleWorkerClaims",
+    "WorkerStats",
+    "default_claims",
+]

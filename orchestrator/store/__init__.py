@@ -21,16 +21,16 @@ DEFAULT_DATABASE_URL = "sqlite:///./amrorch.db"
 
 __all__ = [
     "ANY_VERSION",
-    "NO_STREAM",
     "DEFAULT_DATABASE_URL",
+    "NO_STREAM",
     "EventStore",
     "Fence",
     "NewEvent",
     "RecordedEvent",
     "StoreStats",
+    "display_url",
     "open_store",
     "resolve_database_url",
-    "display_url",
 ]
 
 
@@ -43,7 +43,7 @@ def display_url(url: str | sa.URL) -> str:
     """The URL with any password masked, for messages and logs."""
     try:
         return sa.make_url(url).render_as_string(hide_password=True)
-    except Exception:  # noqa: BLE001 - a malformed URL is shown as given, minus credentials
+    except Exception:
         text = str(url)
         return text.split("@", 1)[-1] if "@" in text else text
 
@@ -90,12 +90,8 @@ def open_store(
         )
         parsed = parsed.set(query=query)
         if parsed.database in (None, "", ":memory:"):
-            raise ConfigurationError(
-                f"{shown}: the event store needs a file database (e.g. sqlite:///./amrorch.db)"
-            )
-        engine = sa.create_engine(
-            parsed, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False}
-        )
+            raise ConfigurationError(f"{shown}: the event store needs a file database (e.g. sqlite:///./amrorch.db)")
+        engine = sa.create_engine(parsed, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False})
         try:
             SqliteDialect.configure(engine, synchronous, busy_timeout_ms)
         except ValueError as exc:
@@ -112,9 +108,7 @@ def open_store(
         conninfo = parsed.set(drivername="postgresql").render_as_string(hide_password=False)
         dialect = PostgresDialect(conninfo)
     else:
-        raise ConfigurationError(
-            f"unsupported database {shown!r}: use sqlite:///PATH or postgresql://..."
-        )
+        raise ConfigurationError(f"unsupported database {shown!r}: use sqlite:///PATH or postgresql://...")
     try:
         with engine.connect() as conn:
             conn.execute(sa.text("SELECT 1"))

@@ -110,15 +110,11 @@ class EventStore(abc.ABC):
         """
 
     @abc.abstractmethod
-    def read_stream(
-        self, stream_id: str, from_version: int = 1, *, decode: bool = True
-    ) -> list[RecordedEvent]:
+    def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         """Events of one stream with stream_version >= from_version, in version order."""
 
     @abc.abstractmethod
-    def read_all(
-        self, from_position: int = 1, limit: int | None = None, *, decode: bool = True
-    ) -> list[RecordedEvent]:
+    def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         """Events with position >= from_position in strict position order, at most `limit`."""
 
     @abc.abstractmethod
@@ -163,8 +159,7 @@ class EventStore(abc.ABC):
         while stop is None or not stop.is_set():
             batch = self.read_all(position, batch_size, decode=decode)
             if batch:
-                for recorded in batch:
-                    yield recorded
+                yield from batch
                 position = batch[-1].position + 1
                 continue
             self.wait_for_events(position - 1, idle_timeout)

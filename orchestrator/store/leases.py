@@ -55,11 +55,11 @@ class LeaseTable:
         if not hasattr(inner, "engine"):
             raise ConfigurationError(f"{type(store).__name__} has no lease table (a SQL event store has)")
         self._engine = inner.engine
-        self._dialect = inner._dialect  # noqa: SLF001 - the store's own dialect object
+        self._dialect = inner._dialect
         self._p = self._dialect.placeholder
         self._now = self._dialect.now_sql
 
-    def _run(self, work) -> Any:  # noqa: ANN001 - work(cursor) -> result
+    def _run(self, work) -> Any:
         raw = self._engine.raw_connection()
         try:
             cursor = raw.cursor()
@@ -76,8 +76,9 @@ class LeaseTable:
         finally:
             raw.close()
 
-    def acquire(self, holder: str, names: Iterable[str], ttl: float, *, limit: int | None = None,
-                address: str | None = None) -> list[Acquired]:
+    def acquire(
+        self, holder: str, names: Iterable[str], ttl: float, *, limit: int | None = None, address: str | None = None
+    ) -> list[Acquired]:
         """Take the free, expired or already own leases among `names` (at most `limit`), in name order.
 
         A lease that changes hands gets epoch + 1; one already held is renewed with its
@@ -89,15 +90,23 @@ class LeaseTable:
             return []
         p, now = self._p, self._now
         marks = ", ".join([p] * len(wanted))
-        select = (f"SELECT name, holder, epoch FROM leases WHERE name IN ({marks}) "
-                  f"AND (holder IS NULL OR holder = {p} OR expires_at < {now}) ORDER BY name"
-                  + (f" LIMIT {int(limit)}" if limit is not None else "") + self._dialect.skip_locked)
-        update = (f"UPDATE leases SET holder = {p}, epoch = {p}, expires_at = {now} + {p}, address = {p} "
-                  f"WHERE name = {p} RETURNING expires_at")
+        select = (
+            f"SELECT name, holder, epoch FROM leases WHERE name IN ({marks}) "
+            f"AND (holder IS NULL OR holder = {p} OR expires_at < {now}) ORDER BY name"
+            + (f" LIMIT {int(limit)}" if limit is not None else "")
+            + self._dialect.skip_locked
+        )
+        update = (
+            f"UPDATE leases SET holder = {p}, epoch = {p}, expires_at = {now} + {p}, address = {p} "
+            f"WHERE name = {p} RETURNING expires_at"
+        )
 
-        def work(cursor) -> list[Acquired]:  # noqa: ANN001
-            cursor.executemany(f"INSERT INTO leases (name, holder, epoch, expires_at) VALUES ({p}, NULL, 0, 0) "
-                               "ON CONFLICT (name) DO NOTHING", [(n,) for n in wanted])
+        def work(cursor) -> list[Acquired]:
+            cursor.executemany(
+                f"INSERT INTO leases (name, holder, epoch, expires_at) VALUES ({p}, NULL, 0, 0) "
+                "ON CONFLICT (name) DO NOTHING",
+                [(n,) for n in wanted],
+            )
             cursor.execute(select, (*wanted, holder))
             out = []
             for name, previous, epoch in cursor.fetchall():
@@ -115,12 +124,13 @@ class LeaseTable:
             return set()
         p, now = self._p, self._now
 
-        def work(cursor) -> set[str]:  # noqa: ANN001
+        def work(cursor) -> set[str]:
             lost = set()
             for name in sorted(held):
-                cursor.execute(f"UPDATE leases SET expires_at = {now} + {p} "
-                               f"WHERE name = {p} AND holder = {p} AND epoch = {p}",
-                               (float(ttl), name, holder, held[name]))
+                cursor.execute(
+                    f"UPDATE leases SET expires_at = {now} + {p} WHERE name = {p} AND holder = {p} AND epoch = {p}",
+                    (float(ttl), name, holder, held[name]),
+                )
                 if cursor.rowcount != 1:
                     lost.add(name)
             return lost
@@ -133,10 +143,11 @@ class LeaseTable:
             return
         p = self._p
 
-        def work(cursor) -> None:  # noqa: ANN001
-            cursor.executemany(f"UPDATE leases SET holder = NULL, expires_at = 0 "
-                               f"WHERE name = {p} AND holder = {p} AND epoch = {p}",
-                               [(name, holder, held[name]) for name in sorted(held)])
+        def work(cursor) -> None:
+            cursor.executemany(
+                f"UPDATE leases SET holder = NULL, expires_at = 0 WHERE name = {p} AND holder = {p} AND epoch = {p}",
+                [(name, holder, held[name]) for name in sorted(held)],
+            )
 
         self._run(work)
 
@@ -144,10 +155,12 @@ class LeaseTable:
         """Set lease `name` free at `epoch` (importing a log its holders wrote); the fence of that epoch."""
         p = self._p
 
-        def work(cursor) -> None:  # noqa: ANN001
-            cursor.execute(f"INSERT INTO leases (name, holder, epoch, expires_at) VALUES ({p}, NULL, {p}, 0) "
-                           "ON CONFLICT (name) DO UPDATE SET holder = NULL, epoch = excluded.epoch, expires_at = 0",
-                           (name, int(epoch)))
+        def work(cursor) -> None:
+            cursor.execute(
+                f"INSERT INTO leases (name, holder, epoch, expires_at) VALUES ({p}, NULL, {p}, 0) "
+                "ON CONFLICT (name) DO UPDATE SET holder = NULL, epoch = excluded.epoch, expires_at = 0",
+                (name, int(epoch)),
+            )
 
         self._run(work)
         return Fence(name, int(epoch))
@@ -156,9 +169,12 @@ class LeaseTable:
         """Every lease whose name starts with `prefix`, in name order."""
         p = self._p
 
-        def work(cursor) -> list[Lease]:  # noqa: ANN001
-            cursor.execute(f"SELECT name, holder, epoch, expires_at, address FROM leases "
-                           f"WHERE substr(name, 1, {len(prefix)}) = {p} ORDER BY name", (prefix,))
+        def work(cursor) -> list[Lease]:
+            cursor.execute(
+                f"SELECT name, holder, epoch, expires_at, address FROM leases "
+                f"WHERE substr(name, 1, {len(prefix)}) = {p} ORDER BY name",
+                (prefix,),
+            )
             return [Lease(*row) for row in cursor.fetchall()]
 
         return self._run(work)
@@ -166,7 +182,7 @@ class LeaseTable:
     def server_time(self) -> float:
         """The database server's clock, the one expiries are on."""
 
-        def work(cursor) -> float:  # noqa: ANN001
+        def work(cursor) -> float:
             cursor.execute(f"SELECT {self._now}")
             return float(cursor.fetchone()[0])
 

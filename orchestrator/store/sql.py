@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import json
 import time
-
-import orjson
 from collections.abc import Sequence
 from typing import Any
 
+import orjson
 import sqlalchemy as sa
 
 from orchestrator.errors import ConcurrencyError, EventEncodingError, FencingError
@@ -36,8 +35,7 @@ _loads = orjson.loads
 _encode_meta = json.JSONEncoder(separators=(",", ":")).encode
 
 _SELECT_COLUMNS = (
-    "position, stream_id, stream_version, event_type, schema_version, "
-    "payload, metadata, sim_time, recorded_at"
+    "position, stream_id, stream_version, event_type, schema_version, payload, metadata, sim_time, recorded_at"
 )
 
 
@@ -50,8 +48,7 @@ class SqlEventStore(EventStore):
         self.url_for_display = url_for_display
         p, j = dialect.placeholder, dialect.json_placeholder
         self._sql_state = (
-            f"SELECT (SELECT max(stream_version) FROM events WHERE stream_id = {p}), "
-            "(SELECT max(position) FROM events)"
+            f"SELECT (SELECT max(stream_version) FROM events WHERE stream_id = {p}), (SELECT max(position) FROM events)"
         )
         # FOR SHARE on PostgreSQL: a takeover that has the row locked FOR UPDATE makes this
         # wait for its commit, so an append never slips in under an epoch being replaced.
@@ -62,12 +59,8 @@ class SqlEventStore(EventStore):
             f"payload, metadata, command_id, sim_time, recorded_at) "
             f"VALUES ({p}, {p}, {p}, {p}, {p}, {j}, {j}, {p}, {p}, {p})"
         )
-        self._sql_read_all = (
-            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position LIMIT {p}"
-        )
-        self._sql_read_all_unbounded = (
-            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position"
-        )
+        self._sql_read_all = f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position LIMIT {p}"
+        self._sql_read_all_unbounded = f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position"
         self._sql_read_stream = (
             f"SELECT {_SELECT_COLUMNS} FROM events WHERE stream_id = {p} "
             f"AND stream_version >= {p} ORDER BY stream_version"
@@ -97,8 +90,9 @@ class SqlEventStore(EventStore):
     ) -> list[int]:
         if not events:
             return []
-        encoded = self._encode(events, correlation_id, causation_id, command_id, sim_time,
-                               None if fence is None else fence.epoch)
+        encoded = self._encode(
+            events, correlation_id, causation_id, command_id, sim_time, None if fence is None else fence.epoch
+        )
         dialect = self._dialect
         raw = self._engine.raw_connection()
         try:
@@ -111,8 +105,12 @@ class SqlEventStore(EventStore):
                     if held is None or held[1] != fence.epoch:
                         raise FencingError(
                             f"stream {stream_id!r}: lease {fence.lease!r} epoch {fence.epoch} is no longer "
-                            + ("held (no such lease)" if held is None else
-                               f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"))
+                            + (
+                                "held (no such lease)"
+                                if held is None
+                                else f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"
+                            )
+                        )
                 if command_id is not None:
                     cursor.execute(self._sql_command, (command_id,))
                     seen = [row[0] for row in cursor.fetchall()]
@@ -127,10 +125,19 @@ class SqlEventStore(EventStore):
                 first = (last or 0) + 1
                 recorded_at = time.time()  # the envelope's wall clock; never used by decisions
                 rows = [
-                    (first + i, stream_id, actual + 1 + i, event_type, schema_version, payload,
-                     meta, command_id, event_sim_time, recorded_at)
-                    for i, (event_type, schema_version, payload, meta, event_sim_time)
-                    in enumerate(encoded)
+                    (
+                        first + i,
+                        stream_id,
+                        actual + 1 + i,
+                        event_type,
+                        schema_version,
+                        payload,
+                        meta,
+                        command_id,
+                        event_sim_time,
+                        recorded_at,
+                    )
+                    for i, (event_type, schema_version, payload, meta, event_sim_time) in enumerate(encoded)
                 ]
                 if len(rows) == 1:
                     cursor.execute(self._sql_insert, rows[0])
@@ -177,9 +184,7 @@ class SqlEventStore(EventStore):
             else:
                 event, event_sim_time, meta = item, None, batch_meta
             if not isinstance(event, Event):
-                raise EventEncodingError(
-                    f"item {index} of the batch is a {type(event).__name__}, not an Event"
-                )
+                raise EventEncodingError(f"item {index} of the batch is a {type(event).__name__}, not an Event")
             event_type, schema_version, payload = encode_event(event)
             encoded.append(
                 (
@@ -194,16 +199,12 @@ class SqlEventStore(EventStore):
 
     # -- reading -------------------------------------------------------------
 
-    def read_all(
-        self, from_position: int = 1, limit: int | None = None, *, decode: bool = True
-    ) -> list[RecordedEvent]:
+    def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         if limit is None:
             return self._query(self._sql_read_all_unbounded, (from_position,), decode)
         return self._query(self._sql_read_all, (from_position, limit), decode)
 
-    def read_stream(
-        self, stream_id: str, from_version: int = 1, *, decode: bool = True
-    ) -> list[RecordedEvent]:
+    def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         return self._query(self._sql_read_stream, (stream_id, from_version), decode)
 
     def _query(self, sql: str, params: tuple, decode: bool) -> list[RecordedEvent]:
@@ -248,16 +249,18 @@ class SqlEventStore(EventStore):
                         event = decode_event(event_type, schema_version, payload, position)
                 else:
                     event = decode_event(event_type, schema_version, payload, position)
-            append(make(position, stream_id, version, event_type, schema_version, payload, meta,
-                        st, rec, event))
+            append(make(position, stream_id, version, event_type, schema_version, payload, meta, st, rec, event))
         return out
 
     def stream_version(self, stream_id: str) -> int:
         with self._engine.connect() as conn:
-            return conn.execute(
-                sa.text("SELECT max(stream_version) FROM events WHERE stream_id = :s"),
-                {"s": stream_id},
-            ).scalar() or 0
+            return (
+                conn.execute(
+                    sa.text("SELECT max(stream_version) FROM events WHERE stream_id = :s"),
+                    {"s": stream_id},
+                ).scalar()
+                or 0
+            )
 
     def last_position(self) -> int:
         with self._engine.connect() as conn:
@@ -266,30 +269,20 @@ class SqlEventStore(EventStore):
     def stream_ids(self, prefix: str = "") -> list[str]:
         with self._engine.connect() as conn:
             rows = conn.execute(
-                sa.text(
-                    "SELECT DISTINCT stream_id FROM events WHERE stream_id LIKE :p ESCAPE '\\' "
-                    "ORDER BY stream_id"
-                ),
+                sa.text("SELECT DISTINCT stream_id FROM events WHERE stream_id LIKE :p ESCAPE '\\' ORDER BY stream_id"),
                 {"p": _like_prefix(prefix)},
             )
             return [r[0] for r in rows]
 
     def stats(self) -> StoreStats:
         with self._engine.connect() as conn:
-            total, last = conn.execute(
-                sa.text("SELECT count(*), coalesce(max(position), 0) FROM events")
-            ).one()
+            total, last = conn.execute(sa.text("SELECT count(*), coalesce(max(position), 0) FROM events")).one()
             by_type = dict(
                 conn.execute(
-                    sa.text(
-                        "SELECT event_type, count(*) FROM events GROUP BY event_type "
-                        "ORDER BY event_type"
-                    )
+                    sa.text("SELECT event_type, count(*) FROM events GROUP BY event_type ORDER BY event_type")
                 ).all()
             )
-            streams = conn.execute(
-                sa.text("SELECT stream_id, count(*) FROM events GROUP BY stream_id")
-            ).all()
+            streams = conn.execute(sa.text("SELECT stream_id, count(*) FROM events GROUP BY stream_id")).all()
         by_kind: dict[str, int] = {}
         for stream_id, count in streams:
             kind = stream_id.split("-", 1)[0]
@@ -312,5 +305,3 @@ class SqlEventStore(EventStore):
 
 def _like_prefix(prefix: str) -> str:
     return prefix.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") + "%"
-
-

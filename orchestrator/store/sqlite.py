@@ -37,7 +37,7 @@ class SqliteDialect(Dialect):
             raise ValueError(f"synchronous must be one of {', '.join(SYNCHRONOUS_MODES)}")
 
         @sa.event.listens_for(engine, "connect")
-        def _on_connect(dbapi_conn, _record):  # noqa: ANN001
+        def _on_connect(dbapi_conn, _record):
             dbapi_conn.isolation_level = None
             cursor = dbapi_conn.cursor()
             cursor.execute(f"PRAGMA busy_timeout = {int(busy_timeout_ms)}")

@@ -24,4 +24,5 @@ def statuses(*nodes) -> list[str]:
 def make_tree():
     def make(root, **kw) -> Tree:
         return Tree(root, tree_id="T", **kw)
+
     return make

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.bt import (FAILURE, SUCCESS, Blackboard, Registry, Status, TreeExecutionError,
-                             load_tree, save_tree)
+from orchestrator.bt import FAILURE, SUCCESS, Blackboard, Registry, Status, TreeExecutionError, load_tree, save_tree
 
 XML = """<root BTCPP_format="4">
   <BehaviorTree ID="T">

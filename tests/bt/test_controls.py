@@ -1,8 +1,18 @@
-from orchestrator.bt import (FAILURE, RUNNING, SUCCESS, Fallback, Parallel, ReactiveFallback,
-                             ReactiveSequence, RecoveryNode, Sequence, SequenceWithMemory,
-                             TreeDefinitionError)
 import pytest
 
+from orchestrator.bt import (
+    FAILURE,
+    RUNNING,
+    SUCCESS,
+    Fallback,
+    Parallel,
+    ReactiveFallback,
+    ReactiveSequence,
+    RecoveryNode,
+    Sequence,
+    SequenceWithMemory,
+    TreeDefinitionError,
+)
 from tests.bt.conftest import act, cond, statuses
 
 

@@ -1,10 +1,21 @@
 import pytest
 
-from orchestrator.bt import (FAILURE, RUNNING, SUCCESS, ForceFailure, ForceSuccess, Inverter,
-                             KeepRunningUntilFailure, Repeat, RetryUntilSuccessful, Sequence, Timeout,
-                             TreeDefinitionError, TreeExecutionError)
+from orchestrator.bt import (
+    FAILURE,
+    RUNNING,
+    SUCCESS,
+    ForceFailure,
+    ForceSuccess,
+    Inverter,
+    KeepRunningUntilFailure,
+    Repeat,
+    RetryUntilSuccessful,
+    Sequence,
+    Timeout,
+    TreeDefinitionError,
+    TreeExecutionError,
+)
 from orchestrator.bt.testing import ManualClock
-
 from tests.bt.conftest import act
 
 
@@ -15,9 +26,17 @@ def test_inverter_swaps_success_and_failure(make_tree, script, expected):
     assert tree.status is expected
 
 
-@pytest.mark.parametrize("node, script, expected", [
-    (ForceSuccess, "F", SUCCESS), (ForceSuccess, "S", SUCCESS), (ForceSuccess, "R", RUNNING),
-    (ForceFailure, "S", FAILURE), (ForceFailure, "F", FAILURE), (ForceFailure, "R", RUNNING)])
+@pytest.mark.parametrize(
+    "node, script, expected",
+    [
+        (ForceSuccess, "F", SUCCESS),
+        (ForceSuccess, "S", SUCCESS),
+        (ForceSuccess, "R", RUNNING),
+        (ForceFailure, "S", FAILURE),
+        (ForceFailure, "F", FAILURE),
+        (ForceFailure, "R", RUNNING),
+    ],
+)
 def test_force_decorators_override_completed_status_only(make_tree, node, script, expected):
     a = act("a", script)
     tree = make_tree(node(a))
@@ -126,8 +145,9 @@ def test_timeout_without_clock_is_an_error_naming_the_node(make_tree):
         tree.tick()
 
 
-@pytest.mark.parametrize("build", [lambda: Repeat(act("a"), -2), lambda: RetryUntilSuccessful(act("a"), -5),
-                                   lambda: Timeout(act("a"), -1)])
+@pytest.mark.parametrize(
+    "build", [lambda: Repeat(act("a"), -2), lambda: RetryUntilSuccessful(act("a"), -5), lambda: Timeout(act("a"), -1)]
+)
 def test_decorators_reject_invalid_counts(build):
     with pytest.raises(TreeDefinitionError):
         build()

@@ -10,6 +10,10 @@ FORBIDDEN = re.compile(r"\btime\.(time|monotonic|perf_counter)\b|datetime\.now|\
 
 def test_bt_package_never_reads_wall_clock_or_randomness():
     root = Path(orchestrator.bt.__file__).parent
-    offenders = [f"{p.name}:{i}" for p in sorted(root.glob("*.py"))
-                 for i, line in enumerate(p.read_text().splitlines(), 1) if FORBIDDEN.search(line)]
+    offenders = [
+        f"{p.name}:{i}"
+        for p in sorted(root.glob("*.py"))
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if FORBIDDEN.search(line)
+    ]
     assert offenders == []

@@ -1,8 +1,20 @@
 import pytest
 
-from orchestrator.bt import (FAILURE, RUNNING, SUCCESS, Blackboard, Condition, InputPort, OutputPort,
-                             Registry, Sequence, StatefulAction, Tree, TreeDefinitionError,
-                             TreeExecutionError)
+from orchestrator.bt import (
+    FAILURE,
+    RUNNING,
+    SUCCESS,
+    Blackboard,
+    Condition,
+    InputPort,
+    OutputPort,
+    Registry,
+    Sequence,
+    StatefulAction,
+    Tree,
+    TreeDefinitionError,
+    TreeExecutionError,
+)
 from orchestrator.bt.testing import ManualClock
 
 
@@ -87,12 +99,15 @@ def test_unconnected_output_port_is_an_error_when_written():
         tree.tick()
 
 
-@pytest.mark.parametrize("ports, message", [
-    ({"goal": "a", "speed": "3"}, "unknown port 'speed'"),
-    ({}, "required input port 'goal' missing"),
-    ({"goal": "a", "steps": "two"}, "'steps'='two' is not a valid int"),
-    ({"goal": "a", "arrived": "here"}, "output port 'arrived' needs a {key}"),
-])
+@pytest.mark.parametrize(
+    "ports, message",
+    [
+        ({"goal": "a", "speed": "3"}, "unknown port 'speed'"),
+        ({}, "required input port 'goal' missing"),
+        ({"goal": "a", "steps": "two"}, "'steps'='two' is not a valid int"),
+        ({"goal": "a", "arrived": "here"}, "output port 'arrived' needs a {key}"),
+    ],
+)
 def test_bad_port_values_are_rejected_at_construction(ports, message):
     with pytest.raises(TreeDefinitionError, match=message.replace("{", r"\{").replace("}", r"\}")):
         Move(ports=ports)
@@ -104,6 +119,7 @@ def test_condition_returning_non_bool_is_an_error():
 
         def check(self):
             return "yes"
+
     with pytest.raises(TreeExecutionError, match="not a bool"):
         Tree(Bad(), tree_id="T").tick()
 
@@ -116,8 +132,9 @@ def test_callable_action_gets_node_with_context_clock_and_ports():
         calls.append((node.get_input("r"), node.context, node.now()))
         return RUNNING
 
-    reg.register_action("undock", start, lambda node: SUCCESS, lambda node: calls.append("halted"),
-                        ports=[InputPort("r")])
+    reg.register_action(
+        "undock", start, lambda node: SUCCESS, lambda node: calls.append("halted"), ports=[InputPort("r")]
+    )
     node = reg.build("undock", attrs={"r": "idmind"})
     tree = Tree(node, context="robot-adapter", clock=ManualClock(3.0))
     tree.tick()
@@ -148,6 +165,7 @@ def test_port_default_may_name_a_blackboard_entry():
 
         def on_start(self):
             return SUCCESS if self.get_input("goal") == "dock" else FAILURE
+
     tree = Tree(Goto(), blackboard=Blackboard({"current_goal": "dock"}))
     tree.tick()
     assert tree.status is SUCCESS

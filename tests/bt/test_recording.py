@@ -3,7 +3,6 @@ import json
 from orchestrator.bt import Parallel, ReactiveSequence, Tree
 from orchestrator.bt.recording import TickRecorder
 from orchestrator.events import decode_event, encode_event
-
 from tests.bt.conftest import act, cond
 
 

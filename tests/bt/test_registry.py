@@ -1,7 +1,6 @@
 import pytest
 
-from orchestrator.bt import (SUCCESS, Condition, InputPort, Registry, Sequence, StatefulAction,
-                             TreeDefinitionError)
+from orchestrator.bt import SUCCESS, Condition, InputPort, Registry, Sequence, StatefulAction, TreeDefinitionError
 from orchestrator.bt.testing import ScriptedAction, ScriptedCondition
 
 
@@ -15,9 +14,24 @@ class Ping(StatefulAction):
 
 def test_registry_starts_with_btcpp_builtins_and_recovery_node():
     reg = Registry()
-    for name in ["Sequence", "ReactiveSequence", "SequenceWithMemory", "Fallback", "ReactiveFallback",
-                 "Parallel", "RecoveryNode", "RetryUntilSuccessful", "Repeat", "Inverter", "ForceSuccess",
-                 "ForceFailure", "Timeout", "KeepRunningUntilFailure", "AlwaysSuccess", "AlwaysFailure"]:
+    for name in [
+        "Sequence",
+        "ReactiveSequence",
+        "SequenceWithMemory",
+        "Fallback",
+        "ReactiveFallback",
+        "Parallel",
+        "RecoveryNode",
+        "RetryUntilSuccessful",
+        "Repeat",
+        "Inverter",
+        "ForceSuccess",
+        "ForceFailure",
+        "Timeout",
+        "KeepRunningUntilFailure",
+        "AlwaysSuccess",
+        "AlwaysFailure",
+    ]:
         assert name in reg
     assert reg["SequenceStar"].id == "SequenceWithMemory"
     assert Registry(builtins=False).ids() == []

@@ -1,7 +1,18 @@
 import pytest
 
-from orchestrator.bt import (FAILURE, RUNNING, SUCCESS, InputPort, Registry, Tree, TreeExecutionError,
-                             TreeSlot, load_root, load_tree, save_tree)
+from orchestrator.bt import (
+    FAILURE,
+    RUNNING,
+    SUCCESS,
+    InputPort,
+    Registry,
+    Tree,
+    TreeExecutionError,
+    TreeSlot,
+    load_root,
+    load_tree,
+    save_tree,
+)
 
 PLAN = """<root BTCPP_format="4"><BehaviorTree ID="PlanManagerTree">
   <ReactiveSequence><PlanFeasible/><Sequence>
@@ -17,9 +28,13 @@ def registry():
     reg = Registry()
     reg.halted = []  # type: ignore[attr-defined]
     reg.register_condition("PlanFeasible", lambda n: True)
-    reg.register_action("move_base", lambda n: RUNNING, lambda n: n.context["arrived"] and SUCCESS or RUNNING,
-                        lambda n: reg.halted.append(n.path),
-                        ports=[InputPort("source"), InputPort("destination"), InputPort("r")])
+    reg.register_action(
+        "move_base",
+        lambda n: RUNNING,
+        lambda n: (n.context["arrived"] and SUCCESS) or RUNNING,
+        lambda n: reg.halted.append(n.path),
+        ports=[InputPort("source"), InputPort("destination"), InputPort("r")],
+    )
     reg.register_action("dock", lambda n: SUCCESS, ports=[InputPort("r")])
     reg.register(TreeSlot, "ExecutePlan")
 
@@ -28,6 +43,7 @@ def registry():
         slot.install(load_root(node.context["plan"], reg)[1])
         slot.installed.blackboard.set("dest", "warehouse_1")
         return SUCCESS
+
     reg.register_action("Dispatch", dispatch)
     return reg
 
@@ -55,8 +71,10 @@ def test_swapping_the_plan_halts_the_running_action_once_and_reports_it(registry
     path = "MainTree/Sequence/ExecutePlan/ReactiveSequence/Sequence/move_base"
     assert transitions.index((path, "RUNNING", "IDLE")) < transitions.index((path, "IDLE", "RUNNING"))
     assert len(registry.halted) == 1
-    assert tree.node("MainTree/Sequence/ExecutePlan/ReactiveSequence/Sequence/move_base").get_input(
-        "destination") == "ws_2"
+    assert (
+        tree.node("MainTree/Sequence/ExecutePlan/ReactiveSequence/Sequence/move_base").get_input("destination")
+        == "ws_2"
+    )
 
 
 def test_empty_slot_fails_and_save_omits_runtime_content(registry):

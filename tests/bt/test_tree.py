@@ -1,17 +1,32 @@
 import pytest
 
-from orchestrator.bt import (IDLE, RUNNING, SUCCESS, Fallback, Parallel, ReactiveSequence,
-                             RecoveryNode, Sequence, StatefulAction, Transition, Tree,
-                             TreeDefinitionError, TreeExecutionError, as_event_transitions)
+from orchestrator.bt import (
+    IDLE,
+    RUNNING,
+    SUCCESS,
+    Fallback,
+    Parallel,
+    ReactiveSequence,
+    RecoveryNode,
+    Sequence,
+    StatefulAction,
+    Transition,
+    Tree,
+    TreeDefinitionError,
+    TreeExecutionError,
+    as_event_transitions,
+)
 from orchestrator.events import TreeTicked
-
 from tests.bt.conftest import act, cond
 
 
 def _plan_tree():
-    return Tree(ReactiveSequence(cond("PlanFeasible"), Sequence(
-        act("undock"), act("move_base", "RS"), act("dock"), act("move_base", "RRS"))),
-        tree_id="PlanManagerTree")
+    return Tree(
+        ReactiveSequence(
+            cond("PlanFeasible"), Sequence(act("undock"), act("move_base", "RS"), act("dock"), act("move_base", "RRS"))
+        ),
+        tree_id="PlanManagerTree",
+    )
 
 
 def test_paths_number_siblings_that_share_a_name():
@@ -53,6 +68,7 @@ def test_ticks_are_deterministic():
     def run():
         tree = _plan_tree()
         return [tree.tick() for _ in range(6)]
+
     assert run() == run()
 
 
@@ -63,8 +79,14 @@ def test_halt_calls_on_halted_exactly_once_on_every_running_node_and_records_idl
     tree = Tree(root, tree_id="T")
     tree.tick()
     running = tree.running_paths()
-    assert running == ["T/Parallel", "T/Parallel/a", "T/Parallel/Sequence", "T/Parallel/Sequence/b",
-                       "T/Parallel/Fallback", "T/Parallel/Fallback/g"]
+    assert running == [
+        "T/Parallel",
+        "T/Parallel/a",
+        "T/Parallel/Sequence",
+        "T/Parallel/Sequence/b",
+        "T/Parallel/Fallback",
+        "T/Parallel/Fallback/g",
+    ]
     transitions = tree.halt()
     assert {t.path for t in transitions if t.before == "RUNNING"} == set(running)
     assert all(t.after == "IDLE" for t in transitions)
@@ -96,6 +118,7 @@ def test_exception_in_a_leaf_is_wrapped_with_its_path():
 
         def on_start(self):
             raise RuntimeError("motor fault")
+
     tree = Tree(Sequence(act("ok"), Boom("boom")), tree_id="T")
     with pytest.raises(TreeExecutionError, match="T/Sequence/boom: RuntimeError: motor fault") as info:
         tree.tick()
@@ -109,6 +132,7 @@ def test_invalid_status_from_a_hook_is_rejected(bad):
 
         def on_start(self):
             return bad
+
     with pytest.raises(TreeExecutionError, match="T/Bad"):
         Tree(Bad("Bad"), tree_id="T").tick()
 
@@ -122,6 +146,7 @@ def test_exception_in_on_halted_names_the_node():
 
         def on_halted(self):
             raise ValueError("brake")
+
     tree = Tree(Sequence(Stuck("stuck")), tree_id="T")
     tree.tick()
     with pytest.raises(TreeExecutionError, match="T/Sequence/stuck: halt: ValueError: brake"):
@@ -145,8 +170,7 @@ def test_names_with_slash_are_rejected():
 
 def test_transitions_fit_the_tree_ticked_event():
     tree = _plan_tree()
-    event = TreeTicked(mission_id="m1", tick=1, idle_ticks=0,
-                       transitions=as_event_transitions(tree.tick()))
+    event = TreeTicked(mission_id="m1", tick=1, idle_ticks=0, transitions=as_event_transitions(tree.tick()))
     assert event.transitions[0] == ("PlanManagerTree/ReactiveSequence/PlanFeasible", "IDLE", "SUCCESS")
     assert all(type(t) is tuple for t in event.transitions)
 

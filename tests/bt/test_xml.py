@@ -1,7 +1,20 @@
 import pytest
 
-from orchestrator.bt import (RUNNING, SUCCESS, Blackboard, InputPort, OutputPort, Registry, StatefulAction,
-                             Tree, TreeXmlError, load_tree, load_tree_file, save_tree, tree_nodes_model)
+from orchestrator.bt import (
+    RUNNING,
+    SUCCESS,
+    Blackboard,
+    InputPort,
+    OutputPort,
+    Registry,
+    StatefulAction,
+    Tree,
+    TreeXmlError,
+    load_tree,
+    load_tree_file,
+    save_tree,
+    tree_nodes_model,
+)
 from orchestrator.bt.testing import ManualClock
 
 FIG6 = """<root BTCPP_format="4">
@@ -36,8 +49,13 @@ def registry():
         return SUCCESS
 
     reg.register_condition("PlanFeasible", lambda node: node.context is None or node.context.get("ok", True))
-    for name, ports in [("undock", "r"), ("move_base", "source destination r"),
-                        ("wait_until_loading", "l o r"), ("wait_until_unload", "l o r"), ("dock", "r")]:
+    for name, ports in [
+        ("undock", "r"),
+        ("move_base", "source destination r"),
+        ("wait_until_loading", "l o r"),
+        ("wait_until_unload", "l o r"),
+        ("dock", "r"),
+    ]:
         reg.register_action(name, start, running, ports=[InputPort(p) for p in ports.split()])
     return reg
 
@@ -51,10 +69,13 @@ def test_fig6_tree_loads_and_runs_the_plan_in_order(registry):
             break
     assert tree.status is SUCCESS
     assert registry.calls == [
-        ("undock", "idmind"), ("move_base", "dock", "warehouse_1", "idmind"),
+        ("undock", "idmind"),
+        ("move_base", "dock", "warehouse_1", "idmind"),
         ("wait_until_loading", "warehouse_1", "box_1", "idmind"),
         ("move_base", "warehouse_1", "workstation_1", "idmind"),
-        ("wait_until_unload", "workstation_1", "box_1", "idmind"), ("dock", "idmind")]
+        ("wait_until_unload", "workstation_1", "box_1", "idmind"),
+        ("dock", "idmind"),
+    ]
 
 
 def test_fig6_round_trip_gives_the_same_tree(registry):
@@ -68,7 +89,7 @@ def test_fig6_round_trip_gives_the_same_tree(registry):
 
 def test_saved_document_carries_tree_nodes_model_for_groot(registry):
     text = save_tree(load_tree(FIG6, registry))
-    assert '<TreeNodesModel>' in text
+    assert "<TreeNodesModel>" in text
     assert '<Condition ID="PlanFeasible"/>' in text
     assert '<input_port name="destination" type="std::string"/>' in text
     assert 'ID="Sequence"' not in text  # BTCPP built-ins are known to Groot2
@@ -101,38 +122,92 @@ def test_unknown_port_error_names_the_line(registry):
     assert err.line == 6 and "unknown port 'robot'" in str(err)
 
 
-@pytest.mark.parametrize("xml, line, message", [
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<undock/>\n</Sequence>\n</BehaviorTree>\n</root>',
-     4, "required port 'r' missing"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="x">\n<AlwaysSuccess/>\n'
-     '</Parallel>\n</BehaviorTree>\n</root>', 3, "'success_count'='x' is not a valid int"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="3">\n<AlwaysSuccess/>\n'
-     '</Parallel>\n</BehaviorTree>\n</root>', 3, "does not fit 1 children"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="{n}">\n<AlwaysSuccess/>\n'
-     '</Parallel>\n</BehaviorTree>\n</root>', 3, "takes a literal"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Inverter>\n<AlwaysSuccess/>\n<AlwaysSuccess/>\n'
-     '</Inverter>\n</BehaviorTree>\n</root>', 3, "needs exactly 1 children, has 2"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<RecoveryNode>\n<AlwaysSuccess/>\n'
-     '</RecoveryNode>\n</BehaviorTree>\n</root>', 3, "needs exactly 2 children"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a">\n<AlwaysSuccess/>\n'
-     '</dock>\n</BehaviorTree>\n</root>', 3, "needs exactly 0 children"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<SubTree ID="Nope"/>\n</BehaviorTree>\n</root>',
-     3, "no BehaviorTree with that ID"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<SubTree ID="T"/>\n</Sequence>\n'
-     '</BehaviorTree>\n</root>', 4, "recursive: T -> T"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a" _skipIf="x"/>\n</BehaviorTree>\n</root>',
-     3, "unknown port '_skipIf'"),
-    ('<root BTCPP_format="3">\n<BehaviorTree ID="T"><dock r="a"/></BehaviorTree>\n</root>',
-     1, 'needs BTCPP_format="4"'),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a">\n</BehaviorTree>\n</root>',
-     4, "not well-formed XML: mismatched tag"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T"/>\n</root>', 2, "exactly one root node, has 0"),
-    ('<root BTCPP_format="4">\n<include path="x.xml"/>\n</root>', 2, "unsupported element <include>"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<dock name="a/b" r="x"/>\n</Sequence>\n'
-     '</BehaviorTree>\n</root>', 4, "must not contain '/'"),
-    ('<root BTCPP_format="4">\n<BehaviorTree ID="A"><dock r="a"/></BehaviorTree>\n'
-     '<BehaviorTree ID="B"><dock r="a"/></BehaviorTree>\n</root>', 1, "no main_tree_to_execute"),
-])
+@pytest.mark.parametrize(
+    "xml, line, message",
+    [
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<undock/>\n</Sequence>\n</BehaviorTree>\n</root>',
+            4,
+            "required port 'r' missing",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="x">\n<AlwaysSuccess/>\n'
+            "</Parallel>\n</BehaviorTree>\n</root>",
+            3,
+            "'success_count'='x' is not a valid int",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="3">\n<AlwaysSuccess/>\n'
+            "</Parallel>\n</BehaviorTree>\n</root>",
+            3,
+            "does not fit 1 children",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="{n}">\n<AlwaysSuccess/>\n'
+            "</Parallel>\n</BehaviorTree>\n</root>",
+            3,
+            "takes a literal",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Inverter>\n<AlwaysSuccess/>\n<AlwaysSuccess/>\n'
+            "</Inverter>\n</BehaviorTree>\n</root>",
+            3,
+            "needs exactly 1 children, has 2",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<RecoveryNode>\n<AlwaysSuccess/>\n'
+            "</RecoveryNode>\n</BehaviorTree>\n</root>",
+            3,
+            "needs exactly 2 children",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a">\n<AlwaysSuccess/>\n'
+            "</dock>\n</BehaviorTree>\n</root>",
+            3,
+            "needs exactly 0 children",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<SubTree ID="Nope"/>\n</BehaviorTree>\n</root>',
+            3,
+            "no BehaviorTree with that ID",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<SubTree ID="T"/>\n</Sequence>\n'
+            "</BehaviorTree>\n</root>",
+            4,
+            "recursive: T -> T",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a" _skipIf="x"/>\n</BehaviorTree>\n</root>',
+            3,
+            "unknown port '_skipIf'",
+        ),
+        (
+            '<root BTCPP_format="3">\n<BehaviorTree ID="T"><dock r="a"/></BehaviorTree>\n</root>',
+            1,
+            'needs BTCPP_format="4"',
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a">\n</BehaviorTree>\n</root>',
+            4,
+            "not well-formed XML: mismatched tag",
+        ),
+        ('<root BTCPP_format="4">\n<BehaviorTree ID="T"/>\n</root>', 2, "exactly one root node, has 0"),
+        ('<root BTCPP_format="4">\n<include path="x.xml"/>\n</root>', 2, "unsupported element <include>"),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<dock name="a/b" r="x"/>\n</Sequence>\n'
+            "</BehaviorTree>\n</root>",
+            4,
+            "must not contain '/'",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="A"><dock r="a"/></BehaviorTree>\n'
+            '<BehaviorTree ID="B"><dock r="a"/></BehaviorTree>\n</root>',
+            1,
+            "no main_tree_to_execute",
+        ),
+    ],
+)
 def test_malformed_documents_are_rejected_naming_line(registry, xml, line, message):
     err = _error(xml, registry)
     assert err.line == line
@@ -256,9 +331,15 @@ def test_every_builtin_loads_saves_and_reloads_identically():
 
 def test_tree_built_in_python_saves_to_loadable_xml(registry):
     from orchestrator.bt import Parallel, ReactiveSequence, Sequence
-    root = ReactiveSequence(registry.build("PlanFeasible"), Parallel(
-        Sequence(registry.build("undock", attrs={"r": "a"})),
-        Sequence(registry.build("undock", attrs={"r": "b"})), success_count=2))
+
+    root = ReactiveSequence(
+        registry.build("PlanFeasible"),
+        Parallel(
+            Sequence(registry.build("undock", attrs={"r": "a"})),
+            Sequence(registry.build("undock", attrs={"r": "b"})),
+            success_count=2,
+        ),
+    )
     tree = Tree(root, tree_id="PlanManagerTree")
     again = load_tree(save_tree(tree), registry)
     assert again.structure() == tree.structure()
@@ -266,8 +347,9 @@ def test_tree_built_in_python_saves_to_loadable_xml(registry):
 
 def test_swapping_a_loaded_tree_halts_running_action_once(registry):
     halted = []
-    registry.register_action("long_move", lambda n: RUNNING, lambda n: RUNNING,
-                             lambda n: halted.append(n.path), ports=[InputPort("r")])
+    registry.register_action(
+        "long_move", lambda n: RUNNING, lambda n: RUNNING, lambda n: halted.append(n.path), ports=[InputPort("r")]
+    )
     xml = FIG6.replace('<undock r="idmind"/>', '<long_move r="idmind"/>')
     tree = load_tree(xml, registry)
     tree.tick()

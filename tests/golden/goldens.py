@@ -58,14 +58,18 @@ def first_difference(golden: Sequence[str], actual: Sequence[str], source: str) 
         field = _first_field(g, a)
         if field is not None:
             name, g_value, a_value = field
-            return (f"{source}:{n}: {g.get('type')} on {g.get('stream')} differs in {name}: "
-                    f"golden {_short(g_value)}, now {_short(a_value)}\n{_hint()}")
+            return (
+                f"{source}:{n}: {g.get('type')} on {g.get('stream')} differs in {name}: "
+                f"golden {_short(g_value)}, now {_short(a_value)}\n{_hint()}"
+            )
     if len(golden) != len(actual):
         n = min(len(golden), len(actual)) + 1
         longer = golden if len(golden) > len(actual) else actual
         which = "only the golden log" if longer is golden else "only the re-run"
-        return (f"{source}:{n}: the golden log has {len(golden)} lines, the re-run {len(actual)}; "
-                f"{which} has line {n}: {_short(longer[n - 1])}\n{_hint()}")
+        return (
+            f"{source}:{n}: the golden log has {len(golden)} lines, the re-run {len(actual)}; "
+            f"{which} has line {n}: {_short(longer[n - 1])}\n{_hint()}"
+        )
     return None
 
 
@@ -84,9 +88,11 @@ def _first_field(g: dict, a: dict) -> tuple[str, object, object] | None:
 
 def _short(value: object, limit: int = 300) -> str:
     text = repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _hint() -> str:
-    return (f"If the change is intended, run `{REGENERATE}` and commit the diff of tests/golden/ "
-            "with it; the diff is the behaviour change a reviewer reads.")
+    return (
+        f"If the change is intended, run `{REGENERATE}` and commit the diff of tests/golden/ "
+        "with it; the diff is the behaviour change a reviewer reads."
+    )

@@ -66,7 +66,7 @@ def test_a_mutated_golden_line_is_reported_at_that_line(tmp_path, sqlite_url, re
     assert obj["payload"]["strategy"] == "ChangeForEquivalentTask"
     obj["payload"]["strategy"] = "RetryTask"
     mutated = tmp_path / "case_4_1.jsonl"
-    mutated.write_text("".join(t + "\n" for t in [*lines[:n - 1], json.dumps(obj), *lines[n:]]))
+    mutated.write_text("".join(t + "\n" for t in [*lines[: n - 1], json.dumps(obj), *lines[n:]]))
 
     with load_golden(mutated, sqlite_url) as store:
         (report,) = verify(store)
@@ -75,16 +75,19 @@ def test_a_mutated_golden_line_is_reported_at_that_line(tmp_path, sqlite_url, re
 
     difference = first_difference(golden_lines(mutated), rerun("case_4_1"), str(mutated))
     assert difference is not None
-    assert difference.startswith(f"{mutated}:{n}: RecoveryDecided on mission-case-4-1 differs in "
-                                 "payload.strategy: golden 'RetryTask', now 'ChangeForEquivalentTask'")
+    assert difference.startswith(
+        f"{mutated}:{n}: RecoveryDecided on mission-case-4-1 differs in "
+        "payload.strategy: golden 'RetryTask', now 'ChangeForEquivalentTask'"
+    )
 
 
 def test_a_missing_or_extra_line_is_reported_where_the_logs_part():
     lines = golden_lines(golden_path("case_4_1"))
     assert first_difference(lines, lines[:-1], "g.jsonl").startswith(
         f"g.jsonl:{len(lines)}: the golden log has {len(lines)} lines, the re-run {len(lines) - 1}; "
-        "only the golden log has")
+        "only the golden log has"
+    )
     wall = _line_of(lines, "PlanProduced")
     obj = json.loads(lines[wall - 1])
     obj["payload"]["wall_time"] = 12.5  # a wall-clock reading is never a difference
-    assert first_difference(lines, [*lines[:wall - 1], json.dumps(obj), *lines[wall:]], "g.jsonl") is None
+    assert first_difference(lines, [*lines[: wall - 1], json.dumps(obj), *lines[wall:]], "g.jsonl") is None

@@ -48,9 +48,22 @@ def endpoint(tmp_path_factory):
         append_case_41(store)
     port = _free_port()
     server = subprocess.Popen(
-        [sys.executable, "-c", "from orchestrator.cli import main; main()", "sparql", "serve",
-         "--db", url, "--port", str(port), "--timeout", "2"],
-        stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-c",
+            "from orchestrator.cli import main; main()",
+            "sparql",
+            "serve",
+            "--db",
+            url,
+            "--port",
+            str(port),
+            "--timeout",
+            "2",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     base = f"http://127.0.0.1:{port}/sparql"
     deadline = time.monotonic() + 60
     while True:
@@ -60,7 +73,9 @@ def endpoint(tmp_path_factory):
                 break
         except (urllib.error.URLError, ConnectionError):
             if server.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"sparql serve did not start: {server.stderr.read() if server.stderr else ''}")
+                raise RuntimeError(
+                    f"sparql serve did not start: {server.stderr.read() if server.stderr else ''}"
+                ) from None
             time.sleep(0.2)
     yield base, url
     server.terminate()
@@ -92,8 +107,10 @@ def test_listings_1_and_2_over_the_endpoint_answer_table_3(endpoint) -> None:
 def test_csv_and_tsv_results(endpoint) -> None:
     base, _ = endpoint
     csv = _client(base, LISTING_2 + " ORDER BY ?component", CSV).queryAndConvert().decode()
-    assert csv.splitlines() == ["component,usage", *(f"http://www.semanticweb.org/idmind#workstation_{i},{u}"
-                                                   for i, u in ((1, 20), (2, 10), (3, 5)))]
+    assert csv.splitlines() == [
+        "component,usage",
+        *(f"http://www.semanticweb.org/idmind#workstation_{i},{u}" for i, u in ((1, 20), (2, 10), (3, 5))),
+    ]
     tsv = _client(base, "SELECT ?n WHERE { BIND(7 AS ?n) }", TSV).queryAndConvert().decode()
     assert tsv.splitlines() == ["?n", "7"]
 
@@ -105,7 +122,9 @@ def test_history_query_over_the_endpoint_sees_failures_by_kind_and_robot(endpoin
     } GROUP BY ?robot ?kind ORDER BY ?kind"""
     rows = _client(base, query).queryAndConvert()["results"]["bindings"]
     assert [(_local(r["robot"]["value"]), _local(r["kind"]["value"]), r["n"]["value"]) for r in rows] == [
-        ("idmind", "InaccurateInventory", "1"), ("idmind", "ObjectNotFound", "1")]
+        ("idmind", "InaccurateInventory", "1"),
+        ("idmind", "ObjectNotFound", "1"),
+    ]
 
 
 def test_endpoint_catches_up_with_new_events(endpoint) -> None:
@@ -118,8 +137,12 @@ def test_endpoint_catches_up_with_new_events(endpoint) -> None:
 
 def test_post_with_sparql_query_body_and_format_parameter(endpoint) -> None:
     base, _ = endpoint
-    request = urllib.request.Request(base + "?format=csv", data=LISTING_2.encode(), method="POST",
-                                     headers={"Content-Type": "application/sparql-query"})
+    request = urllib.request.Request(
+        base + "?format=csv",
+        data=LISTING_2.encode(),
+        method="POST",
+        headers={"Content-Type": "application/sparql-query"},
+    )
     with urllib.request.urlopen(request, timeout=30) as response:
         assert response.headers["Content-Type"].startswith("text/csv")
         assert response.read().decode().splitlines()[0] == "component,usage"
@@ -146,10 +169,19 @@ def test_updates_are_403_in_every_form(endpoint) -> None:
         _client(base, update, method=POST).queryAndConvert()
     assert info.value.code == 403
     assert _status(base + "?" + urllib.parse.urlencode({"query": update}))[0] == 403
-    assert _status(base, data=urllib.parse.urlencode({"update": update}).encode(), method="POST",
-                   headers={"Content-Type": "application/x-www-form-urlencoded"})[0] == 403
-    assert _status(base, data=update.encode(), method="POST",
-                   headers={"Content-Type": "application/sparql-update"})[0] == 403
+    assert (
+        _status(
+            base,
+            data=urllib.parse.urlencode({"update": update}).encode(),
+            method="POST",
+            headers={"Content-Type": "application/x-www-form-urlencoded"},
+        )[0]
+        == 403
+    )
+    assert (
+        _status(base, data=update.encode(), method="POST", headers={"Content-Type": "application/sparql-update"})[0]
+        == 403
+    )
     assert _client(base, "ASK { ?s <a:c> <a:d> }").queryAndConvert()["boolean"] is False
     service = "SELECT * WHERE { SERVICE <http://127.0.0.1:9/sparql> { ?s ?p ?o } }"
     code, body = _status(base + "?" + urllib.parse.urlencode({"query": service}))
@@ -222,8 +254,10 @@ def test_xml_results_and_accept_header_negotiation(endpoint) -> None:
     base, _ = endpoint
     document = _client(base, LISTING_2, XML).queryAndConvert()
     assert len(document.getElementsByTagName("result")) == 3
-    request = urllib.request.Request(base + "?" + urllib.parse.urlencode({"query": LISTING_2}),
-                                     headers={"Accept": "text/tab-separated-values, application/json;q=0.5"})
+    request = urllib.request.Request(
+        base + "?" + urllib.parse.urlencode({"query": LISTING_2}),
+        headers={"Accept": "text/tab-separated-values, application/json;q=0.5"},
+    )
     with urllib.request.urlopen(request, timeout=30) as response:
         assert response.headers["Content-Type"].startswith("text/tab-separated-values")
         assert response.read().decode().splitlines()[0] == "?component\t?usage"
@@ -232,8 +266,23 @@ def test_xml_results_and_accept_header_negotiation(endpoint) -> None:
 def test_serve_reports_a_projection_held_elsewhere_in_one_line(endpoint) -> None:
     _, url = endpoint
     result = subprocess.run(
-        [sys.executable, "-c", "from orchestrator.cli import main; main()", "sparql", "serve", "--db", url,
-         "--port", str(_free_port())], capture_output=True, text=True, timeout=120)
+        [
+            sys.executable,
+            "-c",
+            "from orchestrator.cli import main; main()",
+            "sparql",
+            "serve",
+            "--db",
+            url,
+            "--port",
+            str(_free_port()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 1
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("amrorch: error: SPARQL query worker could not start: cannot open the SPARQL projection")
+    assert len(lines) == 1 and lines[0].startswith(
+        "amrorch: error: SPARQL query worker could not start: cannot open the SPARQL projection"
+    )

@@ -68,13 +68,44 @@ def test_every_class_and_property_has_a_label_and_a_definition(graph):
 
 def test_the_fixed_names_other_areas_rely_on_are_declared(graph):
     classes = set(graph.subjects(RDF.type, OWL.Class))
-    amr_classes = """RobotNavigationFailures CollisionWithMovableObject LocalizationFailures
-        CollisionWithFixedObject PathPlanningProblem InaccurateInventory ObjectNotFound Stockouts
-        SchedulingFailures PerceptionFailures HumanRobotInteractionFailures MechanicalError SoftwareError
-        RecoveryStrategy PlanStatus AgentStatus CandidateForMission NonCandidateForMission TaskStatus
-        TaskState AtPoseState CollisionState PerceptionState GenericStatus Priority HighPriority
-        LowPriority TimeConstraint TightSchedule FlexibleSchedule ResourcesAvailability
-        ResourcesAvailable ResourcesNotAvailable HumanAgent HumanGroup RecoveryRule""".split()
+    amr_classes = [
+        "RobotNavigationFailures",
+        "CollisionWithMovableObject",
+        "LocalizationFailures",
+        "CollisionWithFixedObject",
+        "PathPlanningProblem",
+        "InaccurateInventory",
+        "ObjectNotFound",
+        "Stockouts",
+        "SchedulingFailures",
+        "PerceptionFailures",
+        "HumanRobotInteractionFailures",
+        "MechanicalError",
+        "SoftwareError",
+        "RecoveryStrategy",
+        "PlanStatus",
+        "AgentStatus",
+        "CandidateForMission",
+        "NonCandidateForMission",
+        "TaskStatus",
+        "TaskState",
+        "AtPoseState",
+        "CollisionState",
+        "PerceptionState",
+        "GenericStatus",
+        "Priority",
+        "HighPriority",
+        "LowPriority",
+        "TimeConstraint",
+        "TightSchedule",
+        "FlexibleSchedule",
+        "ResourcesAvailability",
+        "ResourcesAvailable",
+        "ResourcesNotAvailable",
+        "HumanAgent",
+        "HumanGroup",
+        "RecoveryRule",
+    ]
     for name in amr_classes:
         assert rdflib.URIRef(AMR + name) in classes, name
     for name in ("TaskFailure", "FailureSymptom", "FailureNarrative", "FailureDiagnosis"):
@@ -90,16 +121,30 @@ def test_recovery_strategy_is_a_dul_task_and_diagnosis_statuses_are_dul_diagnose
     assert (rdflib.URIRef(AMR + "RecoveryStrategy"), RDFS.subClassOf, rdflib.URIRef(DUL + "Task")) in graph
     for status in ("PlanStatus", "AgentStatus", "Priority", "TimeConstraint", "ResourcesAvailability"):
         assert (rdflib.URIRef(AMR + status), RDFS.subClassOf, rdflib.URIRef(DUL + "Diagnosis")) in graph
-    strategies = {str(s)[len(AMR):] for s in graph.subjects(RDF.type, rdflib.URIRef(AMR + "RecoveryStrategy"))}
-    assert strategies == {"RepeatLastAction", "ChangeForEquivalentTask", "RemoveFailureTask", "IgnoreFailure", "CallHelp"}
+    strategies = {str(s)[len(AMR) :] for s in graph.subjects(RDF.type, rdflib.URIRef(AMR + "RecoveryStrategy"))}
+    assert strategies == {
+        "RepeatLastAction",
+        "ChangeForEquivalentTask",
+        "RemoveFailureTask",
+        "IgnoreFailure",
+        "CallHelp",
+    }
 
 
 def test_the_eleven_narratives_of_table_2_are_individuals(graph):
-    narratives = {str(s)[len(AMR):] for s in graph.subjects(RDF.type, rdflib.URIRef(FRO + "FailureNarrative"))}
+    narratives = {str(s)[len(AMR) :] for s in graph.subjects(RDF.type, rdflib.URIRef(FRO + "FailureNarrative"))}
     assert narratives == {
-        "IncompleteDiagnosis", "EquivalentTaskExists", "RemovableTask", "IrrelevantFailure",
-        "AllStrategiesTried", "LackOfResources", "EnvironmentalConstraint", "TemporaryIssue",
-        "CriticalSystemError", "MechanicalErrorNarrative", "SoftwareErrorNarrative",
+        "IncompleteDiagnosis",
+        "EquivalentTaskExists",
+        "RemovableTask",
+        "IrrelevantFailure",
+        "AllStrategiesTried",
+        "LackOfResources",
+        "EnvironmentalConstraint",
+        "TemporaryIssue",
+        "CriticalSystemError",
+        "MechanicalErrorNarrative",
+        "SoftwareErrorNarrative",
     }
 
 
@@ -110,7 +155,11 @@ def test_the_paper_misspelt_minimum_property_is_equivalent_to_the_correct_one(gr
 
 def test_failure_taxonomy_walks_up_to_task_failure():
     assert failure_taxonomy("ObjectNotFound") == ("ObjectNotFound", "InaccurateInventory", "TaskFailure")
-    assert failure_taxonomy("amr:PathPlanningProblem") == ("PathPlanningProblem", "RobotNavigationFailures", "TaskFailure")
+    assert failure_taxonomy("amr:PathPlanningProblem") == (
+        "PathPlanningProblem",
+        "RobotNavigationFailures",
+        "TaskFailure",
+    )
     assert failure_taxonomy(FRO + "TaskFailure") == ("TaskFailure",)
     assert {"MechanicalError", "SoftwareError", "Stockouts", "NetworkOutage"} <= set(failure_kinds())
 
@@ -199,6 +248,11 @@ def test_a_kind_with_two_parents_has_a_deterministic_taxonomy_nearest_first(tmp_
         "amr:Jam rdfs:subClassOf amr:PathPlanningProblem, amr:NetworkOutage .\n"
     )
     assert failure_taxonomy("Jam", [copy]) == (
-        "Jam", "NetworkOutage", "PathPlanningProblem", "RobotNavigationFailures", "SystemFailures", "TaskFailure",
+        "Jam",
+        "NetworkOutage",
+        "PathPlanningProblem",
+        "RobotNavigationFailures",
+        "SystemFailures",
+        "TaskFailure",
     )
     assert default_narrative("Jam", [copy]) == "TemporaryIssue"

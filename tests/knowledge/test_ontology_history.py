@@ -17,7 +17,8 @@ def test_every_event_type_of_the_catalogue_is_an_ontology_class():
     classes = set(graph.subjects(rdflib.RDF.type, rdflib.OWL.Class))
     # Only the catalogue's own types: other tests register throwaway ones.
     catalogue = [
-        name for name in registered_event_types()
+        name
+        for name in registered_event_types()
         if getattr(getattr(events, name, None), "__module__", None) == events.__name__
     ]
     assert len(catalogue) >= 27

@@ -95,7 +95,7 @@ def test_cli_check_exits_1_naming_the_offending_classes(tmp_path):
 
 def test_cli_check_reports_a_parse_error_in_one_line_with_file_and_line(tmp_path):
     bad = tmp_path / "bad.ttl"
-    bad.write_text(PREFIXES + "amr:A a owl:Class ;\n  rdfs:label \"unterminated .\n")
+    bad.write_text(PREFIXES + 'amr:A a owl:Class ;\n  rdfs:label "unterminated .\n')
     result = CliRunner().invoke(app, ["ontology", "check", "--file", str(bad)])
     assert result.exit_code == 1
     assert f"{bad}:6:" in result.output
@@ -106,5 +106,7 @@ def test_a_rule_with_two_strategies_breaks_the_functional_property_and_is_named(
     copy = _copy_with(tmp_path, "amr:Table2Rule8 amr:recommendsStrategy amr:CallHelp .\n")
     report = check_consistency([copy])
     assert not report.consistent
-    assert any(line.startswith("amr:Table2Rule8 cannot be an instance of amr:RecoveryRule")
-               for line in report.inconsistent_explanation), report.inconsistent_explanation
+    assert any(
+        line.startswith("amr:Table2Rule8 cannot be an instance of amr:RecoveryRule")
+        for line in report.inconsistent_explanation
+    ), report.inconsistent_explanation

@@ -48,9 +48,13 @@ def test_catch_up_folds_world_and_history_with_checkpoint(store, tmp_path) -> No
         assert stats.position == store.last_position() == projection.position()
         assert stats.batches == -(-store.last_position() // 4)
         assert _listing_1(projection) == {"workstation_3": 10, "workstation_2": 15, "workstation_1": 5}
-        failures = _rows(projection, "SELECT ?f WHERE { ?f a amr:ObjectNotFound ; amr:ofMission ?m . ?m amr:robot on:idmind }")
+        failures = _rows(
+            projection, "SELECT ?f WHERE { ?f a amr:ObjectNotFound ; amr:ofMission ?m . ?m amr:robot on:idmind }"
+        )
         assert failures == ["https://w3id.org/amrorch/history/failure/m1/f1"]
-        expected = _rows(projection, "SELECT ?l WHERE { GRAPH hist:graph\\/world { on:box_1 amr:expectedLocation ?l } }")
+        expected = _rows(
+            projection, "SELECT ?l WHERE { GRAPH hist:graph\\/world { on:box_1 amr:expectedLocation ?l } }"
+        )
         assert expected == []
         again = projection.catch_up(store)
         assert again.events == 0
@@ -63,7 +67,10 @@ def test_world_changes_replace_triples_while_history_keeps_every_move(store, tmp
         projection.catch_up(store, batch_size=2)
         assert _listing_1(projection)["workstation_3"] == 11
         assert _listing_1(projection)["workstation_2"] == 14
-        moves = _rows(projection, "SELECT ?to WHERE { ?e amr:component on:box_ws2_01 ; amr:toLocation ?to ; amr:position ?p } ORDER BY ?p")
+        moves = _rows(
+            projection,
+            "SELECT ?to WHERE { ?e amr:component on:box_ws2_01 ; amr:toLocation ?to ; amr:position ?p } ORDER BY ?p",
+        )
         assert [m.rsplit("#", 1)[1] for m in moves] == ["workstation_1", "warehouse_2", "workstation_3"]
 
 
@@ -73,18 +80,26 @@ def test_world_edits_netted_in_a_batch_equal_folding_event_by_event(store, tmp_p
     on:bay a on:warehouse . on:idmind amr:batteryLevel 0.5 ."""
     pose = lambda **data: ev.ObservationRecorded("sim", "pose", {"robot": "idmind", **data})  # noqa: E731
     world = [
-        pose(x=1.0, y=2.0), pose(x=1.5, y=2.5, location="warehouse_1"),
-        ev.InventoryChanged("box_1", "box", "workstation_1"), ev.InventoryChanged("box_1", "box", None),
+        pose(x=1.0, y=2.0),
+        pose(x=1.5, y=2.5, location="warehouse_1"),
+        ev.InventoryChanged("box_1", "box", "workstation_1"),
+        ev.InventoryChanged("box_1", "box", None),
         ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": ["box_1", "box_2"]}),
-        ev.RobotStatusChanged("idmind", "NonCandidateForMission"), pose(x=3.0, y=4.0),
-        ev.WorldLoaded("other", other, "d"), pose(x=5.0, y=6.0),
+        ev.RobotStatusChanged("idmind", "NonCandidateForMission"),
+        pose(x=3.0, y=4.0),
+        ev.WorldLoaded("other", other, "d"),
+        pose(x=5.0, y=6.0),
         ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.25}),
-        ev.InventoryChanged("box_9", "box", "bay"), ev.InventoryChanged("box_9", "box", "bay"),
+        ev.InventoryChanged("box_9", "box", "bay"),
+        ev.InventoryChanged("box_9", "box", "bay"),
         ev.ObservationRecorded("sim", "object_not_found", {"component": "box_9"}),
         ev.WorldLoaded("other", other, "d"),
         ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": ["box_3"]}),
-        ev.ObservationRecorded("sim", "docked", {"robot": "idmind", "docked": True}), pose(x=7.0, y=8.0),
-        ev.InventoryChanged("box_3", "box", "bay"), pose(x=9.0, y=8.0), ev.InventoryChanged("box_3", "box", "dock"),
+        ev.ObservationRecorded("sim", "docked", {"robot": "idmind", "docked": True}),
+        pose(x=7.0, y=8.0),
+        ev.InventoryChanged("box_3", "box", "bay"),
+        pose(x=9.0, y=8.0),
+        ev.InventoryChanged("box_3", "box", "dock"),
         ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": []}),
     ]
     for i, event in enumerate(world):
@@ -183,10 +198,12 @@ def test_a_projection_ahead_of_its_log_asks_for_a_rebuild(store, tmp_path) -> No
     append_case_41(store)
     with Projection(tmp_path / "p") as projection:
         projection.catch_up(store)
-    with open_store(f"sqlite:///{tmp_path / 'other.db'}") as other:
-        with Projection(tmp_path / "p") as projection:
-            with pytest.raises(StoreError, match="projection rebuild"):
-                projection.catch_up(other)
+    with (
+        open_store(f"sqlite:///{tmp_path / 'other.db'}") as other,
+        Projection(tmp_path / "p") as projection,
+        pytest.raises(StoreError, match="projection rebuild"),
+    ):
+        projection.catch_up(other)
 
 
 def test_a_batch_already_folded_is_refused(store, tmp_path) -> None:
@@ -199,8 +216,14 @@ def test_a_batch_already_folded_is_refused(store, tmp_path) -> None:
 def test_a_projection_held_by_another_process_is_a_clear_error(store, tmp_path) -> None:
     target = tmp_path / "held"
     holder = subprocess.Popen(
-        [sys.executable, "-c", f"import pyoxigraph, time; s = pyoxigraph.Store({str(target)!r}); print('ok', flush=True); time.sleep(60)"],
-        stdout=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-c",
+            f"import pyoxigraph, time; s = pyoxigraph.Store({str(target)!r}); print('ok', flush=True); time.sleep(60)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert holder.stdout is not None and holder.stdout.readline().strip() == "ok"
         with pytest.raises(StoreError, match=f"cannot open the SPARQL projection at {target}"):
@@ -217,7 +240,8 @@ def test_follow_folds_new_events_live_until_stopped(store, tmp_path) -> None:
     seen: list[int] = []
     with Projection(tmp_path / "p") as projection:
         follower = threading.Thread(
-            target=projection.follow, args=(store, stop), kwargs={"idle_timeout": 0.05, "after_batch": seen.append})
+            target=projection.follow, args=(store, stop), kwargs={"idle_timeout": 0.05, "after_batch": seen.append}
+        )
         follower.start()
         try:
             append_case_41(store)
@@ -270,7 +294,8 @@ def test_a_second_world_loaded_replaces_the_world_but_not_the_history(store, tmp
         projection.catch_up(store, batch_size=5)
         assert _listing_1(projection) == {"bay": 1}
         assert _rows(projection, "SELECT ?f WHERE { ?f a amr:ObjectNotFound }") == [
-            "https://w3id.org/amrorch/history/failure/m1/f1"]
+            "https://w3id.org/amrorch/history/failure/m1/f1"
+        ]
         world = WorldModel.from_projection(projection)
         folded = projection.nquads()
     assert world.triples() == WorldModel.from_store(store).triples()

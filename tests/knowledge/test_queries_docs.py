@@ -32,14 +32,21 @@ def history(store, tmp_path):
     append_case_41(store, "m2", t0=100.0, complete=False)
     store.append("mission-m2", [NewEvent(ev.MissionAborted("m2", "operator"), sim_time=130.0)], ANY_VERSION)
     mission = "mission-m3"
-    store.append(mission, [
-        NewEvent(ev.GoalAccepted("m3", "r2", ({"order_id": "o3", "component_type": "cylinder"},)), sim_time=200.0),
-        NewEvent(ev.FailureDetected("m3", "f1", "mpc", ("move_base", "r2"), "no path", "PathPlanningProblem"), sim_time=210.0),
-        NewEvent(ev.RecoveryDecided("m3", "f1", "CallHelp", "t2-r5"), sim_time=211.0),
-        NewEvent(ev.PlanAdapted("m3", "p1", "p2", "f1"), sim_time=214.0),
-        NewEvent(ev.PlanAdapted("m3", "p2", "p3", "f1"), sim_time=220.0),
-        NewEvent(ev.MissionCompleted("m3"), sim_time=230.0),
-    ], ANY_VERSION)
+    store.append(
+        mission,
+        [
+            NewEvent(ev.GoalAccepted("m3", "r2", ({"order_id": "o3", "component_type": "cylinder"},)), sim_time=200.0),
+            NewEvent(
+                ev.FailureDetected("m3", "f1", "mpc", ("move_base", "r2"), "no path", "PathPlanningProblem"),
+                sim_time=210.0,
+            ),
+            NewEvent(ev.RecoveryDecided("m3", "f1", "CallHelp", "t2-r5"), sim_time=211.0),
+            NewEvent(ev.PlanAdapted("m3", "p1", "p2", "f1"), sim_time=214.0),
+            NewEvent(ev.PlanAdapted("m3", "p2", "p3", "f1"), sim_time=220.0),
+            NewEvent(ev.MissionCompleted("m3"), sim_time=230.0),
+        ],
+        ANY_VERSION,
+    )
     with Projection(tmp_path / "p") as projection:
         projection.catch_up(store)
         yield projection
@@ -60,18 +67,37 @@ def test_failures_by_kind_and_robot(history) -> None:
 
 
 def test_diagnosed_class_wins_over_the_reported_kind(store, tmp_path) -> None:
-    store.append("mission-m5", [
-        NewEvent(ev.GoalAccepted("m5", "idmind", ()), sim_time=1.0),
-        NewEvent(ev.FailureDetected("m5", "f1", "bt", ("move_base",), "stuck", "PathPlanningProblem"), sim_time=2.0),
-        NewEvent(ev.FailureDiagnosed("m5", "f1", "CollisionWithFixedObject", ("RobotNavigationFailures",), "n",
-                                     "Low", "Flexible", "Available"), sim_time=3.0),
-    ], ANY_VERSION)
+    store.append(
+        "mission-m5",
+        [
+            NewEvent(ev.GoalAccepted("m5", "idmind", ()), sim_time=1.0),
+            NewEvent(
+                ev.FailureDetected("m5", "f1", "bt", ("move_base",), "stuck", "PathPlanningProblem"), sim_time=2.0
+            ),
+            NewEvent(
+                ev.FailureDiagnosed(
+                    "m5",
+                    "f1",
+                    "CollisionWithFixedObject",
+                    ("RobotNavigationFailures",),
+                    "n",
+                    "Low",
+                    "Flexible",
+                    "Available",
+                ),
+                sim_time=3.0,
+            ),
+        ],
+        ANY_VERSION,
+    )
     with Projection(tmp_path / "d") as projection:
         projection.catch_up(store)
         assert _run(projection, "failures-by-diagnosed-class-and-robot.rq") == [
-            {"robot": "idmind", "kind": "CollisionWithFixedObject", "failures": "1"}]
+            {"robot": "idmind", "kind": "CollisionWithFixedObject", "failures": "1"}
+        ]
         assert _run(projection, "failures-by-kind-and-robot.rq") == [
-            {"robot": "idmind", "kind": "PathPlanningProblem", "failures": "1"}]
+            {"robot": "idmind", "kind": "PathPlanningProblem", "failures": "1"}
+        ]
 
 
 def test_failures_by_category_follow_the_taxonomy(history) -> None:
@@ -90,7 +116,10 @@ def test_recovery_strategy_success_rates(history) -> None:
 def test_time_from_failure_to_new_plan(history) -> None:
     rows = _run(history, "failure-to-new-plan.rq")
     assert [(r["mission"], r["kind"], float(r["seconds"])) for r in rows] == [
-        ("m1", "ObjectNotFound", 2.0), ("m2", "ObjectNotFound", 2.0), ("m3", "PathPlanningProblem", 4.0)]
+        ("m1", "ObjectNotFound", 2.0),
+        ("m2", "ObjectNotFound", 2.0),
+        ("m3", "PathPlanningProblem", 4.0),
+    ]
     means = {r["kind"]: float(r["mean_seconds"]) for r in _run(history, "mean-time-to-new-plan-by-kind.rq")}
     assert means == {"ObjectNotFound": 2.0, "PathPlanningProblem": 4.0}
 
@@ -105,7 +134,10 @@ def test_listing_files_answer_table_3_through_the_cli(tmp_path) -> None:
     count = {_local(r["location"]): int(r["count"]) for r in csv.DictReader(io.StringIO(one.stdout))}
     usage = {_local(r["component"]): int(r["usage"]) for r in csv.DictReader(io.StringIO(two.stdout))}
     assert {k: (count[k], usage[k]) for k in count} == {
-        "workstation_3": (10, 5), "workstation_2": (15, 10), "workstation_1": (5, 20)}
+        "workstation_3": (10, 5),
+        "workstation_2": (15, 10),
+        "workstation_1": (5, 20),
+    }
 
 
 def test_cli_needs_exactly_one_of_query_and_file(tmp_path) -> None:

@@ -101,7 +101,10 @@ def test_a_tried_strategy_is_not_chosen_again(rules):
     decision = rules.select("EquivalentTaskExists", *HIGH_TIGHT_OK, tried=frozenset({"ChangeForEquivalentTask"}))
     assert (decision.strategy, decision.rule_id) == ("CallHelp", "Table2Rule5")
     decision = rules.select(
-        "IncompleteDiagnosis", "HighPriority", "FlexibleSchedule", "ResourcesAvailable",
+        "IncompleteDiagnosis",
+        "HighPriority",
+        "FlexibleSchedule",
+        "ResourcesAvailable",
         tried=frozenset({"RepeatLastAction"}),
     )
     assert (decision.strategy, decision.rule_id) == ("CallHelp", "Table2Rule5")
@@ -110,7 +113,10 @@ def test_a_tried_strategy_is_not_chosen_again(rules):
 
 @pytest.mark.parametrize(
     "context",
-    [("HighPriority", "FlexibleSchedule", "ResourcesNotAvailable"), ("LowPriority", "FlexibleSchedule", "ResourcesAvailable")],
+    [
+        ("HighPriority", "FlexibleSchedule", "ResourcesNotAvailable"),
+        ("LowPriority", "FlexibleSchedule", "ResourcesAvailable"),
+    ],
 )
 def test_the_two_contexts_table_1_leaves_out_fall_through_to_table_2_then_call_help(rules, context):
     assert rules.table1(*context) is None
@@ -123,9 +129,7 @@ def test_the_two_contexts_table_1_leaves_out_fall_through_to_table_2_then_call_h
 def test_call_help_is_the_last_resort_even_when_tried(rules):
     decision = rules.select("LackOfResources", *HIGH_TIGHT_OK, tried=frozenset({"CallHelp"}))
     assert decision.strategy == "ChangeForEquivalentTask"  # the context offers another strategy first
-    decision = rules.select(
-        "LackOfResources", *HIGH_TIGHT_OK, tried=frozenset({"CallHelp", "ChangeForEquivalentTask"})
-    )
+    decision = rules.select("LackOfResources", *HIGH_TIGHT_OK, tried=frozenset({"CallHelp", "ChangeForEquivalentTask"}))
     assert (decision.strategy, decision.rule_id) == ("CallHelp", "Table2Rule5")
 
 

@@ -42,7 +42,8 @@ def test_listings_1_and_2_answer_table_3_in_every_format(lab) -> None:
     tsv = run_query(lab, LISTING_1_VERBATIM, "tsv")
     assert tsv.media_type == "text/tab-separated-values"
     assert sorted(tsv.body.decode().splitlines()[1:]) == sorted(
-        f'<http://www.semanticweb.org/idmind#{k}>\t{c}' for k, (c, _) in TABLE_3.items())
+        f"<http://www.semanticweb.org/idmind#{k}>\t{c}" for k, (c, _) in TABLE_3.items()
+    )
 
 
 def test_table_format_prints_prefixed_names_and_a_row_count(lab) -> None:
@@ -53,16 +54,23 @@ def test_table_format_prints_prefixed_names_and_a_row_count(lab) -> None:
 
 
 def test_construct_answers_rdf(lab) -> None:
-    out = run_query(lab, "CONSTRUCT { ?c on:hasLocation on:warehouse_2 } WHERE { ?c on:hasLocation on:warehouse_2 }", "json")
+    out = run_query(
+        lab, "CONSTRUCT { ?c on:hasLocation on:warehouse_2 } WHERE { ?c on:hasLocation on:warehouse_2 }", "json"
+    )
     assert out.media_type == "application/n-triples" and out.body.count(b"\n") == 5
 
 
-@pytest.mark.parametrize("text", [
-    "INSERT DATA { <a:b> <a:c> <a:d> }",
-    "PREFIX on: <http://x#>\n# a comment\n delete where { ?s ?p ?o }",
-    "BASE <http://x/> LOAD <http://example.org/x>",
-    "CLEAR ALL", "drop graph <a:g>", "WITH <a:g> DELETE { ?s ?p ?o } WHERE { ?s ?p ?o }",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "INSERT DATA { <a:b> <a:c> <a:d> }",
+        "PREFIX on: <http://x#>\n# a comment\n delete where { ?s ?p ?o }",
+        "BASE <http://x/> LOAD <http://example.org/x>",
+        "CLEAR ALL",
+        "drop graph <a:g>",
+        "WITH <a:g> DELETE { ?s ?p ?o } WHERE { ?s ?p ?o }",
+    ],
+)
 def test_updates_are_refused(lab, text) -> None:
     assert is_update(text)
     with pytest.raises(UpdateNotAllowed, match="read-only"):
@@ -89,7 +97,8 @@ def test_cli_answers_listing_1_out_of_the_box_on_a_fresh_database(tmp_path) -> N
     assert result.exit_code == 0, result.output
     bindings = json.loads(result.stdout)["results"]["bindings"]
     assert {_local(b["location"]["value"]): int(b["count"]["value"]) for b in bindings} == {
-        k: c for k, (c, _) in TABLE_3.items()}
+        k: c for k, (c, _) in TABLE_3.items()
+    }
     assert (tmp_path / "fresh.db.oxigraph").is_dir()
 
 

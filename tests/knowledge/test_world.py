@@ -82,7 +82,12 @@ def test_minimum_is_per_location_and_component_type() -> None:
 def test_robot_state_starts_docked_at_the_dock() -> None:
     robot = WorldModel.lab().robot("idmind")
     assert (robot.location, robot.docked, robot.battery, robot.carrying, robot.status) == (
-        "dock", True, 1.0, (), "CandidateForMission")
+        "dock",
+        True,
+        1.0,
+        (),
+        "CandidateForMission",
+    )
     with pytest.raises(ConfigurationError, match="no robot named 'r2'"):
         WorldModel.lab().robot("r2")
 
@@ -91,14 +96,21 @@ def test_world_events_update_counts_robot_and_status() -> None:
     world = WorldModel.lab()
     world.apply(ev.InventoryChanged("box_ws2_01", "box", None, "workstation_2"), 2)
     world.apply(ev.ObservationRecorded("sim", "carrying", {"robot": "idmind", "components": ["box_ws2_01"]}), 3)
-    world.apply(ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "location": "workstation_2", "x": 4.1, "y": 3.2}), 4)
+    world.apply(
+        ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "location": "workstation_2", "x": 4.1, "y": 3.2}), 4
+    )
     world.apply(ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.8}), 5)
     world.apply(ev.ObservationRecorded("sim", "docked", {"robot": "idmind", "docked": False}), 6)
     world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "stuck"), 7)
     assert world.count_by_location("box")["workstation_2"] == 14
     robot = world.robot("idmind")
     assert (robot.location, robot.docked, robot.battery, robot.carrying, robot.status) == (
-        "workstation_2", False, 0.8, ("box_ws2_01",), "NonCandidateForMission")
+        "workstation_2",
+        False,
+        0.8,
+        ("box_ws2_01",),
+        "NonCandidateForMission",
+    )
     assert world.coordinates("idmind") == (4.1, 3.2)
     world.apply(ev.InventoryChanged("box_ws2_01", "box", "workstation_1", None), 8)
     assert world.count_by_location("box")["workstation_1"] == 6
@@ -107,7 +119,9 @@ def test_world_events_update_counts_robot_and_status() -> None:
 
 def test_object_not_found_observation_drops_the_expectation() -> None:
     world = WorldModel.lab()
-    world.apply(ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1", "location": "warehouse_1"}), 2)
+    world.apply(
+        ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1", "location": "warehouse_1"}), 2
+    )
     assert world.component("box_1").believed_location is None
 
 
@@ -124,9 +138,8 @@ def test_world_from_store_follows_the_log_at_any_position(store) -> None:
 def test_world_from_store_without_a_world_says_what_to_do(db_url) -> None:
     from orchestrator.store import open_store
 
-    with open_store(db_url) as empty:
-        with pytest.raises(ConfigurationError, match="no WorldLoaded event.*db upgrade"):
-            WorldModel.from_store(empty)
+    with open_store(db_url) as empty, pytest.raises(ConfigurationError, match="no WorldLoaded event.*db upgrade"):
+        WorldModel.from_store(empty)
 
 
 def test_invalid_world_turtle_names_source_and_line() -> None:
@@ -172,7 +185,9 @@ def test_names_with_spaces_are_encoded_alike_in_world_and_history(store, tmp_pat
     assert world.component("odd box").location == "workstation_1"
     with Projection(tmp_path / "p") as projection:
         projection.catch_up(store)
-        rows = run_query(projection.store, "SELECT ?e WHERE { ?e amr:component ?c . ?c on:hasLocation on:workstation_1 }", "csv")
+        rows = run_query(
+            projection.store, "SELECT ?e WHERE { ?e amr:component ?c . ?c on:hasLocation on:workstation_1 }", "csv"
+        )
     assert len(rows.body.decode().splitlines()) == 2
 
 
@@ -204,9 +219,11 @@ def test_pose_reports_keep_the_components_answer_and_a_component_change_drops_it
 
 def test_folding_reports_without_reading_in_between_ends_in_the_same_world() -> None:
     reports = [_pose(0.5 * i, 1.0, location="dock" if i % 3 else None) for i in range(8)]
-    reports[4:4] = [ev.InventoryChanged("box_ws2_01", "box", None, "workstation_2"),
-                    ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}),
-                    ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.7})]
+    reports[4:4] = [
+        ev.InventoryChanged("box_ws2_01", "box", None, "workstation_2"),
+        ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}),
+        ev.ObservationRecorded("sim", "battery", {"robot": "idmind", "level": 0.7}),
+    ]
     lazy, eager = WorldModel.lab(), WorldModel.lab()
     for position, event in enumerate(reports, start=2):
         lazy.apply(event, position)

@@ -36,8 +36,21 @@ def log_digest(store: EventStore) -> str:
     h = hashlib.sha256()
     for r in store.read_all(decode=False):
         payload = {k: v for k, v in r.payload.items() if k != "wall_time"}
-        h.update(json.dumps([r.position, r.stream_id, r.stream_version, r.event_type, r.schema_version,
-                             payload, r.metadata, r.sim_time], sort_keys=True).encode())
+        h.update(
+            json.dumps(
+                [
+                    r.position,
+                    r.stream_id,
+                    r.stream_version,
+                    r.event_type,
+                    r.schema_version,
+                    payload,
+                    r.metadata,
+                    r.sim_time,
+                ],
+                sort_keys=True,
+            ).encode()
+        )
     return h.hexdigest()
 
 

@@ -13,8 +13,9 @@ from tests.mission.helpers import events, ontology_copy, run, scenario_file, sto
 
 
 def _case(scenario: str, mission_id: str, orders=(BOX_ORDER,), **kw) -> CaseStudy:
-    return CaseStudy(name=mission_id, scenario=scenario, mission_id=mission_id, robot="idmind",
-                     orders=tuple(orders), **kw)
+    return CaseStudy(
+        name=mission_id, scenario=scenario, mission_id=mission_id, robot="idmind", orders=tuple(orders), **kw
+    )
 
 
 def _answer_every_help(action: str, after: float = 1.0):
@@ -22,6 +23,7 @@ def _answer_every_help(action: str, after: float = 1.0):
         if type(event).__name__ == "HelpRequested" and "reboot" not in event.options:
             return [ScheduledInput(now + after, "world", OperatorResponded(event.request_id, action, "tester"))]
         return []
+
     return respond
 
 
@@ -36,8 +38,12 @@ def _rules_with(tmp_path, rule: str, strategy: str) -> RecoveryRules:
 
 
 def test_repeat_last_action_after_a_network_outage(tmp_path):
-    scenario = scenario_file(tmp_path, "outage", "faults:\n  - {at: 4.0, type: network_outage, robot: idmind, duration: 1.0}\n",
-                             base="scenario.yaml")
+    scenario = scenario_file(
+        tmp_path,
+        "outage",
+        "faults:\n  - {at: 4.0, type: network_outage, robot: idmind, duration: 1.0}\n",
+        base="scenario.yaml",
+    )
     with store_at(tmp_path) as store:
         result = run(_case(scenario, "rep"), store)
         (failure,) = events(store, "rep", "FailureDetected")
@@ -54,8 +60,13 @@ def test_repeat_last_action_after_a_network_outage(tmp_path):
 
 def test_call_help_when_no_equivalent_exists_and_the_operator_aborts(tmp_path):
     six = MissionOrder("order_1", "workstation_1", "box", "box_1", 6, "HighPriority", "TightSchedule")
-    case = _case("case_4_1", "help", orders=(six,), inputs=(stock_report_missing("box_1", "warehouse_1", 0.1),),
-                 responders=(_answer_every_help("abort"),))
+    case = _case(
+        "case_4_1",
+        "help",
+        orders=(six,),
+        inputs=(stock_report_missing("box_1", "warehouse_1", 0.1),),
+        responders=(_answer_every_help("abort"),),
+    )
     with store_at(tmp_path) as store:
         result = run(case, store)
         (diagnosis,) = events(store, "help", "FailureDiagnosed")
@@ -73,12 +84,14 @@ def test_call_help_when_no_equivalent_exists_and_the_operator_aborts(tmp_path):
 
 def test_call_help_answered_confirm_goes_on_with_the_humans_fix(tmp_path):
     scenario = scenario_file(
-        tmp_path, "absent",
+        tmp_path,
+        "absent",
         "operators:\n  - {name: operator_warehouse_1, location: warehouse_1}\n"
         "  - {name: operator_workstation_1, location: workstation_1, patience: 5}\n"
         "  - {name: operator_workstation_2, location: workstation_2}\n"
         "faults:\n  - {at: 0.0, type: operator_absent, operator: operator_workstation_1}\n",
-        base="scenario.yaml")
+        base="scenario.yaml",
+    )
     case = _case(scenario, "conf", responders=(_answer_every_help("confirm"),))
     with store_at(tmp_path) as store:
         result = run(case, store)
@@ -90,8 +103,12 @@ def test_call_help_answered_confirm_goes_on_with_the_humans_fix(tmp_path):
 
 def test_remove_failure_task_drops_the_order_and_serves_the_rest(tmp_path):
     rules = _rules_with(tmp_path, "Table2Rule2", "RemoveFailureTask")
-    case = _case("case_4_1", "rm", orders=(BOX_ORDER, CYLINDER_ORDER),
-                 inputs=(stock_report_missing("box_1", "warehouse_1", 0.1),))
+    case = _case(
+        "case_4_1",
+        "rm",
+        orders=(BOX_ORDER, CYLINDER_ORDER),
+        inputs=(stock_report_missing("box_1", "warehouse_1", 0.1),),
+    )
     with store_at(tmp_path) as store:
         result = run(case, store, rules=rules)
         (decision,) = events(store, "rm", "RecoveryDecided")
@@ -105,11 +122,17 @@ def test_remove_failure_task_drops_the_order_and_serves_the_rest(tmp_path):
 def test_ignore_failure_skips_a_failed_dock(tmp_path):
     with store_at(tmp_path, "nominal") as store:
         run(_case("scenario", "nom"), store)
-        dock_start = next(r.sim_time for r in store.read_stream("mission-nom")
-                          if r.event_type == "ActionStarted" and r.payload["action"] == "dock")
+        dock_start = next(
+            r.sim_time
+            for r in store.read_stream("mission-nom")
+            if r.event_type == "ActionStarted" and r.payload["action"] == "dock"
+        )
     scenario = scenario_file(
-        tmp_path, "dockout", f"faults:\n  - {{at: {dock_start + 1.0}, type: network_outage, robot: idmind, duration: 1000}}\n",
-        base="scenario.yaml")
+        tmp_path,
+        "dockout",
+        f"faults:\n  - {{at: {dock_start + 1.0}, type: network_outage, robot: idmind, duration: 1000}}\n",
+        base="scenario.yaml",
+    )
     rules = _rules_with(tmp_path, "Table2Rule8", "IgnoreFailure")
     with store_at(tmp_path) as store:
         result = run(_case(scenario, "ign"), store, rules=rules)
@@ -138,11 +161,13 @@ def test_planning_three_times_then_abort(tmp_path):
 
 def test_replanning_three_times_global_recovery_twice_then_abort(tmp_path):
     scenario = scenario_file(
-        tmp_path, "stuck",
+        tmp_path,
+        "stuck",
         "operators:\n  - {name: operator_warehouse_1, location: warehouse_1, patience: 5}\n"
         "  - {name: operator_workstation_1, location: workstation_1}\n"
         "faults:\n  - {at: 0.0, type: operator_absent, operator: operator_warehouse_1}\n",
-        base="scenario.yaml")
+        base="scenario.yaml",
+    )
     case = _case(scenario, "stuck", responders=(_answer_every_help("retry"),), max_sim_time=3600)
     with store_at(tmp_path) as store:
         result = run(case, store)

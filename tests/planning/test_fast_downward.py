@@ -40,7 +40,12 @@ def test_search_string_configuration_solves(world_4_1_replanned):
     outcome = solve(build_problem(world_4_1_replanned), planner)
     assert outcome.planner == "fast-downward:astar-blind"
     assert [a[0] for a in outcome.actions] == [
-        "undock", "move_base", "wait_until_loading", "move_base", "wait_until_unload", "dock",
+        "undock",
+        "move_base",
+        "wait_until_loading",
+        "move_base",
+        "wait_until_unload",
+        "dock",
     ]
     assert outcome.actions[1] == ("move_base", "dock", "workstation_2", "idmind")
 

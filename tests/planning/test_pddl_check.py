@@ -16,7 +16,11 @@ def _domain_text() -> str:
 def test_shipped_domain_parses_with_the_papers_actions():
     domain = parse_domain(_domain_text(), domain_file())
     assert {a.name for a in domain.actions} == {
-        "undock", "move_base", "wait_until_loading", "wait_until_unload", "dock",
+        "undock",
+        "move_base",
+        "wait_until_loading",
+        "wait_until_unload",
+        "dock",
     }
     assert set(domain.types) == {"location", "robot", "component"}
 
@@ -75,19 +79,29 @@ def test_problem_for_another_domain_is_rejected(world_4_1):
 
 def test_domain_whose_parameters_differ_from_the_port_table_is_rejected(world_4_1, tmp_path):
     path = tmp_path / "domain.pddl"
-    path.write_text(_domain_text().replace("(?source ?destination - location ?r - robot)", "(?from ?to - location ?r - robot)")
-                    .replace("?source", "?from").replace("?destination", "?to"))
+    path.write_text(
+        _domain_text()
+        .replace("(?source ?destination - location ?r - robot)", "(?from ?to - location ?r - robot)")
+        .replace("?source", "?from")
+        .replace("?destination", "?to")
+    )
     with pytest.raises(PlanningError, match="PDDL action 'move_base' has parameters \\?from \\?to \\?r"):
         build_problem(world_4_1, str(path))
 
 
 def test_undeclared_predicate_in_an_action_names_its_line():
     text = _domain_text()
-    broken = text.replace("(docked ?r)\n    :effect (and (not (docked ?r)) (undocked ?r)",
-                          "(charged ?r)\n    :effect (and (not (docked ?r)) (undocked ?r)", 1)
+    broken = text.replace(
+        "(docked ?r)\n    :effect (and (not (docked ?r)) (undocked ?r)",
+        "(charged ?r)\n    :effect (and (not (docked ?r)) (undocked ?r)",
+        1,
+    )
     line = broken.splitlines().index("    :precondition (charged ?r)") + 1
-    with pytest.raises(PlanningError, match=rf"^d.pddl:{line}: action 'undock' uses \(charged \?r\); "
-                                            "predicate 'charged' is not declared"):
+    with pytest.raises(
+        PlanningError,
+        match=rf"^d.pddl:{line}: action 'undock' uses \(charged \?r\); "
+        "predicate 'charged' is not declared",
+    ):
         parse_domain(broken, "d.pddl")
 
 
@@ -99,7 +113,9 @@ def test_wrong_predicate_arity_in_an_action_names_the_action_line():
 
 
 def test_library_validation_error_names_the_line_of_the_culprit():
-    broken = _domain_text().replace("?r - robot)\n    :precondition (docked", "?r - drone)\n    :precondition (docked", 1)
+    broken = _domain_text().replace(
+        "?r - robot)\n    :precondition (docked", "?r - drone)\n    :precondition (docked", 1
+    )
     line = next(i for i, l in enumerate(broken.splitlines(), 1) if "drone" in l)
     with pytest.raises(PlanningError, match=rf"^d.pddl:{line}: invalid PDDL domain: types \['drone'\]"):
         parse_domain(broken, "d.pddl")
@@ -117,12 +133,18 @@ def test_a_problem_differing_only_in_its_generated_name_is_not_parsed_again(worl
     domain = parse_domain(_domain_text(), domain_file())
     text = build_task(replace(world_4_1, name="m41_problem")).problem_text  # as planning_world names it
     first = parse_problem(text, "p.pddl", domain)
+
     def parse_again(*args):
         raise RuntimeError("parsed again")
 
     monkeypatch.setattr(pddl_check, "_parse", parse_again)
     again = parse_problem(text.replace("m41_problem", "m0099_problem", 1), "p.pddl", domain)
     assert again.name == "m0099_problem"
-    assert (again.objects, again.init, again.goal, again.metric) == (first.objects, first.init, first.goal, first.metric)
+    assert (again.objects, again.init, again.goal, again.metric) == (
+        first.objects,
+        first.init,
+        first.goal,
+        first.metric,
+    )
     with pytest.raises(RuntimeError, match="parsed again"):  # any other change is parsed
         parse_problem(text.replace("(:init", "(:init\n    (docked idmind)", 1), "p.pddl", domain)

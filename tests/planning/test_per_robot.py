@@ -11,8 +11,13 @@ from orchestrator.planning.world import HIGH_PRIORITY, Component, Location, Orde
 
 
 def _line_world(orders, robots=(Robot("r_left", "west"), Robot("r_right", "east"))):
-    locs = (Location("west", 0, 0), Location("mid", 10, 0), Location("east", 20, 0),
-            Location("w2", 0, 5), Location("e2", 20, 5))
+    locs = (
+        Location("west", 0, 0),
+        Location("mid", 10, 0),
+        Location("east", 20, 0),
+        Location("w2", 0, 5),
+        Location("e2", 20, 5),
+    )
     return WorldState(
         locations=locs,
         roads=(Road("west", "mid"), Road("mid", "east"), Road("west", "w2"), Road("east", "e2")),
@@ -93,7 +98,7 @@ def test_shortest_path_moves_cost_the_way_by_road():
     from orchestrator.planning.problem import move_lengths, road_cost
 
     world = synthetic_world(1, 3, 12, seed=11)
-    task, outcome = make_plan(world)
+    _task, outcome = make_plan(world)
     lengths = move_lengths(world, "shortest-paths")
     moves = [(a[1], a[2]) for a in outcome.actions if a[0] == "move_base"]
     others = len(outcome.actions) - len(moves)

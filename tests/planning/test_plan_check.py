@@ -4,7 +4,6 @@ from orchestrator.planning.validate import check_plan
 from tests.paper_plans import FIG_6
 
 
-
 def _parsed(world, moves=SHORTEST_PATHS):
     return check_task(build_problem(world, moves=moves))
 

@@ -1,9 +1,11 @@
+import json
+
 import pytest
 
 from orchestrator.events import (
     PlannerCrashed,
-    PlanNotFound,
     PlanningTimedOut,
+    PlanNotFound,
     PlanProduced,
     decode_event,
     encode_event,
@@ -15,7 +17,6 @@ from orchestrator.planning.outcomes import (
     PlanningTimeout,
     outcome_event,
 )
-import json
 
 FOUND = PlanFound((("undock", "idmind"), ("dock", "idmind")), 2.0, "fd", "26.6", 0.1, "abc")
 
@@ -41,5 +42,9 @@ def test_plan_produced_carries_the_plan_and_its_provenance():
     event = outcome_event(FOUND, "m", "p", problem="(define ...)")
     assert event.actions == (("undock", "idmind"), ("dock", "idmind"))
     assert (event.plan_id, event.cost, event.planner, event.planner_version, event.problem) == (
-        "p", 2.0, "fd", "26.6", "(define ...)",
+        "p",
+        2.0,
+        "fd",
+        "26.6",
+        "(define ...)",
     )

@@ -8,9 +8,8 @@ from orchestrator.planning.manager import build_problem, solve
 from orchestrator.planning.outcomes import NoPlanFound, PlanFound, outcome_event
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.pyperplan_planner import Pyperplan
-from tests.planning.planning_lab import case_4_1, closed_warehouse_1
 from tests.paper_plans import FIG_6
-
+from tests.planning.planning_lab import case_4_1, closed_warehouse_1
 
 
 @pytest.fixture(params=[LAMA_FIRST, LAZY_GREEDY_FF, Pyperplan(), PerRobot(LAMA_FIRST)], ids=lambda p: p.name)

@@ -1,9 +1,9 @@
 """Planning decisions read no clock and no unseeded randomness; the adapters only record wall time."""
 
 import re
+from pathlib import Path
 
 import pytest
-from pathlib import Path
 
 import orchestrator.planning
 from orchestrator.planning.manager import build_problem, solve

@@ -85,9 +85,7 @@ def test_type_order_ignores_unreachable_components():
 
 
 def test_two_orders_for_one_component_are_rejected():
-    world = lab_world(
-        orders=(Order("o1", "workstation_1", component="box_1"), Order("o2", "dock", component="box_1"))
-    )
+    world = lab_world(orders=(Order("o1", "workstation_1", component="box_1"), Order("o2", "dock", component="box_1")))
     with pytest.raises(PlanningError, match="component 'box_1' is already ordered by 'o1'"):
         resolve_orders(world)
 

@@ -75,15 +75,21 @@ def _escape(text: str) -> str:
 
 
 def test_order_from_a_goal_accepted_payload():
-    payload = {"order_id": "o1", "component_type": "box", "destination": "workstation_1", "quantity": 2,
-               "priority": "HighPriority", "time_constraint": "TightSchedule"}
-    assert Order.from_payload(payload) == Order("o1", "workstation_1", component_type="box", quantity=2,
-                                                priority="HighPriority")
+    payload = {
+        "order_id": "o1",
+        "component_type": "box",
+        "destination": "workstation_1",
+        "quantity": 2,
+        "priority": "HighPriority",
+        "time_constraint": "TightSchedule",
+    }
+    assert Order.from_payload(payload) == Order(
+        "o1", "workstation_1", component_type="box", quantity=2, priority="HighPriority"
+    )
 
 
 def test_order_payload_naming_a_component_plans_that_component():
-    payload = {"order_id": "o1", "component": "box_1", "component_type": "box", "destination": "dock",
-               "quantity": 10}
+    payload = {"order_id": "o1", "component": "box_1", "component_type": "box", "destination": "dock", "quantity": 10}
     assert Order.from_payload(payload) == Order("o1", "dock", component="box_1")
 
 

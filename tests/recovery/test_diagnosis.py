@@ -12,8 +12,14 @@ CONTEXT = TaskContext("HighPriority", "TightSchedule")
 
 
 def _failure(kind):
-    return FailureDetected("m1", "m1-f1", "monitor", ("wait_until_loading", "warehouse_1", "box_1", "idmind"),
-                           "box_1 not at warehouse_1", kind)
+    return FailureDetected(
+        "m1",
+        "m1-f1",
+        "monitor",
+        ("wait_until_loading", "warehouse_1", "box_1", "idmind"),
+        "box_1 not at warehouse_1",
+        kind,
+    )
 
 
 def test_object_not_found_is_inaccurate_inventory_with_an_equivalent_task():
@@ -24,7 +30,8 @@ def test_object_not_found_is_inaccurate_inventory_with_an_equivalent_task():
     assert diagnosis.narrative == "EquivalentTaskExists"
     assert diagnosis.resources == "ResourcesAvailable"
     decision = RecoveryRules.load().select(
-        diagnosis.narrative, diagnosis.priority, diagnosis.time_constraint, diagnosis.resources)
+        diagnosis.narrative, diagnosis.priority, diagnosis.time_constraint, diagnosis.resources
+    )
     assert (decision.strategy, decision.rule_id) == ("ChangeForEquivalentTask", "Table2Rule2")
 
 
@@ -32,7 +39,8 @@ def test_without_an_equivalent_the_narrative_is_lack_of_resources_and_help_is_ca
     diagnosis = diagnose(_failure("ObjectNotFound"), CONTEXT, equivalent_available=False)
     assert (diagnosis.narrative, diagnosis.resources) == ("LackOfResources", "ResourcesNotAvailable")
     decision = RecoveryRules.load().select(
-        diagnosis.narrative, diagnosis.priority, diagnosis.time_constraint, diagnosis.resources)
+        diagnosis.narrative, diagnosis.priority, diagnosis.time_constraint, diagnosis.resources
+    )
     assert decision.strategy == "CallHelp"
 
 
@@ -50,8 +58,7 @@ def test_unknown_kind_is_an_incomplete_diagnosis():
 
 def test_equivalent_task_in_the_lab_is_table_3_and_workstation_2():
     world = WorldModel.lab()
-    found = find_equivalent(world, "box", 1, (0.0, 0.0), robot_location="dock",
-                            ordering_location="workstation_1")
+    found = find_equivalent(world, "box", 1, (0.0, 0.0), robot_location="dock", ordering_location="workstation_1")
     assert found.counts == {"workstation_1": 5, "workstation_2": 15, "workstation_3": 10}
     assert found.minima == {"workstation_1": 20, "workstation_2": 10, "workstation_3": 5}
     assert found.location == "workstation_2"
@@ -64,9 +71,15 @@ def test_equivalent_task_in_the_lab_is_table_3_and_workstation_2():
 
 def test_unavailable_location_is_excluded_with_its_reason():
     world = WorldModel.lab()
-    found = find_equivalent(world, "box", 1, (0.0, 0.0), robot_location="dock",
-                            ordering_location="workstation_1",
-                            unavailable={"workstation_2": "cut off by a closed corridor"})
+    found = find_equivalent(
+        world,
+        "box",
+        1,
+        (0.0, 0.0),
+        robot_location="dock",
+        ordering_location="workstation_1",
+        unavailable={"workstation_2": "cut off by a closed corridor"},
+    )
     assert found.location == "workstation_3"
     reasons = {c.location: c.excluded for c in found.choice.candidates}
     assert "closed corridor" in reasons["workstation_2"]

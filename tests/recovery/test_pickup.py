@@ -24,7 +24,7 @@ def test_case_4_1_picks_workstation_2_by_distance():
     assert abs(choice.objective - 5.0) < 1e-6
     by_name = {c.location: c for c in choice.candidates}
     assert by_name["workstation_3"].excluded is None
-    assert abs(by_name["workstation_3"].distance - 148 ** 0.5) < 1e-9
+    assert abs(by_name["workstation_3"].distance - 148**0.5) < 1e-9
     assert "ordering location" in by_name["workstation_1"].excluded
 
 
@@ -38,7 +38,10 @@ def test_minimum_excludes_a_location_that_cannot_spare_the_quantity():
 
 def test_robot_location_is_excluded_even_when_nearest():
     choice = choose_pickup_location(
-        _candidates(), LAB["workstation_2"], 1, robot_location="workstation_2",
+        _candidates(),
+        LAB["workstation_2"],
+        1,
+        robot_location="workstation_2",
         ordering_location="workstation_1",
     )
     assert choice.chosen == "workstation_3"
@@ -71,7 +74,12 @@ def test_a_model_solved_after_another_gives_what_it_gives_alone():
     after = choose_pickup_location(_candidates(), (13.0, 2.0), 2, ordering_location="workstation_1")
     assert alone.chosen == after.chosen == "workstation_3"
     assert alone.as_dict() == after.as_dict()
-    cut = choose_pickup_location(_candidates(), (13.0, 2.0), 2, ordering_location="workstation_1",
-                                 unavailable={"workstation_3": "corridor closed"})
+    cut = choose_pickup_location(
+        _candidates(),
+        (13.0, 2.0),
+        2,
+        ordering_location="workstation_1",
+        unavailable={"workstation_3": "corridor closed"},
+    )
     assert cut.chosen == "workstation_2"
     assert {c.location: c for c in cut.candidates}["workstation_3"].excluded == "corridor closed (2c)"

@@ -36,7 +36,8 @@ def test_verify_prints_the_first_divergence_and_exits_1(db, tmp_path):
     copy.write_bytes(db.read_bytes())
     with sqlite3.connect(copy) as conn:
         position, payload = conn.execute(
-            "SELECT position, payload FROM events WHERE event_type = 'FailureDiagnosed'").fetchone()
+            "SELECT position, payload FROM events WHERE event_type = 'FailureDiagnosed'"
+        ).fetchone()
         data = json.loads(payload) | {"narrative": "TemporaryIssue"}
         conn.execute("UPDATE events SET payload = ? WHERE position = ?", (json.dumps(data), position))
     result = _run("m1", "--verify", "--db", f"sqlite:///{copy}")
@@ -69,10 +70,16 @@ def test_a_bad_policy_file_names_the_file_and_field_exit_2(db, tmp_path):
     assert f"{policy}: field 'replanning_attempts' must be int, got 1.5" in result.output
 
 
-@pytest.mark.parametrize("args", [
-    ("m1",), ("m1", "--verify", "--policy", "x.toml"), ("--verify",), ("m1", "--all", "--verify"),
-    ("m1", "--verify", "--from", "3"),
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("m1",),
+        ("m1", "--verify", "--policy", "x.toml"),
+        ("--verify",),
+        ("m1", "--all", "--verify"),
+        ("m1", "--verify", "--from", "3"),
+    ],
+)
 def test_contradictory_options_exit_2(db, args):
     result = _run(*args, "--db", f"sqlite:///{db}")
     assert result.exit_code == 2, result.output

@@ -35,10 +35,18 @@ def _wait_until_4_s(node):
 
 def _mission(recorder_class):
     adapter = RecordedAdapter("idmind", [_finished(2.0)])
-    ctx = MissionContext(MissionState("m1", "idmind"), WorldModel.lab(), adapter, RecordedPlanner([]),
-                         RecoveryRules.load(), PolicyConfigured())
-    root = Sequence(FunctionAction("Undock", _undock_start, _undock_running),
-                    FunctionAction("Wait", _wait_until_4_s, _wait_until_4_s))
+    ctx = MissionContext(
+        MissionState("m1", "idmind"),
+        WorldModel.lab(),
+        adapter,
+        RecordedPlanner([]),
+        RecoveryRules.load(),
+        PolicyConfigured(),
+    )
+    root = Sequence(
+        FunctionAction("Undock", _undock_start, _undock_running),
+        FunctionAction("Wait", _wait_until_4_s, _wait_until_4_s),
+    )
     tree = Tree(root, context=ctx, clock=adapter.now)
     recorder = TickRecorder("m1", tree) if recorder_class is TickRecorder else recorder_class("m1", tree, ctx, adapter)
     return adapter, recorder

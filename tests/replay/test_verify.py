@@ -35,8 +35,10 @@ def _copy(case_log, tmp_path):
 
 def _position(db, event_type: str, stream: str = "mission-m41", nth: int = 0, where=lambda p: True) -> int:
     with sqlite3.connect(db) as conn:
-        rows = conn.execute("SELECT position, payload FROM events WHERE event_type = ? AND stream_id = ? "
-                            "ORDER BY position", (event_type, stream)).fetchall()
+        rows = conn.execute(
+            "SELECT position, payload FROM events WHERE event_type = ? AND stream_id = ? ORDER BY position",
+            (event_type, stream),
+        ).fetchall()
     return [pos for pos, payload in rows if where(json.loads(payload))][nth]
 
 
@@ -54,7 +56,7 @@ def test_both_case_study_logs_replay_identically(case_log):
     assert [r.mission_id for r in reports] == ["m41", "m42"]
     assert all(r.identical for r in reports), [r.divergence.describe() for r in reports if r.divergence]
     # Every decision of both missions was re-derived and compared.
-    assert [r.decisions for r in reports][0] >= 30 and reports[1].decisions >= 40
+    assert next(r.decisions for r in reports) >= 30 and reports[1].decisions >= 40
 
 
 def test_a_rewritten_recovery_decision_diverges_at_its_own_position(case_log, tmp_path):
@@ -111,8 +113,11 @@ def test_a_mission_still_running_verifies_up_to_where_its_log_ends(case_log, tmp
         conn.execute("DELETE FROM events WHERE position > ?", (cut,))
     with open_store(f"sqlite:///{db}") as store:
         (report,) = verify(store)
-        recorded = [r for r in store.read_stream("mission-m41")
-                    if r.event_type not in ("SimulationStarted", "PolicyConfigured", "GoalAccepted")]
+        recorded = [
+            r
+            for r in store.read_stream("mission-m41")
+            if r.event_type not in ("SimulationStarted", "PolicyConfigured", "GoalAccepted")
+        ]
     assert report.identical and not report.finished
     assert report.decisions == len(recorded)
 
@@ -135,8 +140,10 @@ def test_skipping_settled_ticks_changes_no_report_and_skips_most_ticks(case_log)
     reports = _same_without_skipping(case_log)
     assert all(r.identical for r in reports)
     with open_store(f"sqlite:///{case_log}") as store:
-        ticks = [max(r.event.tick for r in store.read_stream(f"mission-{m}") if r.event_type == "TreeTicked")
-                 for m in ("m41", "m42")]
+        ticks = [
+            max(r.event.tick for r in store.read_stream(f"mission-{m}") if r.event_type == "TreeTicked")
+            for m in ("m41", "m42")
+        ]
     assert [r.skipped_ticks > 0.8 * n for r, n in zip(reports, ticks)] == [True, True]
 
 

@@ -17,6 +17,7 @@ def _answer_every_help(action: str, after: float = 1.0):
         if type(event).__name__ == "HelpRequested" and "reboot" not in event.options:
             return [ScheduledInput(now + after, "world", OperatorResponded(event.request_id, action, "tester"))]
         return []
+
     return respond
 
 
@@ -25,13 +26,22 @@ def stuck(tmp_path_factory):
     """The retries mission of tests/mission/test_strategies.py: 3 replans, 2 global recoveries, abort."""
     tmp = tmp_path_factory.mktemp("stuck")
     scenario = scenario_file(
-        tmp, "stuck",
+        tmp,
+        "stuck",
         "operators:\n  - {name: operator_warehouse_1, location: warehouse_1, patience: 5}\n"
         "  - {name: operator_workstation_1, location: workstation_1}\n"
         "faults:\n  - {at: 0.0, type: operator_absent, operator: operator_warehouse_1}\n",
-        base="scenario.yaml")
-    case = CaseStudy(name="stuck", scenario=scenario, mission_id="stuck", robot="idmind", orders=(BOX_ORDER,),
-                     responders=(_answer_every_help("retry"),), max_sim_time=3600)
+        base="scenario.yaml",
+    )
+    case = CaseStudy(
+        name="stuck",
+        scenario=scenario,
+        mission_id="stuck",
+        robot="idmind",
+        orders=(BOX_ORDER,),
+        responders=(_answer_every_help("retry"),),
+        max_sim_time=3600,
+    )
     store = store_at(tmp)
     result = run_case(case, store)
     yield store, result
@@ -53,8 +63,9 @@ def test_no_global_recovery_aborts_the_retries_mission_earlier(stuck):
     report = what_if(store, "stuck", policy)
     # The histories agree through the first contextual level, then part where the
     # recorded mission began its first global recovery and the alternative gave up.
-    first_global = next(r.position for r in store.read_stream("mission-stuck")
-                        if r.event_type == "GlobalRecoveryPerformed")
+    first_global = next(
+        r.position for r in store.read_stream("mission-stuck") if r.event_type == "GlobalRecoveryPerformed"
+    )
     assert report.parted_at is not None and report.parted_at < first_global
     assert report.recorded_outcome == "aborted" and report.outcome == "aborted"
     assert report.sim_time < recorded.sim_time / 2
@@ -87,14 +98,17 @@ def test_policy_file_overrides_only_the_fields_it_sets(tmp_path):
     assert policy.name == "what-if:p"
 
 
-@pytest.mark.parametrize("body, message", [
-    ("retries = 1\n", "unknown field 'retries'"),
-    ("replanning_attempts = \"two\"\n", "field 'replanning_attempts' must be int"),
-    ("replanning_attempts = true\n", "field 'replanning_attempts' must be int"),
-    ("replanning_attempts = -1\n", "must be >= 0"),
-    ("tick_period = 0\n", "'tick_period' must be > 0"),
-    ("replanning_attempts = \n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("retries = 1\n", "unknown field 'retries'"),
+        ('replanning_attempts = "two"\n', "field 'replanning_attempts' must be int"),
+        ("replanning_attempts = true\n", "field 'replanning_attempts' must be int"),
+        ("replanning_attempts = -1\n", "must be >= 0"),
+        ("tick_period = 0\n", "'tick_period' must be > 0"),
+        ("replanning_attempts = \n", "not valid TOML"),
+    ],
+)
 def test_bad_policy_files_name_the_file_and_the_field(tmp_path, body, message):
     path = tmp_path / "bad.toml"
     path.write_text(body)

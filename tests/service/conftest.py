@@ -14,8 +14,10 @@ from orchestrator.log import configure_logging
 from orchestrator.service.config import load_config
 from orchestrator.service.server import Daemon
 
-GOAL = {"robot": "idmind", "orders": [{"order_id": "o1", "component_type": "box", "component": "box_1",
-                                       "destination": "workstation_1"}]}
+GOAL = {
+    "robot": "idmind",
+    "orders": [{"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}],
+}
 
 
 @dataclass

@@ -15,8 +15,7 @@ def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(r
     response = running.client.post("/goals", json=GOAL)
     assert response.status_code == 201, response.text
     mission_id = response.json()["mission_id"]
-    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["state"] == "completed"
-                    and v)
+    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["state"] == "completed" and v)
     assert view["delivered"] == ["o1"] and view["robot"] == "idmind" and view["plans"] == 1
     types = [e["event_type"] for e in running.client.get(f"/missions/{mission_id}/events").json()]
     assert types[:2] == ["PolicyConfigured", "GoalAccepted"]
@@ -24,11 +23,17 @@ def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(r
     (goal,) = running.client.get(f"/missions/{mission_id}/events", params={"from_version": 2, "limit": 1}).json()
     assert goal["event_type"] == "GoalAccepted" and goal["payload"]["robot"] == "idmind"
     assert goal["metadata"]["correlation_id"] == mission_id
-    listed = wait_for(lambda: [m for m in running.client.get("/missions", params={"state": "completed"}).json()
-                               if m["mission_id"] == mission_id and m["state"] == "completed"])
+    listed = wait_for(
+        lambda: [
+            m
+            for m in running.client.get("/missions", params={"state": "completed"}).json()
+            if m["mission_id"] == mission_id and m["state"] == "completed"
+        ]
+    )
     assert listed[0]["delivered"] == ["o1"]
-    metrics = wait_for(lambda: (t := running.client.get("/metrics").text) and
-                       'amrorch_missions{state="completed"} 1.0' in t and t)
+    metrics = wait_for(
+        lambda: (t := running.client.get("/metrics").text) and 'amrorch_missions{state="completed"} 1.0' in t and t
+    )
     assert "amrorch_append_seconds_count" in metrics and "amrorch_ticks_total" in metrics
     assert "amrorch_missions_resumed_total 0.0" in metrics and "amrorch_leases_lost_total 0.0" in metrics
 
@@ -56,17 +61,20 @@ def test_a_taken_mission_id_is_a_conflict(running):
 
 
 @pytest.mark.parametrize("running", API_ONLY, indirect=True)
-@pytest.mark.parametrize(("change", "loc"), [
-    ({"robot": "r2d2"}, ["body", "robot"]),
-    ({"orders": [dict(GOAL["orders"][0], destination="moon")]}, ["body", "orders", 0, "destination"]),
-    ({"orders": [dict(GOAL["orders"][0], component_type="sphere")]}, ["body", "orders", 0, "component_type"]),
-    ({"orders": [dict(GOAL["orders"][0], component="cylinder_1")]}, ["body", "orders", 0, "component"]),
-    ({"orders": [dict(GOAL["orders"][0], quantity=0)]}, ["body", "orders", 0, "quantity"]),
-    ({"orders": [dict(GOAL["orders"][0], priority="Urgent")]}, ["body", "orders", 0, "priority"]),
-    ({"orders": []}, ["body", "orders"]),
-    ({"mission_id": "no spaces please"}, ["body", "mission_id"]),
-    ({"extra": 1}, ["body", "extra"]),
-])
+@pytest.mark.parametrize(
+    ("change", "loc"),
+    [
+        ({"robot": "r2d2"}, ["body", "robot"]),
+        ({"orders": [dict(GOAL["orders"][0], destination="moon")]}, ["body", "orders", 0, "destination"]),
+        ({"orders": [dict(GOAL["orders"][0], component_type="sphere")]}, ["body", "orders", 0, "component_type"]),
+        ({"orders": [dict(GOAL["orders"][0], component="cylinder_1")]}, ["body", "orders", 0, "component"]),
+        ({"orders": [dict(GOAL["orders"][0], quantity=0)]}, ["body", "orders", 0, "quantity"]),
+        ({"orders": [dict(GOAL["orders"][0], priority="Urgent")]}, ["body", "orders", 0, "priority"]),
+        ({"orders": []}, ["body", "orders"]),
+        ({"mission_id": "no spaces please"}, ["body", "mission_id"]),
+        ({"extra": 1}, ["body", "extra"]),
+    ],
+)
 def test_an_invalid_goal_is_refused_with_422_naming_the_field(running, change, loc):
     before = running.client.get("/healthz").json()["log_position"]
     response = running.client.post("/goals", json={**GOAL, **change})
@@ -88,12 +96,16 @@ def test_malformed_json_is_422_and_an_unknown_mission_is_404(running):
 def test_operator_answer_is_recorded_once_then_409_and_unknown_requests_are_404(running):
     mission_id = running.client.post("/goals", json=GOAL).json()["mission_id"]
     with open_store(running.db_url) as store:
-        store.append(f"mission-{mission_id}", [HelpRequested(mission_id, "h1", "box missing",
-                                                             ("confirm", "partial", "abort"))], ANY_VERSION)
+        store.append(
+            f"mission-{mission_id}",
+            [HelpRequested(mission_id, "h1", "box missing", ("confirm", "partial", "abort"))],
+            ANY_VERSION,
+        )
     answer = running.client.post("/operator/requests/h1", json={"action": "partial"})
     assert answer.status_code == 422 and answer.json()["detail"][0]["loc"] == ["body", "quantity"]
-    wrong = running.client.post("/operator/requests/h1", json={"action": "change_destination",
-                                                               "destination": "workstation_2"})
+    wrong = running.client.post(
+        "/operator/requests/h1", json={"action": "change_destination", "destination": "workstation_2"}
+    )
     assert wrong.status_code == 422 and wrong.json()["detail"][0]["loc"] == ["body", "action"]
     ok = running.client.post("/operator/requests/h1", json={"action": "partial", "quantity": 1})
     assert ok.status_code == 200, ok.text
@@ -104,8 +116,9 @@ def test_operator_answer_is_recorded_once_then_409_and_unknown_requests_are_404(
     with open_store(running.db_url) as store:
         answers = [r.event for r in store.read_stream("world") if r.event_type == "OperatorResponded"]
     assert [(a.request_id, a.action, a.quantity) for a in answers] == [("h1", "partial", 1)]
-    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["help_requests"][0]
-                    ["answered"] and v)
+    view = wait_for(
+        lambda: (v := running.client.get(f"/missions/{mission_id}").json())["help_requests"][0]["answered"] and v
+    )
     assert view["help_requests"][0]["request_id"] == "h1"
     assert running.client.post("/operator/requests/h9", json={"action": "confirm"}).status_code == 404
 
@@ -113,14 +126,34 @@ def test_operator_answer_is_recorded_once_then_409_and_unknown_requests_are_404(
 @pytest.mark.parametrize("running", API_ONLY, indirect=True)
 def test_openapi_document_lists_the_endpoints(running):
     paths = running.client.get("/openapi.json").json()["paths"]
-    for path in ("/goals", "/missions", "/missions/{mission_id}", "/missions/{mission_id}/events",
-                 "/events/stream", "/operator/requests/{request_id}", "/healthz", "/metrics"):
+    for path in (
+        "/goals",
+        "/missions",
+        "/missions/{mission_id}",
+        "/missions/{mission_id}/events",
+        "/events/stream",
+        "/operator/requests/{request_id}",
+        "/healthz",
+        "/metrics",
+    ):
         assert path in paths
 
 
-SIX_BOXES = {"robot": "idmind", "mission_id": "six", "orders": [{
-    "order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1",
-    "quantity": 6, "priority": "HighPriority", "time_constraint": "TightSchedule"}]}
+SIX_BOXES = {
+    "robot": "idmind",
+    "mission_id": "six",
+    "orders": [
+        {
+            "order_id": "o1",
+            "component_type": "box",
+            "component": "box_1",
+            "destination": "workstation_1",
+            "quantity": 6,
+            "priority": "HighPriority",
+            "time_constraint": "TightSchedule",
+        }
+    ],
+}
 
 
 @pytest.mark.slow
@@ -131,14 +164,19 @@ def test_a_waiting_mission_takes_the_operator_answer_given_over_http(running):
     view = wait_for(lambda: (v := running.client.get("/missions/six").json())["help_requests"] and v)
     assert view["recoveries"] == [{"failure_id": "six-f1", "strategy": "CallHelp", "rule": "Table2Rule6"}]
     (request,) = view["help_requests"]
-    assert running.client.post(f"/operator/requests/{request['request_id']}",
-                               json={"action": "abort", "note": "no boxes today"}).status_code == 200
+    assert (
+        running.client.post(
+            f"/operator/requests/{request['request_id']}", json={"action": "abort", "note": "no boxes today"}
+        ).status_code
+        == 200
+    )
     done = wait_for(lambda: (v := running.client.get("/missions/six").json())["state"] == "aborted" and v)
     assert "aborted the mission" in done["reason"] and done["help_requests"][0]["answered"]
     again = running.client.post(f"/operator/requests/{request['request_id']}", json={"action": "confirm"})
     assert again.status_code == 409
-    metrics = wait_for(lambda: (t := running.client.get("/metrics").text) and
-                       'amrorch_missions{state="aborted"} 1.0' in t and t)
+    metrics = wait_for(
+        lambda: (t := running.client.get("/metrics").text) and 'amrorch_missions{state="aborted"} 1.0' in t and t
+    )
     assert 'amrorch_failures_total{kind="ObjectNotFound"} 1.0' in metrics
     assert 'amrorch_recovery_decisions_total{strategy="CallHelp"} 1.0' in metrics
 
@@ -147,8 +185,9 @@ def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):
     to_ws2 = {"robot": "idmind", "orders": [dict(GOAL["orders"][0], order_id="o2", destination="workstation_2")]}
     first = running.client.post("/goals", json=dict(GOAL, mission_id="one")).json()["mission_id"]
     second = running.client.post("/goals", json=dict(to_ws2, mission_id="two")).json()["mission_id"]
-    done = wait_for(lambda: (v := running.client.get(f"/missions/{second}").json())["state"] in
-                    ("completed", "aborted") and v)
+    done = wait_for(
+        lambda: (v := running.client.get(f"/missions/{second}").json())["state"] in ("completed", "aborted") and v
+    )
     one = running.client.get(f"/missions/{first}/events").json()
     two = running.client.get(f"/missions/{second}/events").json()
     assert done["state"] == "completed" and done["delivered"] == ["o2"]

@@ -22,8 +22,7 @@ def test_the_shipped_example_is_the_defaults():
 def test_environment_overrides_the_file_and_options_override_both(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[http]\nport = 9001\nhost = "127.0.0.1"\n[policy]\ntick_period = 0.5\n')
-    env = {"AMRORCH_HTTP_PORT": "9002", "AMRORCH_DATABASE_URL": "sqlite:///x.db",
-           "AMRORCH_FLEET_SIM_SPEED": "4"}
+    env = {"AMRORCH_HTTP_PORT": "9002", "AMRORCH_DATABASE_URL": "sqlite:///x.db", "AMRORCH_FLEET_SIM_SPEED": "4"}
     config = load_config(path, environ=env, overrides={"http.port": 9003, "http.host": None})
     assert config.http.port == 9003 and config.http.host == "127.0.0.1"
     assert config.database.url == "sqlite:///x.db" and config.fleet.sim_speed == 4.0
@@ -31,12 +30,15 @@ def test_environment_overrides_the_file_and_options_override_both(tmp_path):
     assert load_config(environ={"AMRORCH_CONFIG": str(path)}).http.port == 9001
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("[htp]\nport = 1\n", "unknown section [htp]"),
-    ("[http]\nprot = 1\n", "unknown key http.prot"),
-    ("[http]\nport = 'x'\n", "http.port: expected int"),
-    ("[http\n", "line 1"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[htp]\nport = 1\n", "unknown section [htp]"),
+        ("[http]\nprot = 1\n", "unknown key http.prot"),
+        ("[http]\nport = 'x'\n", "http.port: expected int"),
+        ("[http\n", "line 1"),
+    ],
+)
 def test_a_bad_file_names_the_file_and_the_key(tmp_path, text, message):
     path = tmp_path / "bad.toml"
     path.write_text(text)
@@ -50,14 +52,17 @@ def test_a_bad_environment_value_names_the_variable():
         load_config(environ={"AMRORCH_WORKERS_COUNT": "many"})
 
 
-@pytest.mark.parametrize(("overrides", "message"), [
-    ({"http.host": "0.0.0.0"}, "set http.token"),
-    ({"workers.count": -1}, "must be >= 0"),
-    ({"workers.heartbeat": 6.0}, "at most half of workers.lease_ttl"),
-    ({"workers.capacity": 0}, "must be >= 1"),
-    ({"fleet.source": "ros:lab"}, "only `sim:<scenario>`"),
-    ({"fleet.sim_speed": -1.0}, "must be >= 0"),
-])
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"http.host": "0.0.0.0"}, "set http.token"),
+        ({"workers.count": -1}, "must be >= 0"),
+        ({"workers.heartbeat": 6.0}, "at most half of workers.lease_ttl"),
+        ({"workers.capacity": 0}, "must be >= 1"),
+        ({"fleet.source": "ros:lab"}, "only `sim:<scenario>`"),
+        ({"fleet.sim_speed": -1.0}, "must be >= 0"),
+    ],
+)
 def test_refused_combinations(overrides, message):
     with pytest.raises(ConfigurationError, match=message):
         load_config(environ={}, overrides=overrides).check()

@@ -21,8 +21,12 @@ def count(url: str) -> int:
 
 
 def test_one_daemon_projects_the_other_forwards_and_takes_over_when_it_stops(pg_url, tmp_path):
-    settings = {"workers.count": 0, "sparql.projection": str(tmp_path / "projection"),
-                "workers.lease_ttl": 1.0, "workers.heartbeat": 0.2}
+    settings = {
+        "workers.count": 0,
+        "sparql.projection": str(tmp_path / "projection"),
+        "workers.lease_ttl": 1.0,
+        "workers.heartbeat": 0.2,
+    }
     first, first_thread = start_daemon(pg_url, **settings)
     second, second_thread = start_daemon(pg_url, **settings)
     try:

@@ -8,8 +8,9 @@ import pytest
 from tests.service.conftest import GOAL
 
 
-@pytest.mark.parametrize("running", [{"http.host": "0.0.0.0", "http.token": "s3cret", "workers.count": 0}],
-                         indirect=True)
+@pytest.mark.parametrize(
+    "running", [{"http.host": "0.0.0.0", "http.token": "s3cret", "workers.count": 0}], indirect=True
+)
 def test_bearer_token_is_required_when_not_on_loopback(running):
     assert running.daemon.config.http.host == "0.0.0.0"
     assert running.client.get("/missions").status_code == 401

@@ -36,29 +36,52 @@ ROBOTS = fleet_names(3)
 def shuttle(i: int) -> GoalIn:
     """box_1 back and forth between two workstations: each goal needs the one before it done."""
     destination = "workstation_2" if i % 2 == 0 else "workstation_1"
-    return GoalIn.model_validate({"robot": "idmind", "mission_id": f"m{i:02d}", "orders": [
-        {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": destination}]})
+    return GoalIn.model_validate(
+        {
+            "robot": "idmind",
+            "mission_id": f"m{i:02d}",
+            "orders": [{"order_id": "o1", "component_type": "box", "component": "box_1", "destination": destination}],
+        }
+    )
 
 
 def fleet_shuttle(i: int) -> GoalIn:
     """Mission i of the three-robot fleet: robot i % 3 moves its own box to the other workstation."""
     k = i % len(ROBOTS)
     trip = i // len(ROBOTS)
-    return GoalIn.model_validate({"robot": ROBOTS[k], "mission_id": f"m{i:02d}", "orders": [
-        {"order_id": "o1", "component_type": "box", "component": f"box_ws2_{k + 1:02d}",
-         "destination": ("workstation_1", "workstation_2")[trip % 2]}]})
+    return GoalIn.model_validate(
+        {
+            "robot": ROBOTS[k],
+            "mission_id": f"m{i:02d}",
+            "orders": [
+                {
+                    "order_id": "o1",
+                    "component_type": "box",
+                    "component": f"box_ws2_{k + 1:02d}",
+                    "destination": ("workstation_1", "workstation_2")[trip % 2],
+                }
+            ],
+        }
+    )
 
 
 def start_worker(db_url: str, name: str, log_dir: Path, scenario: Path) -> subprocess.Popen:
-    env = dict(os.environ, AMRORCH_WORKERS_LEASE_TTL="2", AMRORCH_WORKERS_HEARTBEAT="0.5",
-               AMRORCH_FLEET_SOURCE=f"sim:{scenario}", AMRORCH_WORKERS_CAPACITY="1",  # one mission a worker
-               AMRORCH_LOG_FORMAT="json", AMRORCH_LOG_LEVEL="info")
+    env = dict(
+        os.environ,
+        AMRORCH_WORKERS_LEASE_TTL="2",
+        AMRORCH_WORKERS_HEARTBEAT="0.5",
+        AMRORCH_FLEET_SOURCE=f"sim:{scenario}",
+        AMRORCH_WORKERS_CAPACITY="1",  # one mission a worker
+        AMRORCH_LOG_FORMAT="json",
+        AMRORCH_LOG_LEVEL="info",
+    )
     with open(log_dir / f"{name}.log", "wb") as out:
-        return subprocess.Popen([AMRORCH, "worker", "--db", db_url, "--id", name], env=env,
-                                stdout=subprocess.DEVNULL, stderr=out)
+        return subprocess.Popen(
+            [AMRORCH, "worker", "--db", db_url, "--id", name], env=env, stdout=subprocess.DEVNULL, stderr=out
+        )
 
 
-def running_mission(store) -> tuple[str, str] | None:  # noqa: ANN001
+def running_mission(store) -> tuple[str, str] | None:
     """(mission, holder) of a mission that has planned and not ended, held by a live lease."""
     for lease in LeaseTable(store).leases("mission:"):
         if lease.holder is None:
@@ -86,7 +109,7 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
         workers[victim].wait(10)
         wait_for(lambda: _completed(store) == MISSIONS, timeout=300, interval=0.2)
     finally:
-        for name, process in workers.items():
+        for _name, process in workers.items():
             if process.poll() is None:
                 process.send_signal(signal.SIGTERM)
         codes = {name: process.wait(60) for name, process in workers.items()}
@@ -100,8 +123,11 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
         by_stream.setdefault(r.stream_id, []).append(r)
     for stream_id, items in by_stream.items():
         assert [r.stream_version for r in items] == list(range(1, len(items) + 1)), stream_id
-    outcomes = {s: [r.event_type for r in items if r.event_type in ("MissionCompleted", "MissionAborted")]
-                for s, items in by_stream.items() if s.startswith("mission-")}
+    outcomes = {
+        s: [r.event_type for r in items if r.event_type in ("MissionCompleted", "MissionAborted")]
+        for s, items in by_stream.items()
+        if s.startswith("mission-")
+    }
     assert outcomes == {f"mission-m{i:02d}": ["MissionCompleted"] for i in range(MISSIONS)}, logs
 
     # The workers shared the fleet: every one drove missions, and missions ran at the same time.
@@ -109,8 +135,9 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
     assert {e.worker_id for e in taken} == set(workers)
     spans = {}
     for r in records:
-        if r.correlation_id in {f"m{i:02d}" for i in range(MISSIONS)} and r.event_type == "SimulationStarted" \
-                or r.event_type in ("MissionCompleted",):
+        if (
+            r.correlation_id in {f"m{i:02d}" for i in range(MISSIONS)} and r.event_type == "SimulationStarted"
+        ) or r.event_type in ("MissionCompleted",):
             start, _ = spans.get(r.correlation_id, (r.position, r.position))
             spans[r.correlation_id] = (start, r.position)
     assert any(a[0] < b[1] and b[0] < a[1] for m, a in spans.items() for n, b in spans.items() if m < n)
@@ -119,8 +146,11 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
     holder_of = {(e.lease, e.epoch): e.worker_id for e in taken}
     for i in range(MISSIONS):
         mission_id = f"m{i:02d}"
-        epochs = [r.metadata.get("epoch") for r in records
-                  if r.correlation_id == mission_id and r.event_type not in ("PolicyConfigured", "GoalAccepted")]
+        epochs = [
+            r.metadata.get("epoch")
+            for r in records
+            if r.correlation_id == mission_id and r.event_type not in ("PolicyConfigured", "GoalAccepted")
+        ]
         assert None not in epochs and epochs == sorted(epochs), (mission_id, epochs)
     victim_epochs = sorted(e.epoch for e in taken if e.lease == f"mission:{victim_mission}")
     assert victim_epochs[:2] == [1, 2], victim_epochs
@@ -132,14 +162,15 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
 
     # The whole log replays: every decision re-derived once, in order.
     reports = verify(store, records=records)
-    assert len(reports) == MISSIONS and all(r.identical for r in reports), \
-        [r.divergence.describe() for r in reports if r.divergence]
+    assert len(reports) == MISSIONS and all(r.identical for r in reports), [
+        r.divergence.describe() for r in reports if r.divergence
+    ]
     beats = [r.event for r in by_stream["system"] if r.event_type == "WorkerHeartbeat"]
     assert {b.worker_id for b in beats} == set(workers)
     store.close()
 
 
-def _completed(store) -> int:  # noqa: ANN001
+def _completed(store) -> int:
     return sum(1 for r in store.read_all(decode=False) if r.event_type == "MissionCompleted")
 
 
@@ -190,10 +221,18 @@ def test_serve_with_workers_3_runs_two_child_workers_restarts_a_dead_one_and_sto
     from tests.service.test_shutdown import free_port
 
     port = free_port()
-    env = dict(os.environ, AMRORCH_WORKERS_LEASE_TTL="2", AMRORCH_WORKERS_HEARTBEAT="0.5",
-               AMRORCH_SPARQL_PROJECTION=str(tmp_path / "projection"))
-    daemon = subprocess.Popen([AMRORCH, "serve", "--db", pg_url, "--port", str(port), "--workers", "3"], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    env = dict(
+        os.environ,
+        AMRORCH_WORKERS_LEASE_TTL="2",
+        AMRORCH_WORKERS_HEARTBEAT="0.5",
+        AMRORCH_SPARQL_PROJECTION=str(tmp_path / "projection"),
+    )
+    daemon = subprocess.Popen(
+        [AMRORCH, "serve", "--db", pg_url, "--port", str(port), "--workers", "3"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     store = open_store(pg_url)
 
     def started() -> list:

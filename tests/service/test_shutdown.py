@@ -31,8 +31,9 @@ def test_sigterm_halts_the_running_mission_between_ticks_and_exits_0(tmp_path):
     db_url = f"sqlite:///{tmp_path / 'log.db'}"
     port = free_port()
     env = dict(os.environ, AMRORCH_FLEET_SIM_SPEED="10", AMRORCH_LOG_FORMAT="json")
-    process = subprocess.Popen([AMRORCH, "serve", "--db", db_url, "--port", str(port)], env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    process = subprocess.Popen(
+        [AMRORCH, "serve", "--db", db_url, "--port", str(port)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     try:
         client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
         wait_for(lambda: _up(client), timeout=60)
@@ -103,8 +104,9 @@ def test_restart_starts_accepted_goals_and_resumes_missions_halted_mid_run(tmp_p
     assert later["delivered"] == ["o1"]
     assert cut["state"] == "completed" and cut["delivered"] == ["o1"]
     with open_store(db_url) as store:
-        kinds = [r.event_type for r in store.read_stream("system")
-                 if r.event_type in ("WorkerStarted", "WorkerStopped")]
+        kinds = [
+            r.event_type for r in store.read_stream("system") if r.event_type in ("WorkerStarted", "WorkerStopped")
+        ]
         stream = store.read_stream("mission-cut")
         # One history: the halt, then the resumed ticks, versions without a gap; and a replay
         # re-derives every decision of it, the halt included.
@@ -112,5 +114,6 @@ def test_restart_starts_accepted_goals_and_resumes_missions_halted_mid_run(tmp_p
         assert [r.event_type for r in stream].count("MissionHalted") == 1
         reports = verify(store)
     assert kinds == ["WorkerStarted", "WorkerStopped"] * 2
-    assert [r.mission_id for r in reports] == ["cut", "later"] and all(r.identical for r in reports), \
-        [r.divergence.describe() for r in reports if r.divergence]
+    assert [r.mission_id for r in reports] == ["cut", "later"] and all(r.identical for r in reports), [
+        r.divergence.describe() for r in reports if r.divergence
+    ]

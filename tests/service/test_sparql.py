@@ -19,6 +19,7 @@ def test_sparql_endpoint_answers_over_the_daemon_log(running):
     assert int(rows[0]["n"]["value"]) > 0
     bad = running.client.get("/sparql", params={"query": "SELECT WHERE {"})
     assert bad.status_code == 400
-    post = running.client.post("/sparql", content="SELECT ?s WHERE { ?s ?p ?o } LIMIT 1",
-                               headers={"content-type": "application/sparql-query"})
+    post = running.client.post(
+        "/sparql", content="SELECT ?s WHERE { ?s ?p ?o } LIMIT 1", headers={"content-type": "application/sparql-query"}
+    )
     assert post.status_code == 200 and "results" in post.json()

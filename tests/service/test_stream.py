@@ -48,8 +48,9 @@ def test_event_stream_delivers_events_appended_while_connected(running):
     import threading
 
     got: list[list[dict[str, str]]] = []
-    reader = threading.Thread(target=lambda: got.append(read_events(
-        f"{running.url}/events/stream", 2, headers={"Last-Event-ID": "1"})))
+    reader = threading.Thread(
+        target=lambda: got.append(read_events(f"{running.url}/events/stream", 2, headers={"Last-Event-ID": "1"}))
+    )
     reader.start()
     running.client.post("/goals", json=dict(GOAL, mission_id="live"))
     reader.join(30)

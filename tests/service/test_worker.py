@@ -34,7 +34,9 @@ LAB = SimulatedFleet("lab", seed=1)
 def test_two_goals_for_one_robot_run_one_after_the_other_and_decide_as_alone(tmp_path):
     alone = open_store(f"sqlite:///{tmp_path / 'alone.db'}")
     # What the worker's simulation of m_one is: the lab where the shipped world has things, its seed.
-    sim = SimAdapter.from_scenario(scenario_at(load_scenario("lab"), WorldModel.lab(), "idmind"), mission_seed(1, "m_one"))
+    sim = SimAdapter.from_scenario(
+        scenario_at(load_scenario("lab"), WorldModel.lab(), "idmind"), mission_seed(1, "m_one")
+    )
     solo = MissionRunner(alone, sim, mission_id="m_solo", robot="idmind", orders=[ORDER]).run()
     store = open_store(f"sqlite:///{tmp_path / 'worker.db'}")
     goal = GoalIn.model_validate(GOAL)

@@ -49,8 +49,9 @@ class RobotAdapterContract:
         self.wait(adapter, 1.0)
         assert adapter.now() > before
 
-    @pytest.mark.parametrize("action, args", [("fly", {}), ("move_base", {"r": "idmind"}),
-                                              ("dock", {"r": "idmind", "x": "1"})])
+    @pytest.mark.parametrize(
+        "action, args", [("fly", {}), ("move_base", {"r": "idmind"}), ("dock", {"r": "idmind", "x": "1"})]
+    )
     def test_malformed_calls_raise_action_rejected(self, action, args):
         with pytest.raises(ActionRejected):
             self.make_adapter().start(action, args)

@@ -32,5 +32,3 @@ def fault(at, type, target, **kw):
     if "rect" in kw:
         kw["rect"] = Rect(*kw["rect"])
     return Fault(at=at, type=type, target=target, **kw)
-
-

@@ -1,6 +1,4 @@
 import pytest
-from tests.sim.adapter_contract import RobotAdapterContract
-from tests.sim.simkit import lab_adapter, run_to_end
 
 from orchestrator.robot import (
     FAILURE_KINDS,
@@ -11,6 +9,8 @@ from orchestrator.robot import (
     SteppedAdapter,
 )
 from sim.adapter import SimAdapter
+from tests.sim.adapter_contract import RobotAdapterContract
+from tests.sim.simkit import lab_adapter, run_to_end
 
 FIG_6 = [
     ("undock", {"r": "idmind"}),
@@ -97,11 +97,13 @@ def test_halt_stops_the_robot_and_the_handle_reads_halted():
 
 def test_actions_refuse_the_wrong_robot_state():
     adapter = lab_adapter()
-    docked = run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1",
-                                                             "r": "idmind"}))
+    docked = run_to_end(
+        adapter, adapter.start("move_base", {"source": "dock", "destination": "warehouse_1", "r": "idmind"})
+    )
     assert docked.failure_kind == "SoftwareError" and "undock first" in docked.detail
-    far = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_2", "o": "cylinder_1",
-                                                                   "r": "idmind"}))
+    far = run_to_end(
+        adapter, adapter.start("wait_until_loading", {"l": "warehouse_2", "o": "cylinder_1", "r": "idmind"})
+    )
     assert far.failure_kind == "SoftwareError" and "not at it" in far.detail
     run_to_end(adapter, adapter.start("undock", {"r": "idmind"}))
     run_to_end(adapter, adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}))
@@ -166,7 +168,8 @@ def test_observations_are_handed_out_once_each_in_order():
     run_to_end(adapter, adapter.start("wait_until_loading", {"l": "workstation_2", "o": "box_1", "r": "idmind"}))
     second = adapter.observations()
     assert second[0].t >= first[-1].t and [r.data["component"] for r in second if r.kind == "inventory"] == [
-        "box_ws2_01"]
+        "box_ws2_01"
+    ]
     assert adapter.observations() == []
     with pytest.raises(ActionRejected, match="without a trace"):
         SimAdapter.from_scenario("lab", seed=1, trace=False).observations()

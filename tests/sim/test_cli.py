@@ -66,7 +66,8 @@ def test_sim_run_can_append_its_trace_to_the_event_log(tmp_path):
         assert all(r.correlation_id == "m41" for r in mission)
         assert mission[-1].sim_time > 10.0
         assert store.read_stream("robot-idmind") and not any(
-            isinstance(r.event, InventoryChanged) for r in store.read_stream("world"))
+            isinstance(r.event, InventoryChanged) for r in store.read_stream("world")
+        )
     finally:
         store.close()
 

@@ -6,9 +6,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from tests.sim.simkit import lab_adapter
 
 from sim.driver import ScriptDriver
+from tests.sim.simkit import lab_adapter
 
 SIM = Path(__file__).resolve().parents[2] / "sim"
 
@@ -52,8 +52,11 @@ def _wall_clock_uses(tree: ast.AST) -> list[int]:
 
 
 def test_sim_never_reads_the_wall_clock_or_unseeded_randomness():
-    offenders = [f"{p.name}:{n}" for p in sorted(SIM.glob("*.py"))
-                 for n in _wall_clock_uses(ast.parse(p.read_text(encoding="utf-8")))]
+    offenders = [
+        f"{p.name}:{n}"
+        for p in sorted(SIM.glob("*.py"))
+        for n in _wall_clock_uses(ast.parse(p.read_text(encoding="utf-8")))
+    ]
     assert offenders == []
     assert _wall_clock_uses(ast.parse("import time\nfrom uuid import uuid4\nx = datetime.now()")) == [1, 2, 3]
 
@@ -64,8 +67,22 @@ def test_trace_is_identical_across_processes_with_different_hash_seeds(tmp_path)
     for hash_seed in ("1", "2"):
         out = tmp_path / f"t{hash_seed}.jsonl"
         env = {**os.environ, "PYTHONHASHSEED": hash_seed}
-        subprocess.run([sys.executable, "-c", "from orchestrator.cli import main; main()",
-                        "sim", "run", "case_4_2", "--seed", "4", "-o", str(out)],
-                       check=True, env=env, capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                "from orchestrator.cli import main; main()",
+                "sim",
+                "run",
+                "case_4_2",
+                "--seed",
+                "4",
+                "-o",
+                str(out),
+            ],
+            check=True,
+            env=env,
+            capture_output=True,
+        )
         outputs.append(out.read_bytes())
     assert outputs[0] == outputs[1] and b"PathPlanningProblem" in outputs[0]

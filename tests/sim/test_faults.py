@@ -1,6 +1,5 @@
-from tests.sim.simkit import fault, lab_adapter, run_to_end
-
 from orchestrator.robot import ActionStatus
+from tests.sim.simkit import fault, lab_adapter, run_to_end
 
 R = "idmind"
 
@@ -16,8 +15,12 @@ def undocked(**kw):
 
 
 def test_closed_corridor_leaves_no_path_to_warehouse_1_and_reopening_restores_it():
-    adapter = undocked(faults=[fault(1.0, "close_corridor", "corridor_warehouse_1"),
-                               fault(10.0, "open_corridor", "corridor_warehouse_1")])
+    adapter = undocked(
+        faults=[
+            fault(1.0, "close_corridor", "corridor_warehouse_1"),
+            fault(10.0, "open_corridor", "corridor_warehouse_1"),
+        ]
+    )
     blocked = run_to_end(adapter, go(adapter, "warehouse_1"))
     assert (blocked.failure_kind, adapter.now() < 3.0) == ("PathPlanningProblem", True)
     assert run_to_end(adapter, go(adapter, "warehouse_2")).status is ActionStatus.SUCCESS  # elsewhere is fine
@@ -91,7 +94,7 @@ def test_software_crash_needs_a_restart():
 def test_back_up_and_clear_reverses_along_the_heading():
     adapter = undocked()
     run_to_end(adapter, go(adapter, "warehouse_2"))
-    x, y, theta = adapter.fleet.robots[R].pose
+    x, y, _theta = adapter.fleet.robots[R].pose
     assert run_to_end(adapter, adapter.back_up_and_clear(R)).status is ActionStatus.SUCCESS
     bx, by, _ = adapter.fleet.robots[R].pose
     assert abs(((x - bx) ** 2 + (y - by) ** 2) ** 0.5 - 0.3) < 1e-9

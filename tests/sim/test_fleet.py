@@ -1,11 +1,11 @@
 import pytest
-from tests.sim.simkit import lab_adapter, run_to_end
 
 from orchestrator.robot import ActionStatus
 from sim.adapter import SimAdapter
 from sim.driver import OrderDriver
 from sim.fleet import Fleet
 from sim.warehouse import drop_locations, generate_warehouse, pick_locations
+from tests.sim.simkit import lab_adapter, run_to_end
 
 R = "idmind"
 
@@ -31,8 +31,9 @@ def test_control_ticks_fall_on_multiples_of_dt_whenever_a_move_starts():
     adapter.advance(0.037)
     handle = adapter.start("move_base", {"source": "dock", "destination": "workstation_2", "r": R})
     assert run_to_end(adapter, handle).status is ActionStatus.SUCCESS
-    (finished,) = [r for r in adapter.fleet.trace.records
-                   if r.kind == "action_finished" and r.data["action"] == "move_base"]
+    (finished,) = [
+        r for r in adapter.fleet.trace.records if r.kind == "action_finished" and r.data["action"] == "move_base"
+    ]
     assert abs(finished.t * 10 - round(finished.t * 10)) < 1e-6
 
 
@@ -59,8 +60,9 @@ def test_generated_warehouse_has_free_locations_and_bounds_its_fleet():
 def _warehouse_run(seed):
     grid, scenario = generate_warehouse(3)
     fleet = Fleet(scenario, seed, grid=grid)
-    driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario),
-                         rate=3 / 120.0, seed=seed)
+    driver = OrderDriver(
+        SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario), rate=3 / 120.0, seed=seed
+    )
     stats = driver.run(400.0)
     return stats, fleet.inventory.counts(), fleet.control_steps
 
@@ -81,8 +83,7 @@ def _one_robot_run(faults, until=300.0, battery=1.0):
     robots = tuple(dataclasses.replace(r, battery=battery) for r in scenario.robots)
     scenario = dataclasses.replace(scenario, faults=tuple(faults), robots=robots)
     fleet = Fleet(scenario, 2, grid=grid)
-    driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario),
-                         rate=1 / 60.0, seed=2)
+    driver = OrderDriver(SimAdapter(fleet), pick_locations(scenario), drop_locations(scenario), rate=1 / 60.0, seed=2)
     return driver.run(until)
 
 
@@ -111,14 +112,17 @@ def test_reserved_spots_are_never_shared_and_busy_spots_make_robots_wait():
     driver = OrderDriver(SimAdapter(fleet), ["pick_1_1w"], ["drop_s1"], rate=1 / 10.0, seed=3)
     stats = driver.run(400.0)
     assert stats.delivered >= 2 and stats.failures == {}
-    moves = [(r.t, r.data["robot"], r.data["args"][1]) for r in fleet.trace.records
-             if r.kind == "action_started" and r.data["action"] == "move_base"]
+    moves = [
+        (r.t, r.data["robot"], r.data["args"][1])
+        for r in fleet.trace.records
+        if r.kind == "action_started" and r.data["action"] == "move_base"
+    ]
     for spot in ("pick_1_1w", "drop_s1"):
         # A robot holds a spot from heading for it until its next move (it leaves).
         spans = []
         for i, (t, robot, destination) in enumerate(moves):
             if destination == spot:
-                leave = next((t2 for t2, r2, _ in moves[i + 1:] if r2 == robot), fleet.now)
+                leave = next((t2 for t2, r2, _ in moves[i + 1 :] if r2 == robot), fleet.now)
                 spans.append((t, leave))
         assert len(spans) >= 2
         assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:])), (spot, spans)  # one robot at a time

@@ -10,8 +10,14 @@ from sim.gridmap import FREE, OCCUPIED, UNKNOWN, MapError, OccupancyGrid
 
 def write_map(tmp_path, pixels, **fields):
     Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(tmp_path / "m.pgm")
-    meta = {"image": "m.pgm", "resolution": 0.5, "origin": "[1.0, 2.0, 0.0]", "negate": 0,
-            "occupied_thresh": 0.65, "free_thresh": 0.196}
+    meta = {
+        "image": "m.pgm",
+        "resolution": 0.5,
+        "origin": "[1.0, 2.0, 0.0]",
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+    }
     meta.update(fields)
     text = "".join(f"{k}: {v}\n" for k, v in meta.items() if v is not None)
     (tmp_path / "m.yaml").write_text(text)
@@ -20,8 +26,7 @@ def write_map(tmp_path, pixels, **fields):
 
 def test_load_follows_ros_convention_origin_is_lower_left_and_row_zero_is_top(tmp_path):
     # 2 rows x 3 cols image: top row black (occupied) at the left, grey unknown in the middle.
-    pixels = [[0, 205, 254],
-              [254, 254, 254]]
+    pixels = [[0, 205, 254], [254, 254, 254]]
     grid = OccupancyGrid.load(write_map(tmp_path, pixels))
     assert grid.shape == (2, 3)
     # state row 0 is the image's bottom row
@@ -62,16 +67,19 @@ def test_missing_field_names_the_file_and_the_field(tmp_path, field):
         OccupancyGrid.load(path)
 
 
-@pytest.mark.parametrize("fields, message", [
-    ({"resolution": "-1"}, "field 'resolution' must be positive"),
-    ({"resolution": "fast"}, "field 'resolution' must be a number"),
-    ({"origin": "[0, 0]"}, "field 'origin' must be"),
-    ({"origin": "[0, 0, 0.5]"}, "rotated maps are not supported"),
-    ({"negate": "2"}, "field 'negate' must be 0 or 1"),
-    ({"free_thresh": "0.9"}, "free_thresh < occupied_thresh"),
-    ({"image": "nope.pgm"}, "field 'image': file .*nope.pgm not found"),
-    ({"mode": "scale"}, "field 'mode'"),
-])
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"resolution": "-1"}, "field 'resolution' must be positive"),
+        ({"resolution": "fast"}, "field 'resolution' must be a number"),
+        ({"origin": "[0, 0]"}, "field 'origin' must be"),
+        ({"origin": "[0, 0, 0.5]"}, "rotated maps are not supported"),
+        ({"negate": "2"}, "field 'negate' must be 0 or 1"),
+        ({"free_thresh": "0.9"}, "free_thresh < occupied_thresh"),
+        ({"image": "nope.pgm"}, "field 'image': file .*nope.pgm not found"),
+        ({"mode": "scale"}, "field 'mode'"),
+    ],
+)
 def test_bad_fields_are_reported_with_file_and_field(tmp_path, fields, message):
     with pytest.raises(MapError, match=message) as info:
         OccupancyGrid.load(write_map(tmp_path, [[254]], **fields))

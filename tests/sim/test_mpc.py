@@ -3,9 +3,8 @@
 import math
 
 import numpy as np
-import pytest
-
 import osqp
+import pytest
 
 from sim.mpc import LtvMpc, MpcParams, build_qp_loops, wrap_angle
 from sim.refpath import RefPath
@@ -14,8 +13,11 @@ from sim.refpath import RefPath
 def unicycle(state, v, w, dt):
     x, y, th = state
     if abs(w) > 1e-9:
-        return (x + v / w * (math.sin(th + w * dt) - math.sin(th)),
-                y - v / w * (math.cos(th + w * dt) - math.cos(th)), th + w * dt)
+        return (
+            x + v / w * (math.sin(th + w * dt) - math.sin(th)),
+            y - v / w * (math.cos(th + w * dt) - math.cos(th)),
+            th + w * dt,
+        )
     return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
 
 
@@ -41,14 +43,14 @@ def run(points, start, params=MpcParams(), steps=600, fast=True):
 
 
 def test_tracks_a_straight_line_from_a_lateral_offset():
-    ref, states, inputs, errors = run([(0.0, 0.0), (8.0, 0.0)], (0.0, 0.15, 0.0))
+    _ref, states, _inputs, errors = run([(0.0, 0.0), (8.0, 0.0)], (0.0, 0.15, 0.0))
     assert abs(errors[0]) > 0.1
-    assert np.abs(errors[len(errors) // 2:]).max() < 0.01  # converged onto the line
+    assert np.abs(errors[len(errors) // 2 :]).max() < 0.01  # converged onto the line
     assert math.dist(states[-1][:2], (8.0, 0.0)) < 0.03
 
 
 def test_tracks_an_l_shaped_path_within_two_centimetres_rms():
-    ref, states, inputs, errors = run([(0.0, 0.0), (6.0, 0.0), (6.0, 5.0)], (0.0, 0.0, 0.0))
+    _ref, states, _inputs, errors = run([(0.0, 0.0), (6.0, 0.0), (6.0, 5.0)], (0.0, 0.0, 0.0))
     assert math.dist(states[-1][:2], (6.0, 5.0)) < 0.03
     assert np.sqrt(np.mean(errors**2)) < 0.02
     assert np.abs(errors).max() < 0.05
@@ -88,9 +90,13 @@ def test_in_place_updates_solve_the_same_qp_as_one_built_from_scratch():
         xr, yr, thr, vr, wr = ref.window(1.0 * k, N, dt)
         res = mpc.control(state, (xr, yr, thr, vr, wr), (0.3, 0.1))
         e0 = [state[0] - xr[0], state[1] - yr[0], float(wrap_angle(state[2] - thr[0]))]
-        residual = np.column_stack((xr[:N] + dt * vr[:N] * np.cos(thr[:N]) - xr[1:],
-                                    yr[:N] + dt * vr[:N] * np.sin(thr[:N]) - yr[1:],
-                                    thr[:N] + dt * wr[:N] - thr[1:]))
+        residual = np.column_stack(
+            (
+                xr[:N] + dt * vr[:N] * np.cos(thr[:N]) - xr[1:],
+                yr[:N] + dt * vr[:N] * np.sin(thr[:N]) - yr[1:],
+                thr[:N] + dt * wr[:N] - thr[1:],
+            )
+        )
         P, q, A, lo, hi = build_qp_loops(p, e0, thr[:N], vr[:N], wr[:N], residual, (0.3, 0.1))
         fresh = osqp.OSQP()
         fresh.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-9, eps_rel=1e-9, max_iter=50000, polishing=True)
@@ -99,9 +105,14 @@ def test_in_place_updates_solve_the_same_qp_as_one_built_from_scratch():
         assert (res.v, res.w) == pytest.approx((vr[0] + x[nx], wr[0] + x[nx + 1]), abs=1e-4)
 
 
-@pytest.mark.parametrize("fields, message", [({"horizon": 0}, "horizon must be an integer"),
-                                             ({"dt": 0.0}, "dt must be positive"),
-                                             ({"v_min": 1.0}, "need v_min < v_max")])
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"horizon": 0}, "horizon must be an integer"),
+        ({"dt": 0.0}, "dt must be positive"),
+        ({"v_min": 1.0}, "need v_min < v_max"),
+    ],
+)
 def test_bad_mpc_parameters_are_rejected(fields, message):
     with pytest.raises(ValueError, match=message):
         MpcParams(**fields)

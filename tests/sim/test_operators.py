@@ -3,8 +3,12 @@ from sim.kernel import Scheduler
 from sim.operators import LOAD, UNLOAD, Operator, Request
 from sim.scenario import OperatorSpec
 
-ITEMS = [("box_1", "box", "warehouse_1"), ("box_2", "box", "warehouse_1"), ("box_3", "box", "warehouse_1"),
-         ("cyl_1", "Cylinder", "warehouse_2")]
+ITEMS = [
+    ("box_1", "box", "warehouse_1"),
+    ("box_2", "box", "warehouse_1"),
+    ("box_3", "box", "warehouse_1"),
+    ("cyl_1", "Cylinder", "warehouse_2"),
+]
 
 
 def make(seed=1, **spec):
@@ -25,7 +29,7 @@ def test_loading_moves_the_named_component_onto_the_robot_after_a_drawn_time():
     sched, inv, op = make(load_time=(10.0, 20.0))
     _, done = request(op)
     sched.run_until(100.0)
-    (t, outcome), = done
+    ((t, outcome),) = done
     assert 10.0 <= t <= 20.0
     assert outcome.failure_kind is None and outcome.components == ("box_1",)
     assert inv.holder_of("box_1") == "r1" and outcome.changes[0].previous == "warehouse_1"
@@ -43,7 +47,7 @@ def test_same_seed_same_timing_and_different_seeds_differ():
 
 
 def test_missing_component_is_object_not_found_and_same_type_substitutes():
-    sched, inv, op = make()
+    sched, _inv, op = make()
     _, missing = request(op, component="cyl_1")
     _, substitute = request(op, component="box_9")  # catalogued box, not present: take another box
     sched.run_until(1000.0)

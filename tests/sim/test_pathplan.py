@@ -102,7 +102,7 @@ def test_coarse_first_planning_falls_back_to_the_fine_grid_for_narrow_gaps():
 def test_coarse_and_fine_planning_give_nearly_the_same_length():
     occ = np.zeros((200, 200), dtype=bool)
     for c in range(20, 180, 40):
-        occ[20:170, c:c + 10] = True
+        occ[20:170, c : c + 10] = True
     grid = OccupancyGrid.from_array(occ, 0.05).inflated(0.3)
     fine = plan_path(grid, (0.5, 9.5), (9.5, 0.5), coarse=0.05)
     rough = plan_path(grid, (0.5, 9.5), (9.5, 0.5), coarse=0.2)

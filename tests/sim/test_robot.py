@@ -225,8 +225,9 @@ def test_battery_running_out_while_driving_fails_the_navigation():
     assert 4.5 < r.odometer < 5.5 and r.v == 0.0
 
 
-@pytest.mark.parametrize("field, value", [("v_max", 0.0), ("radius", -0.3), ("drain_per_m", -1.0),
-                                          ("stuck_timeout", float("nan"))])
+@pytest.mark.parametrize(
+    "field, value", [("v_max", 0.0), ("radius", -0.3), ("drain_per_m", -1.0), ("stuck_timeout", float("nan"))]
+)
 def test_bad_robot_parameters_name_the_field(field, value):
     with pytest.raises(ValueError, match=rf"RobotParams\.{field} must be"):
         RobotParams(**{field: value})

@@ -30,8 +30,12 @@ robots:
 def test_lab_names_the_locations_of_fig_11():
     poses = {n: (loc.pose.x, loc.pose.y) for n, loc in LAB.locations.items()}
     assert poses == {
-        "dock": (0.0, 0.0), "warehouse_1": (8.0, 6.0), "warehouse_2": (8.0, -6.0),
-        "workstation_1": (2.0, 8.0), "workstation_2": (4.0, 3.0), "workstation_3": (12.0, 2.0),
+        "dock": (0.0, 0.0),
+        "warehouse_1": (8.0, 6.0),
+        "warehouse_2": (8.0, -6.0),
+        "workstation_1": (2.0, 8.0),
+        "workstation_2": (4.0, 3.0),
+        "workstation_3": (12.0, 2.0),
     }
     assert LAB.robots[0].name == "idmind" and LAB.robots[0].docked
 
@@ -89,8 +93,11 @@ def test_minimal_scenario_defaults(tmp_path):
         ("speed: 3\n", 7, "unknown field 'speed'"),
         ("faults:\n  - {at: 3, type: remove_obstacle, obstacle: ghost}\n", 8, "unknown obstacle 'ghost'"),
         ("orders:\n  - {id: o1, component_type: box, destination: moon}\n", 8, "unknown location 'moon'"),
-        ("orders:\n  - {id: o1, component_type: box, destination: dock, priority: Urgent}\n", 8,
-         "expected one of: HighPriority, LowPriority"),
+        (
+            "orders:\n  - {id: o1, component_type: box, destination: dock, priority: Urgent}\n",
+            8,
+            "expected one of: HighPriority, LowPriority",
+        ),
         ("orders:\n  - {id: o1, destination: dock}\n", 8, "missing field 'component_type'"),
     ],
 )
@@ -149,22 +156,31 @@ def test_robot_params_must_be_fields_of_robot_params(tmp_path):
 
 def test_case_orders_have_the_shape_of_goal_accepted():
     first, second = load_scenario("case_4_2").orders
-    assert first.as_order() == {"order_id": "order_1", "component_type": "box", "destination": "workstation_1",
-                                "quantity": 1, "priority": "HighPriority", "time_constraint": "TightSchedule",
-                                "component": "box_1"}
+    assert first.as_order() == {
+        "order_id": "order_1",
+        "component_type": "box",
+        "destination": "workstation_1",
+        "quantity": 1,
+        "priority": "HighPriority",
+        "time_constraint": "TightSchedule",
+        "component": "box_1",
+    }
     assert (second.at, second.component_type, second.destination) == (8.0, "cylinder", "workstation_2")
     assert load_scenario("case_4_1").orders == (first,)
 
 
 def test_an_obstacle_placed_by_a_fault_can_be_removed_later(tmp_path):
-    text = MINIMAL + ("faults:\n  - {at: 1, type: place_obstacle, obstacle: crate, rect: [1, 1, 2, 2]}\n"
-                      "  - {at: 5, type: remove_obstacle, obstacle: crate}\n")
+    text = MINIMAL + (
+        "faults:\n  - {at: 1, type: place_obstacle, obstacle: crate, rect: [1, 1, 2, 2]}\n"
+        "  - {at: 5, type: remove_obstacle, obstacle: crate}\n"
+    )
     assert [f.type for f in load_scenario(write(tmp_path, text)).faults] == ["place_obstacle", "remove_obstacle"]
 
 
 def test_counted_components_follow_their_name_pattern(tmp_path):
-    text = MINIMAL + ("inventory:\n  warehouse_1:\n    - {type: Box, count: 2}\n"
-                      "    - {type: box, count: 2, names: 'b{n:03d}'}\n")
+    text = MINIMAL + (
+        "inventory:\n  warehouse_1:\n    - {type: Box, count: 2}\n    - {type: box, count: 2, names: 'b{n:03d}'}\n"
+    )
     s = load_scenario(write(tmp_path, text))
     assert [i.id for i in s.items] == ["box_warehouse_1_1", "box_warehouse_1_2", "b001", "b002"]
     bad = MINIMAL + "inventory:\n  warehouse_1:\n    - {type: box, count: 2, names: 'b{k}'}\n"

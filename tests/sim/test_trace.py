@@ -1,29 +1,35 @@
 import pytest
-from tests.sim.simkit import lab_adapter, run_to_end
 
 from orchestrator.events import ActionFinished, ActionStarted, InventoryChanged, ObservationRecorded, encode_event
 from sim.trace import TraceError, TraceRecord, TraceWriter, parse_trace, read_trace, to_events
+from tests.sim.simkit import lab_adapter, run_to_end
 
 
 def traced_run(name="case_4_1"):
     adapter = lab_adapter(name, trace=True)
-    for action, args in [("undock", {"r": "idmind"}),
-                         ("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}),
-                         ("wait_until_loading", {"l": "workstation_2", "o": "box_1", "r": "idmind"})]:
+    for action, args in [
+        ("undock", {"r": "idmind"}),
+        ("move_base", {"source": "dock", "destination": "workstation_2", "r": "idmind"}),
+        ("wait_until_loading", {"l": "workstation_2", "o": "box_1", "r": "idmind"}),
+    ]:
         run_to_end(adapter, adapter.start(action, args))
     return adapter.fleet.trace
 
 
 def test_trace_lines_round_trip_and_floats_are_rounded():
     writer = TraceWriter()
-    writer.emit(1.23456789, "pose", robot="r", x=-0.00001, y=2.0, theta=0.5, battery=1.0,
-                localised=True, docked=False)
+    writer.emit(1.23456789, "pose", robot="r", x=-0.00001, y=2.0, theta=0.5, battery=1.0, localised=True, docked=False)
     text = writer.dumps()
-    assert text == ('{"battery":1.0,"docked":false,"kind":"pose","localised":true,"robot":"r",'
-                    '"t":1.2346,"theta":0.5,"x":0.0,"y":2.0}\n')
+    assert text == (
+        '{"battery":1.0,"docked":false,"kind":"pose","localised":true,"robot":"r",'
+        '"t":1.2346,"theta":0.5,"x":0.0,"y":2.0}\n'
+    )
     (record,) = parse_trace(text.splitlines())
-    assert record == TraceRecord(1.2346, "pose", {"battery": 1.0, "docked": False, "localised": True,
-                                                  "robot": "r", "theta": 0.5, "x": 0.0, "y": 2.0})
+    assert record == TraceRecord(
+        1.2346,
+        "pose",
+        {"battery": 1.0, "docked": False, "localised": True, "robot": "r", "theta": 0.5, "x": 0.0, "y": 2.0},
+    )
 
 
 def test_a_run_traces_poses_paths_actions_and_inventory():
@@ -31,8 +37,7 @@ def test_a_run_traces_poses_paths_actions_and_inventory():
     kinds = [r.kind for r in trace.records]
     assert kinds[0] == "meta" and {"pose", "path", "action_started", "action_finished", "inventory"} <= set(kinds)
     loaded = [r.data for r in trace.records if r.kind == "inventory"]
-    assert loaded == [{"component": "box_ws2_01", "type": "box", "location": "idmind",
-                       "previous": "workstation_2"}]
+    assert loaded == [{"component": "box_ws2_01", "type": "box", "location": "idmind", "previous": "workstation_2"}]
     times = [r.t for r in trace.records]
     assert times == sorted(times)
 

@@ -55,7 +55,7 @@ def test_people_walk_their_waypoints_as_a_function_of_sim_time():
     w = empty_world()
     w.add_person("bob", [(1.0, 1.0), (5.0, 1.0, 0.5), (5.0, 3.0)], speed=2.0, start=10.0)
     bob = w.people["bob"]
-    assert bob.position(0.0) == (1.0, 1.0)   # waiting for the start
+    assert bob.position(0.0) == (1.0, 1.0)  # waiting for the start
     assert bob.position(11.0) == (3.0, 1.0)  # 2 m/s on the first leg
     assert bob.position(12.0) == (5.0, 1.0)
     assert bob.position(14.0) == (5.0, 2.0)  # 0.5 m/s on the second leg

@@ -34,9 +34,7 @@ def _run_writers_with_subscriber(url: str) -> None:
         reader.start()
         ctx = multiprocessing.get_context("spawn")
         with ctx.Pool(WRITERS) as pool:
-            retries = pool.starmap(
-                append_with_retries, [(url, w, PER_WRITER, 1000 + w) for w in range(WRITERS)]
-            )
+            retries = pool.starmap(append_with_retries, [(url, w, PER_WRITER, 1000 + w) for w in range(WRITERS)])
         reader.join(timeout=120)
         stop.set()
         assert not reader.is_alive()
@@ -77,9 +75,7 @@ def _kill_mid_append(url: str, rounds: int = 3, batch_size: int = 50) -> None:
             # The next child restarts numbering; its command ids repeat and are answered
             # idempotently, so only whole, never-seen batches are added.
         with store.engine.connect() as conn:
-            sizes = conn.execute(
-                sa.text("SELECT command_id, count(*) FROM events GROUP BY command_id")
-            ).all()
+            sizes = conn.execute(sa.text("SELECT command_id, count(*) FROM events GROUP BY command_id")).all()
             positions = [p for (p,) in conn.execute(sa.text("SELECT position FROM events ORDER BY position"))]
         assert sizes, "the child never appended"
         assert all(count == batch_size for _, count in sizes), sizes
