@@ -132,7 +132,7 @@ class Repeat(DecoratorNode):
     within the same tick. Completion or halt resets the cycle count.
     """
 
-    __slots__ = ("_count", "num_cycles")
+    __slots__ = ("_cycles", "num_cycles")
     registration_id = "Repeat"
     ports = (InputPort("num_cycles", int, description="successes before SUCCESS (-1: forever)"),)
 
@@ -141,25 +141,25 @@ class Repeat(DecoratorNode):
         if num_cycles < -1:
             raise TreeDefinitionError(f"Repeat {self.name!r}: num_cycles must be >= -1")
         self.num_cycles = num_cycles
-        self._count = 0
+        self._cycles = 0
 
     def _tick(self) -> Status:
         child = self.child
         limit = self.num_cycles
-        while limit == -1 or self._count < limit:
+        while limit == -1 or self._cycles < limit:
             st = child.tick()
             if st is RUNNING:
                 return RUNNING
             child.halt()
             if st is FAILURE:
-                self._count = 0
+                self._cycles = 0
                 return FAILURE
-            self._count += 1
-        self._count = 0
+            self._cycles += 1
+        self._cycles = 0
         return SUCCESS
 
     def _halt(self) -> None:
-        self._count = 0
+        self._cycles = 0
         self._reset_children()
 
 

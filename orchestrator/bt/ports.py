@@ -33,7 +33,7 @@ def format_value(value: Any) -> str:
 
 
 # Names Groot2 shows for our port types.
-_GROOT_TYPES = {str: "std::string", int: "int", float: "double", bool: "bool"}
+_GROOT_TYPES: dict[Any, str] = {str: "std::string", int: "int", float: "double", bool: "bool"}
 _CONVERTERS: dict[Any, Callable[[str], Any]] = {bool: to_bool}
 
 
@@ -60,7 +60,8 @@ class Port:
         """Convert a literal string to the port's type (ValueError if it cannot)."""
         if self.type is str:
             return text
-        return _CONVERTERS.get(self.type, self.type)(text)
+        converter = _CONVERTERS.get(self.type) or self.type
+        return converter(text)
 
     @property
     def groot_type(self) -> str:

@@ -56,7 +56,8 @@ PlanOutcome = PlanFound | NoPlanFound | PlanningTimeout | PlannerFailure
 class Planner(Protocol):
     """A planner behind the plan_manager: one task in, one outcome out."""
 
-    name: str
+    @property
+    def name(self) -> str: ...
 
     def plan(self, task: PlanningTask, time_limit: float = 60.0, memory_limit_mb: int = 2048) -> PlanOutcome:
         """Solve `task` within the limits; never raises for a planner-side failure."""

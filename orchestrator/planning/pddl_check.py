@@ -104,7 +104,7 @@ def parse_task(domain_text: str, domain_file: str, problem_text: str, problem_fi
     return ParsedTask(domain, parse_problem(problem_text, problem_file, domain))
 
 
-def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-def]
+def _parse(parser, text: str, file: str, what: str):
     try:
         return _call(parser, text)
     except lark.exceptions.UnexpectedInput as exc:
@@ -119,7 +119,7 @@ def _parse(parser, text: str, file: str, what: str):  # type: ignore[no-untyped-
         raise PlanningError(f"{_mention(text, file, str(exc))}: invalid PDDL {what}: {exc}") from None
 
 
-def _call(parser, text: str):  # type: ignore[no-untyped-def]
+def _call(parser, text: str):
     try:
         return parser(text)
     except Exception:

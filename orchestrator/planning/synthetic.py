@@ -30,11 +30,11 @@ def synthetic_world(robots: int, boxes: int, locations: int, *, seed: int = 7, n
     for i, a in enumerate(points):
         for b in points[i + 1 :]:
             complete.add_edge(a.name, b.name, length=math.hypot(a.x - b.x, a.y - b.y))
-    edges = set()
+    edges: set[tuple[str, str]] = set()
     for a in points:
         nearest = sorted((complete[a.name][b.name]["length"], b.name) for b in points if b.name != a.name)[:neighbours]
-        edges.update(tuple(sorted((a.name, b))) for _, b in nearest)
-    edges.update(tuple(sorted(e)) for e in nx.minimum_spanning_edges(complete, weight="length", data=False))
+        edges.update((min(a.name, b), max(a.name, b)) for _, b in nearest)
+    edges.update((min(u, v), max(u, v)) for u, v in nx.minimum_spanning_edges(complete, weight="length", data=False))
     roads = tuple(Road(a, b) for a, b in sorted(edges))
     names = [p.name for p in points[1:]]
     components, orders = [], []

@@ -96,7 +96,7 @@ def _ground(atom: Predicate | NumericFunction, binding: Mapping[str, str]) -> At
     return (str(atom.name), *terms)
 
 
-def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) -> bool:  # type: ignore[no-untyped-def]
+def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) -> bool:
     if isinstance(f, Predicate):
         return _ground(f, binding) in state
     if isinstance(f, And):
@@ -135,7 +135,7 @@ def _conjunction_atoms(f: Formula) -> list[Predicate] | None:
     return None
 
 
-def _matches(atoms, binding, variables, state, objects):  # type: ignore[no-untyped-def]
+def _matches(atoms, binding, variables, state, objects):
     """Every extension of `binding` to `variables` under which all `atoms` are in `state`."""
     if not atoms:
         if all(

@@ -151,11 +151,12 @@ def complete_roads(locations: Iterable[Location]) -> tuple[Road, ...]:
 
 def _validate(world: WorldState) -> None:
     seen: dict[str, str] = {}
-    for kind, items in (
+    kinds: tuple[tuple[str, tuple[Any, ...]], ...] = (
         ("locations", world.locations),
         ("robots", world.robots),
         ("components", world.components),
-    ):
+    )
+    for kind, items in kinds:
         for index, item in enumerate(items):
             where = f"world state {kind}[{index}].name"
             if not isinstance(item.name, str) or not _NAME.match(item.name):

@@ -16,6 +16,7 @@ from orchestrator.store.base import (
     RecordedEvent,
     StoreStats,
 )
+from orchestrator.store.dialect import Dialect
 
 DEFAULT_DATABASE_URL = "sqlite:///./amrorch.db"
 
@@ -93,10 +94,10 @@ def open_store(
             raise ConfigurationError(f"{shown}: the event store needs a file database (e.g. sqlite:///./amrorch.db)")
         engine = sa.create_engine(parsed, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False})
         try:
-            SqliteDialect.configure(engine, synchronous, busy_timeout_ms)
+            SqliteDialect.configure(engine, str(synchronous), busy_timeout_ms)
         except ValueError as exc:
             raise ConfigurationError(f"{shown}: {exc}") from None
-        dialect = SqliteDialect()
+        dialect: Dialect = SqliteDialect()
     elif backend == "postgresql":
         from orchestrator.store.postgres import PostgresDialect
 

@@ -55,7 +55,7 @@ class LeaseTable:
         if not hasattr(inner, "engine"):
             raise ConfigurationError(f"{type(store).__name__} has no lease table (a SQL event store has)")
         self._engine = inner.engine
-        self._dialect = inner._dialect
+        self._dialect = inner._dialect  # type: ignore[attr-defined]
         self._p = self._dialect.placeholder
         self._now = self._dialect.now_sql
 

@@ -13,10 +13,10 @@ from sqlalchemy.dialects.postgresql import JSONB
 class _JsonbText(JSONB):
     """JSONB that binds JSON text as is and hands back whatever the driver returns."""
 
-    def bind_processor(self, dialect):  # type: ignore[override]
+    def bind_processor(self, dialect):
         return None
 
-    def result_processor(self, dialect, coltype):  # type: ignore[override]
+    def result_processor(self, dialect, coltype):
         return None
 
 
@@ -35,16 +35,16 @@ class JsonText(sa.types.TypeDecorator):
             return _JsonbText()
         return dialect.type_descriptor(sa.Text())
 
-    def bind_expression(self, bindvalue):  # type: ignore[override]
+    def bind_expression(self, bindvalue):
         # Bind as plain text and let the server parse it: CAST(:p::TEXT AS JSONB) on
         # PostgreSQL, CAST(? AS TEXT) on SQLite. Binding as JSONB would make the
         # driver encode our JSON text a second time, as a JSON string.
         return sa.cast(sa.type_coerce(bindvalue, sa.Text()), self)
 
-    def process_bind_param(self, value, dialect):  # type: ignore[override]
+    def process_bind_param(self, value, dialect):
         return value
 
-    def process_result_value(self, value, dialect):  # type: ignore[override]
+    def process_result_value(self, value, dialect):
         return value
 
 

@@ -118,7 +118,7 @@ class SqlEventStore(EventStore):
                         dialect.rollback(raw.driver_connection, cursor)
                         return seen
                 cursor.execute(self._sql_state, (stream_id,))
-                actual, last = cursor.fetchone()
+                actual, last = cursor.fetchone()  # type: ignore[misc]
                 actual = actual or 0
                 if expected_version != ANY_VERSION and expected_version != actual:
                     raise ConcurrencyError(stream_id, expected_version, actual)
@@ -178,7 +178,8 @@ class SqlEventStore(EventStore):
         batch_meta = metadata_text(causation_id)
         encoded = []
         for index, item in enumerate(events):
-            if type(item) is NewEvent:
+            event: object
+            if isinstance(item, NewEvent):
                 event, event_sim_time = item.event, item.sim_time
                 meta = batch_meta if item.causation_id is None else metadata_text(item.causation_id)
             else:
@@ -277,7 +278,7 @@ class SqlEventStore(EventStore):
     def stats(self) -> StoreStats:
         with self._engine.connect() as conn:
             total, last = conn.execute(sa.text("SELECT count(*), coalesce(max(position), 0) FROM events")).one()
-            by_type = dict(
+            by_type: dict[str, int] = dict(
                 conn.execute(
                     sa.text("SELECT event_type, count(*) FROM events GROUP BY event_type ORDER BY event_type")
                 ).all()
