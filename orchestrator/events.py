@@ -29,6 +29,8 @@ class Event:
 
     event_type: ClassVar[str] = "Event"
     schema_version: ClassVar[int] = 1
+    #: The last event of its stream: nothing may follow it there (a mission's outcome).
+    ends_stream: ClassVar[bool] = False
 
 
 E = TypeVar("E", bound=type[Event])
@@ -137,6 +139,11 @@ def event_class(event_type: str) -> type[Event] | None:
     """The registered class for an event type name, or None."""
     info = _REGISTRY.get(event_type)
     return info.cls if info else None
+
+
+def end_event_types() -> frozenset[str]:
+    """Names of the event types that end their stream (`Event.ends_stream`)."""
+    return frozenset(name for name, info in _REGISTRY.items() if info.cls.ends_stream)
 
 
 def registered_event_types() -> list[str]:
@@ -537,6 +544,7 @@ class GlobalRecoveryPerformed(Event):
 @register
 @dataclass(frozen=True, slots=True)
 class MissionCompleted(Event):
+    ends_stream = True
     mission_id: str
     delivered: tuple[str, ...] = ()
 
@@ -544,6 +552,7 @@ class MissionCompleted(Event):
 @register
 @dataclass(frozen=True, slots=True)
 class MissionAborted(Event):
+    ends_stream = True
     mission_id: str
     reason: str
 

@@ -19,7 +19,15 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from orchestrator.errors import OrchestratorError
-from orchestrator.events import Event, GoalAccepted, MissionHalted, PolicyConfigured, SimulationStarted, event_payload
+from orchestrator.events import (
+    Event,
+    GoalAccepted,
+    MissionHalted,
+    PolicyConfigured,
+    SimulationStarted,
+    end_event_types,
+    event_payload,
+)
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.context import WORLD_STREAM
 from orchestrator.mission.runner import MissionRunner
@@ -34,7 +42,7 @@ from orchestrator.replay.verify import comparable
 from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent, StoreStats
 
 _EPS = 1e-9
-_ENDS = frozenset({"MissionCompleted", "MissionAborted"})
+_ENDS = end_event_types()
 
 
 class ResumeDiverged(OrchestratorError):

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from orchestrator.errors import OrchestratorError
-from orchestrator.events import Event, event_payload
+from orchestrator.events import Event, end_event_types, event_payload
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.runner import MissionRunner
@@ -34,7 +34,7 @@ from orchestrator.replay.settled import SettledTickRecorder
 from orchestrator.store import EventStore, RecordedEvent
 
 _EPS = 1e-9
-_ENDS = frozenset({"MissionCompleted", "MissionAborted"})
+_ENDS = end_event_types()
 _SHOWN = 300  # characters of a payload value shown in a diff
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator.errors import ConfigurationError
-from orchestrator.events import PolicyConfigured
+from orchestrator.events import PolicyConfigured, end_event_types
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.mission.runner import MissionRunner, Responder, ScheduledInput
 from orchestrator.mission.simulation import start_simulation
@@ -173,7 +173,7 @@ def what_if(
         halts=history.halts,
     ).run()
     parted = _parting(own, log.records)
-    recorded_end = next((r for r in reversed(own) if r.event_type in ("MissionCompleted", "MissionAborted")), None)
+    recorded_end = next((r for r in reversed(own) if r.event_type in end_event_types()), None)
     recorded_outcome = {"MissionCompleted": "completed", "MissionAborted": "aborted"}.get(
         recorded_end.event_type if recorded_end else "", "unfinished"
     )

@@ -34,6 +34,7 @@ from orchestrator.events import (
     WorkerStarted,
     WorkerStopped,
     decode_event,
+    end_event_types,
 )
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.world import WorldModel
@@ -47,6 +48,7 @@ from orchestrator.store import ANY_VERSION, EventStore, Fence
 from orchestrator.store.leases import MISSION_LEASE, LeaseTable
 
 SYSTEM_STREAM = "system"
+_ENDS = end_event_types()
 #: Wall seconds between looks for new goals while missions run (a look is one log query).
 DISCOVER_EVERY = 0.05
 #: Why a mission started before simulations were recorded is aborted when it is found unfinished.
@@ -302,7 +304,7 @@ class MissionWorker:
                 known = self._known.setdefault(mission_id, _Known())
                 if r.event_type == "GoalAccepted":
                     known.goal_position, known.robot = r.position, r.payload["robot"]
-                elif r.event_type in ("MissionCompleted", "MissionAborted"):
+                elif r.event_type in _ENDS:
                     known.finished = True
                     if mission_id in self.running:  # ended by someone else (an operator's abort)
                         self._done(mission_id)
@@ -319,7 +321,7 @@ class MissionWorker:
     def _take(self, mission_id: str, fence: Fence | None) -> None:
         """Start or resume a mission just claimed, from what the log says now (another worker may have moved it on)."""
         records = self.store.read_stream(f"mission-{mission_id}")
-        if any(r.event_type in ("MissionCompleted", "MissionAborted") for r in records):
+        if any(r.event_type in _ENDS for r in records):
             self._known[mission_id].finished = True
             self._release(mission_id)
             return
