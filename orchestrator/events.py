@@ -578,17 +578,27 @@ class SimulationStarted(Event):
     `world_position`: the simulation starts where the log's world model has robots and
     components at that position (`orchestrator.mission.simulation`); None: as the scenario
     file says (the case studies). Schema v2 added it; v1 events are upcast with None.
+    `numerics`: the numeric stack that ran it (`orchestrator.fmath.numeric_stack`: Python, numpy,
+    scipy, osqp, platform), so a re-run that diverges can say first when the stack differs.
+    Schema v3 added it; older events are upcast with {}.
     """
 
-    schema_version = 2
+    schema_version = 3
     mission_id: str
     scenario: str
     seed: int
     max_sim_time: float = 1800.0
     world_position: int | None = None
+    numerics: dict[str, str] = field(default_factory=dict)
 
 
 @upcaster("SimulationStarted", 1)
 def _simulation_started_v1(payload: dict) -> dict:
     """v1 had no world position: those simulations started as the scenario file says."""
     return {**payload, "world_position": None}
+
+
+@upcaster("SimulationStarted", 2)
+def _simulation_started_v2(payload: dict) -> dict:
+    """v2 did not record the numeric stack."""
+    return {**payload, "numerics": {}}

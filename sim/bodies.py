@@ -8,9 +8,9 @@ behaviour: what a contact means is the robot's business.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from orchestrator import fmath
 
 
 class RobotIndex:
@@ -54,7 +54,8 @@ class RobotIndex:
         if not self.names:
             return None
         dx, dy = self.x - x, self.y - y
-        hit = self._drop(dx * dx + dy * dy < (self.r + radius) ** 2, exclude)
+        reach = self.r + radius
+        hit = self._drop(dx * dx + dy * dy < reach * reach, exclude)
         return self.names[int(np.argmax(hit))] if hit.any() else None
 
     def any_near(self, x: float, y: float, dist: float, exclude: str | None = None, predict: float = 0.0) -> bool:
@@ -92,7 +93,7 @@ class RobotIndex:
             out.append((x, y, r, name))
             step = float(self.v[i]) * predict
             if step > 0:
-                c, s = math.cos(self.th[i]), math.sin(self.th[i])
+                s, c = fmath.sincos(float(self.th[i]))
                 out.append((x + 0.5 * step * c, y + 0.5 * step * s, r, name))
                 out.append((x + step * c, y + step * s, r, name))
         return out

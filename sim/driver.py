@@ -8,13 +8,13 @@ the mission engine makes — and decide nothing beyond "next step".
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator import fmath
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus
 from sim.adapter import SimAdapter
 from sim.specs import ScriptStep
@@ -139,7 +139,7 @@ class OrderDriver:
         self.period = period
         self.component_type = component_type
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0x0D0E]))
-        self._next_arrival = float(self._rng.exponential(1.0 / rate))
+        self._next_arrival = fmath.exponential(self._rng, 1.0 / rate)
         self._backlog: deque[Order] = deque()
         self._plans: dict[str, deque[tuple[str, dict[str, str]]]] = {}
         self._current: dict[str, ActionHandle] = {}
@@ -168,7 +168,7 @@ class OrderDriver:
             drop = self.drops[int(self._rng.integers(len(self.drops)))]
             self._backlog.append(Order(self._order_id, drop, self.component_type, self._next_arrival))
             self.stats.arrived += 1
-            self._next_arrival += float(self._rng.exponential(1.0 / self.rate))
+            self._next_arrival += fmath.exponential(self._rng, 1.0 / self.rate)
 
     def _release(self, robot: str, keep: frozenset[str] = frozenset()) -> None:
         """Free the robot's reservations except `keep`; a spot it still stands on frees once it has left."""
@@ -181,7 +181,7 @@ class OrderDriver:
     def _distance(self, robot: str, location: str) -> float:
         x, y, _ = self.adapter.fleet.robots[robot].pose
         pose = self.adapter.fleet.scenario.locations[location].pose
-        return math.hypot(x - pose.x, y - pose.y)
+        return fmath.hypot(x - pose.x, y - pose.y)
 
     def _vacated(self) -> None:
         for location, robot in list(self._vacating.items()):

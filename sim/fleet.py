@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
+from orchestrator import fmath
 from orchestrator.robot import (
     HUMAN_ROBOT_INTERACTION_FAILURES,
     MECHANICAL_ERROR,
@@ -246,7 +247,7 @@ class Fleet:
         location = h.arg("l")
         robot = self.robots[h.robot]
         loc = self.scenario.locations[location].pose
-        distance = math.dist(robot.pose[:2], (loc.x, loc.y))
+        distance = fmath.dist(robot.pose[:2], (loc.x, loc.y))
         if distance > AT_LOCATION_TOLERANCE:
             self._finish(job, SOFTWARE_ERROR, f"{h.robot} is {distance:.2f} m from {location}, not at it")
             return
@@ -289,7 +290,8 @@ class Fleet:
         """Reverse up to BACK_UP metres along the heading while the footprint stays clear."""
         x, y, theta = robot.pose
         for distance in (BACK_UP, BACK_UP / 2):
-            bx, by = x - distance * math.cos(theta), y - distance * math.sin(theta)
+            s, c = fmath.sincos(theta)
+            bx, by = x - distance * c, y - distance * s
             if self.world.collision(bx, by, robot.radius, self.now, exclude_robot=robot.name) is None:
                 robot.teleport((bx, by, theta))
                 return
@@ -303,7 +305,7 @@ class Fleet:
         best = None
         for loc in self.scenario.locations.values():
             if kind is None or loc.kind == kind:
-                d = math.dist(robot.pose[:2], (loc.pose.x, loc.pose.y))
+                d = fmath.dist(robot.pose[:2], (loc.pose.x, loc.pose.y))
                 if best is None or d < best[1]:
                     best = (loc.name, d)
         return best

@@ -4,17 +4,21 @@ The QP (error states e_0..e_N, input deviations du_0..du_{N-1} from the
 reference inputs) is built once; each step only overwrites the numbers of the
 linearised dynamics and the bounds with vectorised numpy and calls
 `OSQP.update(Ax=, l=, u=)`, keeping the sparsity pattern and the warm start.
-It does not plan, smooth or check obstacles: it tracks what it is given.
+It does not plan, smooth or check obstacles: it tracks what it is given. The
+reference brings cos and sin of its headings (`sim.refpath.RefPath.window`), so a
+step does only IEEE-exact arithmetic besides OSQP's own (portable: sqrt and fmod are
+its only libm calls, and no CPU dispatch).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
+
+from orchestrator import fmath
 
 _OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)  # needs osqp >= 1.0
 
@@ -64,8 +68,8 @@ class MpcResult:
 
 
 def wrap_angle(a):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
+    """Angle(s) wrapped to [-pi, pi) (exact: a float remainder)."""
+    return (a + fmath.PI) % fmath.TAU - fmath.PI
 
 
 class LtvMpc:
@@ -168,6 +172,7 @@ class LtvMpc:
         )
         self.m, self.n = m, n
         self._xs, self._ys = np.zeros(n), np.zeros(m)
+        self._shift_x, self._shift_y = self._shift_maps()
         self._pending_warm = False
         # The wrapper's update()/solve() cost about a third of a step (clipping, a results
         # namespace per call); with fast=True we call its compiled solver object directly,
@@ -176,14 +181,14 @@ class LtvMpc:
         needed = ("update_data_vec", "update_data_mat", "warm_start", "solve", "solution", "info")
         self._ext = ext if fast and all(hasattr(ext, a) for a in needed) else None
 
-    def update(self, e0, th_ref, v_ref, w_ref, residual, u_prev) -> None:
+    def update(self, e0, c, s, v_ref, w_ref, residual, u_prev) -> None:
         """Write this step's numbers into the QP (all arrays; no Python loops).
 
-        e0: (3,) state error at k=0; th_ref, v_ref, w_ref: (N,) reference along the
-        horizon; residual: (N, 3) f(xr_k, ur_k) - xr_{k+1}; u_prev: (2,) last applied input.
+        e0: (3,) state error at k=0; c, s, v_ref, w_ref: (N,) cos and sin of the reference
+        heading, and the reference inputs, along the horizon; residual: (N, 3)
+        f(xr_k, ur_k) - xr_{k+1}; u_prev: (2,) last applied input.
         """
         dt = self.p.dt
-        c, s = np.cos(th_ref), np.sin(th_ref)
         Ax = self._Ax
         Ax[self._pos["a02"]] = -dt * v_ref * s
         Ax[self._pos["a12"]] = dt * v_ref * c
@@ -197,7 +202,7 @@ class LtvMpc:
         l[self._r_in] = self._lim_lo - ur
         u[self._r_in] = self._lim_hi - ur
         dur = np.empty_like(ur)
-        dur[:2] = ur[:2] - np.clip(u_prev, self._lim_lo[:2], self._lim_hi[:2])
+        dur[:2] = ur[:2] - np.minimum(np.maximum(u_prev, self._lim_lo[:2]), self._lim_hi[:2])
         dur[2:] = ur[2:] - ur[:-2]
         l[self._r_rate] = -self._rate - dur
         u[self._r_rate] = self._rate - dur
@@ -229,37 +234,43 @@ class LtvMpc:
             v, w = v_ref0, w_ref0
         return MpcResult(v, w, ok, int(info.iter), float(info.solve_time))
 
-    def _warm_shifted(self, x: np.ndarray, y: np.ndarray) -> None:
-        # The next QP is this one a step later: shift primal and dual by one stage.
+    def _shift_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index maps that shift a solution by one stage (the last stage repeated), primal and dual."""
         nx = self.nx
-        xs, ys = self._xs, self._ys
-        xs[: nx - 3] = x[3:nx]
-        xs[nx - 3 : nx] = x[nx - 3 : nx]
-        xs[nx:-2] = x[nx + 2 :]
-        xs[-2:] = x[-2:]
-        ys[:3] = y[:3]
+        ix = np.arange(self.n)
+        sx = ix.copy()
+        sx[: nx - 3] = ix[3:nx]
+        sx[nx:-2] = ix[nx + 2 :]
+        iy = np.arange(self.m)
+        sy = iy.copy()
         for sl in (self._r_dyn, self._r_in, self._r_rate):
             w = 3 if sl is self._r_dyn else 2
-            seg = y[sl]
-            ys[sl.start : sl.stop - w] = seg[w:]
-            ys[sl.stop - w : sl.stop] = seg[-w:]
+            sy[sl.start : sl.stop - w] = iy[sl.start + w : sl.stop]
+        return sx, sy
+
+    def _warm_shifted(self, x: np.ndarray, y: np.ndarray) -> None:
+        # The next QP is this one a step later: shift primal and dual by one stage.
+        x.take(self._shift_x, out=self._xs)
+        y.take(self._shift_y, out=self._ys)
         self._pending_warm = True
 
     def control(self, state, ref: tuple[np.ndarray, ...], u_prev) -> MpcResult:
-        """One step: state (x, y, theta), ref = (x, y, theta, v, w) for k = 0..N, u_prev (v, w)."""
-        xr, yr, thr, vr, wr = ref
+        """One step: state (x, y, theta), ref = (x, y, theta, v, w, cos theta, sin theta) for
+        k = 0..N, u_prev (v, w)."""
+        xr, yr, thr, vr, wr, cr, sr = ref
         N, dt = self.p.horizon, self.p.dt
         e0 = np.array([state[0] - xr[0], state[1] - yr[0], wrap_angle(state[2] - thr[0])])
-        th, v, w = thr[:N], vr[:N], wr[:N]
+        th, v, w, c, s = thr[:N], vr[:N], wr[:N], cr[:N], sr[:N]
         residual = np.empty((N, 3))
-        residual[:, 0] = xr[:N] + dt * v * np.cos(th) - xr[1:]
-        residual[:, 1] = yr[:N] + dt * v * np.sin(th) - yr[1:]
+        dv = dt * v
+        residual[:, 0] = xr[:N] + dv * c - xr[1:]
+        residual[:, 1] = yr[:N] + dv * s - yr[1:]
         residual[:, 2] = th + dt * w - thr[1:]
-        self.update(e0, th, v, w, residual, np.asarray(u_prev, dtype=float))
+        self.update(e0, c, s, v, w, residual, np.asarray(u_prev, dtype=float))
         return self.solve(float(vr[0]), float(wr[0]))
 
 
-def build_qp_loops(p: MpcParams, e0, th_ref, v_ref, w_ref, residual, u_prev):
+def build_qp_loops(p: MpcParams, e0, c_ref, s_ref, v_ref, w_ref, residual, u_prev):
     """The same QP built from scratch with Python loops: (P, q, A, l, u) as scipy CSC / arrays.
 
     The naive baseline for the benchmark, and the independent check in the tests
@@ -297,7 +308,7 @@ def build_qp_loops(p: MpcParams, e0, th_ref, v_ref, w_ref, residual, u_prev):
         lo[i] = hi[i] = e0[i]
     for k in range(N):
         row = 3 + 3 * k
-        c, s = math.cos(th_ref[k]), math.sin(th_ref[k])
+        c, s = float(c_ref[k]), float(s_ref[k])
         for i in range(3):
             put(row + i, 3 * k + i, 1.0)
             put(row + i, 3 * (k + 1) + i, -1.0)

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from orchestrator import fmath
 from sim.gridmap import OccupancyGrid
 
 _SQRT2 = math.sqrt(2.0)
@@ -136,16 +137,18 @@ def snap_to_free(grid: OccupancyGrid, x: float, y: float, max_dist: float) -> tu
     if rr.size == 0:
         return None
     rr, cc = rr + r0, cc + c0
-    d2 = (rr - r) ** 2 + (cc - c) ** 2
+    dr, dc = rr - r, cc - c
+    d2 = dr * dr + dc * dc  # integers: exact
     i = int(np.argmin(d2))  # argmin returns the first minimum: deterministic
-    if d2[i] * grid.resolution**2 > max_dist**2:
+    reach = int(d2[i]) * grid.resolution * grid.resolution
+    if reach > max_dist * max_dist:
         return None
     return int(rr[i]), int(cc[i])
 
 
 def line_of_sight(grid: OccupancyGrid, a: tuple[float, float], b: tuple[float, float]) -> bool:
     """True if the straight segment a-b stays in free cells (sampled at a quarter cell)."""
-    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    length = fmath.hypot(b[0] - a[0], b[1] - a[1])
     n = max(2, math.ceil(length / (0.25 * grid.resolution)) + 1)
     t = np.linspace(0.0, 1.0, n)
     return bool(grid.free_mask(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])).all())
@@ -240,7 +243,7 @@ def finish_path(
     points[0] = start if grid.is_free(*start) else points[0]
     points[-1] = goal if grid.is_free(*goal) else points[-1]
     pts = shortcut(grid, points)
-    if not grid.is_free(*start) and math.dist(start, pts[0]) > 1e-9:
+    if not grid.is_free(*start) and fmath.dist(start, pts[0]) > 1e-9:
         pts.insert(0, start)
     if len(pts) == 1:
         pts.append(pts[0])

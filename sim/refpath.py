@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from orchestrator import fmath
 from sim.gridmap import OccupancyGrid
 
 _FILLET_RADII = (1.0, 0.6, 0.35, 0.2, 0.1)
@@ -21,24 +22,29 @@ _FILLET_RADII = (1.0, 0.6, 0.35, 0.2, 0.1)
 def _arc_points(c: np.ndarray, r: float, a0: float, sweep: float, ds: float) -> np.ndarray:
     n = max(2, math.ceil(abs(sweep) * r / ds) + 1)
     ang = a0 + np.linspace(0.0, sweep, n)
-    return np.column_stack((c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)))
+    s, co = fmath.sincos_array(ang)
+    return np.column_stack((c[0] + r * co, c[1] + r * s))
+
+
+def _norm(v: np.ndarray) -> float:
+    return fmath.hypot(float(v[0]), float(v[1]))
 
 
 def _fillet(p0, p1, p2, r, max_tangent):
     """(tangent-in point, tangent-out point, centre, start angle, sweep) of a fillet at p1, or None."""
-    d0 = (p1 - p0) / np.linalg.norm(p1 - p0)
-    d1 = (p2 - p1) / np.linalg.norm(p2 - p1)
-    turn = math.atan2(d0[0] * d1[1] - d0[1] * d1[0], float(d0 @ d1))
+    d0 = (p1 - p0) / _norm(p1 - p0)
+    d1 = (p2 - p1) / _norm(p2 - p1)
+    turn = fmath.atan2(float(d0[0] * d1[1] - d0[1] * d1[0]), float(d0[0] * d1[0] + d0[1] * d1[1]))
     if abs(turn) < 1e-6:
         return None
-    t = r * math.tan(abs(turn) / 2.0)
+    t = r * fmath.tan(abs(turn) / 2.0)
     if t > max_tangent:
         return None
     a, b = p1 - d0 * t, p1 + d1 * t
     side = 1.0 if turn > 0 else -1.0
     normal = np.array([-d0[1], d0[0]]) * side
     centre = a + normal * r
-    a0 = math.atan2(a[1] - centre[1], a[0] - centre[0])
+    a0 = fmath.atan2(float(a[1] - centre[1]), float(a[0] - centre[0]))
     return a, b, centre, a0, turn
 
 
@@ -50,7 +56,7 @@ def round_corners(
     signed curvature of each sample.
     """
     pts = [np.asarray(p, dtype=float) for p in points]
-    pts = [p for i, p in enumerate(pts) if i == 0 or np.linalg.norm(p - pts[i - 1]) > 1e-9]
+    pts = [p for i, p in enumerate(pts) if i == 0 or _norm(p - pts[i - 1]) > 1e-9]
     if len(pts) == 1:
         return np.array([pts[0], pts[0]]), np.zeros(2)
     chunks: list[np.ndarray] = []
@@ -58,9 +64,9 @@ def round_corners(
     cursor = pts[0]
     for i in range(1, len(pts) - 1):
         p0, p1, p2 = pts[i - 1], pts[i], pts[i + 1]
-        room_in = np.linalg.norm(p1 - p0) * (0.5 if i > 1 else 1.0)
-        room_out = np.linalg.norm(p2 - p1) * (0.5 if i < len(pts) - 2 else 1.0)
-        room_in = min(room_in, np.linalg.norm(p1 - cursor))
+        room_in = _norm(p1 - p0) * (0.5 if i > 1 else 1.0)
+        room_out = _norm(p2 - p1) * (0.5 if i < len(pts) - 2 else 1.0)
+        room_in = min(room_in, _norm(p1 - cursor))
         chosen = None
         for r in _FILLET_RADII:
             f = _fillet(p0, p1, p2, r, min(room_in, room_out))
@@ -91,7 +97,7 @@ def round_corners(
 
 
 def _segment(a: np.ndarray, b: np.ndarray, ds: float) -> np.ndarray:
-    n = max(2, math.ceil(np.linalg.norm(b - a) / ds) + 1)
+    n = max(2, math.ceil(_norm(b - a) / ds) + 1)
     t = np.linspace(0.0, 1.0, n)[:, None]
     return a + t * (b - a)
 
@@ -112,23 +118,30 @@ class RefPath:
         ds: float = 0.02,
     ) -> None:
         xy, kappa = round_corners(points, check, ds)
-        d = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
+        d = fmath.hypot_array(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
         keep = np.concatenate(([True], d > 1e-9))
         xy, kappa = xy[keep], kappa[keep]
         if len(xy) == 1:
             xy, kappa = np.vstack([xy, xy]), np.zeros(2)
-        d = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
+        d = fmath.hypot_array(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
         self.x, self.y, self.kappa = xy[:, 0].copy(), xy[:, 1].copy(), kappa
         self.s = np.concatenate(([0.0], np.cumsum(d)))
-        heading = np.arctan2(np.diff(self.y), np.diff(self.x)) if len(d) else np.zeros(1)
+        heading = fmath.atan2_array(np.diff(self.y), np.diff(self.x)) if len(d) else np.zeros(1)
         heading = np.concatenate((heading, heading[-1:])) if len(heading) else np.zeros(2)
-        self.theta = np.unwrap(heading)
+        self.theta = fmath.unwrap(heading)
         self.length = float(self.s[-1])
         self.v = _speed_profile(self.s, kappa, v_max, w_max, a_max, a_lat, v_start)
         vm = np.maximum(0.5 * (self.v[1:] + self.v[:-1]), 1e-3)
         self.t = np.concatenate(([0.0], np.cumsum(d / vm)))
         self.duration = float(self.t[-1])
         self.goal = (float(self.x[-1]), float(self.y[-1]))
+        sin_th, cos_th = fmath.sincos_array(self.theta)
+        # Every reference quantity by path time: s(t) and x(s) share their knots, so x(s(t)) is
+        # linear in t between samples and one table over t answers the MPC's whole window.
+        self._offsets: tuple[tuple[int, float], np.ndarray] = ((0, 0.0), np.zeros(1))
+        self._by_time = fmath.PiecewiseLinear(
+            self.t, np.column_stack((self.x, self.y, self.theta, self.v, self.kappa, cos_th, sin_th, self.s))
+        )
 
     def __len__(self) -> int:
         return len(self.s)
@@ -145,19 +158,23 @@ class RefPath:
         i = min(index, len(self.s) - 2)
         ax, ay = self.x[i], self.y[i]
         tx, ty = self.x[i + 1] - ax, self.y[i + 1] - ay
-        n = math.hypot(tx, ty) or 1.0
+        n = fmath.hypot(tx, ty) or 1.0
         return ((x - ax) * (-ty) + (y - ay) * tx) / n
 
     def window(self, tau: float, n: int, dt: float) -> tuple[np.ndarray, ...]:
-        """Reference (x, y, theta, v, omega) at path times tau + k*dt, k = 0..n (clamped at the end)."""
-        tk = tau + dt * np.arange(n + 1)
-        sk = np.interp(tk, self.t, self.s)
-        x = np.interp(sk, self.s, self.x)
-        y = np.interp(sk, self.s, self.y)
-        th = np.interp(sk, self.s, self.theta)
-        v = np.interp(sk, self.s, self.v)
-        w = v * np.interp(sk, self.s, self.kappa)
-        return x, y, th, v, w
+        """Reference (x, y, theta, v, omega, cos theta, sin theta) at path times tau + k*dt,
+        k = 0..n (clamped at the end). cos and sin are interpolated between samples (2 cm
+        apart, so within 1e-3 of unit length on the tightest fillet), as the MPC's linearisation needs."""
+        key = (n, dt)
+        if self._offsets[0] != key:
+            self._offsets = (key, dt * np.arange(n + 1))
+        rows = self._by_time(tau + self._offsets[1])
+        x, y, th, v, kappa, c, s = (rows[:, i] for i in range(7))
+        return x, y, th, v, v * kappa, c, s
+
+    def s_at(self, tau: float) -> float:
+        """Arc length reached at path time tau (clamped to the path)."""
+        return float(self._by_time(np.asarray([tau]))[0, 7])
 
     def points_ahead(self, index: int, distance: float, step: int) -> slice:
         """Slice of samples from `index` covering `distance` metres, every `step`-th."""
@@ -181,12 +198,12 @@ def _speed_profile(s, kappa, v_max, w_max, a_max, a_lat, v_start) -> np.ndarray:
     dl = ds.tolist()
     two_a = 2.0 * a_max
     for i in range(1, len(vl)):
-        lim = math.sqrt(vl[i - 1] ** 2 + two_a * dl[i - 1])
+        lim = math.sqrt(vl[i - 1] * vl[i - 1] + two_a * dl[i - 1])
         if vl[i] > lim:
             vl[i] = lim
     vl[-1] = 0.0
     for i in range(len(vl) - 2, -1, -1):
-        lim = math.sqrt(vl[i + 1] ** 2 + two_a * dl[i])
+        lim = math.sqrt(vl[i + 1] * vl[i + 1] + two_a * dl[i])
         if vl[i] > lim:
             vl[i] = lim
     return np.asarray(vl)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from orchestrator import fmath
 from sim.mpc import LtvMpc, MpcParams, wrap_angle
 from sim.navstatus import (
     ARRIVED,
@@ -176,7 +177,7 @@ class Robot:
         self._wait_backoff = 0.5
         if not self.localised:
             return self._fail(LOCALIZATION, f"robot {self.name} is not localised")
-        if math.hypot(self.goal[0] - self._x, self.goal[1] - self._y) < self.params.goal_tolerance:
+        if fmath.hypot(self.goal[0] - self._x, self.goal[1] - self._y) < self.params.goal_tolerance:
             self.status = ARRIVED
             return self.status
         self._replan(now)
@@ -254,10 +255,11 @@ class Robot:
     ) -> tuple[str, str] | None:
         """The first person or robot on the path within `within` metres along it, or None."""
         pts = np.asarray(points)
-        seg = [np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.05) + 1)) for a, b in zip(pts, pts[1:])]
+        seg = [np.linspace(a, b, max(2, int(fmath.hypot(*(b - a)) / 0.05) + 1)) for a, b in zip(pts, pts[1:])]
         xy = np.vstack(seg) if seg else pts
         if math.isfinite(within):
-            along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))))
+            step = np.diff(xy, axis=0)
+            along = np.concatenate(([0.0], np.cumsum(fmath.hypot_array(step[:, 0], step[:, 1]))))
             xy = xy[: int(np.searchsorted(along, within, side="right"))]
         hit = self.world.first_blocked(
             xy[:, 0],
@@ -285,7 +287,7 @@ class Robot:
         if not self.localised:
             return self._fail(LOCALIZATION, f"robot {self.name} lost localisation at ({self._x:.2f}, {self._y:.2f})")
         wx, wy, wt = self._watch
-        if math.hypot(self._x - wx, self._y - wy) > 0.25:
+        if fmath.hypot(self._x - wx, self._y - wy) > 0.25:
             self._watch = (self._x, self._y, now)
             self._blocker = None
         elif now - wt > p.stuck_timeout:
@@ -372,7 +374,7 @@ class Robot:
         if self._mpc is None or self._mpc_dt != dt:
             self._mpc, self._mpc_dt = LtvMpc(p.mpc(dt)), dt
         self._index = path.project(self._x, self._y, self._index)
-        s_ref = float(np.interp(self._tau, path.t, path.s))
+        s_ref = path.s_at(self._tau)
         if s_ref - path.s[self._index] > 0.3:  # fell far behind: re-anchor the reference
             self._tau = float(path.t[self._index])
         ref = path.window(self._tau, self._mpc.p.horizon, dt)
@@ -383,12 +385,14 @@ class Robot:
 
     def _integrate(self, dt: float) -> None:
         v, w, th = self.v, self.w, self._th
+        s0, c0 = fmath.sincos(th)
         if abs(w) > 1e-9:
-            self._x += v / w * (math.sin(th + w * dt) - math.sin(th))
-            self._y -= v / w * (math.cos(th + w * dt) - math.cos(th))
+            s1, c1 = fmath.sincos(th + w * dt)
+            self._x += v / w * (s1 - s0)
+            self._y -= v / w * (c1 - c0)
         else:
-            self._x += v * dt * math.cos(th)
-            self._y += v * dt * math.sin(th)
+            self._x += v * dt * c0
+            self._y += v * dt * s0
         self._th = math.remainder(th + w * dt, math.tau)
         self._publish()
         d = abs(v) * dt
@@ -410,7 +414,7 @@ class Robot:
                     COLLISION_MOVABLE, f"robot {self.name} touched {kind} {name} at ({self._x:.2f}, {self._y:.2f})"
                 )
         gx, gy = self.path.goal if self.path is not None else self.goal
-        if self._mode == "track" and math.hypot(self._x - gx, self._y - gy) < p.goal_tolerance and self.v < 0.1:
+        if self._mode == "track" and fmath.hypot(self._x - gx, self._y - gy) < p.goal_tolerance and self.v < 0.1:
             self.v = self.w = 0.0
             self._publish()
             self.status = ARRIVED
@@ -423,8 +427,9 @@ class Robot:
         else:
             ox, oy = self.world.people[name].position(t)
         dx, dy = ox - self._x, oy - self._y
-        d = math.hypot(dx, dy) or 1.0
-        return self.v * (math.cos(self._th) * dx + math.sin(self._th) * dy) / d > 0.05
+        d = fmath.hypot(dx, dy) or 1.0
+        s, c = fmath.sincos(self._th)
+        return self.v * (c * dx + s * dy) / d > 0.05
 
 
 def _toward(value: float, target: float, step: float) -> float:

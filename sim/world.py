@@ -8,13 +8,13 @@ Not a physics engine: contact is circle-vs-circle, circle-vs-box, circle-vs-grid
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from orchestrator import fmath
 from sim.bodies import RobotIndex
 from sim.gridmap import OccupancyGrid
 from sim.navfield import NavFieldCache
@@ -47,10 +47,10 @@ class Movable:
     def distance(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """Distance from points to the object's boundary (<= 0 inside)."""
         if self.r > 0:
-            return np.hypot(px - self.x, py - self.y) - self.r
+            return fmath.hypot_array(px - self.x, py - self.y) - self.r
         dx = np.maximum(np.abs(px - self.x) - self.hx, 0.0)
         dy = np.maximum(np.abs(py - self.y) - self.hy, 0.0)
-        return np.hypot(dx, dy)
+        return fmath.hypot_array(dx, dy)
 
 
 class Person:
@@ -70,11 +70,12 @@ class Person:
             sp = speeds[i - 1]
             if not sp > 0:
                 raise ValueError(f"person {name!r}: speed of leg {i - 1} must be positive, got {sp}")
-            times.append(times[-1] + math.dist(pts[i - 1], pts[i]) / sp)
+            times.append(times[-1] + fmath.dist(pts[i - 1], pts[i]) / sp)
         self.name, self.radius, self.loop, self.start = name, float(radius), loop, float(start)
         self._t = np.asarray(times)
         self._x = np.asarray([p[0] for p in pts])
         self._y = np.asarray([p[1] for p in pts])
+        self._walk = fmath.PiecewiseLinear(self._t, np.column_stack((self._x, self._y))) if len(pts) > 1 else None
 
     def position(self, now: float) -> tuple[float, float]:
         """Where the person is at sim time `now` (waits at the first/last waypoint outside the walk)."""
@@ -82,7 +83,10 @@ class Person:
         period = self._t[-1] - self._t[0]
         if self.loop and period > 0 and t > self._t[0]:
             t = self._t[0] + (t - self._t[0]) % period
-        return float(np.interp(t, self._t, self._x)), float(np.interp(t, self._t, self._y))
+        if self._walk is None:
+            return float(self._x[0]), float(self._y[0])
+        x, y = self._walk(np.asarray([t]))[0]
+        return float(x), float(y)
 
 
 class World:
@@ -215,7 +219,7 @@ class World:
             others += self.bodies.all_discs(exclude_robot)
             if near is not None:
                 nx, ny, nd = near
-                others = [o for o in others if math.hypot(o[0] - nx, o[1] - ny) <= nd + o[2]]
+                others = [o for o in others if fmath.hypot(o[0] - nx, o[1] - ny) <= nd + o[2]]
             discs += [(x, y, r + inflate) for x, y, r in others]
         grid = (
             base if not discs and not self.movables else base.with_cells(self._paint(discs, boxes=True, grow=inflate))
@@ -254,7 +258,8 @@ class World:
             rows = np.arange(rs.start, rs.stop)[:, None]
             cols = np.arange(cs.start, cs.stop)[None, :]
             cx, cy = g.cell_to_world(rows, cols)
-            mask[rs, cs] |= (cx - x) ** 2 + (cy - y) ** 2 <= r * r
+            dx, dy = cx - x, cy - y
+            mask[rs, cs] |= dx * dx + dy * dy <= r * r
         return mask
 
     def collision(
@@ -267,9 +272,9 @@ class World:
             return ("fixed", "static map")
         for m in self.movables.values():
             if m.r > 0:
-                d = math.hypot(x - m.x, y - m.y) - m.r
+                d = fmath.hypot(x - m.x, y - m.y) - m.r
             else:
-                d = math.hypot(max(abs(x - m.x) - m.hx, 0.0), max(abs(y - m.y) - m.hy, 0.0))
+                d = fmath.hypot(max(abs(x - m.x) - m.hx, 0.0), max(abs(y - m.y) - m.hy, 0.0))
             if d < radius:
                 return ("movable", m.name)
         other = self.bodies.touching(x, y, radius, exclude_robot)
@@ -277,7 +282,7 @@ class World:
             return ("robot", other)
         for p in self.people.values():
             px, py = p.position(now)
-            if math.hypot(x - px, y - py) < radius + p.radius:
+            if fmath.hypot(x - px, y - py) < radius + p.radius:
                 return ("person", p.name)
         return None
 
@@ -353,9 +358,11 @@ class World:
             dx = xs[None, :] - d[:, 0:1]
             dy = ys[None, :] - d[:, 1:2]
             d2 = dx * dx + dy * dy
-            near = d2 < (d[:, 2:3] + radius) ** 2
+            reach = d[:, 2:3] + radius
+            near = d2 < reach * reach
             if origin is not None and len(discs) > n_fixed:
-                o2 = (origin[0] - d[n_fixed:, 0:1]) ** 2 + (origin[1] - d[n_fixed:, 1:2]) ** 2
+                ox, oy = origin[0] - d[n_fixed:, 0:1], origin[1] - d[n_fixed:, 1:2]
+                o2 = ox * ox + oy * oy
                 near[n_fixed:] &= d2[n_fixed:] < o2 - 1e-12
             block = np.vstack((block, near))
             names += disc_names

@@ -1,8 +1,16 @@
-"""Decision code and the simulator take time, randomness and ids only from injected sources.
+"""Decision code and the simulator take time, randomness and ids only from injected sources,
+and do only arithmetic whose result does not depend on the CPU.
 
-Scans the source for wall-clock reads, unseeded randomness and random ids. The
-imperative shell (store envelope timestamps, the CLI, the service, planner wall
-time for the record) is outside the scanned set or named in ALLOWED with why.
+Scans the syntax tree for wall-clock reads, unseeded randomness, random ids, and
+CPU-dependent arithmetic: numpy's transcendental ufuncs (SIMD kernels chosen by
+CPU), BLAS/LAPACK products (`@`, `dot`, `linalg`, `einsum`; kernels chosen by
+CPU), libm's transcendental functions through `math` (glibc picks FMA/AVX2
+variants), `math.hypot`/`math.dist` (their algorithm changed between Python
+releases), `**` on floats (libm's pow), numpy's `interp`, and numpy random
+distributions that evaluate libm (`exponential`, `normal`, ...). `orchestrator/fmath.py`
+holds the portable replacements. Every module of the package is either scanned
+or named in SHELL with the reason it is outside the decision path; a listed
+path that does not exist fails the scan.
 """
 
 from __future__ import annotations
@@ -12,24 +20,72 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: The decision path and the simulator: everything here is scanned.
 SCANNED = [
     "orchestrator/events.py",
+    "orchestrator/fmath.py",
+    "orchestrator/robot.py",
+    "orchestrator/audit.py",
     "orchestrator/bt",
     "orchestrator/planning",
     "orchestrator/knowledge",
     "orchestrator/recovery",
     "orchestrator/mission",
-    "orchestrator/replay.py",
+    "orchestrator/replay",
+    "orchestrator/service/goals.py",
+    "orchestrator/service/views.py",
     "sim",
 ]
 
-_CLOCK_CALLS = {"time", "time_ns", "monotonic", "perf_counter", "sleep"}
+#: The imperative shell: modules outside the scan, and why they may read clocks or do I/O.
+SHELL = {
+    "orchestrator/__init__.py": "package marker",
+    "orchestrator/cli.py": "the command line: prints, times commands",
+    "orchestrator/demo.py": "runs the case study and prints its audit",
+    "orchestrator/errors.py": "error classes",
+    "orchestrator/log.py": "structlog set-up; log lines carry wall-clock timestamps",
+    "orchestrator/logfile.py": "export and import of the log as a file",
+    "orchestrator/resources.py": "where the shipped data files are",
+    "orchestrator/store": "the log itself: the recorded_at envelope, connections, retries",
+    "orchestrator/service/__init__.py": "package marker",
+    "orchestrator/service/app.py": "HTTP routes: validate, append commands, read views",
+    "orchestrator/service/commands.py": "the `serve`/`worker` commands",
+    "orchestrator/service/config.py": "configuration files and environment",
+    "orchestrator/service/metrics.py": "Prometheus counters, read-model refresh pacing",
+    "orchestrator/service/projector.py": "the projector role's lease and forwarding",
+    "orchestrator/service/server.py": "process lifecycle: threads, signals, child workers",
+    "orchestrator/service/worker.py": "the loop that paces ticks in wall time; the ticks' decisions live in mission/",
+}
+
+_CLOCK_CALLS = {"time", "time_ns", "monotonic", "monotonic_ns", "perf_counter", "perf_counter_ns", "sleep"}
 _DATE_CALLS = {"now", "utcnow", "today"}
 _NUMPY_GLOBAL = {"rand", "randn", "randint", "random", "choice", "shuffle", "seed", "uniform", "normal", "permutation"}
+_NUMPY_TRANSCENDENTAL = {
+    "sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "sinh", "cosh", "tanh", "arcsinh",
+    "arccosh", "arctanh", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "logaddexp",
+    "logaddexp2", "power", "float_power", "hypot", "cbrt", "interp", "sinc",
+}  # fmt: skip
+_NUMPY_BLAS = {"dot", "vdot", "inner", "matmul", "tensordot", "einsum", "kron", "linalg"}
+_MATH_CPU = {
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh",
+    "atanh", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "pow", "hypot", "dist", "cbrt",
+    "erf", "erfc", "gamma", "lgamma",
+}  # fmt: skip
+_RNG_LIBM = {
+    "exponential", "standard_exponential", "normal", "standard_normal", "lognormal", "gamma",
+    "standard_gamma", "beta", "vonmises", "weibull", "gumbel", "logistic", "laplace", "rayleigh",
+    "wald", "pareto", "power", "chisquare", "standard_t", "standard_cauchy", "multivariate_normal",
+}  # fmt: skip
+
+
+def _is_int_constant(node: ast.AST) -> bool:
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        node = node.operand
+    return isinstance(node, ast.Constant) and type(node.value) is int
 
 
 def offences_in(source: str) -> list[tuple[int, str, str]]:
-    """(line, kind, what) for every wall-clock read, global RNG use or random id in `source`.
+    """(line, kind, what) for every non-deterministic or CPU-dependent construct in `source`.
 
     Works on the syntax tree, so docstrings and comments that name these are fine.
     """
@@ -45,7 +101,21 @@ def offences_in(source: str) -> list[tuple[int, str, str]]:
                 found.append((node.lineno, "stdlib random", f"random.{attr}"))
             elif owner == "uuid" and attr in ("uuid1", "uuid4"):
                 found.append((node.lineno, "random ids", f"uuid.{attr}"))
-        elif (
+            elif owner in ("np", "numpy") and (attr in _NUMPY_TRANSCENDENTAL or attr in _NUMPY_BLAS):
+                found.append((node.lineno, "cpu-dependent math", f"np.{attr}"))
+            elif owner == "math" and attr in _MATH_CPU:
+                found.append((node.lineno, "cpu-dependent math", f"math.{attr}"))
+        if (
+            isinstance(node, ast.Attribute)
+            and node.attr == "dot"
+            and not (isinstance(node.value, ast.Name) and node.value.id in ("np", "numpy"))
+        ):
+            found.append((node.lineno, "cpu-dependent math", ".dot()"))
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in _RNG_LIBM:
+            owner = node.func.value
+            if not (isinstance(owner, ast.Name) and owner.id in ("np", "numpy", "math", "fmath")):
+                found.append((node.lineno, "cpu-dependent math", f".{node.func.attr}() (a distribution through libm)"))
+        if (
             isinstance(node, ast.Attribute)
             and isinstance(node.value, ast.Attribute)
             and node.value.attr == "random"
@@ -54,14 +124,23 @@ def offences_in(source: str) -> list[tuple[int, str, str]]:
             and node.attr in _NUMPY_GLOBAL
         ):
             found.append((node.lineno, "numpy global RNG", f"np.random.{node.attr}"))
+        elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.MatMult):
+            found.append((node.lineno, "cpu-dependent math", "@ (BLAS)"))
+        elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+            if not (_is_int_constant(node.left) and _is_int_constant(node.right)):
+                found.append((node.lineno, "cpu-dependent math", "** (pow)"))
         elif isinstance(node, ast.Import) and any(a.name == "random" for a in node.names):
             found.append((node.lineno, "stdlib random", "import random"))
-        elif isinstance(node, ast.ImportFrom) and node.module in ("random", "uuid"):
+        elif isinstance(node, ast.ImportFrom) and node.module in ("random", "uuid", "math", "numpy"):
             names = {a.name for a in node.names}
             if node.module == "random":
                 found.append((node.lineno, "stdlib random", f"from random import {', '.join(sorted(names))}"))
-            elif names & {"uuid1", "uuid4"}:
+            elif node.module == "uuid" and names & {"uuid1", "uuid4"}:
                 found.append((node.lineno, "random ids", "from uuid import uuid4"))
+            elif node.module == "math" and names & _MATH_CPU:
+                found.append((node.lineno, "cpu-dependent math", f"from math import {', '.join(sorted(names))}"))
+            elif node.module == "numpy" and names & (_NUMPY_TRANSCENDENTAL | _NUMPY_BLAS):
+                found.append((node.lineno, "cpu-dependent math", f"from numpy import {', '.join(sorted(names))}"))
     return found
 
 
@@ -70,8 +149,8 @@ ALLOWED: dict[str, set[str]] = {
     # Records how long the external planner ran (a PlanProduced field); never decides anything.
     "orchestrator/planning/fast_downward.py": {"wall clock"},
     "orchestrator/planning/pyperplan_planner.py": {"wall clock"},
-    "orchestrator/planning/planners.py": {"wall clock"},
-    # Benchmark/test world generator: a `random.Random(seed)` instance, never the global RNG.
+    # Benchmark/test world generator: a `random.Random(seed)` instance, never the global RNG;
+    # its uniform draws are exact arithmetic on the generator's output.
     "orchestrator/planning/synthetic.py": {"stdlib random"},
     # Reports how long a mission run took in wall seconds (MissionResult); decides nothing.
     "orchestrator/mission/runner.py": {"wall clock"},
@@ -80,29 +159,46 @@ ALLOWED: dict[str, set[str]] = {
     # SPARQL endpoint query time limits are service behaviour, not decisions.
     "orchestrator/knowledge/endpoint.py": {"wall clock"},
     "orchestrator/knowledge/commands.py": {"wall clock"},
+    "orchestrator/knowledge/query_worker.py": {"wall clock"},
+    # A new mission's id is made when its goal arrives and recorded in GoalAccepted: an input,
+    # never re-derived.
+    "orchestrator/service/goals.py": {"random ids"},
+    # The portable functions themselves: their constants come from exact rational arithmetic
+    # (Fraction ** int) at import, never from a float pow.
+    "orchestrator/fmath.py": {"cpu-dependent math"},
+    # Figures for people (matplotlib); nothing reads them back.
+    "sim/plot.py": {"cpu-dependent math"},
 }
 
 
-def _files() -> list[Path]:
+def _paths(entries) -> list[Path]:
     files: list[Path] = []
-    for entry in SCANNED:
+    for entry in entries:
         path = ROOT / entry
-        if path.is_dir():
-            files.extend(sorted(path.rglob("*.py")))
-        elif path.exists():
-            files.append(path)
+        files.extend(sorted(path.rglob("*.py")) if path.is_dir() else [path])
     return files
 
 
-def test_scanned_code_takes_time_randomness_and_ids_from_injected_sources():
+def test_every_listed_path_exists():
+    missing = [p for p in [*SCANNED, *SHELL, *ALLOWED] if not (ROOT / p).exists()]
+    assert not missing, f"the determinism scan lists paths that do not exist: {missing}"
+
+
+def test_every_module_is_scanned_or_named_as_shell():
+    covered = {p.relative_to(ROOT).as_posix() for p in _paths([*SCANNED, *SHELL])}
+    every = {p.relative_to(ROOT).as_posix() for top in ("orchestrator", "sim") for p in (ROOT / top).rglob("*.py")}
+    assert every - covered == set(), f"scan these modules or name them in SHELL with why: {sorted(every - covered)}"
+
+
+def test_scanned_code_is_deterministic_and_portable():
     offences = []
-    for path in _files():
+    for path in _paths(SCANNED):
         rel = path.relative_to(ROOT).as_posix()
         allowed = ALLOWED.get(rel, set())
         for line, kind, what in offences_in(path.read_text()):
             if kind not in allowed:
                 offences.append(f"{rel}:{line}: {kind}: {what}")
-    assert not offences, "non-deterministic sources in decision code:\n" + "\n".join(offences)
+    assert not offences, "non-deterministic or CPU-dependent code on the decision path:\n" + "\n".join(offences)
 
 
 def test_the_scan_catches_what_it_is_meant_to():
@@ -111,9 +207,34 @@ def test_the_scan_catches_what_it_is_meant_to():
         "stdlib random": ["import random", "x = random.random()", "from random import Random"],
         "numpy global RNG": ["np.random.rand(3)"],
         "random ids": ["uuid.uuid4()", "from uuid import uuid4"],
+        "cpu-dependent math": [
+            "c = np.cos(a)",
+            "np.arctan2(y, x)",
+            "np.hypot(a, b)",
+            "np.interp(x, xp, fp)",
+            "np.linalg.norm(v)",
+            "a @ b",
+            "a.dot(b)",
+            "np.dot(a, b)",
+            "math.sin(x)",
+            "math.hypot(x, y)",
+            "math.dist(p, q)",
+            "x ** 2",
+            "v ** 0.5",
+            "rng.exponential(2.0)",
+            "from math import sin",
+        ],
     }
     for kind, lines in samples.items():
         for line in lines:
             assert [k for _, k, _ in offences_in(line)] == [kind], (kind, line)
-    assert not offences_in("rng = np.random.default_rng(seed)\nx = rng.random()")
-    assert not offences_in('"""Pass time.monotonic from the CLI."""')
+    fine = [
+        "rng = np.random.default_rng(seed)\nx = rng.random()",
+        '"""Pass time.monotonic from the CLI."""',
+        "y = math.sqrt(x) + math.floor(x) + math.fmod(x, 2.0) + math.remainder(x, 1.0)",
+        "n = 2 ** 20",
+        "z = np.sqrt(a * a + b * b)",
+        "k = rng.integers(5)",
+    ]
+    for source in fine:
+        assert not offences_in(source), source

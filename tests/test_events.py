@@ -75,4 +75,4 @@ def test_a_v1_simulation_started_is_upcast_with_no_world_position():
     event = decode_event(
         "SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3, "max_sim_time": 900.0}, position=7
     )
-    assert event == SimulationStarted("m", "lab", 3, 900.0, None) and event.schema_version == 2
+    assert event == SimulationStarted("m", "lab", 3, 900.0, None, {}) and event.schema_version == 3

@@ -64,6 +64,6 @@ def test_building_the_wheel_prints_no_warnings(tmp_path):
         "orchestrator/data/domains/lab/world.ttl",
         "orchestrator/data/migrations/versions/0001_events.py",
         "orchestrator/data/ontology/rules.ttl",
-        "sim/fmath.py",
+        "orchestrator/fmath.py",
     ):
         assert member in names, f"{member} is missing from the wheel"

@@ -97,17 +97,17 @@ def naive_replay(mpc: RecordingMpc):
     totals, builds, solves = [], [], []
     for state, ref, u_prev in mpc.calls:
         t0 = time.perf_counter()
-        xr, yr, thr, vr, wr = ref
+        xr, yr, thr, vr, wr, cr, sr = ref
         e0 = [state[0] - xr[0], state[1] - yr[0], float(wrap_angle(state[2] - thr[0]))]
         residual = [
             (
-                xr[k] + dt * vr[k] * math.cos(thr[k]) - xr[k + 1],
-                yr[k] + dt * vr[k] * math.sin(thr[k]) - yr[k + 1],
+                xr[k] + dt * vr[k] * cr[k] - xr[k + 1],
+                yr[k] + dt * vr[k] * sr[k] - yr[k + 1],
                 thr[k] + dt * wr[k] - thr[k + 1],
             )
             for k in range(N)
         ]
-        P, q, A, lo, hi = build_qp_loops(p, e0, thr, vr, wr, residual, u_prev)
+        P, q, A, lo, hi = build_qp_loops(p, e0, cr, sr, vr, wr, residual, u_prev)
         t1 = time.perf_counter()
         if solver is None:
             solver = osqp.OSQP()

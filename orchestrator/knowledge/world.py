@@ -9,7 +9,6 @@ It never writes the event log; `from_store` only reads it.
 from __future__ import annotations
 
 import functools
-import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -17,6 +16,7 @@ from pathlib import Path
 
 from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
 
+from orchestrator import fmath
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
 from orchestrator.knowledge.namespaces import PREFIXES
@@ -341,7 +341,7 @@ class WorldModel:
     def distance(self, a: str, b: str) -> float:
         """Euclidean distance between two locations or robots (Eq. 1)."""
         (xa, ya), (xb, yb) = self.coordinates(a), self.coordinates(b)
-        return math.hypot(xa - xb, ya - yb)
+        return fmath.hypot(xa - xb, ya - yb)
 
     def components(self, type: str | None = None, location: str | None = None) -> list[Component]:
         """Components by type and known location (None: any), ordered by name."""

@@ -22,6 +22,7 @@ from orchestrator.events import (
     PolicyConfigured,
     SimulationStarted,
 )
+from orchestrator.fmath import numeric_stack
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.mission.runner import MissionResult, MissionRunner, Responder, ScheduledInput
 from orchestrator.mission.state import MissionOrder
@@ -114,7 +115,7 @@ def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None 
     ensure_world_loaded(store)
     store.append(
         f"mission-{case.mission_id}",
-        [SimulationStarted(case.mission_id, str(case.scenario), case.seed, case.max_sim_time)],
+        [SimulationStarted(case.mission_id, str(case.scenario), case.seed, case.max_sim_time, None, numeric_stack())],
         ANY_VERSION,
         correlation_id=case.mission_id,
         sim_time=adapter.now(),

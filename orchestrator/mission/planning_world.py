@@ -9,8 +9,7 @@ location when within 0.5 m of it, else at a pseudo-location `<robot>_pose`.
 
 from __future__ import annotations
 
-import math
-
+from orchestrator import fmath
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionState
 from orchestrator.planning import Component, Location, Robot, WorldState, complete_roads
@@ -35,8 +34,8 @@ def robot_location(world: WorldModel, state: MissionState) -> tuple[str, tuple[f
         xy = (0.0, 0.0)
     if robot.location is not None and robot.x is None:
         return robot.location, xy
-    nearest = min(world.locations(), key=lambda loc: (math.hypot(loc.x - xy[0], loc.y - xy[1]), loc.name))
-    if math.hypot(nearest.x - xy[0], nearest.y - xy[1]) <= AT_LOCATION:
+    nearest = min(world.locations(), key=lambda loc: (fmath.hypot(loc.x - xy[0], loc.y - xy[1]), loc.name))
+    if fmath.hypot(nearest.x - xy[0], nearest.y - xy[1]) <= AT_LOCATION:
         return nearest.name, xy
     return pose_location(state.robot), xy
 

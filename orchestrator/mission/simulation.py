@@ -19,6 +19,7 @@ import zlib
 from dataclasses import dataclass, replace
 
 from orchestrator.events import SimulationStarted
+from orchestrator.fmath import numeric_stack
 from orchestrator.knowledge.world import WorldModel
 from sim.adapter import SimAdapter
 from sim.scenario import load_scenario
@@ -72,7 +73,12 @@ class SimulatedFleet:
     def begin(self, mission_id: str, world_position: int) -> SimulationStarted:
         """The event that records the simulation a mission starts now, from the world at `world_position`."""
         return SimulationStarted(
-            mission_id, self.scenario, mission_seed(self.seed, mission_id), self.max_sim_time, world_position
+            mission_id,
+            self.scenario,
+            mission_seed(self.seed, mission_id),
+            self.max_sim_time,
+            world_position,
+            numeric_stack(),
         )
 
 

@@ -13,6 +13,7 @@ from random import Random
 
 import networkx as nx
 
+from orchestrator import fmath
 from orchestrator.planning.world import Component, Location, Order, Road, Robot, WorldState
 
 
@@ -29,7 +30,7 @@ def synthetic_world(robots: int, boxes: int, locations: int, *, seed: int = 7, n
     complete = nx.Graph()
     for i, a in enumerate(points):
         for b in points[i + 1 :]:
-            complete.add_edge(a.name, b.name, length=math.hypot(a.x - b.x, a.y - b.y))
+            complete.add_edge(a.name, b.name, length=fmath.hypot(a.x - b.x, a.y - b.y))
     edges: set[tuple[str, str]] = set()
     for a in points:
         nearest = sorted((complete[a.name][b.name]["length"], b.name) for b in points if b.name != a.name)[:neighbours]

@@ -8,12 +8,12 @@ reference raises PlanningError naming the field.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
+from orchestrator import fmath
 from orchestrator.errors import PlanningError
 
 HIGH_PRIORITY = "HighPriority"
@@ -119,7 +119,7 @@ class WorldState:
             length = road.length
             if length is None:
                 a, b = self.location(road.a), self.location(road.b)
-                length = math.hypot(a.x - b.x, a.y - b.y)
+                length = fmath.hypot(a.x - b.x, a.y - b.y)
             lengths[(road.a, road.b)] = length
             lengths[(road.b, road.a)] = length
         return lengths

@@ -11,13 +11,13 @@ inputs: it records every candidate with its distance and why others were exclude
 from __future__ import annotations
 
 import functools
-import math
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ortools.linear_solver import pywraplp
 
+from orchestrator import fmath
 from orchestrator.errors import OrchestratorError
 
 
@@ -153,7 +153,7 @@ def _choose(
     scored = [
         ScoredCandidate(
             location=c.location,
-            distance=math.hypot(xr - c.x, yr - c.y),
+            distance=fmath.hypot(xr - c.x, yr - c.y),
             available=c.available,
             minimum=c.minimum,
             spare=c.available - c.minimum,

@@ -43,6 +43,9 @@ INPUT_TYPES = frozenset(
 _START_TYPES = frozenset({"PolicyConfigured", "GoalAccepted", "SimulationStarted"})
 #: Payload fields that hold wall-clock readings; never part of a comparison.
 WALL_CLOCK_FIELDS = frozenset({"wall_time"})
+#: Payload fields that describe the machine a run happened on (SimulationStarted.numerics): kept
+#: in the log and its exports, never compared when a re-run is checked against a log.
+MACHINE_FIELDS = frozenset({"numerics"})
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,6 +181,6 @@ def fold_world(model: WorldModel | None, records: Iterable[RecordedEvent], skip:
 
 
 __all__ = [
-    "INPUT_TYPES", "WALL_CLOCK_FIELDS", "MissionHistory", "TimedInput", "fold_world", "history_of",
+    "INPUT_TYPES", "MACHINE_FIELDS", "WALL_CLOCK_FIELDS", "MissionHistory", "TimedInput", "fold_world", "history_of",
     "index_missions", "mission_history", "mission_ids", "outside_answers", "world_streams",
 ]  # fmt: skip

@@ -10,9 +10,10 @@ import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from orchestrator.fmath import stack_difference
 from orchestrator.logfile import KEYS, export_lines, import_lines, read_log_file
 from orchestrator.mission.cases import CaseStudy, case_4_1, case_4_2, run_case
-from orchestrator.replay.history import WALL_CLOCK_FIELDS
+from orchestrator.replay.history import MACHINE_FIELDS, WALL_CLOCK_FIELDS
 from orchestrator.store import EventStore, open_store
 
 GOLDEN_DIR = Path(__file__).resolve().parent
@@ -50,8 +51,9 @@ def load_golden(path: Path, url: str) -> EventStore:
 def first_difference(golden: Sequence[str], actual: Sequence[str], source: str) -> str | None:
     """`source:line: what differs` for the first line where `actual` departs from `golden`, else None.
 
-    Wall-clock payload fields are not compared; the message names the field
-    (`payload.strategy`, `sim_time`, ...) with both values.
+    Wall-clock and machine payload fields are not compared; the message names the field
+    (`payload.strategy`, `sim_time`, ...) with both values, and starts with the numeric
+    stack's differences when the golden log was recorded on another one.
     """
     for n, (g_text, a_text) in enumerate(zip(golden, actual), start=1):
         g, a = json.loads(g_text), json.loads(a_text)
@@ -59,25 +61,38 @@ def first_difference(golden: Sequence[str], actual: Sequence[str], source: str) 
         if field is not None:
             name, g_value, a_value = field
             return (
-                f"{source}:{n}: {g.get('type')} on {g.get('stream')} differs in {name}: "
-                f"golden {_short(g_value)}, now {_short(a_value)}\n{_hint()}"
+                f"{_stack_note(golden, actual)}{source}:{n}: {g.get('type')} on {g.get('stream')} differs in "
+                f"{name}: golden {_short(g_value)}, now {_short(a_value)}\n{_hint()}"
             )
     if len(golden) != len(actual):
         n = min(len(golden), len(actual)) + 1
         longer = golden if len(golden) > len(actual) else actual
         which = "only the golden log" if longer is golden else "only the re-run"
         return (
-            f"{source}:{n}: the golden log has {len(golden)} lines, the re-run {len(actual)}; "
-            f"{which} has line {n}: {_short(longer[n - 1])}\n{_hint()}"
+            f"{_stack_note(golden, actual)}{source}:{n}: the golden log has {len(golden)} lines, the re-run "
+            f"{len(actual)}; {which} has line {n}: {_short(longer[n - 1])}\n{_hint()}"
         )
     return None
+
+
+def _numerics(lines: Sequence[str]) -> dict:
+    for text in lines:
+        obj = json.loads(text)
+        if obj.get("type") == "SimulationStarted":
+            return obj["payload"].get("numerics") or {}
+    return {}
+
+
+def _stack_note(golden: Sequence[str], actual: Sequence[str]) -> str:
+    note = stack_difference(_numerics(golden), _numerics(actual) or None)
+    return f"{note}: suspect it first.\n" if note else ""
 
 
 def _first_field(g: dict, a: dict) -> tuple[str, object, object] | None:
     for key in KEYS:
         gv, av = g.get(key, "<absent>"), a.get(key, "<absent>")
         if key in ("payload", "metadata") and isinstance(gv, dict) and isinstance(av, dict):
-            skip = WALL_CLOCK_FIELDS if key == "payload" else frozenset()
+            skip = WALL_CLOCK_FIELDS | MACHINE_FIELDS if key == "payload" else frozenset()
             for sub in [k for k in gv if k not in skip] + [k for k in av if k not in gv and k not in skip]:
                 if gv.get(sub, "<absent>") != av.get(sub, "<absent>"):
                     return f"{key}.{sub}", gv.get(sub, "<absent>"), av.get(sub, "<absent>")

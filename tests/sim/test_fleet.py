@@ -90,7 +90,8 @@ def _one_robot_run(faults, until=300.0, battery=1.0):
 def test_order_driver_recovers_a_lost_robot_and_retires_an_unreachable_one():
     from tests.sim.simkit import fault
 
-    lost = _one_robot_run([fault(30.0, "drop_localisation", "amr_01")])
+    # Long enough for the seeded arrivals to bring orders after the fault (about one a minute).
+    lost = _one_robot_run([fault(30.0, "drop_localisation", "amr_01")], until=450.0)
     assert lost.failures == {"LocalizationFailures": 1} and lost.delivered >= 1 and not lost.out_of_service
     cut_off = _one_robot_run([fault(30.0, "network_outage", "amr_01", duration=10_000.0)], until=600.0)
     assert cut_off.failures == {"NetworkOutage": 3} and cut_off.out_of_service == ["amr_01"]

@@ -87,17 +87,17 @@ def test_in_place_updates_solve_the_same_qp_as_one_built_from_scratch():
     ref = RefPath([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)], v_max=1.0, w_max=1.5, a_max=0.6)
     N, dt = p.horizon, p.dt
     for k, state in enumerate([(0.0, 0.02, 0.05), (0.6, -0.03, -0.1), (1.7, 0.1, 0.6)]):
-        xr, yr, thr, vr, wr = ref.window(1.0 * k, N, dt)
-        res = mpc.control(state, (xr, yr, thr, vr, wr), (0.3, 0.1))
+        xr, yr, thr, vr, wr, cr, sr = window = ref.window(1.0 * k, N, dt)
+        res = mpc.control(state, window, (0.3, 0.1))
         e0 = [state[0] - xr[0], state[1] - yr[0], float(wrap_angle(state[2] - thr[0]))]
         residual = np.column_stack(
             (
-                xr[:N] + dt * vr[:N] * np.cos(thr[:N]) - xr[1:],
-                yr[:N] + dt * vr[:N] * np.sin(thr[:N]) - yr[1:],
+                xr[:N] + dt * vr[:N] * cr[:N] - xr[1:],
+                yr[:N] + dt * vr[:N] * sr[:N] - yr[1:],
                 thr[:N] + dt * wr[:N] - thr[1:],
             )
         )
-        P, q, A, lo, hi = build_qp_loops(p, e0, thr[:N], vr[:N], wr[:N], residual, (0.3, 0.1))
+        P, q, A, lo, hi = build_qp_loops(p, e0, cr[:N], sr[:N], vr[:N], wr[:N], residual, (0.3, 0.1))
         fresh = osqp.OSQP()
         fresh.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-9, eps_rel=1e-9, max_iter=50000, polishing=True)
         x = fresh.solve(raise_error=True).x

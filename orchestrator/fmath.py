@@ -282,15 +282,82 @@ def interp(x, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     return lo + t * step
 
 
+class PiecewiseLinear:
+    """Interpolation over fixed knots with the slopes computed once: lo + (x - x0) * slope.
+
+    `fp` may have several columns (all interpolated with one search); x is clamped to the knots.
+    Knots must not decrease; a segment of zero width has slope 0.
+    """
+
+    __slots__ = ("_columns", "_hi", "_last", "_lo", "_rows", "_xp")
+
+    def __init__(self, xp: np.ndarray, fp: np.ndarray) -> None:
+        xp = np.asarray(xp, dtype=float)
+        fp = np.asarray(fp, dtype=float)
+        if len(xp) < 2 or len(fp) != len(xp):
+            raise ValueError(f"PiecewiseLinear needs >= 2 knots and one row per knot, got {len(xp)} and {len(fp)}")
+        width = xp[1:] - xp[:-1]
+        if not bool(np.all(width >= 0)):
+            raise ValueError("PiecewiseLinear: knots must not decrease")
+        self._xp, self._last, self._columns = xp, len(xp) - 2, fp.ndim == 2
+        self._lo, self._hi = float(xp[0]), float(xp[-1])
+        safe = np.where(width > 0, width, 1.0)
+        table = fp if fp.ndim == 2 else fp[:, None]
+        slope = np.where((width > 0)[:, None], (table[1:] - table[:-1]) / safe[:, None], 0.0)
+        # Row j holds the knot's values and the slopes after it: one gather per call.
+        self._rows = np.stack((table[:-1], slope), axis=1)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Values at the points x (an array; 2-D result when fp had columns)."""
+        xc = np.minimum(np.maximum(x, self._lo), self._hi)
+        j = np.searchsorted(self._xp, xc, side="right")
+        j -= 1
+        np.minimum(j, self._last, out=j)
+        rows = self._rows.take(j, axis=0)
+        out = rows[:, 0] + (xc - self._xp.take(j))[:, None] * rows[:, 1]
+        return out if self._columns else out[:, 0]
+
+
 def interp1(x: float, xp: np.ndarray, fp: np.ndarray) -> float:
     """`interp` at one point, as a float."""
     return float(interp(np.asarray([x]), xp, fp)[0])
+
+
+def numeric_stack() -> dict[str, str]:
+    """What this process computes with: Python, numpy, scipy and osqp versions and the platform.
+
+    Recorded when a simulation starts; the portable rule above makes the results independent
+    of the CPU, so a different stack is the first suspect when a re-run diverges.
+    """
+    import platform
+    import sysconfig
+    from importlib.metadata import version
+
+    stack = {"python": platform.python_version(), "implementation": platform.python_implementation()}
+    for package in ("numpy", "scipy", "osqp"):
+        stack[package] = version(package)
+    stack["platform"] = sysconfig.get_platform()
+    return stack
+
+
+def stack_difference(recorded: dict[str, str], running: dict[str, str] | None = None) -> str:
+    """'' when the stacks agree (or none was recorded), else one line naming each difference."""
+    running = running if running is not None else numeric_stack()
+    if not recorded:
+        return ""
+    changed = [
+        f"{k} {recorded.get(k, '?')} -> {running.get(k, '?')}"
+        for k in sorted(set(recorded) | set(running))
+        if recorded.get(k) != running.get(k)
+    ]
+    return f"the numeric stack differs from the recorded one ({', '.join(changed)})" if changed else ""
 
 
 __all__ = [
     "PI",
     "PIO2",
     "TAU",
+    "PiecewiseLinear",
     "atan",
     "atan2",
     "atan2_array",
@@ -302,9 +369,11 @@ __all__ = [
     "interp",
     "interp1",
     "log",
+    "numeric_stack",
     "sin",
     "sincos",
     "sincos_array",
+    "stack_difference",
     "tan",
     "unwrap",
     "wrap",
