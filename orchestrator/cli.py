@@ -50,8 +50,8 @@ app.add_typer(events_app, name="events")
 # Sub-apps of the areas (their modules import their heavy dependencies lazily).
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
 from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
-from orchestrator.mission.commands import audit, list_missions, mission_app, operator_app  # noqa: E402
 from orchestrator.replay.commands import replay_command  # noqa: E402
+from orchestrator.runtime.commands import audit, list_missions, mission_app, operator_app  # noqa: E402
 from orchestrator.service.commands import serve_command, worker_command  # noqa: E402
 from sim.commands import sim_app  # noqa: E402
 

@@ -31,6 +31,9 @@ class Event:
     schema_version: ClassVar[int] = 1
     #: The last event of its stream: nothing may follow it there (a mission's outcome).
     ends_stream: ClassVar[bool] = False
+    #: Enters the log from outside every decision (a goal, a policy, an order, an answer, what the
+    #: world and the robots report): replay feeds it to the decisions, it never re-derives it.
+    is_input: ClassVar[bool] = False
 
 
 E = TypeVar("E", bound=type[Event])
@@ -139,6 +142,11 @@ def event_class(event_type: str) -> type[Event] | None:
     """The registered class for an event type name, or None."""
     info = _REGISTRY.get(event_type)
     return info.cls if info else None
+
+
+def input_event_types() -> frozenset[str]:
+    """Names of the event types that are inputs (`Event.is_input`)."""
+    return frozenset(name for name, info in _REGISTRY.items() if info.cls.is_input)
 
 
 def end_event_types() -> frozenset[str]:
@@ -253,8 +261,13 @@ def _upcast(event_type: str, version: int, target: int, payload: dict[str, Any],
 @register
 @dataclass(frozen=True, slots=True)
 class PolicyConfigured(Event):
-    """The retry and recovery policy in force from this point on (main tree of Fig. 2)."""
+    """The retry and recovery policy in force from this point on (main tree of Fig. 2).
 
+    Schema v2 added `help_timeout` (v1 events are upcast with the default).
+    """
+
+    is_input = True
+    schema_version = 2
     name: str = "default"
     planning_attempts: int = 3
     replanning_attempts: int = 3
@@ -263,6 +276,13 @@ class PolicyConfigured(Event):
     tick_period: float = 0.1
     #: Sim seconds RepeatLastAction waits before repeating (a temporary issue may pass).
     repeat_delay: float = 2.0
+    #: Sim seconds a CallHelp request waits for a human before it counts as unanswered.
+    help_timeout: float = 600.0
+
+
+@upcaster("PolicyConfigured", 1)
+def _policy_v1(payload: dict) -> dict:
+    return {**payload, "help_timeout": 600.0}
 
 
 @register
@@ -306,6 +326,7 @@ class LeaseTaken(Event):
 class WorldLoaded(Event):
     """A world model (Turtle text) became the initial state of the `world` stream."""
 
+    is_input = True
     name: str
     turtle: str
     digest: str
@@ -316,6 +337,7 @@ class WorldLoaded(Event):
 class ObservationRecorded(Event):
     """A sensor or simulator observation (pose, battery, inventory seen, ...)."""
 
+    is_input = True
     source: str
     kind: str
     data: dict[str, Any] = field(default_factory=dict)
@@ -326,6 +348,7 @@ class ObservationRecorded(Event):
 class InventoryChanged(Event):
     """A component arrived at or left a location."""
 
+    is_input = True
     component: str
     component_type: str
     location: str | None
@@ -347,6 +370,7 @@ class RobotStatusChanged(Event):
 class OperatorResponded(Event):
     """A human answered a request (Fig. 14: confirm, partial quantity, change destination, abort)."""
 
+    is_input = True
     request_id: str
     action: str
     operator: str = "operator"
@@ -364,6 +388,7 @@ class GoalAccepted(Event):
     """A goal became a mission. `orders` are dicts with order_id, component_type, destination,
     quantity, priority, time_constraint (and optionally component)."""
 
+    is_input = True
     mission_id: str
     robot: str
     orders: tuple[dict[str, Any], ...]
@@ -374,6 +399,7 @@ class GoalAccepted(Event):
 class OrderAdded(Event):
     """A new order joined a running mission (case study 4.2)."""
 
+    is_input = True
     mission_id: str
     order: dict[str, Any]
 
@@ -436,31 +462,61 @@ class TreeDispatched(Event):
 @register
 @dataclass(frozen=True, slots=True)
 class TreeTicked(Event):
-    """A tick that changed node statuses; `idle_ticks` ticks before it changed nothing.
+    """A tick that changed node statuses, decided something or took in an input; the `idle_ticks`
+    ticks before it did none of these.
 
-    `transitions` are (node path, from status, to status).
+    `transitions` are (node path, from status, to status). `inputs_through` is the log
+    position up to which the mission had taken in its inputs when it ticked, so a fold of
+    the log re-runs exactly this tick (schema v2; v1 events are upcast with 0).
     """
 
+    schema_version = 2
     mission_id: str
     tick: int
     idle_ticks: int
     transitions: tuple[tuple[str, str, str], ...]
+    inputs_through: int = 0
+
+
+@upcaster("TreeTicked", 1)
+def _tree_ticked_v1(payload: dict) -> dict:
+    """v1 ticks came from a runner that fed inputs by sim time, not position."""
+    return {**payload, "inputs_through": 0}
 
 
 @register
 @dataclass(frozen=True, slots=True)
 class ActionStarted(Event):
+    """The mission starts an action on its robot: the command the world (simulator or bridge) acts on.
+
+    `args` are the port values in port order; `action_id` names the action in the log
+    (`<mission>/a<n>`) for the robot's reports (schema v2; v1 events are upcast with "").
+    """
+
+    schema_version = 2
     mission_id: str
     robot: str
     action: str
     args: tuple[str, ...]
+    action_id: str = ""
+
+
+@upcaster("ActionStarted", 1)
+def _action_started_v1(payload: dict) -> dict:
+    """v1 actions were started on an in-process simulator, not named in the log."""
+    return {**payload, "action_id": ""}
 
 
 @register
 @dataclass(frozen=True, slots=True)
 class ActionFinished(Event):
-    """An action's result from the robot; `failure_kind` names a class of the failure taxonomy."""
+    """The mission saw its action end; `failure_kind` names a class of the failure taxonomy.
 
+    HALTED with the detail `vocabulary.HALTED_BY_MISSION` is the mission halting it, which the
+    world reads as a cancel. Schema v2 added `action_id` (v1 events are upcast with "").
+    """
+
+    schema_version = 2
     mission_id: str
     robot: str
     action: str
@@ -468,6 +524,76 @@ class ActionFinished(Event):
     status: str
     failure_kind: str | None = None
     detail: str = ""
+    action_id: str = ""
+
+
+@upcaster("ActionFinished", 1)
+def _action_finished_v1(payload: dict) -> dict:
+    return {**payload, "action_id": ""}
+
+
+# -- what the robots report (the world host or a robot bridge writes these) -------------
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class ActionAccepted(Event):
+    """The robot took up a commanded action (ActionStarted `action_id`) at this sim time."""
+
+    is_input = True
+    robot: str
+    mission_id: str
+    action_id: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class ActionEnded(Event):
+    """The robot's report of how a commanded action ended: SUCCESS, FAILURE (a taxonomy class in
+    `failure_kind`) or HALTED; `data` holds what it produced (components loaded, ...)."""
+
+    is_input = True
+    robot: str
+    mission_id: str
+    action_id: str
+    status: str
+    failure_kind: str | None = None
+    detail: str = ""
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+# -- the world's simulation (stream `simulation`) -----------------------------------------
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class WorldStarted(Event):
+    """The fleet's one simulation starts, or continues from the snapshot at `restored_from`.
+
+    `pace`: sim seconds per wall second (0: as fast as it goes). `numerics` is the numeric
+    stack that runs it (`orchestrator.fmath.numeric_stack`).
+    """
+
+    is_input = True
+    scenario: str
+    seed: int
+    pace: float
+    numerics: dict[str, str] = field(default_factory=dict)
+    host: str = ""
+    restored_from: int | None = None
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class WorldSnapshot(Event):
+    """The simulator's full state (`sim.fleet.Fleet.snapshot`) at this sim time; `through` is the log
+    position whose commands it had taken up. A new world owner restores the latest one."""
+
+    is_input = True
+    scenario: str
+    seed: int
+    through: int
+    state: dict[str, Any] = field(default_factory=dict)
 
 
 @register
@@ -533,6 +659,17 @@ class HelpRequested(Event):
 
 @register
 @dataclass(frozen=True, slots=True)
+class HelpTimedOut(Event):
+    """No human answered help request `request_id` within the policy's `help_timeout`: it is closed
+    unanswered and the mission carries on without it."""
+
+    mission_id: str
+    request_id: str
+    waited: float
+
+
+@register
+@dataclass(frozen=True, slots=True)
 class GlobalRecoveryPerformed(Event):
     mission_id: str
     robot: str
@@ -583,6 +720,7 @@ class SimulationStarted(Event):
     Schema v3 added it; older events are upcast with {}.
     """
 
+    is_input = True
     schema_version = 3
     mission_id: str
     scenario: str

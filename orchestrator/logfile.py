@@ -16,9 +16,9 @@ from typing import Any
 
 from orchestrator.errors import ConfigurationError, EventDecodingError, StoreError
 from orchestrator.events import Event, decode_event, event_class, event_payload
-from orchestrator.replay.history import WALL_CLOCK_FIELDS
+from orchestrator.runtime.divergence import WALL_CLOCK_FIELDS
 from orchestrator.store import EventStore, NewEvent, RecordedEvent
-from orchestrator.store.leases import MISSION_LEASE, LeaseTable
+from orchestrator.store.leases import MISSION_LEASE, WORLD_LEASE, LeaseTable
 
 #: The keys of a line, in the order they are written.
 KEYS = ("stream", "version", "type", "schema_version", "payload", "metadata", "sim_time")
@@ -175,17 +175,15 @@ def _parse_line(text: str, n: int, source: str) -> LogLine:
             source, n, f"metadata {', '.join(unknown)} cannot be imported (known: {', '.join(sorted(METADATA_KEYS))})"
         )
     epoch = obj["metadata"].get("epoch")
+    correlation = obj["metadata"].get("correlation_id")
     if epoch is not None and (
-        isinstance(epoch, bool)
-        or not isinstance(epoch, int)
-        or epoch < 1
-        or not isinstance(obj["metadata"].get("correlation_id"), str)
+        isinstance(epoch, bool) or not isinstance(epoch, int) or epoch < 1 or not isinstance(correlation, str | None)
     ):
         raise LogFileError(
             source,
             n,
-            f"metadata epoch must be a positive integer with a correlation_id "
-            f"(the mission whose lease it was), got {epoch!r}",
+            f"metadata epoch must be a positive integer, with the correlation_id of the mission whose lease "
+            f"it was (none: the world's lease), got {epoch!r}",
         )
     try:
         event = decode_event(obj["type"], obj["schema_version"], obj["payload"], n)
@@ -249,9 +247,12 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
         head = batch[0]
         fence = None
         if head.metadata.get("epoch") is not None:
-            # A lease holder wrote it: the epoch comes back through the lease, at that epoch again.
+            # A lease holder wrote it: the epoch comes back through the lease, at that epoch again
+            # (a mission's lease when a mission is named, else the world owner's).
             leases = leases or LeaseTable(store)
-            fence = leases.restore(f"{MISSION_LEASE}{head.metadata['correlation_id']}", head.metadata["epoch"])
+            mission = head.metadata.get("correlation_id")
+            lease = f"{MISSION_LEASE}{mission}" if mission else WORLD_LEASE
+            fence = leases.restore(lease, head.metadata["epoch"])
         positions = store.append(
             head.stream,
             [NewEvent(x.event, x.sim_time, x.metadata.get("causation_id")) for x in batch],

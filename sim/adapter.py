@@ -99,6 +99,9 @@ class SimAdapter:
         self._jobs[handle.id] = self.fleet.begin(handle)
         return handle
 
+    def action_id(self, handle: ActionHandle) -> str:
+        return f"sim/{handle.id}"
+
     def poll(self, handle: ActionHandle) -> ActionResult:
         return self._job(handle).result
 

@@ -96,6 +96,12 @@ class Fleet:
             if spec.battery < 1.0:
                 robot.drain(1.0 - spec.battery, 0.0)
             self.robots[spec.name] = robot
+        #: Each robot's own dock: where it starts, when that is a dock (`dock` goes back there).
+        self.home_dock = {
+            spec.name: spec.start
+            for spec in scenario.robots
+            if spec.start in scenario.locations and scenario.locations[spec.start].kind == "dock"
+        }
         self.jobs: dict[str, Job] = {}  # the running job of each robot
         self.network_down_until: dict[str, float] = {}
         self.software_failed: set[str] = set()
@@ -198,7 +204,12 @@ class Fleet:
         if robot.docked:
             self._finish(job, detail="already docked")
             return
-        dock = self._nearest(robot, "dock")
+        home = self.home_dock.get(robot.name)
+        if home is not None:
+            pose = self.scenario.locations[home].pose
+            dock: tuple[str, float] | None = (home, fmath.dist(robot.pose[:2], (pose.x, pose.y)))
+        else:
+            dock = self._nearest(robot, "dock")
         if dock is None:
             self._finish(job, PERCEPTION_FAILURES, "docking station not detected (no dock in the scenario)")
             return

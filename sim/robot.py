@@ -136,6 +136,16 @@ class Robot:
             self._battery_t = now
         return self._battery
 
+    def battery_level(self, now: float) -> float:
+        """The battery at `now` without bringing it up to date: what an observer reads, which must
+        not change the simulation (`battery_at` advances the stored level, in chunks that round)."""
+        dt = now - self._battery_t
+        if dt <= 0:
+            return self._battery
+        p = self.params
+        rate = p.charge_per_s if self.docked else -p.drain_per_s
+        return min(1.0, max(0.0, self._battery + rate * dt))
+
     def drain(self, amount: float, now: float) -> None:
         """Remove `amount` of charge at once (fault injection)."""
         self._battery = max(0.0, self.battery_at(now) - amount)

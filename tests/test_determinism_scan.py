@@ -32,8 +32,11 @@ SCANNED = [
     "orchestrator/recovery",
     "orchestrator/mission",
     "orchestrator/replay",
+    "orchestrator/runtime",
+    "orchestrator/vocabulary.py",
     "orchestrator/service/goals.py",
     "orchestrator/service/views.py",
+    "orchestrator/service/answers.py",
     "sim",
 ]
 
@@ -54,7 +57,7 @@ SHELL = {
     "orchestrator/service/metrics.py": "Prometheus counters, read-model refresh pacing",
     "orchestrator/service/projector.py": "the projector role's lease and forwarding",
     "orchestrator/service/server.py": "process lifecycle: threads, signals, child workers",
-    "orchestrator/service/worker.py": "the loop that paces ticks in wall time; the ticks' decisions live in mission/",
+    "orchestrator/service/fleet_views.py": "live poses for screens (5 Hz frames on the event stream), no history",
 }
 
 _CLOCK_CALLS = {"time", "time_ns", "monotonic", "monotonic_ns", "perf_counter", "perf_counter_ns", "sleep"}
@@ -152,8 +155,11 @@ ALLOWED: dict[str, set[str]] = {
     # Benchmark/test world generator: a `random.Random(seed)` instance, never the global RNG;
     # its uniform draws are exact arithmetic on the generator's output.
     "orchestrator/planning/synthetic.py": {"stdlib random"},
-    # Reports how long a mission run took in wall seconds (MissionResult); decides nothing.
-    "orchestrator/mission/runner.py": {"wall clock"},
+    # The worker paces the world's steps to wall time and times its leases and retries (the shell
+    # of the runtime); the decisions it drives are the driver's, timed by the world's sim clock.
+    "orchestrator/runtime/worker.py": {"wall clock"},
+    # The CLI's `mission case` times the run it prints; decides nothing.
+    "orchestrator/runtime/commands.py": {"wall clock"},
     # The `sim` CLI's paced mode paces the sim clock against real time (imperative shell).
     "sim/commands.py": {"wall clock"},
     # SPARQL endpoint query time limits are service behaviour, not decisions.

@@ -116,10 +116,12 @@ def test_a_bad_line_names_the_file_and_line_exits_2_and_writes_nothing(case, tmp
 
 def test_a_payload_field_the_file_lacks_takes_its_default(tmp_path, sqlite_url):
     # An export from before a field with a default was added still imports.
-    path = _write(tmp_path, _mutate(golden_lines(GOLDEN), 3, lambda o: o["payload"].pop("name")))
+    lines = golden_lines(GOLDEN)
+    n = next(i for i, text in enumerate(lines, start=1) if json.loads(text)["type"] == "PolicyConfigured")
+    path = _write(tmp_path, _mutate(lines, n, lambda o: o["payload"].pop("name")))
     assert runner.invoke(app, ["events", "import", str(path), "--db", sqlite_url]).exit_code == 0
     with open_store(sqlite_url) as store:
-        assert store.read_all(3, 1, decode=False)[0].payload["name"] == "default"
+        assert store.read_all(n, 1, decode=False)[0].payload["name"] == "default"
 
 
 def test_a_command_id_used_twice_is_refused(tmp_path, sqlite_url):
@@ -162,9 +164,9 @@ def test_a_log_written_by_leased_workers_imports_with_its_epochs(tmp_path, sqlit
     import time
 
     from orchestrator.events import PolicyConfigured
-    from orchestrator.mission.simulation import SimulatedFleet
+    from orchestrator.runtime.claims import LeasedClaims
+    from orchestrator.runtime.worker import FleetSource, FleetWorker
     from orchestrator.service.goals import GoalIn, accept_goal
-    from orchestrator.service.worker import LeasedClaims, MissionWorker
 
     source = f"sqlite:///{tmp_path / 'source.db'}"
     with open_store(source) as store:
@@ -176,16 +178,16 @@ def test_a_log_written_by_leased_workers_imports_with_its_epochs(tmp_path, sqlit
             ],
         }
         accept_goal(store, GoalIn.model_validate(goal), PolicyConfigured())
-        fleet, stop = SimulatedFleet("lab", seed=1), threading.Event()
-        first = MissionWorker(store, fleet, worker_id="w1", claims=LeasedClaims(store, ttl=0.2))
-        first.discover()
-        for _ in range(200):
-            first.tick_round(stop)
+        stop = threading.Event()
+        first = FleetWorker(store, FleetSource("lab"), worker_id="w1", claims=LeasedClaims(store, ttl=0.2), pace=0.0)
+        first.heartbeat()
+        while first.stats.sim_time < 20.0:
+            first.step(stop)
         time.sleep(0.3)
-        second = MissionWorker(store, fleet, worker_id="w2", claims=LeasedClaims(store, ttl=60))
-        second.discover()
-        while second.running:
-            second.tick_round(stop)
+        second = FleetWorker(store, FleetSource("lab"), worker_id="w2", claims=LeasedClaims(store, ttl=60), pace=0.0)
+        second.heartbeat()
+        while second.drivers:
+            second.step(stop)
         written = [(r.stream_id, r.metadata) for r in store.read_all(decode=False)]
     assert {m.get("epoch") for _, m in written} >= {1, 2}
     out = tmp_path / "leased.jsonl"

@@ -20,7 +20,7 @@ from pathlib import Path
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.log import configure_logging
 from orchestrator.mission import adaptation, nodes
-from orchestrator.mission.cases import case_4_1, run_case
+from orchestrator.runtime.cases import case_4_1, run_case
 from orchestrator.store import open_store
 
 TIMES: dict[str, list[float]] = defaultdict(list)

@@ -19,9 +19,9 @@ from pathlib import Path
 from orchestrator.knowledge.bootstrap import lab_world_event
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.log import configure_logging
-from orchestrator.mission.cases import case_4_1, run_case
 from orchestrator.replay import verify
 from orchestrator.resources import data_path
+from orchestrator.runtime.cases import case_4_1, run_case
 from orchestrator.store import ANY_VERSION, open_store
 
 

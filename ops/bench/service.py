@@ -35,8 +35,8 @@ import sqlalchemy as sa
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import configure_logging
 from orchestrator.logfile import export_lines, import_lines, parse_lines
-from orchestrator.mission.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.mission.simulation import SimulatedFleet
+from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.service.config import load_config
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.server import Daemon

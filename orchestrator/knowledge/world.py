@@ -198,14 +198,18 @@ class WorldModel:
         return cls.from_turtle(path.read_text(encoding="utf-8"), str(path))
 
     @classmethod
-    def from_store(cls, event_store, up_to_position: int | None = None) -> WorldModel:
+    def from_store(
+        cls, event_store, up_to_position: int | None = None, robots: Iterable[str] | None = None
+    ) -> WorldModel:
         """The world as the log says at `up_to_position` (default: the newest event).
 
-        Folds the `world` stream and the `robot-<id>` streams in position order.
+        Folds the `world` stream and the `robot-<id>` streams (of `robots` only, when given:
+        what one mission's world model takes in) in position order.
         """
         model = cls()
         last = event_store.last_position() if up_to_position is None else up_to_position
-        streams = [WORLD_STREAM, *event_store.stream_ids("robot-")]
+        robot_streams = event_store.stream_ids("robot-") if robots is None else [f"robot-{r}" for r in robots]
+        streams = [WORLD_STREAM, *robot_streams]
         recorded = sorted(
             (r for stream in streams for r in event_store.read_stream(stream) if r.position <= last),
             key=lambda r: r.position,

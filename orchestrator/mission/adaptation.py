@@ -177,6 +177,7 @@ def request_help(ctx: MissionContext, failure: FailureDetected | None, reason: s
     request = HelpRequested(state.mission_id, state.next_help_id(), reason, HELP_OPTIONS)
     ctx.emit(request)
     state.help = request
+    state.help_since = ctx.now()
     return Adaptation("wait", reason, details={"request_id": request.request_id})
 
 

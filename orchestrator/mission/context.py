@@ -27,8 +27,6 @@ from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
 
-WORLD_STREAM = "world"
-
 
 @dataclass(slots=True)
 class PendingEvent:

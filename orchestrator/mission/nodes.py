@@ -10,8 +10,11 @@ from __future__ import annotations
 from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Registry, Status, TreeSlot, load_root
 from orchestrator.errors import PlanningError
 from orchestrator.events import (
+    ActionFinished,
+    ActionStarted,
     GlobalRecoveryPerformed,
     HelpRequested,
+    HelpTimedOut,
     MissionAborted,
     MissionCompleted,
     PlanAdapted,
@@ -21,7 +24,7 @@ from orchestrator.events import (
     TreeDispatched,
 )
 from orchestrator.mission import adaptation as adapt
-from orchestrator.mission.context import WORLD_STREAM, MissionContext
+from orchestrator.mission.context import MissionContext
 from orchestrator.mission.plan_nodes import (
     action_halted,
     action_running,
@@ -40,8 +43,8 @@ from orchestrator.planning import (
     register_plan_feasible,
 )
 from orchestrator.robot import ActionStatus
+from orchestrator.vocabulary import HALTED_BY_MISSION, REPAIR_PLANNER, WORLD_STREAM
 
-REPAIR_PLANNER = "amrorch-plan-repair"
 _GLOBAL_ACTIONS = {
     "LocalizationFailures": "relocalise",
     "CollisionWithMovableObject": "back_up_and_clear",
@@ -189,7 +192,12 @@ def replanning_running(node) -> Status:
         return FAILURE
     answer = ctx.answers.get(help_request.request_id)
     if answer is None:
-        return RUNNING
+        waited = ctx.now() - ctx.state.help_since
+        if waited + 1e-9 < ctx.policy.help_timeout:
+            return RUNNING
+        ctx.emit(HelpTimedOut(ctx.state.mission_id, help_request.request_id, round(waited, 6)))
+        ctx.state.help = None
+        return FAILURE
     failure_id = ctx.state.current_failure.failure_id if ctx.state.current_failure else ""
     return _carry_out(ctx, adapt.apply_answer(ctx, answer), failure_id)
 
@@ -228,7 +236,9 @@ def global_start(node) -> Status:
     state = ctx.state
     kind = state.current_failure.failure_kind if state.current_failure else None
     action = _GLOBAL_ACTIONS.get(kind or "", "restart_software")
-    ctx.handles[node.path] = getattr(ctx.adapter, action)(state.robot)
+    handle = getattr(ctx.adapter, action)(state.robot)
+    ctx.handles[node.path] = handle
+    ctx.emit(ActionStarted(state.mission_id, state.robot, action, handle.arg_values, ctx.adapter.action_id(handle)))
     state.global_recoveries += 1
     return RUNNING
 
@@ -254,8 +264,21 @@ def global_running(node) -> Status:
 def global_halted(node) -> None:
     ctx: MissionContext = node.context
     handle = ctx.handles.pop(node.path, None)
-    if handle is not None:
+    if handle is not None and ctx.adapter.poll(handle).status is ActionStatus.RUNNING:
         ctx.adapter.halt(handle)
+        state = ctx.state
+        ctx.emit(
+            ActionFinished(
+                state.mission_id,
+                state.robot,
+                handle.action,
+                handle.arg_values,
+                ActionStatus.HALTED.value,
+                None,
+                HALTED_BY_MISSION,
+                ctx.adapter.action_id(handle),
+            )
+        )
 
 
 def abort_mission(node) -> Status:

@@ -17,6 +17,7 @@ from orchestrator.mission.state import DONE, FAILED, PENDING, PlanStep
 from orchestrator.mission.state import RUNNING as STEP_RUNNING
 from orchestrator.planning.actions import ACTION_PORTS
 from orchestrator.robot import ActionRejected, ActionResult, ActionStatus
+from orchestrator.vocabulary import HALTED_BY_MISSION
 
 OBJECT_NOT_FOUND = "ObjectNotFound"
 
@@ -37,11 +38,13 @@ def action_start(node) -> Status:
     action = _action_of(node)
     step = _step_for(ctx, action)
     args = {port: node.get_input(port) for _, port in ACTION_PORTS[node.id]}
-    ctx.emit(ActionStarted(ctx.state.mission_id, ctx.state.robot, action[0], action[1:]))
     try:
         handle = ctx.adapter.start(action[0], args)
     except ActionRejected as exc:
+        # Recorded as started and failed at once; with no action id it is no command for the robot.
+        ctx.emit(ActionStarted(ctx.state.mission_id, ctx.state.robot, action[0], action[1:]))
         return _finish(ctx, action, step, ActionResult(ActionStatus.FAILURE, "SoftwareError", str(exc)))
+    ctx.emit(ActionStarted(ctx.state.mission_id, ctx.state.robot, action[0], action[1:], ctx.adapter.action_id(handle)))
     ctx.handles[node.path] = handle
     if step is not None:
         step.status = STEP_RUNNING
@@ -54,7 +57,7 @@ def action_running(node) -> Status:
     if finished is None:
         return RUNNING
     action = _action_of(node)
-    return _finish(ctx, action, _step_for(ctx, action), finished[1])
+    return _finish(ctx, action, _step_for(ctx, action), finished[1], ctx.adapter.action_id(finished[0]))
 
 
 def action_halted(node) -> None:
@@ -67,13 +70,15 @@ def action_halted(node) -> None:
     result = ctx.adapter.poll(handle)
     if result.status is ActionStatus.RUNNING:
         ctx.adapter.halt(handle)
-        result = ActionResult(ActionStatus.HALTED, None, "halted by the mission")
+        result = ActionResult(ActionStatus.HALTED, None, HALTED_BY_MISSION)
         if step is not None:
             step.status = PENDING
-    _finish(ctx, action, step, result)
+    _finish(ctx, action, step, result, ctx.adapter.action_id(handle))
 
 
-def _finish(ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None, result: ActionResult) -> Status:
+def _finish(
+    ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None, result: ActionResult, action_id: str = ""
+) -> Status:
     state = ctx.state
     ctx.emit(
         ActionFinished(
@@ -84,6 +89,7 @@ def _finish(ctx: MissionContext, action: tuple[str, ...], step: PlanStep | None,
             result.status.value,
             result.failure_kind,
             result.detail,
+            action_id,
         )
     )
     if result.status is ActionStatus.SUCCESS:

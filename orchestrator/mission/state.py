@@ -99,6 +99,8 @@ class MissionState:
     planning_failed: bool = False
     abort_reason: str | None = None
     help: HelpRequested | None = None
+    #: Sim time the pending help request was made (it times out after the policy's help_timeout).
+    help_since: float = 0.0
     #: An adaptation waiting for its delay to pass: (adaptation, failure id, due sim time).
     deferred: tuple[Any, str, float] | None = None
     outcome: str | None = None

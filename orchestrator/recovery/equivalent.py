@@ -50,8 +50,13 @@ def find_equivalent(
     unavailable: Mapping[str, str] | None = None,
     exclude_components: frozenset[str] = frozenset(),
 ) -> EquivalentTask:
-    """Listings 1 and 2 on `world`, then Eq. (1)-(2c); the component is the first by name there."""
-    counts = world.count_by_location(component_type)
+    """Listings 1 and 2 on `world`, then Eq. (1)-(2c); the component is the first by name there.
+
+    Only places are candidates: Listing 1 also counts what a robot carries (its holder is the
+    robot), and another robot's load is not there for the taking.
+    """
+    places = {loc.name for loc in world.locations()}
+    counts = {loc: n for loc, n in world.count_by_location(component_type).items() if loc in places}
     minima = {loc: world.minimum(loc, component_type) for loc in counts}
     candidates = [
         PickupCandidate(loc, *world.coordinates(loc), counts[loc], minima[loc])

@@ -38,25 +38,23 @@ def replay_command(
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
         reports = verify(store, mission)
     for report in reports:
-        if report.identical:
-            typer.echo(f"{report.mission_id}: identical ({report.decisions} decisions of {report.events} events)")
-        else:
-            typer.echo(report.divergence.describe())
+        typer.echo(report.describe())
+        if not report.identical:
             raise typer.Exit(1)
     if not reports:
         typer.echo("no missions in the log")
 
 
 def _what_if(db: str | None, mission: str, policy_file: str, from_position: int | None) -> None:
-    from orchestrator.replay.history import mission_history
     from orchestrator.replay.whatif import load_policy_file, what_if
+    from orchestrator.runtime.fold import mission_log
     from orchestrator.store import open_store
 
     with open_store(db) as store:
         if not store.stream_version(f"mission-{mission}"):
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
         records = store.read_all()
-        base = mission_history(records, mission).policy
+        base = mission_log(records, mission).policy
         policy = load_policy_file(policy_file, base)
         report = what_if(store, mission, policy, from_position, records=records)
     typer.echo(report.describe())

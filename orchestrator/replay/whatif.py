@@ -1,12 +1,14 @@
-"""What-if replay: re-run a simulated mission under another retry/recovery policy and compare histories.
+"""What-if replay: re-run a mission under another retry/recovery policy and compare histories.
 
-The case studies run in the deterministic simulator, so the faithful alternative
-re-runs the mission from the start in a fresh simulation of the same scenario,
-seed and starting world (its `SimulationStarted` event), with the same goal and the same outside
-inputs at their recorded sim times (stock reports, new orders, operator answers),
-and the other policy from the tick of POSITION on (a PolicyConfigured input; retry
-counts take effect at their node's next fresh start, as BTCPP reads ports). It uses
-the real planner; its events go to a MemoryLog, never into the recorded log.
+The alternative re-runs the world from the `WorldStarted` the mission ran under (the
+same scenario and seed) in lockstep, with the mission's goal, the same outside inputs
+at their recorded sim times (stock reports, new orders, operator answers: whatever
+entered the log from neither the simulator nor the mission), and the other policy
+from the tick of POSITION on (a PolicyConfigured input; retry counts take effect at
+their node's next fresh start, as BTCPP reads ports). It uses the real planner; its
+events go to a MemoryLog, never into the recorded log. The world's own reports are
+re-created by the simulator, so where the policy changes what the robot does, the
+world answers differently.
 """
 
 from __future__ import annotations
@@ -18,20 +20,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator.errors import ConfigurationError
-from orchestrator.events import PolicyConfigured, end_event_types
+from orchestrator.events import GoalAccepted, OperatorResponded, OrderAdded, PolicyConfigured, WorldStarted
 from orchestrator.knowledge.rules import RecoveryRules
-from orchestrator.mission.runner import MissionRunner, Responder, ScheduledInput
-from orchestrator.mission.simulation import start_simulation
 from orchestrator.planning import Planner
-from orchestrator.replay.history import MissionHistory, fold_world, mission_history
 from orchestrator.replay.memlog import MemoryLog
-from orchestrator.replay.verify import comparable, world_start
+from orchestrator.runtime.divergence import comparable
+from orchestrator.runtime.fold import mission_log
+from orchestrator.runtime.lockstep import Lockstep
+from orchestrator.runtime.scripts import Responder, ScheduledInput, Script
+from orchestrator.runtime.world_host import WorldHost
 from orchestrator.store import EventStore, RecordedEvent
+from orchestrator.vocabulary import END_EVENT_TYPES, WORLD_STREAM, mission_stream
 
 _EPS = 1e-9
-#: Outside inputs a what-if feeds again; the simulator re-creates its own observations.
-_OUTSIDE = ("OrderAdded", "OperatorResponded")
-_NOT_COMPARED = frozenset({"PolicyConfigured", "SimulationStarted"})
+_NOT_COMPARED = frozenset({"PolicyConfigured", "WorldStarted"})
 
 
 @dataclass(frozen=True)
@@ -105,13 +107,21 @@ def load_policy_file(path: str | Path, base: PolicyConfigured) -> PolicyConfigur
     return dataclasses.replace(base, **changes)
 
 
-def outside_inputs(history: MissionHistory) -> list[ScheduledInput]:
-    """The recorded inputs that came from outside the simulator (not its pose/inventory reports)."""
+def outside_inputs(records: Sequence[RecordedEvent], mission_id: str, after: int) -> list[ScheduledInput]:
+    """The inputs after position `after` that came from neither the simulator nor a mission: new
+    orders and answers for `mission_id`, and observations of the world's own sensors."""
+    stream = mission_stream(mission_id)
     out = []
-    for item in history.inputs:
-        event = item.scheduled.event
-        if event.event_type in _OUTSIDE or (event.event_type == "ObservationRecorded" and event.source != "sim"):
-            out.append(item.scheduled)
+    for r in records:
+        if r.position <= after or r.event is None:
+            continue
+        event = r.event
+        ours = r.stream_id == stream and isinstance(event, (OrderAdded, OperatorResponded))
+        sensor = r.stream_id == WORLD_STREAM and r.correlation_id is None and event.event_type == "ObservationRecorded"
+        sensor = sensor and getattr(event, "source", "sim") != "sim"
+        legacy_answer = r.stream_id == WORLD_STREAM and isinstance(event, OperatorResponded)
+        if ours or sensor or legacy_answer:
+            out.append(ScheduledInput(r.sim_time or 0.0, r.stream_id, event))
     return out
 
 
@@ -130,50 +140,59 @@ def what_if(
     """Re-run `mission_id` under `policy` from `from_position` (default: its start); see module docstring.
 
     `inputs` replaces the recorded outside inputs (and `responders` adds scripted ones).
-    Raises ConfigurationError for an unknown mission, a mission not run in the simulator,
+    Raises ConfigurationError for an unknown mission, a mission with no simulated world,
     or a position outside the mission.
     """
+    from sim.scenario import load_scenario
+
     records = list(store.read_all()) if records is None else records
-    history = mission_history(records, mission_id)
-    if history.simulation is None:
+    log = mission_log(records, mission_id)
+    stream = mission_stream(mission_id)
+    own = [r for r in records if r.stream_id == stream or (r.correlation_id == mission_id)]
+    goal = next(r for r in own if isinstance(r.event, GoalAccepted))
+    started = next(
+        (r for r in reversed(records) if r.position < goal.position and isinstance(r.event, WorldStarted)), None
+    )
+    if started is None or not isinstance(started.event, WorldStarted):
         raise ConfigurationError(
-            f"mission {mission_id!r} has no SimulationStarted event: a what-if needs its scenario and seed"
+            f"mission {mission_id!r} ran in no simulated world (no WorldStarted before its goal): "
+            "a what-if needs the scenario and seed"
         )
-    own = [r for r in records if r.position in history.covered and r.correlation_id == mission_id]
-    start = history.first_position
-    position = start if from_position is None else from_position
+    position = goal.position if from_position is None else from_position
     at = next((r.sim_time or 0.0 for r in own if r.position == position), None)
     if at is None:
         raise ConfigurationError(
-            f"position {position} is not an event of mission {mission_id!r} (its events: {start}..{history.last_position})"
+            f"position {position} is not an event of mission {mission_id!r} "
+            f"(its events: {own[0].position}..{own[-1].position})"
         )
-    policy_position = next(r.position for r in own if r.event_type == "PolicyConfigured")
-    world = fold_world(None, (r for r in records if r.position < world_start(history)))
-    scheduled = list(outside_inputs(history) if inputs is None else inputs)
+    scheduled = list(outside_inputs(records, mission_id, goal.position) if inputs is None else inputs)
     initial = policy
-    if position > policy_position:
-        initial = history.policy
-        scheduled.append(ScheduledInput(at, f"mission-{mission_id}", policy))
-        scheduled.sort(key=lambda i: i.at)
-    sim = history.simulation
-    log = MemoryLog()
-    result = MissionRunner(
-        log,
-        start_simulation(sim, world, history.robot),
-        mission_id=mission_id,
-        robot=history.robot,
-        orders=history.orders,
-        policy=initial,
+    if position > goal.position:
+        initial = log.policy
+        scheduled.append(ScheduledInput(at, stream, policy))
+    memory = MemoryLog()
+    for r in records:  # the world as it stood when the simulation started
+        if r.position < started.position and r.stream_id == WORLD_STREAM and r.event is not None:
+            memory.append(WORLD_STREAM, [r.event], -1, sim_time=r.sim_time)
+    world_started: WorldStarted = started.event
+    world = WorldHost.start(
+        memory, load_scenario(world_started.scenario), world_started.seed, pace=0.0, source=world_started.scenario
+    )
+    loop = Lockstep(
+        memory,
+        world,
+        tick_period=initial.tick_period,
+        script=Script(scheduled, responders),
         planner=planner,
         rules=rules,
-        inputs=scheduled,
-        responders=responders,
-        max_sim_time=sim.max_sim_time,
-        world=world,
-        halts=history.halts,
-    ).run()
-    parted = _parting(own, log.records)
-    recorded_end = next((r for r in reversed(own) if r.event_type in end_event_types()), None)
+    )
+    loop.run(until=lambda: loop.now + 1e-9 >= (goal.sim_time or 0.0))
+    loop.start_mission(mission_id, log.robot, log.orders, initial)
+    loop.run()
+    end = loop.ended[mission_id]
+    alternative = [r for r in memory.records if r.stream_id == stream or r.correlation_id == mission_id]
+    parted = _parting(own, alternative)
+    recorded_end = next((r for r in reversed(own) if r.event_type in END_EVENT_TYPES), None)
     recorded_outcome = {"MissionCompleted": "completed", "MissionAborted": "aborted"}.get(
         recorded_end.event_type if recorded_end else "", "unfinished"
     )
@@ -184,17 +203,18 @@ def what_if(
         *parted,
         recorded_outcome,
         max((r.sim_time or 0.0) for r in own),
-        result.outcome,
-        result.delivered,
-        result.sim_time,
-        len(log.records),
+        end.outcome,
+        end.delivered,
+        end.sim_time,
+        len(memory.records),
     )
 
 
 def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):
-    """(recorded position, recorded type, alternative type, alternative sim time) of the first difference."""
-    rec = [r for r in recorded if r.event_type not in _NOT_COMPARED]
-    alt = [r for r in alternative if r.event_type not in _NOT_COMPARED]
+    """(recorded position, recorded type, alternative type, alternative sim time) of the first difference
+    between the mission's own events (inputs it was fed aside)."""
+    rec = [r for r in recorded if r.event_type not in _NOT_COMPARED and not _fed(r)]
+    alt = [r for r in alternative if r.event_type not in _NOT_COMPARED and not _fed(r)]
     for i in range(max(len(rec), len(alt))):
         r = rec[i] if i < len(rec) else None
         a = alt[i] if i < len(alt) else None
@@ -207,6 +227,10 @@ def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):
             a.sim_time if a else None,
         )
     return (None, None, None, None)
+
+
+def _fed(r: RecordedEvent) -> bool:
+    return r.event_type in ("OrderAdded", "OperatorResponded", "ActionAccepted", "ActionEnded")
 
 
 def _same(r: RecordedEvent, a: RecordedEvent) -> bool:

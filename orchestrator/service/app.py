@@ -21,6 +21,8 @@ from starlette.concurrency import iterate_in_threadpool
 
 from orchestrator.events import OperatorResponded, PolicyConfigured
 from orchestrator.knowledge.endpoint import QueryRunner, sparql_route
+from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
+from orchestrator.service.fleet_views import FleetViews, live_frames
 from orchestrator.service.goals import (
     AnswerIn,
     FieldProblem,
@@ -31,7 +33,7 @@ from orchestrator.service.goals import (
     accept_goal,
 )
 from orchestrator.service.views import MissionBoard, fold_mission
-from orchestrator.store import ANY_VERSION, EventStore, RecordedEvent
+from orchestrator.store import EventStore, RecordedEvent
 
 OPEN_PATHS = frozenset({"/healthz"})
 
@@ -49,6 +51,7 @@ class ServiceState:
     token: str = ""
     sparql: QueryRunner | None = None
     health: dict[str, Any] = field(default_factory=dict)
+    fleet: FleetViews | None = None
 
 
 class _EitherSet:
@@ -183,18 +186,16 @@ def create_app(service: ServiceState) -> FastAPI:
                 )
             start = int(last_event_id) + 1
         closed = threading.Event()
-        records = store.subscribe(
-            start,
-            stop=_EitherSet(closed, service.stop),
-            decode=False,  # type: ignore[arg-type]
-            idle_timeout=0.5,
-        )
+        items = live_frames(store, start, _EitherSet(closed, service.stop), service.fleet if mission is None else None)
         stream = None if mission is None else f"mission-{mission}"
 
         async def frames():
             try:
                 yield ": amrorch event stream\n\n"
-                async for r in iterate_in_threadpool(records):
+                async for r in iterate_in_threadpool(items):
+                    if isinstance(r, dict):  # live poses: no id, so Last-Event-ID resumes the log only
+                        yield f"event: poses\ndata: {json.dumps(r)}\n\n"
+                        continue
                     if stream is not None and r.stream_id != stream and r.correlation_id != mission:
                         continue
                     yield f"id: {r.position}\nevent: {r.event_type}\ndata: {json.dumps(record_json(r))}\n\n"
@@ -205,32 +206,55 @@ def create_app(service: ServiceState) -> FastAPI:
             frames(), media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
         )
 
+    @app.get("/operator/requests")
+    def list_requests(state: Literal["pending", "answered", "all"] = "pending") -> list[dict[str, Any]]:
+        """Help requests across the fleet, newest first (`pending`: not answered, mission still open)."""
+        return board.help_requests(state)
+
     @app.post("/operator/requests/{request_id}")
-    def answer_request(request_id: str, answer: AnswerIn):
-        """Answer a robot's help request (Fig. 14); 409 when it is answered already."""
+    def post_answer(
+        request_id: str, answer: AnswerIn, idempotency_key: Annotated[str | None, Header(max_length=200)] = None
+    ):
+        """Answer a robot's help request (Fig. 14): exactly one answer is taken; 409 once it is answered,
+        timed out, or its mission has ended."""
         found = _find_request(store, board, request_id)
         if found is None:
             return _error(404, f"no help request {request_id!r}")
-        if request_id in board.answered:
-            return _error(409, f"help request {request_id!r} is answered already")
-        problems = service.catalog.answer_problems(answer, found)
+        mission_id, options = found
+        problems = service.catalog.answer_problems(answer, options)
         if problems:
             return _problems(problems)
-        before = store.last_position()
-        positions = store.append(
-            "world",
-            [
-                OperatorResponded(
-                    request_id, answer.action, answer.operator, answer.quantity, answer.destination, answer.note
-                )
-            ],
-            ANY_VERSION,
-            command_id=f"answer-{request_id}",
+        event = OperatorResponded(
+            request_id, answer.action, answer.operator, answer.quantity, answer.destination, answer.note
         )
-        if positions[0] <= before:
-            return _error(409, f"help request {request_id!r} is answered already")
+        try:
+            position = answer_request(store, mission_id, event, idempotency_key=idempotency_key)
+        except RequestNotFound as exc:
+            return _error(404, str(exc))
+        except RequestClosed as exc:
+            return _error(409, str(exc))
         board.note_answered(request_id)
-        return {"request_id": request_id, "action": answer.action, "position": positions[0]}
+        return {"request_id": request_id, "action": answer.action, "position": position}
+
+    @app.get("/world")
+    def get_world() -> dict[str, Any]:
+        """The fleet's world: its sim time, pace, and which worker owns it."""
+        if service.fleet is None:
+            return {"scenario": None, "sim_time": None, "pace": None, "owner": None, "robots": 0}
+        return service.fleet.world()
+
+    @app.get("/robots")
+    def get_robots() -> list[dict[str, Any]]:
+        """Every robot: pose, battery, state, current mission, in service or not."""
+        return [] if service.fleet is None else service.fleet.robots()
+
+    @app.get("/robots/{robot}")
+    def get_robot(robot: str):
+        """One robot (see /robots); 404 for a robot the fleet does not know."""
+        found = None if service.fleet is None else service.fleet.robot(robot)
+        if found is None:
+            return _error(404, f"no robot {robot!r}")
+        return found
 
     @app.get("/healthz")
     def healthz():
@@ -255,12 +279,12 @@ def create_app(service: ServiceState) -> FastAPI:
     return app
 
 
-def _find_request(store: EventStore, board: MissionBoard, request_id: str) -> list[str] | None:
-    """The options of help request `request_id`, or None if the log has no such request."""
+def _find_request(store: EventStore, board: MissionBoard, request_id: str) -> tuple[str, list[str]] | None:
+    """(mission id, options) of help request `request_id`, or None if the log has no such request."""
     mission_id = board.requests.get(request_id)
     streams = [f"mission-{mission_id}"] if mission_id else store.stream_ids("mission-")
     for stream in streams:
         for r in store.read_stream(stream, decode=False):
             if r.event_type == "HelpRequested" and r.payload.get("request_id") == request_id:
-                return list(r.payload.get("options", ()))
+                return stream.removeprefix("mission-"), list(r.payload.get("options", ()))
     return None

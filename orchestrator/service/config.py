@@ -31,16 +31,25 @@ class DatabaseConfig:
 
 @dataclass(frozen=True, slots=True)
 class FleetConfig:
-    #: `sim:<scenario>`: every mission runs in a fresh simulation of that shipped scenario.
+    #: `sim:<scenario>`: one simulation of that scenario (a shipped name or a file) hosts every robot.
     source: str = "sim:lab"
     seed: int = 1
-    #: Sim seconds per wall second; 0 runs missions in fast-forward.
-    sim_speed: float = 0.0
+    #: Sim seconds per wall second (1.0: real time); 0 (`--pace max`) runs as fast as it goes.
+    pace: float = 1.0
+    #: Sim seconds a mission may run before it is aborted.
     max_sim_time: float = 1800.0
 
     @property
     def scenario(self) -> str:
         return self.source.removeprefix("sim:")
+
+
+@dataclass(frozen=True, slots=True)
+class WorldConfig:
+    #: Sim seconds between the world owner's snapshots of the simulation (WorldSnapshot).
+    snapshot_every: float = 60.0
+    #: Sim seconds between recorded pose reports of a moving robot (live views get every step).
+    pose_every: float = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,7 +59,7 @@ class WorkersConfig:
     count: int = 1
     #: Seconds a worker's mission lease lasts without renewal; a dead worker's missions move after it.
     lease_ttl: float = 10.0
-    #: Seconds between a worker's lease renewals (each records a WorkerHeartbeat).
+    #: Seconds between a worker's lease renewals (the lease table only: nothing goes to the log).
     heartbeat: float = 3.0
     #: Missions one worker drives at most at once.
     capacity: int = 16
@@ -67,6 +76,7 @@ class PolicyConfig:
     action_retry_attempts: int = 1
     tick_period: float = 0.1
     repeat_delay: float = 2.0
+    help_timeout: float = 600.0
 
     def event(self) -> PolicyConfigured:
         return PolicyConfigured(**dataclasses.asdict(self))
@@ -106,6 +116,7 @@ class SparqlConfig:
 class ServiceConfig:
     database: DatabaseConfig = field(default_factory=DatabaseConfig)
     fleet: FleetConfig = field(default_factory=FleetConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
     workers: WorkersConfig = field(default_factory=WorkersConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     http: HttpConfig = field(default_factory=HttpConfig)
@@ -125,8 +136,10 @@ class ServiceConfig:
             )
         if self.workers.capacity < 1:
             raise ConfigurationError(f"workers.capacity {self.workers.capacity}: must be >= 1")
-        if self.fleet.sim_speed < 0:
-            raise ConfigurationError(f"fleet.sim_speed {self.fleet.sim_speed}: must be >= 0 (0 = fast-forward)")
+        if not self.fleet.pace >= 0:
+            raise ConfigurationError(f"fleet.pace {self.fleet.pace}: must be >= 0 (0 = as fast as it goes)")
+        if not (self.world.snapshot_every > 0 and self.world.pose_every > 0):
+            raise ConfigurationError("world.snapshot_every and world.pose_every must be > 0 sim seconds")
         if self.log.format not in LOG_FORMATS:
             raise ConfigurationError(f"log.format {self.log.format!r}: use one of {', '.join(LOG_FORMATS)}")
         if not 0 <= self.http.port <= 65535:

@@ -16,8 +16,8 @@ from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from prometheus_client.registry import Collector
 
 from orchestrator.events import Event
+from orchestrator.runtime.worker import WorkerStats
 from orchestrator.service.views import MissionBoard
-from orchestrator.service.worker import WorkerStats
 from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent, StoreStats
 
 _LATENCY_BUCKETS = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5)
@@ -55,6 +55,20 @@ class TimedStore(EventStore):
                 sim_time=sim_time,
                 fence=fence,
             )
+        finally:
+            self.histogram.observe(time.perf_counter() - started)
+
+    def append_batch(
+        self,
+        items: Sequence[tuple[str, int, Sequence[Event | NewEvent]]],
+        *,
+        fence: Fence | None = None,
+        command_id: str | None = None,
+        correlation_id: str | None = None,
+    ) -> dict[str, list[int]]:
+        started = time.perf_counter()
+        try:
+            return self.inner.append_batch(items, fence=fence, command_id=command_id, correlation_id=correlation_id)
         finally:
             self.histogram.observe(time.perf_counter() - started)
 
@@ -121,7 +135,9 @@ class _ServiceCollector(Collector):
                 value=self.worker.missions_resumed,
             )
             yield CounterMetricFamily(
-                "amrorch_leases_lost", "Mission leases this worker lost to another.", value=self.worker.leases_lost
+                "amrorch_leases_lost",
+                "Leases (world, missions) this worker lost to another.",
+                value=self.worker.leases_lost,
             )
 
 

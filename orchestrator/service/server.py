@@ -1,11 +1,13 @@
-"""The daemon: the HTTP API on uvicorn, the mission workers and the API's read model, stopped together.
+"""The daemon: the HTTP API on uvicorn, the fleet's workers and the API's read model, stopped together.
 
-SIGTERM or SIGINT sets one stop event: the worker finishes its current tick,
-halts every running tree (recorded) and appends `WorkerStopped`; child workers
-get SIGTERM and do the same; live event streams end; uvicorn drains and returns;
-the process exits 0. On start, the workers take up the log: goals accepted and
-not yet started are started, and missions left mid-run are resumed from the log
-(`orchestrator.replay.resume`). A child worker that dies is started again.
+SIGTERM or SIGINT sets one stop event: the worker finishes its current step, gives
+its leases back (the world and its missions go on from the log, here after a
+restart or in another worker) and appends `WorkerStopped`; child workers get
+SIGTERM and do the same; live event streams end; uvicorn drains and returns; the
+process exits 0. On start, the worker takes up the log: the world where the log
+left it (`runtime.world_host.WorldHost.resume`), accepted goals started, running
+missions folded from the log and carried on (`runtime.fold`). A child worker that
+dies is started again.
 """
 
 from __future__ import annotations
@@ -30,13 +32,16 @@ from orchestrator.knowledge.projection import projection_path
 from orchestrator.knowledge.query_worker import QueryWorker
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
+from orchestrator.runtime.claims import default_claims
+from orchestrator.runtime.worker import FleetSource, FleetWorker
+from orchestrator.runtime.world_host import LiveFleet, WorldSettings
 from orchestrator.service.app import ServiceState, create_app
 from orchestrator.service.config import ServiceConfig, config_environment
+from orchestrator.service.fleet_views import FleetViews
 from orchestrator.service.goals import WorldCatalog
 from orchestrator.service.metrics import TimedStore, append_histogram, follow_log, register_service_metrics
 from orchestrator.service.projector import ProjectorRole
 from orchestrator.service.views import MissionBoard
-from orchestrator.service.worker import MissionWorker, default_claims
 from orchestrator.store import EventStore, open_store
 
 log = get_logger("service.server")
@@ -57,19 +62,21 @@ def check_scenario(scenario: str) -> None:
         raise ConfigurationError(f"fleet.source sim:{scenario}: {exc}") from None
 
 
-def build_worker(store: EventStore, config: ServiceConfig, worker_id: str | None = None) -> MissionWorker:
-    """A mission worker of `config` on `store`, leasing its missions."""
-    from orchestrator.mission.simulation import SimulatedFleet
-
-    fleet = SimulatedFleet(config.fleet.scenario, config.fleet.seed, config.fleet.max_sim_time)
-    return MissionWorker(
+def build_worker(
+    store: EventStore, config: ServiceConfig, worker_id: str | None = None, live: LiveFleet | None = None
+) -> FleetWorker:
+    """A fleet worker of `config` on `store`: it takes the world when that is free, and leases missions."""
+    return FleetWorker(
         store,
-        fleet,
+        FleetSource(config.fleet.scenario, config.fleet.seed, config.fleet.max_sim_time),
         worker_id=worker_id,
         claims=default_claims(store, config.workers.lease_ttl),
-        sim_speed=config.fleet.sim_speed,
+        pace=config.fleet.pace,
+        tick_period=config.policy.tick_period,
         heartbeat_every=config.workers.heartbeat,
         capacity=config.workers.capacity,
+        settings=WorldSettings(config.world.pose_every, config.world.snapshot_every),
+        live=live,
     )
 
 
@@ -163,9 +170,10 @@ class Daemon:
         ensure_world_loaded(self.store)
         self.board = MissionBoard()
         check_scenario(config.fleet.scenario)
+        self.live = LiveFleet()
         self.worker = None
         if config.workers.count:
-            self.worker = build_worker(self.store, config)
+            self.worker = build_worker(self.store, config, live=self.live)
         register_service_metrics(self.registry, self.board, self.worker.stats if self.worker else None)
         try:
             where = projection_path(config.database.url, config.sparql.projection or None)
@@ -194,6 +202,7 @@ class Daemon:
             token=config.http.token,
             sparql=self.sparql,
             health={"worker": "none" if self.worker is None else "starting"},
+            fleet=FleetViews(self.store, self.live, self.board, config.fleet.scenario),
         )
         self.app = create_app(self.state)
         self.server = _Server(

@@ -79,15 +79,19 @@ class MissionView:
                     "reason": p["reason"],
                     "options": list(p.get("options", ())),
                     "answered": False,
+                    "position": r.position,
+                    "sim_time": r.sim_time,
                 }
             )
         elif kind == "MissionCompleted":
             self.state, self.delivered = COMPLETED, list(p.get("delivered", ()))
         elif kind == "MissionAborted":
             self.state, self.reason = ABORTED, p.get("reason")
-        elif kind == "MissionHalted":
+        elif kind == "MissionHalted":  # logs of the runner before the shared world
             self.state, self._halted_at = HALTED, r.sim_time
             return
+        elif kind in ("OperatorResponded", "HelpTimedOut"):
+            self.answered(p["request_id"])
         if self.state == HALTED and not (kind == "TreeTicked" and r.sim_time == self._halted_at):
             self.state = RUNNING  # resumed (the halt's own TreeTicked closes the halt batch)
         if kind not in _GOAL_BATCH and self.state == ACCEPTED:
@@ -140,6 +144,8 @@ class MissionBoard:
         self.answered: set[str] = set()
         self.failures_by_kind: Counter[str] = Counter()
         self.recoveries_by_strategy: Counter[str] = Counter()
+        #: The newest RobotStatusChanged status of each robot (CandidateForMission when none).
+        self.robot_status: dict[str, str] = {}
         self.position = 0
 
     def apply(self, batch: Iterable[RecordedEvent]) -> None:
@@ -158,12 +164,44 @@ class MissionBoard:
                         self.recoveries_by_strategy[r.payload["strategy"]] += 1
                     elif r.event_type == "HelpRequested":
                         self.requests[r.payload["request_id"]] = mission_id
-                elif r.event_type == "OperatorResponded":
-                    request_id = r.payload["request_id"]
-                    self.answered.add(request_id)
-                    mission_id = self.requests.get(request_id)
-                    if mission_id is not None:
-                        self.missions[mission_id].answered(request_id)
+                    elif r.event_type in ("OperatorResponded", "HelpTimedOut"):
+                        self._answered(r.payload["request_id"])
+                elif r.event_type == "OperatorResponded":  # logs before answers went to the mission's stream
+                    self._answered(r.payload["request_id"])
+                elif r.event_type == "RobotStatusChanged":
+                    self.robot_status[r.payload["robot"]] = r.payload["status"]
+
+    def _answered(self, request_id: str) -> None:
+        self.answered.add(request_id)
+        mission_id = self.requests.get(request_id)
+        if mission_id is not None:
+            self.missions[mission_id].answered(request_id)
+
+    def help_requests(self, state: str = "pending") -> list[dict[str, Any]]:
+        """Help requests of every mission, newest first; `pending`: unanswered in a mission still open."""
+        with self._lock:
+            out = []
+            for mission_id, view in self.missions.items():
+                for request in view.help_requests:
+                    pending = not request["answered"] and view.state not in (COMPLETED, ABORTED)
+                    if state == "all" or (state == "pending") == pending:
+                        out.append({**request, "mission_id": mission_id, "robot": view.robot, "pending": pending})
+            return sorted(out, key=lambda r: r.get("position", 0), reverse=True)
+
+    def robots(self) -> set[str]:
+        """Every robot a goal or a status change has named."""
+        with self._lock:
+            return {v.robot for v in self.missions.values() if v.robot} | set(self.robot_status)
+
+    def current_mission(self, robot: str) -> str | None:
+        """The mission the robot drives now: its earliest unfinished one."""
+        with self._lock:
+            open_ = [
+                (v.first_position or 0, m)
+                for m, v in self.missions.items()
+                if v.robot == robot and v.state in (ACCEPTED, RUNNING, HALTED)
+            ]
+            return min(open_)[1] if open_ else None
 
     def note_answered(self, request_id: str) -> None:
         """Mark an answer this process just appended, before the follower folds it (read-your-writes)."""

@@ -109,6 +109,25 @@ class EventStore(abc.ABC):
         the epoch in their metadata (`epoch`), so the log says which holder wrote them.
         """
 
+    def append_batch(
+        self,
+        items: Sequence[tuple[str, int, Sequence[Event | NewEvent]]],
+        *,
+        fence: Fence | None = None,
+        command_id: str | None = None,
+        correlation_id: str | None = None,
+    ) -> dict[str, list[int]]:
+        """Append (stream_id, expected_version, events) items; positions per stream.
+
+        Interim form: one transaction per stream (the atomic form across streams is the
+        area-store change to this contract).
+        """
+        out: dict[str, list[int]] = {}
+        for index, (stream_id, expected, events) in enumerate(items):
+            cid = None if command_id is None else f"{command_id}#{index}"
+            out[stream_id] = self.append(stream_id, events, expected, cid, correlation_id=correlation_id, fence=fence)
+        return out
+
     @abc.abstractmethod
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         """Events of one stream with stream_version >= from_version, in version order."""

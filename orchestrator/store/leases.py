@@ -20,6 +20,8 @@ from orchestrator.store.base import EventStore, Fence
 
 #: Lease names of missions are this prefix and the mission id.
 MISSION_LEASE = "mission:"
+#: The lease of the world's owner (the one process that runs the fleet's simulation).
+WORLD_LEASE = "world"
 
 
 @dataclass(frozen=True, slots=True)

@@ -79,3 +79,15 @@ leases = sa.Table(
     sa.Column("expires_at", sa.Float(), nullable=False),
     sa.Column("address", sa.String(500), nullable=True),
 )
+
+#: Live state: the newest value of a named piece of state that is not history (the world's sim
+#: time and every robot's pose, a few times a second), overwritten in place (`orchestrator.store.live`).
+live_state = sa.Table(
+    "live_state",
+    metadata,
+    sa.Column("name", sa.String(200), primary_key=True),
+    sa.Column("epoch", sa.BigInteger(), nullable=False),
+    sa.Column("sim_time", sa.Float(), nullable=False),
+    sa.Column("payload", sa.Text(), nullable=False),
+    sa.Column("updated_at", sa.Float(), nullable=False),
+)

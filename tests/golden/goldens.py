@@ -12,8 +12,8 @@ from pathlib import Path
 
 from orchestrator.fmath import stack_difference
 from orchestrator.logfile import KEYS, export_lines, import_lines, read_log_file
-from orchestrator.mission.cases import CaseStudy, case_4_1, case_4_2, run_case
-from orchestrator.replay.history import MACHINE_FIELDS, WALL_CLOCK_FIELDS
+from orchestrator.runtime.cases import CaseStudy, case_4_1, case_4_2, run_case
+from orchestrator.runtime.divergence import MACHINE_FIELDS, WALL_CLOCK_FIELDS
 from orchestrator.store import EventStore, open_store
 
 GOLDEN_DIR = Path(__file__).resolve().parent

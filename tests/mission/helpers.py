@@ -7,8 +7,8 @@ import json
 import shutil
 from pathlib import Path
 
-from orchestrator.mission.cases import CaseStudy, run_case
 from orchestrator.resources import data_path
+from orchestrator.runtime.cases import CaseStudy, run_case
 from orchestrator.store import EventStore, open_store
 
 

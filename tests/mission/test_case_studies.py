@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.mission.cases import case_4_1, case_4_2
+from orchestrator.runtime.cases import case_4_1, case_4_2
 from tests.mission.helpers import events, log_digest, plans, run, store_at
 from tests.paper_plans import FIG_6, FIG_15, FIG_16
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from orchestrator.knowledge.projection import Projection
 from orchestrator.knowledge.sparql import run_query
-from orchestrator.mission.cases import case_4_2
+from orchestrator.runtime.cases import case_4_2
 from tests.mission.helpers import run, store_at
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "queries"

@@ -6,9 +6,9 @@ import re
 
 from orchestrator.events import OperatorResponded
 from orchestrator.knowledge.rules import RecoveryRules
-from orchestrator.mission.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
-from orchestrator.mission.runner import ScheduledInput
 from orchestrator.mission.state import MissionOrder
+from orchestrator.runtime.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
+from orchestrator.runtime.scripts import ScheduledInput
 from tests.mission.helpers import events, ontology_copy, run, scenario_file, store_at
 
 

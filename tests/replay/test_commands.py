@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from orchestrator.cli import app
-from orchestrator.mission.cases import case_4_1, run_case
+from orchestrator.runtime.cases import case_4_1, run_case
 from orchestrator.store import open_store
 
 

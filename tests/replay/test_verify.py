@@ -5,12 +5,11 @@ from __future__ import annotations
 import json
 import shutil
 import sqlite3
-from dataclasses import replace
 
 import pytest
 
-from orchestrator.mission.cases import case_4_1, case_4_2, run_case
 from orchestrator.replay import verify
+from orchestrator.runtime.cases import case_4_1, case_4_2, run_case
 from orchestrator.store import open_store
 
 
@@ -73,18 +72,31 @@ def test_a_rewritten_recovery_decision_diverges_at_its_own_position(case_log, tm
     assert f"position {position}" in d.describe()
 
 
-def test_a_rewritten_action_result_diverges_at_the_next_decision(case_log, tmp_path):
+def test_a_rewritten_robot_report_diverges_at_the_decision_that_read_it(case_log, tmp_path):
+    db = _copy(case_log, tmp_path)
+    report_position = _position(
+        db, "ActionEnded", stream="robot-idmind", where=lambda p: p["action_id"] == "m41/a3"
+    )  # the move to the workstation
+    _rewrite(db, report_position, status="FAILURE", failure_kind="PathPlanningProblem", detail="no path")
+    finished = _position(db, "ActionFinished", where=lambda p: p["action_id"] == "m41/a3")
+    with open_store(f"sqlite:///{db}") as store:
+        (report,) = verify(store, "m41")
+    d = report.divergence
+    # The robot's report is an input the replay feeds as the log has it now: the mission's
+    # record of the action's end, the next decision, is where the two part.
+    assert d is not None and d.position == finished and d.expected_type == "ActionFinished"
+    assert d.expected["status"] == "SUCCESS" and d.actual != d.expected
+
+
+def test_a_rewritten_decision_diverges_at_its_own_position(case_log, tmp_path):
     db = _copy(case_log, tmp_path)
     position = _position(db, "ActionFinished", where=lambda p: p["action"] == "move_base")
     _rewrite(db, position, status="FAILURE", failure_kind="PathPlanningProblem", detail="no path")
     with open_store(f"sqlite:///{db}") as store:
         (report,) = verify(store, "m41")
     d = report.divergence
-    # The mutated result is an input the replay accepts; the robot then started the next
-    # action, where the replay detects a failure instead.
-    assert d is not None and d.position == position + 1
-    assert (d.expected_type, d.actual_type) == ("ActionStarted", "FailureDetected")
-    assert d.actual["failure_kind"] == "PathPlanningProblem"
+    assert d is not None and d.position == position and d.expected["status"] == "FAILURE"
+    assert d.actual["status"] == "SUCCESS"
 
 
 def test_a_plan_for_another_task_diverges_on_the_input_hash(case_log, tmp_path):
@@ -108,76 +120,74 @@ def test_verify_never_writes_to_the_log_it_verifies(case_log):
 
 def test_a_mission_still_running_verifies_up_to_where_its_log_ends(case_log, tmp_path):
     db = _copy(case_log, tmp_path)
-    cut = _position(db, "ActionStarted", nth=3)  # m41 is moving to the workstation, m42 not begun
+    cut = _position(db, "TreeTicked", nth=5)  # m41 is on its way, m42 not begun
     with sqlite3.connect(db) as conn:
         conn.execute("DELETE FROM events WHERE position > ?", (cut,))
     with open_store(f"sqlite:///{db}") as store:
         (report,) = verify(store)
         recorded = [
-            r
-            for r in store.read_stream("mission-m41")
-            if r.event_type not in ("SimulationStarted", "PolicyConfigured", "GoalAccepted")
+            r for r in store.read_stream("mission-m41") if r.event_type not in ("PolicyConfigured", "GoalAccepted")
         ]
     assert report.identical and not report.finished
     assert report.decisions == len(recorded)
 
 
-def _reports(db, mission_id=None, *, skip_settled=True):
-    with open_store(f"sqlite:///{db}") as store:
-        return verify(store, mission_id, skip_settled=skip_settled)
-
-
-def _same_without_skipping(db, mission_id=None):
-    """The reports of a replay that skips settled ticks, checked against one that runs every tick."""
-    fast = _reports(db, mission_id)
-    slow = _reports(db, mission_id, skip_settled=False)
-    assert [replace(r, skipped_ticks=0) for r in fast] == slow
-    assert all(r.skipped_ticks == 0 for r in slow)
-    return fast
-
-
-def test_skipping_settled_ticks_changes_no_report_and_skips_most_ticks(case_log):
-    reports = _same_without_skipping(case_log)
-    assert all(r.identical for r in reports)
+def test_only_the_recorded_ticks_are_run_again(case_log):
     with open_store(f"sqlite:///{case_log}") as store:
-        ticks = [
-            max(r.event.tick for r in store.read_stream(f"mission-{m}") if r.event_type == "TreeTicked")
+        reports = verify(store)
+        ticked = {
+            m: [r.event for r in store.read_stream(f"mission-{m}") if r.event_type == "TreeTicked"]
             for m in ("m41", "m42")
-        ]
-    assert [r.skipped_ticks > 0.8 * n for r, n in zip(reports, ticks)] == [True, True]
+        }
+    assert all(r.identical for r in reports)
+    for report in reports:
+        ticks = ticked[report.mission_id]
+        # Every tick of the mission is accounted for: recorded ones re-run, the rest counted.
+        assert report.skipped_ticks + len(ticks) == ticks[-1].tick
+        assert report.skipped_ticks > 0.9 * ticks[-1].tick
 
 
-def _set_sim_time(db, position: int, delta: float) -> None:
+def _set_inputs_through(db, position: int, value: int) -> None:
     with sqlite3.connect(db) as conn:
-        conn.execute("UPDATE events SET sim_time = sim_time + ? WHERE position = ?", (delta, position))
+        (payload,) = conn.execute("SELECT payload FROM events WHERE position = ?", (position,)).fetchone()
+        data = json.loads(payload)
+        data["inputs_through"] = value
+        conn.execute("UPDATE events SET payload = ? WHERE position = ?", (json.dumps(data), position))
 
 
-def test_an_action_result_recorded_later_diverges_at_its_position_when_ticks_are_skipped(case_log, tmp_path):
+def test_a_tick_that_read_less_of_the_log_diverges_where_the_input_mattered(case_log, tmp_path):
     db = _copy(case_log, tmp_path)
-    position = _position(db, "ActionFinished", where=lambda p: p["action"] == "move_base")
-    _set_sim_time(db, position, 3.0)  # mid-way through a settled stretch
-    (report,) = _same_without_skipping(db, "m41")
+    ended = _position(db, "ActionEnded", stream="robot-idmind", where=lambda p: p["action_id"] == "m41/a3")
+    finished = _position(db, "ActionFinished", where=lambda p: p["action_id"] == "m41/a3")
+    with sqlite3.connect(db) as conn:
+        (tick,) = conn.execute(
+            "SELECT min(position) FROM events WHERE event_type = 'TreeTicked' AND position > ?", (finished,)
+        ).fetchone()
+    _set_inputs_through(db, tick, ended - 1)  # as if that tick had not seen the robot's report yet
+    with open_store(f"sqlite:///{db}") as store:
+        (report,) = verify(store, "m41")
     d = report.divergence
-    # The replay finishes the action when the log now says it did; the next start then comes late.
-    assert d is not None and d.position == position + 1 and d.expected_type == d.actual_type == "ActionStarted"
-    assert d.actual_sim_time == pytest.approx(d.expected_sim_time + 3.0)
+    # Without the report the action still runs: the replay does not end it where the log does.
+    assert d is not None and d.position == finished and d.actual_type != "ActionFinished"
 
 
-def test_an_order_recorded_later_diverges_where_it_was_planned_in_when_ticks_are_skipped(case_log, tmp_path):
+def test_an_order_read_later_diverges_where_it_was_planned_in(case_log, tmp_path):
     db = _copy(case_log, tmp_path)
-    position = _position(db, "OrderAdded", stream="mission-m42")
-    _set_sim_time(db, position, 5.0)
-    reports = _same_without_skipping(db)
+    order = _position(db, "OrderAdded", stream="mission-m42")
+    with sqlite3.connect(db) as conn:
+        (tick, _) = conn.execute(
+            "SELECT position, payload FROM events WHERE event_type = 'TreeTicked' AND stream_id = 'mission-m42' "
+            "AND position > ? ORDER BY position LIMIT 1",
+            (order,),
+        ).fetchone()
+    _set_inputs_through(db, tick, order - 1)
+    reports = _verify_all(db)
     d = reports[1].divergence
-    # The mission halts its running action for the new order only once the order has arrived.
-    assert reports[0].identical and d is not None and d.position == position + 1
-    assert d.expected_type == d.actual_type == "ActionFinished"
-    assert d.actual_sim_time == pytest.approx(d.expected_sim_time + 5.0)
+    # The mission halts its running action for the new order only once it has read the order.
+    assert reports[0].identical and d is not None and d.position is not None and order < d.position <= tick
+    assert (d.expected_type == "ActionFinished" and d.actual_type != d.expected_type) or d.actual_type is None
 
 
-def test_a_rewritten_action_result_diverges_alike_with_and_without_skipping(case_log, tmp_path):
-    db = _copy(case_log, tmp_path)
-    position = _position(db, "ActionFinished", stream="mission-m42", nth=2)
-    _rewrite(db, position, status="FAILURE", failure_kind="PathPlanningProblem", detail="no path")
-    reports = _same_without_skipping(db)
-    assert reports[1].divergence is not None and reports[1].divergence.position == position + 1
+def _verify_all(db):
+    with open_store(f"sqlite:///{db}") as store:
+        return verify(store)

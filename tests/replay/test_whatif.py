@@ -6,9 +6,9 @@ import pytest
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import OperatorResponded, PolicyConfigured
-from orchestrator.mission.cases import BOX_ORDER, CaseStudy, case_4_1, run_case
-from orchestrator.mission.runner import ScheduledInput
 from orchestrator.replay import load_policy_file, verify, what_if
+from orchestrator.runtime.cases import BOX_ORDER, CaseStudy, case_4_1, run_case
+from orchestrator.runtime.scripts import ScheduledInput
 from tests.mission.helpers import events, scenario_file, store_at
 
 
@@ -53,7 +53,7 @@ def test_a_mission_that_ran_out_of_retries_replays_identically(stuck):
     store, _ = stuck
     (report,) = verify(store, "stuck")
     assert report.identical, report.divergence.describe()
-    assert len(events(store, "stuck", "GlobalRecoveryPerformed")) == 2  # the recorded adapter served them
+    assert len(events(store, "stuck", "GlobalRecoveryPerformed")) == 2  # folded from the world's reports
 
 
 @pytest.mark.slow
@@ -69,7 +69,8 @@ def test_no_global_recovery_aborts_the_retries_mission_earlier(stuck):
     assert report.parted_at is not None and report.parted_at < first_global
     assert report.recorded_outcome == "aborted" and report.outcome == "aborted"
     assert report.sim_time < recorded.sim_time / 2
-    assert "HelpRequested" in (report.recorded_event, report.alternative_event)
+    # The alternative's abort (its CallHelp, NonCandidateForMission and MissionAborted) is where they part.
+    assert report.alternative_event in ("HelpRequested", "RobotStatusChanged", "MissionAborted")
     assert f"part at position {report.parted_at}" in report.describe()
 
 

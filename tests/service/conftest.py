@@ -29,7 +29,10 @@ class Running:
 
 
 def start_daemon(db_url: str, **overrides) -> tuple[Daemon, threading.Thread]:
-    settings = load_config(environ={}, overrides={"database.url": db_url, "http.port": 0, **overrides})
+    """A daemon on a free port; at `--pace max` unless `fleet.pace` is given (tests do not wait for real time)."""
+    settings = load_config(
+        environ={}, overrides={"database.url": db_url, "http.port": 0, "fleet.pace": 0.0, **overrides}
+    )
     daemon = Daemon(settings)
     thread = threading.Thread(target=daemon.serve, daemon=True)
     thread.start()

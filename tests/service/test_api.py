@@ -114,7 +114,7 @@ def test_operator_answer_is_recorded_once_then_409_and_unknown_requests_are_404(
     assert again.status_code == 409
     assert running.client.get("/healthz").json()["log_position"] == position
     with open_store(running.db_url) as store:
-        answers = [r.event for r in store.read_stream("world") if r.event_type == "OperatorResponded"]
+        answers = [r.event for r in store.read_stream(f"mission-{mission_id}") if r.event_type == "OperatorResponded"]
     assert [(a.request_id, a.action, a.quantity) for a in answers] == [("h1", "partial", 1)]
     view = wait_for(
         lambda: (v := running.client.get(f"/missions/{mission_id}").json())["help_requests"][0]["answered"] and v
@@ -181,7 +181,7 @@ def test_a_waiting_mission_takes_the_operator_answer_given_over_http(running):
     assert 'amrorch_recovery_decisions_total{strategy="CallHelp"} 1.0' in metrics
 
 
-def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):
+def test_the_next_goal_for_a_robot_waits_and_continues_in_the_same_world(running):
     to_ws2 = {"robot": "idmind", "orders": [dict(GOAL["orders"][0], order_id="o2", destination="workstation_2")]}
     first = running.client.post("/goals", json=dict(GOAL, mission_id="one")).json()["mission_id"]
     second = running.client.post("/goals", json=dict(to_ws2, mission_id="two")).json()["mission_id"]
@@ -191,9 +191,9 @@ def test_the_next_goal_for_a_robot_waits_and_continues_its_simulation(running):
     one = running.client.get(f"/missions/{first}/events").json()
     two = running.client.get(f"/missions/{second}/events").json()
     assert done["state"] == "completed" and done["delivered"] == ["o2"]
-    # box_1 is fetched where mission one left it: mission two's simulation starts from the world
-    # the log holds after mission one ended.
+    # box_1 is fetched where mission one left it, in the one world both ran in, whose clock went on.
     plan = next(e for e in two if e["event_type"] == "PlanProduced")["payload"]["actions"]
     assert ["wait_until_loading", "workstation_1", "box_1", "idmind"] in plan
-    started = two[2]
-    assert started["event_type"] == "SimulationStarted" and started["payload"]["world_position"] >= one[-1]["position"]
+    assert two[2]["position"] > one[-1]["position"] and two[2]["sim_time"] >= one[-1]["sim_time"]
+    world = running.client.get("/world").json()
+    assert world["sim_time"] >= two[-1]["sim_time"] and world["owner"]

@@ -22,10 +22,10 @@ def test_the_shipped_example_is_the_defaults():
 def test_environment_overrides_the_file_and_options_override_both(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[http]\nport = 9001\nhost = "127.0.0.1"\n[policy]\ntick_period = 0.5\n')
-    env = {"AMRORCH_HTTP_PORT": "9002", "AMRORCH_DATABASE_URL": "sqlite:///x.db", "AMRORCH_FLEET_SIM_SPEED": "4"}
+    env = {"AMRORCH_HTTP_PORT": "9002", "AMRORCH_DATABASE_URL": "sqlite:///x.db", "AMRORCH_FLEET_PACE": "4"}
     config = load_config(path, environ=env, overrides={"http.port": 9003, "http.host": None})
     assert config.http.port == 9003 and config.http.host == "127.0.0.1"
-    assert config.database.url == "sqlite:///x.db" and config.fleet.sim_speed == 4.0
+    assert config.database.url == "sqlite:///x.db" and config.fleet.pace == 4.0
     assert config.policy.tick_period == 0.5 and config.policy.event().tick_period == 0.5
     assert load_config(environ={"AMRORCH_CONFIG": str(path)}).http.port == 9001
 
@@ -60,7 +60,8 @@ def test_a_bad_environment_value_names_the_variable():
         ({"workers.heartbeat": 6.0}, "at most half of workers.lease_ttl"),
         ({"workers.capacity": 0}, "must be >= 1"),
         ({"fleet.source": "ros:lab"}, "only `sim:<scenario>`"),
-        ({"fleet.sim_speed": -1.0}, "must be >= 0"),
+        ({"fleet.pace": -1.0}, "must be >= 0"),
+        ({"world.snapshot_every": 0.0}, "must be > 0"),
     ],
 )
 def test_refused_combinations(overrides, message):

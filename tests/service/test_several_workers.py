@@ -1,9 +1,12 @@
-"""Three `amrorch worker` processes on one PostgreSQL log; one is killed -9 mid-mission.
+"""Three `amrorch worker` processes on one PostgreSQL log, one world: the world's owner and another
+worker are killed -9 mid-shift.
 
-Thirty missions of a three-robot fleet, so the workers drive missions at once. Every mission completes; every stream's versions run 1..n; each mission's events were
-written by one lease holder at a time (epochs never interleave); the killed worker's
-mission was taken over at the next epoch and resumed, and replaying the whole log
-re-derives every decision, so no decision was taken twice.
+Ten robots of the lab fleet share one simulation; forty orders keep them busy at the
+same time. Afterwards every order ended delivered (or aborted with its reason);
+every stream's versions run 1..n; no action was started or reported twice; along
+each mission's events the lease epoch never goes back; the world was taken up by
+another worker where the log left it; and replaying the whole log re-derives every
+decision, so no decision was taken twice.
 """
 
 from __future__ import annotations
@@ -18,19 +21,19 @@ from pathlib import Path
 import pytest
 
 from orchestrator.events import PolicyConfigured
-from orchestrator.mission.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.replay import verify
+from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.store import open_store
 from orchestrator.store.leases import LeaseTable
 from tests.service.conftest import wait_for
 
 AMRORCH = str(Path(sys.executable).parent / "amrorch")
-MISSIONS = 30
+MISSIONS = 40
 WORKERS = 3
 
 
-ROBOTS = fleet_names(3)
+ROBOTS = fleet_names(10)
 
 
 def shuttle(i: int) -> GoalIn:
@@ -71,7 +74,8 @@ def start_worker(db_url: str, name: str, log_dir: Path, scenario: Path) -> subpr
         AMRORCH_WORKERS_LEASE_TTL="2",
         AMRORCH_WORKERS_HEARTBEAT="0.5",
         AMRORCH_FLEET_SOURCE=f"sim:{scenario}",
-        AMRORCH_WORKERS_CAPACITY="1",  # one mission a worker
+        AMRORCH_FLEET_PACE="10",
+        AMRORCH_WORKERS_CAPACITY="4",  # so the missions spread over the workers
         AMRORCH_LOG_FORMAT="json",
         AMRORCH_LOG_LEVEL="info",
     )
@@ -93,29 +97,43 @@ def running_mission(store) -> tuple[str, str] | None:
     return None
 
 
+def world_owner(store) -> str | None:
+    held = [lease.holder for lease in LeaseTable(store).leases("world") if lease.name == "world"]
+    return held[0] if held else None
+
+
 @pytest.mark.slow
-def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
+def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(pg_url, tmp_path):
     store = open_store(pg_url)
     load_fleet_world(store, ROBOTS)
     scenario = write_fleet_scenario(tmp_path, ROBOTS)
     for i in range(MISSIONS):
         accept_goal(store, fleet_shuttle(i), PolicyConfigured())
     workers = {f"w{i}": start_worker(pg_url, f"w{i}", tmp_path, scenario) for i in range(1, WORKERS + 1)}
+    killed: list[str] = []
     try:
-        # Let a few missions pass, then kill whoever drives the current one mid-run.
-        wait_for(lambda: len(store.stream_ids("mission-")) and _completed(store) >= 3, timeout=120)
-        victim_mission, victim = wait_for(lambda: running_mission(store), timeout=60, interval=0.01)
+        # Mid-shift: kill the world's owner; then, once a new owner runs the world, a worker driving missions.
+        wait_for(lambda: _ended(store) >= 5, timeout=300)
+        owner = wait_for(lambda: world_owner(store), timeout=60)
+        workers[owner].send_signal(signal.SIGKILL)
+        workers[owner].wait(10)
+        killed.append(owner)
+        wait_for(lambda: (o := world_owner(store)) not in (None, owner) and o, timeout=60)
+        victim_mission, victim = wait_for(
+            lambda: (m := running_mission(store)) and m[1] not in killed and m, timeout=120, interval=0.05
+        )
         workers[victim].send_signal(signal.SIGKILL)
         workers[victim].wait(10)
-        wait_for(lambda: _completed(store) == MISSIONS, timeout=300, interval=0.2)
+        killed.append(victim)
+        wait_for(lambda: _ended(store) == MISSIONS, timeout=900, interval=0.5)
     finally:
         for _name, process in workers.items():
             if process.poll() is None:
                 process.send_signal(signal.SIGTERM)
         codes = {name: process.wait(60) for name, process in workers.items()}
     logs = "\n".join((tmp_path / f"{n}.log").read_text()[-3000:] for n in workers)
-    assert codes[victim] == -signal.SIGKILL
-    assert all(code == 0 for name, code in codes.items() if name != victim), (codes, logs)
+    assert all(codes[k] == -signal.SIGKILL for k in killed)
+    assert all(code == 0 for name, code in codes.items() if name not in killed), (codes, logs)
 
     records = store.read_all()
     by_stream: dict[str, list] = {}
@@ -124,93 +142,101 @@ def test_three_workers_thirty_missions_one_killed_mid_run(pg_url, tmp_path):
     for stream_id, items in by_stream.items():
         assert [r.stream_version for r in items] == list(range(1, len(items) + 1)), stream_id
     outcomes = {
-        s: [r.event_type for r in items if r.event_type in ("MissionCompleted", "MissionAborted")]
+        s: [r for r in items if r.event_type in ("MissionCompleted", "MissionAborted")]
         for s, items in by_stream.items()
         if s.startswith("mission-")
     }
-    assert outcomes == {f"mission-m{i:02d}": ["MissionCompleted"] for i in range(MISSIONS)}, logs
+    assert sorted(outcomes) == sorted(f"mission-m{i:02d}" for i in range(MISSIONS))
+    assert all(len(ends) == 1 for ends in outcomes.values()), "a mission ended twice"
+    aborted = {s: e[0].event.reason for s, e in outcomes.items() if e[0].event_type == "MissionAborted"}
+    assert all(reason for reason in aborted.values())
+    assert len(aborted) <= MISSIONS // 10, (aborted, logs)
 
-    # The workers shared the fleet: every one drove missions, and missions ran at the same time.
+    # No event twice: each action started once, reported accepted and ended at most once.
+    for kind in ("ActionStarted", "ActionAccepted", "ActionEnded"):
+        ids = [r.event.action_id for r in records if r.event_type == kind and r.event.action_id]
+        assert len(ids) == len(set(ids)), kind
+    for stream, items in by_stream.items():
+        ticks = [r.event.tick for r in items if r.event_type == "TreeTicked"]
+        assert ticks == sorted(set(ticks)), stream
+
+    # The world: started once, taken up by another worker after its owner died; every worker drove missions.
     taken = [r.event for r in by_stream["system"] if r.event_type == "LeaseTaken"]
-    assert {e.worker_id for e in taken} == set(workers)
-    spans = {}
-    for r in records:
-        if (
-            r.correlation_id in {f"m{i:02d}" for i in range(MISSIONS)} and r.event_type == "SimulationStarted"
-        ) or r.event_type in ("MissionCompleted",):
-            start, _ = spans.get(r.correlation_id, (r.position, r.position))
-            spans[r.correlation_id] = (start, r.position)
-    assert any(a[0] < b[1] and b[0] < a[1] for m, a in spans.items() for n, b in spans.items() if m < n)
+    world_epochs = [(e.epoch, e.worker_id) for e in taken if e.lease == "world"]
+    assert world_epochs[0] == (1, killed[0]) and any(w != killed[0] for _, w in world_epochs[1:])
+    worlds = [r.event for r in by_stream["simulation"] if r.event_type == "WorldStarted"]
+    assert worlds[0].restored_from is None and all(w.restored_from is not None for w in worlds[1:])
+    assert {e.worker_id for e in taken if e.lease.startswith("mission:")} == set(workers)
 
-    # One holder at a time: along each mission's events the lease epoch never goes back.
-    holder_of = {(e.lease, e.epoch): e.worker_id for e in taken}
+    # One holder at a time: along each mission's events (and the world's) the lease epoch never goes back.
     for i in range(MISSIONS):
         mission_id = f"m{i:02d}"
         epochs = [
             r.metadata.get("epoch")
             for r in records
-            if r.correlation_id == mission_id and r.event_type not in ("PolicyConfigured", "GoalAccepted")
+            if r.correlation_id == mission_id
+            and r.event_type not in ("PolicyConfigured", "GoalAccepted")
+            and not r.stream_id.startswith("robot-")
         ]
         assert None not in epochs and epochs == sorted(epochs), (mission_id, epochs)
+    world_written = [r.metadata.get("epoch") for r in records if r.stream_id.startswith("robot-")]
+    assert world_written == sorted(world_written)
     victim_epochs = sorted(e.epoch for e in taken if e.lease == f"mission:{victim_mission}")
-    assert victim_epochs[:2] == [1, 2], victim_epochs
-    assert holder_of[(f"mission:{victim_mission}", 1)] == victim
-    assert holder_of[(f"mission:{victim_mission}", 2)] != victim
-    stream = by_stream[f"mission-{victim_mission}"]
-    assert {r.metadata.get("epoch") for r in stream[3:]} >= {1, 2}, "the mission was resumed, not restarted"
-    assert [r.event_type for r in stream].count("SimulationStarted") == 1
+    assert len(victim_epochs) >= 2 and victim_epochs == sorted(set(victim_epochs))
 
     # The whole log replays: every decision re-derived once, in order.
     reports = verify(store, records=records)
     assert len(reports) == MISSIONS and all(r.identical for r in reports), [
-        r.divergence.describe() for r in reports if r.divergence
+        r.describe() for r in reports if not r.identical
     ]
-    beats = [r.event for r in by_stream["system"] if r.event_type == "WorkerHeartbeat"]
-    assert {b.worker_id for b in beats} == set(workers)
+    assert not any(r.event_type == "WorkerHeartbeat" for r in by_stream["system"])
     store.close()
 
 
-def _completed(store) -> int:
-    return sum(1 for r in store.read_all(decode=False) if r.event_type == "MissionCompleted")
+def _ended(store) -> int:
+    return sum(1 for r in store.read_all(decode=False) if r.event_type in ("MissionCompleted", "MissionAborted"))
 
 
 def test_a_worker_whose_lease_was_taken_over_writes_nothing_more_for_that_mission(any_url):
-    """w1 stalls past its lease (no heartbeat); w2 takes the mission over and resumes it; w1's next
-    tick is refused by the store, and w1 drops the mission without writing anything."""
+    """w1 stalls past its mission's lease (no heartbeat); w2 takes the mission over and folds it from
+    the log; w1's next write is refused by the store, and w1 drops the mission without writing anything."""
     import threading
 
-    from orchestrator.mission.simulation import SimulatedFleet
-    from orchestrator.service.worker import LeasedClaims, MissionWorker
+    from orchestrator.runtime.claims import LeasedClaims
+    from orchestrator.runtime.worker import FleetSource, FleetWorker
 
     store = open_store(any_url)
     accept_goal(store, shuttle(0), PolicyConfigured())
-    fleet = SimulatedFleet("lab", seed=1)
     stop = threading.Event()
-    w1 = MissionWorker(store, fleet, worker_id="w1", claims=LeasedClaims(store, ttl=0.3))
-    w1.discover()
-    for _ in range(300):
-        w1.tick_round(stop)
-    assert "m00" in w1.running
-    time.sleep(0.4)  # w1 stalls: its lease expires unrenewed
-    w2 = MissionWorker(store, fleet, worker_id="w2", claims=LeasedClaims(store, ttl=60))
-    w2.discover()
-    assert "m00" in w2.running and w2.stats.missions_resumed == 1
-    before = store.last_position()
-    for _ in range(1000):  # quiet ticks write nothing; the first tick with something to write is refused
-        w1.tick_round(stop)
-        if "m00" not in w1.running:
+    w1 = FleetWorker(store, FleetSource("lab"), worker_id="w1", claims=LeasedClaims(store, ttl=0.5), pace=0.0)
+    w1.heartbeat()
+    while w1.stats.sim_time < 5.0:
+        w1.step(stop)
+    assert "m00" in w1.drivers
+    time.sleep(0.6)  # w1 stalls: its leases (the world's, the mission's) expire unrenewed
+    w2 = FleetWorker(store, FleetSource("lab"), worker_id="w2", claims=LeasedClaims(store, ttl=60), pace=0.0)
+    w2.heartbeat()
+    assert "m00" in w2.drivers and w2.stats.missions_resumed == 1 and w2.world is not None
+    written = {r.position for r in store.read_all(decode=False)}
+    for _ in range(5000):  # quiet ticks write nothing; the first step with something to write is refused
+        w2.step(stop)
+        w1.step(stop)
+        if "m00" not in w1.drivers and w1.world is None:
             break
-    assert "m00" not in w1.running and w1.stats.leases_lost == 1
-    assert store.last_position() == before, "the stale worker appended nothing"
-    while w2.running:
-        w2.tick_round(stop)
+    assert "m00" not in w1.drivers and w1.world is None and w1.stats.leases_lost == 2
+    new = [r for r in store.read_all(decode=False) if r.position not in written]
+    assert all(r.metadata.get("epoch") == 2 for r in new if r.stream_id != "system"), (
+        "the stale worker appended nothing"
+    )
+    while "m00" in w2.drivers:
+        w2.step(stop)
     stream = store.read_stream("mission-m00")
     assert [r.event_type for r in stream].count("MissionCompleted") == 1
-    epochs = [r.metadata.get("epoch") for r in stream[3:]]
+    epochs = [r.metadata.get("epoch") for r in stream[2:]]
     assert epochs == sorted(epochs) and set(epochs) == {1, 2}
     assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
     (report,) = verify(store, "m00")
-    assert report.identical, report.divergence and report.divergence.describe()
+    assert report.identical, report.describe()
     store.close()
 
 
@@ -225,6 +251,7 @@ def test_serve_with_workers_3_runs_two_child_workers_restarts_a_dead_one_and_sto
         os.environ,
         AMRORCH_WORKERS_LEASE_TTL="2",
         AMRORCH_WORKERS_HEARTBEAT="0.5",
+        AMRORCH_FLEET_PACE="20",
         AMRORCH_SPARQL_PROJECTION=str(tmp_path / "projection"),
     )
     daemon = subprocess.Popen(
@@ -247,7 +274,7 @@ def test_serve_with_workers_3_runs_two_child_workers_restarts_a_dead_one_and_sto
         client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
         for i in range(4):
             client.post("/goals", json=shuttle(i).model_dump(exclude_none=True)).raise_for_status()
-        wait_for(lambda: _completed(store) == 4, timeout=120)
+        wait_for(lambda: _ended(store) == 4, timeout=300)
         daemon.send_signal(signal.SIGTERM)
         _, stderr = daemon.communicate(timeout=60)
     finally:

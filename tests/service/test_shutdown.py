@@ -15,6 +15,7 @@ import pytest
 from orchestrator.replay import verify
 from orchestrator.service.views import fold_mission
 from orchestrator.store import open_store
+from orchestrator.store.leases import LeaseTable
 from tests.service.conftest import GOAL, start_daemon, wait_for
 
 AMRORCH = str(Path(sys.executable).parent / "amrorch")
@@ -27,10 +28,10 @@ def free_port() -> int:
 
 
 @pytest.mark.slow
-def test_sigterm_halts_the_running_mission_between_ticks_and_exits_0(tmp_path):
+def test_sigterm_stops_between_steps_gives_the_leases_back_and_exits_0(tmp_path):
     db_url = f"sqlite:///{tmp_path / 'log.db'}"
     port = free_port()
-    env = dict(os.environ, AMRORCH_FLEET_SIM_SPEED="10", AMRORCH_LOG_FORMAT="json")
+    env = dict(os.environ, AMRORCH_FLEET_PACE="10", AMRORCH_LOG_FORMAT="json")
     process = subprocess.Popen(
         [AMRORCH, "serve", "--db", db_url, "--port", str(port)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
@@ -48,25 +49,18 @@ def test_sigterm_halts_the_running_mission_between_ticks_and_exits_0(tmp_path):
     with open_store(db_url) as store:
         system = [r.event for r in store.read_stream("system")]
         stream = store.read_stream("mission-term")
+        leases = LeaseTable(store).leases()
     lifecycle = [e for e in system if type(e).__name__ in ("WorkerStarted", "WorkerStopped")]
     assert [type(e).__name__ for e in lifecycle] == ["WorkerStarted", "WorkerStopped"]
     assert lifecycle[1].reason == "shutdown" and lifecycle[1].worker_id == lifecycle[0].worker_id
-    taken = [e for e in system if type(e).__name__ == "LeaseTaken"]
-    assert [(e.lease, e.worker_id, e.epoch) for e in taken] == [("mission:term", lifecycle[0].worker_id, 1)]
+    taken = sorted((e.lease, e.worker_id, e.epoch) for e in system if type(e).__name__ == "LeaseTaken")
+    assert taken == [("mission:term", lifecycle[0].worker_id, 1), ("world", lifecycle[0].worker_id, 1)]
+    assert all(lease.holder is None for lease in leases)  # given back: the next worker takes them at once
     assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
-    assert not {"MissionCompleted", "MissionAborted"} & {r.event_type for r in stream}
-    # The halt closes the stream: a MissionHalted naming the worker, then the halt's TreeTicked
-    # (no tick of its own: its number is the last tick's, the quiet ticks since folded in),
-    # every running node to IDLE, all at the sim time the next tick would have run.
-    assert stream[-2].event_type == "MissionHalted" and stream[-2].event.worker_id == lifecycle[0].worker_id
-    assert fold_mission("term", stream).state == "halted"
-    assert fold_mission("term", [*stream, stream[-3]._replace(position=stream[-1].position + 1)]).state == "running"
-    assert stream[-2].sim_time == stream[-1].sim_time
-    ticks = [r.event for r in stream if r.event_type == "TreeTicked"]
-    halt, before = ticks[-1], ticks[-2]
-    assert stream[-1].event is halt and halt.tick == before.tick + halt.idle_ticks
-    assert halt.transitions and all(t[2] == "IDLE" for t in halt.transitions)
-    assert [t.tick for t in ticks[:-1]] == sorted({t.tick for t in ticks[:-1]})
+    # Nothing is written for a stop: the mission stays running in the log, to be folded and carried on.
+    assert not {"MissionCompleted", "MissionAborted", "MissionHalted"} & {r.event_type for r in stream}
+    assert fold_mission("term", stream).state == "running"
+    assert not any(type(e).__name__ == "WorkerHeartbeat" for e in system)
 
 
 def _up(client: httpx.Client) -> bool:
@@ -77,18 +71,20 @@ def _up(client: httpx.Client) -> bool:
 
 
 @pytest.mark.slow
-def test_restart_starts_accepted_goals_and_resumes_missions_halted_mid_run(tmp_path):
+def test_restart_takes_up_the_world_and_the_missions_where_the_log_left_them(tmp_path):
     db_url = f"sqlite:///{tmp_path / 'log.db'}"
-    # A mission that ran a while, then its worker stopped (paced, so it is mid-run).
-    daemon, thread = start_daemon(db_url, **{"fleet.sim_speed": 20.0})
+    # A mission that ran a while, then its daemon stopped (paced, so it is mid-run).
+    daemon, thread = start_daemon(db_url, **{"fleet.pace": 20.0})
     client = httpx.Client(base_url=f"http://127.0.0.1:{daemon.port}", timeout=10)
     client.post("/goals", json=dict(GOAL, mission_id="cut"))
     wait_for(lambda: client.get("/missions/cut").json()["plans"] >= 1)
     daemon.shutdown()
     thread.join(30)
+    with open_store(db_url) as store:
+        stopped_at = max(r.sim_time or 0.0 for r in store.read_all())
     # A goal accepted while no worker ran.
     daemon, thread = start_daemon(db_url, **{"workers.count": 0})
-    # (box_1 on to workstation_2, from where `cut`, resumed first, leaves it.)
+    # (box_1 on to workstation_2, from where `cut`, taken up first, leaves it.)
     onward = [dict(GOAL["orders"][0], destination="workstation_2")]
     httpx.post(f"http://127.0.0.1:{daemon.port}/goals", json=dict(GOAL, mission_id="later", orders=onward))
     daemon.shutdown()
@@ -108,12 +104,14 @@ def test_restart_starts_accepted_goals_and_resumes_missions_halted_mid_run(tmp_p
             r.event_type for r in store.read_stream("system") if r.event_type in ("WorkerStarted", "WorkerStopped")
         ]
         stream = store.read_stream("mission-cut")
-        # One history: the halt, then the resumed ticks, versions without a gap; and a replay
-        # re-derives every decision of it, the halt included.
+        worlds = [r for r in store.read_stream("simulation") if r.event_type == "WorldStarted"]
+        # One history: versions without a gap, and a replay re-derives every decision of it.
         assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
-        assert [r.event_type for r in stream].count("MissionHalted") == 1
         reports = verify(store)
     assert kinds == ["WorkerStarted", "WorkerStopped"] * 2
+    # One world: started once, then taken up where the log left it, its clock going on from there.
+    assert [w.event.restored_from for w in worlds] == [None, worlds[0].position]
+    assert worlds[1].sim_time >= stopped_at
     assert [r.mission_id for r in reports] == ["cut", "later"] and all(r.identical for r in reports), [
-        r.divergence.describe() for r in reports if r.divergence
+        r.describe() for r in reports if not r.identical
     ]

@@ -23,7 +23,7 @@ def run_case_command(
 ) -> None:
     """Run a case study of the paper in the simulated lab and print its audit."""
     from orchestrator.audit import format_timeline, mission_timeline
-    from orchestrator.mission.cases import CASES, run_case
+    from orchestrator.runtime.cases import CASES, run_case
     from orchestrator.store import open_store
 
     if case not in CASES:
@@ -52,7 +52,7 @@ def list_missions(db: DbOption = None) -> None:
         for stream in store.stream_ids("mission-"):
             events = store.read_stream(stream, decode=False)
             kinds = [e.event_type for e in events]
-            state = "accepted" if "SimulationStarted" not in kinds and len(kinds) <= 2 else "running"
+            state = "accepted" if "TreeTicked" not in kinds and "SimulationStarted" not in kinds else "running"
             if "MissionCompleted" in kinds:
                 state = "completed"
             elif "MissionAborted" in kinds:
@@ -97,28 +97,25 @@ def answer(
     """Answer a help request; the waiting mission carries on with the fix."""
     from orchestrator.events import OperatorResponded
     from orchestrator.mission.adaptation import HELP_OPTIONS
-    from orchestrator.store import ANY_VERSION, open_store
+    from orchestrator.service.answers import RequestClosed, answer_request
+    from orchestrator.store import open_store
 
     if action not in HELP_OPTIONS:
         raise ConfigurationError(f"--action must be one of {', '.join(HELP_OPTIONS)}, not {action!r}")
     with open_store(db) as store:
-        asked = any(
-            r.event_type == "HelpRequested" and r.payload.get("request_id") == request_id
-            for s in store.stream_ids("mission-")
-            for r in store.read_stream(s, decode=False)
+        mission = next(
+            (
+                s.removeprefix("mission-")
+                for s in store.stream_ids("mission-")
+                for r in store.read_stream(s, decode=False)
+                if r.event_type == "HelpRequested" and r.payload.get("request_id") == request_id
+            ),
+            None,
         )
-        if not asked:
+        if mission is None:
             raise ConfigurationError(f"no help request {request_id!r} in the log")
-        answered = any(
-            r.event_type == "OperatorResponded" and r.payload.get("request_id") == request_id
-            for r in store.read_stream("world", decode=False)
-        )
-        if answered:
-            raise ConfigurationError(f"help request {request_id!r} is already answered")
-        store.append(
-            "world",
-            [OperatorResponded(request_id, action, operator, quantity, destination, note)],
-            ANY_VERSION,
-            command_id=f"answer-{request_id}",
-        )
+        try:
+            answer_request(store, mission, OperatorResponded(request_id, action, operator, quantity, destination, note))
+        except RequestClosed as exc:
+            raise ConfigurationError(str(exc)) from None
     typer.echo(f"answered {request_id}: {action}")

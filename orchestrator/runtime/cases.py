@@ -7,6 +7,7 @@ box is fetched from the workstation Listings 1-2 and Eq. (1)-(2c) choose.
 4.2 (PathPlanningProblem + a new order): a wall moves across the corridor to
 warehouse_1 while the robot drives there; with the failure a HighPriority order
 for a cylinder arrives, and the new plan serves both (Fig. 16).
+Each runs in lockstep (`orchestrator.runtime.lockstep`): the same seed, the same log.
 """
 
 from __future__ import annotations
@@ -14,19 +15,14 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-from orchestrator.events import (
-    Event,
-    FailureDetected,
-    ObservationRecorded,
-    OrderAdded,
-    PolicyConfigured,
-    SimulationStarted,
-)
-from orchestrator.fmath import numeric_stack
+from orchestrator.events import Event, FailureDetected, ObservationRecorded, OrderAdded, PolicyConfigured
 from orchestrator.knowledge.rules import RecoveryRules
-from orchestrator.mission.runner import MissionResult, MissionRunner, Responder, ScheduledInput
 from orchestrator.mission.state import MissionOrder
-from orchestrator.store import ANY_VERSION, EventStore
+from orchestrator.runtime.lockstep import Lockstep, MissionEnd
+from orchestrator.runtime.scripts import Responder, ScheduledInput, Script, on_first
+from orchestrator.runtime.world_host import WorldHost
+from orchestrator.store import EventStore
+from orchestrator.vocabulary import WORLD_STREAM, mission_stream
 
 
 @dataclass(frozen=True)
@@ -53,24 +49,11 @@ def stock_report_missing(component: str, location: str, at: float) -> ScheduledI
     """A warehouse stock check saying `component` is not at `location`."""
     return ScheduledInput(
         at,
-        "world",
+        WORLD_STREAM,
         ObservationRecorded(
             f"{location}_inventory", "object_not_found", {"component": component, "location": location}
         ),
     )
-
-
-def on_first(event_type: type[Event], make: Callable[[Event, float], Iterable[ScheduledInput]]) -> Responder:
-    """A responder that fires once, on the first recorded event of `event_type`."""
-    fired: list[bool] = []
-
-    def respond(event: Event, now: float) -> Iterable[ScheduledInput]:
-        if fired or not isinstance(event, event_type):
-            return ()
-        fired.append(True)
-        return tuple(make(event, now))
-
-    return respond
 
 
 def case_4_1(mission_id: str = "case-4-1", seed: int = 1) -> CaseStudy:
@@ -89,7 +72,7 @@ def case_4_2(mission_id: str = "case-4-2", seed: int = 1) -> CaseStudy:
     box = MissionOrder("order_1", "workstation_1", "box", "box_1", 1, "LowPriority", "TightSchedule")
 
     def cylinder_order(event: Event, now: float) -> Iterable[ScheduledInput]:
-        yield ScheduledInput(now + 0.1, f"mission-{mission_id}", OrderAdded(mission_id, CYLINDER_ORDER.payload()))
+        yield ScheduledInput(now + 0.1, mission_stream(mission_id), OrderAdded(mission_id, CYLINDER_ORDER.payload()))
 
     return CaseStudy(
         name="4.2 PathPlanningProblem and a HighPriority order",
@@ -105,32 +88,33 @@ def case_4_2(mission_id: str = "case-4-2", seed: int = 1) -> CaseStudy:
 CASES: dict[str, Callable[..., CaseStudy]] = {"4.1": case_4_1, "4.2": case_4_2}
 
 
-def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None = None, planner=None) -> MissionResult:
-    """Run `case` in a fresh simulation of its scenario, logging everything to `store`."""
+def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None = None, planner=None) -> MissionEnd:
+    """Run `case` in a fresh simulation of its scenario, in lockstep, logging everything to `store`."""
     from orchestrator.knowledge.bootstrap import ensure_world_loaded
-    from sim.adapter import SimAdapter
+    from sim.scenario import load_scenario
 
-    adapter = SimAdapter.from_scenario(case.scenario, seed=case.seed)
-    # What a what-if replay needs to re-create this run (orchestrator.replay), after the world it starts from.
     ensure_world_loaded(store)
-    store.append(
-        f"mission-{case.mission_id}",
-        [SimulationStarted(case.mission_id, str(case.scenario), case.seed, case.max_sim_time, None, numeric_stack())],
-        ANY_VERSION,
-        correlation_id=case.mission_id,
-        sim_time=adapter.now(),
-    )
-    runner = MissionRunner(
+    world = WorldHost.start(store, load_scenario(case.scenario), case.seed, pace=0.0, source=str(case.scenario))
+    loop = Lockstep(
         store,
-        adapter,
-        mission_id=case.mission_id,
-        robot=case.robot,
-        orders=case.orders,
-        policy=case.policy,
+        world,
+        tick_period=case.policy.tick_period,
+        script=Script(case.inputs, case.responders),
         planner=planner,
         rules=rules,
-        inputs=case.inputs,
-        responders=case.responders,
-        max_sim_time=case.max_sim_time,
     )
-    return runner.run()
+    loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+    loop.run()
+    return loop.ended[case.mission_id]
+
+
+__all__ = [
+    "BOX_ORDER",
+    "CASES",
+    "CYLINDER_ORDER",
+    "CaseStudy",
+    "case_4_1",
+    "case_4_2",
+    "run_case",
+    "stock_report_missing",
+]

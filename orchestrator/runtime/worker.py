@@ -1,0 +1,606 @@
+"""A worker process's share of the fleet: the world, while it holds the world's lease, and the missions it leases.
+
+Every tick period the worker that owns the world steps the simulation (`WorldHost`)
+and publishes the world's sim time and poses in `live_state`; every worker then
+ticks the missions it holds up to the world's sim time, each tick's events in one
+fenced transaction (`runtime.appends.commit`, retried while the database is away).
+The world's progress is the fleet's clock: while no one owns the world, no time
+passes. Only the world's owner paces (`pace` sim seconds per wall second; 0 as
+fast as it goes). A robot does one mission at a time: only the earliest unfinished
+goal of each robot is eligible. A mission taken up is folded from the log
+(`runtime.fold`) and goes on from where its last tick left it; the world taken up
+is re-created where the log ends (`WorldHost.resume`); nothing is written twice.
+Leases (`world`, `mission:<id>`) are renewed every `heartbeat_every` wall seconds
+without an event; a lease taken is a LeaseTaken event; a worker that lost a lease
+drops what it held without writing to it.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from orchestrator.errors import FencingError, OrchestratorError, StoreUnavailable
+from orchestrator.events import (
+    GoalAccepted,
+    MissionAborted,
+    PolicyConfigured,
+    WorkerStarted,
+    WorkerStopped,
+)
+from orchestrator.knowledge.bootstrap import ensure_world_loaded
+from orchestrator.knowledge.rules import RecoveryRules
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.log import get_logger
+from orchestrator.mission.state import MissionOrder
+from orchestrator.planning import Planner
+from orchestrator.planning.tiered import OptimalFirst
+from orchestrator.runtime.appends import commit
+from orchestrator.runtime.claims import WORLD_LEASE, Claims, default_claims, mission_lease
+from orchestrator.runtime.driver import MissionDriver
+from orchestrator.runtime.fold import fold_mission, mission_log
+from orchestrator.runtime.lockstep import Lockstep
+from orchestrator.runtime.world_host import LiveFleet, WorldHost, WorldSettings
+from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
+from orchestrator.store.live import LiveTable
+from orchestrator.vocabulary import END_EVENT_TYPES, SYSTEM_STREAM, WORLD_STREAM, mission_of_stream, robot_stream
+
+log = get_logger("runtime.worker")
+
+#: Wall seconds a paced world may fall behind before it stops trying to catch up (the pace restarts).
+_MAX_LAG = 1.0
+#: Wall seconds between the world owner's writes of its clock and poses to `live_state` (10 Hz).
+_PUBLISH_EVERY = 0.1
+#: Wall seconds between retries while the database is away (doubling up to the last).
+_BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
+
+
+@dataclass(frozen=True, slots=True)
+class FleetSource:
+    """`fleet.source = sim:<scenario>`: the simulated fleet the daemon hosts (one world, every robot)."""
+
+    scenario: str
+    seed: int = 1
+    max_sim_time: float = 1800.0
+
+
+@dataclass
+class WorkerStats:
+    """Counters the metrics endpoint reads."""
+
+    ticks: int = 0
+    world_steps: int = 0
+    missions_started: int = 0
+    missions_resumed: int = 0
+    leases_lost: int = 0
+    store_retries: int = 0
+    tick_rate: float = 0.0
+    running: int = 0
+    world_owner: bool = False
+    sim_time: float = 0.0
+    _window: tuple[float, int] = field(default=(0.0, 0))
+
+
+@dataclass(slots=True)
+class _Known:
+    """What the worker's scan of the log learned about one mission."""
+
+    goal_position: int = 0
+    robot: str = ""
+    finished: bool = False
+
+
+class RobotWorlds:
+    """One world model per robot (the world stream and that robot's reports), folded as the log grows.
+
+    A new mission's world model is a copy of its robot's; folding once for every robot
+    instead of once per mission keeps a mission's start cheap whatever the log's age.
+    """
+
+    def __init__(self) -> None:
+        self.base = WorldModel()  # the world stream alone: for robots first seen later
+        self.models: dict[str, WorldModel] = {}
+
+    def fold(self, records: list[RecordedEvent]) -> None:
+        for r in records:
+            if r.stream_id == WORLD_STREAM:
+                self.base.apply(r.event, r.position)
+                for model in self.models.values():
+                    model.apply(r.event, r.position)
+            elif r.stream_id.startswith("robot-"):
+                robot = r.stream_id.removeprefix("robot-")
+                model = self.models.get(robot)
+                if model is None:
+                    model = self.models[robot] = self.base.copy()
+                model.apply(r.event, r.position)
+
+    def copy(self, robot: str) -> WorldModel:
+        model = self.models.get(robot)
+        if model is None:
+            model = self.models[robot] = self.base.copy()
+        return model.copy()
+
+
+class FleetWorker:
+    """Runs the world (when it is this worker's) and this worker's missions (see module docstring)."""
+
+    def __init__(
+        self,
+        store: EventStore,
+        source: FleetSource,
+        *,
+        worker_id: str | None = None,
+        claims: Claims | None = None,
+        pace: float = 1.0,
+        tick_period: float = 0.1,
+        capacity: int = 64,
+        heartbeat_every: float = 1.0,
+        host_world: bool = True,
+        settings: WorldSettings | None = None,
+        live: LiveFleet | None = None,
+        planner: Planner | None = None,
+        rules: RecoveryRules | None = None,
+        wall: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.store = store
+        self.source = source
+        self.worker_id = worker_id or f"{socket.gethostname()}-{os.getpid()}"
+        self.claims = claims or default_claims(store)
+        self.pace = pace
+        self.tick_period = tick_period
+        self.capacity = capacity
+        self.heartbeat_every = heartbeat_every
+        self.host_world = host_world
+        self.settings = settings or WorldSettings()
+        self.live = live or LiveFleet()
+        self.planner = planner
+        self.rules = rules
+        self.wall = wall
+        self.stats = WorkerStats()
+        self.held: dict[str, Fence | None] = {}
+        self._known: dict[str, _Known] = {}
+        self._worlds = RobotWorlds()
+        self.loop = Lockstep(
+            store, None, tick_period=tick_period, planner=planner, rules=rules, writer=self._write,
+            on_failure=self._failed, on_world_lost=lambda exc: self._lost(WORLD_LEASE, str(exc)), position=0,
+        )  # fmt: skip
+        self.loop.readers.append(self._index)
+        self._live_table = _live_table(store)
+        self._beat = -1e9
+        self._clocked = False  # whether the loop's `now` follows a world yet
+        self._loaded = False  # whether the log's world model is known to be loaded
+        self._held_lock = threading.Lock()  # `held` is read by the lease renewals' thread
+        self._lost_names: set[str] = set()
+        self._pace_anchor: tuple[float, float] | None = None  # (wall, sim) the pace counts from
+        self._published = -1e9
+
+    @property
+    def world(self) -> WorldHost | None:
+        """The world this worker hosts (None: another worker owns it, or no one yet)."""
+        return self.loop.world
+
+    @property
+    def drivers(self) -> dict[str, MissionDriver]:
+        return self.loop.drivers
+
+    # -- the loop ---------------------------------------------------------------------
+
+    def run(self, stop: threading.Event) -> None:
+        """Work until `stop` is set; then give the leases back and record WorkerStopped."""
+        self._retry(lambda: self._system(WorkerStarted(self.worker_id, socket.gethostname(), os.getpid())), stop)
+        log.info("worker.started", worker=self.worker_id)
+        reason = "shutdown"
+        renewer = threading.Thread(
+            target=self._renew_forever, args=(stop,), name=f"{self.worker_id}-leases", daemon=True
+        )
+        renewer.start()
+        try:
+            while not stop.is_set():
+                if self.wall() - self._beat >= self.heartbeat_every:
+                    self._retry(self.heartbeat, stop)
+                self._drop_lost()
+                if not self._retry(lambda: self.step(stop), stop):
+                    stop.wait(min(0.05, self.tick_period))
+        except Exception as exc:  # the daemon logs and records why its worker died
+            reason = f"error: {type(exc).__name__}: {exc}"
+            log.exception("worker.failed", worker=self.worker_id)
+            raise
+        finally:
+            self.stop_work()
+            try:
+                self._system(WorkerStopped(self.worker_id, reason))
+            except OrchestratorError:
+                log.warning("worker.stop_unrecorded", worker=self.worker_id, reason=reason)
+            log.info("worker.stopped", worker=self.worker_id, reason=reason)
+
+    def step(self, stop: threading.Event | None = None) -> bool:
+        """One tick period of work: the world's step (if owned) and this worker's missions' ticks.
+
+        Returns False when there was nothing to do (no world of its own, and no mission tick due).
+        """
+        loop = self.loop
+        if loop.world is not None:
+            self._pace(loop.now, stop)
+            loop.step()
+            if loop.world is None:  # lost to another worker during the step
+                return True
+            self.stats.world_steps += 1
+            self.stats.sim_time = loop.now - self.tick_period
+            self._publish(self.stats.sim_time)
+            self._ended()
+            return True
+        clock = self._clock()
+        if clock is None or not loop.drivers:
+            return False
+        if not self._clocked:
+            loop.now, self._clocked = clock, True
+        ticked = False
+        while loop.drivers and loop.now <= clock + 1e-9:
+            loop.step()
+            ticked = True
+        self.stats.sim_time = loop.now - self.tick_period
+        self._ended()
+        return ticked
+
+    def heartbeat(self) -> None:
+        """Renew the leases, drop what was lost, take the world if it is free, take up eligible missions."""
+        self._beat = self.wall()
+        if not self._loaded:
+            ensure_world_loaded(self.store)  # idempotent: the first worker on an empty log loads the lab
+            self._loaded = True
+        self._renew()
+        self._drop_lost()
+        if self.host_world and self.world is None:
+            self._take_world()
+        self._catch_up()
+        self._discover()
+
+    def _renew(self) -> None:
+        with self._held_lock:
+            held = dict(self.held)
+        lost = self.claims.renew(self.worker_id, held)
+        if lost:
+            with self._held_lock:
+                self._lost_names |= lost
+
+    def _renew_forever(self, stop: threading.Event) -> None:
+        """Renew the leases every heartbeat, whatever the loop is busy with (a plan, a world taken up):
+        a long step must not cost the roles this worker holds."""
+        while not stop.wait(self.heartbeat_every):
+            try:
+                self._renew()
+            except StoreUnavailable as exc:
+                self.stats.store_retries += 1
+                log.warning("store.unavailable", worker=self.worker_id, during="lease renewal", error=str(exc))
+            except OrchestratorError:
+                log.exception("leases.renew_failed", worker=self.worker_id)
+
+    def _drop_lost(self) -> None:
+        """Drop, on the loop's thread, what the renewals found lost."""
+        with self._held_lock:
+            lost, self._lost_names = self._lost_names, set()
+        for name in sorted(lost):
+            if name in self.held:
+                self._lost(name, "its lease expired and was not renewed in time")
+
+    def stop_work(self) -> None:
+        """Give every lease back (the missions and the world go on elsewhere, from the log)."""
+        self.loop.drivers.clear()
+        self.loop.fences.clear()
+        self.loop.world = None
+        self.stats.world_owner = False
+        with self._held_lock:
+            held, self.held = self.held, {}
+        try:
+            self.claims.release(self.worker_id, held)
+        except OrchestratorError:
+            log.warning("worker.release_failed", worker=self.worker_id)
+
+    # -- the world ------------------------------------------------------------------------
+
+    def _take_world(self) -> None:
+        from sim.scenario import load_scenario
+
+        fence = self.claims.take(self.worker_id, [WORLD_LEASE], 1)
+        if WORLD_LEASE not in fence:
+            return
+        with self._held_lock:
+            self.held[WORLD_LEASE] = fence[WORLD_LEASE]
+        scenario = load_scenario(self.source.scenario)
+        started = time.perf_counter()
+        try:
+            world = self._make_world(scenario, fence[WORLD_LEASE])
+        except FencingError as exc:  # it took too long and another worker has the world now
+            self._lost(WORLD_LEASE, str(exc))
+            return
+        how = "resumed" if world.resumed else "started"
+        self._install_world(world, how, started)
+
+    def _make_world(self, scenario, fence: Fence | None) -> WorldHost:
+        try:
+            return WorldHost.resume(
+                self.store, scenario, pace=self.pace, source=self.source.scenario, host=self.worker_id,
+                fence=fence, settings=self.settings, live=self.live,
+            )  # fmt: skip
+        except OrchestratorError as exc:
+            if "holds no world" not in str(exc):
+                raise
+        return WorldHost.start(
+            self.store, scenario, self.source.seed, pace=self.pace, source=self.source.scenario,
+            host=self.worker_id, fence=fence, settings=self.settings, live=self.live,
+        )  # fmt: skip
+
+    def _install_world(self, world: WorldHost, how: str, started: float) -> None:
+        # The world takes up the log from where it has read; the loop's clock is the world's from now on.
+        self.loop.world = world
+        self.loop.now = world.now if not self._clocked else max(world.now, self.loop.now)
+        if world.now < self.loop.now:
+            world.fleet.run_until(self.loop.now)  # missions ticked on a published clock ahead of the log
+        self._clocked = True
+        self.stats.world_owner = True
+        self._pace_anchor = None
+        log.info(
+            "world.taken", worker=self.worker_id, how=how, sim_time=world.now,
+            seconds=round(time.perf_counter() - started, 3),
+        )  # fmt: skip
+
+    def _pace(self, t: float, stop: threading.Event | None) -> None:
+        if self.pace <= 0:
+            return
+        now = self.wall()
+        if self._pace_anchor is None:
+            self._pace_anchor = (now, t)
+            return
+        wall0, sim0 = self._pace_anchor
+        due = wall0 + (t - sim0) / self.pace
+        if now - due > _MAX_LAG:  # far behind (the machine was busy): count the pace from here
+            self._pace_anchor = (now, t)
+            return
+        if due > now:
+            if stop is not None:
+                stop.wait(due - now)
+            else:
+                time.sleep(due - now)
+
+    def _publish(self, t: float) -> None:
+        if self._live_table is None:
+            return
+        now = self.wall()
+        if now - self._published < _PUBLISH_EVERY:
+            return
+        self._published = now
+        fence = self.held.get(WORLD_LEASE)
+        robots = {
+            name: {"x": v.x, "y": v.y, "theta": v.theta, "v": v.v, "battery": v.battery, "docked": v.docked,
+                   "localised": v.localised, "mode": v.mode, "action": v.action, "mission": v.mission}
+            for name, v in self.live.robots.items()
+        }  # fmt: skip
+        self._live_table.put("world", fence.epoch if fence else 0, t, {"pace": self.pace, "robots": robots})
+
+    def _clock(self) -> float | None:
+        """The world's sim time as its owner last published it (None: no world yet)."""
+        if self._live_table is None:
+            return None
+        value = self._live_table.get("world")
+        return None if value is None else value.sim_time
+
+    # -- missions ------------------------------------------------------------------------
+
+    def _write(self, driver: MissionDriver, batches: dict[str, list[NewEvent]], command_id: str) -> None:
+        """A tick's events, fenced by the mission's lease, retried while the database is away."""
+        fence = self.held.get(mission_lease(driver.mission_id))
+        self.stats.ticks += 1
+        try:
+            self._retry(
+                lambda: commit(
+                    self.store, batches, fence=fence, correlation_id=driver.mission_id, command_id=command_id
+                )
+            )
+        except FencingError as exc:
+            self._lost(mission_lease(driver.mission_id), str(exc))
+
+    def _failed(self, driver: MissionDriver, exc: Exception) -> None:
+        log.error("mission.failed", mission=driver.mission_id, error=f"{type(exc).__name__}: {exc}")
+        reason = f"mission error: {type(exc).__name__}: {exc}"
+        self._retry(lambda: self._abort(driver.mission_id, reason))
+
+    def _ended(self) -> None:
+        """Give back the leases of the missions the loop saw end."""
+        for mission_id in list(self.loop.ended):
+            self.loop.ended.pop(mission_id)
+            self._done(mission_id)
+        self.stats.running = len(self.loop.drivers)
+        self._measure()
+
+    def _discover(self) -> None:
+        """Take up the eligible missions (the earliest unfinished goal of each robot) this worker may hold."""
+        first: dict[str, str] = {}
+        for _, mission_id in sorted(
+            (k.goal_position, m) for m, k in self._known.items() if k.goal_position and not k.finished
+        ):
+            first.setdefault(self._known[mission_id].robot, mission_id)
+        wanted = sorted(mission_lease(m) for m in first.values() if mission_lease(m) not in self.held)
+        room = self.capacity - len(self.drivers)
+        if not wanted or room <= 0:
+            return
+        for name, fence in sorted(self.claims.take(self.worker_id, wanted, room).items()):
+            with self._held_lock:
+                self.held[name] = fence
+            self._take(name.removeprefix("mission:"), fence)
+
+    def _take(self, mission_id: str, fence: Fence | None) -> None:
+        """Start or fold a mission just leased, from what the log says now."""
+        stream = self.store.read_stream(f"mission-{mission_id}")
+        if any(r.event_type in END_EVENT_TYPES for r in stream):
+            self._known[mission_id].finished = True
+            self._release(mission_lease(mission_id))
+            return
+        goal = next(r for r in stream if isinstance(r.event, GoalAccepted))
+        if any(r.event_type == "TreeTicked" for r in stream):
+            self._resume(mission_id, stream[0].position)
+        else:
+            self._start(mission_id, goal, stream)
+
+    def _start(self, mission_id: str, goal: RecordedEvent, stream: list[RecordedEvent]) -> None:
+        event = goal.event
+        assert isinstance(event, GoalAccepted)
+        policy = next((r.event for r in stream if isinstance(r.event, PolicyConfigured)), PolicyConfigured())
+        t = self._mission_time()
+        try:
+            driver = MissionDriver(
+                mission_id=mission_id,
+                robot=event.robot,
+                orders=[MissionOrder.from_payload(o) for o in event.orders],
+                policy=policy,
+                world=self._worlds.copy(event.robot),
+                position=self.loop.tail.last,
+                started_at=t,
+                planner=self.planner,
+                rules=self.rules,
+                max_sim_time=self.source.max_sim_time,
+            )
+        except OrchestratorError as exc:
+            log.warning("mission.not_started", mission=mission_id, error=str(exc))
+            self._abort(mission_id, f"could not start: {exc}")
+            return
+        driver.fold_mission_inputs(r for r in stream if r.position > goal.position)
+        self.loop.add(driver, self.held.get(mission_lease(mission_id)))
+        self.stats.missions_started += 1
+        log.info("mission.started", mission=mission_id, robot=event.robot, worker=self.worker_id)
+
+    def _resume(self, mission_id: str, first_position: int) -> None:
+        began = time.perf_counter()
+        records = self.store.read_all(first_position)
+        try:
+            mlog = mission_log(records, mission_id)
+            world = WorldModel.from_store(self.store, mlog.ticks[0].inputs_through, robots=(mlog.robot,))
+            result = fold_mission(
+                records, mission_id, rules=self.rules, live_planner=self.planner or OptimalFirst(), log=mlog, world=world,
+                max_sim_time=self.source.max_sim_time,
+            )  # fmt: skip
+        except OrchestratorError as exc:
+            log.warning("mission.not_resumed", mission=mission_id, error=str(exc))
+            self._abort(mission_id, f"could not resume: {exc}")
+            return
+        if result.divergence is not None or result.driver is None:
+            why = result.divergence.describe() if result.divergence else "nothing to resume"
+            log.warning("mission.not_resumed", mission=mission_id, error=why)
+            self._abort(mission_id, f"could not resume: {why}")
+            return
+        driver = result.driver
+        driver.fold(r for r in self.store.read_all(driver.position + 1) if r.position <= self.loop.tail.last)
+        self.loop.add(driver, self.held.get(mission_lease(mission_id)))
+        self.stats.missions_resumed += 1
+        log.info(
+            "mission.resumed", mission=mission_id, worker=self.worker_id, ticks=result.ticks,
+            seconds=round(time.perf_counter() - began, 3),
+        )  # fmt: skip
+
+    def _mission_time(self) -> float:
+        """The sim time a mission taken up now first ticks at."""
+        if self._clocked:
+            return self.loop.now
+        clock = self._clock()
+        return 0.0 if clock is None else clock
+
+    def _done(self, mission_id: str) -> None:
+        self.loop.drop(mission_id)
+        self._known.setdefault(mission_id, _Known()).finished = True
+        self._release(mission_lease(mission_id))
+
+    def _release(self, name: str) -> None:
+        with self._held_lock:
+            if name not in self.held:
+                return
+            fence = self.held.pop(name)
+        self.claims.release(self.worker_id, {name: fence})
+
+    def _lost(self, name: str, why: str) -> None:
+        """Drop what a lease held once it went to another worker: no event (it would be refused)."""
+        with self._held_lock:
+            self.held.pop(name, None)
+        self.stats.leases_lost += 1
+        if name == WORLD_LEASE:
+            self.loop.world = None
+            self.stats.world_owner = False
+        else:
+            self.loop.drop(name.removeprefix("mission:"))
+        log.warning("lease.lost", lease=name, worker=self.worker_id, reason=why)
+
+    def _abort(self, mission_id: str, reason: str) -> None:
+        stream = f"mission-{mission_id}"
+        try:
+            self.store.append(
+                stream,
+                [MissionAborted(mission_id, reason)],
+                ANY_VERSION,
+                command_id=f"abort-{mission_id}",
+                correlation_id=mission_id,
+                fence=self.held.get(mission_lease(mission_id)),
+            )
+        except FencingError as exc:
+            self._lost(mission_lease(mission_id), str(exc))
+            return
+        self._done(mission_id)
+
+    # -- the log ------------------------------------------------------------------------
+
+    def _catch_up(self) -> None:
+        self.loop.catch_up()
+
+    def _index(self, new: list[RecordedEvent]) -> None:
+        """Fold records the loop read into the robots' world models and the mission index."""
+        self._worlds.fold(new)
+        for r in new:
+            mission_id = mission_of_stream(r.stream_id)
+            if mission_id is None:
+                continue
+            known = self._known.setdefault(mission_id, _Known())
+            if r.event_type == "GoalAccepted" and isinstance(r.event, GoalAccepted):
+                known.goal_position, known.robot = r.position, r.event.robot
+            elif r.event_type in END_EVENT_TYPES:
+                known.finished = True
+                if mission_id in self.loop.drivers and r.correlation_id != mission_id:
+                    self._done(mission_id)  # ended by someone else (an operator's abort)
+
+    def _retry(self, work: Callable[[], object], stop: threading.Event | None = None):
+        """Run `work`, retrying while the database is away (StoreUnavailable), with backoff; never gives up
+        on an infrastructure error (the mission waits), re-raises everything else."""
+        attempt = 0
+        while True:
+            try:
+                return work()
+            except StoreUnavailable as exc:
+                delay = _BACKOFF[min(attempt, len(_BACKOFF) - 1)]
+                attempt += 1
+                self.stats.store_retries += 1
+                log.warning("store.unavailable", worker=self.worker_id, attempt=attempt, error=str(exc))
+                if stop is not None and stop.wait(delay):
+                    return None
+                if stop is None:
+                    time.sleep(delay)
+
+    def _system(self, event) -> None:
+        self.store.append(SYSTEM_STREAM, [event], ANY_VERSION, correlation_id=self.worker_id)
+
+    def _measure(self) -> None:
+        now = self.wall()
+        since, ticks = self.stats._window
+        if now - since >= 1.0:
+            if since:
+                self.stats.tick_rate = (self.stats.ticks - ticks) / (now - since)
+            self.stats._window = (now, self.stats.ticks)
+
+
+def _live_table(store: EventStore) -> LiveTable | None:
+    try:
+        return LiveTable(store)
+    except OrchestratorError:
+        return None
+
+
+__all__ = ["FleetSource", "FleetWorker", "RobotWorlds", "WorkerStats", "robot_stream"]

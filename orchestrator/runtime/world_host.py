@@ -1,0 +1,404 @@
+"""The fleet's one simulation behind the log: it acts on the robot commands missions record and reports back.
+
+`WorldHost.step_to(t)` reads the log after the position it has seen, takes up
+every command in it at the current sim time (an ActionStarted with an action id
+starts the action -- recorded as ActionAccepted --, an ActionFinished with
+HALTED_BY_MISSION cancels it), runs the simulator to `t`, and appends what
+happened as observation events in one transaction: ActionEnded on the robot's
+stream (causation: the command's position), InventoryChanged and injected faults
+on the world stream, and robot poses, coalesced: a pose is recorded when the
+robot's action was taken up or ended in the step, when it docks, undocks or loses
+its localisation, and every `pose_every` sim seconds while it moves -- never once
+per control step. Every step's poses go to a `LiveFleet` (memory only) for the
+fleet views and the event stream. The host never decides anything for a mission.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from orchestrator.errors import OrchestratorError
+from orchestrator.events import (
+    ActionAccepted,
+    ActionEnded,
+    ActionFinished,
+    ActionStarted,
+    Event,
+    InventoryChanged,
+    ObservationRecorded,
+    WorldStarted,
+)
+from orchestrator.fmath import numeric_stack
+from orchestrator.log import get_logger
+from orchestrator.robot import SOFTWARE_ERROR, ActionHandle, ActionRejected, ActionStatus, check_action
+from orchestrator.runtime.appends import commit
+from orchestrator.runtime.bus import command_args
+from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent
+from orchestrator.vocabulary import HALTED_BY_MISSION, SIMULATION_STREAM, WORLD_STREAM, robot_stream
+from sim.fleet import Fleet, Job
+from sim.specs import Scenario
+from sim.trace import TraceWriter
+
+log = get_logger("runtime.world")
+
+#: Trace records the log is told about (the rest -- paths, metadata -- only reach the live views).
+_POSE_KEYS = ("x", "y", "theta", "battery", "localised", "docked")
+
+
+@dataclass(frozen=True, slots=True)
+class WorldSettings:
+    """How the world host records: pose reports and snapshots (sim seconds)."""
+
+    pose_every: float = 5.0
+    snapshot_every: float = 60.0
+
+
+@dataclass(slots=True)
+class RobotView:
+    """What the live views show of one robot (memory only, never the log)."""
+
+    robot: str
+    x: float
+    y: float
+    theta: float
+    v: float
+    battery: float
+    docked: bool
+    localised: bool
+    mode: str = ""
+    action: str = ""
+    mission: str = ""
+    path: list[list[float]] = field(default_factory=list)
+
+
+class LiveFleet:
+    """The newest pose of every robot and the world's sim time, for the views (thread-safe by replacement)."""
+
+    def __init__(self) -> None:
+        self.sim_time = 0.0
+        self.robots: dict[str, RobotView] = {}
+        self.version = 0
+        self.listeners: list[Callable[[LiveFleet], None]] = []
+
+    def publish(self, sim_time: float, robots: dict[str, RobotView]) -> None:
+        self.sim_time, self.robots = sim_time, robots
+        self.version += 1
+        for listener in list(self.listeners):
+            listener(self)
+
+
+@dataclass(slots=True)
+class _Running:
+    job: Job
+    mission_id: str
+    action_id: str
+    command_position: int
+
+
+class WorldHost:
+    """The simulation of the whole fleet, driven by the log (see module docstring)."""
+
+    def __init__(
+        self,
+        store: EventStore,
+        fleet: Fleet,
+        *,
+        position: int,
+        fence: Fence | None = None,
+        settings: WorldSettings | None = None,
+        live: LiveFleet | None = None,
+    ) -> None:
+        if fleet.trace is None:
+            raise OrchestratorError("the world host needs a fleet built with a trace (its reports come from it)")
+        self.store = store
+        self.fleet = fleet
+        self.position = position
+        self.fence = fence
+        self.settings = settings or WorldSettings()
+        self.live = live if live is not None else LiveFleet()
+        self._running: dict[str, _Running] = {}  # action id -> job
+        self._by_handle: dict[int, str] = {}  # fleet handle id -> action id
+        self._next_handle = 1
+        self._trace_seen = len(fleet.trace.records)
+        self._last_pose: dict[str, tuple[float, bool, bool]] = {}
+        self._touched: set[str] = set()
+        self._paths: dict[str, list[list[float]]] = {}
+        #: Whether this host took over a world the log already had (`resume`), not a fresh one.
+        self.resumed = False
+
+    @classmethod
+    def start(
+        cls,
+        store: EventStore,
+        scenario: Scenario,
+        seed: int,
+        *,
+        pace: float,
+        source: str | None = None,
+        host: str = "",
+        fence: Fence | None = None,
+        settings: WorldSettings | None = None,
+        live: LiveFleet | None = None,
+    ) -> WorldHost:
+        """A fresh simulation of `scenario`, recorded as WorldStarted and every robot's first pose.
+
+        `source` is what loads the scenario again (a shipped name or a file path; default its name).
+        """
+        fleet = Fleet(scenario, seed, trace=TraceWriter())
+        started = WorldStarted(source or scenario.name, int(seed), float(pace), numeric_stack(), host)
+        world = cls(store, fleet, position=store.last_position(), fence=fence, settings=settings, live=live)
+        events: list[tuple[str, Event]] = [(SIMULATION_STREAM, started)]
+        events += [(robot_stream(name), world._pose_event(name)) for name in sorted(fleet.robots)]
+        world._commit(events, fleet.now)
+        world._publish()
+        return world
+
+    @classmethod
+    def resume(
+        cls,
+        store: EventStore,
+        scenario: Scenario,
+        *,
+        pace: float,
+        source: str | None = None,
+        host: str = "",
+        fence: Fence | None = None,
+        settings: WorldSettings | None = None,
+        live: LiveFleet | None = None,
+    ) -> WorldHost:
+        """Take over the world the log records: re-create the simulation where the log ends, then go on.
+
+        The simulation is re-run from its WorldStarted with every command the log holds
+        taken up at the sim time the world recorded taking it up (ActionAccepted, and the
+        halts it recorded), which gives back the exact state the previous owner had, since
+        the simulator is deterministic; its reports are not written again. Then a
+        WorldStarted with `restored_from` records the new owner, and the world goes on.
+        Raises OrchestratorError when the log holds no world of this scenario.
+        """
+        records = store.read_all()
+        started = next(
+            (r for r in reversed(records) if isinstance(r.event, WorldStarted) and r.event.restored_from is None), None
+        )
+        if started is None or not isinstance(started.event, WorldStarted):
+            raise OrchestratorError(f"{store.url_for_display}: the log holds no world to take over")
+        origin: WorldStarted = started.event
+        if origin.scenario not in (scenario.name, source):
+            raise OrchestratorError(
+                f"the log's world is scenario {origin.scenario!r}, this worker is configured for {source or scenario.name!r}"
+            )
+        fleet = Fleet(scenario, origin.seed, trace=TraceWriter())
+        world = cls(store, fleet, position=started.position, fence=fence, settings=settings, live=live)
+        world.resumed = True
+        world._replay(records, started.position)
+        event = WorldStarted(origin.scenario, origin.seed, float(pace), numeric_stack(), host, started.position)
+        world._commit([(SIMULATION_STREAM, event)], fleet.now)
+        world._publish()
+        return world
+
+    def _replay(self, records: Sequence[RecordedEvent], after: int) -> None:
+        """Re-run the simulation through the log's commands (see `resume`), writing nothing."""
+        commands: dict[str, tuple[ActionStarted, int]] = {}
+        last_time = self.fleet.now
+        for r in records:
+            if r.position <= after:
+                continue
+            event = r.event
+            if isinstance(event, ActionStarted) and event.action_id:
+                commands[event.action_id] = (event, r.position)
+            elif isinstance(event, ActionAccepted) and event.action_id in commands:
+                self.fleet.run_until(max(self.fleet.now, r.sim_time or 0.0))
+                command, position = commands[event.action_id]
+                self._start(command, position, [])
+            elif isinstance(event, ActionEnded) and event.status == ActionStatus.HALTED.value:
+                running = self._running.get(event.action_id)
+                if running is not None and not running.job.result.done and r.sim_time is not None:
+                    self.fleet.run_until(max(self.fleet.now, r.sim_time))
+                    self.fleet.halt(running.job)
+            elif isinstance(event, ObservationRecorded) and event.kind == "pose" and r.stream_id.startswith("robot-"):
+                data = event.data  # when the next pose report is due goes on from the last one recorded
+                self._last_pose[str(data["robot"])] = (r.sim_time or 0.0, bool(data["docked"]), bool(data["localised"]))
+            if r.stream_id.startswith("robot-") or r.stream_id in (WORLD_STREAM, SIMULATION_STREAM):
+                last_time = max(last_time, r.sim_time or 0.0)
+            self.position = r.position
+        self.fleet.run_until(max(self.fleet.now, last_time))
+        self._observe([])  # what the re-run reported is in the log already
+
+    @property
+    def now(self) -> float:
+        return self.fleet.now
+
+    # -- one step ----------------------------------------------------------------------
+
+    def step_to(self, t: float, records: Iterable[RecordedEvent] | None = None) -> None:
+        """Take up the commands in the log after `position` (`records`, when the caller has read
+        them; else the store is read), run the simulation to `t`, and record what happened."""
+        events: list[tuple[str, Event, float, int | None]] = []
+        self._touched = set()
+        for record in self.store.read_all(self.position + 1) if records is None else records:
+            if record.position <= self.position:
+                continue
+            self.position = record.position
+            self._command(record.event, record.position, events)
+        if t > self.fleet.now:
+            self.fleet.run_until(t)
+        self._observe(events)
+        self._poses(events)
+        self._commit_timed(events)
+        self._publish()
+
+    def _command(self, event: Event | None, position: int, out: list) -> None:
+        if isinstance(event, ActionStarted) and event.action_id:
+            self._start(event, position, out)
+        elif (
+            isinstance(event, ActionFinished)
+            and event.action_id
+            and event.status == ActionStatus.HALTED.value
+            and event.detail == HALTED_BY_MISSION
+        ):
+            running = self._running.get(event.action_id)
+            if running is not None and not running.job.result.done:
+                self.fleet.halt(running.job)  # its end comes back through the trace, as HALTED
+
+    def _start(self, event: ActionStarted, position: int, out: list) -> None:
+        now = self.fleet.now
+        stream = robot_stream(event.robot)
+        try:
+            if event.robot not in self.fleet.robots:
+                raise ActionRejected(
+                    f"no robot {event.robot!r} in this world (it has: {', '.join(sorted(self.fleet.robots))})"
+                )
+            ordered = check_action(event.action, command_args(event.action, tuple(event.args)))
+            for port, value in ordered:
+                if port in ("destination", "l") and value not in self.fleet.scenario.locations:
+                    raise ActionRejected(f"{event.action}: no location {value!r} in this world")
+        except ActionRejected as exc:
+            ended = ActionEnded(event.robot, event.mission_id, event.action_id, "FAILURE", SOFTWARE_ERROR, str(exc))
+            out.append((stream, ended, now, position))
+            return
+        handle = ActionHandle(self._next_handle, event.robot, event.action, ordered)
+        self._next_handle += 1
+        self._by_handle[handle.id] = event.action_id
+        out.append((stream, ActionAccepted(event.robot, event.mission_id, event.action_id), now, position))
+        self._touched.add(event.robot)
+        job = self.fleet.begin(handle)
+        self._running[event.action_id] = _Running(job, event.mission_id, event.action_id, position)
+
+    def _observe(self, out: list) -> None:
+        trace = self.fleet.trace
+        assert trace is not None
+        new = trace.records[self._trace_seen :]
+        self._trace_seen = len(trace.records)
+        for record in new:
+            data = record.data
+            if record.kind == "action_finished":
+                action_id = self._by_handle.pop(int(data["handle"]), None)
+                if action_id is None:
+                    continue
+                running = self._running.pop(action_id)
+                extra = {
+                    k: v
+                    for k, v in data.items()
+                    if k not in ("robot", "action", "args", "handle", "status", "failure_kind", "detail", "duration")
+                }
+                ended = ActionEnded(
+                    data["robot"],
+                    running.mission_id,
+                    action_id,
+                    str(data["status"]),
+                    data.get("failure_kind"),
+                    str(data.get("detail", "")),
+                    _json(extra),
+                )
+                out.append((robot_stream(data["robot"]), ended, record.t, running.command_position))
+                self._touched.add(data["robot"])
+            elif record.kind == "inventory":
+                change = InventoryChanged(
+                    component=data["component"],
+                    component_type=data["type"],
+                    location=data.get("location"),
+                    previous_location=data.get("previous"),
+                )
+                out.append((WORLD_STREAM, change, record.t, None))
+            elif record.kind == "fault":
+                out.append((WORLD_STREAM, ObservationRecorded("sim", "fault", _json(dict(data))), record.t, None))
+            elif record.kind == "path":
+                self._paths[data["robot"]] = [list(p) for p in data["points"]]
+
+    def _poses(self, out: list) -> None:
+        now = self.fleet.now
+        for name in sorted(self.fleet.robots):
+            robot = self.fleet.robots[name]
+            last = self._last_pose.get(name)
+            flags = (robot.docked, robot.localised)
+            due = (
+                name in self._touched
+                or last is None
+                or flags != last[1:]
+                or (robot.v != 0.0 and now - last[0] >= self.settings.pose_every - 1e-9)
+            )
+            if due:
+                out.append((robot_stream(name), self._pose_event(name), now, None))
+
+    def _pose_event(self, name: str) -> ObservationRecorded:
+        robot = self.fleet.robots[name]
+        x, y, theta = robot.pose
+        now = self.fleet.now
+        self._last_pose[name] = (now, robot.docked, robot.localised)
+        data = {"robot": name, "x": x, "y": y, "theta": theta, "battery": robot.battery_level(now),
+                "localised": robot.localised, "docked": robot.docked}  # fmt: skip
+        return ObservationRecorded("sim", "pose", data)
+
+    # -- writing ------------------------------------------------------------------------
+
+    def _commit(self, events: list[tuple[str, Event]], at: float) -> None:
+        self._commit_timed([(stream, event, at, None) for stream, event in events])
+
+    def _commit_timed(self, events: list[tuple[str, Event, float, int | None]]) -> None:
+        if not events:
+            return
+        batches: dict[str, list[NewEvent]] = {}
+        for stream, event, at, cause in events:
+            batches.setdefault(stream, []).append(NewEvent(event, sim_time=at, causation_id=cause))
+        commit(self.store, batches, fence=self.fence, correlation_id=None)
+
+    def _publish(self) -> None:
+        fleet = self.fleet
+        views: dict[str, RobotView] = {}
+        for name in sorted(fleet.robots):
+            robot = fleet.robots[name]
+            x, y, theta = robot.pose
+            job = fleet.jobs.get(name)
+            running = job is not None and not job.result.done
+            mission = ""
+            if running and job is not None:
+                action_id = self._by_handle.get(job.handle.id, "")
+                mission = self._running[action_id].mission_id if action_id in self._running else ""
+            views[name] = RobotView(
+                name,
+                x,
+                y,
+                theta,
+                robot.v,
+                robot.battery_level(fleet.now),
+                robot.docked,
+                robot.localised,
+                robot.mode,
+                job.handle.action if running and job is not None else "",
+                mission,
+                self._paths.get(name, []) if robot.navigating else [],
+            )
+        self.live.publish(fleet.now, views)
+
+
+def _json(value: Any) -> Any:
+    """A trace record's values as plain JSON (tuples to lists)."""
+    if isinstance(value, dict):
+        return {str(k): _json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json(v) for v in value]
+    return value
+
+
+__all__ = ["LiveFleet", "RobotView", "WorldHost", "WorldSettings"]

@@ -1,0 +1,91 @@
+"""Taking over without re-running: the world re-created where the log ends, missions folded from the log.
+
+A run cut at any point -- its world host and mission drivers dropped as if their
+process died -- and taken up again from the log alone goes on exactly as the
+uninterrupted run: the same events, at the same sim times, in the same order
+(the new owner's WorldStarted aside).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from orchestrator.knowledge.bootstrap import ensure_world_loaded
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.planning.tiered import OptimalFirst
+from orchestrator.runtime.cases import CaseStudy, case_4_1, case_4_2
+from orchestrator.runtime.fold import fold_mission, mission_log
+from orchestrator.runtime.lockstep import Lockstep
+from orchestrator.runtime.scripts import Script
+from orchestrator.runtime.world_host import WorldHost
+from orchestrator.store import open_store
+from orchestrator.vocabulary import SIMULATION_STREAM
+from sim.scenario import load_scenario
+
+
+def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = ()) -> list[str]:
+    """The log of `case` run in lockstep, taken over from the log at each sim time of `cuts`."""
+    with open_store(url) as store:
+        ensure_world_loaded(store)
+        scenario = load_scenario(case.scenario)
+        script = Script(case.inputs, case.responders)  # the outside world: it does not die with the orchestrator
+        world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=case.scenario)
+        loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=script)
+        loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+        for cut in cuts:
+            loop.run(until=lambda loop=loop, cut=cut: loop.now > cut or not loop.drivers)
+            if not loop.drivers:
+                break
+            now = loop.now
+            # The process dies: its world, its drivers and what it had read are gone.
+            world = WorldHost.resume(store, scenario, pace=0.0, source=case.scenario)
+            loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=script)
+            loop.now = now
+            records = store.read_all()
+            log = mission_log(records, case.mission_id)
+            start = WorldModel.from_store(store, log.ticks[0].inputs_through, robots=(case.robot,))
+            result = fold_mission(
+                records, case.mission_id, log=log, world=start, max_sim_time=case.max_sim_time,
+                live_planner=OptimalFirst(),
+            )  # fmt: skip
+            assert result.identical, result.divergence.describe()
+            assert result.driver is not None
+            result.driver.carry_on_at(now, case.policy.tick_period)
+            loop.add(result.driver)
+        loop.run()
+        records = [r for r in store.read_all(decode=False) if r.stream_id != SIMULATION_STREAM]
+        # Positions shift by the new owners' WorldStarted events: name a position by its rank among the rest.
+        rank = {r.position: n for n, r in enumerate(records, start=1)}
+        out = []
+        for r in records:
+            payload = {k: v for k, v in r.payload.items() if k != "wall_time"}
+            if "inputs_through" in payload:
+                payload["inputs_through"] = max(
+                    (n for p, n in rank.items() if p <= payload["inputs_through"]), default=0
+                )
+            out.append(json.dumps([r.stream_id, r.event_type, payload, r.sim_time]))
+        return out
+
+
+@pytest.mark.parametrize("case", [case_4_1, case_4_2], ids=["4.1", "4.2"])
+def test_a_run_taken_over_at_three_points_logs_what_the_uninterrupted_run_logs(case, tmp_path):
+    whole = _run(case(), f"sqlite:///{tmp_path / 'whole.db'}")
+    # Cuts mid-undock, mid-navigation (before 4.2's wall moves) and while an operator loads.
+    cut = _run(case(), f"sqlite:///{tmp_path / 'cut.db'}", cuts=(1.05, 9.95, 40.0))
+    assert len(cut) == len(whole)
+    first = next((i for i, (a, b) in enumerate(zip(whole, cut)) if a != b), None)
+    assert first is None, f"the taken-over run parts at event {first}: {whole[first]} vs {cut[first]}"
+
+
+def test_the_new_world_owner_records_where_it_took_up_the_world(tmp_path):
+    url = f"sqlite:///{tmp_path / 'cut.db'}"
+    _run(case_4_1(), url, cuts=(20.0,))
+    with open_store(url) as store:
+        started = [r for r in store.read_stream(SIMULATION_STREAM) if r.event_type == "WorldStarted"]
+    assert [s.event.restored_from for s in started] == [None, started[0].position]
+    with open_store(url) as store:
+        before = [r for r in store.read_all(1, started[1].position - 1) if r.stream_id.startswith("robot-")]
+    # The simulation is taken up where the world last reported (the missions' clock went on to the cut).
+    assert started[1].sim_time == before[-1].sim_time and started[1].sim_time <= 20.1

@@ -1,0 +1,158 @@
+"""FleetWorker without HTTP: one world for every robot, a robot's goals one after the other, pace, failures."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from orchestrator.errors import OrchestratorError
+from orchestrator.events import PolicyConfigured, TreeTicked
+from orchestrator.replay import verify
+from orchestrator.runtime.worker import FleetSource, FleetWorker
+from orchestrator.service.goals import GoalIn, accept_goal
+from orchestrator.store import ANY_VERSION, open_store
+from tests.service.conftest import GOAL
+
+LAB = FleetSource("lab", seed=1)
+
+
+def _until(worker: FleetWorker, done, limit: float = 3600.0) -> None:
+    stop = threading.Event()
+    worker.heartbeat()
+    while not done():
+        worker.step(stop)
+        if worker.wall() - worker._beat > worker.heartbeat_every:
+            worker.heartbeat()
+        assert worker.stats.sim_time < limit, "the missions did not end in time"
+
+
+def _ended(store, *missions: str) -> bool:
+    return all(
+        any(
+            r.event_type in ("MissionCompleted", "MissionAborted")
+            for r in store.read_stream(f"mission-{m}", decode=False)
+        )
+        for m in missions
+    )
+
+
+def test_two_goals_for_one_robot_run_one_after_the_other_in_one_world(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    goal = GoalIn.model_validate(GOAL)
+    for mission_id in ("m_one", "m_two"):
+        accept_goal(store, goal.model_copy(update={"mission_id": mission_id}), PolicyConfigured())
+    worker = FleetWorker(store, LAB, pace=0.0)
+    worker.heartbeat()
+    assert sorted(worker.drivers) == ["m_one"]  # idmind is busy: m_two waits its turn
+    _until(worker, lambda: _ended(store, "m_one"))
+    worker.heartbeat()
+    assert sorted(worker.drivers) == ["m_two"]
+    _until(worker, lambda: _ended(store, "m_two"))
+    one = [r for r in store.read_stream("mission-m_one")]
+    two = [r for r in store.read_stream("mission-m_two")]
+    assert one[-2].event_type == "MissionCompleted" and two[-2].event_type == "MissionCompleted"
+    # m_two plans on the world m_one left: box_1 is at workstation_1 already, nothing to do; the
+    # world's clock went on from m_one's end.
+    plan = next(r.event for r in two if r.event_type == "PlanProduced")
+    assert plan.actions == () and two[2].sim_time >= one[-1].sim_time
+    (world,) = [r for r in store.read_stream("simulation") if r.event_type == "WorldStarted"]
+    assert world.event.scenario == "lab" and world.event.pace == 0.0
+    assert all(r.identical for r in verify(store))
+    store.close()
+
+
+def test_a_goal_the_world_cannot_serve_is_aborted_with_the_reason(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    goal = GoalIn.model_validate(dict(GOAL, robot="ghost", mission_id="g"))
+    accept_goal(store, goal, PolicyConfigured())  # the API would have refused it; the log may hold anything
+    worker = FleetWorker(store, LAB, pace=0.0)
+    worker.heartbeat()
+    (last,) = store.read_stream("mission-g")[-1:]
+    assert last.event_type == "MissionAborted" and "ghost" in last.event.reason
+    assert not worker.drivers
+    store.close()
+
+
+def test_a_paced_world_keeps_sim_time_to_pace_times_wall_time(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="paced")), PolicyConfigured())
+    worker = FleetWorker(store, LAB, pace=20.0)
+    worker.heartbeat()
+    stop = threading.Event()
+    began = time.monotonic()
+    worker.step(stop)  # the pace counts from the first step
+    while time.monotonic() - began < 2.0:
+        worker.step(stop)
+    wall = time.monotonic() - began
+    # 2 s of wall time at x20: never ahead of 40 sim seconds (a loaded machine may lag behind, and
+    # after a stall shorter than a second -- the first plan -- the world catches up).
+    assert 4.0 < worker.stats.sim_time <= 20.0 * wall + 0.2
+    store.close()
+
+
+def test_when_the_worker_fails_the_daemon_stops_with_an_error_and_records_why(tmp_path):
+    from orchestrator.service.config import load_config
+    from orchestrator.service.server import Daemon
+
+    db_url = f"sqlite:///{tmp_path / 'log.db'}"
+    daemon = Daemon(load_config(environ={}, overrides={"database.url": db_url, "http.port": 0, "fleet.pace": 0.0}))
+
+    def broken() -> None:
+        raise RuntimeError("a bug in the worker")
+
+    daemon.worker.heartbeat = broken
+    errors: list[BaseException] = []
+
+    def serve() -> None:
+        try:
+            daemon.serve()
+        except OrchestratorError as exc:
+            errors.append(exc)
+
+    thread = threading.Thread(target=serve)
+    thread.start()
+    thread.join(60)
+    assert not thread.is_alive() and "worker failed" in str(errors[0])
+    with open_store(db_url) as store:
+        stopped = store.read_stream("system")[-1].event
+    assert stopped.reason == "error: RuntimeError: a bug in the worker"
+
+
+def test_a_mission_logged_by_an_older_runtime_is_aborted_with_why_it_cannot_be_taken_up(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="old")), PolicyConfigured())
+    store.append("mission-old", [TreeTicked("old", 1, 0, (), 0)], ANY_VERSION, correlation_id="old")
+    worker = FleetWorker(store, LAB, pace=0.0)
+    worker.heartbeat()
+    last = store.read_stream("mission-old")[-1]
+    assert last.event_type == "MissionAborted" and "cannot be re-derived" in last.event.reason
+    store.close()
+
+
+@pytest.mark.slow
+def test_a_help_request_nobody_answers_times_out_and_the_mission_goes_on(tmp_path):
+    from tests.mission.helpers import scenario_file
+
+    # The warehouse's operator never comes: the load fails and the mission asks a human for help.
+    scenario = scenario_file(
+        tmp_path,
+        "absent",
+        "operators:\n  - {name: operator_warehouse_1, location: warehouse_1, patience: 5}\n"
+        "  - {name: operator_workstation_1, location: workstation_1}\n"
+        "faults:\n  - {at: 0.0, type: operator_absent, operator: operator_warehouse_1}\n",
+        base="scenario.yaml",
+    )
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    policy = PolicyConfigured(help_timeout=30.0, global_recovery_attempts=0)
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="h")), policy)
+    worker = FleetWorker(store, FleetSource(scenario), pace=0.0)
+    _until(worker, lambda: _ended(store, "h"))
+    stream = store.read_stream("mission-h")
+    asked = [r for r in stream if r.event_type == "HelpRequested"]
+    timed_out = [r for r in stream if r.event_type == "HelpTimedOut"]
+    assert asked and timed_out and timed_out[0].event.request_id == asked[0].event.request_id
+    assert timed_out[0].sim_time - asked[0].sim_time == pytest.approx(30.0, abs=0.11)
+    assert all(r.identical for r in verify(store))
+    store.close()
