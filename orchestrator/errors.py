@@ -21,7 +21,13 @@ class StoreError(OrchestratorError):
 
 
 class StoreUnavailable(StoreError):
-    """The database cannot be reached (the message names the URL, never its password)."""
+    """The database cannot be reached or refused for a passing reason (connection lost, server
+    restarting, serialization failure, lock timeout): retryable. The message names the URL, never its
+    password; `original` is the driver's error, when there was one."""
+
+    def __init__(self, message: str, original: BaseException | None = None) -> None:
+        super().__init__(message)
+        self.original = original
 
 
 class ConcurrencyError(StoreError):
@@ -32,6 +38,26 @@ class ConcurrencyError(StoreError):
         self.expected = expected
         self.actual = actual
         super().__init__(f"stream {stream_id!r}: expected version {expected}, actual version {actual}")
+
+
+class StreamEnded(ConcurrencyError):
+    """An append to a stream that has ended (`Event.ends_stream`), or one ending it twice; nothing was written.
+
+    A stream ends with the append that carries its end event: no later append may add to it.
+    `position` is where the end event is stored (None: it is in the refused append itself).
+    """
+
+    def __init__(self, stream_id: str, end_event: str, position: int | None, appended: str) -> None:
+        self.stream_id = stream_id
+        self.end_event = end_event
+        self.position = position
+        self.expected = self.actual = -1
+        where = f"at position {position}" if position is not None else "earlier in the same append"
+        StoreError.__init__(
+            self,
+            f"stream {stream_id!r} ended with {end_event} {where}: it accepts no further "
+            f"{'event' if position is not None else 'end event'} ({appended} refused, nothing appended)",
+        )
 
 
 class FencingError(StoreError):

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from orchestrator.cli import app
 from orchestrator.store import NO_STREAM, open_store
+from orchestrator.store.migrate import head_revision
 from tests.store.contract import ping
 
 runner = CliRunner()
@@ -32,10 +33,11 @@ def _amrorch(*args: str, env: dict | None = None, timeout: float = 60) -> subpro
 def test_db_upgrade_and_current(sqlite_url):
     result = runner.invoke(app, ["db", "upgrade", "--db", sqlite_url])
     assert result.exit_code == 0, result.output
-    assert "at revision 0002_leases" in result.output
+    head = head_revision()
+    assert f"at revision {head}" in result.output
     result = runner.invoke(app, ["db", "current", "--db", sqlite_url])
     assert result.exit_code == 0
-    assert "current 0002_leases, head 0002_leases" in result.output
+    assert f"current {head}, head {head}" in result.output
 
 
 def test_db_url_from_environment(sqlite_url, monkeypatch):
@@ -100,7 +102,7 @@ def test_logs_are_json_when_not_on_a_terminal(tmp_path):
     result = _amrorch("--log-level", "info", "db", "upgrade", "--db", url)
     assert result.returncode == 0
     records = [json.loads(line) for line in result.stderr.strip().splitlines()]
-    assert any(r["event"] == "schema.upgraded" and r["after"] == "0002_leases" for r in records)
+    assert any(r["event"] == "schema.upgraded" and r["after"] == head_revision() for r in records)
 
 
 def test_demo_runs_end_to_end(tmp_path):

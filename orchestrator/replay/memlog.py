@@ -9,10 +9,11 @@ durable, and a replay never writes into the log it verifies.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
-from orchestrator.errors import ConcurrencyError
+from orchestrator.errors import ConcurrencyError, ConfigurationError, EventEncodingError, StreamEnded
 from orchestrator.events import Event, event_payload
-from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
+from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent, StreamAppend
 from orchestrator.store.base import StoreStats
 
 #: Called with (stream_id, [(event, sim_time)]) before an append is written.
@@ -28,7 +29,9 @@ class MemoryLog(EventStore):
         self.observer = observer
         self.records: list[RecordedEvent] = []
         self._streams: dict[str, list[RecordedEvent]] = {}
-        self._commands: dict[str, list[int]] = {}
+        self._commands: dict[str, list[RecordedEvent]] = {}
+        #: stream -> (end event type, position) of the streams that have ended
+        self._ended: dict[str, tuple[str, int]] = {}
 
     def append(
         self,
@@ -43,39 +46,107 @@ class MemoryLog(EventStore):
         fence: Fence | None = None,
     ) -> list[int]:
         if command_id is not None and command_id in self._commands:
-            return self._commands[command_id]
-        stream = self._streams.get(stream_id)
-        if stream is None:
-            stream = self._streams[stream_id] = []
+            return [r.position for r in self._commands[command_id]]
+        if not events:
+            return []
+        meta = _metadata(correlation_id, causation_id, command_id, fence)
+        staged = [self._stage(stream_id, expected_version, events, sim_time, meta)]
+        return self._commit(staged, command_id)[0]
+
+    def append_batch(
+        self,
+        items: Sequence[StreamAppend | tuple[str, int, Sequence[Event | NewEvent]]],
+        *,
+        fence: Fence | None = None,
+        command_id: str | None = None,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+    ) -> list[list[int]]:
+        streams = [item[0] for item in items]
+        if len(set(streams)) != len(streams):
+            twice = sorted({s for s in streams if streams.count(s) > 1})
+            raise ConfigurationError(f"append_batch: stream {twice[0]!r} appears twice; give each stream once")
+        if command_id is not None and command_id in self._commands:
+            by_stream: dict[str, list[int]] = {}
+            for r in self._commands[command_id]:
+                by_stream.setdefault(r.stream_id, []).append(r.position)
+            return [by_stream.get(s, []) for s in streams]
+        meta = _metadata(correlation_id, causation_id, command_id, fence)
+        # Every check first, so a failure in any stream leaves every stream unwritten.
+        staged = [self._stage(s, expected, events, sim_time, meta) for s, expected, events in items if events]
+        written = dict(zip([s[0] for s in staged], self._commit(staged, command_id)))
+        return [written.get(s, []) for s in streams]
+
+    def _stage(
+        self,
+        stream_id: str,
+        expected_version: int,
+        events: Sequence[Event | NewEvent],
+        sim_time: float | None,
+        meta: dict[str, Any],
+    ) -> tuple[str, list[tuple[Event, float | None, dict[str, Any]]]]:
+        """Check one stream's part of an append; (stream_id, [(event, sim_time, metadata)])."""
+        stream = self._streams.get(stream_id, ())
+        ended = self._ended.get(stream_id)
+        if ended is not None:
+            raise StreamEnded(stream_id, ended[0], ended[1], _type_name(events[0]))
         if expected_version != ANY_VERSION and expected_version != len(stream):
             raise ConcurrencyError(stream_id, expected_version, len(stream))
-        items = [
-            (e.event, sim_time if e.sim_time is None else e.sim_time) if isinstance(e, NewEvent) else (e, sim_time)
-            for e in events
-        ]
+        items: list[tuple[Event, float | None, dict[str, Any]]] = []
+        end: str | None = None
+        for index, e in enumerate(events):
+            if isinstance(e, NewEvent):
+                event, at = e.event, sim_time if e.sim_time is None else e.sim_time
+                event_meta = meta if e.causation_id is None else {**meta, "causation_id": e.causation_id}
+            else:
+                event, at, event_meta = e, sim_time, meta
+            if not isinstance(event, Event):
+                raise EventEncodingError(f"item {index} of the batch is a {type(event).__name__}, not an Event")
+            if type(event).ends_stream:
+                if end is not None:
+                    raise StreamEnded(stream_id, end, None, event.event_type)
+                end = event.event_type
+            items.append((event, at, event_meta))
+        return stream_id, items
+
+    def _commit(
+        self, staged: list[tuple[str, list[tuple[Event, float | None, dict[str, Any]]]]], command_id: str | None
+    ) -> list[list[int]]:
         if self.observer is not None:
-            self.observer(stream_id, items)
+            for stream_id, items in staged:
+                self.observer(stream_id, [(event, at) for event, at, _ in items])
         records = self.records
-        first = len(records) + 1
-        for event, at in items:
-            record = RecordedEvent(
-                len(records) + 1,
-                stream_id,
-                len(stream) + 1,
-                event.event_type,
-                event.schema_version,
-                event_payload(event),
-                {"correlation_id": correlation_id, "causation_id": causation_id},
-                at,
-                0.0,
-                event,
-            )
-            records.append(record)
-            stream.append(record)
-        positions = list(range(first, len(records) + 1))
+        out: list[list[int]] = []
+        written: list[RecordedEvent] = []
+        for stream_id, items in staged:
+            stream = self._streams.get(stream_id)
+            if stream is None:
+                stream = self._streams[stream_id] = []
+            positions = []
+            for event, at, meta in items:
+                record = RecordedEvent(
+                    len(records) + 1,
+                    stream_id,
+                    len(stream) + 1,
+                    event.event_type,
+                    event.schema_version,
+                    event_payload(event),
+                    meta,
+                    at,
+                    0.0,
+                    event,
+                )
+                records.append(record)
+                stream.append(record)
+                written.append(record)
+                positions.append(record.position)
+                if type(event).ends_stream:
+                    self._ended[stream_id] = (event.event_type, record.position)
+            out.append(positions)
         if command_id is not None:
-            self._commands[command_id] = positions
-        return positions
+            self._commands[command_id] = written
+        return out
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         stream = self._streams.get(stream_id)
@@ -110,6 +181,27 @@ class MemoryLog(EventStore):
 
     def close(self) -> None:
         return None
+
+
+def _metadata(
+    correlation_id: str | None, causation_id: int | None, command_id: str | None, fence: Fence | None
+) -> dict[str, Any]:
+    """The envelope metadata the SQL store writes: only the keys that have a value."""
+    meta: dict[str, Any] = {}
+    if correlation_id is not None:
+        meta["correlation_id"] = correlation_id
+    if causation_id is not None:
+        meta["causation_id"] = causation_id
+    if command_id is not None:
+        meta["command_id"] = command_id
+    if fence is not None:
+        meta["epoch"] = fence.epoch
+    return meta
+
+
+def _type_name(item: Event | NewEvent) -> str:
+    event = item.event if isinstance(item, NewEvent) else item
+    return type(event).__name__
 
 
 __all__ = ["AppendObserver", "MemoryLog"]

@@ -18,7 +18,7 @@ from prometheus_client.registry import Collector
 from orchestrator.events import Event
 from orchestrator.service.views import MissionBoard
 from orchestrator.service.worker import WorkerStats
-from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent, StoreStats
+from orchestrator.store import RETRIES, EventStore, Fence, NewEvent, RecordedEvent, StoreStats, StreamAppend
 
 _LATENCY_BUCKETS = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5)
 
@@ -54,6 +54,29 @@ class TimedStore(EventStore):
                 causation_id=causation_id,
                 sim_time=sim_time,
                 fence=fence,
+            )
+        finally:
+            self.histogram.observe(time.perf_counter() - started)
+
+    def append_batch(
+        self,
+        items: Sequence[StreamAppend | tuple[str, int, Sequence[Event | NewEvent]]],
+        *,
+        fence: Fence | None = None,
+        command_id: str | None = None,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+    ) -> list[list[int]]:
+        started = time.perf_counter()
+        try:
+            return self.inner.append_batch(
+                items,
+                fence=fence,
+                command_id=command_id,
+                correlation_id=correlation_id,
+                causation_id=causation_id,
+                sim_time=sim_time,
             )
         finally:
             self.histogram.observe(time.perf_counter() - started)
@@ -104,6 +127,19 @@ class _ServiceCollector(Collector):
         for strategy, n in sorted(by_strategy.items()):
             recoveries.add_metric([strategy], n)
         yield recoveries
+        retries, given_up = RETRIES.snapshot()
+        retried = CounterMetricFamily(
+            "amrorch_store_retries", "Store operations retried while the database was away.", labels=["operation"]
+        )
+        for operation, n in retries.items():
+            retried.add_metric([operation], n)
+        yield retried
+        abandoned = CounterMetricFamily(
+            "amrorch_store_retries_exhausted", "Store operations that gave up retrying.", labels=["operation"]
+        )
+        for operation, n in given_up.items():
+            abandoned.add_metric([operation], n)
+        yield abandoned
         yield GaugeMetricFamily(
             "amrorch_log_position", "Newest log position the board has folded.", value=self.board.position
         )

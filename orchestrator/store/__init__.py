@@ -1,4 +1,9 @@
-"""The durable event log. `open_store(url)` picks the backend from the URL."""
+"""The durable event log. `open_store(url)` picks the backend from the URL.
+
+What callers use: `EventStore` (append, append_batch, read_all, read_stream, subscribe, ...),
+`open_store`, the envelope types, and `retry_unavailable` (`retry.py`) around operations that
+are safe to repeat. Leases are `store.leases`.
+"""
 
 from __future__ import annotations
 
@@ -15,8 +20,11 @@ from orchestrator.store.base import (
     NewEvent,
     RecordedEvent,
     StoreStats,
+    StreamAppend,
 )
 from orchestrator.store.dialect import Dialect
+from orchestrator.store.faults import is_infrastructure_error, reason
+from orchestrator.store.retry import RETRIES, Backoff, retry_unavailable
 
 DEFAULT_DATABASE_URL = "sqlite:///./amrorch.db"
 
@@ -24,14 +32,18 @@ __all__ = [
     "ANY_VERSION",
     "DEFAULT_DATABASE_URL",
     "NO_STREAM",
+    "RETRIES",
+    "Backoff",
     "EventStore",
     "Fence",
     "NewEvent",
     "RecordedEvent",
     "StoreStats",
+    "StreamAppend",
     "display_url",
     "open_store",
     "resolve_database_url",
+    "retry_unavailable",
 ]
 
 
@@ -101,24 +113,33 @@ def open_store(
     elif backend == "postgresql":
         from orchestrator.store.postgres import PostgresDialect
 
+        # pre-ping: a pooled connection the server dropped (restart, pg_terminate_backend,
+        # idle timeout) is found at checkout and replaced, instead of failing the next append.
         engine = sa.create_engine(
             parsed,
             pool_size=pool_size,
+            pool_pre_ping=True,
             connect_args={"connect_timeout": 5},
         )
+        PostgresDialect.configure(engine)
         conninfo = parsed.set(drivername="postgresql").render_as_string(hide_password=False)
         dialect = PostgresDialect(conninfo)
     else:
         raise ConfigurationError(f"unsupported database {shown!r}: use sqlite:///PATH or postgresql://...")
+    stage = "cannot connect to"
     try:
         with engine.connect() as conn:
             conn.execute(sa.text("SELECT 1"))
-    except sa.exc.DBAPIError as exc:
-        engine.dispose()
-        reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
-        raise StoreUnavailable(f"cannot connect to {shown}: {reason}") from None
-    if upgrade:
-        from orchestrator.store.migrate import upgrade_schema
+        if upgrade:
+            from orchestrator.store.migrate import upgrade_schema
 
-        upgrade_schema(engine)
+            stage = "lost the connection to"
+            upgrade_schema(engine)
+    except Exception as exc:
+        # Unreachable, or lost while migrating: one line naming the URL, never a traceback.
+        engine.dispose()
+        if is_infrastructure_error(exc):
+            doing = "" if stage == "cannot connect to" else " while upgrading its schema"
+            raise StoreUnavailable(f"{stage} {shown}{doing}: {reason(exc)}", exc) from None
+        raise
     return SqlEventStore(engine, dialect, shown)

@@ -3,6 +3,12 @@
 An `EventStore` appends events to streams under optimistic concurrency and
 idempotent command ids, and reads them back in global position order. It is
 not a projection engine: folding events into state is the caller's business.
+
+Every backend also keeps these rules inside the append's transaction: a stream
+whose last event ends it (`Event.ends_stream`) takes no further event
+(StreamEnded); `append_batch` writes to several streams at once or not at all.
+Infrastructure errors surface as StoreUnavailable (`faults.py`), which
+`retry.py` retries for operations that are safe to repeat.
 """
 
 from __future__ import annotations
@@ -36,6 +42,14 @@ class Fence:
 
     lease: str
     epoch: int
+
+
+class StreamAppend(NamedTuple):
+    """One stream's part of `EventStore.append_batch`: its events and the version it must be at."""
+
+    stream_id: str
+    expected_version: int
+    events: Sequence[Event | NewEvent]
 
 
 class RecordedEvent(NamedTuple):
@@ -107,7 +121,33 @@ class EventStore(abc.ABC):
         without their own. With a `fence`, the append is refused (FencingError,
         nothing written) unless that lease is still at that epoch; its events carry
         the epoch in their metadata (`epoch`), so the log says which holder wrote them.
+        A stream that has ended takes nothing more, and an end event must be the last
+        event of its append: StreamEnded, nothing written.
         """
+
+    def append_batch(
+        self,
+        items: Sequence[StreamAppend | tuple[str, int, Sequence[Event | NewEvent]]],
+        *,
+        fence: Fence | None = None,
+        command_id: str | None = None,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+    ) -> list[list[int]]:
+        """Append to several streams in one transaction: all of it or nothing; positions per item.
+
+        `items` are (stream_id, expected_version, events), each stream at most once; their
+        events get consecutive positions in item order. Every item's version is checked as
+        `append` checks it (ConcurrencyError, StreamEnded), the fence once; any failure writes
+        nothing for any stream. A `command_id` seen before returns the first call's positions
+        (per item, by stream) and writes nothing, so a batch with a command id is safe to
+        retry. Items without events are skipped (their list is empty, their version unchecked).
+
+        Every backend implements it (SQL, the replay's MemoryLog); the base raises for a
+        wrapper that does not forward it yet.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no atomic multi-stream append (append_batch)")
 
     @abc.abstractmethod
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:

@@ -48,6 +48,10 @@ class Dialect(abc.ABC):
     def rollback(self, connection: Any, cursor: Any) -> None:
         """Roll the append transaction back."""
 
+    def is_broken(self, connection: Any) -> bool:
+        """Whether the driver connection can no longer be used (lost, closed)."""
+        return False
+
     @abc.abstractmethod
     def wait_for_events(self, store: SqlEventStore, after_position: int, timeout: float) -> None:
         """Block until an event after `after_position` may exist, or `timeout` passes."""

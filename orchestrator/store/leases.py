@@ -17,6 +17,7 @@ from typing import Any
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.store.base import EventStore, Fence
+from orchestrator.store.connection import in_transaction, reading
 
 #: Lease names of missions are this prefix and the mission id.
 MISSION_LEASE = "mission:"
@@ -55,26 +56,14 @@ class LeaseTable:
         if not hasattr(inner, "engine"):
             raise ConfigurationError(f"{type(store).__name__} has no lease table (a SQL event store has)")
         self._engine = inner.engine
-        self._dialect = inner._dialect  # type: ignore[attr-defined]
+        self._dialect = inner.dialect  # type: ignore[attr-defined]
+        self._url = inner.url_for_display
         self._p = self._dialect.placeholder
         self._now = self._dialect.now_sql
 
-    def _run(self, work) -> Any:
-        raw = self._engine.raw_connection()
-        try:
-            cursor = raw.cursor()
-            try:
-                self._dialect.begin_lease(cursor)
-                result = work(cursor)
-                self._dialect.commit(raw.driver_connection, cursor)
-                return result
-            except BaseException:
-                self._dialect.rollback(raw.driver_connection, cursor)
-                raise
-            finally:
-                cursor.close()
-        finally:
-            raw.close()
+    def _run(self, work, doing: str = "update the leases") -> Any:
+        """`work(cursor)` in one lease-table transaction (StoreUnavailable when the database is away)."""
+        return in_transaction(self._engine, self._dialect, self._dialect.begin_lease, work, url=self._url, doing=doing)
 
     def acquire(
         self, holder: str, names: Iterable[str], ttl: float, *, limit: int | None = None, address: str | None = None
@@ -119,23 +108,30 @@ class LeaseTable:
         return self._run(work)
 
     def renew(self, holder: str, held: Mapping[str, int], ttl: float) -> set[str]:
-        """Extend `holder`'s leases `held` (name -> epoch); returns the names it no longer holds."""
+        """Extend `holder`'s leases `held` (name -> epoch) in one statement; the names it no longer holds.
+
+        This is the heartbeat: it writes the lease table only, never the log. A lease is lost
+        when another holder took it (its epoch moved on) or it was released; an expired lease
+        nobody took yet is renewed. Safe to repeat (`retry_unavailable`).
+        """
         if not held:
             return set()
         p, now = self._p, self._now
+        names = sorted(held)
+        pairs = ", ".join([f"({p}, {p})"] * len(names))
+        sql = (
+            f"UPDATE leases SET expires_at = {now} + {p} "
+            f"WHERE holder = {p} AND (name, epoch) IN (VALUES {pairs}) RETURNING name"
+        )
+        params: list[object] = [float(ttl), holder]
+        for name in names:
+            params += [name, int(held[name])]
 
         def work(cursor) -> set[str]:
-            lost = set()
-            for name in sorted(held):
-                cursor.execute(
-                    f"UPDATE leases SET expires_at = {now} + {p} WHERE name = {p} AND holder = {p} AND epoch = {p}",
-                    (float(ttl), name, holder, held[name]),
-                )
-                if cursor.rowcount != 1:
-                    lost.add(name)
-            return lost
+            cursor.execute(sql, params)
+            return set(names) - {row[0] for row in cursor.fetchall()}
 
-        return self._run(work)
+        return self._run(work, f"renew {len(names)} lease(s) of {holder!r}")
 
     def release(self, holder: str, held: Mapping[str, int]) -> None:
         """Give leases back (free at once for the next taker); ones already taken over are left alone."""
@@ -177,7 +173,7 @@ class LeaseTable:
             )
             return [Lease(*row) for row in cursor.fetchall()]
 
-        return self._run(work)
+        return reading(self._engine, self._dialect, work, url=self._url, doing="read the leases")
 
     def server_time(self) -> float:
         """The database server's clock, the one expiries are on."""
@@ -186,7 +182,7 @@ class LeaseTable:
             cursor.execute(f"SELECT {self._now}")
             return float(cursor.fetchone()[0])
 
-        return self._run(work)
+        return reading(self._engine, self._dialect, work, url=self._url, doing="read the server clock")
 
 
 __all__ = ["MISSION_LEASE", "Acquired", "Lease", "LeaseTable"]

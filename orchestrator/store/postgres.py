@@ -15,6 +15,8 @@ import threading
 from typing import TYPE_CHECKING, Any
 
 import psycopg
+import sqlalchemy as sa
+from psycopg.types.string import TextLoader
 
 from orchestrator.store.dialect import Dialect
 
@@ -40,6 +42,16 @@ class PostgresDialect(Dialect):
         self._listeners: list[psycopg.Connection] = []
         self._lock = threading.Lock()
 
+    @staticmethod
+    def configure(engine: sa.Engine) -> None:
+        """Hand JSONB back as text on every connection: the store parses it with orjson, several
+        times faster than the driver's json.loads."""
+
+        @sa.event.listens_for(engine, "connect")
+        def _on_connect(dbapi_conn: psycopg.Connection, _record: object) -> None:
+            dbapi_conn.adapters.register_loader("jsonb", TextLoader)
+            dbapi_conn.adapters.register_loader("json", TextLoader)
+
     def begin_write(self, cursor: Any) -> None:
         # psycopg opens the transaction implicitly with the first statement.
         cursor.execute("SELECT pg_advisory_xact_lock(%s)", (WRITE_LOCK_KEY,))
@@ -52,6 +64,9 @@ class PostgresDialect(Dialect):
 
     def rollback(self, connection: Any, cursor: Any) -> None:
         connection.rollback()
+
+    def is_broken(self, connection: Any) -> bool:
+        return bool(connection.closed or connection.broken)
 
     def _listener(self) -> tuple[psycopg.Connection, bool]:
         listener = getattr(self._local, "conn", None)

@@ -79,3 +79,14 @@ leases = sa.Table(
     sa.Column("expires_at", sa.Float(), nullable=False),
     sa.Column("address", sa.String(500), nullable=True),
 )
+
+#: Streams that have ended: the position and type of the event that ended each (`Event.ends_stream`).
+#: The append transaction reads it to refuse anything after a stream's end and writes it when an
+#: append carries an end event (`orchestrator.store.sql`).
+stream_ends = sa.Table(
+    "stream_ends",
+    metadata,
+    sa.Column("stream_id", sa.String(200), primary_key=True),
+    sa.Column("position", sa.BigInteger(), nullable=False),
+    sa.Column("event_type", sa.String(100), nullable=False),
+)

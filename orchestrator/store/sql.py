@@ -2,11 +2,15 @@
 
 Every append runs in one transaction that first takes the store's write lock
 (SQLite: `BEGIN IMMEDIATE`; PostgreSQL: a transaction-level advisory lock), then
-checks the command id and the expected version and assigns positions as
-max(position)+1. Because positions are assigned and committed under that lock,
-commit order equals position order: a reader never sees position n+1 before n,
-and positions have no gaps. What differs between the dialects lives in a small
-`Dialect` object (`sqlite.py`, `postgres.py`), not in `if` branches here.
+checks the fence, the command id, each stream's expected version and whether the
+stream has ended (table `stream_ends`, written by the append that carries a
+stream's end event), and assigns positions as max(position)+1. Because positions
+are assigned and committed under that lock, commit order equals position order:
+a reader never sees position n+1 before n, and positions have no gaps. A batch
+across several streams is the same transaction with more rows. What differs
+between the dialects lives in a small `Dialect` object (`sqlite.py`,
+`postgres.py`), not in `if` branches here; connection handling and error
+translation are `connection.py`, row decoding `decoding.py`.
 """
 
 from __future__ import annotations
@@ -16,11 +20,10 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import orjson
 import sqlalchemy as sa
 
-from orchestrator.errors import ConcurrencyError, EventEncodingError, FencingError
-from orchestrator.events import Event, current_decoders, decode_event, encode_event
+from orchestrator.errors import ConcurrencyError, ConfigurationError, EventEncodingError, FencingError, StreamEnded
+from orchestrator.events import Event, encode_event, event_class
 from orchestrator.store.base import (
     ANY_VERSION,
     EventStore,
@@ -28,15 +31,25 @@ from orchestrator.store.base import (
     NewEvent,
     RecordedEvent,
     StoreStats,
+    StreamAppend,
 )
+from orchestrator.store.connection import in_transaction, reading
+from orchestrator.store.decoding import rows_to_events
 from orchestrator.store.dialect import Dialect
 
-_loads = orjson.loads
 _encode_meta = json.JSONEncoder(separators=(",", ":")).encode
 
 _SELECT_COLUMNS = (
     "position, stream_id, stream_version, event_type, schema_version, payload, metadata, sim_time, recorded_at"
 )
+
+#: One encoded event: (event_type, schema_version, payload JSON, metadata JSON, sim_time).
+Encoded = tuple[str, int, str, str, float | None]
+
+
+def _ends_stream(event_type: str | None) -> bool:
+    cls = event_class(event_type) if event_type is not None else None
+    return cls is not None and cls.ends_stream
 
 
 class SqlEventStore(EventStore):
@@ -47,13 +60,18 @@ class SqlEventStore(EventStore):
         self._dialect = dialect
         self.url_for_display = url_for_display
         p, j = dialect.placeholder, dialect.json_placeholder
+        # The newest position, the stream's version, and its end if it has ended: three index probes.
         self._sql_state = (
-            f"SELECT (SELECT max(stream_version) FROM events WHERE stream_id = {p}), (SELECT max(position) FROM events)"
+            "SELECT (SELECT max(position) FROM events), "
+            f"(SELECT max(stream_version) FROM events WHERE stream_id = {p}), "
+            f"(SELECT event_type FROM stream_ends WHERE stream_id = {p}), "
+            f"(SELECT position FROM stream_ends WHERE stream_id = {p})"
         )
+        self._sql_end = f"INSERT INTO stream_ends (stream_id, position, event_type) VALUES ({p}, {p}, {p})"
         # FOR SHARE on PostgreSQL: a takeover that has the row locked FOR UPDATE makes this
         # wait for its commit, so an append never slips in under an epoch being replaced.
         self._sql_fence = f"SELECT holder, epoch FROM leases WHERE name = {p}{dialect.share_lock}"
-        self._sql_command = f"SELECT position FROM events WHERE command_id = {p} ORDER BY position"
+        self._sql_command = f"SELECT stream_id, position FROM events WHERE command_id = {p} ORDER BY position"
         self._sql_insert = (
             "INSERT INTO events (position, stream_id, stream_version, event_type, schema_version, "
             f"payload, metadata, command_id, sim_time, recorded_at) "
@@ -65,10 +83,18 @@ class SqlEventStore(EventStore):
             f"SELECT {_SELECT_COLUMNS} FROM events WHERE stream_id = {p} "
             f"AND stream_version >= {p} ORDER BY stream_version"
         )
+        self._sql_stream_version = f"SELECT max(stream_version) FROM events WHERE stream_id = {p}"
+        self._sql_stream_ids = (
+            f"SELECT DISTINCT stream_id FROM events WHERE stream_id LIKE {p} ESCAPE '\\' ORDER BY stream_id"
+        )
 
     @property
     def engine(self) -> sa.Engine:
         return self._engine
+
+    @property
+    def dialect(self) -> Dialect:
+        return self._dialect
 
     @property
     def dialect_name(self) -> str:
@@ -90,79 +116,124 @@ class SqlEventStore(EventStore):
     ) -> list[int]:
         if not events:
             return []
-        encoded = self._encode(
-            events, correlation_id, causation_id, command_id, sim_time, None if fence is None else fence.epoch
+        epoch = None if fence is None else fence.epoch
+        encoded = self._encode(stream_id, events, correlation_id, causation_id, command_id, sim_time, epoch)
+        positions: list[int] = self._write(
+            [(stream_id, expected_version, encoded)], fence, command_id, f"append to {stream_id!r}"
         )
+        return positions
+
+    def append_batch(
+        self,
+        items: Sequence[StreamAppend | tuple[str, int, Sequence[Event | NewEvent]]],
+        *,
+        fence: Fence | None = None,
+        command_id: str | None = None,
+        correlation_id: str | None = None,
+        causation_id: int | None = None,
+        sim_time: float | None = None,
+    ) -> list[list[int]]:
+        epoch = None if fence is None else fence.epoch
+        streams = [item[0] for item in items]
+        if len(set(streams)) != len(streams):
+            twice = sorted({s for s in streams if streams.count(s) > 1})
+            raise ConfigurationError(f"append_batch: stream {twice[0]!r} appears twice; give each stream once")
+        work = [
+            (
+                stream_id,
+                expected,
+                self._encode(stream_id, events, correlation_id, causation_id, command_id, sim_time, epoch),
+            )
+            for stream_id, expected, events in items
+        ]
+        nonempty = [w for w in work if w[2]]
+        if not nonempty:
+            return [[] for _ in items]
+        doing = f"append to {', '.join(repr(w[0]) for w in nonempty)}"
+        written = self._write(nonempty, fence, command_id, doing, by_stream=True)
+        assert isinstance(written, dict)
+        return [written.get(stream_id, []) for stream_id in streams]
+
+    def _write(
+        self,
+        items: list[tuple[str, int, list[Encoded]]],
+        fence: Fence | None,
+        command_id: str | None,
+        doing: str,
+        *,
+        by_stream: bool = False,
+    ) -> Any:
+        """Append encoded `items` in one transaction: positions (flat, or by stream with `by_stream`)."""
         dialect = self._dialect
-        raw = self._engine.raw_connection()
-        try:
-            cursor = raw.cursor()
-            try:
-                dialect.begin_write(cursor)
-                if fence is not None:
-                    cursor.execute(self._sql_fence, (fence.lease,))
-                    held = cursor.fetchone()
-                    if held is None or held[1] != fence.epoch:
-                        raise FencingError(
-                            f"stream {stream_id!r}: lease {fence.lease!r} epoch {fence.epoch} is no longer "
-                            + (
-                                "held (no such lease)"
-                                if held is None
-                                else f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"
-                            )
+        state_sql, insert_sql = self._sql_state, self._sql_insert
+
+        def work(cursor: Any) -> Any:
+            if fence is not None:
+                cursor.execute(self._sql_fence, (fence.lease,))
+                held = cursor.fetchone()
+                if held is None or held[1] != fence.epoch:
+                    raise FencingError(
+                        f"{doing}: lease {fence.lease!r} epoch {fence.epoch} is no longer "
+                        + (
+                            "held (no such lease)"
+                            if held is None
+                            else f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"
                         )
-                if command_id is not None:
-                    cursor.execute(self._sql_command, (command_id,))
-                    seen = [row[0] for row in cursor.fetchall()]
-                    if seen:
-                        dialect.rollback(raw.driver_connection, cursor)
-                        return seen
-                cursor.execute(self._sql_state, (stream_id,))
-                actual, last = cursor.fetchone()  # type: ignore[misc]
+                    )
+            if command_id is not None:
+                cursor.execute(self._sql_command, (command_id,))
+                seen = cursor.fetchall()
+                if seen:
+                    if not by_stream:
+                        return [row[1] for row in seen]
+                    grouped: dict[str, list[int]] = {}
+                    for stream, position in seen:
+                        grouped.setdefault(stream, []).append(position)
+                    return grouped
+            rows: list[tuple] = []
+            out: dict[str, list[int]] = {}
+            first = 0
+            recorded_at = time.time()  # the envelope's wall clock; never used by decisions
+            ends: list[tuple[str, int, str]] = []
+            for stream_id, expected_version, encoded in items:
+                cursor.execute(state_sql, (stream_id, stream_id, stream_id))
+                last, actual, ended_by, ended_at = cursor.fetchone()
+                if ended_by is not None:
+                    raise StreamEnded(stream_id, ended_by, ended_at, encoded[0][0])
                 actual = actual or 0
                 if expected_version != ANY_VERSION and expected_version != actual:
                     raise ConcurrencyError(stream_id, expected_version, actual)
-                first = (last or 0) + 1
-                recorded_at = time.time()  # the envelope's wall clock; never used by decisions
-                rows = [
-                    (
-                        first + i,
-                        stream_id,
-                        actual + 1 + i,
-                        event_type,
-                        schema_version,
-                        payload,
-                        meta,
-                        command_id,
-                        event_sim_time,
-                        recorded_at,
+                if not first:
+                    first = (last or 0) + 1
+                start = first + len(rows)
+                for i, (t, v, payload, meta, st) in enumerate(encoded):
+                    rows.append(
+                        (start + i, stream_id, actual + 1 + i, t, v, payload, meta, command_id, st, recorded_at)
                     )
-                    for i, (event_type, schema_version, payload, meta, event_sim_time) in enumerate(encoded)
-                ]
-                if len(rows) == 1:
-                    cursor.execute(self._sql_insert, rows[0])
-                else:
-                    cursor.executemany(self._sql_insert, rows)
-                dialect.after_append(cursor, first + len(rows) - 1)
-                dialect.commit(raw.driver_connection, cursor)
-            except BaseException:
-                dialect.rollback(raw.driver_connection, cursor)
-                raise
-            finally:
-                cursor.close()
-        finally:
-            raw.close()
-        return list(range(first, first + len(rows)))
+                    if _ends_stream(t):
+                        ends.append((stream_id, start + i, t))
+                out[stream_id] = list(range(start, start + len(encoded)))
+            if len(rows) == 1:
+                cursor.execute(insert_sql, rows[0])
+            else:
+                cursor.executemany(insert_sql, rows)
+            for end in ends:
+                cursor.execute(self._sql_end, end)
+            dialect.after_append(cursor, first + len(rows) - 1)
+            return out if by_stream else out[items[0][0]]
+
+        return in_transaction(self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing)
 
     @staticmethod
     def _encode(
+        stream_id: str,
         events: Sequence[Event | NewEvent],
         correlation_id: str | None,
         causation_id: int | None,
         command_id: str | None,
         sim_time: float | None,
         epoch: int | None = None,
-    ) -> list[tuple[str, int, str, str, float | None]]:
+    ) -> list[Encoded]:
         def metadata_text(cause: int | None) -> str:
             meta: dict[str, Any] = {}
             if correlation_id is not None:
@@ -176,7 +247,8 @@ class SqlEventStore(EventStore):
             return _encode_meta(meta)
 
         batch_meta = metadata_text(causation_id)
-        encoded = []
+        encoded: list[Encoded] = []
+        ended: str | None = None
         for index, item in enumerate(events):
             event: object
             if isinstance(item, NewEvent):
@@ -186,15 +258,13 @@ class SqlEventStore(EventStore):
                 event, event_sim_time, meta = item, None, batch_meta
             if not isinstance(event, Event):
                 raise EventEncodingError(f"item {index} of the batch is a {type(event).__name__}, not an Event")
+            if type(event).ends_stream:
+                if ended is not None:
+                    raise StreamEnded(stream_id, ended, None, type(event).event_type)
+                ended = type(event).event_type
             event_type, schema_version, payload = encode_event(event)
             encoded.append(
-                (
-                    event_type,
-                    schema_version,
-                    payload,
-                    meta,
-                    event_sim_time if event_sim_time is not None else sim_time,
-                )
+                (event_type, schema_version, payload, meta, event_sim_time if event_sim_time is not None else sim_time)
             )
         return encoded
 
@@ -202,88 +272,52 @@ class SqlEventStore(EventStore):
 
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         if limit is None:
-            return self._query(self._sql_read_all_unbounded, (from_position,), decode)
-        return self._query(self._sql_read_all, (from_position, limit), decode)
+            return self._query(self._sql_read_all_unbounded, (from_position,), decode, "read the log")
+        return self._query(self._sql_read_all, (from_position, limit), decode, "read the log")
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
-        return self._query(self._sql_read_stream, (stream_id, from_version), decode)
+        return self._query(self._sql_read_stream, (stream_id, from_version), decode, f"read {stream_id!r}")
 
-    def _query(self, sql: str, params: tuple, decode: bool) -> list[RecordedEvent]:
-        raw = self._engine.raw_connection()
-        try:
-            cursor = raw.cursor()
-            try:
-                cursor.execute(sql, params)
-                rows = cursor.fetchall()
-            finally:
-                cursor.close()
-        finally:
-            raw.close()
-        return self._rows_to_events(rows, decode)
+    def _query(self, sql: str, params: tuple, decode: bool, doing: str) -> list[RecordedEvent]:
+        def work(cursor: Any) -> list[RecordedEvent]:
+            cursor.execute(sql, params)
+            return rows_to_events(cursor, decode)
 
-    @staticmethod
-    def _rows_to_events(rows: Sequence[Any], decode: bool) -> list[RecordedEvent]:
-        # The hot loop of every reader (replay, projection, subscribe): keep it flat.
-        out: list[RecordedEvent] = []
-        append = out.append
-        decoders = current_decoders() if decode else {}
-        make = RecordedEvent
-        for position, stream_id, version, event_type, schema_version, payload, meta, st, rec in rows:
-            if type(payload) is str:
-                payload = _loads(payload)
-            if type(meta) is str:
-                meta = _loads(meta)
-            event = None
-            if decode:
-                fast = decoders.get(event_type)
-                if fast is not None and fast[1] == schema_version:
-                    kwargs = payload
-                    if fast[2]:
-                        kwargs = dict(payload)
-                        for name, convert in fast[2]:
-                            value = kwargs.get(name)
-                            if type(value) is list:
-                                kwargs[name] = convert(value)
-                    try:
-                        event = fast[0](kwargs)
-                    except TypeError:  # let decode_event name the position and the misfit
-                        event = decode_event(event_type, schema_version, payload, position)
-                else:
-                    event = decode_event(event_type, schema_version, payload, position)
-            append(make(position, stream_id, version, event_type, schema_version, payload, meta, st, rec, event))
-        return out
+        return reading(self._engine, self._dialect, work, url=self.url_for_display, doing=doing)
+
+    def _scalar(self, sql: str, params: tuple, doing: str) -> Any:
+        def work(cursor: Any) -> Any:
+            cursor.execute(sql, params)
+            row = cursor.fetchone()
+            return None if row is None else row[0]
+
+        return reading(self._engine, self._dialect, work, url=self.url_for_display, doing=doing)
 
     def stream_version(self, stream_id: str) -> int:
-        with self._engine.connect() as conn:
-            return (
-                conn.execute(
-                    sa.text("SELECT max(stream_version) FROM events WHERE stream_id = :s"),
-                    {"s": stream_id},
-                ).scalar()
-                or 0
-            )
+        return self._scalar(self._sql_stream_version, (stream_id,), f"read the version of {stream_id!r}") or 0
 
     def last_position(self) -> int:
-        with self._engine.connect() as conn:
-            return conn.execute(sa.text("SELECT max(position) FROM events")).scalar() or 0
+        return self._scalar("SELECT max(position) FROM events", (), "read the last position") or 0
 
     def stream_ids(self, prefix: str = "") -> list[str]:
-        with self._engine.connect() as conn:
-            rows = conn.execute(
-                sa.text("SELECT DISTINCT stream_id FROM events WHERE stream_id LIKE :p ESCAPE '\\' ORDER BY stream_id"),
-                {"p": _like_prefix(prefix)},
-            )
-            return [r[0] for r in rows]
+        def work(cursor: Any) -> list[str]:
+            cursor.execute(self._sql_stream_ids, (_like_prefix(prefix),))
+            return [row[0] for row in cursor.fetchall()]
+
+        return reading(self._engine, self._dialect, work, url=self.url_for_display, doing="list the streams")
 
     def stats(self) -> StoreStats:
-        with self._engine.connect() as conn:
-            total, last = conn.execute(sa.text("SELECT count(*), coalesce(max(position), 0) FROM events")).one()
-            by_type: dict[str, int] = dict(
-                conn.execute(
-                    sa.text("SELECT event_type, count(*) FROM events GROUP BY event_type ORDER BY event_type")
-                ).all()
-            )
-            streams = conn.execute(sa.text("SELECT stream_id, count(*) FROM events GROUP BY stream_id")).all()
+        def work(cursor: Any) -> tuple:
+            cursor.execute("SELECT count(*), coalesce(max(position), 0) FROM events")
+            total, last = cursor.fetchone()
+            cursor.execute("SELECT event_type, count(*) FROM events GROUP BY event_type ORDER BY event_type")
+            by_type = dict(cursor.fetchall())
+            cursor.execute("SELECT stream_id, count(*) FROM events GROUP BY stream_id")
+            return total, last, by_type, cursor.fetchall()
+
+        total, last, by_type, streams = reading(
+            self._engine, self._dialect, work, url=self.url_for_display, doing="count the log"
+        )
         by_kind: dict[str, int] = {}
         for stream_id, count in streams:
             kind = stream_id.split("-", 1)[0]

@@ -11,9 +11,23 @@ from typing import Any
 import pytest
 import sqlalchemy as sa
 
-from orchestrator.errors import ConcurrencyError, EventDecodingError, EventEncodingError
-from orchestrator.events import Event, ObservationRecorded, WorkerHeartbeat, register, upcaster
-from orchestrator.store import ANY_VERSION, NO_STREAM, EventStore, NewEvent
+from orchestrator.errors import (
+    ConcurrencyError,
+    ConfigurationError,
+    EventDecodingError,
+    EventEncodingError,
+    StreamEnded,
+)
+from orchestrator.events import (
+    Event,
+    MissionAborted,
+    MissionCompleted,
+    ObservationRecorded,
+    WorkerHeartbeat,
+    register,
+    upcaster,
+)
+from orchestrator.store import ANY_VERSION, NO_STREAM, EventStore, NewEvent, StreamAppend
 
 
 @register
@@ -72,7 +86,7 @@ def insert_raw(store: EventStore, **row: Any) -> None:
 
 
 class StoreContract:
-    """Behaviour every EventStore backend must have."""
+    """Behaviour every EventStore must have: the SQL backends and the replay's MemoryLog."""
 
     @pytest.fixture
     def store(self):
@@ -120,9 +134,7 @@ class StoreContract:
         assert first.metadata == {"correlation_id": "m1", "command_id": "cmd-1"}
         assert second.causation_id == 1 and second.correlation_id == "m1"
         assert first.event_type == "ContractPinged" and first.schema_version == 2
-        assert first.payload == {"robot": "idmind", "count": 1, "tags": ["a", "b"]}
         assert first.event == ping(1)  # tuples come back as tuples
-        assert first.recorded_at > 0
 
     def test_wrong_expected_version_raises_and_writes_nothing(self, store):
         store.append("mission-a", [ping(1)], NO_STREAM)
@@ -145,6 +157,144 @@ class StoreContract:
         assert store.last_position() == 3
         assert store.stream_version("mission-a") == 2
 
+    def test_an_item_that_is_not_an_event_fails_before_anything_is_written(self, store):
+        store.append("mission-a", [ping(1)], NO_STREAM)
+        with pytest.raises(EventEncodingError, match="not an Event"):
+            store.append("mission-a", [ping(2), {"robot": "r"}], 1)  # type: ignore[list-item]
+        assert store.last_position() == 1
+
+    def test_empty_append_writes_nothing(self, store):
+        assert store.append("mission-a", [], NO_STREAM) == []
+        assert store.last_position() == 0
+
+    def test_catalogue_event_round_trips(self, store):
+        event = ObservationRecorded("idmind", "pose", {"x": 1.5, "y": -2.0, "nested": [1, 2]})
+        store.append("robot-idmind", [event, WorkerHeartbeat("w1", ("m1", "m2"))], NO_STREAM)
+        first, second = store.read_all()
+        assert first.event == event
+        assert second.event == WorkerHeartbeat("w1", ("m1", "m2"))
+
+    def test_stream_ids_and_stats(self, store):
+        store.append("mission-a", [ping(1), ping(2)], NO_STREAM)
+        store.append("mission-b_x", [ping(3)], NO_STREAM)
+        store.append("robot-idmind", [ContractNoted("n")], NO_STREAM)
+        assert store.stream_ids("mission-") == ["mission-a", "mission-b_x"]
+        assert store.stream_ids("mission-b_") == ["mission-b_x"]
+        assert store.stream_ids("mission-b%") == []
+        stats = store.stats()
+        assert (stats.events, stats.streams, stats.last_position) == (4, 3, 4)
+        assert stats.by_type == {"ContractNoted": 1, "ContractPinged": 3}
+        assert stats.by_stream_kind == {"mission": 3, "robot": 1}
+
+    # -- several streams in one transaction ------------------------------------
+
+    def test_append_batch_writes_streams_in_one_go_with_positions_per_item(self, store):
+        store.append("world", [ping(0)], NO_STREAM)
+        got = store.append_batch(
+            [
+                StreamAppend("mission-a", NO_STREAM, [ping(1), ping(2)]),
+                ("robot-r1", NO_STREAM, [NewEvent(ping(3), sim_time=4.0)]),
+                ("world", 1, [ping(4)]),
+            ],
+            correlation_id="a",
+            sim_time=1.0,
+        )
+        assert got == [[2, 3], [4], [5]]
+        assert [(r.stream_id, r.stream_version, r.sim_time) for r in store.read_all(2)] == [
+            ("mission-a", 1, 1.0),
+            ("mission-a", 2, 1.0),
+            ("robot-r1", 1, 4.0),
+            ("world", 2, 1.0),
+        ]
+        assert {r.correlation_id for r in store.read_all(2)} == {"a"}
+
+    def test_append_batch_failing_in_a_later_stream_leaves_the_earlier_ones_unwritten(self, store):
+        store.append("robot-r1", [ping(0)], NO_STREAM)
+        with pytest.raises(ConcurrencyError) as caught:
+            store.append_batch([("mission-a", NO_STREAM, [ping(1), ping(2)]), ("robot-r1", NO_STREAM, [ping(3)])])
+        assert caught.value.stream_id == "robot-r1"
+        assert store.read_stream("mission-a") == [] and store.last_position() == 1
+        with pytest.raises(EventEncodingError, match="not an Event"):
+            store.append_batch([("mission-a", NO_STREAM, [ping(1)]), ("robot-r1", 1, [ping(2), "no"])])  # type: ignore[list-item]
+        assert store.last_position() == 1
+        # and once it fits, every stream is written
+        assert store.append_batch([("mission-a", NO_STREAM, [ping(1)]), ("robot-r1", 1, [ping(2)])]) == [[2], [3]]
+
+    def test_append_batch_with_a_command_id_writes_once(self, store):
+        items = [("mission-a", NO_STREAM, [ping(1)]), ("mission-b", NO_STREAM, [ping(2), ping(3)])]
+        first = store.append_batch(items, command_id="tick-1")
+        store.append("mission-a", [ping(4)], 1)
+        again = store.append_batch(items, command_id="tick-1")  # stale versions: answered, not re-applied
+        assert again == first == [[1], [2, 3]]
+        assert store.last_position() == 4
+        assert {r.command_id for r in store.read_all() if r.position < 4} == {"tick-1"}
+
+    def test_append_batch_refuses_a_stream_given_twice_and_skips_empty_items(self, store):
+        with pytest.raises(ConfigurationError, match="'mission-a' appears twice"):
+            store.append_batch([("mission-a", NO_STREAM, [ping(1)]), ("mission-a", 1, [ping(2)])])
+        assert store.append_batch([("mission-a", 7, []), ("mission-b", NO_STREAM, [ping(1)])]) == [[], [1]]
+        assert store.append_batch([("mission-c", 3, [])]) == [[]]
+        assert store.last_position() == 1
+
+    # -- a stream that has ended ------------------------------------------------
+
+    def test_an_ended_stream_accepts_nothing_more(self, store):
+        store.append("mission-m1", [ping(1), MissionCompleted("m1", ("box_1",))], NO_STREAM)
+        for attempt in ([ping(2)], [MissionAborted("m1", "late")], [MissionCompleted("m1")]):
+            for expected in (ANY_VERSION, 2):
+                with pytest.raises(StreamEnded) as caught:
+                    store.append("mission-m1", attempt, expected)
+                error = caught.value
+                assert isinstance(error, ConcurrencyError)
+                assert (error.stream_id, error.end_event, error.position) == ("mission-m1", "MissionCompleted", 2)
+                assert "'mission-m1' ended with MissionCompleted at position 2" in str(error)
+                assert f"{attempt[0].event_type} refused, nothing appended" in str(error)
+        assert store.last_position() == 2
+        store.append("mission-m2", [ping(3)], NO_STREAM)  # other streams carry on
+
+    def test_a_stream_ends_with_the_append_that_carries_its_end_event(self, store):
+        """The append that ends a stream may still carry that tick's own record after the end event
+        (the runner records the tick after its decisions); nothing may follow that append."""
+        store.append("mission-m1", [MissionCompleted("m1"), ping(1)], NO_STREAM)
+        with pytest.raises(StreamEnded, match="ended with MissionCompleted at position 1"):
+            store.append("mission-m1", [ping(2)], 2)
+        assert [r.event_type for r in store.read_stream("mission-m1")] == ["MissionCompleted", "ContractPinged"]
+
+    def test_an_append_cannot_end_a_stream_twice(self, store):
+        with pytest.raises(StreamEnded, match="ended with MissionCompleted earlier in the same append"):
+            store.append("mission-m1", [MissionCompleted("m1"), ping(1), MissionAborted("m1", "twice")], NO_STREAM)
+        with pytest.raises(StreamEnded, match="MissionAborted refused"):
+            store.append_batch(
+                [
+                    ("robot-r1", NO_STREAM, [ping(1)]),
+                    ("mission-m1", 0, [MissionCompleted("m1"), MissionAborted("m1", "x")]),
+                ]
+            )
+        assert store.last_position() == 0
+
+    def test_append_batch_to_an_ended_stream_writes_no_stream(self, store):
+        store.append("mission-m1", [MissionAborted("m1", "operator")], NO_STREAM)
+        with pytest.raises(StreamEnded, match="'mission-m1' ended with MissionAborted"):
+            store.append_batch([("robot-r1", NO_STREAM, [ping(1)]), ("mission-m1", ANY_VERSION, [ping(2)])])
+        assert store.last_position() == 1 and store.read_stream("robot-r1") == []
+        # a batch that ends several streams at once closes each of them
+        store.append_batch(
+            [("mission-a", NO_STREAM, [MissionCompleted("a")]), ("mission-b", NO_STREAM, [MissionAborted("b", "r")])]
+        )
+        for stream in ("mission-a", "mission-b"):
+            with pytest.raises(StreamEnded):
+                store.append(stream, [ping(9)], ANY_VERSION)
+
+
+class SqlStoreContract(StoreContract):
+    """What the SQL backends do beyond the common contract: JSON text, decoding rows, live readers."""
+
+    def test_envelope_records_json_payload_and_wall_clock(self, store):
+        store.append("mission-m1", [ping(1)], NO_STREAM)
+        (first,) = store.read_all()
+        assert first.payload == {"robot": "idmind", "count": 1, "tags": ["a", "b"]}
+        assert first.recorded_at > 0
+
     def test_unserialisable_payload_fails_before_anything_is_written(self, store):
         store.append("mission-a", [ping(1)], NO_STREAM)
         bad = ContractNoted(text="x", extra={"when": object()})
@@ -152,13 +302,9 @@ class StoreContract:
             store.append("mission-a", [ping(2), bad], 1)
         with pytest.raises(EventEncodingError, match="field 'extra'"):
             store.append("mission-a", [ContractNoted(text="x", extra={"v": math.nan})], 1)
-        with pytest.raises(EventEncodingError, match="not an Event"):
-            store.append("mission-a", [{"robot": "r"}], 1)  # type: ignore[list-item]
+        with pytest.raises(EventEncodingError, match="field 'extra'"):
+            store.append_batch([("mission-b", NO_STREAM, [ping(3)]), ("mission-a", 1, [bad])])
         assert store.last_position() == 1
-
-    def test_empty_append_writes_nothing(self, store):
-        assert store.append("mission-a", [], NO_STREAM) == []
-        assert store.last_position() == 0
 
     def test_unknown_event_type_on_read_names_the_position(self, store):
         store.append("mission-a", [ping(1)], NO_STREAM)
@@ -184,25 +330,6 @@ class StoreContract:
         (recorded,) = store.read_all()
         assert recorded.event == ContractPinged(robot="idmind", count=3)
         assert recorded.schema_version == 1  # the stored row is never rewritten
-
-    def test_catalogue_event_round_trips(self, store):
-        event = ObservationRecorded("idmind", "pose", {"x": 1.5, "y": -2.0, "nested": [1, 2]})
-        store.append("robot-idmind", [event, WorkerHeartbeat("w1", ("m1", "m2"))], NO_STREAM)
-        first, second = store.read_all()
-        assert first.event == event
-        assert second.event == WorkerHeartbeat("w1", ("m1", "m2"))
-
-    def test_stream_ids_and_stats(self, store):
-        store.append("mission-a", [ping(1), ping(2)], NO_STREAM)
-        store.append("mission-b_x", [ping(3)], NO_STREAM)
-        store.append("robot-idmind", [ContractNoted("n")], NO_STREAM)
-        assert store.stream_ids("mission-") == ["mission-a", "mission-b_x"]
-        assert store.stream_ids("mission-b_") == ["mission-b_x"]
-        assert store.stream_ids("mission-b%") == []
-        stats = store.stats()
-        assert (stats.events, stats.streams, stats.last_position) == (4, 3, 4)
-        assert stats.by_type == {"ContractNoted": 1, "ContractPinged": 3}
-        assert stats.by_stream_kind == {"mission": 3, "robot": 1}
 
     def test_subscribe_catches_up_then_delivers_live(self, store):
         store.append("mission-a", [ping(i) for i in range(3)], NO_STREAM)

@@ -7,10 +7,10 @@ import threading
 import pytest
 
 from orchestrator.store import ANY_VERSION, NO_STREAM, open_store
-from tests.store.contract import StoreContract, ping
+from tests.store.contract import SqlStoreContract, ping
 
 
-class TestPostgresStore(StoreContract):
+class TestPostgresStore(SqlStoreContract):
     @pytest.fixture(autouse=True)
     def _url(self, pg_url):
         self.url = pg_url

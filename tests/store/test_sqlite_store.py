@@ -7,10 +7,10 @@ import sqlalchemy as sa
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.store import open_store
-from tests.store.contract import StoreContract
+from tests.store.contract import SqlStoreContract
 
 
-class TestSqliteStore(StoreContract):
+class TestSqliteStore(SqlStoreContract):
     @pytest.fixture(autouse=True)
     def _url(self, sqlite_url):
         self.url = sqlite_url

@@ -1,0 +1,121 @@
+"""One unit of work on a pooled raw DBAPI connection, with the pool kept healthy when it fails.
+
+The store's hot paths (appends, reads, leases) skip SQLAlchemy's Connection and run on the
+driver's cursor of a connection checked out of the engine's pool. This module is the only place
+that does so. On failure the original error is what the caller sees, never a failed rollback's;
+a connection that failed because the database went away (or whose rollback failed) is
+invalidated, so the pool never hands it out again; and infrastructure errors become
+StoreUnavailable (`faults.py`). It knows nothing of events or leases.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import sqlalchemy as sa
+
+from orchestrator.log import get_logger
+from orchestrator.store.dialect import Dialect
+from orchestrator.store.faults import is_infrastructure_error, unavailable
+
+T = TypeVar("T")
+
+_log = get_logger("store.connection")
+
+
+def _checkout(engine: sa.Engine, url: str, doing: str) -> Any:
+    try:
+        return engine.raw_connection()
+    except Exception as exc:
+        if is_infrastructure_error(exc):
+            raise unavailable(exc, url, doing) from exc
+        raise
+
+
+def _discard_if_broken(engine: sa.Engine, raw: Any, dialect: Dialect, exc: BaseException, cursor: Any) -> None:
+    """Invalidate `raw` when the error says its connection is gone, so it is not pooled again."""
+    dbapi = raw.dbapi_connection
+    broken = dbapi is None or dialect.is_broken(raw.driver_connection)
+    if not broken and isinstance(exc, Exception):
+        try:
+            broken = engine.dialect.is_disconnect(exc, dbapi, cursor)  # type: ignore[arg-type]
+        except Exception:
+            broken = True
+    if broken:
+        raw.invalidate(exc if isinstance(exc, Exception) else None)
+
+
+def in_transaction(
+    engine: sa.Engine,
+    dialect: Dialect,
+    begin: Callable[[Any], None],
+    work: Callable[[Any], T],
+    *,
+    url: str,
+    doing: str,
+) -> T:
+    """`work(cursor)` between `begin(cursor)` and the dialect's commit; rolled back on any error.
+
+    `doing` names the operation in a StoreUnavailable message ("append to 'mission-m1'").
+    """
+    raw = _checkout(engine, url, doing)
+    try:
+        cursor = raw.cursor()
+        try:
+            begin(cursor)
+            result = work(cursor)
+            dialect.commit(raw.driver_connection, cursor)
+            return result
+        except BaseException as exc:
+            infrastructure = is_infrastructure_error(exc)
+            if not _rollback_quietly(raw, dialect, cursor):
+                raw.invalidate()  # its state is unknown: never pool it again
+            elif infrastructure:
+                _discard_if_broken(engine, raw, dialect, exc, cursor)
+            if infrastructure:
+                raise unavailable(exc, url, doing) from exc
+            raise
+        finally:
+            _close_quietly(cursor)
+    finally:
+        raw.close()
+
+
+def reading(engine: sa.Engine, dialect: Dialect, work: Callable[[Any], T], *, url: str, doing: str) -> T:
+    """`work(cursor)` on a pooled connection, outside any explicit transaction (the pool's
+    reset on return ends the driver's implicit one)."""
+    raw = _checkout(engine, url, doing)
+    try:
+        cursor = raw.cursor()
+        try:
+            return work(cursor)
+        except BaseException as exc:
+            if is_infrastructure_error(exc):
+                _discard_if_broken(engine, raw, dialect, exc, cursor)
+                raise unavailable(exc, url, doing) from exc
+            raise
+        finally:
+            _close_quietly(cursor)
+    finally:
+        raw.close()
+
+
+def _rollback_quietly(raw: Any, dialect: Dialect, cursor: Any) -> bool:
+    """Roll back; False (and a debug line) when that fails too -- the caller raises the first error."""
+    try:
+        dialect.rollback(raw.driver_connection, cursor)
+        return True
+    except Exception as exc:
+        _log.debug("store.rollback_failed", error=str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc))
+        return False
+
+
+def _close_quietly(cursor: Any) -> None:
+    try:
+        cursor.close()
+    except Exception:
+        pass  # a cursor of a lost connection; the connection itself is invalidated or closed
+
+
+__all__ = ["in_transaction", "reading"]
