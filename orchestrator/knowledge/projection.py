@@ -4,10 +4,24 @@ The default graph holds everything a query needs: the history (every event as
 triples, `history.py`, all with `hist:` subjects), the current world
 (`world_delta.py`, `on:` subjects) and the shipped ontology. `hist:graph/world`
 keeps a copy of the current world alone (to reset it, and to ask about the world
-only); `hist:graph/checkpoint` the checkpoint. Each batch of events and its checkpoint are written in
-one store transaction, so a crash never double-applies or skips a batch; a batch's
-world deltas are first netted (`world_edits.py`). It is derived data: `rebuild`
-recreates it from the log. Querying is `sparql.py`.
+only); `hist:graph/checkpoint` the checkpoint. A batch's world deltas are first netted
+(`world_edits.py`). It is derived data: `rebuild` recreates it from the log into a
+fresh store and swaps it in. Querying is `sparql.py`.
+
+How a batch is written, and why a crash never leaves a store that disagrees with
+its checkpoint:
+- a small batch (the live follower's) is one store transaction: its history, its
+  world edits and its checkpoint (`amr:checkpointPosition`);
+- a large batch (a catch-up, a rebuild) goes through pyoxigraph's bulk loader, which
+  writes sorted files and ingests them all at once (atomic since pyoxigraph 0.5) and
+  costs less than half of a transaction per quad. When the batch only adds, that one
+  call carries the history, the world additions and the checkpoint. When its world
+  edits remove triples (poses replacing poses), the history goes first with a
+  history checkpoint (`amr:historyPosition`), then one transaction applies the world
+  edits with the checkpoint. Between the two the store holds exactly the history up
+  to the history checkpoint and the world up to the checkpoint, which is what
+  `checkpoint()` says; the next catch-up resumes at the checkpoint and re-adds that
+  history (adding a triple twice is a no-op), so it ends where a clean rebuild does.
 """
 
 from __future__ import annotations
@@ -31,17 +45,21 @@ from orchestrator.knowledge.history import event_lines, is_mapped
 from orchestrator.knowledge.tbox import ontology_triples
 from orchestrator.knowledge.terms import amr, hist, integer
 from orchestrator.knowledge.world_delta import WorldDelta, world_delta
-from orchestrator.knowledge.world_edits import net_world_edits
+from orchestrator.knowledge.world_edits import Segment, net_world_edits
 from orchestrator.store import EventStore, RecordedEvent
 
 WORLD_GRAPH = hist("graph/world")
 CHECKPOINT_GRAPH = hist("graph/checkpoint")
 _PROJECTION = hist("projection")
 _CHECKPOINT = amr("checkpointPosition")
+_HISTORY = amr("historyPosition")
 _FORMAT = amr("projectionFormat")
 
 #: Quads folded between two flushes of the store's write buffers (see `_commit`).
 FLUSH_EVERY_QUADS = 100_000
+#: A batch of at least this many quads goes through the bulk loader (see the module docstring);
+#: below it, a transaction is cheaper than the loader's files.
+BULK_MIN_QUADS = 20_000
 
 #: Called with the last position of each committed batch (a public hook for crash tests).
 AfterBatch = Callable[[int], None]
@@ -102,15 +120,25 @@ class Projection:
         # One folder at a time: a live follower and a per-query catch-up share the store.
         self._fold_lock = threading.RLock()
         self._unflushed = 0
+        _finish_swap(self.path)
         try:
             self.store = Store(str(self.path))
         except OSError as exc:
             raise StoreError(f"cannot open the SPARQL projection at {self.path}: {exc}") from None
 
     def position(self) -> int:
-        """Position of the last event folded (0: none)."""
+        """Position of the last event folded (0: none): history and world are complete up to it."""
+        return self._mark(_CHECKPOINT)
+
+    def checkpoint(self) -> tuple[int, int]:
+        """(position, history position): the store holds the world of the events up to the first
+        and the history of the events up to the second (never less than the first)."""
+        position = self.position()
+        return position, max(position, self._mark(_HISTORY))
+
+    def _mark(self, predicate: object) -> int:
         best = 0
-        for quad in self.store.quads_for_pattern(_PROJECTION, _CHECKPOINT, None, CHECKPOINT_GRAPH):
+        for quad in self.store.quads_for_pattern(_PROJECTION, predicate, None, CHECKPOINT_GRAPH):
             best = max(best, int(quad.object.value))
         return best
 
@@ -135,12 +163,16 @@ class Projection:
         return prepared.quads
 
     def _commit(self, prepared: PreparedBatch) -> None:
+        # lenient: the lines are generated here from percent-encoded names, already valid.
         try:
-            if prepared.update:
-                self.store.update(prepared.text)
+            if prepared.quads >= BULK_MIN_QUADS:
+                self.store.bulk_load(prepared.bulk_text(), format=RdfFormat.N_QUADS, lenient=True)
+                if prepared.removes:
+                    self.store.update(prepared.world_update())
+            elif prepared.removes:
+                self.store.update(prepared.update_text())
             else:
-                # lenient: the lines are generated here from percent-encoded names, already valid.
-                self.store.load(prepared.text, format=RdfFormat.N_QUADS, lenient=True)
+                self.store.load(prepared.bulk_text(), format=RdfFormat.N_QUADS, lenient=True)
         except (OSError, SyntaxError) as exc:
             raise StoreError(
                 f"projection {self.path}: folding positions {prepared.first_position}-"
@@ -158,18 +190,19 @@ class Projection:
     def _drop_checkpoints_before(self, position: int) -> None:
         # The batch committed with its own checkpoint; older ones are now redundant. `position()`
         # takes the maximum, so a crash before this cleanup leaves a correct checkpoint.
-        for quad in list(self.store.quads_for_pattern(_PROJECTION, _CHECKPOINT, None, CHECKPOINT_GRAPH)):
-            if int(quad.object.value) < position:
-                self.store.remove(quad)
+        for predicate in (_CHECKPOINT, _HISTORY):
+            for quad in list(self.store.quads_for_pattern(_PROJECTION, predicate, None, CHECKPOINT_GRAPH)):
+                if int(quad.object.value) < position:
+                    self.store.remove(quad)
 
     def catch_up(
         self,
         event_store: EventStore,
         *,
-        batch_size: int = 1000,
+        batch_size: int = 5000,
         after_batch: AfterBatch | None = None,
     ) -> FoldStats:
-        """Fold every event after the checkpoint, one transaction per batch."""
+        """Fold every event after the checkpoint, batch by batch (each atomic with its checkpoint)."""
         with self._fold_lock:
             refold = self.position() > 0 and self.stored_format() != projection_format()
             if refold:
@@ -278,16 +311,57 @@ class Projection:
 
 @dataclass(frozen=True, slots=True)
 class PreparedBatch:
-    """One batch as the text of one store call: an N-Quads load, or a SPARQL update
-    when the world has triples to remove."""
+    """One batch as the parts of its store calls (pure data; `Projection._commit` picks the calls)."""
 
-    text: str
-    update: bool
+    #: History (with the ontology in the first batch) as N-Triples statements, default graph.
+    history: list[str]
+    #: The netted world edits; when none removes anything, only `segments[0].adds` matter.
+    segments: list[Segment]
+    #: Checkpoint-graph statements: the format in the first batch, then the position.
+    marks: list[str]
     first_position: int
     last_position: int
     events: int
     quads: int
     skipped: Counter[str]
+
+    @property
+    def removes(self) -> bool:
+        """Whether the world edits remove triples (then they need a SPARQL update)."""
+        return any(s.reset or s.removes for s in self.segments)
+
+    def bulk_text(self) -> str:
+        """N-Quads for one load: history, world additions (default and world graph) unless the world
+        is edited separately, and the checkpoint (the history checkpoint when it is)."""
+        marks = self.marks
+        world: list[str] = []
+        if self.removes:
+            marks = [m.replace(f" {_CHECKPOINT} ", f" {_HISTORY} ") for m in marks]
+        elif self.segments:
+            world = self.segments[0].added()
+        return "\n".join([*self.history, *world, *_in_graph(world, WORLD_GRAPH), *_in_graph(marks, CHECKPOINT_GRAPH)])
+
+    def world_update(self, history: Sequence[str] = ()) -> str:
+        """A SPARQL update (one transaction) applying the world edits in order, then the last
+        segment's additions, `history` and the checkpoint."""
+        ops: list[str] = []
+        segments = self.segments
+        for index, segment in enumerate(segments):
+            if segment.reset:
+                ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
+                ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
+            for subject, predicate in segment.removes:
+                # World subjects are on: individuals; history subjects are all hist: IRIs.
+                ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
+                ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
+            if index < len(segments) - 1 and segment.adds:
+                ops.append(_insert_data(segment.added()))
+        ops.append(_insert_data(segments[-1].added() if segments else [], history, self.marks))
+        return " ;\n".join(ops)
+
+    def update_text(self) -> str:
+        """Everything of the batch as one SPARQL update (a small batch with world removals)."""
+        return self.world_update(self.history)
 
     def count_into(self, stats: FoldStats | None) -> None:
         if stats is not None:
@@ -299,7 +373,7 @@ class PreparedBatch:
 
 
 def prepare_batch(batch: Sequence[RecordedEvent], *, first: bool) -> PreparedBatch:
-    """The store text for a batch, its checkpoint included (pure: no store access)."""
+    """The parts of a batch's store calls, its checkpoint included (pure: no store access)."""
     lines: list[str] = []
     if first:
         # The shipped ontology rides with the first batch, so queries can follow the
@@ -310,49 +384,25 @@ def prepare_batch(batch: Sequence[RecordedEvent], *, first: bool) -> PreparedBat
     marks.append(f"{_PROJECTION} {_CHECKPOINT} {integer(batch[-1].position)} .")
     deltas: list[WorldDelta] = []
     skipped: Counter[str] = Counter()
+    extend = lines.extend
     for recorded in batch:
-        if not is_mapped(recorded.event):
+        event = recorded.event
+        if not is_mapped(event):
             skipped[recorded.event_type] += 1
-        lines.extend(event_lines(recorded))
-        delta = world_delta(recorded.event, recorded.position) if recorded.event else None
+            continue
+        extend(event_lines(recorded))
+        delta = world_delta(event, recorded.position) if event is not None else None
         if delta is not None and not delta.empty:
             deltas.append(delta)
     segments = net_world_edits(deltas)
-    if any(s.reset or s.removes for s in segments):
-        # A SPARQL update request is one transaction: world edits in order,
-        # then the last segment's additions, the history and the checkpoint.
-        ops: list[str] = []
-        for index, segment in enumerate(segments):
-            if segment.reset:
-                ops.append(f"DELETE {{ ?s ?p ?o }} WHERE {{ GRAPH {WORLD_GRAPH} {{ ?s ?p ?o }} }}")
-                ops.append(f"CLEAR SILENT GRAPH {WORLD_GRAPH}")
-            for subject, predicate in segment.removes:
-                # World subjects are on: individuals; history subjects are all hist: IRIs.
-                ops.append(f"DELETE WHERE {{ {subject} {predicate} ?o }}")
-                ops.append(f"DELETE WHERE {{ GRAPH {WORLD_GRAPH} {{ {subject} {predicate} ?o }} }}")
-            if index < len(segments) - 1 and segment.adds:
-                ops.append(_insert_data(segment.added()))
-        ops.append(_insert_data(segments[-1].added(), lines, marks))
-        return PreparedBatch(
-            " ;\n".join(ops),
-            True,
-            batch[0].position,
-            batch[-1].position,
-            len(batch),
-            len(lines) + len(marks) + 2 * sum(len(s.added()) for s in segments),
-            skipped,
-        )
-    # One load is one transaction too: history, world additions (each to the default
-    # graph and to the world graph's copy) and checkpoint.
-    world = segments[0].added() if segments else []
-    text = "\n".join([*lines, *world, *_in_graph(world, WORLD_GRAPH), *_in_graph(marks, CHECKPOINT_GRAPH)])
     return PreparedBatch(
-        text,
-        False,
+        lines,
+        segments,
+        marks,
         batch[0].position,
         batch[-1].position,
         len(batch),
-        len(lines) + len(marks) + 2 * len(world),
+        len(lines) + len(marks) + 2 * sum(len(s.added()) for s in segments),
         skipped,
     )
 
@@ -377,10 +427,47 @@ def _insert_data(world: Sequence[str], history: Sequence[str] = (), marks: Seque
     return f"INSERT DATA {{ {default} {' '.join(named)} }}"
 
 
-def rebuild(event_store: EventStore, path: str | os.PathLike[str], *, batch_size: int = 1000) -> FoldStats:
-    """Delete the projection at `path` and fold the whole log again."""
+def _rebuild_paths(target: Path) -> tuple[Path, Path, Path]:
+    """(fresh store, its completion marker, the replaced store) beside `target`."""
+    return (
+        target.with_name(target.name + ".rebuild"),
+        target.with_name(target.name + ".rebuild-done"),
+        target.with_name(target.name + ".replaced"),
+    )
+
+
+def _finish_swap(target: Path) -> None:
+    """Complete a rebuild's swap that a crash interrupted (a no-op when there is none)."""
+    fresh, done, replaced = _rebuild_paths(target)
+    if done.exists() and fresh.exists():
+        if target.exists():
+            os.rename(target, replaced)
+        os.rename(fresh, target)
+    done.unlink(missing_ok=True)
+    if replaced.exists():
+        shutil.rmtree(replaced)
+
+
+def rebuild(event_store: EventStore, path: str | os.PathLike[str], *, batch_size: int = 5000) -> FoldStats:
+    """Fold the whole log into a fresh store beside `path` (bulk-loaded), then swap it in.
+
+    The projection at `path` stays as it was until the fresh one is complete, and is held
+    (its lock) meanwhile, so no other process folds or serves it; a crash during the swap is
+    completed when the projection is next opened.
+    """
     target = Path(path)
-    if target.exists():
-        shutil.rmtree(target)
-    with Projection(target) as projection:
-        return projection.catch_up(event_store, batch_size=batch_size)
+    _finish_swap(target)
+    fresh, done, replaced = _rebuild_paths(target)
+    holder = Projection(target) if target.exists() else None
+    try:
+        if fresh.exists():
+            shutil.rmtree(fresh)
+        with Projection(fresh) as projection:
+            stats = projection.catch_up(event_store, batch_size=batch_size)
+    finally:
+        if holder is not None:
+            holder.close()
+            del holder
+    done.touch()
+    _finish_swap(target)
+    return stats

@@ -303,3 +303,131 @@ def test_a_second_world_loaded_replaces_the_world_but_not_the_history(store, tmp
     rebuild(store, tmp_path / "fresh", batch_size=3)
     with Projection(tmp_path / "fresh") as fresh:
         assert fresh.nquads() == folded
+
+
+# -- large batches: the bulk loader, and crashes between its two steps ------------------------------
+
+
+def _posed_log(store, missions: int = 6, ticks: int = 12) -> None:
+    """Case-4.1 missions whose robot reports a pose each tick: every batch edits (removes) world triples."""
+    for m in range(missions):
+        append_case_41(store, f"m{m}", t0=m * 40.0, ticks=2)
+        for t in range(ticks):
+            store.append(
+                "robot-idmind",
+                [ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "x": m + t / 10, "y": float(t)})],
+                ANY_VERSION,
+                sim_time=m * 40.0 + 10 + t,
+            )
+
+
+def _without_checkpoint(lines: list[str]) -> list[str]:
+    return [q for q in lines if "history/graph/checkpoint>" not in q]
+
+
+def _reference(store, tmp_path, position: int, history_position: int) -> list[str]:
+    """What a store folded to `position`, plus the history of the events up to `history_position`, holds."""
+    from pyoxigraph import RdfFormat
+
+    from orchestrator.knowledge.history import event_lines
+
+    with Projection(tmp_path / f"ref-{position}-{history_position}") as ref:
+        ref.fold([store.read_all(1, position)])
+        extra = [line for r in store.read_all(position + 1, history_position - position) for line in event_lines(r)]
+        if extra:
+            ref.store.load("\n".join(extra), format=RdfFormat.N_TRIPLES)
+        return _without_checkpoint(ref.nquads())
+
+
+@pytest.mark.parametrize("batch_size", [5, 13, 1000])
+def test_bulk_loaded_batches_give_the_same_triples_as_transactions(store, tmp_path, monkeypatch, batch_size) -> None:
+    import orchestrator.knowledge.projection as projection_module
+
+    _posed_log(store)
+    with Projection(tmp_path / "tx") as transactional:
+        transactional.catch_up(store, batch_size=batch_size)
+        expected = transactional.nquads()
+    monkeypatch.setattr(projection_module, "BULK_MIN_QUADS", 0)
+    with Projection(tmp_path / "bulk") as bulk:
+        bulk.catch_up(store, batch_size=batch_size)
+        assert bulk.checkpoint() == (store.last_position(), store.last_position())
+        assert _without_checkpoint(bulk.nquads()) == _without_checkpoint(expected)
+    rebuild(store, tmp_path / "bulk", batch_size=batch_size)
+    with Projection(tmp_path / "bulk") as rebuilt:
+        assert _without_checkpoint(rebuilt.nquads()) == _without_checkpoint(expected)
+        assert rebuilt.position() == store.last_position()
+
+
+class _CrashOnUpdate:
+    """A store whose next SPARQL update dies, as the process would between the bulk load and it."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+
+    def update(self, text: str) -> None:
+        raise OSError("killed between the history and the world edits")
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+
+def test_a_crash_between_history_and_world_leaves_a_store_that_matches_its_checkpoint(
+    store, tmp_path, monkeypatch
+) -> None:
+    import orchestrator.knowledge.projection as projection_module
+
+    _posed_log(store)
+    monkeypatch.setattr(projection_module, "BULK_MIN_QUADS", 0)
+    with Projection(tmp_path / "p") as projection:
+        projection.catch_up(store, batch_size=20)
+        before = projection.position()
+        projection.store = _CrashOnUpdate(projection.store)
+        for _ in range(2):  # pose batches after the first: each needs the world update
+            store.append(
+                "robot-idmind", [ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "x": 99.0, "y": 1.0})], -1
+            )
+        with pytest.raises(StoreError, match="killed between"):
+            projection.catch_up(store, batch_size=20)
+        projection.store = projection.store.inner
+        position, history_position = projection.checkpoint()
+        assert (position, history_position) == (before, store.last_position())
+        assert _without_checkpoint(projection.nquads()) == _reference(store, tmp_path, position, history_position)
+        projection.catch_up(store, batch_size=20)
+        resumed = _without_checkpoint(projection.nquads())
+    rebuild(store, tmp_path / "fresh")
+    with Projection(tmp_path / "fresh") as fresh:
+        assert _without_checkpoint(fresh.nquads()) == resumed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("delay", [0.0, 0.05, 0.2])
+def test_sigkill_mid_batch_leaves_the_store_its_checkpoint_says(store, db_url, tmp_path, delay) -> None:
+    """A folding process killed with SIGKILL at some point of a bulk batch: the store equals a clean
+    fold to its checkpoint (world) and history checkpoint, and resuming ends at a clean rebuild."""
+    _posed_log(store, missions=30, ticks=30)
+    target = tmp_path / "killed"
+    script = textwrap.dedent(f"""
+        import orchestrator.knowledge.projection as projection_module
+        from orchestrator.knowledge.projection import Projection
+        from orchestrator.store import open_store
+        projection_module.BULK_MIN_QUADS = 0
+        store = open_store({db_url!r})
+        projection = Projection({str(target)!r})
+        projection.catch_up(store, batch_size=40, after_batch=lambda position: print(position, flush=True))
+    """)
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert child.stdout is not None
+    for _ in range(4):
+        child.stdout.readline()
+    time.sleep(delay)
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait(30)
+    with Projection(target) as killed:
+        position, history_position = killed.checkpoint()
+        assert 0 < position <= history_position < store.last_position()
+        assert _without_checkpoint(killed.nquads()) == _reference(store, tmp_path, position, history_position)
+        killed.catch_up(store)
+        resumed = _without_checkpoint(killed.nquads())
+    rebuild(store, tmp_path / "fresh")
+    with Projection(tmp_path / "fresh") as fresh:
+        assert _without_checkpoint(fresh.nquads()) == resumed
