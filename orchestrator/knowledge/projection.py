@@ -457,7 +457,7 @@ def rebuild(event_store: EventStore, path: str | os.PathLike[str], *, batch_size
     """
     target = Path(path)
     _finish_swap(target)
-    fresh, done, replaced = _rebuild_paths(target)
+    fresh, done, _ = _rebuild_paths(target)
     holder = Projection(target) if target.exists() else None
     try:
         if fresh.exists():
