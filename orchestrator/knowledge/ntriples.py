@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from functools import lru_cache
 from urllib.parse import quote
 
@@ -41,7 +42,15 @@ def ocra(local: str) -> str:
     return _iri(OCRA, local)
 
 
+#: Finds a character `quote(..., safe=IRI_SAFE)` would encode; most ids have none, and quote is slow.
+_NEEDS_QUOTING = re.compile("[^A-Za-z0-9_.~" + re.escape(IRI_SAFE) + "]").search
+#: Finds a character a JSON string literal escapes (json.dumps with ensure_ascii=False).
+_NEEDS_ESCAPING = re.compile(r'["\\\x00-\x1f]').search
+
+
 def hist(path: str) -> str:
+    if _NEEDS_QUOTING(path) is None:
+        return f"<{HIST}{path}>"
     return f"<{HIST}{quote(path, safe=IRI_SAFE)}>"
 
 
@@ -58,6 +67,8 @@ def double(value: float) -> str:
 
 
 def text(value: str) -> str:
+    if _NEEDS_ESCAPING(value) is None:
+        return f'"{value}"'
     return json.dumps(value, ensure_ascii=False)
 
 

@@ -431,3 +431,18 @@ def test_sigkill_mid_batch_leaves_the_store_its_checkpoint_says(store, db_url, t
     rebuild(store, tmp_path / "fresh")
     with Projection(tmp_path / "fresh") as fresh:
         assert _without_checkpoint(fresh.nquads()) == resumed
+
+
+@pytest.mark.parametrize(
+    "value", ["a", 'say "hi"', "back\\slash", "line\nbreak", "é ✓", "tab\there", "\x7f", "", "ctl\x01", "m1-o1/x"]
+)
+def test_the_fast_term_writers_agree_with_quote_and_json(value) -> None:
+    import json
+    from urllib.parse import quote
+
+    from orchestrator.knowledge.namespaces import HIST
+    from orchestrator.knowledge.ntriples import hist, text
+    from orchestrator.knowledge.terms import IRI_SAFE
+
+    assert text(value) == json.dumps(value, ensure_ascii=False)
+    assert hist(value) == f"<{HIST}{quote(value, safe=IRI_SAFE)}>"
