@@ -29,8 +29,16 @@ check: $(STAMP)
 test: check
 	$(BIN)/python -m pytest -q
 
+# Every benchmark prints one line per figure, with its target and met/missed (ops/bench/figures.py);
+# the README's figures table is rewritten from that output. A subset: make bench BENCHES=ops/bench/x.py
+BENCHES ?= $(filter-out ops/bench/figures.py ops/bench/readme_figures.py,$(wildcard ops/bench/*.py))
+BENCH_OUT := build/bench-output.txt
+bench: SHELL := /bin/bash
 bench: $(STAMP)
-	for f in ops/bench/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+	@mkdir -p build && : > $(BENCH_OUT)
+	@for f in $(BENCHES); do echo "== $$f" | tee -a $(BENCH_OUT); \
+	  $(BIN)/python $$f 2>&1 | tee -a $(BENCH_OUT); test $${PIPESTATUS[0]} -eq 0 || exit 1; done
+	$(BIN)/python ops/bench/readme_figures.py $(BENCH_OUT) README.md
 
 # Re-resolve every dependency (all platforms, Python >= 3.11) to the newest versions pyproject.toml allows.
 lock: $(STAMP)

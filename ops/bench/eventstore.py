@@ -1,8 +1,13 @@
-"""Event-store throughput, side by side with the raw driver (ceiling) and the `eventsourcing` library.
+"""Event-store throughput next to the raw driver on the same table (the ceiling) and `eventsourcing`.
 
-One line per figure: `name: value unit`, each the best of 3 rounds. SQLite runs on files in a temporary
-folder (WAL); PostgreSQL runs when AMRORCH_TEST_DATABASE_URL (or
-AMRORCH_BENCH_DATABASE_URL) is set, on a scratch database it creates and drops.
+One line per figure (`figures.py`): each side is the best of ROUNDS rounds, ours and the raw
+driver alternating so both see the same machine load. The raw peers write into and read from
+a database migrated by the store itself (the same table and indexes), with known positions and
+no checks: what the driver alone costs. Read peers: raw sqlite3 / psycopg (text JSONB) with
+orjson parsing payload and metadata, rows dropped as they come (streamed) -- the strictest
+ceiling; ours builds every event object and envelope. SQLite runs on files in a temporary
+folder (WAL); PostgreSQL when AMRORCH_TEST_DATABASE_URL (or AMRORCH_BENCH_DATABASE_URL) is set,
+on scratch databases it creates and drops.
 Usage: python ops/bench/eventstore.py [--quick]
 """
 
@@ -20,18 +25,32 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+import orjson
 import sqlalchemy as sa
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from figures import figure
 
 from orchestrator.events import Event, register
 from orchestrator.log import configure_logging
 from orchestrator.store import ANY_VERSION, open_store
 
 QUICK = "--quick" in sys.argv
-N_SINGLE_FULL = 300 if QUICK else 1_000
-N_SINGLE_NORMAL = 1_000 if QUICK else 5_000
-N_BATCHED = 10_000 if QUICK else 50_000
+ROUNDS = 1 if QUICK else 3
+N_SINGLE_FULL = 200 if QUICK else 500
+N_SINGLE_NORMAL = 1_000 if QUICK else 3_000
+N_BATCHED = 10_000 if QUICK else 30_000
 N_READ = 50_000 if QUICK else 200_000
 BATCH = 100
+
+_INSERT_COLUMNS = (
+    "position, stream_id, stream_version, event_type, schema_version, payload, metadata, command_id, "
+    "sim_time, recorded_at"
+)
+_SELECT = (
+    "SELECT position, stream_id, stream_version, event_type, schema_version, payload, metadata, sim_time, "
+    "recorded_at FROM events WHERE position >= {p} ORDER BY position LIMIT {p}"
+)
 
 
 @register
@@ -50,39 +69,28 @@ def _event(i: int) -> BenchPinged:
 
 def _payload(i: int) -> str:
     return json.dumps(
-        {"robot": "idmind", "count": i, "x": i * 0.5, "y": -i * 0.25, "tags": ["a", "b"]},
-        separators=(",", ":"),
+        {"robot": "idmind", "count": i, "x": i * 0.5, "y": -i * 0.25, "tags": ["a", "b"]}, separators=(",", ":")
     )
 
 
-def line(name: str, value: float, unit: str, note: str = "") -> None:
-    print(f"{name}: {value:,.0f} {unit}" + (f"  ({note})" if note else ""), flush=True)
+def _row(i: int, stream: str) -> tuple:
+    return (i + 1, stream, i + 1, "BenchPinged", 1, _payload(i), "{}", None, None, 0.0)
 
 
 def rate(n: int, seconds: float) -> float:
     return n / seconds if seconds > 0 else float("inf")
 
 
-ROUNDS = 1 if QUICK else 3
+def alternate(*measures):
+    """Best of ROUNDS for each measure, run in turn each round (a shared machine's load hits all)."""
+    best = [0.0] * len(measures)
+    for _ in range(ROUNDS):
+        for i, measure in enumerate(measures):
+            best[i] = max(best[i], measure())
+    return best
 
 
-def best(measure, *paths_and_args):
-    """Best of ROUNDS runs (fresh files each round): throughput on a shared machine is noisy."""
-    results = []
-    for r in range(ROUNDS):
-        args = [
-            a.with_name(f"{a.stem}-{r}{a.suffix}")
-            if isinstance(a, Path)
-            else a.replace(".db", f"-{r}.db")
-            if isinstance(a, str) and a.startswith("sqlite")
-            else a
-            for a in paths_and_args
-        ]
-        results.append(measure(*args))
-    return max(results)
-
-
-# -- amrorch -------------------------------------------------------------------
+# -- amrorch -------------------------------------------------------------------------------------
 
 
 def ours_append(url: str, n: int, batch: int) -> float:
@@ -97,55 +105,45 @@ def ours_read(url: str) -> float:
     with open_store(url) as store:
         start = time.perf_counter()
         position, total = 1, 0
-        while True:
-            page = store.read_all(position, 10_000)
-            if not page:
-                break
+        while page := store.read_all(position, 10_000):
             total += len(page)
             position = page[-1].position + 1
         return rate(total, time.perf_counter() - start)
 
 
-# -- raw sqlite3 -----------------------------------------------------------------
+# -- raw sqlite3, same table ---------------------------------------------------------------------
 
-_RAW_SCHEMA = (
-    "CREATE TABLE events (position INTEGER PRIMARY KEY, stream_id TEXT NOT NULL, "
-    "stream_version INTEGER NOT NULL, event_type TEXT NOT NULL, schema_version INTEGER NOT NULL, "
-    "payload TEXT NOT NULL, metadata TEXT NOT NULL, command_id TEXT, sim_time REAL, "
-    "recorded_at REAL NOT NULL, UNIQUE (stream_id, stream_version))"
-)
+
+def migrated_sqlite(path: Path) -> Path:
+    """A SQLite file with the store's schema (its migrations), empty."""
+    open_store(f"sqlite:///{path}").close()
+    return path
 
 
 def raw_sqlite_append(path: Path, n: int, batch: int, synchronous: str) -> float:
     conn = sqlite3.connect(path, isolation_level=None)
     conn.execute("PRAGMA journal_mode=WAL")
     conn.execute(f"PRAGMA synchronous={synchronous}")
-    conn.execute(_RAW_SCHEMA)
-    sql = "INSERT INTO events VALUES (?,?,?,?,?,?,?,?,?,?)"
+    sql = f"INSERT INTO events ({_INSERT_COLUMNS}) VALUES (?,?,?,?,?,?,?,?,?,?)"
     start = time.perf_counter()
     for b in range(0, n, batch):
-        rows = [
-            (i + 1, f"mission-{b % 7}", i + 1, "BenchPinged", 1, _payload(i), "{}", None, None, 0.0)
-            for i in range(b, b + batch)
-        ]
+        rows = [_row(i, f"mission-{b % 7}") for i in range(b, b + batch)]
         conn.execute("BEGIN IMMEDIATE")
-        conn.executemany(sql, rows)
+        if batch == 1:
+            conn.execute(sql, rows[0])
+        else:
+            conn.executemany(sql, rows)
         conn.execute("COMMIT")
     elapsed = time.perf_counter() - start
     conn.close()
     return rate(n, elapsed)
 
 
-def raw_sqlite_read(path: Path) -> float:
+def raw_sqlite_read(path: Path, loads=orjson.loads) -> float:
     conn = sqlite3.connect(path)
     start = time.perf_counter()
     total = 0
-    loads = json.loads
-    for row in conn.execute(
-        "SELECT position, stream_id, stream_version, event_type, "
-        "schema_version, payload, metadata, sim_time, recorded_at "
-        "FROM events ORDER BY position"
-    ):
+    for row in conn.execute(_SELECT.format(p="?"), (1, 10**12)):
         loads(row[5])
         loads(row[6])
         total += 1
@@ -154,7 +152,7 @@ def raw_sqlite_read(path: Path) -> float:
     return rate(total, elapsed)
 
 
-# -- eventsourcing (its SQLite module) ------------------------------------------------
+# -- eventsourcing (its SQLite module) -----------------------------------------------------------
 
 
 @functools.cache
@@ -176,14 +174,13 @@ def _es_parts(path: Path):
     from eventsourcing.persistence import DatetimeAsISO, JSONTranscoder, Mapper, UUIDAsHex
     from eventsourcing.sqlite import SQLiteApplicationRecorder, SQLiteDatastore
 
-    EsPinged = _es_event_class()
     datastore = SQLiteDatastore(str(path))
     recorder = SQLiteApplicationRecorder(datastore)
     recorder.create_table()
     transcoder = JSONTranscoder()
     transcoder.register(UUIDAsHex())
     transcoder.register(DatetimeAsISO())
-    return EsPinged, Mapper(transcoder=transcoder), recorder
+    return _es_event_class(), Mapper(transcoder=transcoder), recorder
 
 
 def es_append(path: Path, n: int, batch: int) -> float:
@@ -208,10 +205,7 @@ def es_read(path: Path) -> float:
     _EsPinged, mapper, recorder = _es_parts(path)
     start = time.perf_counter()
     position, total = 1, 0
-    while True:
-        page = recorder.select_notifications(position, 10_000)
-        if not page:
-            break
+    while page := recorder.select_notifications(position, 10_000):
         for notification in page:
             mapper.to_domain_event(notification)
         total += len(page)
@@ -219,129 +213,157 @@ def es_read(path: Path) -> float:
     return rate(total, time.perf_counter() - start)
 
 
-# -- PostgreSQL ---------------------------------------------------------------------
+# -- PostgreSQL ----------------------------------------------------------------------------------
 
 
-def pg_scratch(admin_url: str):
-    admin = sa.make_url(admin_url).set(drivername="postgresql+psycopg")
-    name = f"amrorch_bench_{uuid.uuid4().hex[:8]}"
-    engine = sa.create_engine(admin, isolation_level="AUTOCOMMIT")
-    with engine.connect() as conn:
-        conn.execute(sa.text(f'CREATE DATABASE "{name}"'))
-    return engine, name, admin.set(database=name).render_as_string(hide_password=False)
+class Scratch:
+    """Scratch databases on a server, each migrated by the store; all dropped at the end."""
+
+    def __init__(self, admin_url: str) -> None:
+        self.admin = sa.make_url(admin_url).set(drivername="postgresql+psycopg")
+        self.engine = sa.create_engine(self.admin, isolation_level="AUTOCOMMIT")
+        self.names: list[str] = []
+
+    def new(self) -> str:
+        name = f"amrorch_bench_{uuid.uuid4().hex[:8]}"
+        with self.engine.connect() as conn:
+            conn.execute(sa.text(f'CREATE DATABASE "{name}"'))
+        self.names.append(name)
+        url = self.admin.set(database=name).render_as_string(hide_password=False)
+        open_store(url).close()
+        return url
+
+    def close(self) -> None:
+        with self.engine.connect() as conn:
+            for name in self.names:
+                conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        self.engine.dispose()
+
+
+def _conninfo(url: str) -> str:
+    return sa.make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
 
 
 def raw_pg_append(url: str, n: int, batch: int) -> float:
     import psycopg
 
-    conninfo = sa.make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
-    with psycopg.connect(conninfo) as conn:
-        conn.execute(
-            "CREATE TABLE raw_events (position bigint PRIMARY KEY, stream_id varchar(200), "
-            "stream_version int, event_type varchar(100), schema_version int, payload jsonb, "
-            "metadata jsonb, command_id varchar(200), sim_time float8, recorded_at float8, "
-            "UNIQUE (stream_id, stream_version))"
-        )
+    sql = f"INSERT INTO events ({_INSERT_COLUMNS}) VALUES (%s,%s,%s,%s,%s,%s::jsonb,%s::jsonb,%s,%s,%s)"
+    with psycopg.connect(_conninfo(url)) as conn, conn.cursor() as cur:
+        cur.execute("DELETE FROM events")
         conn.commit()
         start = time.perf_counter()
-        with conn.cursor() as cur:
-            for b in range(0, n, batch):
-                rows = [
-                    (i + 1, f"mission-{b % 7}", i + 1, "BenchPinged", 1, _payload(i), "{}", None, None, 0.0)
-                    for i in range(b, b + batch)
-                ]
-                cur.executemany("INSERT INTO raw_events VALUES (%s,%s,%s,%s,%s,%s::jsonb,%s::jsonb,%s,%s,%s)", rows)
-                conn.commit()
+        for b in range(0, n, batch):
+            rows = [_row(i, f"mission-{b % 7}") for i in range(b, b + batch)]
+            if batch == 1:
+                cur.execute(sql, rows[0])
+            else:
+                cur.executemany(sql, rows)  # pipelined by psycopg: batched, no COPY
+            conn.commit()
         return rate(n, time.perf_counter() - start)
 
 
 def raw_pg_read(url: str) -> float:
     import psycopg
+    from psycopg.types.string import TextLoader
 
-    conninfo = sa.make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
-    with psycopg.connect(conninfo) as conn:
+    loads = orjson.loads
+    with psycopg.connect(_conninfo(url)) as conn:
+        conn.adapters.register_loader("jsonb", TextLoader)
         start = time.perf_counter()
         total = 0
         with conn.cursor() as cur:
-            cur.execute(
-                "SELECT position, stream_id, stream_version, event_type, schema_version, "
-                "payload, metadata, sim_time, recorded_at FROM events ORDER BY position"
-            )
-            for _ in cur:
+            cur.execute(_SELECT.format(p="%s"), (1, 10**12))
+            for row in cur:
+                loads(row[5])
+                loads(row[6])
                 total += 1
         return rate(total, time.perf_counter() - start)
 
 
+def ratio_figure(name: str, ours: float, raw: float, target: float, peer: str) -> None:
+    figure(
+        name,
+        ours,
+        "events/s",
+        note=f"{ours / raw:.0%} of {peer} at {raw:,.0f}/s",
+        at_least=target,
+        compare=ours / raw,
+        target_unit=f"of {peer}",
+    )
+
+
 def main() -> None:
     configure_logging("warning")
+    print(f"# event store benchmark ({'quick' if QUICK else 'full'}), best of {ROUNDS} alternating rounds")
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
-        print(f"# event store benchmark ({'quick' if QUICK else 'full'}), events/s unless noted")
-        for sync, n in (("FULL", N_SINGLE_FULL), ("NORMAL", N_SINGLE_NORMAL)):
-            ours = best(ours_append, f"sqlite:///{d / f'o1{sync}.db'}?synchronous={sync}", n, 1)
-            raw = best(raw_sqlite_append, d / f"r1{sync}.db", n, 1, sync)
-            line(f"sqlite append 1/txn synchronous={sync} amrorch", ours, "events/s", f"{ours / raw:.0%} of raw")
-            line(f"sqlite append 1/txn synchronous={sync} raw sqlite3", raw, "events/s")
-        es1 = best(es_append, d / "es1.db", N_SINGLE_NORMAL, 1)
-        line("sqlite append 1/txn eventsourcing (its default pragmas)", es1, "events/s")
+        counter = iter(range(10**6))
 
-        ours_b = best(ours_append, f"sqlite:///{d / 'ob.db'}", N_BATCHED, BATCH)
-        raw_b = best(raw_sqlite_append, d / "rb.db", N_BATCHED, BATCH, "NORMAL")
-        es_b = best(es_append, d / "esb.db", N_BATCHED, BATCH)
-        line(
-            f"sqlite append batch={BATCH} amrorch",
-            ours_b,
-            "events/s",
-            f"{ours_b / raw_b:.0%} of raw, {ours_b / es_b:.1f}x eventsourcing",
-        )
-        line(f"sqlite append batch={BATCH} raw sqlite3 executemany", raw_b, "events/s")
-        line(f"sqlite append batch={BATCH} eventsourcing", es_b, "events/s")
+        def fresh(prefix: str) -> Path:
+            return d / f"{prefix}-{next(counter)}.db"
 
-        ours_append(f"sqlite:///{d / 'read.db'}", N_READ, 1000)
-        raw_sqlite_append(d / "rread.db", N_READ, 1000, "NORMAL")
-        es_append(d / "esread.db", N_READ, 1000)
-        ours_r = max(ours_read(f"sqlite:///{d / 'read.db'}") for _ in range(ROUNDS))
-        raw_r = max(raw_sqlite_read(d / "rread.db") for _ in range(ROUNDS))
-        es_r = max(es_read(d / "esread.db") for _ in range(ROUNDS))
-        line(
-            "sqlite read-all decoded into event objects amrorch",
-            ours_r,
-            "events/s",
-            f"{ours_r / raw_r:.0%} of raw, {ours_r / es_r:.1f}x eventsourcing",
+        for sync, n, target in (("NORMAL", N_SINGLE_NORMAL, 0.80), ("FULL", N_SINGLE_FULL, 0.70)):
+            ours, raw = alternate(
+                lambda sync=sync, n=n: ours_append(f"sqlite:///{fresh('o')}?synchronous={sync}", n, 1),
+                lambda sync=sync, n=n: raw_sqlite_append(migrated_sqlite(fresh("r")), n, 1, sync),
+            )
+            ratio_figure(f"sqlite_append_1_per_txn_{sync.lower()}", ours, raw, target, "raw sqlite3")
+
+        ours_b, raw_b, es_b = alternate(
+            lambda: ours_append(f"sqlite:///{fresh('o')}", N_BATCHED, BATCH),
+            lambda: raw_sqlite_append(migrated_sqlite(fresh("r")), N_BATCHED, BATCH, "NORMAL"),
+            lambda: es_append(fresh("es"), N_BATCHED, BATCH),
         )
-        line("sqlite read-all raw sqlite3 + json.loads", raw_r, "rows/s")
-        line("sqlite read-all eventsourcing decoded", es_r, "events/s")
+        ratio_figure(f"sqlite_append_batch_{BATCH}", ours_b, raw_b, 0.90, "raw sqlite3 executemany")
+        figure(f"sqlite_append_batch_{BATCH}_vs_eventsourcing", ours_b / es_b, "x", note=f"eventsourcing {es_b:,.0f}/s")
+
+        read_db = d / "read.db"
+        ours_append(f"sqlite:///{read_db}", N_READ, 1000)
+        es_db = d / "esread.db"
+        es_append(es_db, N_READ, 1000)
+        ours_r, raw_r, raw_json, es_r = alternate(
+            lambda: ours_read(f"sqlite:///{read_db}"),
+            lambda: raw_sqlite_read(read_db),
+            lambda: raw_sqlite_read(read_db, json.loads),
+            lambda: es_read(es_db),
+        )
+        ratio_figure("sqlite_read_all_into_events", ours_r, raw_r, 0.90, "raw sqlite3 + orjson")
+        figure(
+            "sqlite_read_all_vs_raw_json", ours_r / raw_json, "x", note=f"raw sqlite3 + json.loads {raw_json:,.0f}/s"
+        )
+        figure("sqlite_read_all_vs_eventsourcing", ours_r / es_r, "x", note=f"eventsourcing {es_r:,.0f}/s")
 
     pg = os.environ.get("AMRORCH_BENCH_DATABASE_URL") or os.environ.get("AMRORCH_TEST_DATABASE_URL")
     if not pg:
         print("# postgresql: set AMRORCH_TEST_DATABASE_URL to include it")
         return
-    engine, name, url = pg_scratch(pg)
+    scratch = Scratch(pg)
     try:
-        ours1 = ours_append(url, N_SINGLE_NORMAL, 1)
-        raw1 = raw_pg_append(url, N_SINGLE_NORMAL, 1)
-        line("postgresql append 1/txn amrorch", ours1, "events/s", f"{ours1 / raw1:.0%} of raw")
-        line("postgresql append 1/txn raw psycopg", raw1, "events/s")
-        oursb = ours_append(url, N_BATCHED, BATCH)
-        with sa.create_engine(sa.make_url(url).set(drivername="postgresql+psycopg")).begin() as c:
-            c.execute(sa.text("DROP TABLE raw_events"))
-        rawb = raw_pg_append(url, N_BATCHED, BATCH)
-        line(f"postgresql append batch={BATCH} amrorch", oursb, "events/s", f"{oursb / rawb:.0%} of raw")
-        line(f"postgresql append batch={BATCH} raw psycopg executemany", rawb, "events/s")
-        ours_pr = ours_read(url)
-        raw_pr = raw_pg_read(url)
-        line(
-            "postgresql read-all decoded into event objects amrorch",
-            ours_pr,
-            "events/s",
-            f"{ours_pr / raw_pr:.0%} of raw",
-        )
-        line("postgresql read-all raw psycopg (jsonb parsed by the driver)", raw_pr, "rows/s")
-        print("# eventsourcing's PostgreSQL module needs psycopg_pool; the issue compares its SQLite module")
+        for batch, n, target in ((1, N_SINGLE_NORMAL, 0.80), (BATCH, N_BATCHED, 0.90)):
+            ours_url, raw_url = scratch.new(), scratch.new()
+            ours, raw = alternate(
+                lambda batch=batch, n=n, url=ours_url: _truncated(url, lambda: ours_append(url, n, batch)),
+                lambda batch=batch, n=n, url=raw_url: raw_pg_append(url, n, batch),
+            )
+            name = "postgresql_append_1_per_txn" if batch == 1 else f"postgresql_append_batch_{batch}"
+            ratio_figure(name, ours, raw, target, "raw psycopg")
+        read_url = scratch.new()
+        ours_append(read_url, N_READ // 2, 1000)
+        ours_pr, raw_pr = alternate(lambda: ours_read(read_url), lambda: raw_pg_read(read_url))
+        ratio_figure("postgresql_read_all_into_events", ours_pr, raw_pr, 0.90, "raw psycopg + orjson")
     finally:
-        with engine.connect() as conn:
-            conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-        engine.dispose()
+        scratch.close()
+
+
+def _truncated(url: str, measure) -> float:
+    """Run `measure` on an emptied log (each round starts from the same state as the raw peer's)."""
+    engine = sa.create_engine(sa.make_url(url).set(drivername="postgresql+psycopg"))
+    with engine.begin() as conn:
+        conn.execute(sa.text("DELETE FROM events"))
+        if sa.inspect(conn).has_table("stream_ends"):
+            conn.execute(sa.text("DELETE FROM stream_ends"))
+    engine.dispose()
+    return measure()
 
 
 if __name__ == "__main__":

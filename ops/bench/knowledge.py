@@ -1,9 +1,12 @@
 """Benchmark of the SPARQL projection: fold throughput, Listing 1 and a history aggregate at 1M triples.
 
-Prints one line per figure (`name: value unit`). The peer is rdflib answering the
-same two queries over a 100k-triple subset in the same run, beside pyoxigraph over
-that subset. The history is synthetic but shaped like the case studies (missions
-with plans, ticks, actions, failures of the taxonomy, diagnoses, recoveries).
+Prints one line per figure (`figures.py`, with targets). The fold's peer is RocksDB's own write
+path in the same run: the same batches' N-Quads, rendered beforehand, written by pyoxigraph's
+transactional `load` and by its bulk loader (what the fold uses for large batches), in µs per
+quad; the fold's figure says how close it gets to the bulk path. The query peer is rdflib
+answering the same two queries over a 100k-triple subset, beside pyoxigraph over that subset.
+The history is synthetic but shaped like the case studies (missions with plans, ticks,
+actions, failures of the taxonomy, diagnoses, recoveries).
 Run: .venv/bin/python ops/bench/knowledge.py [--missions N]
 """
 
@@ -18,10 +21,13 @@ import time
 from pathlib import Path
 
 import rdflib
-from pyoxigraph import DefaultGraph
+from pyoxigraph import DefaultGraph, RdfFormat, Store
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from figures import figure
 
 from orchestrator import events as ev
-from orchestrator.knowledge.history import event_triples
+from orchestrator.knowledge.history import event_lines, event_triples
 from orchestrator.knowledge.namespaces import PREFIXES
 from orchestrator.knowledge.projection import Projection
 from orchestrator.knowledge.world import LISTING_1, lab_world_event
@@ -130,12 +136,33 @@ def synthetic_log(missions: int, seed: int = 7, poses: bool = False) -> list[Rec
     return [RecordedEvent(i + 1, s, 1, type(e).event_type, 1, {}, {}, t, 0.0, e) for i, (s, t, e) in enumerate(raw)]
 
 
-def fold(target: Path, log: list[RecordedEvent], batch: int = 2000) -> tuple[Projection, float]:
+BATCH = 5000
+
+
+def fold(target: Path, log: list[RecordedEvent], batch: int = BATCH) -> tuple[Projection, float]:
     projection = Projection(target)
     started = time.perf_counter()
     projection.fold(log[i : i + batch] for i in range(0, len(log), batch))
     projection.flush()
     return projection, time.perf_counter() - started
+
+
+def write_path_costs(work: Path, log: list[RecordedEvent], batch: int = BATCH) -> tuple[float, float, int]:
+    """(transactional load, bulk load) in µs per quad for the log's history batches, pre-rendered
+    (the ontology and world edits left out: pure insertion), and the quads written."""
+    texts = ["\n".join(line for r in log[i : i + batch] for line in event_lines(r)) for i in range(0, len(log), batch)]
+    costs = []
+    quads = 0
+    for name, method in (("tx", "load"), ("bulk", "bulk_load")):
+        store = Store(str(work / f"writepath-{name}"))
+        started = time.perf_counter()
+        for text in texts:
+            getattr(store, method)(text, format=RdfFormat.N_TRIPLES, lenient=True)
+        store.flush()
+        costs.append(time.perf_counter() - started)
+        quads = len(store)
+        del store
+    return costs[0] / quads * 1e6, costs[1] / quads * 1e6, quads
 
 
 def best_ms(fn, repeat: int) -> tuple[float, float]:
@@ -163,18 +190,30 @@ def main() -> None:
     log = synthetic_log(args.missions)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        tx_cost, bulk_cost, written = write_path_costs(work, log)
+        figure("rocksdb_transaction_write_cost", tx_cost, "us/quad", note=f"pyoxigraph load, {written} quads")
+        figure("rocksdb_bulk_write_cost", bulk_cost, "us/quad", note="pyoxigraph bulk_load, the same batches")
         projection, seconds = fold(work / "full", log)
         triples = len(projection.store)
-        print(
-            f"projection_fold_throughput: {len(log) / seconds:.0f} events/s ({len(log)} events, {triples} triples, on disk)"
+        per_quad = seconds / triples * 1e6
+        figure(
+            "projection_fold_throughput",
+            len(log) / seconds,
+            "events/s",
+            note=f"{len(log)} events, {triples} triples, {per_quad:.1f} us/quad = "
+            f"{bulk_cost / per_quad:.0%} of the bulk write path's speed",
+            at_least=20_000,
         )
 
         # The case-study logs are mostly pose observations, each a world edit (remove and add x, y).
         posed = synthetic_log(max(1, args.missions // 3), poses=True)
         with_poses, posed_seconds = fold(work / "poses", posed)
-        print(
-            f"projection_fold_throughput_with_poses: {len(posed) / posed_seconds:.0f} events/s "
-            f"({len(posed)} events, a pose observation per tick, {len(with_poses.store)} triples)"
+        figure(
+            "projection_fold_throughput_with_poses",
+            len(posed) / posed_seconds,
+            "events/s",
+            note=f"{len(posed)} events, a pose observation per tick, {len(with_poses.store)} triples",
+            at_least=15_000,
         )
         with_poses.close()
 
@@ -186,16 +225,19 @@ def main() -> None:
                     store.append(s, [NewEvent(r.event, r.sim_time) for r in chunk if r.stream_id == s], -1)
             with Projection(work / "from-log") as from_log:
                 started = time.perf_counter()
-                from_log.catch_up(store, batch_size=2000)
+                from_log.catch_up(store)
                 catch_up = time.perf_counter() - started
-        print(
-            f"projection_catch_up_throughput: {len(sample) / catch_up:.0f} events/s (read from SQLite and folded, {len(sample)} events)"
+        figure(
+            "projection_catch_up_throughput",
+            len(sample) / catch_up,
+            "events/s",
+            note=f"read from SQLite and folded, {len(sample)} events",
         )
 
         best, median = best_ms(oxigraph_query(projection, LISTING), 50)
-        print(f"listing_1_latency_at_{triples // 1000}k_triples: {best:.2f} ms (median {median:.2f})")
+        figure(f"listing_1_latency_at_{triples // 1000}k_triples", best, "ms", note=f"median {median:.2f}", at_most=10)
         best, median = best_ms(oxigraph_query(projection, AGGREGATE), 10)
-        print(f"history_aggregate_at_{triples // 1000}k_triples: {best:.1f} ms (median {median:.1f})")
+        figure(f"history_aggregate_at_{triples // 1000}k_triples", best, "ms", note=f"median {median:.1f}", at_most=300)
 
         subset, count = [], 0
         for recorded in log:
