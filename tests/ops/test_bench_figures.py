@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "ops" / "bench"))
-from figures import figure, parse  # noqa: E402
-from readme_figures import BEGIN, END, rewrite  # noqa: E402
+from figures import figure, parse
+from readme_figures import BEGIN, END, rewrite
 
 
 def _printed(*calls) -> list[str]:
