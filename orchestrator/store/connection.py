@@ -21,7 +21,9 @@ from orchestrator.store.faults import is_infrastructure_error, unavailable
 
 T = TypeVar("T")
 
-_log = get_logger("store.connection")
+
+def _log():  # looked up per use: a failed rollback is rare, and the configuration may change meanwhile
+    return get_logger("store.connection")
 
 
 def _checkout(engine: sa.Engine, url: str, doing: str) -> Any:
@@ -29,6 +31,16 @@ def _checkout(engine: sa.Engine, url: str, doing: str) -> Any:
         return engine.raw_connection()
     except Exception as exc:
         if is_infrastructure_error(exc):
+            raise unavailable(exc, url, doing) from exc
+        raise
+
+
+def _cursor(raw: Any, url: str, doing: str) -> Any:
+    try:
+        return raw.cursor()
+    except Exception as exc:
+        if is_infrastructure_error(exc):
+            raw.invalidate(exc)
             raise unavailable(exc, url, doing) from exc
         raise
 
@@ -61,7 +73,7 @@ def in_transaction(
     """
     raw = _checkout(engine, url, doing)
     try:
-        cursor = raw.cursor()
+        cursor = _cursor(raw, url, doing)
         try:
             begin(cursor)
             result = work(cursor)
@@ -87,7 +99,7 @@ def reading(engine: sa.Engine, dialect: Dialect, work: Callable[[Any], T], *, ur
     reset on return ends the driver's implicit one)."""
     raw = _checkout(engine, url, doing)
     try:
-        cursor = raw.cursor()
+        cursor = _cursor(raw, url, doing)
         try:
             return work(cursor)
         except BaseException as exc:
@@ -107,7 +119,7 @@ def _rollback_quietly(raw: Any, dialect: Dialect, cursor: Any) -> bool:
         dialect.rollback(raw.driver_connection, cursor)
         return True
     except Exception as exc:
-        _log.debug("store.rollback_failed", error=str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc))
+        _log().debug("store.rollback_failed", error=str(exc).strip().splitlines()[0] if str(exc).strip() else repr(exc))
         return False
 
 

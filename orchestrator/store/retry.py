@@ -31,7 +31,9 @@ from orchestrator.log import get_logger
 
 T = TypeVar("T")
 
-_log = get_logger("store.retry")
+
+def _log():  # looked up per use: retries are rare, and the configuration may change meanwhile
+    return get_logger("store.retry")
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,11 +129,11 @@ def retry_unavailable(
         except StoreUnavailable as exc:
             if attempt == len(delays) or (stop is not None and stop.is_set()):
                 counter.gave_up(what)
-                _log.warning("store.retry.gave_up", operation=what, attempts=attempt + 1, error=str(exc))
+                _log().warning("store.retry.gave_up", operation=what, attempts=attempt + 1, error=str(exc))
                 raise
             delay = delays[attempt]
             counter.retried(what)
-            _log.info("store.retry", operation=what, attempt=attempt + 1, wait_s=round(delay, 3), error=str(exc))
+            _log().info("store.retry", operation=what, attempt=attempt + 1, wait_s=round(delay, 3), error=str(exc))
             if stop is not None:
                 if stop.wait(delay):
                     counter.gave_up(what)
