@@ -33,7 +33,8 @@ def commit(
     ]
     if not items:
         return {}
-    return store.append_batch(items, fence=fence, command_id=command_id, correlation_id=correlation_id)
+    positions = store.append_batch(items, fence=fence, command_id=command_id, correlation_id=correlation_id)
+    return {stream: written for (stream, _, _), written in zip(items, positions, strict=True)}
 
 
 __all__ = ["commit"]

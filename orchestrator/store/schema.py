@@ -91,3 +91,14 @@ live_state = sa.Table(
     sa.Column("payload", sa.Text(), nullable=False),
     sa.Column("updated_at", sa.Float(), nullable=False),
 )
+
+#: Streams that have ended: the position and type of the event that ended each (`Event.ends_stream`).
+#: The append transaction reads it to refuse anything after a stream's end and writes it when an
+#: append carries an end event (`orchestrator.store.sql`).
+stream_ends = sa.Table(
+    "stream_ends",
+    metadata,
+    sa.Column("stream_id", sa.String(200), primary_key=True),
+    sa.Column("position", sa.BigInteger(), nullable=False),
+    sa.Column("event_type", sa.String(100), nullable=False),
+)

@@ -1,7 +1,7 @@
 """The live_state table: the newest value of a named piece of live state (the world's clock and poses).
 
-Revision ID: 0003_live_state
-Revises: 0002_leases
+Revision ID: 0004_live_state
+Revises: 0003_stream_ends
 Create Date: 2026-12-16
 """
 
@@ -10,8 +10,8 @@ from __future__ import annotations
 import sqlalchemy as sa
 from alembic import op
 
-revision = "0003_live_state"
-down_revision = "0002_leases"
+revision = "0004_live_state"
+down_revision = "0003_stream_ends"
 branch_labels = None
 depends_on = None
 
