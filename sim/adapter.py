@@ -2,13 +2,16 @@
 
 `SimAdapter(fleet)` checks each call (action, ports, robot and location names)
 and turns it into a fleet job; `advance` / `run_until` move the simulation on,
-so the orchestrator's ticks and the simulator stay in lockstep. It adds no
-behaviour of its own beyond validation: outcomes come from `sim.fleet`.
+so the orchestrator's ticks and the simulator stay in lockstep. `snapshot` /
+`SimAdapter.restore` carry the fleet's snapshot and the handle numbering over to
+another process. It adds no behaviour of its own beyond validation: outcomes come
+from `sim.fleet`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 from orchestrator.robot import (
     ActionHandle,
@@ -18,8 +21,10 @@ from orchestrator.robot import (
     check_action,
 )
 from sim.fleet import Fleet, Job
+from sim.gridmap import OccupancyGrid
 from sim.scenario import load_scenario
 from sim.specs import Scenario
+from sim.statecodec import Reader, SnapshotError
 from sim.trace import TraceRecord, TraceWriter
 
 # What the world tells the orchestrator on its own; action results come from `poll`.
@@ -44,6 +49,32 @@ class SimAdapter:
         """An adapter over a fresh fleet of a shipped scenario name, a path, or a Scenario."""
         spec = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         return cls(Fleet(spec, seed, trace=TraceWriter() if trace else None))
+
+    def snapshot(self) -> dict[str, Any]:
+        """The fleet's snapshot and the next handle number (JSON data)."""
+        return {"fleet": self.fleet.snapshot(), "next_handle": self._next_id}
+
+    @classmethod
+    def restore(
+        cls,
+        scenario: Scenario,
+        snapshot: dict[str, Any],
+        *,
+        grid: OccupancyGrid | None = None,
+        trace: TraceWriter | None = None,
+    ) -> SimAdapter:
+        """An adapter over the restored fleet; each robot's last handle polls and halts as before.
+
+        Handles of jobs that a later action of the same robot had replaced are not kept.
+        """
+        r = Reader(snapshot)
+        if not isinstance(snapshot, dict):
+            raise SnapshotError(f"snapshot: expected a JSON object, got {type(snapshot).__name__}")
+        adapter = cls(Fleet.restore(scenario, r["fleet"].value, grid=grid, trace=trace))
+        adapter._jobs = {job.handle.id: job for job in adapter.fleet.jobs.values()}
+        last = max(adapter._jobs, default=0)
+        adapter._next_id = r["next_handle"].int(min_value=last + 1)
+        return adapter
 
     def observations(self, kinds: tuple[str, ...] = OBSERVATION_KINDS) -> list[TraceRecord]:
         """Trace records of `kinds` produced since the last call, in order (the fleet needs a trace).

@@ -43,6 +43,10 @@ class RobotIndex:
         """Publish a robot's new state."""
         self.x[slot], self.y[slot], self.th[slot], self.v[slot] = x, y, th, v
 
+    def published(self, slot: int) -> tuple[float, float, float, float]:
+        """(x, y, theta, v) a robot last published."""
+        return float(self.x[slot]), float(self.y[slot]), float(self.th[slot]), float(self.v[slot])
+
     def _drop(self, mask: np.ndarray, exclude: str | None) -> np.ndarray:
         slot = self.slot.get(exclude) if exclude is not None else None
         if slot is not None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sim.shapes import Rect
+from sim.statecodec import Reader
 from sim.yamlspec import Spec
 
 # type -> {field: kind}; kinds: a name category (robot, corridor, ...), "rect", "seconds",
@@ -54,6 +55,35 @@ class Fault:
         if self.component_type is not None:
             extra.append(f"type={self.component_type}")
         return " ".join([self.type, self.target, *extra])
+
+    def as_data(self) -> dict:
+        """The fault as JSON data (a scheduled fault's event argument)."""
+        return {
+            "at": self.at,
+            "type": self.type,
+            "target": self.target,
+            "rect": None if self.rect is None else self.rect.as_list(),
+            "duration": self.duration,
+            "level": self.level,
+            "component_type": self.component_type,
+            "line": self.line,
+        }
+
+    @staticmethod
+    def from_data(r: Reader) -> Fault:
+        """The fault `as_data` wrote; SnapshotError names a bad field."""
+        rect = r["rect"]
+        values = [v.number() for v in rect.list(4)] if not rect.is_null else None
+        return Fault(
+            at=r["at"].number(),
+            type=r["type"].one_of(FAULT_TYPES),
+            target=r["target"].str(),
+            rect=None if values is None else Rect(*values),
+            duration=r["duration"].opt_number(),
+            level=r["level"].opt_number(),
+            component_type=r["component_type"].opt_str(),
+            line=r["line"].int(),
+        )
 
 
 def parse_rect(spec: Spec) -> Rect:

@@ -3,62 +3,48 @@
 `Fleet` owns the scheduler and advances only when asked (`run_until`). Robots
 that navigate get a control step every DT on a shared tick aligned to multiples
 of DT; robots that wait (loading, docked, idle) cost nothing. Actions are jobs
-started by `begin` and finished by events; `sim.adapter.SimAdapter` wraps this
-in the robot action interface. No wall clock is read here.
+(`sim.jobs`) started by `begin` and finished by events; `sim.adapter.SimAdapter`
+wraps this in the robot action interface. Every pending event is data dispatched
+to a handler registered by its owner, so `snapshot()` writes the whole simulation
+out and `Fleet.restore` continues it bit for bit. No wall clock is read here.
 """
 
 from __future__ import annotations
 
+import copy
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
+from typing import Any
 
-from orchestrator import fmath
 from orchestrator.robot import (
-    HUMAN_ROBOT_INTERACTION_FAILURES,
-    MECHANICAL_ERROR,
     NETWORK_OUTAGE,
-    PERCEPTION_FAILURES,
     SOFTWARE_ERROR,
     ActionHandle,
     ActionResult,
     ActionStatus,
 )
+from sim import snapshot as envelope
+from sim.actions import DOCK_TIME, JOB_TIMER, FleetActions
 from sim.faults import Fault
 from sim.gridmap import OccupancyGrid
 from sim.injector import inject
 from sim.inventory import Inventory, InventoryChange
+from sim.jobs import Job
 from sim.kernel import EventHandle, Scheduler
-from sim.operators import LOAD, UNLOAD, Operator, Outcome, Request
+from sim.operators import Operator
 from sim.robot import NavState, Robot, RobotParams
 from sim.shapes import Rect
 from sim.specs import Scenario
+from sim.statecodec import Reader
 from sim.trace import TraceWriter
 from sim.world import World
 
 DT = 0.1  # control period, seconds
-UNDOCK_TIME = 2.0
-DOCK_TIME = 3.0
-DOCK_TOLERANCE = 0.5  # metres from a dock location for `dock` to find the station
-AT_LOCATION_TOLERANCE = 0.6  # metres from a location for loading and unloading
-BACK_UP = 0.3  # metres reversed by back_up_and_clear
-RECOVERY_TIME = {"relocalise": 5.0, "back_up_and_clear": 3.0, "restart_software": 20.0}
-RUNNING = ActionResult(ActionStatus.RUNNING)
+# The fleet's event handlers (names in the scheduler's queue and in snapshots; JOB_TIMER is the actions').
+CONTROL_TICK, SAMPLE_POSES, FAULT = "fleet:control_tick", "fleet:sample_poses", "fleet:fault"
 
 
-@dataclass(slots=True, eq=False)
-class Job:
-    """One started action and how to stop it."""
-
-    handle: ActionHandle
-    started: float
-    result: ActionResult = RUNNING
-    stop: Callable[[], None] | None = field(default=None, repr=False)
-    #: What a navigating job does on arrival instead of finishing (dock: dock there).
-    on_arrival: Callable[[], None] | None = field(default=None, repr=False)
-
-
-class Fleet:
+class Fleet(FleetActions):
     """The simulated lab or warehouse: call `begin`/`halt` for actions and `run_until` to advance."""
 
     def __init__(
@@ -70,6 +56,32 @@ class Fleet:
         grid: OccupancyGrid | None = None,
         robot_params: RobotParams | None = None,
     ) -> None:
+        self._build(scenario, seed, trace, grid, robot_params)
+        for rect in self.walls.values():
+            self.world.set_static_rect(rect.x0, rect.y0, rect.x1, rect.y1, True)
+        for name, rect in scenario.obstacles.items():
+            self.place_obstacle(name, rect)
+        for spec in scenario.robots:
+            robot = self.robots[spec.name]
+            if spec.docked:
+                robot.dock(0.0)
+            if spec.battery < 1.0:
+                robot.drain(1.0 - spec.battery, 0.0)
+        for fault in sorted(scenario.faults, key=lambda f: f.at):  # stable: file order among equal times
+            self.sched.schedule(fault.at, FAULT, fault.as_data())
+        if trace is not None:
+            self._emit_meta()
+            self.sched.schedule(0.0, SAMPLE_POSES)
+
+    def _build(
+        self,
+        scenario: Scenario,
+        seed: int,
+        trace: TraceWriter | None,
+        grid: OccupancyGrid | None,
+        robot_params: RobotParams | None,
+    ) -> None:
+        """Everything a fresh and a restored fleet share: the parts, in their initial state."""
         self.scenario = scenario
         self.seed = int(seed)
         self.sched = Scheduler(self.seed)
@@ -77,25 +89,18 @@ class Fleet:
         self.grid = grid if grid is not None else OccupancyGrid.load(scenario.map_file)
         self.world = World(self.grid)
         self.walls = dict(scenario.walls)  # where each movable wall stands now
-        for rect in self.walls.values():
-            self.world.set_static_rect(rect.x0, rect.y0, rect.x1, rect.y1, True)
-        for name, rect in scenario.obstacles.items():
-            self.place_obstacle(name, rect)
         for person in scenario.people:
             self.world.add_person(person.name, person.waypoints, person.speed, person.start, person.radius, person.loop)
         self.inventory = Inventory(((i.id, i.type, i.location) for i in scenario.items), scenario.catalogue)
-        self.operators = {o.location: Operator(o, self.sched, self.inventory) for o in scenario.operators}
+        self.operators = {
+            o.location: Operator(o, self.sched, self.inventory, self._operator_done) for o in scenario.operators
+        }
         self.operator_by_name = {o.name: o for o in self.operators.values()}
-        base = robot_params or RobotParams()
+        self.robot_params = base = robot_params or RobotParams()
         self.robots: dict[str, Robot] = {}
         for spec in scenario.robots:
             params = replace(base, **dict(spec.params)) if spec.params else base
-            robot = Robot(spec.name, params, (spec.pose.x, spec.pose.y, spec.pose.theta), self.world)
-            if spec.docked:
-                robot.dock(0.0)
-            if spec.battery < 1.0:
-                robot.drain(1.0 - spec.battery, 0.0)
-            self.robots[spec.name] = robot
+            self.robots[spec.name] = Robot(spec.name, params, (spec.pose.x, spec.pose.y, spec.pose.theta), self.world)
         self.jobs: dict[str, Job] = {}  # the running job of each robot
         self.network_down_until: dict[str, float] = {}
         self.software_failed: set[str] = set()
@@ -103,11 +108,49 @@ class Fleet:
         self.control_steps = 0  # robot control steps run so far (waiting robots add none)
         self._tick: EventHandle | None = None
         self._last_pose: dict[str, tuple] = {}
-        for fault in sorted(scenario.faults, key=lambda f: f.at):  # stable: file order among equal times
-            self.sched.schedule(fault.at, self.apply_fault, fault)
-        if trace is not None:
-            self._emit_meta()
-            self.sched.schedule(0.0, self._sample_poses)
+        self._identity_cache: dict[str, Any] | None = None
+        for name, handler in (
+            (CONTROL_TICK, self._control_tick),
+            (SAMPLE_POSES, self._sample_poses),
+            (FAULT, self._scheduled_fault),
+            (JOB_TIMER, self._job_timer),
+        ):
+            self.sched.register(name, handler)
+
+    # -- snapshots ------------------------------------------------------------------------
+
+    def snapshot(self) -> dict[str, Any]:
+        """The whole simulation as JSON data (`sim.snapshot`); `Fleet.restore` continues it exactly.
+
+        Take it between calls, not from inside an event. People and the map are not in
+        it: they come from the scenario (and grid) given to `restore`.
+        """
+        return envelope.take(self)
+
+    @classmethod
+    def restore(
+        cls,
+        scenario: Scenario,
+        snapshot: dict[str, Any],
+        *,
+        grid: OccupancyGrid | None = None,
+        trace: TraceWriter | None = None,
+    ) -> Fleet:
+        """The fleet a `snapshot()` was taken of, continuing from that instant.
+
+        `scenario` (and `grid`, for a generated map) must be the ones the snapshot's fleet
+        ran. `trace` receives the records from here on (no `meta` record: the run goes on);
+        poses are sampled on if the snapshotted fleet sampled them. SnapshotError names
+        what is wrong: another schema, a changed digest, another scenario or map, a
+        missing or malformed field.
+        """
+        return envelope.restore(cls, scenario, snapshot, grid=grid, trace=trace)
+
+    def _identity(self) -> dict[str, Any]:
+        """What a snapshot checks the scenario and map by (computed once)."""
+        if self._identity_cache is None:
+            self._identity_cache = envelope.identity(self.scenario, self.grid)
+        return copy.deepcopy(self._identity_cache)
 
     # -- clock -------------------------------------------------------------------------
 
@@ -151,8 +194,8 @@ class Fleet:
     ) -> None:
         if job.result.done:
             return
-        if job.stop is not None:
-            job.stop()
+        if job.phase:
+            self._stop(job)
         if halted:
             status = ActionStatus.HALTED
         else:
@@ -173,149 +216,12 @@ class Fleet:
             **data,
         )
 
-    def _after(self, job: Job, delay: float, effect: Callable[[], None] | None = None) -> None:
-        """Finish `job` successfully after `delay` seconds, running `effect` first."""
-
-        def done() -> None:
-            if job.result.done:
-                return
-            if effect is not None:
-                effect()
-            self._finish(job)
-
-        timer = self.sched.schedule_in(delay, done)
-        job.stop = lambda: self.sched.cancel(timer)
-
-    def _start_undock(self, job: Job) -> None:
-        robot = self.robots[job.handle.robot]
-        if not robot.docked:
-            self._finish(job, detail="already undocked")
-            return
-        self._after(job, UNDOCK_TIME, lambda: robot.undock(self.now))
-
-    def _start_dock(self, job: Job) -> None:
-        robot = self.robots[job.handle.robot]
-        if robot.docked:
-            self._finish(job, detail="already docked")
-            return
-        dock = self._nearest(robot, "dock")
-        if dock is None:
-            self._finish(job, PERCEPTION_FAILURES, "docking station not detected (no dock in the scenario)")
-            return
-        if dock[1] <= DOCK_TOLERANCE:
-            self._after(job, DOCK_TIME, lambda: robot.dock(self.now))
-            return
-        # Away from the station (Fig. 6 docks right after unloading): drive back to it first.
-        pose = self.scenario.locations[dock[0]].pose
-        status = robot.start_navigation((pose.x, pose.y), self.now)
-        if status.state is NavState.FAILED:
-            self._finish(job, status.failure_kind, f"no way back to {dock[0]}: {status.detail}")
-            return
-        job.on_arrival = lambda: self._after(job, DOCK_TIME, lambda: robot.dock(self.now))
-        self._record_path(robot.name)
-        job.stop = robot.cancel_navigation
-        self._moving[robot.name] = job
-        self._ensure_tick()
-
-    def _start_move_base(self, job: Job) -> None:
-        name = job.handle.robot
-        robot = self.robots[name]
-        destination = self.scenario.locations[job.handle.arg("destination")].pose
-        if robot.docked:
-            self._finish(job, SOFTWARE_ERROR, f"{name} is docked: undock first")
-            return
-        if robot.battery_at(self.now) <= 0.0:
-            self._finish(job, MECHANICAL_ERROR, f"{name}'s battery is empty")
-            return
-        status = robot.start_navigation((destination.x, destination.y), self.now)
-        if status.state is NavState.FAILED:
-            self._finish(job, status.failure_kind, status.detail)
-            return
-        self._record_path(name)
-        job.stop = robot.cancel_navigation
-        self._moving[name] = job
-        self._ensure_tick()
-
-    def _start_wait_until_loading(self, job: Job) -> None:
-        self._operator_request(job, LOAD)
-
-    def _start_wait_until_unload(self, job: Job) -> None:
-        self._operator_request(job, UNLOAD)
-
-    def _operator_request(self, job: Job, kind: str) -> None:
-        h = job.handle
-        location = h.arg("l")
-        robot = self.robots[h.robot]
-        loc = self.scenario.locations[location].pose
-        distance = fmath.dist(robot.pose[:2], (loc.x, loc.y))
-        if distance > AT_LOCATION_TOLERANCE:
-            self._finish(job, SOFTWARE_ERROR, f"{h.robot} is {distance:.2f} m from {location}, not at it")
-            return
-        operator = self.operators.get(location)
-        if operator is None:
-            self._finish(job, HUMAN_ROBOT_INTERACTION_FAILURES, f"no operator works at {location}")
-            return
-        quantity = int(dict(h.args).get("quantity", "1"))
-
-        def done(outcome: Outcome) -> None:
-            job.stop = None
-            for change in outcome.changes:
-                self.record_change(change)
-            self._finish(
-                job,
-                outcome.failure_kind,
-                outcome.detail,
-                components=list(outcome.components),
-                requested=outcome.requested,
-                operator=outcome.operator,
-            )
-
-        request = Request(kind, h.robot, h.arg("o"), quantity, done)
-        job.stop = lambda: operator.withdraw(request)
-        operator.submit(request)
-
-    def _start_relocalise(self, job: Job) -> None:
-        robot = self.robots[job.handle.robot]
-        self._after(job, RECOVERY_TIME["relocalise"], robot.relocalise)
-
-    def _start_back_up_and_clear(self, job: Job) -> None:
-        robot = self.robots[job.handle.robot]
-        self._after(job, RECOVERY_TIME["back_up_and_clear"], lambda: self._back_up(robot))
-
-    def _start_restart_software(self, job: Job) -> None:
-        name = job.handle.robot
-        self._after(job, RECOVERY_TIME["restart_software"], lambda: self.software_failed.discard(name))
-
-    def _back_up(self, robot: Robot) -> None:
-        """Reverse up to BACK_UP metres along the heading while the footprint stays clear."""
-        x, y, theta = robot.pose
-        for distance in (BACK_UP, BACK_UP / 2):
-            s, c = fmath.sincos(theta)
-            bx, by = x - distance * c, y - distance * s
-            if self.world.collision(bx, by, robot.radius, self.now, exclude_robot=robot.name) is None:
-                robot.teleport((bx, by, theta))
-                return
-
-    def location_of(self, robot: str) -> str | None:
-        """The named location the robot stands at (within AT_LOCATION_TOLERANCE), or None."""
-        nearest = self._nearest(self.robots[robot], None)
-        return nearest[0] if nearest is not None and nearest[1] <= AT_LOCATION_TOLERANCE else None
-
-    def _nearest(self, robot: Robot, kind: str | None) -> tuple[str, float] | None:
-        best = None
-        for loc in self.scenario.locations.values():
-            if kind is None or loc.kind == kind:
-                d = fmath.dist(robot.pose[:2], (loc.pose.x, loc.pose.y))
-                if best is None or d < best[1]:
-                    best = (loc.name, d)
-        return best
-
     # -- control loop --------------------------------------------------------------------
 
     def _ensure_tick(self) -> None:
         if self._tick is None:
             k = math.floor(self.now / DT + 1e-9) + 1
-            self._tick = self.sched.schedule(k * DT, self._control_tick, k)
+            self._tick = self.sched.schedule(k * DT, CONTROL_TICK, k)
 
     def _control_tick(self, k: int) -> None:
         self._tick = None
@@ -329,26 +235,28 @@ class Fleet:
             path = robot.path
             status = robot.control_step(now, DT)
             if status.state is NavState.ARRIVED:
-                job.stop = None
-                if job.on_arrival is not None:
+                job.phase = ""
+                if job.then == "dock":
                     self._moving.pop(name, None)
-                    arrived, job.on_arrival = job.on_arrival, None
-                    arrived()
+                    self._after(job, DOCK_TIME, "dock")
                 else:
                     self._finish(job)
             elif status.state is NavState.FAILED:
-                job.stop = None
+                job.phase = ""
                 self._finish(job, status.failure_kind, status.detail)
             elif robot.path is not path:
                 self._record_path(name)
         if self._moving:
-            self._tick = self.sched.schedule((k + 1) * DT, self._control_tick, k + 1)
+            self._tick = self.sched.schedule((k + 1) * DT, CONTROL_TICK, k + 1)
 
     # -- faults ---------------------------------------------------------------------------
 
     def apply_fault(self, fault: Fault) -> None:
         """Make a fault happen now (the schedule calls this at `fault.at`; tests may call it directly)."""
         inject(self, fault)
+
+    def _scheduled_fault(self, data: dict[str, Any]) -> None:
+        self.apply_fault(Fault.from_data(Reader(data)))
 
     def place_obstacle(self, name: str, r: Rect) -> None:
         """Put a movable box covering rectangle r into the world."""
@@ -418,4 +326,4 @@ class Fleet:
                     localised=robot.localised,
                     docked=robot.docked,
                 )
-        self.sched.schedule_in(self.scenario.pose_period, self._sample_poses)
+        self.sched.schedule_in(self.scenario.pose_period, SAMPLE_POSES)

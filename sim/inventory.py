@@ -2,7 +2,8 @@
 
 Each holder (location or robot name) keeps its components in insertion order, so
 picks are deterministic. `pick` resolves a requested component the way an
-operator would: the named one if it is there, else one of the same type. It only
+operator would: the named one if it is there, else one of the same type. Its state
+is a snapshot of what moved since the start (`state` / `load_state`). It only
 answers and moves; timing and refusal belong to `sim.operators`.
 """
 
@@ -12,6 +13,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from orchestrator.robot import OBJECT_NOT_FOUND, STOCKOUTS
+from sim.statecodec import Reader
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +47,7 @@ class Inventory:
                 raise ValueError(f"component {component!r} is listed twice")
             self._type[component] = component_type
             self._put(component, holder)
+        self._initial = {holder: tuple(held) for holder, held in self._held.items()}
 
     def _put(self, component: str, holder: str) -> None:
         self._holder[component] = holder
@@ -117,3 +120,51 @@ class Inventory:
         return [
             self.move(c, None) for c in self.at(holder) if component_type is None or self._type[c] == component_type
         ]
+
+    # -- snapshots -----------------------------------------------------------------------
+
+    def state(self) -> dict[str, dict[str, list[str]]]:
+        """What differs from the initial holdings, per holder: {"gone": [...], "added": [...]}.
+
+        A holder's components are always its initial ones that never left (in their
+        initial order) followed by those that arrived since (in arrival order), so the
+        components gone from the first part and the whole second part say it exactly.
+        """
+        out: dict[str, dict[str, list[str]]] = {}
+        for holder in sorted(self._held):
+            now = list(self._held[holder])
+            initial = self._initial.get(holder, ())
+            if len(now) == len(initial) and now == list(initial):
+                continue
+            position = {c: i for i, c in enumerate(initial)}
+            kept, last = 0, -1
+            for c in now:
+                i = position.get(c, -1)
+                if i <= last:
+                    break
+                kept, last = kept + 1, i
+            stayed = set(now[:kept])
+            out[holder] = {"gone": [c for c in initial if c not in stayed], "added": now[kept:]}
+        return out
+
+    def load_state(self, r: Reader) -> None:
+        """Take a `state` back (on an inventory built from the same items and catalogue)."""
+        holdings = {holder: list(held) for holder, held in self._initial.items()}
+        for holder, change in r.items():
+            initial = self._initial.get(holder, ())
+            gone = change["gone"].strs()
+            unknown = sorted(set(gone) - set(initial))
+            if unknown:
+                raise change["gone"].error(f"{', '.join(unknown)} did not start at {holder}")
+            gone_set = set(gone)
+            holdings[holder] = [c for c in initial if c not in gone_set] + change["added"].strs()
+        holder_of: dict[str, str] = {}
+        for holder, components in holdings.items():
+            for c in components:
+                if c not in self._type:
+                    raise r.error(f"unknown component {c!r} at {holder}")
+                if c in holder_of:
+                    raise r.error(f"component {c!r} is both at {holder_of[c]} and at {holder}")
+                holder_of[c] = holder
+        self._holder = holder_of
+        self._held = {holder: dict.fromkeys(components) for holder, components in holdings.items()}

@@ -7,7 +7,9 @@ linearised dynamics and the bounds with vectorised numpy and calls
 It does not plan, smooth or check obstacles: it tracks what it is given. The
 reference brings cos and sin of its headings (`sim.refpath.RefPath.window`), so a
 step does only IEEE-exact arithmetic besides OSQP's own (portable: sqrt and fmod are
-its only libm calls, and no CPU dispatch).
+its only libm calls, and no CPU dispatch). `warm_state()` / `LtvMpc.restored` carry the
+solver's adaptive rho and warm start over to a fresh solver, so a restored controller
+continues bit for bit.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import osqp
 import scipy.sparse as sp
 
 from orchestrator import fmath
+from sim.statecodec import Reader, SnapshotError, floats_b64
 
 _OK = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)  # needs osqp >= 1.0
 
@@ -174,6 +177,14 @@ class LtvMpc:
         self._xs, self._ys = np.zeros(n), np.zeros(m)
         self._shift_x, self._shift_y = self._shift_maps()
         self._pending_warm = False
+        # Enough to rebuild OSQP's iterates on a fresh solver (warm_state): rho after the last
+        # solve; and since the last solve that succeeded, the rho and warm start the first
+        # failed one began from and the update() arguments of every failed one.
+        self._rho = float(p.rho)
+        self._warmed = False  # the last update() applied the shifted warm start
+        self._update_args: tuple[np.ndarray, ...] = ()
+        self._failed: list[tuple[np.ndarray, ...]] = []
+        self._failed_from: tuple[float, bool] = (self._rho, False)
         # The wrapper's update()/solve() cost about a third of a step (clipping, a results
         # namespace per call); with fast=True we call its compiled solver object directly,
         # when it has the methods the wrapper itself calls. Same solver, same numbers.
@@ -188,6 +199,7 @@ class LtvMpc:
         heading, and the reference inputs, along the horizon; residual: (N, 3)
         f(xr_k, ur_k) - xr_{k+1}; u_prev: (2,) last applied input.
         """
+        self._update_args = (e0, c, s, v_ref, w_ref, residual, u_prev)
         dt = self.p.dt
         Ax = self._Ax
         Ax[self._pos["a02"]] = -dt * v_ref * s
@@ -212,6 +224,7 @@ class LtvMpc:
             ext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
         else:
             self.solver.update(Ax=Ax, l=l, u=u)
+        self._warmed = self._pending_warm
         if self._pending_warm:
             (ext or self.solver).warm_start(self._xs, self._ys)
             self._pending_warm = False
@@ -219,18 +232,27 @@ class LtvMpc:
     def solve(self, v_ref0: float, w_ref0: float) -> MpcResult:
         """Solve the updated QP; the input is reference plus the first deviation."""
         ext = self._ext
+        rho_before = self._rho
         if ext is not None:
             ext.solve()
             info, x, y = ext.info, ext.solution.x, ext.solution.y
         else:
             res = self.solver.solve(raise_error=False)
             info, x, y = res.info, res.x, res.y
+        if info.rho_updates:  # counted per solve (every update resets OSQP's info)
+            self._rho = float(self.solver._solver.get_settings().rho)
         ok = info.status_val in _OK
         if ok:
+            self._failed = []
             self._warm_shifted(x, y)
             du = x[self._du0]
             v, w = v_ref0 + float(du[0]), w_ref0 + float(du[1])
         else:
+            # OSQP goes on from this solve's own iterates, which it does not expose: keep
+            # what re-makes them (warm_state replays the failed solves on a fresh solver).
+            if not self._failed:
+                self._failed_from = (rho_before, self._warmed)
+            self._failed.append(self._update_args)
             v, w = v_ref0, w_ref0
         return MpcResult(v, w, ok, int(info.iter), float(info.solve_time))
 
@@ -268,6 +290,74 @@ class LtvMpc:
         residual[:, 2] = th + dt * w - thr[1:]
         self.update(e0, c, s, v, w, residual, np.asarray(u_prev, dtype=float))
         return self.solve(float(vr[0]), float(wr[0]))
+
+    # -- snapshots ---------------------------------------------------------------------------
+
+    def warm_state(self) -> dict:
+        """What a fresh solver needs to go on exactly as this one (JSON data; vectors as base64).
+
+        Normally OSQP's adaptive rho and the shifted primal/dual warm start; after failed
+        solves, the rho and warm start the first one began from and the inputs of each.
+        """
+        if self._failed:
+            rho, warm = self._failed_from
+        else:
+            rho, warm = self._rho, self._pending_warm
+        out: dict = {"rho": rho, "warm": None}
+        if warm:
+            out["warm"] = {"x": floats_b64(self._xs), "y": floats_b64(self._ys)}
+        if self._failed:
+            out["failed"] = [[floats_b64(np.asarray(a, dtype=float).ravel()) for a in args] for args in self._failed]
+        return out
+
+    @staticmethod
+    def read_warm_state(r: Reader, params: MpcParams) -> dict:
+        """A `warm_state()` read back from a snapshot and checked against `params`' sizes."""
+        N = params.horizon
+        n, m = 3 * (N + 1) + 2 * N, 3 + 7 * N
+        rho = r["rho"].float()
+        if not rho > 0:
+            raise r["rho"].error(f"must be positive, got {rho}")
+        out: dict = {"rho": rho, "warm": None}
+        if not r["warm"].is_null:
+            w = r["warm"]
+            w["x"].array(n), w["y"].array(m)
+            out["warm"] = {"x": w["x"].str(), "y": w["y"].str()}
+        if r.has("failed"):
+            out["failed"] = []
+            for item in r["failed"].list():
+                fields = item.list(len(_UPDATE_SIZES))
+                for f, size in zip(fields, _UPDATE_SIZES):
+                    f.array(size(N))
+                out["failed"].append([f.str() for f in fields])
+        return out
+
+    @classmethod
+    def restored(cls, params: MpcParams, warm: dict, fast: bool = True) -> LtvMpc:
+        """A controller that goes on where the one whose (checked) `warm_state()` this is left off."""
+        mpc = cls(params, fast)
+        rho = warm["rho"]
+        if rho != mpc._rho:
+            mpc.solver._solver.update_rho(rho)
+            mpc._rho = float(mpc.solver._solver.get_settings().rho)
+        if warm["warm"] is not None:
+            mpc._xs[:] = Reader(warm["warm"]["x"]).array()
+            mpc._ys[:] = Reader(warm["warm"]["y"]).array()
+            mpc._pending_warm = True
+        N = params.horizon
+        shapes = ((3,), (N,), (N,), (N,), (N,), (N, 3), (2,))
+        for fields in warm.get("failed", ()):
+            args = [Reader(f).array().reshape(shape) for f, shape in zip(fields, shapes)]
+            mpc.update(*args)
+            if mpc.solve(float(args[3][0]), float(args[4][0])).ok:
+                raise SnapshotError(
+                    "snapshot: an MPC solve that failed succeeds when replayed: the warm state is not this controller's"
+                )
+        return mpc
+
+
+# Lengths of update()'s arguments for a horizon N, in order (e0, c, s, v_ref, w_ref, residual, u_prev).
+_UPDATE_SIZES = (lambda N: 3, lambda N: N, lambda N: N, lambda N: N, lambda N: N, lambda N: 3 * N, lambda N: 2)
 
 
 def build_qp_loops(p: MpcParams, e0, c_ref, s_ref, v_ref, w_ref, residual, u_prev):

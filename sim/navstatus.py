@@ -16,6 +16,7 @@ COLLISION_MOVABLE = "CollisionWithMovableObject"
 COLLISION_FIXED = "CollisionWithFixedObject"
 LOCALIZATION = "LocalizationFailures"
 MECHANICAL = "MechanicalError"
+FAILURE_KINDS = (PATH_PLANNING, COLLISION_MOVABLE, COLLISION_FIXED, LOCALIZATION, MECHANICAL)
 
 
 class RobotStateError(OrchestratorError):

@@ -3,7 +3,9 @@ with a speed profile and a time parameterisation.
 
 `RefPath.window(index, n, dt)` gives the MPC its horizon of reference states
 and inputs; `project` finds the robot's nearest sample near the last one
-(O(window), not O(path)). It does not plan or check obstacles beyond fillet clearance.
+(O(window), not O(path)). `recipe()` is what rebuilds the identical path without the
+check grid (the polyline, the fillet radius chosen at each corner, the speed limits);
+`RefPath.from_recipe` does that. It does not plan or check obstacles beyond fillet clearance.
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ import numpy as np
 
 from orchestrator import fmath
 from sim.gridmap import OccupancyGrid
+from sim.statecodec import Reader, SnapshotError
 
 _FILLET_RADII = (1.0, 0.6, 0.35, 0.2, 0.1)
+_RECIPE_LIMITS = ("v_max", "w_max", "a_max", "a_lat", "v_start", "ds")
 
 
 def _arc_points(c: np.ndarray, r: float, a0: float, sweep: float, ds: float) -> np.ndarray:
@@ -49,18 +53,25 @@ def _fillet(p0, p1, p2, r, max_tangent):
 
 
 def round_corners(
-    points: Sequence[tuple[float, float]], check: OccupancyGrid | None, ds: float
-) -> tuple[np.ndarray, np.ndarray]:
+    points: Sequence[tuple[float, float]],
+    check: OccupancyGrid | None,
+    ds: float,
+    radii: Sequence[float | None] | None = None,
+) -> tuple[np.ndarray, np.ndarray, list[float | None]]:
     """Dense (N, 2) samples of the polyline with each corner replaced by the largest fillet
-    (from a fixed list) that fits the segments and keeps `check`'s free space; and the
-    signed curvature of each sample.
+    (from a fixed list) that fits the segments and keeps `check`'s free space; the
+    signed curvature of each sample; and the radius chosen at each corner (None: a sharp
+    corner). Given `radii` (one per corner, as returned before) it uses those instead of searching.
     """
     pts = [np.asarray(p, dtype=float) for p in points]
     pts = [p for i, p in enumerate(pts) if i == 0 or _norm(p - pts[i - 1]) > 1e-9]
     if len(pts) == 1:
-        return np.array([pts[0], pts[0]]), np.zeros(2)
+        return np.array([pts[0], pts[0]]), np.zeros(2), []
+    if radii is not None and len(radii) != len(pts) - 2:
+        raise ValueError(f"{len(radii)} fillet radii for a polyline with {len(pts) - 2} corners")
     chunks: list[np.ndarray] = []
     curv: list[np.ndarray] = []
+    chosen_radii: list[float | None] = []
     cursor = pts[0]
     for i in range(1, len(pts) - 1):
         p0, p1, p2 = pts[i - 1], pts[i], pts[i + 1]
@@ -68,14 +79,17 @@ def round_corners(
         room_out = _norm(p2 - p1) * (0.5 if i < len(pts) - 2 else 1.0)
         room_in = min(room_in, _norm(p1 - cursor))
         chosen = None
-        for r in _FILLET_RADII:
+        for r in _FILLET_RADII if radii is None else (() if radii[i - 1] is None else (radii[i - 1],)):
             f = _fillet(p0, p1, p2, r, min(room_in, room_out))
             if f is None:
+                if radii is not None:
+                    raise ValueError(f"a fillet of radius {r} does not fit corner {i} of the polyline")
                 continue
             arc = _arc_points(f[2], r, f[3], f[4], ds)
-            if check is None or bool(check.free_mask(arc[:, 0], arc[:, 1]).all()):
+            if radii is not None or check is None or bool(check.free_mask(arc[:, 0], arc[:, 1]).all()):
                 chosen = (f, arc, r)
                 break
+        chosen_radii.append(None if chosen is None else chosen[2])
         if chosen is None:
             end = p1
             seg = _segment(cursor, end, ds)
@@ -93,7 +107,7 @@ def round_corners(
     curv.append(np.zeros(len(seg)))
     xy = np.vstack([c if k == 0 else c[1:] for k, c in enumerate(chunks)])
     kappa = np.concatenate([c if k == 0 else c[1:] for k, c in enumerate(curv)])
-    return xy, kappa
+    return xy, kappa, chosen_radii
 
 
 def _segment(a: np.ndarray, b: np.ndarray, ds: float) -> np.ndarray:
@@ -116,8 +130,19 @@ class RefPath:
         v_start: float = 0.0,
         check: OccupancyGrid | None = None,
         ds: float = 0.02,
+        radii: Sequence[float | None] | None = None,
     ) -> None:
-        xy, kappa = round_corners(points, check, ds)
+        xy, kappa, chosen = round_corners(points, check, ds, radii)
+        self._recipe = {
+            "points": [float(c) for p in points for c in (p[0], p[1])],
+            "radii": chosen,
+            "v_max": float(v_max),
+            "w_max": float(w_max),
+            "a_max": float(a_max),
+            "a_lat": float(a_lat),
+            "v_start": float(v_start),
+            "ds": float(ds),
+        }
         d = fmath.hypot_array(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
         keep = np.concatenate(([True], d > 1e-9))
         xy, kappa = xy[keep], kappa[keep]
@@ -145,6 +170,40 @@ class RefPath:
 
     def __len__(self) -> int:
         return len(self.s)
+
+    def recipe(self) -> dict:
+        """What `from_recipe` needs to rebuild this path bit for bit, as JSON data."""
+        r = self._recipe
+        return {**r, "points": list(r["points"]), "radii": list(r["radii"])}
+
+    @staticmethod
+    def read_recipe(r: Reader) -> dict:
+        """A `recipe()` read back from a snapshot and checked; SnapshotError names a bad field."""
+        flat = r["points"].floats()
+        if not flat or len(flat) % 2:
+            raise r["points"].error(f"expected x, y pairs of at least one point, got {len(flat)} numbers")
+        radii = [item.opt_float() for item in r["radii"].list()]
+        if len(radii) > max(0, len(flat) // 2 - 2) or any(x is not None and not x > 0 for x in radii):
+            raise r["radii"].error(
+                f"expected a positive radius or null for each of the polyline's corners, got {radii}"
+            )
+        recipe: dict = {"points": flat, "radii": radii}
+        for key in _RECIPE_LIMITS:
+            value = recipe[key] = r[key].float()
+            if not (value >= 0 if key == "v_start" else value > 0):
+                raise r[key].error(f"must be {'>= 0' if key == 'v_start' else 'positive'}, got {value}")
+        return recipe
+
+    @classmethod
+    def from_recipe(cls, recipe: dict, where: str = "path recipe") -> RefPath:
+        """The path a (checked) recipe describes; SnapshotError if its fillets do not fit its polyline."""
+        flat = recipe["points"]
+        try:
+            return cls(
+                list(zip(flat[0::2], flat[1::2])), radii=recipe["radii"], **{k: recipe[k] for k in _RECIPE_LIMITS}
+            )
+        except ValueError as exc:
+            raise SnapshotError(f"{where}: {exc}") from None
 
     def project(self, x: float, y: float, hint: int, back: int = 25, ahead: int = 150) -> int:
         """Index of the sample nearest (x, y) among those around `hint`."""

@@ -3,7 +3,9 @@
 
 The fleet loop calls `control_step(now, dt)` only while `navigating`; an idle
 robot costs nothing (its battery is brought up to date lazily from sim time).
-It knows no actions or missions: the adapter maps NavStatus onto action results.
+Its whole state (pose, battery, navigation timers, the reference path's recipe, the
+MPC's warm start) is a snapshot: `state()` / `load_state()`. It knows no actions or
+missions: the adapter maps NavStatus onto action results.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from sim.navstatus import (
 )
 from sim.pathplan import plan_path
 from sim.refpath import RefPath
+from sim.robotstate import RobotState
 from sim.world import World
 
 
@@ -80,7 +83,7 @@ _YIELD_TIME = 3.0  # s a robot stands still for another robot that has priority
 _LOCAL_RANGE = 5.0  # m: people and parked robots farther along the path are not planned around
 
 
-class Robot:
+class Robot(RobotState):
     """One robot in a World. Pose is (x, y, theta); velocity is (v, omega)."""
 
     def __init__(
@@ -96,17 +99,40 @@ class Robot:
         self.docked = False
         self.odometer = 0.0
         self.goal: tuple[float, float] | None = None
-        self.path: RefPath | None = None
+        self._path: RefPath | None = None
+        self._path_recipe: dict | None = None  # a restored path not built yet (see `path`)
         self.status = IDLE
         self._mpc: LtvMpc | None = None
+        self._mpc_warm: dict | None = None  # a restored controller not built yet (see _track)
         self._mpc_dt = 0.0
         self._mode = ""
+        # Navigation's bookkeeping; start_navigation and _replan set it before any use.
+        self._watch = (self._x, self._y, float(now))  # where and when progress was last seen
+        self._blocker: tuple[str, str] | None = None
+        self._blocked_since = float(now)
+        self._next_replan = float(now)
+        self._wait_backoff = 0.5
+        self._path_version = -1
+        self._index = 0
+        self._tau = 0.0
         self._slot = world.add_robot(self)
 
     # state ----------------------------------------------------------------------
     @property
     def pose(self) -> tuple[float, float, float]:
         return self._x, self._y, self._th
+
+    @property
+    def path(self) -> RefPath | None:
+        """The reference path tracked (or last tracked); a restored one is rebuilt on first use."""
+        if self._path_recipe is not None:
+            recipe, self._path_recipe = self._path_recipe, None
+            self._path = RefPath.from_recipe(recipe, f"snapshot: the path of robot {self.name}")
+        return self._path
+
+    @path.setter
+    def path(self, value: RefPath | None) -> None:
+        self._path, self._path_recipe = value, None
 
     @property
     def radius(self) -> float:
@@ -171,7 +197,7 @@ class Robot:
         self.goal = (float(goal_xy[0]), float(goal_xy[1]))
         self.status = RUNNING
         self._watch = (self._x, self._y, now)
-        self._blocker: tuple[str, str] | None = None
+        self._blocker = None
         self._blocked_since = now
         self._next_replan = now
         self._wait_backoff = 0.5
@@ -372,7 +398,10 @@ class Robot:
     def _track(self, dt: float) -> None:
         p, path = self.params, self.path
         if self._mpc is None or self._mpc_dt != dt:
-            self._mpc, self._mpc_dt = LtvMpc(p.mpc(dt)), dt
+            warm, self._mpc_warm = self._mpc_warm, None
+            params = p.mpc(dt)
+            self._mpc = LtvMpc(params) if warm is None or self._mpc_dt != dt else LtvMpc.restored(params, warm)
+            self._mpc_dt = dt
         self._index = path.project(self._x, self._y, self._index)
         s_ref = path.s_at(self._tau)
         if s_ref - path.s[self._index] > 0.3:  # fell far behind: re-anchor the reference

@@ -2,7 +2,9 @@
 
 Positions of people are a pure function of sim time (waypoints with speeds);
 boxes and walls change only when told to. The world does not step anything:
-robots register themselves and publish their moves (see sim.bodies).
+robots register themselves and publish their moves (see sim.bodies). Its own state
+(edits of the static map since load, movable objects, the geometry version) is a
+snapshot (`state` / `load_state`); robots and people are not part of it.
 Not a physics engine: contact is circle-vs-circle, circle-vs-box, circle-vs-grid.
 """
 
@@ -18,6 +20,7 @@ from orchestrator import fmath
 from sim.bodies import RobotIndex
 from sim.gridmap import OccupancyGrid
 from sim.navfield import NavFieldCache
+from sim.statecodec import Reader
 
 Contact = tuple[str, str]  # ("fixed" | "movable" | "robot" | "person", name)
 _RANK = {"fixed": 0, "movable": 1, "robot": 2, "person": 3}
@@ -99,6 +102,7 @@ class World:
         self.robots: dict[str, RobotBody] = {}
         self.bodies = RobotIndex()  # robots' published states, for vectorised queries
         self.version = 0
+        self.edits: list[list[float | bool]] = []  # [x0, y0, x1, y1, occupied] applied to the loaded grid
         self._fields: dict[tuple[int, float], NavFieldCache] = {}
         self._still_grids: dict[tuple[int, float], OccupancyGrid] = {}
 
@@ -111,6 +115,7 @@ class World:
     def set_static_rect(self, x0: float, y0: float, x1: float, y1: float, occupied: bool = True) -> None:
         """Make a rectangle of the static map occupied (a wall moved in) or free (taken out)."""
         self._static = self._static.with_rect(x0, y0, x1, y1, occupied)
+        self.edits.append([float(x0), float(y0), float(x1), float(y1), bool(occupied)])
         self.version += 1
 
     def close_region(self, x0: float, y0: float, x1: float, y1: float) -> None:
@@ -179,6 +184,30 @@ class World:
             return self.movables[name]
         except KeyError:
             raise KeyError(f"no movable object named {name!r}") from None
+
+    # snapshots ----------------------------------------------------------------
+    def state(self) -> dict:
+        """Static-map edits, movable objects (in insertion order) and the version, as JSON data."""
+        return {
+            "version": self.version,
+            "edits": [list(e) for e in self.edits],
+            "movables": [[m.name, m.x, m.y, m.r, m.hx, m.hy] for m in self.movables.values()],
+        }
+
+    def load_state(self, r: Reader) -> None:
+        """Replay a `state` on a world just built from the same grid (no edits or movables yet)."""
+        if self.edits or self.movables:
+            raise ValueError("load_state needs a world without edits or movables")
+        for item in r["edits"].list():
+            x0, y0, x1, y1, occupied = item.list(5)
+            self.set_static_rect(x0.float(), y0.float(), x1.float(), y1.float(), occupied.bool())
+        for item in r["movables"].list():
+            name, *numbers = item.list(6)
+            x, y, radius, hx, hy = (n.float() for n in numbers)
+            if not ((radius > 0 and hx == hy == 0) or (radius == 0 and hx > 0 and hy > 0)):
+                raise item.error("a movable is a disc (r > 0) or a box (hx, hy > 0)")
+            self.movables[name.str()] = Movable(name.str(), x, y, radius, hx, hy)
+        self.version = r["version"].int(min_value=len(self.edits))
 
     # queries ------------------------------------------------------------------
     def persistent_grid(self) -> OccupancyGrid:

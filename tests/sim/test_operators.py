@@ -1,7 +1,10 @@
+import json
+
 from sim.inventory import Inventory
 from sim.kernel import Scheduler
 from sim.operators import LOAD, UNLOAD, Operator, Request
 from sim.scenario import OperatorSpec
+from sim.statecodec import Reader
 
 ITEMS = [
     ("box_1", "box", "warehouse_1"),
@@ -11,18 +14,31 @@ ITEMS = [
 ]
 
 
+class Listener:
+    """Collects (time, outcome) per request key, as the fleet's on_done would hear them."""
+
+    def __init__(self):
+        self.sched = None
+        self.done = {}
+
+    def __call__(self, request, outcome):
+        self.done.setdefault(request.key, []).append((self.sched.now, outcome))
+
+
 def make(seed=1, **spec):
     sched = Scheduler(seed)
     inv = Inventory(ITEMS, {"box_9": "box"})
-    op = Operator(OperatorSpec(name="op", location="warehouse_1", **spec), sched, inv)
+    listener = Listener()
+    listener.sched = sched
+    op = Operator(OperatorSpec(name="op", location="warehouse_1", **spec), sched, inv, listener)
+    op.listener = listener
     return sched, inv, op
 
 
 def request(op, kind=LOAD, component="box_1", quantity=1, robot="r1"):
-    done = []
-    req = Request(kind, robot, component, quantity, lambda outcome: done.append((op._sched.now, outcome)))
+    req = Request(kind, robot, component, quantity, ticket=len(op.listener.done) + 1)
     op.submit(req)
-    return req, done
+    return req, op.listener.done.setdefault(req.key, [])
 
 
 def test_loading_moves_the_named_component_onto_the_robot_after_a_drawn_time():
@@ -112,9 +128,34 @@ def test_leaving_mid_service_restarts_it_on_return_and_withdraw_cancels():
     sched, inv, op = make(load_time=(10.0, 10.0))
     req, done = request(op)
     sched.run_until(5.0)
-    op.withdraw(req)
+    op.withdraw(req.robot, req.ticket)
     sched.run_until(100.0)
     assert done == [] and inv.holder_of("box_1") == "warehouse_1" and not op.busy
+
+
+def test_a_restored_operator_serves_its_queue_with_the_same_draws_and_timers():
+    def build(seed=4):
+        sched, inv, op = make(seed, load_time=(10.0, 30.0), patience=50.0)
+        return sched, inv, op
+
+    sched, inv, op = build()
+    request(op, robot="r1")
+    request(op, component="box_2", robot="r2")
+    request(op, component="box_3", robot="r3")
+    sched.run_until(5.0)
+    op.leave(30.0)  # the served request goes back to the queue; patience timers start
+    sched.run_until(12.0)
+    state = json.loads(json.dumps({"op": op.state(), "sched": sched.snapshot(), "inv": inv.state()}))
+    assert len(state["op"]["queue"]) == 3 and not state["op"]["present"]
+    sched2, inv2, op2 = build()
+    inv2.load_state(Reader(state["inv"]))
+    sched2.restore(Reader(state["sched"]))
+    op2.load_state(Reader(state["op"]))
+    for s in (sched, sched2):
+        s.run_until(500.0)
+    assert op2.listener.done == {k: v for k, v in op.listener.done.items() if v}
+    assert [inv.holder_of(c) for c in ("box_1", "box_2", "box_3")] == ["r1", "r2", "r3"]
+    assert inv2.counts() == inv.counts() and op2.state() == op.state()
 
 
 def test_unloading_needs_the_component_on_the_robot():
