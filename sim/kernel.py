@@ -53,6 +53,7 @@ class Scheduler:
         self._rngs: dict[str, np.random.Generator] = {}
         self._handlers: dict[str, Callable[..., Any]] = {}
         self._restored: dict[int, EventHandle] = {}
+        self._seeded: dict[str, dict[str, Any]] = {}  # each generator's state before its first draw
 
     def register(self, name: str, handler: Callable[..., Any]) -> None:
         """Make `name` dispatch to `handler` (e.g. "fleet:control_tick"); each name once."""
@@ -116,6 +117,7 @@ class Scheduler:
         if gen is None:
             seq = np.random.SeedSequence([self.seed, stable_hash(source)])
             gen = self._rngs[source] = np.random.default_rng(seq)
+            self._seeded[source] = gen.bit_generator.state
         return gen
 
     def __len__(self) -> int:
@@ -128,14 +130,19 @@ class Scheduler:
     # -- snapshots -----------------------------------------------------------------------
 
     def snapshot(self) -> dict[str, Any]:
-        """Clock, sequence counter, the live queue entries and every RNG's state, as JSON data."""
+        """Clock, sequence counter, the live queue entries and the state of every RNG that has drawn, as JSON data."""
         live = self.entries()
         return {
             "seed": self.seed,
             "now": self.now,
             "seq": self._seq,
             "queue": [[h.at, h.seq, h.handler, list(h.args)] for h in live],
-            "rngs": {source: _rng_state(gen) for source, gen in self._rngs.items()},
+            # A generator that has not drawn yet is seeded again on restore, the same way.
+            "rngs": {
+                source: _rng_state(gen)
+                for source, gen in self._rngs.items()
+                if gen.bit_generator.state != self._seeded[source]
+            },
         }
 
     def restore(self, state: Reader) -> None:
