@@ -54,6 +54,7 @@ class Scheduler:
         self._handlers: dict[str, Callable[..., Any]] = {}
         self._restored: dict[int, EventHandle] = {}
         self._seeded: dict[str, dict[str, Any]] = {}  # each generator's state before its first draw
+        self._running: EventHandle | None = None  # the entry whose handler runs now
 
     def register(self, name: str, handler: Callable[..., Any]) -> None:
         """Make `name` dispatch to `handler` (e.g. "fleet:control_tick"); each name once."""
@@ -94,7 +95,11 @@ class Scheduler:
             return False
         entry = heapq.heappop(self._queue)
         self.now = entry.at
-        self._handlers[entry.handler](*entry.args)
+        self._running = entry
+        try:
+            self._handlers[entry.handler](*entry.args)
+        finally:
+            self._running = None
         return True
 
     def run_until(self, t: float) -> None:
@@ -131,6 +136,8 @@ class Scheduler:
 
     def snapshot(self) -> dict[str, Any]:
         """Clock, sequence counter, the live queue entries and the state of every RNG that has drawn, as JSON data."""
+        if self._running is not None:  # that entry is off the queue and half done: no state to go on from
+            raise RuntimeError(f"a snapshot is taken between events, not inside the handler {self._running.handler!r}")
         live = self.entries()
         return {
             "seed": self.seed,

@@ -110,6 +110,15 @@ def test_a_restored_scheduler_runs_the_same_events_and_draws_the_same_numbers():
     assert b.snapshot() == a.snapshot()
 
 
+def test_a_snapshot_from_inside_an_event_is_refused():
+    s = Scheduler(seed=1)
+    s.register("peek", s.snapshot)
+    s.schedule(1.0, "peek")
+    with pytest.raises(RuntimeError, match="between events, not inside the handler 'peek'"):
+        s.run_until(2.0)
+    assert s.snapshot()["now"] == 1.0
+
+
 def test_a_scheduler_snapshot_with_an_unknown_handler_or_another_seed_is_refused():
     a, _ = recording(seed=3)
     a.schedule(2.0, "note", "x")
