@@ -73,7 +73,7 @@ TIMED_OUT = (TRANSLATE_OUT_OF_TIME, SEARCH_OUT_OF_TIME, SEARCH_OUT_OF_MEMORY_AND
 # passes the negative signal number on, which the shell sees as 256 - 24.
 KILLED_BY_CPU_LIMIT = (-signal.SIGXCPU, 256 - signal.SIGXCPU)
 # beyond the planner's own limit, how long the driver may take to stop before it is killed
-_BACKSTOP_GRACE = 10.0
+BACKSTOP_GRACE = 10.0
 
 
 def deterministic_env() -> dict[str, str]:
@@ -99,9 +99,16 @@ def fast_downward_version() -> str:
     """The driver's version line, e.g. "Fast Downward 26.6 (git revision [release]: 7ea275526)"."""
     driver = downward_dir() / "fast-downward.py"
     result = subprocess.run([sys.executable, str(driver), "--version"], capture_output=True, text=True, timeout=60)
-    lines = [line.strip() for line in result.stdout.splitlines() if line.strip()]
-    if result.returncode != 0 or not lines:
+    if result.returncode != 0 or not result.stdout.strip():
         raise PlanningError(f"{driver} --version failed: {result.stderr.strip()[-300:]}")
+    return version_from_report(result.stdout.splitlines())
+
+
+def version_from_report(report: list[str]) -> str:
+    """The version string from the lines `--version` prints (the driver's `report_version`)."""
+    lines = [line.strip() for line in report if line.strip()]
+    if not lines:
+        raise PlanningError("Fast Downward reported no version")
     version = lines[0].removeprefix("Fast Downward").strip()
     return f"{version} ({lines[1]})" if len(lines) > 1 else version
 
@@ -128,7 +135,7 @@ class FastDownward:
         return [
             sys.executable,
             str(downward_dir() / "fast-downward.py"),
-            "--overall-time-limit", f"{max(1, int(time_limit + 0.999))}s",
+            "--overall-time-limit", f"{overall_time_limit(time_limit)}s",
             "--overall-memory-limit", f"{memory_limit_mb}M",
             *config,
             "--plan-file", "plan",
@@ -152,7 +159,7 @@ class FastDownward:
                 start_new_session=True, env=deterministic_env(),
             )  # fmt: skip
             try:
-                stdout, stderr = proc.communicate(timeout=time_limit + _BACKSTOP_GRACE)
+                stdout, stderr = proc.communicate(timeout=time_limit + BACKSTOP_GRACE)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.communicate()
@@ -160,9 +167,22 @@ class FastDownward:
             wall = time.monotonic() - started
             return self._outcome(proc.returncode, workdir, stdout, stderr, digest, wall, time_limit)
 
+    def search_request(self) -> dict[str, str | None]:
+        """The configuration as the driver's options name it: `alias` or `search`."""
+        return {"alias": self.alias, "search": self.search}
+
     def _outcome(
-        self, code: int, workdir: Path, stdout: str, stderr: str, digest: str, wall: float, time_limit: float
+        self,
+        code: int,
+        workdir: Path,
+        stdout: str,
+        stderr: str,
+        digest: str,
+        wall: float,
+        time_limit: float,
+        version: str | None = None,
     ) -> PlanOutcome:
+        """The one outcome of the driver's overall exit `code` (plan files are read from `workdir`)."""
         if code in PLAN_FOUND:
             plan_file = _last_plan_file(workdir)
             if plan_file is None:
@@ -174,7 +194,7 @@ class FastDownward:
                 actions=actions,
                 cost=float(len(actions)) if cost is None else cost,
                 planner=self.name,
-                planner_version=fast_downward_version(),
+                planner_version=version or fast_downward_version(),
                 wall_time=round(wall, 6),
                 input_hash=digest,
             )
@@ -184,6 +204,11 @@ class FastDownward:
             return PlanningTimeout(self.name, float(time_limit), digest)
         tail = "\n".join((stderr.strip() or stdout.strip()).splitlines()[-8:])
         return PlannerFailure(self.name, code, tail or f"exit code {code}", digest)
+
+
+def overall_time_limit(time_limit: float) -> int:
+    """The driver's `--overall-time-limit` in whole seconds (CPU time), at least one."""
+    return max(1, int(time_limit + 0.999))
 
 
 def _last_plan_file(workdir: Path) -> Path | None:

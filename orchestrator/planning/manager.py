@@ -16,12 +16,14 @@ from orchestrator.planning.outcomes import PlanFound, Planner, PlannerFailure, P
 from orchestrator.planning.pddl_check import ParsedTask, parse_task
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.problem import SHORTEST_PATHS, PlanningTask, build_task
+from orchestrator.planning.resident import ResidentFastDownward
 from orchestrator.planning.validate import check_plan
 from orchestrator.planning.world import WorldState
 
 #: The planner the plan_manager uses unless told otherwise: Fast Downward lama-first on
-#: each robot's share (ops/bench/planning.py measured it against whole-task planners).
-DEFAULT_PLANNER: Planner = PerRobot(LAMA_FIRST)
+#: each robot's share (ops/bench/planning.py measured it against whole-task planners),
+#: run by the resident Fast Downward (the driver's plans, without its interpreter starts).
+DEFAULT_PLANNER: Planner = PerRobot(ResidentFastDownward(LAMA_FIRST))
 #: Moves between any two connected locations, costed by the shortest way by road.
 DEFAULT_MOVES = SHORTEST_PATHS
 DEFAULT_TIME_LIMIT = 60.0

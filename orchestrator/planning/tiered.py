@@ -4,7 +4,9 @@ Mission tasks of one robot and a few orders are small: A* with the admissible
 h^max heuristic (it supports the domain's derived predicates) finds a cost-optimal
 plan in a fraction of a second, so a replan takes the best route (the plan of
 Fig. 16 rather than a detour). Large tasks time out of that budget and go to
-the satisficing planner. The outcome names the planner that produced it.
+the satisficing planner. The outcome names the planner that produced it. Both run
+in the resident Fast Downward (`resident.py`): the same plans as the driver's, without
+its interpreter starts.
 """
 
 from __future__ import annotations
@@ -15,8 +17,9 @@ from orchestrator.planning.fast_downward import LAMA_FIRST, FastDownward
 from orchestrator.planning.outcomes import NoPlanFound, PlanFound, Planner, PlanOutcome
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.problem import PlanningTask
+from orchestrator.planning.resident import ResidentFastDownward
 
-OPTIMAL_HMAX = FastDownward(alias=None, search="astar(hmax())", label="astar-hmax")
+OPTIMAL_HMAX = ResidentFastDownward(FastDownward(alias=None, search="astar(hmax())", label="astar-hmax"))
 
 
 @dataclass(frozen=True)
@@ -24,7 +27,7 @@ class OptimalFirst:
     """Run `optimal` within `budget` seconds; on timeout (or a crash) run `fallback`."""
 
     optimal: Planner = OPTIMAL_HMAX
-    fallback: Planner = field(default_factory=lambda: PerRobot(LAMA_FIRST))
+    fallback: Planner = field(default_factory=lambda: PerRobot(ResidentFastDownward(LAMA_FIRST)))
     budget: float = 10.0
 
     @property

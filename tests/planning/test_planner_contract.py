@@ -8,11 +8,22 @@ from orchestrator.planning.manager import build_problem, solve
 from orchestrator.planning.outcomes import NoPlanFound, PlanFound, outcome_event
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.pyperplan_planner import Pyperplan
+from orchestrator.planning.resident import ResidentFastDownward
 from tests.paper_plans import FIG_6
 from tests.planning.planning_lab import case_4_1, closed_warehouse_1
 
 
-@pytest.fixture(params=[LAMA_FIRST, LAZY_GREEDY_FF, Pyperplan(), PerRobot(LAMA_FIRST)], ids=lambda p: p.name)
+@pytest.fixture(
+    params=[
+        LAMA_FIRST,
+        LAZY_GREEDY_FF,
+        Pyperplan(),
+        PerRobot(LAMA_FIRST),
+        ResidentFastDownward(LAMA_FIRST),
+        PerRobot(ResidentFastDownward(LAMA_FIRST)),
+    ],
+    ids=lambda p: f"{type(p).__name__}:{p.name}",
+)
 def planner(request):
     return request.param
 

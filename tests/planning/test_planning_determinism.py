@@ -11,7 +11,7 @@ from orchestrator.planning.synthetic import synthetic_world
 
 FORBIDDEN = re.compile(r"\btime\.(time|monotonic|perf_counter)\b|datetime\.now|\brandom\.|uuid4|import time\b")
 # the planner adapters time their subprocess for the PlanProduced event's wall_time field
-ADAPTERS = {"fast_downward.py", "pyperplan_planner.py"}
+ADAPTERS = {"fast_downward.py", "pyperplan_planner.py", "resident.py"}
 
 
 def test_planning_decision_modules_never_read_a_clock_or_randomness():
