@@ -2,14 +2,15 @@
 
 Output is deterministic (sorted, no set order leaks), so the same world gives the
 same text and the same input hash. Orders by component type are bound to concrete
-components here (nearest by road, then by name); the planner only sees named goals.
+components here (nearest by road, then by name); the planner only sees named goals,
+and only the components they name or a robot carries (`needed_components`).
 It does not run a planner or parse anything: see `pddl_check.py` and `planners.py`.
 """
 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import networkx as nx
 
@@ -177,8 +178,21 @@ def used_locations(world: WorldState) -> frozenset[str]:
     )
 
 
+def needed_components(world: WorldState, deliveries: tuple[Delivery, ...]) -> WorldState:
+    """The world with only the components a delivery names or a robot carries.
+
+    In the amr_logistics domain nothing needs any other: goals and `must-precede` name
+    delivered components only, and a load is never required to reach a goal. Leaving
+    them out keeps every plan and the best cost, and makes the task the planner
+    grounds small (a replan in the lab: 1 box instead of 30, a fifth of the operators).
+    """
+    keep = {d.component for d in deliveries} | {r.carrying for r in world.robots if r.carrying}
+    return replace(world, components=tuple(c for c in world.components if c.name in keep))
+
+
 def problem_text(world: WorldState, deliveries: tuple[Delivery, ...], moves: str = ROADS) -> str:
     """The PDDL problem: objects, initial state, goals and the total-cost metric."""
+    world = needed_components(world, deliveries)
     locations = sorted(loc.name for loc in world.locations)
     if moves == SHORTEST_PATHS:
         locations = sorted(used_locations(world))

@@ -124,3 +124,44 @@ def test_missing_domain_file_names_it(world_4_1, tmp_path):
 
 def test_priority_constant_is_the_ontology_name():
     assert HIGH_PRIORITY == "HighPriority"
+
+
+def test_components_no_order_names_and_no_robot_carries_are_left_out():
+    idle = (Component("box_idle", "box", "workstation_3"), Component("box_idle_2", "box", "warehouse_2"))
+    world = lab_world(
+        robots=(Robot("idmind", "workstation_2", docked=False, carrying="cylinder_1"),),
+        components=(Component("box_1", "box", "warehouse_1"), Component("cylinder_1", "cylinder", None), *idle),
+        orders=(Order("o1", "workstation_1", component="box_1"),),
+    )
+    task = build_task(world, moves=SHORTEST_PATHS)
+    objects = task.problem_text[: task.problem_text.index("(:init")]
+    assert "box_1 cylinder_1 - component" in objects and "box_idle" not in task.problem_text
+    # with shortest-path moves a location only an idle component stood at is a waypoint, too
+    assert "workstation_3" not in objects and "warehouse_2" not in objects
+    assert task.world == world  # the task keeps the whole world (plans are checked against it)
+
+
+def test_leaving_idle_components_out_keeps_the_best_cost(monkeypatch):
+    from orchestrator.planning import problem
+    from orchestrator.planning.fast_downward import FastDownward
+    from orchestrator.planning.manager import check_task, solve
+    from orchestrator.planning.validate import check_plan
+
+    world = lab_world(
+        robots=(Robot("idmind", "workstation_2", docked=False, carrying="box_9"),),
+        components=(
+            Component("box_1", "box", "warehouse_1"),
+            Component("box_9", "box", None),
+            *(Component(f"box_{i}", "box", "workstation_2") for i in range(2, 8)),
+        ),
+        orders=(Order("o1", "workstation_1", component="box_1"),),
+    )
+    optimal = FastDownward(alias=None, search="astar(hmax())", label="astar-hmax")
+    pruned = build_task(world)
+    monkeypatch.setattr(problem, "needed_components", lambda world, deliveries: world)
+    full = build_task(world)
+    assert "box_5" in full.problem_text and "box_5" not in pruned.problem_text
+    small, big = solve(pruned, optimal), solve(full, optimal)
+    assert small.cost == big.cost
+    parsed = check_task(full)
+    assert check_plan(parsed.domain, parsed.problem, small.actions).valid
