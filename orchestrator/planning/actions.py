@@ -23,6 +23,13 @@ ROBOT_PORT = "r"
 #: The condition node of Fig. 6 that keeps checking the plan is still feasible.
 PLAN_FEASIBLE = "PlanFeasible"
 
+#: The nodes that keep a step of one robot after a step of another in a split plan
+#: (bt_nodes.py): all three name the step's blackboard entry on the same port.
+SET_STEP_PENDING = "SetStepPending"
+SET_STEP_DONE = "SetStepDone"
+WAIT_FOR_STEP = "WaitForStep"
+STEP_DONE_PORT = "done"
+
 
 def action_ports(action: tuple[str, ...]) -> dict[str, str]:
     """The BT port values of one plan step `(name, arg, ...)`, in the table's order."""

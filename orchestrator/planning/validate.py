@@ -34,17 +34,59 @@ class PlanCheck:
     error: str | None = None
 
 
-def check_plan(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]]) -> PlanCheck:
-    """Simulate `actions` ((name, arg, ...) tuples) from the problem's initial state."""
+@dataclass(frozen=True, slots=True)
+class StepAccess:
+    """What one plan step looked at and changed: the atoms its precondition's evaluation
+    read (`("*", predicate)` when it scanned every atom of a predicate) and those its
+    effects add or delete."""
+
+    reads: frozenset[Atom]
+    writes: frozenset[Atom]
+
+
+def check_plan(
+    domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]], *, reach_goal: bool = True
+) -> PlanCheck:
+    """Simulate `actions` ((name, arg, ...) tuples) from the problem's initial state; with
+    `reach_goal=False` a valid prefix of a plan passes too."""
     try:
-        cost = _simulate(domain, problem, actions)
+        cost = _simulate(domain, problem, actions, reach_goal)
     except PlanningError as exc:
         return PlanCheck(False, 0.0, str(exc))
     return PlanCheck(True, cost)
 
 
-def _simulate(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]]) -> float:
+def step_accesses(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]]) -> tuple[StepAccess, ...]:
+    """What each step reads and changes, the plan run from the initial state.
+
+    Preconditions are evaluated (and their reads recorded) but not required, so an
+    invalid plan still gets an answer; an unknown action or a wrong argument count
+    raises PlanningError naming the step. The cost function's increases are left out:
+    they commute.
+    """
     objects = _objects(domain, problem)
+    state, _ = _initial_state(problem)
+    by_name = {a.name: a for a in domain.actions}
+    out: list[StepAccess] = []
+    for step, (name, *args) in enumerate(actions):
+        action = by_name.get(name)
+        where = f"step {step} ({' '.join((name, *args))})"
+        if action is None:
+            raise PlanningError(f"{where}: the domain has no action {name!r}")
+        if len(args) != len(action.parameters):
+            raise PlanningError(f"{where}: {name} takes {len(action.parameters)} arguments")
+        binding = {str(param.name): arg for param, arg in zip(action.parameters, args, strict=True)}
+        reads: set[Atom] = set()
+        if action.precondition is not None:
+            _holds(action.precondition, binding, state, objects, reads)
+        adds, deletes, _ = _effects(action, binding, None)
+        state.difference_update(deletes)
+        state.update(adds)
+        out.append(StepAccess(frozenset(reads), frozenset(adds) | frozenset(deletes)))
+    return tuple(out)
+
+
+def _initial_state(problem: Problem) -> tuple[set[Atom], dict[Atom, float]]:
     state: set[Atom] = set()
     values: dict[Atom, float] = {}
     for fact in problem.init:
@@ -53,6 +95,12 @@ def _simulate(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...
         elif isinstance(fact, EqualTo):
             head, value = fact.operands
             values[_ground(head, {})] = float(value.value)
+    return state, values
+
+
+def _simulate(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...]], reach_goal: bool) -> float:
+    objects = _objects(domain, problem)
+    state, values = _initial_state(problem)
     by_name = {a.name: a for a in domain.actions}
     cost = 0.0
     for step, (name, *args) in enumerate(actions):
@@ -72,7 +120,7 @@ def _simulate(domain: Domain, problem: Problem, actions: Sequence[tuple[str, ...
         if action.precondition is not None and not _holds(action.precondition, binding, state, objects):
             raise PlanningError(f"{where}: precondition does not hold")
         cost += _apply(action, binding, state, values)
-    if not _holds(problem.goal, {}, state, objects):
+    if reach_goal and not _holds(problem.goal, {}, state, objects):
         raise PlanningError("the goal does not hold after the last step")
     return cost
 
@@ -96,31 +144,41 @@ def _ground(atom: Predicate | NumericFunction, binding: Mapping[str, str]) -> At
     return (str(atom.name), *terms)
 
 
-def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects) -> bool:
+def _holds(f: Formula, binding: Mapping[str, str], state: set[Atom], objects, reads: set[Atom] | None = None) -> bool:
+    """Whether `f` holds; with `reads`, every atom the evaluation looked at is added to it
+    (short-circuiting included: the result is a function of exactly those atoms)."""
     if isinstance(f, Predicate):
-        return _ground(f, binding) in state
+        atom = _ground(f, binding)
+        if reads is not None:
+            reads.add(atom)
+        return atom in state
     if isinstance(f, And):
-        return all(_holds(op, binding, state, objects) for op in f.operands)
+        return all(_holds(op, binding, state, objects, reads) for op in f.operands)
     if isinstance(f, Or):
-        return any(_holds(op, binding, state, objects) for op in f.operands)
+        return any(_holds(op, binding, state, objects, reads) for op in f.operands)
     if isinstance(f, Not):
-        return not _holds(f.argument, binding, state, objects)
+        return not _holds(f.argument, binding, state, objects, reads)
     if isinstance(f, Imply):
         left, right = f.operands
-        return not _holds(left, binding, state, objects) or _holds(right, binding, state, objects)
+        return not _holds(left, binding, state, objects, reads) or _holds(right, binding, state, objects, reads)
     if isinstance(f, (ForallCondition, ExistsCondition)):
         variables = sorted(f.variables, key=lambda v: str(v.name))
         if isinstance(f, ForallCondition) and isinstance(f.condition, Imply):
             left, right = f.condition.operands
             guard = _conjunction_atoms(left)
             if guard is not None:
+                if reads is not None:  # the matches depend on every atom of the guard's predicates
+                    reads.update(("*", str(atom.name)) for atom in guard)
                 # only the bindings that make the guard true can falsify the implication
-                return all(
-                    _holds(right, b, state, objects) for b in _matches(guard, dict(binding), variables, state, objects)
-                )
+                matches = _matches(guard, dict(binding), variables, state, objects)
+                if reads is not None:  # state (set) order must not decide which atoms get read
+                    matches = iter(sorted(matches, key=lambda b: sorted(b.items())))
+                return all(_holds(right, b, state, objects, reads) for b in matches)
         domains = [sorted(o for o, tags in objects.items() if tags & set(v.type_tags or {"object"})) for v in variables]
         results = (
-            _holds(f.condition, {**binding, **{str(v.name): a for v, a in zip(variables, combo)}}, state, objects)
+            _holds(
+                f.condition, {**binding, **{str(v.name): a for v, a in zip(variables, combo)}}, state, objects, reads
+            )
             for combo in product(*domains)
         )
         return all(results) if isinstance(f, ForallCondition) else any(results)
@@ -162,6 +220,16 @@ def _matches(atoms, binding, variables, state, objects):
 
 
 def _apply(action: Action, binding: Mapping[str, str], state: set[Atom], values: dict[Atom, float]) -> float:
+    adds, deletes, cost = _effects(action, binding, values)
+    state.difference_update(deletes)
+    state.update(adds)
+    return cost
+
+
+def _effects(
+    action: Action, binding: Mapping[str, str], values: dict[Atom, float] | None
+) -> tuple[list[Atom], list[Atom], float]:
+    """The atoms the action adds and deletes, and what it adds to the cost (0 without `values`)."""
     effects = action.effect.operands if isinstance(action.effect, And) else (action.effect,)
     adds: list[Atom] = []
     deletes: list[Atom] = []
@@ -173,6 +241,8 @@ def _apply(action: Action, binding: Mapping[str, str], state: set[Atom], values:
             deletes.append(_ground(effect.argument, binding))
         elif isinstance(effect, Increase):
             _, amount = effect.operands
+            if values is None:
+                continue
             if isinstance(amount, NumericValue):
                 cost += float(amount.value)
             else:
@@ -182,6 +252,4 @@ def _apply(action: Action, binding: Mapping[str, str], state: set[Atom], values:
                 cost += values[key]
         else:
             raise PlanningError(f"the plan checker does not handle the PDDL effect {effect}")
-    state.difference_update(deletes)
-    state.update(adds)
-    return cost
+    return adds, deletes, cost

@@ -100,13 +100,14 @@ def test_several_robots_get_one_parallel_branch_each():
     assert sum(len(b) for b in branches) == len(outcome.actions)
 
 
-def test_a_hand_over_between_robots_is_refused():
+def test_branches_hold_each_robots_steps_in_plan_order():
     steps = [
+        ("undock", {"r": "r2"}),
         ("wait_until_unload", {"l": "a", "o": "box_1", "r": "r1"}),
         ("wait_until_loading", {"l": "a", "o": "box_1", "r": "r2"}),
     ]
-    with pytest.raises(PlanningError, match="hands 'box_1' from robot 'r1' to 'r2'"):
-        split_by_robot(steps)
+    # a hand-over is no longer refused: tests/planning/test_plan_orderings.py keeps it in order
+    assert split_by_robot(steps) == [("r2", [0, 2]), ("r1", [1])]
 
 
 def _registry(log):
