@@ -1,18 +1,23 @@
-"""Planning wall time and plan length on generated logistics problems (issue 3 figure).
+"""Planning wall time, plan length and cost on generated logistics problems (issues 3 and 17).
 
 Sizes 1 robot/5 boxes/10 locations, 3/20/30, 5/50/50, 60 s limit, for Fast Downward
-lazy greedy FF, Fast Downward lama-first, pyperplan, and the plan_manager default
-(per-robot lama-first). Every plan is simulated on the grounded problem before it
-counts (`manager.solve`). One line per figure: `name: value unit`.
+lazy greedy FF, Fast Downward lama-first (the cost peer), pyperplan, the plan_manager
+default (per-robot lama-first in the resident Fast Downward) and the same default
+through the driver (`fast-downward.py`: the peer for wall time). Every plan is
+simulated on the grounded problem before it counts (`manager.solve`); the default's
+plan must equal the driver's. Also the time to turn the 5/50/50 plan into its BT
+(orderings included). One line per figure: `name: value unit`.
 """
 
 from __future__ import annotations
 
 import time
 
+from orchestrator.planning.bt_export import plan_to_bt_xml
 from orchestrator.planning.fast_downward import LAMA_FIRST, LAZY_GREEDY_FF
 from orchestrator.planning.manager import DEFAULT_PLANNER, build_problem, solve
 from orchestrator.planning.outcomes import PlanFound
+from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.problem import ROADS, SHORTEST_PATHS
 from orchestrator.planning.pyperplan_planner import Pyperplan
 from orchestrator.planning.synthetic import synthetic_world
@@ -24,6 +29,7 @@ PLANNERS = (
     ("fd-lama-first", LAMA_FIRST),
     ("pyperplan-gbf-hff", Pyperplan()),
     ("default", DEFAULT_PLANNER),
+    ("default-via-driver", PerRobot(LAMA_FIRST)),
 )
 
 
@@ -44,6 +50,7 @@ def run(label: str, planner, world, moves: str) -> PlanFound | None:
 
 
 def main() -> None:
+    DEFAULT_PLANNER.plan(build_problem(synthetic_world(1, 1, 3)))  # the resident server's start is not a task's
     results: dict[tuple[str, str], PlanFound | None] = {}
     for robots, boxes, locations in SIZES:
         world = synthetic_world(robots, boxes, locations)
@@ -51,15 +58,25 @@ def main() -> None:
             results[(label, world.name)] = run(label, planner, world, SHORTEST_PATHS)
         run("fd-lama-first", LAMA_FIRST, world, ROADS)
         run("default", DEFAULT_PLANNER, world, ROADS)
-    biggest = synthetic_world(*SIZES[-1]).name
+    biggest_world = synthetic_world(*SIZES[-1])
+    biggest = biggest_world.name
     default, lama = results[("default", biggest)], results[("fd-lama-first", biggest)]
+    via_driver = results[("default-via-driver", biggest)]
     solved_all = all(results[("default", synthetic_world(*s).name)] for s in SIZES)
     print(f"planning.target.default_solves_all: {int(solved_all)} bool")
     if default is not None:
         print(f"planning.target.default_5_50_50_under_2s: {int(default.wall_time < 2.0)} bool")
+        started = time.monotonic()
+        plan_to_bt_xml(default.actions, biggest_world)
+        print(f"planning.default.{biggest}.bt_export_wall: {time.monotonic() - started:.3f} s")
+    if default is not None and via_driver is not None:
+        assert default.actions == via_driver.actions, "the resident and the driver planned differently"
+        print(
+            f"planning.default_vs_driver.{biggest}.planner_wall: {default.wall_time / via_driver.wall_time:.2f} ratio"
+        )
     if default is not None and lama is not None:
-        ratio = len(default.actions) / len(lama.actions)
-        print(f"planning.target.default_length_vs_lama_first: {ratio:.3f} ratio")
+        print(f"planning.target.default_length_vs_lama_first: {len(default.actions) / len(lama.actions):.3f} ratio")
+        print(f"planning.target.default_cost_vs_lama_first: {default.cost / lama.cost:.3f} ratio")
 
 
 if __name__ == "__main__":

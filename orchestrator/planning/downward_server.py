@@ -95,6 +95,7 @@ class _Driver:
         stream.write(json.dumps({"pid": os.getpid()}).encode() + b"\n")
         stream.flush()
         reply = self.solve(request)
+        reply["cpu_time"] = sum(os.times()[:4])  # this fork's and its components' (for benchmarks)
         stream.write(json.dumps(reply).encode() + b"\n")
         stream.flush()
 
