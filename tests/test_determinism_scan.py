@@ -70,6 +70,7 @@ ALLOWED: dict[str, set[str]] = {
     # Records how long the external planner ran (a PlanProduced field); never decides anything.
     "orchestrator/planning/fast_downward.py": {"wall clock"},
     "orchestrator/planning/pyperplan_planner.py": {"wall clock"},
+    "orchestrator/planning/resident.py": {"wall clock"},
     "orchestrator/planning/planners.py": {"wall clock"},
     # Benchmark/test world generator: a `random.Random(seed)` instance, never the global RNG.
     "orchestrator/planning/synthetic.py": {"stdlib random"},

@@ -2,7 +2,8 @@
 
 Public API: build a `WorldState`, `make_plan(world)` (or `build_problem` + `solve`)
 -> a `PlanOutcome`, `outcome_event(outcome, mission_id, plan_id)` -> the event to
-append, `plan_to_bt_xml(actions, world)` -> the tree of Fig. 6.
+append, `plan_to_bt_xml(actions, world)` -> the tree of Fig. 6 (per-robot branches that
+keep the plan's cross-robot orderings).
 """
 
 from orchestrator.planning.bt_export import TREE_ID, check_plan_objects, plan_to_bt_xml
@@ -28,6 +29,7 @@ from orchestrator.planning.outcomes import (
 from orchestrator.planning.per_robot import PerRobot
 from orchestrator.planning.problem import ROADS, SHORTEST_PATHS, Delivery, PlanningTask
 from orchestrator.planning.pyperplan_planner import Pyperplan
+from orchestrator.planning.resident import ResidentFastDownward
 from orchestrator.planning.validate import PlanCheck, check_plan
 from orchestrator.planning.world import (
     HIGH_PRIORITY,
@@ -66,6 +68,7 @@ __all__ = [
     "PlanningTask",
     "PlanningTimeout",
     "Pyperplan",
+    "ResidentFastDownward",
     "Road",
     "Robot",
     "WorldState",

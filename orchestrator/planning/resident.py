@@ -175,14 +175,17 @@ class DownwardServer:
             _kill(proc)
 
     def _start(self) -> None:
-        folder = Path(tempfile.mkdtemp(prefix="amrorch-fd-server-"))
-        socket_path = folder / "socket"
-        with open(folder / "server.log", "wb") as errors:
-            proc = subprocess.Popen(
-                [sys.executable, "-S", "-P", str(SERVER_SCRIPT), str(downward_dir()), str(socket_path)],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=errors,
-                env=deterministic_env(), start_new_session=True,
-            )  # fmt: skip
+        try:
+            folder = Path(tempfile.mkdtemp(prefix="amrorch-fd-server-"))  # 0700: only this user connects
+            socket_path = folder / "socket"
+            with open(folder / "server.log", "wb") as errors:
+                proc = subprocess.Popen(
+                    [sys.executable, "-S", "-P", str(SERVER_SCRIPT), str(downward_dir()), str(socket_path)],
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=errors,
+                    env=deterministic_env(), start_new_session=True,
+                )  # fmt: skip
+        except OSError as exc:
+            raise ServerUnavailable(f"the resident server could not be started: {exc}") from None
         assert proc.stdout is not None
         line = _read_line(proc.stdout, STARTUP_TIMEOUT)
         try:
