@@ -4,9 +4,10 @@ Deliveries are assigned greedily and deterministically: in order (HighPriority f
 then by component name) each goes to the robot whose route so far plus the detour
 (to the pickup, then to the destination) is shortest by road; ties by robot name.
 Robots never share a component, so the concatenated plan is valid for the whole
-task and its BT runs the robots in parallel branches. Priorities across robots
-cannot be kept by parallel branches, so a task with a HighPriority/LowPriority mix
-and several robots is passed whole to the inner planner.
+task and its BT runs the robots in parallel branches. A priority across robots
+cannot be planned robot by robot (a LowPriority unload waits on another robot's
+delivery), so a task with a HighPriority/LowPriority mix and several robots is
+passed whole to the inner planner; its BT keeps the order (`orderings.py`).
 """
 
 from __future__ import annotations
