@@ -138,7 +138,7 @@ class DownwardServer:
     def stop(self) -> None:
         """Close the server's stdin (it exits and removes its folder) and wait a moment for it."""
         with self._lock:
-            proc, self._proc, self._socket = self._proc, None, None
+            proc, socket_path, self._proc, self._socket = self._proc, self._socket, None, None
         if proc is None or self._owner != os.getpid():
             return
         if proc.stdin is not None:
@@ -146,10 +146,11 @@ class DownwardServer:
         try:
             proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            _kill(proc)
         if proc.stdout is not None:
             proc.stdout.close()
+        if socket_path is not None:
+            shutil.rmtree(socket_path.parent, ignore_errors=True)
 
     @property
     def pid(self) -> int | None:
@@ -157,10 +158,21 @@ class DownwardServer:
         proc = self._proc
         return proc.pid if proc is not None and self._owner == os.getpid() and proc.poll() is None else None
 
+    @property
+    def folder(self) -> Path | None:
+        """The folder of the server's socket and log while one runs for this process."""
+        socket_path = self._socket
+        return socket_path.parent if socket_path is not None and self._owner == os.getpid() else None
+
     def _running(self) -> tuple[Path, str]:
         with self._lock:
             proc = self._proc
-            if proc is None or self._owner != os.getpid() or proc.poll() is not None or self._socket is None:
+            if proc is not None and self._owner == os.getpid() and proc.poll() is not None:
+                _kill(proc)  # it died: its pipes are closed and its folder removed here
+                if self._socket is not None:
+                    shutil.rmtree(self._socket.parent, ignore_errors=True)
+                self._proc = self._socket = None
+            if self._proc is None or self._owner != os.getpid() or self._socket is None:
                 self._start()
             assert self._socket is not None
             return self._socket, self._version
@@ -171,8 +183,9 @@ class DownwardServer:
             if proc is None or self._socket != socket_path:
                 return  # another thread already replaced it
             self._proc, self._socket = None, None
-        if self._owner == os.getpid():
+        if self._owner == os.getpid():  # a forked child leaves its parent's server alone
             _kill(proc)
+            shutil.rmtree(socket_path.parent, ignore_errors=True)  # a killed server cannot
 
     def _start(self) -> None:
         try:
@@ -242,10 +255,10 @@ def _read(path: Path) -> str:
 
 
 def _kill(proc: subprocess.Popen[bytes]) -> None:
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except OSError:
-        pass
+    """Kill the server's process group if it still runs (until reaped, its id cannot be reused)."""
+    if proc.poll() is None:
+        with contextlib.suppress(OSError):
+            os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     for stream in (proc.stdin, proc.stdout):
         if stream is not None:

@@ -112,19 +112,23 @@ def test_a_killed_server_is_replaced_on_the_next_task():
     task = build_problem(case_4_1())
     planner = ResidentFastDownward(ASTAR_HMAX)
     first = planner.plan(task)
-    pid = SERVER.pid
-    assert pid is not None
+    pid, folder = SERVER.pid, SERVER.folder
+    assert pid is not None and folder is not None and folder.is_dir()
     os.kill(pid, signal.SIGKILL)
     again = planner.plan(task)
     assert isinstance(again, PlanFound) and again.actions == first.actions
     assert SERVER.pid not in (None, pid)
+    assert not folder.exists()  # the killed server's socket and log are removed for it
 
 
 def test_a_stopped_server_starts_again():
     task = build_problem(case_4_1())
+    planner = ResidentFastDownward(LAMA_FIRST)
+    planner.plan(task)
+    folder = SERVER.folder
     SERVER.stop()
-    assert SERVER.pid is None
-    assert isinstance(ResidentFastDownward(LAMA_FIRST).plan(task), PlanFound)
+    assert SERVER.pid is None and folder is not None and not folder.exists()
+    assert isinstance(planner.plan(task), PlanFound)
     assert SERVER.pid is not None
 
 
