@@ -1,13 +1,31 @@
-"""Behavior-tree engine with BehaviorTree.CPP v4 semantics and XML (see DESIGN.md "Behavior trees").
+"""Behavior-tree engine with BehaviorTree.CPP 4.10 semantics and XML (see DESIGN.md "Behavior trees").
 
 Public API: build a `Registry`, register leaves, `load_tree(xml, registry)`,
-then `tree.tick()` -> list of `Transition`; `save_tree(tree)` writes XML back.
-`recording.TickRecorder` turns ticks into TreeTicked events (imported separately).
+then `tree.tick()` -> list of `Transition`; `save_tree(tree)` writes XML back;
+`tree.snapshot()` / `tree.restore(snapshot)` carry its state over.
+`recording.TickRecorder` turns ticks into TreeTicked events, `btlog` writes
+Groot2's FileLogger2 files (both imported separately).
 """
 
+from orchestrator.bt.blackboard_nodes import (
+    LoopBool,
+    LoopDouble,
+    LoopInt,
+    LoopString,
+    Precondition,
+    ScriptCondition,
+    ScriptNode,
+    SetBlackboard,
+    SkipUnlessUpdated,
+    UnsetBlackboard,
+    WaitValueUpdate,
+    WasEntryUpdated,
+)
+from orchestrator.bt.branching import IfThenElse, Switch2, Switch3, Switch4, Switch5, Switch6, TryCatch, WhileDoElse
 from orchestrator.bt.controls import (
+    AsyncFallback,
+    AsyncSequence,
     Fallback,
-    Parallel,
     ReactiveFallback,
     ReactiveSequence,
     RecoveryNode,
@@ -18,6 +36,7 @@ from orchestrator.bt.core import (
     FAILURE,
     IDLE,
     RUNNING,
+    SKIPPED,
     SUCCESS,
     Status,
     Transition,
@@ -34,7 +53,7 @@ from orchestrator.bt.decorators import (
     KeepRunningUntilFailure,
     Repeat,
     RetryUntilSuccessful,
-    Timeout,
+    RunOnce,
 )
 from orchestrator.bt.leaves import (
     AlwaysFailure,
@@ -45,45 +64,74 @@ from orchestrator.bt.leaves import (
     LeafNode,
     StatefulAction,
 )
+from orchestrator.bt.parallel import Parallel, ParallelAll
 from orchestrator.bt.ports import BidirectionalPort, Blackboard, InputPort, OutputPort, Port
 from orchestrator.bt.registry import NodeSpec, Registry
+from orchestrator.bt.scripting import Script, ScriptEnv, ScriptError
+from orchestrator.bt.timing import Delay, Sleep, Timeout
 from orchestrator.bt.tree import SubTree, Tree, TreeSlot, as_event_transitions
-from orchestrator.bt.xml import load_root, load_tree, load_tree_file, save_tree, tree_nodes_model
+from orchestrator.bt.xml import TreeXmlWarning, load_root, load_tree, load_tree_file
+from orchestrator.bt.xml_save import root_document, save_tree, tree_nodes_model
 
 __all__ = [
     "FAILURE",
     "IDLE",
     "RUNNING",
+    "SKIPPED",
     "SUCCESS",
     "AlwaysFailure",
     "AlwaysSuccess",
+    "AsyncFallback",
+    "AsyncSequence",
     "BidirectionalPort",
     "Blackboard",
     "Condition",
+    "Delay",
     "Fallback",
     "ForceFailure",
     "ForceSuccess",
     "FunctionAction",
     "FunctionCondition",
+    "IfThenElse",
     "InputPort",
     "Inverter",
     "KeepRunningUntilFailure",
     "LeafNode",
+    "LoopBool",
+    "LoopDouble",
+    "LoopInt",
+    "LoopString",
     "NodeSpec",
     "OutputPort",
     "Parallel",
+    "ParallelAll",
     "Port",
+    "Precondition",
     "ReactiveFallback",
     "ReactiveSequence",
     "RecoveryNode",
     "Registry",
     "Repeat",
     "RetryUntilSuccessful",
+    "RunOnce",
+    "Script",
+    "ScriptCondition",
+    "ScriptEnv",
+    "ScriptError",
+    "ScriptNode",
     "Sequence",
     "SequenceWithMemory",
+    "SetBlackboard",
+    "SkipUnlessUpdated",
+    "Sleep",
     "StatefulAction",
     "Status",
     "SubTree",
+    "Switch2",
+    "Switch3",
+    "Switch4",
+    "Switch5",
+    "Switch6",
     "Timeout",
     "Transition",
     "Tree",
@@ -93,10 +141,17 @@ __all__ = [
     "TreeNode",
     "TreeSlot",
     "TreeXmlError",
+    "TreeXmlWarning",
+    "TryCatch",
+    "UnsetBlackboard",
+    "WaitValueUpdate",
+    "WasEntryUpdated",
+    "WhileDoElse",
     "as_event_transitions",
     "load_root",
     "load_tree",
     "load_tree_file",
+    "root_document",
     "save_tree",
     "tree_nodes_model",
 ]

@@ -1,17 +1,22 @@
-"""Control nodes with BehaviorTree.CPP v4 semantics, plus Nav2's RecoveryNode.
+"""Sequence and fallback control nodes with BehaviorTree.CPP 4.10 semantics, plus Nav2's RecoveryNode.
 
-Each docstring opens with the node's status rules. Deliberate difference from
-BTCPP: reactive nodes leave earlier, completed children at their status
-instead of resetting them to IDLE (a completed node restarts when ticked
-anyway), so a steadily running tree records no transitions.
+Each docstring opens with the node's status rules. A SKIPPED child counts as
+done and is passed over; a node whose children were all skipped is SKIPPED.
+Deliberate difference from BTCPP: reactive nodes leave earlier, completed
+children at their status instead of resetting them to IDLE (a completed node
+restarts when ticked anyway), so a steadily running tree records no transitions.
+Parallel nodes live in parallel.py, IfThenElse/WhileDoElse/Switch/TryCatch in branching.py.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from orchestrator.bt.core import (
     FAILURE,
     IDLE,
     RUNNING,
+    SKIPPED,
     SUCCESS,
     Status,
     TreeDefinitionError,
@@ -19,39 +24,36 @@ from orchestrator.bt.core import (
     TreeNode,
     check_children,
 )
-from orchestrator.bt.ports import InputPort, blackboard_key, format_value
+from orchestrator.bt.ports import InputPort
 
 
 class ControlNode(TreeNode):
-    """Base of nodes with one or more children."""
+    """Base of nodes with one or more children; ports take literals or `{key}`, read when ticked."""
 
     __slots__ = ()
     kind = "Control"
     min_children = 1
     max_children: int | None = None
-    #: Count ports that may name a blackboard entry (`{key}`), read when the node starts.
-    blackboard_ports: frozenset[str] = frozenset()
 
-    def _count(self, port: str) -> int:
-        """The value of an int port given as a literal or as `{key}` (resolved now)."""
-        value = getattr(self, port)
-        if isinstance(value, int):
-            return value
-        key = blackboard_key(value) or ""
-        try:
-            resolved = self.blackboard.get(key) if self.blackboard is not None else None
-            if isinstance(resolved, bool) or resolved is None:
-                raise ValueError
-            return int(resolved)
-        except KeyError:
-            raise TreeExecutionError(self.path, f"port {port!r}: blackboard has no entry {key!r}") from None
-        except (TypeError, ValueError):
-            raise TreeExecutionError(self.path, f"port {port!r}: blackboard entry {key!r} is not an integer") from None
-
-    def __init__(self, *children: TreeNode, name: str | None = None) -> None:
+    def __init__(self, *children: TreeNode, name: str | None = None, **ports: Any) -> None:
         super().__init__(name)
         check_children(self, children, self.min_children, self.max_children)
         self.children = tuple(children)
+        declared = {p.name: p for p in type(self).ports}
+        given = {}
+        for key, value in ports.items():
+            port = declared.get(key)
+            if value is None or (port is not None and not isinstance(value, str) and port.default == value):
+                continue  # a Python default, not something the tree says
+            given[key] = value
+        self._bind_ports(type(self).ports, given)
+
+    def _int(self, port: str) -> int:
+        """An int port's value now (literal, default or blackboard entry)."""
+        value = self.get_input(port, strict=True)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TreeExecutionError(self.path, f"port {port!r}: {value!r} is not an integer")
+        return value
 
     def _halt_after(self, index: int) -> None:
         children = self.children
@@ -59,86 +61,130 @@ class ControlNode(TreeNode):
             if children[j].status is not IDLE:
                 children[j].halt()
 
-    def attributes(self) -> dict[str, str]:
-        out = {}
-        for port in self.ports:
-            value = getattr(self, port.name)
-            if not port.has_default or value != port.default:
-                out[port.name] = format_value(value)
-        return out
+    def _check_literal(self, port: str, ok: bool, message: str) -> None:
+        if self.literal_input(port) is not None and not ok:
+            raise TreeDefinitionError(f"{self.id} {self.name!r}: {message}")
 
 
-class Sequence(ControlNode):
+class _IndexedControl(ControlNode):
+    """A control that resumes at a remembered child and counts skipped children."""
+
+    __slots__ = ("_index", "_skipped")
+
+    def __init__(self, *children: TreeNode, name: str | None = None, **ports: Any) -> None:
+        super().__init__(*children, name=name, **ports)
+        self._index = 0
+        self._skipped = 0
+
+    def _memory(self) -> dict[str, Any]:
+        return {"index": self._index, "skipped": self._skipped}
+
+    def _restore_memory(self, memory: dict[str, Any]) -> None:
+        self._index, self._skipped = int(memory["index"]), int(memory["skipped"])
+
+    def _halt(self) -> None:
+        self._index = 0
+        self._skipped = 0
+        self._reset_children()
+
+
+class Sequence(_IndexedControl):
     """Ticks children in order, resuming at the RUNNING one.
 
-    SUCCESS when all succeed; FAILURE as soon as one fails; RUNNING while a
-    child runs (earlier children are not re-ticked). On completion or halt
-    every child is reset and the next tick starts at the first child.
+    SUCCESS when all succeed (or are skipped); FAILURE as soon as one fails;
+    RUNNING while a child runs (earlier children are not re-ticked); SKIPPED
+    when every child was skipped. On completion or halt every child is reset
+    and the next tick starts at the first child.
     """
 
-    __slots__ = ("_index",)
+    __slots__ = ()
     registration_id = "Sequence"
-
-    def __init__(self, *children: TreeNode, name: str | None = None) -> None:
-        super().__init__(*children, name=name)
-        self._index = 0
+    #: AsyncSequence: return RUNNING (and wake the tree) after each child that succeeded at once.
+    asynchronous = False
 
     def _tick(self) -> Status:
         children = self.children
         n = len(children)
+        if self.status is not RUNNING:
+            self._skipped = 0
         i = self._index
         while i < n:
-            st = children[i].tick()
+            child = children[i]
+            fresh = child.status is not RUNNING
+            st = child.tick()
             if st is SUCCESS:
                 i += 1
+                if self.asynchronous and fresh and i < n:
+                    self._index = i
+                    self._wake_up()
+                    return RUNNING
             elif st is RUNNING:
                 self._index = i
                 return RUNNING
+            elif st is SKIPPED:
+                i += 1
+                self._skipped += 1
             else:
                 self._index = 0
                 self._reset_children()
                 return FAILURE
-        self._index = 0
+        all_skipped = self._skipped == n
+        self._index = self._skipped = 0
         self._reset_children()
-        return SUCCESS
-
-    def _halt(self) -> None:
-        self._index = 0
-        self._reset_children()
+        return SKIPPED if all_skipped else SUCCESS
 
 
-class SequenceWithMemory(ControlNode):
+class AsyncSequence(Sequence):
+    """A Sequence that returns RUNNING after each child that succeeds at once, so a reactive parent can interrupt it."""
+
+    __slots__ = ()
+    registration_id = "AsyncSequence"
+    asynchronous = True
+
+
+class SequenceWithMemory(_IndexedControl):
     """Like Sequence, but a failure does not rewind it.
 
-    SUCCESS when all succeed; RUNNING while a child runs; FAILURE when one
-    fails — the failed child and those after it are reset, the earlier ones
-    keep their SUCCESS and are not ticked again: the next tick retries the
-    failed child. Halt resets the children but keeps the position (BTCPP v4).
+    SUCCESS when all succeed; RUNNING while a child runs, and after each child
+    that succeeded at once (the tree is woken and ticks again, as in BTCPP);
+    FAILURE when one fails — the failed child and those after it are reset,
+    the earlier ones keep their SUCCESS and are not ticked again: the next tick
+    retries the failed child. Halt resets the children but keeps the position.
     """
 
-    __slots__ = ("_index",)
+    __slots__ = ()
     registration_id = "SequenceWithMemory"
-
-    def __init__(self, *children: TreeNode, name: str | None = None) -> None:
-        super().__init__(*children, name=name)
-        self._index = 0
 
     def _tick(self) -> Status:
         children = self.children
         n = len(children)
+        if self.status is not RUNNING:
+            self._skipped = 0
         while self._index < n:
-            st = children[self._index].tick()
+            child = children[self._index]
+            fresh = child.status is not RUNNING
+            st = child.tick()
             if st is SUCCESS:
                 self._index += 1
+                if fresh and self._index < n:
+                    self._wake_up()
+                    return RUNNING
             elif st is RUNNING:
                 return RUNNING
+            elif st is SKIPPED:
+                self._index += 1
+                self._skipped += 1
             else:
                 for child in children[self._index :]:
                     child.halt()
                 return FAILURE
-        self._index = 0
+        all_skipped = self._skipped == n
+        self._index = self._skipped = 0
         self._reset_children()
-        return SUCCESS
+        return SKIPPED if all_skipped else SUCCESS
+
+    def _halt(self) -> None:
+        self._reset_children()
 
 
 class ReactiveSequence(ControlNode):
@@ -146,151 +192,109 @@ class ReactiveSequence(ControlNode):
 
     SUCCESS when all succeed; FAILURE as soon as one fails (all children are
     reset, a running later one halted); RUNNING when a child runs — children
-    after it are halted. Halt resets every child.
+    after it are halted; SKIPPED when all were skipped. Halt resets every child.
     """
 
     __slots__ = ()
     registration_id = "ReactiveSequence"
 
     def _tick(self) -> Status:
-        children = self.children
         i = 0
-        for child in children:
+        all_skipped = True
+        for child in self.children:
             st = child.tick()
             if st is SUCCESS:
-                i += 1
-                continue
-            if st is RUNNING:
+                all_skipped = False
+            elif st is RUNNING:
                 self._halt_after(i)
                 return RUNNING
-            self._reset_children()
-            return FAILURE
+            elif st is not SKIPPED:
+                self._reset_children()
+                return FAILURE
+            i += 1
         self._reset_children()
-        return SUCCESS
+        return SKIPPED if all_skipped else SUCCESS
 
 
-class Fallback(ControlNode):
+class Fallback(_IndexedControl):
     """Ticks children in order until one does not fail, resuming at the RUNNING one.
 
-    SUCCESS as soon as one succeeds; FAILURE when all fail; RUNNING while a
-    child runs. On completion or halt every child is reset.
+    SUCCESS as soon as one succeeds; FAILURE when all fail (or are skipped);
+    RUNNING while a child runs; SKIPPED when every child was skipped. On
+    completion or halt every child is reset.
     """
 
-    __slots__ = ("_index",)
+    __slots__ = ()
     registration_id = "Fallback"
-
-    def __init__(self, *children: TreeNode, name: str | None = None) -> None:
-        super().__init__(*children, name=name)
-        self._index = 0
+    asynchronous = False
 
     def _tick(self) -> Status:
         children = self.children
         n = len(children)
+        if self.status is not RUNNING:
+            self._skipped = 0
         i = self._index
         while i < n:
-            st = children[i].tick()
+            child = children[i]
+            fresh = child.status is not RUNNING
+            st = child.tick()
             if st is FAILURE:
                 i += 1
+                if self.asynchronous and fresh and i < n:
+                    self._index = i
+                    self._wake_up()
+                    return RUNNING
             elif st is RUNNING:
                 self._index = i
                 return RUNNING
+            elif st is SKIPPED:
+                i += 1
+                self._skipped += 1
             else:
                 self._index = 0
                 self._reset_children()
                 return SUCCESS
-        self._index = 0
+        all_skipped = self._skipped == n
+        self._index = self._skipped = 0
         self._reset_children()
-        return FAILURE
+        return SKIPPED if all_skipped else FAILURE
 
-    def _halt(self) -> None:
-        self._index = 0
-        self._reset_children()
+
+class AsyncFallback(Fallback):
+    """A Fallback that returns RUNNING after each child that fails at once, so a reactive parent can interrupt it."""
+
+    __slots__ = ()
+    registration_id = "AsyncFallback"
+    asynchronous = True
 
 
 class ReactiveFallback(ControlNode):
     """Ticks every child from the first on each tick until one does not fail.
 
     SUCCESS as soon as one succeeds (all children reset); FAILURE when all
-    fail; RUNNING when a child runs — children after it are halted.
+    fail; RUNNING when a child runs — children after it are halted; SKIPPED
+    when all were skipped.
     """
 
     __slots__ = ()
     registration_id = "ReactiveFallback"
 
     def _tick(self) -> Status:
-        children = self.children
         i = 0
-        for child in children:
+        all_skipped = True
+        for child in self.children:
             st = child.tick()
             if st is FAILURE:
-                i += 1
-                continue
-            if st is RUNNING:
+                all_skipped = False
+            elif st is RUNNING:
                 self._halt_after(i)
                 return RUNNING
-            self._reset_children()
-            return SUCCESS
-        self._reset_children()
-        return FAILURE
-
-
-class Parallel(ControlNode):
-    """Ticks every child not yet completed, each tick.
-
-    SUCCESS once `success_count` children succeeded; FAILURE once
-    `failure_count` failed or success became impossible; else RUNNING.
-    Thresholds below 0 count from the number of children (-1: all). On
-    completion or halt every child is reset (running ones halted).
-    """
-
-    __slots__ = ("_done", "_need_f", "_need_s", "_nf", "_ns", "failure_count", "success_count")
-    registration_id = "Parallel"
-    ports = (
-        InputPort("success_count", int, -1, "children that must succeed (-1: all)"),
-        InputPort("failure_count", int, 1, "children that may fail before FAILURE (-1: all)"),
-    )
-
-    def __init__(
-        self, *children: TreeNode, success_count: int = -1, failure_count: int = 1, name: str | None = None
-    ) -> None:
-        super().__init__(*children, name=name)
-        n = len(self.children)
-        self.success_count = success_count
-        self.failure_count = failure_count
-        self._need_s = n + success_count + 1 if success_count < 0 else success_count
-        self._need_f = n + failure_count + 1 if failure_count < 0 else failure_count
-        for port, need in (("success_count", self._need_s), ("failure_count", self._need_f)):
-            if not 0 < need <= n:
-                raise TreeDefinitionError(
-                    f"Parallel {self.name!r}: {port}={getattr(self, port)} does not fit {n} children"
-                )
-        self._done = [False] * n
-        self._ns = self._nf = 0
-
-    def _tick(self) -> Status:
-        done = self._done
-        n = len(done)
-        for i, child in enumerate(self.children):
-            if not done[i]:
-                st = child.tick()
-                if st is SUCCESS:
-                    done[i] = True
-                    self._ns += 1
-                elif st is FAILURE:
-                    done[i] = True
-                    self._nf += 1
-            if self._ns >= self._need_s:
-                self._halt()
+            elif st is not SKIPPED:
+                self._reset_children()
                 return SUCCESS
-            if n - self._nf < self._need_s or self._nf >= self._need_f:
-                self._halt()
-                return FAILURE
-        return RUNNING
-
-    def _halt(self) -> None:
-        self._done = [False] * len(self.children)
-        self._ns = self._nf = 0
+            i += 1
         self._reset_children()
+        return SKIPPED if all_skipped else FAILURE
 
 
 class RecoveryNode(ControlNode):
@@ -298,37 +302,43 @@ class RecoveryNode(ControlNode):
 
     SUCCESS when the primary succeeds. When it fails, the recovery runs; if
     the recovery succeeds the primary is retried in the same tick, up to
-    `number_of_retries` times, then FAILURE; a failed recovery is FAILURE.
-    RUNNING while either runs. Completion or halt resets the retry count.
+    `number_of_retries` times (read on every tick, as Nav2 does), then
+    FAILURE; a failed recovery is FAILURE. RUNNING while either runs. A
+    skipped primary makes it SKIPPED; a skipped recovery is FAILURE without
+    counting a retry (Nav2). Completion or halt resets the retry count.
     """
 
-    __slots__ = ("_current", "_limit", "_retries", "number_of_retries")
+    __slots__ = ("_current", "_retries")
     registration_id = "RecoveryNode"
     min_children = max_children = 2
-    ports = (InputPort("number_of_retries", int, 1, "times the primary is retried after a recovery"),)
-    blackboard_ports = frozenset({"number_of_retries"})
+    ports = (InputPort("number_of_retries", int, 1, "Number of retries"),)
 
     def __init__(
         self, primary: TreeNode, recovery: TreeNode, *, number_of_retries: int | str = 1, name: str | None = None
     ) -> None:
-        super().__init__(primary, recovery, name=name)
-        if isinstance(number_of_retries, int) and number_of_retries < 0:
-            raise TreeDefinitionError(f"RecoveryNode {self.name!r}: number_of_retries must be >= 0")
-        self.number_of_retries = number_of_retries
+        super().__init__(primary, recovery, name=name, number_of_retries=number_of_retries)
+        limit = self.literal_input("number_of_retries")
+        self._check_literal("number_of_retries", limit is None or limit >= 0, "number_of_retries must be >= 0")
         self._current = 0
         self._retries = 0
-        self._limit: int | None = None
+
+    def _memory(self) -> dict[str, Any]:
+        return {"current": self._current, "retries": self._retries}
+
+    def _restore_memory(self, memory: dict[str, Any]) -> None:
+        self._current, self._retries = int(memory["current"]), int(memory["retries"])
 
     def _tick(self) -> Status:
         primary, recovery = self.children
-        if self._limit is None:  # a fresh start: read a {key} count now, as BTCPP does
-            self._limit = self._count("number_of_retries")
-        limit = self._limit
+        limit = self._int("number_of_retries")
         while self._retries <= limit:
             if self._current == 0:
                 st = primary.tick()
                 if st is RUNNING:
                     return RUNNING
+                if st is SKIPPED:
+                    self._halt()
+                    return SKIPPED
                 if st is SUCCESS:
                     self._halt()
                     return SUCCESS
@@ -341,6 +351,11 @@ class RecoveryNode(ControlNode):
                 st = recovery.tick()
                 if st is RUNNING:
                     return RUNNING
+                if st is SKIPPED:  # no recovery possible; not a retry, and the count is kept (Nav2)
+                    self._current = 0
+                    recovery.halt()
+                    primary.halt()
+                    return FAILURE
                 if st is FAILURE:
                     self._halt()
                     return FAILURE
@@ -353,5 +368,4 @@ class RecoveryNode(ControlNode):
     def _halt(self) -> None:
         self._current = 0
         self._retries = 0
-        self._limit = None
         self._reset_children()

@@ -1,14 +1,17 @@
 """Status, transitions, errors and the node base class of the behavior-tree engine.
 
 `TreeNode` owns the public `tick()` / `halt()` templates: it records every
-status change as a `Transition`, rejects invalid statuses and wraps any
-exception with the node's path. Subclasses override only `_tick` and `_halt`.
+status change as a `Transition`, runs the node's pre/post-condition scripts
+(BT.CPP's `_skipIf` ... `_post`), rejects invalid statuses and wraps any
+exception with the node's path. Subclasses override only the hooks `_tick`,
+`_halt` and, for snapshots, `_memory` / `_restore_memory`.
 Node families live in controls/decorators/leaves; the tree object in tree.py.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 from orchestrator.errors import OrchestratorError
@@ -19,15 +22,26 @@ if TYPE_CHECKING:
 
 
 class Status(IntEnum):
-    """A node's status (BTCPP v4 without SKIPPED: we have no pre-condition scripts)."""
+    """A node's status, numbered as BT.CPP's NodeStatus.
+
+    SKIPPED is only ever returned to the parent (a pre-condition skipped the
+    node, or all its children were skipped); a node never keeps it as its status.
+    """
 
     IDLE = 0
     RUNNING = 1
     SUCCESS = 2
     FAILURE = 3
+    SKIPPED = 4
 
 
-IDLE, RUNNING, SUCCESS, FAILURE = Status.IDLE, Status.RUNNING, Status.SUCCESS, Status.FAILURE
+IDLE, RUNNING, SUCCESS, FAILURE, SKIPPED = (
+    Status.IDLE,
+    Status.RUNNING,
+    Status.SUCCESS,
+    Status.FAILURE,
+    Status.SKIPPED,
+)
 
 
 class Transition(NamedTuple):
@@ -74,19 +88,48 @@ class _UnboundLog:
 _UNBOUND_LOG: Any = _UnboundLog()
 _UNBOUND_TRANS = [[Transition("<unbound>", a.name, b.name) for b in Status] for a in Status]
 
+#: BT.CPP's pre-condition attributes, in the order it checks them, and its post-conditions.
+PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
+POST_CONDITIONS = ("_onHalted", "_onFailure", "_onSuccess", "_post")
+CONDITION_ATTRIBUTES = PRE_CONDITIONS + POST_CONDITIONS
+_LITERAL, _KEY, _DEFAULT = 0, 1, 2
+
+
+class _Conditions:
+    """A node's compiled pre/post-condition scripts (absent on most nodes)."""
+
+    __slots__ = ("env", "pre", "post", "texts", "while_")
+
+    def __init__(self, texts: dict[str, str]) -> None:
+        from orchestrator.bt.scripting import Script
+
+        self.texts = dict(texts)
+        self.pre = [(a, Script(texts[a])) for a in PRE_CONDITIONS[:3] if a in texts]
+        self.while_ = Script(texts["_while"]) if "_while" in texts else None
+        self.post = {a: Script(texts[a]) for a in POST_CONDITIONS if a in texts}
+        self.env: Any = None
+
 
 class TreeNode:
-    """Base of every node: status, children, path and the tick/halt templates.
+    """Base of every node: status, children, ports, path and the tick/halt templates.
 
     A node whose status is not RUNNING starts afresh when ticked (except
     SequenceWithMemory after a failure, as in BTCPP); nodes reset their own
     memory when they complete or are halted. `halt()` of a
     non-IDLE node halts its subtree (children first, in order), then records
     its own change to IDLE; an IDLE node ignores it, so on_halted runs once.
+    Pre-conditions are checked when the node is not RUNNING (`_while` also
+    while it runs), post-conditions when it completes or is halted, as BT.CPP's
+    `executeTick` does; a SKIPPED node is left IDLE.
     """
 
     __slots__ = (
+        "_conds",
+        "_decl",
+        "_given",
+        "_inputs",
         "_log",
+        "_outputs",
         "_trans",
         "blackboard",
         "children",
@@ -114,12 +157,19 @@ class TreeNode:
         self.tree: Tree | None = None
         self.blackboard: Blackboard | None = None
         self.line: int | None = None
+        self._conds: _Conditions | None = None
+        self._decl: dict[str, Port] = {}
+        self._given: dict[str, str] = {}
+        self._inputs: dict[str, tuple[int, Any, Port]] = {}
+        self._outputs: dict[str, str] = {}
         self._log: list[Transition] = _UNBOUND_LOG
         self._trans: list[list[Transition]] = _UNBOUND_TRANS
 
     # -- templates ---------------------------------------------------------
     def tick(self) -> Status:
-        """Tick the node once; returns RUNNING, SUCCESS or FAILURE."""
+        """Tick the node once; returns RUNNING, SUCCESS, FAILURE or SKIPPED."""
+        if self._conds is not None:
+            return self._tick_with_conditions()
         before = self.status
         try:
             after = self._tick()
@@ -130,11 +180,90 @@ class TreeNode:
         if after is not before:
             if after.__class__ is not Status or after is IDLE:
                 raise TreeExecutionError(self.path, f"tick returned {after!r}, not RUNNING/SUCCESS/FAILURE")
+            if after is SKIPPED:
+                self._skipped()
+                return SKIPPED
             self.status = after
             self._log.append(self._trans[before][after])
         elif after is IDLE:
             raise TreeExecutionError(self.path, "tick returned IDLE")
         return after
+
+    def _tick_with_conditions(self) -> Status:
+        conds = self._conds
+        assert conds is not None
+        before = self.status
+        after: Any = None
+        try:
+            if before is not RUNNING:
+                for attr, script in conds.pre:
+                    if self._truth(script):
+                        after = FAILURE if attr == "_failureIf" else SUCCESS if attr == "_successIf" else SKIPPED
+                        break
+                if after is None and conds.while_ is not None and not self._truth(conds.while_):
+                    after = SKIPPED
+            elif conds.while_ is not None and not self._truth(conds.while_):
+                self.halt()
+                return SKIPPED
+            if after is None:
+                after = self._tick()
+            if after is SUCCESS or after is FAILURE:
+                self._run_post("_onSuccess" if after is SUCCESS else "_onFailure")
+                self._run_post("_post")
+        except TreeError:
+            raise
+        except Exception as exc:
+            raise TreeExecutionError(self.path, f"{type(exc).__name__}: {exc}") from exc
+        if after.__class__ is not Status or after is IDLE:
+            raise TreeExecutionError(self.path, f"tick returned {after!r}, not RUNNING/SUCCESS/FAILURE")
+        if after is SKIPPED:
+            self._skipped()
+        elif after is not before:
+            self.status = after
+            self._log.append(self._trans[before][after])
+        return after
+
+    def _skipped(self) -> None:
+        """A skipped node is left IDLE (BT.CPP never stores SKIPPED): halt a running one, reset a completed one."""
+        if self.status is RUNNING:
+            self.halt()
+        elif self.status is not IDLE:
+            before = self.status
+            self.status = IDLE
+            self._log.append(self._trans[before][IDLE])
+
+    def _truth(self, script: Any) -> bool:
+        from orchestrator.bt.scripting import to_bool
+
+        return to_bool(self._run_script(script))
+
+    def _run_script(self, script: Any) -> Any:
+        """Run a parsed Script against this node's blackboard; counts its writes on the tree."""
+        env = self._script_env()
+        try:
+            return script.run(env)
+        finally:
+            if env.writes:
+                self.tree.writes += env.writes  # type: ignore[union-attr]
+                env.writes = 0
+
+    def _script_env(self) -> Any:
+        from orchestrator.bt.scripting import ScriptEnv
+
+        conds = self._conds
+        env = conds.env if conds is not None else None
+        if env is None or env.blackboard is not self.blackboard:
+            env = ScriptEnv(self.blackboard, self.tree.enums if self.tree is not None else None)
+            if conds is not None:
+                conds.env = env
+        return env
+
+    def _run_post(self, attr: str) -> None:
+        conds = self._conds
+        if conds is not None:
+            script = conds.post.get(attr)
+            if script is not None:
+                self._run_script(script)
 
     def halt(self) -> None:
         """Stop the node (on_halted on RUNNING leaves below), reset it to IDLE."""
@@ -143,12 +272,26 @@ class TreeNode:
             return
         try:
             self._halt()
+            if before is RUNNING and self._conds is not None:
+                self._run_post("_onHalted")
         except TreeError:
             raise
         except Exception as exc:
             raise TreeExecutionError(self.path, f"halt: {type(exc).__name__}: {exc}") from exc
         self.status = IDLE
         self._log.append(self._trans[before][IDLE])
+
+    def set_conditions(self, scripts: dict[str, str]) -> None:
+        """Attach pre/post-condition scripts (`_skipIf` ...: script text); ScriptError if one does not parse."""
+        unknown = sorted(set(scripts) - set(CONDITION_ATTRIBUTES))
+        if unknown:
+            raise TreeDefinitionError(f"{self.id} {self.name!r}: unknown condition attribute {unknown[0]!r}")
+        self._conds = _Conditions(scripts) if scripts else None
+
+    @property
+    def conditions(self) -> dict[str, str]:
+        """The node's pre/post-condition scripts as written (attribute -> text)."""
+        return dict(self._conds.texts) if self._conds is not None else {}
 
     # -- hooks -------------------------------------------------------------
     def _tick(self) -> Status:
@@ -165,10 +308,129 @@ class TreeNode:
             if child.status is not IDLE:
                 child.halt()
 
+    def _wake_up(self) -> None:
+        """Ask the tree to tick again at once (BT.CPP's emitWakeUpSignal, as `tickOnce` honours it)."""
+        if self.tree is not None:
+            self.tree.woken = True
+
+    def _memory(self) -> dict[str, Any]:
+        """The node's internal memory as JSON-serialisable values (for Tree.snapshot); none by default."""
+        return {}
+
+    def _restore_memory(self, memory: dict[str, Any]) -> None:
+        """Set the memory `_memory` returned; a node without memory takes none."""
+        if memory:
+            raise TreeExecutionError(self.path, f"{type(self).__name__} keeps no memory, got {sorted(memory)}")
+
+    # -- ports -------------------------------------------------------------
+    def _bind_ports(self, declared: tuple[Port, ...], given: Mapping[str, Any]) -> None:
+        """Check `given` (port -> literal string, value, or `{key}`) against `declared`; keep how to read each."""
+        from orchestrator.bt.ports import INPUT, OUTPUT, blackboard_key
+
+        self._decl = {p.name: p for p in declared}
+        self._given = {}
+        self._inputs = {}
+        self._outputs = {}
+        for key, value in given.items():
+            port = self._decl.get(key)
+            if port is None:
+                raise TreeDefinitionError(
+                    f"{self.id} {self.name!r}: unknown port {key!r} (declared: {sorted(self._decl) or 'none'})"
+                )
+            if not isinstance(value, str):
+                if port.direction == OUTPUT:
+                    raise TreeDefinitionError(f"{self.id} {self.name!r}: port {key!r} value must be a string")
+                self._given[key] = _format(value)
+                self._inputs[key] = (_LITERAL, value, port)
+                continue
+            self._given[key] = value
+            ref = blackboard_key(value)
+            if ref == "=":
+                ref = key
+            if port.direction == OUTPUT:
+                if ref is None:
+                    raise TreeDefinitionError(
+                        f"{self.id} {self.name!r}: output port {key!r} needs a {{key}} reference, got {value!r}"
+                    )
+                self._outputs[key] = ref
+                continue
+            if port.direction != INPUT and ref is not None:
+                self._outputs[key] = ref
+            if ref is not None:
+                self._inputs[key] = (_KEY, ref, port)
+            else:
+                try:
+                    self._inputs[key] = (_LITERAL, port.convert(value), port)
+                except (TypeError, ValueError) as exc:
+                    raise TreeDefinitionError(
+                        f"{self.id} {self.name!r}: port {key!r}={value!r} is not a valid {port.groot_type}: {exc}"
+                    ) from None
+        for port in declared:
+            if port.name in given or port.direction == OUTPUT:
+                continue
+            if port.required:
+                raise TreeDefinitionError(f"{self.id} {self.name!r}: required input port {port.name!r} missing")
+            ref = blackboard_key(port.default) if isinstance(port.default, str) else None
+            # A default may itself name a blackboard entry, as in BTCPP v4 (`default="{goal}"`).
+            self._inputs[port.name] = (_KEY, ref, port) if ref else (_DEFAULT, port.default, port)
+
+    def literal_input(self, name: str) -> Any:
+        """The literal (or default) value of input port `name`, or None when it names a blackboard entry."""
+        how, value, _ = self._inputs[name]
+        return None if how == _KEY else value
+
+    def get_input(self, name: str, *, strict: bool = False) -> Any:
+        """The value of input port `name`: its literal, its blackboard entry, or its default.
+
+        A `{key}` whose entry is not set gives the port's default (unless `strict`), else TreeExecutionError.
+        """
+        try:
+            how, value, port = self._inputs[name]
+        except KeyError:
+            raise TreeExecutionError(self.path, f"no input port {name!r}") from None
+        if how != _KEY:
+            return value
+        from orchestrator.bt.ports import blackboard_key
+
+        try:
+            found = self.blackboard.get(value)  # type: ignore[union-attr]
+        except KeyError:
+            default = port.default
+            if not strict and port.has_default and not (isinstance(default, str) and blackboard_key(default)):
+                return default  # an unset entry falls back to the port's literal default
+            raise TreeExecutionError(self.path, f"input port {name!r}: blackboard has no entry {value!r}") from None
+        if port.type is not str and port.type is not object:
+            try:
+                return port.coerce(found)
+            except (TypeError, ValueError):
+                want = "an integer" if issubclass(port.type, int) else f"a valid {port.groot_type}"  # type: ignore[arg-type]
+                raise TreeExecutionError(
+                    self.path, f"input port {name!r}: blackboard entry {value!r}={found!r} is not {want}"
+                ) from None
+        return found
+
+    def set_output(self, name: str, value: Any) -> None:
+        """Write `value` to the blackboard entry that output port `name` refers to."""
+        try:
+            key = self._outputs[name]
+        except KeyError:
+            if name in self._decl and self._decl[name].direction != "input":
+                raise TreeExecutionError(self.path, f"output port {name!r} is not connected") from None
+            raise TreeExecutionError(self.path, f"no output port {name!r}") from None
+        self.blackboard.set(key, value)  # type: ignore[union-attr]
+        self.tree.writes += 1  # type: ignore[union-attr]
+
+    @property
+    def declared_ports(self) -> tuple[Port, ...]:
+        return tuple(self._decl.values()) if self._decl else tuple(type(self).ports)
+
     # -- description -------------------------------------------------------
     def attributes(self) -> dict[str, str]:
-        """The XML attributes (ports, in declaration order) this node was given, without `name`."""
-        return {}
+        """The XML attributes (ports as given, then condition scripts) this node was given, without `name`."""
+        out = dict(self._given)
+        if self._conds is not None:
+            out.update(self._conds.texts)
+        return out
 
     def _bind(self, tree: Tree, path: str, blackboard: Blackboard, log: list[Transition]) -> None:
         self.tree = tree
@@ -186,6 +448,10 @@ class TreeNode:
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.path} {self.status.name}>"
+
+
+def _format(value: Any) -> str:
+    return ("true" if value else "false") if isinstance(value, bool) else str(value)
 
 
 def check_children(node: TreeNode, children: tuple[Any, ...], low: int, high: int | None) -> None:

@@ -13,15 +13,13 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from orchestrator.bt.core import FAILURE, RUNNING, SUCCESS, Status, TreeDefinitionError, TreeExecutionError, TreeNode
-from orchestrator.bt.ports import INPUT, OUTPUT, Port, blackboard_key
-
-_LITERAL, _KEY, _DEFAULT = 0, 1, 2
+from orchestrator.bt.ports import Port
 
 
 class LeafNode(TreeNode):
     """Base of leaves: validates and resolves port values (literal or `{key}`)."""
 
-    __slots__ = ("_decl", "_given", "_inputs", "_outputs")
+    __slots__ = ()
 
     def __init__(
         self,
@@ -33,55 +31,11 @@ class LeafNode(TreeNode):
     ) -> None:
         super().__init__(name, id=id)
         decl = type(self).ports if declared is None else tuple(declared)
-        self._decl = {p.name: p for p in decl}
         given = dict(ports or {})
-        self._given = given
-        self._inputs: dict[str, tuple[int, Any, Port]] = {}
-        self._outputs: dict[str, str] = {}
         for key, value in given.items():
-            port = self._decl.get(key)
-            if port is None:
-                raise TreeDefinitionError(
-                    f"{self.id} {self.name!r}: unknown port {key!r} (declared: {sorted(self._decl) or 'none'})"
-                )
             if not isinstance(value, str):
                 raise TreeDefinitionError(f"{self.id} {self.name!r}: port {key!r} value must be a string")
-            ref = blackboard_key(value)
-            if ref == "=":
-                ref = key
-            if port.direction == OUTPUT:
-                if ref is None:
-                    raise TreeDefinitionError(
-                        f"{self.id} {self.name!r}: output port {key!r} needs a {{key}} reference, got {value!r}"
-                    )
-                self._outputs[key] = ref
-                continue
-            if port.direction != INPUT and ref is not None:
-                self._outputs[key] = ref
-            if ref is not None:
-                self._inputs[key] = (_KEY, ref, port)
-            else:
-                try:
-                    self._inputs[key] = (_LITERAL, port.convert(value), port)
-                except (TypeError, ValueError) as exc:
-                    raise TreeDefinitionError(
-                        f"{self.id} {self.name!r}: port {key!r}={value!r} is not a valid {port.groot_type}: {exc}"
-                    ) from None
-        for port in decl:
-            if port.name in given or port.direction == OUTPUT:
-                continue
-            if port.required:
-                raise TreeDefinitionError(f"{self.id} {self.name!r}: required input port {port.name!r} missing")
-            ref = blackboard_key(port.default) if isinstance(port.default, str) else None
-            # A default may itself name a blackboard entry, as in BTCPP v4 (`default="{goal}"`).
-            self._inputs[port.name] = (_KEY, ref, port) if ref else (_DEFAULT, port.default, port)
-
-    def attributes(self) -> dict[str, str]:
-        return dict(self._given)
-
-    @property
-    def declared_ports(self) -> tuple[Port, ...]:
-        return tuple(self._decl.values())
+        self._bind_ports(tuple(decl), given)
 
     @property
     def context(self) -> Any:
@@ -94,42 +48,6 @@ class LeafNode(TreeNode):
         if clock is None:
             raise TreeExecutionError(self.path, "no clock: pass clock= to the Tree")
         return clock()
-
-    def get_input(self, name: str) -> Any:
-        """The value of input port `name`: its literal, its blackboard entry, or its default.
-
-        A `{key}` whose entry is not set gives the port's default, else TreeExecutionError.
-        """
-        try:
-            how, value, port = self._inputs[name]
-        except KeyError:
-            raise TreeExecutionError(self.path, f"no input port {name!r}") from None
-        if how != _KEY:
-            return value
-        try:
-            found = self.blackboard.get(value)  # type: ignore[union-attr]
-        except KeyError:
-            default = port.default
-            if port.has_default and not (isinstance(default, str) and blackboard_key(default)):
-                return default  # an unset entry falls back to the port's literal default
-            raise TreeExecutionError(self.path, f"input port {name!r}: blackboard has no entry {value!r}") from None
-        if isinstance(found, str) and port.type is not str:
-            try:
-                return port.convert(found)
-            except (TypeError, ValueError) as exc:
-                raise TreeExecutionError(self.path, f"input port {name!r}: {exc}") from None
-        return found
-
-    def set_output(self, name: str, value: Any) -> None:
-        """Write `value` to the blackboard entry that output port `name` refers to."""
-        try:
-            key = self._outputs[name]
-        except KeyError:
-            if name in self._decl and self._decl[name].direction != INPUT:
-                raise TreeExecutionError(self.path, f"output port {name!r} is not connected") from None
-            raise TreeExecutionError(self.path, f"no output port {name!r}") from None
-        self.blackboard.set(key, value)  # type: ignore[union-attr]
-        self.tree.writes += 1  # type: ignore[union-attr]
 
 
 class Condition(LeafNode):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 INPUT = "input"
@@ -19,6 +20,8 @@ _NO_DEFAULT: Any = object()
 
 def to_bool(text: str) -> bool:
     """Convert BTCPP's boolean spellings ("true"/"false", "1"/"0")."""
+    if isinstance(text, bool):
+        return text
     low = text.strip().lower()
     if low in ("true", "1"):
         return True
@@ -28,12 +31,16 @@ def to_bool(text: str) -> bool:
 
 
 def format_value(value: Any) -> str:
-    """A port value as BTCPP writes it (booleans as "true"/"false")."""
-    return ("true" if value else "false") if isinstance(value, bool) else str(value)
+    """A port value as BTCPP writes it (booleans as "true"/"false", statuses by name)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, Enum):
+        return value.name
+    return str(value)
 
 
 # Names Groot2 shows for our port types.
-_GROOT_TYPES: dict[Any, str] = {str: "std::string", int: "int", float: "double", bool: "bool"}
+_GROOT_TYPES: dict[Any, str] = {str: "std::string", int: "int", float: "double", bool: "bool", object: "BT::Any"}
 _CONVERTERS: dict[Any, Callable[[str], Any]] = {bool: to_bool}
 
 
@@ -58,13 +65,33 @@ class Port:
 
     def convert(self, text: str) -> Any:
         """Convert a literal string to the port's type (ValueError if it cannot)."""
-        if self.type is str:
+        if self.type is str or self.type is object:
             return text
         converter = _CONVERTERS.get(self.type) or self.type
         return converter(text)
 
+    def coerce(self, value: Any) -> Any:
+        """A blackboard value as the port's type: strings are converted, numbers cast without loss."""
+        if isinstance(value, str):
+            return self.convert(value)
+        t = self.type
+        if t is int and isinstance(value, float):
+            if not value.is_integer():
+                raise ValueError(f"{value!r} is not an integer")
+            return int(value)
+        if t is float and isinstance(value, int):
+            return float(value)
+        if t is bool and isinstance(value, int | float) and not isinstance(value, bool):
+            if value not in (0, 1):
+                raise ValueError(f"{value!r} is not a boolean")
+            return bool(value)
+        return value
+
     @property
     def groot_type(self) -> str:
+        custom = getattr(self.type, "btcpp_type", None)
+        if isinstance(custom, str):
+            return custom
         name = getattr(self.type, "__name__", "")
         return _GROOT_TYPES.get(self.type, name if name.isidentifier() else "std::string")
 
@@ -104,7 +131,7 @@ class Blackboard:
     names a key of the root blackboard, as in BTCPP v4.
     """
 
-    __slots__ = ("_autoremap", "_data", "_parent", "_remap")
+    __slots__ = ("_autoremap", "_data", "_parent", "_remap", "_seq")
 
     def __init__(
         self,
@@ -115,6 +142,8 @@ class Blackboard:
         autoremap: bool = False,
     ) -> None:
         self._data: dict[str, Any] = dict(initial or {})
+        #: Per entry, how many times it was written (BT.CPP's sequence_id; WasEntryUpdated reads it).
+        self._seq: dict[str, int] = dict.fromkeys(self._data, 1)
         self._parent = parent
         self._remap = dict(remap or {})
         self._autoremap = autoremap
@@ -157,6 +186,32 @@ class Blackboard:
     def set(self, key: str, value: Any) -> None:
         bb, k = self._route(key)
         bb._data[k] = value
+        seq = bb._seq
+        seq[k] = seq.get(k, 0) + 1
+
+    def unset(self, key: str) -> None:
+        """Remove an entry (nothing if absent), as BT.CPP's UnsetBlackboard."""
+        bb, k = self._route(key)
+        bb._data.pop(k, None)
+        bb._seq.pop(k, None)
+
+    def sequence_id(self, key: str) -> int | None:
+        """How many times `key` was written, or None if it is not set."""
+        bb, k = self._route(key)
+        return bb._seq.get(k) if k in bb._data else None
+
+    def entries(self) -> dict[str, Any]:
+        """This blackboard's own entries (not its parent's): key -> value, in insertion order."""
+        return dict(self._data)
+
+    def state(self) -> dict[str, Any]:
+        """Its own entries and write counts, for a snapshot (values as they are; the caller checks JSON)."""
+        return {"entries": dict(self._data), "writes": dict(self._seq)}
+
+    def restore_state(self, state: Mapping[str, Any]) -> None:
+        """Replace its own entries and write counts by those of `state()`."""
+        self._data = dict(state["entries"])
+        self._seq = {k: int(v) for k, v in state["writes"].items()}
 
     def __contains__(self, key: str) -> bool:
         bb, k = self._route(key)

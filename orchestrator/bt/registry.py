@@ -1,19 +1,21 @@
 """Node-type registry: XML tag -> builder with declared ports, kind and child count.
 
-A Registry starts with the built-in nodes (BTCPP v4 controls and decorators,
-Nav2's RecoveryNode, AlwaysSuccess/AlwaysFailure); projects add leaves from a
-class or from plain callables. Old BTCPP names stay as aliases. It builds
-nodes; it does not parse XML (xml.py) or hold any global state.
+A Registry starts with BehaviorTree.CPP 4.10's built-in nodes (its whole
+`BehaviorTreeFactory` list) and Nav2's RecoveryNode; projects add leaves from
+a class or from plain callables, and scripting enums. Like BT.CPP it refuses
+the v3 names (SequenceStar, RetryUntilSuccesful). It builds nodes; it does
+not parse XML (xml.py) or hold any global state.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
-from orchestrator.bt import controls, decorators, leaves
+from orchestrator.bt import blackboard_nodes, branching, controls, decorators, leaves, parallel, timing
 from orchestrator.bt.core import TreeDefinitionError, TreeNode
-from orchestrator.bt.ports import Port, blackboard_key
+from orchestrator.bt.ports import Port
 
 Factory = Callable[[str | None, Mapping[str, str], list[TreeNode]], TreeNode]
 
@@ -28,10 +30,6 @@ class NodeSpec:
     factory: Factory
     min_children: int = 0
     max_children: int | None = 0
-    #: Ports of built-in controls/decorators take literals only, not {key} ...
-    literal_ports: bool = False
-    #: ... except these count ports, read from the blackboard when the node starts.
-    blackboard_ports: frozenset[str] = frozenset()
     #: Known to Groot2 without a TreeNodesModel entry (BTCPP's own nodes).
     btcpp_builtin: bool = False
     description: str = ""
@@ -45,25 +43,7 @@ class NodeSpec:
 
 def _composite_factory(cls: type[controls.ControlNode]) -> Factory:
     def build(name: str | None, attrs: Mapping[str, str], children: list[TreeNode]) -> TreeNode:
-        values = {}
-        for key, text in attrs.items():
-            port = next((p for p in cls.ports if p.name == key), None)
-            if port is None:
-                raise TreeDefinitionError(f"{cls.registration_id}: unknown port {key!r}")
-            if blackboard_key(text) is not None and key in cls.blackboard_ports:
-                values[key] = text
-                continue
-            if blackboard_key(text) is not None:
-                raise TreeDefinitionError(
-                    f"{cls.registration_id}: port {key!r} takes a literal, not a blackboard reference {text!r}"
-                )
-            try:
-                values[key] = port.convert(text)
-            except (TypeError, ValueError):
-                raise TreeDefinitionError(
-                    f"{cls.registration_id}: port {key!r}={text!r} is not a valid {port.groot_type}"
-                ) from None
-        return cls(*children, name=name, **values)
+        return cls(*children, name=name, **attrs)
 
     return build
 
@@ -75,29 +55,72 @@ def _leaf_factory(cls: type[leaves.LeafNode], id: str) -> Factory:
     return build
 
 
+#: BT.CPP 4.10's built-in controls and decorators (bt_factory.cpp), then Nav2's RecoveryNode.
 _BUILTIN_COMPOSITES: tuple[type[controls.ControlNode], ...] = (
-    controls.Sequence,
-    controls.SequenceWithMemory,
-    controls.ReactiveSequence,
     controls.Fallback,
+    controls.AsyncFallback,
+    controls.Sequence,
+    controls.AsyncSequence,
+    controls.SequenceWithMemory,
+    parallel.Parallel,
+    parallel.ParallelAll,
+    controls.ReactiveSequence,
     controls.ReactiveFallback,
-    controls.Parallel,
-    controls.RecoveryNode,
+    branching.IfThenElse,
+    branching.WhileDoElse,
+    branching.TryCatch,
     decorators.Inverter,
+    decorators.RetryUntilSuccessful,
+    decorators.KeepRunningUntilFailure,
+    decorators.Repeat,
+    timing.Timeout,
+    timing.Delay,
+    decorators.RunOnce,
     decorators.ForceSuccess,
     decorators.ForceFailure,
-    decorators.KeepRunningUntilFailure,
-    decorators.RetryUntilSuccessful,
-    decorators.Repeat,
-    decorators.Timeout,
+    blackboard_nodes.Precondition,
+    branching.Switch2,
+    branching.Switch3,
+    branching.Switch4,
+    branching.Switch5,
+    branching.Switch6,
+    blackboard_nodes.LoopInt,
+    blackboard_nodes.LoopBool,
+    blackboard_nodes.LoopDouble,
+    blackboard_nodes.LoopString,
+    blackboard_nodes.SkipUnlessUpdated,
+    blackboard_nodes.WaitValueUpdate,
+    controls.RecoveryNode,
 )
-#: Node classes Groot2 knows without a TreeNodesModel entry (RecoveryNode is Nav2's).
-BTCPP_BUILTIN_TYPES = frozenset(c for c in _BUILTIN_COMPOSITES if c is not controls.RecoveryNode) | {
+#: BT.CPP 4.10's built-in leaves.
+_BUILTIN_LEAVES: tuple[type[leaves.LeafNode], ...] = (
     leaves.AlwaysSuccess,
     leaves.AlwaysFailure,
-}
-# BehaviorTree.CPP v3 spellings still seen in the wild.
-_ALIASES = {"SequenceStar": "SequenceWithMemory", "RetryUntilSuccesful": "RetryUntilSuccessful"}
+    blackboard_nodes.ScriptNode,
+    blackboard_nodes.ScriptCondition,
+    blackboard_nodes.SetBlackboard,
+    timing.Sleep,
+    blackboard_nodes.UnsetBlackboard,
+    blackboard_nodes.WasEntryUpdated,
+)
+#: Node classes Groot2 knows without a TreeNodesModel entry (RecoveryNode is Nav2's).
+BTCPP_BUILTIN_TYPES = frozenset(c for c in _BUILTIN_COMPOSITES if c is not controls.RecoveryNode) | frozenset(
+    _BUILTIN_LEAVES
+)
+#: Characters BT.CPP forbids in model names (`findForbiddenChar`), besides control characters.
+_FORBIDDEN = frozenset(" \t\n\r<>&\"'/\\:*?|.")
+
+
+def model_name_problem(name: str) -> str | None:
+    """Why BT.CPP would refuse `name` as a node type or tree ID, or None."""
+    if not name:
+        return "a node type name cannot be empty"
+    if name in ("Root", "root"):
+        return "'Root' is a reserved name and cannot be used as a node type"
+    for c in name:
+        if c in _FORBIDDEN or ord(c) < 32 or ord(c) == 127:
+            return f"name {name!r} contains the forbidden character {c!r}"
+    return None
 
 
 class Registry:
@@ -106,6 +129,7 @@ class Registry:
     def __init__(self, *, builtins: bool = True) -> None:
         self._specs: dict[str, NodeSpec] = {}
         self._aliases: dict[str, str] = {}
+        self._enums: dict[str, int] = {}
         if builtins:
             for cls in _BUILTIN_COMPOSITES:
                 self._add(
@@ -116,20 +140,36 @@ class Registry:
                         _composite_factory(cls),
                         cls.min_children,
                         cls.max_children,
-                        literal_ports=True,
-                        blackboard_ports=cls.blackboard_ports,
                         btcpp_builtin=cls is not controls.RecoveryNode,
                         description=(cls.__doc__ or "").strip().splitlines()[0],
                     )
                 )
-            for leaf in (leaves.AlwaysSuccess, leaves.AlwaysFailure):
+            for leaf in _BUILTIN_LEAVES:
                 self.register(leaf, btcpp_builtin=True)
-            for old, new in _ALIASES.items():
-                self.alias(old, new)
+
+    @property
+    def enums(self) -> dict[str, int]:
+        """Scripting enums (name -> integer) registered so far."""
+        return dict(self._enums)
+
+    def register_enum(self, name: str, value: int) -> None:
+        """Let scripts and Switch cases name `value` as `name` (BT.CPP's registerScriptingEnum)."""
+        if not name.isidentifier():
+            raise TreeDefinitionError(f"enum name {name!r} is not an identifier")
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TreeDefinitionError(f"enum {name!r}: value {value!r} is not an integer")
+        self._enums[name] = value
+
+    def register_enums(self, values: Mapping[str, int] | Iterable[Any]) -> None:
+        """Register several enums: a mapping, or an Enum class (its members' names and int values)."""
+        items = values.items() if isinstance(values, Mapping) else ((m.name, int(m.value)) for m in values)
+        for name, value in items:
+            self.register_enum(name, value)
 
     def _add(self, spec: NodeSpec) -> None:
-        if not spec.id or not spec.id.replace("_", "a").isalnum() or spec.id == "SubTree":
-            raise TreeDefinitionError(f"invalid node id {spec.id!r}")
+        problem = model_name_problem(spec.id)
+        if problem is not None or spec.id == "SubTree":
+            raise TreeDefinitionError(f"invalid node id {spec.id!r}: {problem or 'reserved for subtrees'}")
         if spec.id in self._specs or spec.id in self._aliases:
             raise TreeDefinitionError(f"node id {spec.id!r} is already registered")
         self._specs[spec.id] = spec

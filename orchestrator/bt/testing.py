@@ -60,6 +60,13 @@ class ScriptedAction(StatefulAction):
     def on_halted(self) -> None:
         self.halts += 1
 
+    def _memory(self) -> dict[str, int]:
+        return {"pos": self._pos, "ticks": self.ticks, "starts": self.starts, "halts": self.halts}
+
+    def _restore_memory(self, memory: dict) -> None:
+        self._pos, self.ticks = int(memory["pos"]), int(memory["ticks"])
+        self.starts, self.halts = int(memory["starts"]), int(memory["halts"])
+
 
 class ScriptedCondition(Condition):
     """Returns SUCCESS/FAILURE from its script at each tick ("SSF"); the last one repeats."""
@@ -78,6 +85,12 @@ class ScriptedCondition(Condition):
         st = self.script[min(self.ticks, len(self.script) - 1)]
         self.ticks += 1
         return st
+
+    def _memory(self) -> dict[str, int]:
+        return {"ticks": self.ticks}
+
+    def _restore_memory(self, memory: dict) -> None:
+        self.ticks = int(memory["ticks"])
 
 
 class ManualClock:

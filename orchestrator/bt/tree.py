@@ -15,6 +15,8 @@ from typing import Any
 from orchestrator.bt.core import (
     FAILURE,
     RUNNING,
+    SKIPPED,
+    SUCCESS,
     Status,
     Transition,
     TreeDefinitionError,
@@ -57,7 +59,7 @@ class SubTree(TreeNode):
     def _tick(self) -> Status:
         child = self.children[0]
         st = child.tick()
-        if st is not Status.RUNNING:
+        if st is SUCCESS or st is FAILURE:
             child.halt()
         return st
 
@@ -66,6 +68,7 @@ class SubTree(TreeNode):
         out.update(self.remap)
         if self.autoremap:
             out["_autoremap"] = "true"
+        out.update(self.conditions)
         return out
 
     def make_blackboard(self, parent: Blackboard) -> Blackboard:
@@ -97,6 +100,8 @@ class TreeSlot(LeafNode):
             return FAILURE
         root = self.children[0]
         st = root.tick()
+        if st is SKIPPED:
+            return FAILURE  # an installed tree that skips itself did not run the plan
         if st is not RUNNING:
             root.halt()
         return st
@@ -138,6 +143,8 @@ class Tree:
         blackboard: Blackboard | None = None,
         context: Any = None,
         clock: Callable[[], float] | None = None,
+        enums: Mapping[str, int] | None = None,
+        registry: Any = None,
     ) -> None:
         if "/" in tree_id:
             raise TreeDefinitionError(f"tree id {tree_id!r} must not contain '/'")
@@ -146,6 +153,12 @@ class Tree:
         self.blackboard = blackboard if blackboard is not None else Blackboard()
         self.context = context
         self.clock = clock
+        #: Scripting enums (name -> int) the tree's scripts and Switch nodes read.
+        self.enums: dict[str, int] = dict(enums or {})
+        #: The Registry the tree was loaded with (restore rebuilds a TreeSlot's content with it).
+        self.registry = registry
+        #: Set by a node that asks to be ticked again at once (BT.CPP's wake-up signal).
+        self.woken = False
         self.tick_count = 0
         #: Blackboard entries its nodes wrote (set_output), for a replay that skips settled ticks.
         self.writes = 0
@@ -155,9 +168,8 @@ class Tree:
 
     @staticmethod
     def _segment(node: TreeNode) -> str:
-        if "/" in node.name:
-            raise TreeDefinitionError(f"node name {node.name!r} must not contain '/'")
-        return node.name
+        # BT.CPP allows "/" in instance names; our paths use it as the separator, so it is written %2F.
+        return node.name.replace("/", "%2F") if "/" in node.name else node.name
 
     def _bind(self, node: TreeNode, path: str, blackboard: Blackboard) -> None:
         if node.tree is not None and node.tree is not self:
@@ -201,13 +213,39 @@ class Tree:
             node._unbind()
 
     def tick(self) -> list[Transition]:
-        """Tick the root once; the transitions since the last tick()/halt(), in order."""
+        """Tick the root once (as BT.CPP's `tickOnce`); the transitions since the last tick()/halt(), in order.
+
+        A node that returned RUNNING only to let a reactive parent interrupt it
+        (AsyncSequence, Repeat, RetryUntilSuccessful...) wakes the tree, which
+        then ticks the root again within this same tick.
+        """
         log = self._log
         self.tick_count += 1
-        self.root.tick()
+        root = self.root
+        self.woken = False
+        st = root.tick()
+        while self.woken and st is RUNNING:
+            self.woken = False
+            st = root.tick()
+        self.woken = False
         out = log[:]
         log.clear()
         return out
+
+    def snapshot(self) -> dict[str, Any]:
+        """The tree's state as JSON-serialisable data: statuses, node memory, blackboards, tick count, slots."""
+        from orchestrator.bt.snapshot import snapshot_tree
+
+        return snapshot_tree(self)
+
+    def restore(self, snapshot: Mapping[str, Any]) -> None:
+        """Put a freshly loaded copy of the same tree into the state `snapshot()` recorded.
+
+        TreeExecutionError naming the path when the snapshot does not fit the tree's shape.
+        """
+        from orchestrator.bt.snapshot import restore_tree
+
+        restore_tree(self, snapshot)
 
     def halt(self) -> list[Transition]:
         """Halt the whole tree (on_halted once on every RUNNING leaf); the transitions to IDLE."""
@@ -243,6 +281,14 @@ class Tree:
             return (node.id, node.name, tuple(node.attributes().items()), tuple(walk(c) for c in children))
 
         return (self.tree_id, walk(self.root))
+
+    def subtree_blackboards(self) -> dict[str, Blackboard]:
+        """Every blackboard of the tree by owner path: "" the tree's own, then each SubTree's and TreeSlot's."""
+        out: dict[str, Blackboard] = {"": self.blackboard}
+        for path, node in self._nodes.items():
+            if isinstance(node, SubTree | TreeSlot) and node.children:
+                out[path] = node.children[0].blackboard  # type: ignore[assignment]
+        return out
 
     def __repr__(self) -> str:
         return f"<Tree {self.tree_id} {self.status.name} nodes={len(self._nodes)}>"

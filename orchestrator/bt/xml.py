@@ -1,28 +1,39 @@
-"""BehaviorTree.CPP v4 XML in and out: validate against a Registry, then build a Tree.
+"""BehaviorTree.CPP v4 XML in: validate against a Registry as BT.CPP 4.10 does, then build a Tree.
 
 Parsing uses expat so every element keeps its line; every problem (unknown
-node or port, bad value, wrong child count, unknown or recursive SubTree) is
-a TreeXmlError naming source and line, raised before any node is built.
-Saving writes `<root BTCPP_format="4">` with a TreeNodesModel for Groot2.
-Not supported: pre/post-condition scripts (`_skipIf`, ...) and `<include>`.
+node or port, bad value or script, wrong child count, unknown or recursive
+SubTree, a name BT.CPP refuses) is a TreeXmlError naming source and line,
+raised before any node is built. What BT.CPP only warns about (no
+BTCPP_format) is a `TreeXmlWarning`. `<include path=...>` files are read
+relative to the including file. Writing XML is xml_save.py.
 """
 
 from __future__ import annotations
 
 import difflib
-import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterable
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from xml.parsers import expat
 
-from orchestrator.bt.core import TreeDefinitionError, TreeNode, TreeXmlError
-from orchestrator.bt.ports import INOUT, OUTPUT, Blackboard, Port, blackboard_key, format_value, to_bool
-from orchestrator.bt.registry import BTCPP_BUILTIN_TYPES, NodeSpec, Registry
-from orchestrator.bt.tree import SubTree, Tree, TreeSlot
+from orchestrator.bt.core import CONDITION_ATTRIBUTES, TreeDefinitionError, TreeNode, TreeXmlError
+from orchestrator.bt.ports import OUTPUT, Blackboard, Port, blackboard_key, to_bool
+from orchestrator.bt.registry import NodeSpec, Registry, model_name_problem
+from orchestrator.bt.scripting import ScriptError, validate_script
+from orchestrator.bt.tree import SubTree, Tree
+from orchestrator.bt.xml_save import save_tree, tree_nodes_model
 
 _EXPLICIT = ("Action", "Condition", "Control", "Decorator")  # <Action ID="x"/>, v3 / Groot1 style
+#: BehaviorTree.CPP v3 names that version 4 refuses, and what they became.
+_V3_NAMES = {"SequenceStar": "SequenceWithMemory", "RetryUntilSuccesful": "RetryUntilSuccessful"}
+#: Ports whose literal value is a script, checked when the document loads.
+_SCRIPT_PORTS = {"Script": "code", "ScriptCondition": "code", "Precondition": "if"}
+
+
+class TreeXmlWarning(UserWarning):
+    """BT.CPP would load the document but warn about it (e.g. no BTCPP_format)."""
 
 
 @dataclass
@@ -30,6 +41,7 @@ class _El:
     tag: str
     attrs: dict[str, str]
     line: int
+    source: str = "<string>"
     children: list[_El] = field(default_factory=list)
 
 
@@ -39,7 +51,7 @@ def _parse(text: str, source: str) -> _El:
     top: list[_El] = []
 
     def start(tag: str, attrs: dict[str, str]) -> None:
-        el = _El(tag, dict(attrs), parser.CurrentLineNumber)
+        el = _El(tag, dict(attrs), parser.CurrentLineNumber, source)
         (stack[-1].children if stack else top).append(el)
         stack.append(el)
 
@@ -62,34 +74,78 @@ class _Doc:
     registry: Registry
 
     def fail(self, message: str, el: _El) -> TreeXmlError:
-        return TreeXmlError(message, source=self.source, line=el.line)
+        return TreeXmlError(message, source=el.source, line=el.line)
 
 
-def _document(text: str, registry: Registry, source: str) -> _Doc:
+def _document(text: str, registry: Registry, source: str, base: Path | None) -> _Doc:
+    doc = _Doc(source, {}, None, registry)
+    _read(doc, text, source, base, (), first=True)
+    if not doc.trees:
+        raise TreeXmlError("document has no <BehaviorTree>", source=source, line=1)
+    for tid, el in doc.trees.items():
+        _validate(doc, el.children[0], (tid,))
+    return doc
+
+
+def _read(doc: _Doc, text: str, source: str, base: Path | None, seen: tuple[str, ...], *, first: bool) -> None:
     root = _parse(text, source)
     if root.tag != "root":
         raise TreeXmlError(f"document element is <{root.tag}>, expected <root>", source=source, line=root.line)
     fmt = root.attrs.get("BTCPP_format")
-    if fmt != "4":
-        raise TreeXmlError(f'<root> needs BTCPP_format="4", has {fmt!r}', source=source, line=root.line)
-    doc = _Doc(source, {}, root.attrs.get("main_tree_to_execute"), registry)
+    if fmt is None:
+        warnings.warn(
+            f'{source}:{root.line}: <root> has no BTCPP_format="4"; loading it as version 4',
+            TreeXmlWarning,
+            stacklevel=4,
+        )
+    elif fmt != "4":
+        warnings.warn(
+            f'{source}:{root.line}: BTCPP_format="{fmt}"; loading it as version 4', TreeXmlWarning, stacklevel=4
+        )
+    if first:
+        doc.main = root.attrs.get("main_tree_to_execute")
+    for el in root.children:
+        if el.tag == "include":
+            _include(doc, el, base, seen + (source,))
+    elements = len(root.children)
     for el in root.children:
         if el.tag == "BehaviorTree":
-            tid = el.attrs.get("ID")
+            tid = el.attrs.get("ID", "")
             if not tid:
-                raise doc.fail("<BehaviorTree> without ID", el)
+                if elements > 1:
+                    raise doc.fail("<BehaviorTree> without ID (needed when <root> holds other elements)", el)
+                tid = f"BehaviorTree_{sum(1 for t in doc.trees if t.startswith('BehaviorTree_'))}"
+            else:
+                problem = model_name_problem(tid)
+                if problem is not None:
+                    raise doc.fail(f"<BehaviorTree ID={tid!r}>: {problem}", el)
+                if tid in doc.registry:
+                    raise doc.fail(f"<BehaviorTree ID={tid!r}>: the ID must not be the name of a registered node", el)
             if tid in doc.trees:
                 raise doc.fail(f"BehaviorTree {tid!r} defined twice", el)
             if len(el.children) != 1:
                 raise doc.fail(f"BehaviorTree {tid!r} must have exactly one root node, has {len(el.children)}", el)
             doc.trees[tid] = el
-        elif el.tag != "TreeNodesModel":
-            raise doc.fail(f"unsupported element <{el.tag}> in <root>", el)
-    if not doc.trees:
-        raise TreeXmlError("document has no <BehaviorTree>", source=source, line=root.line)
-    for tid, el in doc.trees.items():
-        _validate(doc, el.children[0], (tid,))
-    return doc
+        elif el.tag not in ("TreeNodesModel", "include"):
+            warnings.warn(f"{source}:{el.line}: element <{el.tag}> in <root> ignored", TreeXmlWarning, stacklevel=4)
+
+
+def _include(doc: _Doc, el: _El, base: Path | None, seen: tuple[str, ...]) -> None:
+    path_attr = el.attrs.get("path")
+    if not path_attr:
+        raise doc.fail("<include> without a path attribute", el)
+    if "ros_pkg" in el.attrs and not Path(path_attr).is_absolute():
+        raise doc.fail("<include ros_pkg=...> needs ROS package lookup, which this engine does not have", el)
+    path = Path(path_attr)
+    if not path.is_absolute():
+        path = (base or Path.cwd()) / path
+    if str(path) in seen:
+        raise doc.fail(f"<include path={path_attr!r}> includes itself: {' -> '.join(seen)}", el)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise doc.fail(f"<include path={path_attr!r}>: cannot read {path}: {exc.strerror}", el) from None
+    _read(doc, text, str(path), path.parent, seen, first=False)
 
 
 def _resolve(doc: _Doc, el: _El) -> tuple[str, dict[str, str]]:
@@ -102,29 +158,58 @@ def _resolve(doc: _Doc, el: _El) -> tuple[str, dict[str, str]]:
     return tag, attrs
 
 
+def _is_port_name(name: str) -> bool:
+    """BT.CPP's IsAllowedPortName: a letter first and no forbidden character (else a non-port attribute)."""
+    return bool(name) and name[0].isalpha() and model_name_problem(name) is None and name not in ("name", "ID")
+
+
+def split_attributes(attrs: dict[str, str]) -> tuple[dict[str, str], dict[str, str]]:
+    """(ports, condition scripts) of an element's attributes, dropping `name` and metadata such as `_uid`."""
+    ports, conds = {}, {}
+    for key, value in attrs.items():
+        if key in CONDITION_ATTRIBUTES:
+            conds[key] = value
+        elif _is_port_name(key):
+            ports[key] = value
+    return ports, conds
+
+
+def _check_scripts(doc: _Doc, el: _El, label: str, tag: str, ports: dict[str, str], conds: dict[str, str]) -> None:
+    for key, text in conds.items():
+        problem = validate_script(text)
+        if problem is not None:
+            raise doc.fail(f"{label}: {key}={text!r}: {problem}", el)
+    port = _SCRIPT_PORTS.get(tag)
+    if port and port in ports and blackboard_key(ports[port]) is None:
+        problem = validate_script(ports[port])
+        if problem is not None:
+            raise doc.fail(f"{label}: {port}={ports[port]!r}: {problem}", el)
+
+
 def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
     tag, attrs = _resolve(doc, el)
-    if "/" in attrs.get("name", ""):
-        raise doc.fail(f"<{tag}> name {attrs['name']!r} must not contain '/' (it separates node paths)", el)
     if tag == "SubTree":
         _validate_subtree(doc, el, attrs, stack)
         return
     spec = doc.registry.get(tag)
     if spec is None:
-        near = difflib.get_close_matches(tag, doc.registry.ids(), n=1)
+        renamed = _V3_NAMES.get(tag)
+        near = [renamed] if renamed in doc.registry else difflib.get_close_matches(tag, doc.registry.ids(), n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise doc.fail(f"unknown node <{tag}>{hint}", el)
     name = attrs.pop("name", None)
     label = f"<{tag}>" + (f" {name!r}" if name else "")
-    for key, value in attrs.items():
+    ports, conds = split_attributes(attrs)
+    for key, value in ports.items():
         port = spec.port(key)
         if port is None:
             known = ", ".join(p.name for p in spec.ports) or "none"
             raise doc.fail(f"{label}: unknown port {key!r} (ports: {known})", el)
-        _check_value(doc, el, label, spec, port, value)
+        _check_value(doc, el, label, port, value)
     for port in spec.ports:
-        if port.required and port.name not in attrs:
+        if port.required and port.name not in ports and not spec.btcpp_builtin:
             raise doc.fail(f"{label}: required port {port.name!r} missing", el)
+    _check_scripts(doc, el, label, tag, ports, conds)
     n = len(el.children)
     low, high = spec.min_children, spec.max_children
     if n < low or (high is not None and n > high):
@@ -134,11 +219,9 @@ def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
         _validate(doc, child, stack)
 
 
-def _check_value(doc: _Doc, el: _El, label: str, spec: NodeSpec, port: Port, value: str) -> None:
+def _check_value(doc: _Doc, el: _El, label: str, port: Port, value: str) -> None:
     ref = blackboard_key(value)
     if ref is not None:
-        if spec.literal_ports and port.name not in spec.blackboard_ports:
-            raise doc.fail(f"{label}: port {port.name!r} takes a literal, not a blackboard reference {value!r}", el)
         if not ref:
             raise doc.fail(f"{label}: port {port.name!r} has an empty blackboard reference", el)
         return
@@ -154,6 +237,9 @@ def _validate_subtree(doc: _Doc, el: _El, attrs: dict[str, str], stack: tuple[st
     sid = attrs.get("ID")
     if not sid:
         raise doc.fail("<SubTree> without ID", el)
+    problem = model_name_problem(sid)
+    if problem is not None:
+        raise doc.fail(f"<SubTree ID={sid!r}>: {problem}", el)
     if sid not in doc.trees:
         raise doc.fail(f"<SubTree ID={sid!r}>: no BehaviorTree with that ID (have: {', '.join(doc.trees)})", el)
     if sid in stack:
@@ -165,26 +251,28 @@ def _validate_subtree(doc: _Doc, el: _El, attrs: dict[str, str], stack: tuple[st
             to_bool(attrs["_autoremap"])
         except ValueError:
             raise doc.fail(f"<SubTree ID={sid!r}>: _autoremap={attrs['_autoremap']!r} is not a boolean", el) from None
-    for key in attrs:
-        if key.startswith("_") and key != "_autoremap":
-            raise doc.fail(f"<SubTree ID={sid!r}>: unsupported attribute {key!r}", el)
+    _, conds = split_attributes(attrs)
+    _check_scripts(doc, el, f"<SubTree ID={sid!r}>", "SubTree", {}, conds)
     _validate(doc, doc.trees[sid].children[0], stack + (sid,))
 
 
 def _build(doc: _Doc, el: _El) -> TreeNode:
     tag, attrs = _resolve(doc, el)
     try:
+        name = attrs.pop("name", None) or None
         if tag == "SubTree":
             sid = attrs.pop("ID")
-            name = attrs.pop("name", None)
             auto = to_bool(attrs.pop("_autoremap", "false"))
+            remap, conds = split_attributes(attrs)
             child = _build(doc, doc.trees[sid].children[0])
-            node: TreeNode = SubTree(child, sid, remap=attrs, autoremap=auto, name=name)
+            node: TreeNode = SubTree(child, sid, remap=remap, autoremap=auto, name=name)
         else:
-            name = attrs.pop("name", None)
+            ports, conds = split_attributes(attrs)
             children = [_build(doc, c) for c in el.children]
-            node = doc.registry.build(tag, name, attrs, children)
-    except TreeDefinitionError as exc:
+            node = doc.registry.build(tag, name, ports, children)
+        if conds:
+            node.set_conditions(conds)
+    except (TreeDefinitionError, ScriptError) as exc:
         raise doc.fail(str(exc), el) from None
     node.line = el.line
     return node
@@ -204,10 +292,15 @@ def _main_id(doc: _Doc, main_tree: str | None) -> str:
 
 
 def load_root(
-    xml: str, registry: Registry, *, source: str = "<string>", main_tree: str | None = None
+    xml: str,
+    registry: Registry,
+    *,
+    source: str = "<string>",
+    main_tree: str | None = None,
+    base_dir: str | Path | None = None,
 ) -> tuple[str, TreeNode]:
     """Validate a document and build its main tree's root, unbound (for `TreeSlot.install`)."""
-    doc = _document(xml, registry, source)
+    doc = _document(xml, registry, source, Path(base_dir) if base_dir is not None else None)
     tid = _main_id(doc, main_tree)
     return tid, _build(doc, doc.trees[tid].children[0])
 
@@ -221,94 +314,45 @@ def load_tree(
     blackboard: Blackboard | None = None,
     context: Any = None,
     clock: Callable[[], float] | None = None,
+    base_dir: str | Path | None = None,
 ) -> Tree:
-    """Validate a BTCPP v4 document against `registry`, then build its main tree."""
-    tid, root = load_root(xml, registry, source=source, main_tree=main_tree)
+    """Validate a BTCPP v4 document against `registry`, then build its main tree.
+
+    `<include path=...>` is read relative to `base_dir` (default: the working directory).
+    """
+    tid, root = load_root(xml, registry, source=source, main_tree=main_tree, base_dir=base_dir)
     try:
-        return Tree(root, tree_id=tid, blackboard=blackboard, context=context, clock=clock)
+        return Tree(
+            root,
+            tree_id=tid,
+            blackboard=blackboard,
+            context=context,
+            clock=clock,
+            enums=registry.enums,
+            registry=registry,
+        )
     except TreeDefinitionError as exc:
         raise TreeXmlError(str(exc), source=source, line=root.line) from None
 
 
 def load_tree_file(path: str | Path, registry: Registry, **kwargs: Any) -> Tree:
-    """`load_tree` on a file; errors name the file."""
+    """`load_tree` on a file; errors name the file, includes are read relative to it."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise TreeXmlError(f"cannot read: {exc.strerror}", source=str(p)) from None
+    kwargs.setdefault("base_dir", p.parent)
     return load_tree(text, registry, source=str(p), **kwargs)
 
 
-def _element(node: TreeNode, subtrees: dict[str, TreeNode]) -> ET.Element:
-    if isinstance(node, SubTree):
-        attrs = {"ID": node.subtree_id}
-        if node.name != node.subtree_id:
-            attrs["name"] = node.name
-        attrs.update(node.attributes())
-        subtrees.setdefault(node.subtree_id, node.children[0])
-        return ET.Element("SubTree", attrs)
-    attrs = {"name": node.name} if node.name != node.id else {}
-    attrs.update(node.attributes())
-    el = ET.Element(node.id, attrs)
-    if not isinstance(node, TreeSlot):  # a slot's content is runtime data, not structure
-        el.extend(_element(c, subtrees) for c in node.children)
-    return el
-
-
-def _port_elements(parent: ET.Element, ports: Iterable[Port]) -> None:
-    for port in ports:
-        tag = {OUTPUT: "output_port", INOUT: "inout_port"}.get(port.direction, "input_port")
-        attrs = {"name": port.name, "type": port.groot_type}
-        if port.has_default:
-            attrs["default"] = format_value(port.default)
-        ET.SubElement(parent, tag, attrs).text = port.description or None
-
-
-def _model(entries: Iterable[tuple[str, str, Iterable[Port]]]) -> ET.Element:
-    model = ET.Element("TreeNodesModel")
-    for kind, node_id, ports in entries:
-        el = ET.SubElement(model, kind, {"ID": node_id})
-        _port_elements(el, ports)
-    return model
-
-
-def _tostring(el: ET.Element) -> str:
-    ET.indent(el, "  ")
-    # ET writes "<a />"; BTCPP and Groot2 write "<a/>" (">" is escaped inside values, so this is safe).
-    return ET.tostring(el, encoding="unicode").replace(" />", "/>") + "\n"
-
-
-def save_tree(tree: Tree, *, model: bool = True) -> str:
-    """The tree as a BTCPP v4 document (main tree, its SubTrees, and a TreeNodesModel)."""
-    root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": tree.tree_id})
-    subtrees: dict[str, TreeNode] = {}
-    bt = ET.SubElement(root, "BehaviorTree", {"ID": tree.tree_id})
-    bt.append(_element(tree.root, subtrees))
-    done: set[str] = set()
-    while len(done) < len(subtrees):
-        for sid in [s for s in subtrees if s not in done]:
-            done.add(sid)
-            el = ET.SubElement(root, "BehaviorTree", {"ID": sid})
-            el.append(_element(subtrees[sid], subtrees))
-    if model:
-        entries: dict[str, tuple[str, str, Iterable[Port]]] = {}
-        for node in tree.nodes():
-            if isinstance(node, SubTree) or node.id in entries or _is_btcpp_builtin(node):
-                continue
-            ports = getattr(node, "declared_ports", type(node).ports)
-            entries[node.id] = (node.kind, node.id, ports)
-        if entries:
-            root.append(_model(entries.values()))
-    return _tostring(root)
-
-
-def _is_btcpp_builtin(node: TreeNode) -> bool:
-    return type(node) in BTCPP_BUILTIN_TYPES
-
-
-def tree_nodes_model(registry: Registry) -> str:
-    """A BTCPP v4 document holding only the TreeNodesModel of the registry's non-BTCPP nodes (for Groot2)."""
-    root = ET.Element("root", {"BTCPP_format": "4"})
-    root.append(_model((s.kind, s.id, s.ports) for s in (registry[i] for i in registry.ids()) if not s.btcpp_builtin))
-    return _tostring(root)
+__all__ = [
+    "NodeSpec",
+    "TreeXmlWarning",
+    "load_root",
+    "load_tree",
+    "load_tree_file",
+    "save_tree",
+    "split_attributes",
+    "tree_nodes_model",
+]

@@ -33,7 +33,7 @@ def test_registry_starts_with_btcpp_builtins_and_recovery_node():
         "AlwaysFailure",
     ]:
         assert name in reg
-    assert reg["SequenceStar"].id == "SequenceWithMemory"
+    assert "SequenceStar" not in reg and "RetryUntilSuccesful" not in reg  # BT.CPP 4 refuses the v3 names
     assert Registry(builtins=False).ids() == []
 
 

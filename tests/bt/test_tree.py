@@ -163,9 +163,10 @@ def test_a_node_cannot_be_in_two_trees_or_twice_in_one():
         Tree(Sequence(Sequence(b), Sequence(b)))
 
 
-def test_names_with_slash_are_rejected():
-    with pytest.raises(TreeDefinitionError, match="must not contain '/'"):
-        Tree(act("a/b"))
+def test_names_with_slash_are_allowed_and_escaped_in_paths():
+    tree = Tree(Sequence(act("go/left")), tree_id="T")
+    assert [n.path for n in tree.nodes()] == ["T/Sequence", "T/Sequence/go%2Fleft"]
+    assert tree.node("T/Sequence/go%2Fleft").name == "go/left"
 
 
 def test_transitions_fit_the_tree_ticked_event():

@@ -10,6 +10,7 @@ from orchestrator.bt import (
     StatefulAction,
     Tree,
     TreeXmlError,
+    TreeXmlWarning,
     load_tree,
     load_tree_file,
     save_tree,
@@ -143,10 +144,10 @@ def test_unknown_port_error_names_the_line(registry):
             "does not fit 1 children",
         ),
         (
-            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="{n}">\n<AlwaysSuccess/>\n'
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="{}">\n<AlwaysSuccess/>\n'
             "</Parallel>\n</BehaviorTree>\n</root>",
             3,
-            "takes a literal",
+            "empty blackboard reference",
         ),
         (
             '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Inverter>\n<AlwaysSuccess/>\n<AlwaysSuccess/>\n'
@@ -178,14 +179,40 @@ def test_unknown_port_error_names_the_line(registry):
             "recursive: T -> T",
         ),
         (
-            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a" _skipIf="x"/>\n</BehaviorTree>\n</root>',
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a" _skipIf="x =="/>\n</BehaviorTree>\n</root>',
             3,
-            "unknown port '_skipIf'",
+            "_skipIf='x ==': parse error at position 4: expected an operand",
         ),
         (
-            '<root BTCPP_format="3">\n<BehaviorTree ID="T"><dock r="a"/></BehaviorTree>\n</root>',
-            1,
-            'needs BTCPP_format="4"',
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Script code="a := (1"/>\n</BehaviorTree>\n</root>',
+            3,
+            "code='a := (1': parse error",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="Root"><dock r="a"/></BehaviorTree>\n</root>',
+            2,
+            "'Root' is a reserved name",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="dock"><dock r="a"/></BehaviorTree>\n</root>',
+            2,
+            "must not be the name of a registered node",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="a.b"><dock r="a"/></BehaviorTree>\n</root>',
+            2,
+            "forbidden character '.'",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree ID="T"><SubTree ID="x:y"/></BehaviorTree>\n'
+            '<BehaviorTree ID="x:y"><dock r="a"/></BehaviorTree>\n</root>',
+            3,
+            "forbidden character ':'",
+        ),
+        (
+            '<root BTCPP_format="4">\n<BehaviorTree><dock r="a"/></BehaviorTree>\n<TreeNodesModel/>\n</root>',
+            2,
+            "<BehaviorTree> without ID",
         ),
         (
             '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<dock r="a">\n</BehaviorTree>\n</root>',
@@ -193,13 +220,7 @@ def test_unknown_port_error_names_the_line(registry):
             "not well-formed XML: mismatched tag",
         ),
         ('<root BTCPP_format="4">\n<BehaviorTree ID="T"/>\n</root>', 2, "exactly one root node, has 0"),
-        ('<root BTCPP_format="4">\n<include path="x.xml"/>\n</root>', 2, "unsupported element <include>"),
-        (
-            '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Sequence>\n<dock name="a/b" r="x"/>\n</Sequence>\n'
-            "</BehaviorTree>\n</root>",
-            4,
-            "must not contain '/'",
-        ),
+        ('<root BTCPP_format="4">\n<include path="no/such.xml"/>\n</root>', 2, "cannot read"),
         (
             '<root BTCPP_format="4">\n<BehaviorTree ID="A"><dock r="a"/></BehaviorTree>\n'
             '<BehaviorTree ID="B"><dock r="a"/></BehaviorTree>\n</root>',
@@ -286,14 +307,48 @@ def test_file_errors_name_the_file(tmp_path, registry):
         load_tree_file(tmp_path / "missing.xml", registry)
 
 
-def test_old_names_and_explicit_action_tags_load_as_aliases():
+def test_explicit_action_tags_load_and_v3_names_are_refused_with_a_suggestion():
     xml = """<root BTCPP_format="4"><BehaviorTree ID="T">
-      <SequenceStar><RetryUntilSuccesful num_attempts="2"><Action ID="AlwaysSuccess"/></RetryUntilSuccesful>
-      </SequenceStar></BehaviorTree></root>"""
+      <SequenceWithMemory><RetryUntilSuccessful num_attempts="2"><Action ID="AlwaysSuccess"/></RetryUntilSuccessful>
+      </SequenceWithMemory></BehaviorTree></root>"""
     tree = load_tree(xml, Registry())
     tree.tick()
     assert tree.status is SUCCESS
     assert [n.id for n in tree.nodes()] == ["SequenceWithMemory", "RetryUntilSuccessful", "AlwaysSuccess"]
+    for old, new in (("SequenceStar", "SequenceWithMemory"), ("RetryUntilSuccesful", "RetryUntilSuccessful")):
+        with pytest.raises(TreeXmlError, match=f"unknown node <{old}> \\(did you mean '{new}'\\?\\)"):
+            load_tree(xml.replace(new, old), Registry())
+
+
+def test_missing_or_other_format_is_a_warning_and_the_tree_loads():
+    for root in ("<root>", '<root BTCPP_format="3">'):
+        xml = root + '<BehaviorTree ID="T"><AlwaysSuccess/></BehaviorTree></root>'
+        with pytest.warns(TreeXmlWarning, match="BTCPP_format"):
+            tree = load_tree(xml, Registry())
+        tree.tick()
+        assert tree.status is SUCCESS
+
+
+def test_a_lone_behavior_tree_needs_no_id_and_names_may_hold_slashes_and_uids():
+    xml = '<root BTCPP_format="4"><BehaviorTree><Sequence name="a/b" _uid="1"><AlwaysSuccess _uid="2"/></Sequence></BehaviorTree></root>'
+    tree = load_tree(xml, Registry())
+    tree.tick()
+    assert tree.status is SUCCESS
+    assert [n.path for n in tree.nodes()] == ["BehaviorTree_0/a%2Fb", "BehaviorTree_0/a%2Fb/AlwaysSuccess"]
+
+
+def test_include_reads_trees_relative_to_the_including_file(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "inner.xml").write_text(
+        '<root BTCPP_format="4"><BehaviorTree ID="Inner"><AlwaysSuccess/></BehaviorTree></root>'
+    )
+    (tmp_path / "main.xml").write_text(
+        '<root BTCPP_format="4" main_tree_to_execute="Main"><include path="sub/inner.xml"/>'
+        '<BehaviorTree ID="Main"><SubTree ID="Inner"/></BehaviorTree></root>'
+    )
+    tree = load_tree_file(tmp_path / "main.xml", Registry())
+    tree.tick()
+    assert tree.status is SUCCESS and [n.path for n in tree.nodes()] == ["Main/Inner", "Main/Inner/AlwaysSuccess"]
 
 
 MAIN_LIKE = """<root BTCPP_format="4">
