@@ -15,8 +15,18 @@ from typing import Any, ClassVar
 from orchestrator.bt.core import FAILURE, RUNNING, SKIPPED, SUCCESS, Status, TreeExecutionError, TreeNode
 from orchestrator.bt.decorators import DecoratorNode
 from orchestrator.bt.leaves import Condition, StatefulAction
-from orchestrator.bt.ports import BidirectionalPort, InputPort, OutputPort, blackboard_key, to_bool
-from orchestrator.bt.scripting import Script, to_bool as script_bool
+from orchestrator.bt.ports import (
+    OUTPUT,
+    AnyTypeAllowed,
+    AnyValue,
+    BidirectionalPort,
+    InputPort,
+    Port,
+    blackboard_key,
+    to_bool,
+)
+from orchestrator.bt.scripting import Script
+from orchestrator.bt.scripting import to_bool as script_bool
 
 
 def _status(text: Any) -> Status:
@@ -71,7 +81,9 @@ class ScriptCondition(Condition):
 
     __slots__ = ("_parsed",)
     registration_id = "ScriptCondition"
-    ports = (InputPort("code", description="Piece of code that can be parsed. Must return false or true"),)
+    ports = (
+        InputPort("code", AnyTypeAllowed, description="Piece of code that can be parsed. Must return false or true"),
+    )
 
     def __init__(self, name: str | None = None, *, ports: Any = None, id: str | None = None) -> None:
         super().__init__(name, ports=ports, id=id)
@@ -95,8 +107,8 @@ class Precondition(DecoratorNode):
     __slots__ = ("_parsed", "_running")
     registration_id = "Precondition"
     ports = (
-        InputPort("if"),
         InputPort("else", _status, FAILURE, "Return status if condition is false"),
+        InputPort("if"),
     )
 
     def __init__(self, child: TreeNode, *, name: str | None = None, **ports: Any) -> None:
@@ -137,8 +149,10 @@ class SetBlackboard(StatefulAction):
     __slots__ = ()
     registration_id = "SetBlackboard"
     ports = (
-        InputPort("value", description="Value to be written into the output_key"),
-        BidirectionalPort("output_key", description="Name of the blackboard entry where the value should be written"),
+        BidirectionalPort(
+            "output_key", AnyTypeAllowed, description="Name of the blackboard entry where the value should be written"
+        ),
+        InputPort("value", AnyTypeAllowed, description="Value to be written into the output_key"),
     )
 
     def on_start(self) -> Status:
@@ -200,7 +214,7 @@ class WasEntryUpdated(Condition):
     __slots__ = ("_seen",)
     registration_id = "WasEntryUpdated"
     kind = "Action"
-    ports = (InputPort("entry", object, description="Entry to check"),)
+    ports = (InputPort("entry", AnyValue, description="Entry to check"),)
 
     def __init__(self, name: str | None = None, *, ports: Any = None, id: str | None = None) -> None:
         super().__init__(name, ports=ports, id=id)
@@ -229,7 +243,7 @@ class _EntryUpdated(DecoratorNode):
 
     __slots__ = ("_running", "_seen")
     if_not_updated: ClassVar[Status] = SKIPPED
-    ports = (InputPort("entry", object, description="Entry to check"),)
+    ports = (InputPort("entry", AnyValue, description="Entry to check"),)
 
     def __init__(self, child: TreeNode, *, name: str | None = None, **ports: Any) -> None:
         super().__init__(child, name=name, **ports)
@@ -360,9 +374,11 @@ def _loop(type_name: str, item: Callable[[str], Any], port_type: Any) -> type[_L
             "registration_id": f"Loop{type_name}",
             "item": staticmethod(item),
             "ports": (
-                BidirectionalPort("queue", object),
-                InputPort("if_empty", _status, SUCCESS, "Status to return if queue is empty: SUCCESS, FAILURE, SKIPPED"),
-                OutputPort("value"),
+                Port("value", OUTPUT, port_type),
+                InputPort(
+                    "if_empty", _status, SUCCESS, "Status to return if queue is empty: SUCCESS, FAILURE, SKIPPED"
+                ),
+                BidirectionalPort("queue", AnyTypeAllowed),
             ),
         },
     )

@@ -174,8 +174,12 @@ class _Switch(ControlNode):
         self._reset_children()
 
 
+#: The order in which BT.CPP 4.10 writes a SwitchN's ports in its model (its hash map's), kept for byte-equal logs.
+_SWITCH_ORDER = {2: (2, 1), 3: (3, 2, 1), 4: (4, 3, 2, 1), 5: (5, 4, 3, 2, 1), 6: (5, 4, 6, 3, 2, 1)}
+
+
 def _switch_ports(cases: int) -> tuple[Port, ...]:
-    return (InputPort("variable"),) + tuple(InputPort(f"case_{i}", default=None) for i in range(1, cases + 1))
+    return tuple(InputPort(f"case_{i}", default=None) for i in _SWITCH_ORDER[cases]) + (InputPort("variable"),)
 
 
 def _make_switch(cases: int) -> type[_Switch]:
@@ -213,7 +217,10 @@ class TryCatch(ControlNode):
     min_children = 2
     ports = (
         InputPort(
-            "catch_on_halt", bool, False, "If true, execute the catch child when the node is halted during the try-block"
+            "catch_on_halt",
+            bool,
+            False,
+            "If true, execute the catch child when the node is halted during the try-block",
         ),
     )
 

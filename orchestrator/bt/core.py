@@ -10,8 +10,8 @@ Node families live in controls/decorators/leaves; the tree object in tree.py.
 
 from __future__ import annotations
 
-from enum import IntEnum
 from collections.abc import Mapping
+from enum import IntEnum
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 from orchestrator.errors import OrchestratorError
@@ -98,7 +98,7 @@ _LITERAL, _KEY, _DEFAULT = 0, 1, 2
 class _Conditions:
     """A node's compiled pre/post-condition scripts (absent on most nodes)."""
 
-    __slots__ = ("env", "pre", "post", "texts", "while_")
+    __slots__ = ("env", "post", "pre", "texts", "while_")
 
     def __init__(self, texts: dict[str, str]) -> None:
         from orchestrator.bt.scripting import Script
@@ -399,7 +399,7 @@ class TreeNode:
             if not strict and port.has_default and not (isinstance(default, str) and blackboard_key(default)):
                 return default  # an unset entry falls back to the port's literal default
             raise TreeExecutionError(self.path, f"input port {name!r}: blackboard has no entry {value!r}") from None
-        if port.type is not str and port.type is not object:
+        if port.type not in _UNTYPED:
             try:
                 return port.coerce(found)
             except (TypeError, ValueError):
@@ -450,6 +450,12 @@ class TreeNode:
         return f"<{type(self).__name__} {self.path} {self.status.name}>"
 
 
+def _untyped() -> frozenset[Any]:
+    from orchestrator.bt.ports import AnyTypeAllowed, AnyValue
+
+    return frozenset({str, object, AnyTypeAllowed, AnyValue})
+
+
 def _format(value: Any) -> str:
     return ("true" if value else "false") if isinstance(value, bool) else str(value)
 
@@ -463,3 +469,6 @@ def check_children(node: TreeNode, children: tuple[Any, ...], low: int, high: in
     if n < low or (high is not None and n > high):
         want = f"exactly {low}" if low == high else f"at least {low}" if high is None else f"{low}..{high}"
         raise TreeDefinitionError(f"{node.id} {node.name!r} needs {want} children, has {n}")
+
+
+_UNTYPED = _untyped()

@@ -113,7 +113,13 @@ class RetryUntilSuccessful(_CountingDecorator):
 
     __slots__ = ()
     registration_id = "RetryUntilSuccessful"
-    ports = (InputPort("num_attempts", int, description="Execute again a failing child up to N times. Use -1 to create an infinite loop."),)
+    ports = (
+        InputPort(
+            "num_attempts",
+            int,
+            description="Execute again a failing child up to N times. Use -1 to create an infinite loop.",
+        ),
+    )
 
     def __init__(self, child: TreeNode, num_attempts: int | str, *, name: str | None = None) -> None:
         super().__init__(child, name=name, num_attempts=num_attempts)
@@ -155,7 +161,11 @@ class Repeat(_CountingDecorator):
 
     __slots__ = ()
     registration_id = "Repeat"
-    ports = (InputPort("num_cycles", int, description="Repeat a successful child up to N times. Use -1 to create an infinite loop."),)
+    ports = (
+        InputPort(
+            "num_cycles", int, description="Repeat a successful child up to N times. Use -1 to create an infinite loop."
+        ),
+    )
 
     def __init__(self, child: TreeNode, num_cycles: int | str, *, name: str | None = None) -> None:
         super().__init__(child, name=name, num_cycles=num_cycles)

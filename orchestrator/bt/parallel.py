@@ -51,9 +51,10 @@ class Parallel(_ParallelBase):
 
     __slots__ = ()
     registration_id = "Parallel"
+    # In the order BT.CPP 4.10 writes its model (Groot2, FileLogger2).
     ports = (
-        InputPort("success_count", int, -1, "number of children that need to succeed to trigger a SUCCESS"),
         InputPort("failure_count", int, 1, "number of children that need to fail to trigger a FAILURE"),
+        InputPort("success_count", int, -1, "number of children that need to succeed to trigger a SUCCESS"),
     )
 
     def __init__(
@@ -68,9 +69,7 @@ class Parallel(_ParallelBase):
         for port in ("success_count", "failure_count"):
             value = self.literal_input(port)
             if value is not None:
-                self._check_literal(
-                    port, 0 < _threshold(value, n) <= n, f"{port}={value} does not fit {n} children"
-                )
+                self._check_literal(port, 0 < _threshold(value, n) <= n, f"{port}={value} does not fit {n} children")
 
     def _tick(self) -> Status:
         children = self.children

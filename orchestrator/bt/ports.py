@@ -39,6 +39,18 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+class AnyTypeAllowed(str):
+    """Port type of an untyped BT.CPP port (`InputPort("x")`): any text or value, shown as BT::AnyTypeAllowed."""
+
+    btcpp_type = "BT::AnyTypeAllowed"
+
+
+class AnyValue(str):
+    """Port type BT.CPP declares `BT::Any` (an entry of any type)."""
+
+    btcpp_type = "BT::Any"
+
+
 # Names Groot2 shows for our port types.
 _GROOT_TYPES: dict[Any, str] = {str: "std::string", int: "int", float: "double", bool: "bool", object: "BT::Any"}
 _CONVERTERS: dict[Any, Callable[[str], Any]] = {bool: to_bool}
@@ -65,7 +77,7 @@ class Port:
 
     def convert(self, text: str) -> Any:
         """Convert a literal string to the port's type (ValueError if it cannot)."""
-        if self.type is str or self.type is object:
+        if self.type is str or self.type is object or self.type is AnyTypeAllowed or self.type is AnyValue:
             return text
         converter = _CONVERTERS.get(self.type) or self.type
         return converter(text)

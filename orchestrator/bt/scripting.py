@@ -78,7 +78,7 @@ def _tokenize(text: str) -> list[tuple[str, Any, int]]:
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if m is None:
-            raise ScriptError(f"invalid token {text[pos:pos + 10]!r} at position {pos}")
+            raise ScriptError(f"invalid token {text[pos : pos + 10]!r} at position {pos}")
         kind = m.lastgroup or ""
         tok = m.group()
         if kind == "str":
@@ -202,9 +202,7 @@ def _compare(op: str, lv: Any, rv: Any, env: ScriptEnv) -> bool:
     elif _is_number(lv) and isinstance(rv, str):
         a, b = float(lv), _string_to_double(rv, env)
     else:
-        raise ScriptError(
-            f"can't mix different types in comparison: {type(lv).__name__} {op} {type(rv).__name__}"
-        )
+        raise ScriptError(f"can't mix different types in comparison: {type(lv).__name__} {op} {type(rv).__name__}")
     if op in ("==", "!="):
         same = abs(a - b) <= _EPS if isinstance(a, float) else a == b
         return same if op == "==" else not same
@@ -221,9 +219,7 @@ def _assign(op: str, key: str, value: Any, env: ScriptEnv) -> Value:
     bb = env.blackboard
     exists = key in bb
     if not exists and op != ":=":
-        raise ScriptError(
-            f"the blackboard entry [{key}] doesn't exist, yet; use the operator [:=] to create a new one"
-        )
+        raise ScriptError(f"the blackboard entry [{key}] doesn't exist, yet; use the operator [:=] to create a new one")
     old = bb.get(key) if exists else None
     if op in (":=", "="):
         if old is None:
@@ -264,9 +260,7 @@ def _convert_like(old: Any, value: Any, key: str) -> Any:
             return int(value)
     elif isinstance(old, float) and _is_number(value):
         return float(value)
-    elif isinstance(old, str) and isinstance(value, str):
-        return value
-    elif type(old) is type(value) or not isinstance(old, bool | int | float | str):
+    elif (isinstance(old, str) and isinstance(value, str)) or type(old) is type(value) or not isinstance(old, bool | int | float | str):
         return value
     raise ScriptError(f"error assigning {value!r} to entry [{key}] holding {type(old).__name__} {old!r}")
 

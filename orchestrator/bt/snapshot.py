@@ -80,7 +80,9 @@ def restore_tree(tree: Tree, snapshot: Mapping[str, Any]) -> None:
             slot.clear()
         if xml is not None:
             if tree.registry is None:
-                raise TreeExecutionError(path, "restoring a TreeSlot's tree needs the tree's registry (load_tree sets it)")
+                raise TreeExecutionError(
+                    path, "restoring a TreeSlot's tree needs the tree's registry (load_tree sets it)"
+                )
             slot.install(load_root(xml, tree.registry, source=f"snapshot of {path}")[1])
     want = snapshot["nodes"]
     have = {n.path: n for n in tree.nodes()}

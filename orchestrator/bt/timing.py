@@ -71,7 +71,9 @@ class Timeout(_Timed):
     __slots__ = ()
     registration_id = "Timeout"
     ports = (
-        InputPort("msec", UnsignedInt, description="After a certain amount of time, halt() the child if it is still running."),
+        InputPort(
+            "msec", UnsignedInt, description="After a certain amount of time, halt() the child if it is still running."
+        ),
     )
 
     def __init__(self, child: TreeNode, msec: int | str, *, name: str | None = None) -> None:
@@ -157,4 +159,3 @@ class Sleep(StatefulAction):
 
 
 __all__ = ["Delay", "Sleep", "Timeout", "UnsignedInt"]
-
