@@ -142,3 +142,60 @@ def format_timeline(entries: list[AuditEntry], ticks: int, fmt: str = "table") -
         return "\n".join(lines + ["", f"{ticks} ticks"])
     lines = [f"{s} s  {w}  {k:<17} {t}" for s, w, k, t in rows]
     return "\n".join(lines + [f"({ticks} behavior-tree ticks)"])
+
+
+def mission_btlog(store: EventStore, mission_id: str, tree_file: str | None = None) -> bytes:
+    """The mission's recorded transitions as a Groot2 `.btlog` (BT.CPP's FileLogger2 format).
+
+    The main tree (`tree_file`, default the shipped main.xml) is numbered as
+    BT.CPP would; every dispatched plan (TreeDispatched) follows as one more
+    `<BehaviorTree>` whose `_fullpath` is the ExecutePlan slot's. Each
+    TreeTicked transition is placed at its event's sim time after the
+    mission's first event; the file's first timestamp is that event's wall
+    time. Raises LookupError if the mission has no recorded ticks.
+    """
+    from orchestrator.bt import Status, TreeSlot, load_root, load_tree_file
+    from orchestrator.bt.btlog import LogRecord, TreeXml, encode
+    from orchestrator.mission.nodes import mission_registry
+    from orchestrator.resources import data_path
+
+    registry = mission_registry()
+    path = tree_file or str(data_path("domains", "trees", "main.xml"))
+    tree = load_tree_file(path, registry)
+    slot = next(n for n in tree.nodes() if isinstance(n, TreeSlot))
+    numbered = TreeXml(tree, registry)
+    slot_path = f"{slot.name}::{numbered.uids[slot.path]}"
+    maps: list[dict[str, int]] = [numbered.uids]
+    statuses: dict[int, str] = {}
+    records: list[LogRecord] = []
+    first: RecordedEvent | None = None
+    for recorded in store.read_stream(f"mission-{mission_id}"):
+        first = first or recorded
+        event = recorded.event
+        if isinstance(event, TreeDispatched):
+            tid, root = load_root(event.tree_xml, registry, source=f"TreeDispatched at position {recorded.position}")
+            slot.install(root)
+            maps.append(numbered.add_tree(f"{tid}_{event.plan_id}", f"{slot_path}/{event.plan_id}", root))
+        elif isinstance(event, TreeTicked) and event.transitions:
+            offset = round(((recorded.sim_time or 0.0) - (first.sim_time or 0.0)) * 1e6)
+            for node_path, before, after in event.transitions:
+                uid = _uid_of(node_path, before, maps, statuses)
+                statuses[uid] = after
+                records.append(LogRecord(max(offset, 0), uid, Status[after]))
+    if first is None or not records:
+        raise LookupError(f"no recorded behavior-tree ticks for mission {mission_id!r}")
+    return encode(numbered.xml(), round(first.recorded_at * 1e6), records)
+
+
+def _uid_of(path: str, before: str, maps: list[dict[str, int]], statuses: dict[int, str]) -> int:
+    """The uid a recorded path meant: the newest plan's node, unless an older plan's node is the one in `before`.
+
+    A plan's swap halts the old plan's nodes in the tick after the new plan was dispatched, under the same paths.
+    """
+    candidates = [m[path] for m in reversed(maps) if path in m]
+    if not candidates:
+        raise LookupError(f"recorded path {path!r} is in no tree of the mission")
+    for uid in candidates:
+        if statuses.get(uid, "IDLE") == before:
+            return uid
+    return candidates[0]

@@ -100,8 +100,8 @@ def _port_attributes(node: TreeNode) -> list[tuple[str, str]]:
             outputs.append((port.name, value))
     declared = {p.name: p for p in node.declared_ports}
     for name, value in given.items():
-        port = declared.get(name)
-        if port is None or port.direction != OUTPUT:
+        given_port = declared.get(name)
+        if given_port is None or given_port.direction != OUTPUT:
             inputs.append((name, value))
         else:
             outputs.append((name, value))

@@ -199,9 +199,8 @@ class ReactiveSequence(ControlNode):
     registration_id = "ReactiveSequence"
 
     def _tick(self) -> Status:
-        i = 0
         all_skipped = True
-        for child in self.children:
+        for i, child in enumerate(self.children):
             st = child.tick()
             if st is SUCCESS:
                 all_skipped = False
@@ -211,7 +210,6 @@ class ReactiveSequence(ControlNode):
             elif st is not SKIPPED:
                 self._reset_children()
                 return FAILURE
-            i += 1
         self._reset_children()
         return SKIPPED if all_skipped else SUCCESS
 
@@ -280,9 +278,8 @@ class ReactiveFallback(ControlNode):
     registration_id = "ReactiveFallback"
 
     def _tick(self) -> Status:
-        i = 0
         all_skipped = True
-        for child in self.children:
+        for i, child in enumerate(self.children):
             st = child.tick()
             if st is FAILURE:
                 all_skipped = False
@@ -292,7 +289,6 @@ class ReactiveFallback(ControlNode):
             elif st is not SKIPPED:
                 self._reset_children()
                 return SUCCESS
-            i += 1
         self._reset_children()
         return SKIPPED if all_skipped else FAILURE
 

@@ -181,7 +181,7 @@ class TreeNode:
             if after.__class__ is not Status or after is IDLE:
                 raise TreeExecutionError(self.path, f"tick returned {after!r}, not RUNNING/SUCCESS/FAILURE")
             if after is SKIPPED:
-                self._skipped()
+                self._leave_skipped()
                 return SKIPPED
             self.status = after
             self._log.append(self._trans[before][after])
@@ -217,13 +217,13 @@ class TreeNode:
         if after.__class__ is not Status or after is IDLE:
             raise TreeExecutionError(self.path, f"tick returned {after!r}, not RUNNING/SUCCESS/FAILURE")
         if after is SKIPPED:
-            self._skipped()
+            self._leave_skipped()
         elif after is not before:
             self.status = after
             self._log.append(self._trans[before][after])
         return after
 
-    def _skipped(self) -> None:
+    def _leave_skipped(self) -> None:
         """A skipped node is left IDLE (BT.CPP never stores SKIPPED): halt a running one, reset a completed one."""
         if self.status is RUNNING:
             self.halt()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from enum import Enum
 
 from orchestrator.bt import blackboard_nodes, branching, controls, decorators, leaves, parallel, timing
 from orchestrator.bt.core import TreeDefinitionError, TreeNode
@@ -160,11 +160,14 @@ class Registry:
             raise TreeDefinitionError(f"enum {name!r}: value {value!r} is not an integer")
         self._enums[name] = value
 
-    def register_enums(self, values: Mapping[str, int] | Iterable[Any]) -> None:
+    def register_enums(self, values: Mapping[str, int] | type[Enum]) -> None:
         """Register several enums: a mapping, or an Enum class (its members' names and int values)."""
-        items = values.items() if isinstance(values, Mapping) else ((m.name, int(m.value)) for m in values)
-        for name, value in items:
-            self.register_enum(name, value)
+        if isinstance(values, Mapping):
+            for name, value in values.items():
+                self.register_enum(name, value)
+            return
+        for member in values:
+            self.register_enum(member.name, int(member.value))
 
     def _add(self, spec: NodeSpec) -> None:
         problem = model_name_problem(spec.id)

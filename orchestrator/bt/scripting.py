@@ -184,11 +184,13 @@ def _arith(op: str, lv: Any, rv: Any) -> Value:
             return float(bool(lv) or bool(rv))
     elif isinstance(lv, str) and isinstance(rv, str) and op == "+":
         return lv + rv
-    elif op == ".." and (isinstance(lv, str) or isinstance(rv, str)) and isinstance(lv, str | int | float):
-        if isinstance(rv, str | int | float):
-            return (lv if isinstance(lv, str) else format_number(lv)) + (
-                rv if isinstance(rv, str) else format_number(rv)
-            )
+    elif (
+        op == ".."
+        and (isinstance(lv, str) or isinstance(rv, str))
+        and isinstance(lv, str | int | float)
+        and isinstance(rv, str | int | float)
+    ):
+        return (lv if isinstance(lv, str) else format_number(lv)) + (rv if isinstance(rv, str) else format_number(rv))
     raise ScriptError(f"operation {op!r} not permitted between {lv!r} and {rv!r}")
 
 
@@ -260,7 +262,11 @@ def _convert_like(old: Any, value: Any, key: str) -> Any:
             return int(value)
     elif isinstance(old, float) and _is_number(value):
         return float(value)
-    elif (isinstance(old, str) and isinstance(value, str)) or type(old) is type(value) or not isinstance(old, bool | int | float | str):
+    elif (
+        (isinstance(old, str) and isinstance(value, str))
+        or type(old) is type(value)
+        or not isinstance(old, bool | int | float | str)
+    ):
         return value
     raise ScriptError(f"error assigning {value!r} to entry [{key}] holding {type(old).__name__} {old!r}")
 

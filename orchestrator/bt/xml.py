@@ -194,7 +194,11 @@ def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
     spec = doc.registry.get(tag)
     if spec is None:
         renamed = _V3_NAMES.get(tag)
-        near = [renamed] if renamed in doc.registry else difflib.get_close_matches(tag, doc.registry.ids(), n=1)
+        near = (
+            [renamed]
+            if renamed is not None and renamed in doc.registry
+            else difflib.get_close_matches(tag, doc.registry.ids(), n=1)
+        )
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise doc.fail(f"unknown node <{tag}>{hint}", el)
     name = attrs.pop("name", None)

@@ -69,14 +69,29 @@ def list_missions(db: DbOption = None) -> None:
 def audit(
     mission: Annotated[str, typer.Argument(help="Mission id.")],
     db: DbOption = None,
-    fmt: Annotated[str, typer.Option("--format", help="table, json or md.")] = "table",
+    fmt: Annotated[
+        str, typer.Option("--format", help="table, json, md, or btlog (Groot2 replay, needs -o).")
+    ] = "table",
+    output: Annotated[str | None, typer.Option("-o", "--output", help="File for --format btlog (*.btlog).")] = None,
 ) -> None:
     """The mission's timeline: goal, plans, failures, diagnoses with the rule that fired, outcome."""
-    from orchestrator.audit import format_timeline, mission_timeline
+    from orchestrator.audit import format_timeline, mission_btlog, mission_timeline
     from orchestrator.store import open_store
 
-    if fmt not in ("table", "json", "md"):
-        raise ConfigurationError(f"--format must be table, json or md, not {fmt!r}")
+    if fmt not in ("table", "json", "md", "btlog"):
+        raise ConfigurationError(f"--format must be table, json, md or btlog, not {fmt!r}")
+    if fmt == "btlog":
+        if not output or not output.endswith(".btlog"):
+            raise ConfigurationError("--format btlog needs -o FILE ending in .btlog (Groot2 opens only those)")
+        with open_store(db) as store:
+            try:
+                data = mission_btlog(store, mission)
+            except LookupError as exc:
+                raise ConfigurationError(str(exc)) from None
+        with open(output, "wb") as out:
+            out.write(data)
+        typer.echo(f"{output}: {len(data)} bytes")
+        return
     with open_store(db) as store:
         entries, ticks = mission_timeline(store, mission)
     if not entries:

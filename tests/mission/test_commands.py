@@ -33,4 +33,4 @@ def test_audit_names_what_is_wrong(sqlite_url):
     unknown = runner.invoke(app, ["audit", "nope", "--db", sqlite_url])
     assert unknown.exit_code != 0 and "no mission 'nope'" in unknown.output
     bad = runner.invoke(app, ["audit", "nope", "--db", sqlite_url, "--format", "yaml"])
-    assert bad.exit_code != 0 and "--format must be table, json or md" in bad.output
+    assert bad.exit_code != 0 and "--format must be table, json, md or btlog" in bad.output
