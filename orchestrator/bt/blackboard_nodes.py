@@ -165,12 +165,13 @@ class SetBlackboard(StatefulAction):
         if source is not None:
             if source not in bb:
                 raise TreeExecutionError(self.path, f"can't find the entry {source!r} referred by [value]")
+            if not bb.has_value(source):
+                return FAILURE  # the entry exists (a port names it) but holds nothing yet, as in BT.CPP
             value = bb.get(source)
         else:
             value = raw
-            if key in bb and isinstance(value, str):
-                old = bb.get(key)
-                value = _parse_like(old, value, self.path)
+            if bb.has_value(key) and isinstance(value, str):
+                value = _parse_like(bb.get(key), value, self.path)
         bb.set(key, value)
         self.tree.writes += 1  # type: ignore[union-attr]
         return SUCCESS
@@ -343,7 +344,7 @@ class _Loop(DecoratorNode):
                 elif isinstance(found, str):
                     if self._current is None:
                         self._current = self._parse(found)
-                elif found is not None:
+                elif found is not None or key in self.blackboard:  # type: ignore[operator]
                     raise TreeExecutionError(self.path, "port 'queue' must hold a list, a deque or a string")
             if self._current:
                 value = self._current.popleft()

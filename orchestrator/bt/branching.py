@@ -11,7 +11,14 @@ from typing import Any, ClassVar
 
 from orchestrator.bt.controls import ControlNode
 from orchestrator.bt.core import FAILURE, RUNNING, SKIPPED, SUCCESS, Status, TreeExecutionError, TreeNode
+from orchestrator.bt.leaves import StatefulAction
 from orchestrator.bt.ports import InputPort, Port
+
+
+def _two_or_three(node: ControlNode) -> None:
+    # BT.CPP loads other child counts and fails when the node is ticked; so does this engine (xml.py warns).
+    if len(node.children) not in (2, 3):
+        raise TreeExecutionError(node.path, f"{node.id} must have either 2 or 3 children, has {len(node.children)}")
 
 
 class IfThenElse(ControlNode):
@@ -24,7 +31,8 @@ class IfThenElse(ControlNode):
 
     __slots__ = ("_branch",)
     registration_id = "IfThenElse"
-    min_children, max_children = 2, 3
+    #: BT.CPP checks 2..3 only when ticked (see `_two_or_three`).
+    required_children = (2, 3)
 
     def __init__(self, *children: TreeNode, name: str | None = None) -> None:
         super().__init__(*children, name=name)
@@ -37,6 +45,7 @@ class IfThenElse(ControlNode):
         self._branch = int(memory["branch"])
 
     def _tick(self) -> Status:
+        _two_or_three(self)
         children = self.children
         if self._branch == 0:
             st = children[0].tick()
@@ -72,11 +81,18 @@ class WhileDoElse(ControlNode):
 
     __slots__ = ()
     registration_id = "WhileDoElse"
-    min_children, max_children = 2, 3
+    required_children = (2, 3)
 
     def _tick(self) -> Status:
+        _two_or_three(self)
         children = self.children
-        cond = children[0].tick()
+        first = children[0]
+        if isinstance(first, StatefulAction) and first.status in (SUCCESS, FAILURE):
+            # BT.CPP does not reset the condition while a branch runs, and a completed stateful
+            # action ticked again returns its last status without running (a Condition re-checks).
+            cond = first.status
+        else:
+            cond = first.tick()
         if cond is RUNNING:
             return RUNNING
         st: Status

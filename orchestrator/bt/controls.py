@@ -34,6 +34,8 @@ class ControlNode(TreeNode):
     kind = "Control"
     min_children = 1
     max_children: int | None = None
+    #: Child counts checked only when ticked, as BT.CPP does (IfThenElse, WhileDoElse); None: none.
+    required_children: tuple[int, ...] | None = None
 
     def __init__(self, *children: TreeNode, name: str | None = None, **ports: Any) -> None:
         super().__init__(name)

@@ -125,9 +125,10 @@ def BidirectionalPort(
 
 
 def blackboard_key(value: str) -> str | None:
-    """The key of a `{key}` reference, or None for a literal."""
-    if len(value) >= 2 and value[0] == "{" and value[-1] == "}":
-        return value[1:-1].strip()
+    """The key of a `{key}` reference (spaces around the braces allowed, as in BT.CPP), or None for a literal."""
+    text = value.strip(" ")
+    if len(text) >= 3 and text[0] == "{" and text[-1] == "}":
+        return text[1:-1]
     return None
 
 
@@ -143,7 +144,7 @@ class Blackboard:
     names a key of the root blackboard, as in BTCPP v4.
     """
 
-    __slots__ = ("_autoremap", "_data", "_parent", "_remap", "_seq")
+    __slots__ = ("_autoremap", "_data", "_declared", "_parent", "_remap", "_seq")
 
     def __init__(
         self,
@@ -156,6 +157,8 @@ class Blackboard:
         self._data: dict[str, Any] = dict(initial or {})
         #: Per entry, how many times it was written (BT.CPP's sequence_id; WasEntryUpdated reads it).
         self._seq: dict[str, int] = dict.fromkeys(self._data, 1)
+        #: Entries a port names but nobody wrote yet: they exist (a script may `=` them) without a value.
+        self._declared: set[str] = set()
         self._parent = parent
         self._remap = dict(remap or {})
         self._autoremap = autoremap
@@ -206,6 +209,18 @@ class Blackboard:
         bb, k = self._route(key)
         bb._data.pop(k, None)
         bb._seq.pop(k, None)
+        bb._declared.discard(k)
+
+    def declare(self, key: str) -> None:
+        """Make `key` exist without a value, as BT.CPP creates the entry a port names when the tree is built."""
+        bb, k = self._route(key)
+        if k not in bb._data:
+            bb._declared.add(k)
+
+    def has_value(self, key: str) -> bool:
+        """Whether `key` holds a value (an entry only declared by a port does not)."""
+        bb, k = self._route(key)
+        return k in bb._data
 
     def sequence_id(self, key: str) -> int | None:
         """How many times `key` was written, or None if it is not set."""
@@ -218,16 +233,18 @@ class Blackboard:
 
     def state(self) -> dict[str, Any]:
         """Its own entries and write counts, for a snapshot (values as they are; the caller checks JSON)."""
-        return {"entries": dict(self._data), "writes": dict(self._seq)}
+        return {"entries": dict(self._data), "writes": dict(self._seq), "declared": sorted(self._declared)}
 
     def restore_state(self, state: Mapping[str, Any]) -> None:
         """Replace its own entries and write counts by those of `state()`."""
         self._data = dict(state["entries"])
         self._seq = {k: int(v) for k, v in state["writes"].items()}
+        self._declared = set(state.get("declared", ()))
 
     def __contains__(self, key: str) -> bool:
+        """Whether the entry exists, with a value or only declared by a port."""
         bb, k = self._route(key)
-        return k in bb._data
+        return k in bb._data or k in bb._declared
 
     def __getitem__(self, key: str) -> Any:
         return self.get(key)

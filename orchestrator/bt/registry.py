@@ -30,6 +30,8 @@ class NodeSpec:
     factory: Factory
     min_children: int = 0
     max_children: int | None = 0
+    #: Child counts BT.CPP accepts only when ticking (IfThenElse, WhileDoElse); loading just warns.
+    tick_child_counts: tuple[int, ...] | None = None
     #: Known to Groot2 without a TreeNodesModel entry (BTCPP's own nodes).
     btcpp_builtin: bool = False
     description: str = ""
@@ -140,6 +142,7 @@ class Registry:
                         _composite_factory(cls),
                         cls.min_children,
                         cls.max_children,
+                        tick_child_counts=cls.required_children,
                         btcpp_builtin=cls is not controls.RecoveryNode,
                         description=(cls.__doc__ or "").strip().splitlines()[0],
                     )
@@ -193,6 +196,25 @@ class Registry:
             tuple(cls.ports),
             _leaf_factory(cls, node_id),
             btcpp_builtin=btcpp_builtin,
+            description=description or (cls.__doc__ or "").strip().split("\n")[0],
+        )
+        self._add(spec)
+        return spec
+
+    def register_control(
+        self, cls: type[controls.ControlNode], id: str | None = None, *, description: str = ""
+    ) -> NodeSpec:
+        """Register a project's own control or decorator class (built as `cls(*children, name=..., **ports)`)."""
+        if not (isinstance(cls, type) and issubclass(cls, controls.ControlNode)):
+            raise TreeDefinitionError(f"{cls!r} is not a ControlNode class")
+        node_id = id or cls.registration_id or cls.__name__
+        spec = NodeSpec(
+            node_id,
+            cls.kind,
+            tuple(cls.ports),
+            _composite_factory(cls),
+            cls.min_children,
+            cls.max_children,
             description=description or (cls.__doc__ or "").strip().split("\n")[0],
         )
         self._add(spec)

@@ -222,7 +222,7 @@ def _assign(op: str, key: str, value: Any, env: ScriptEnv) -> Value:
     exists = key in bb
     if not exists and op != ":=":
         raise ScriptError(f"the blackboard entry [{key}] doesn't exist, yet; use the operator [:=] to create a new one")
-    old = bb.get(key) if exists else None
+    old = bb.get(key, None) if exists else None
     if op in (":=", "="):
         if old is None:
             new = value
@@ -244,7 +244,7 @@ def _assign(op: str, key: str, value: Any, env: ScriptEnv) -> Value:
         elif isinstance(value, str):
             if op != "+=":
                 raise ScriptError("operator not supported for strings")
-            new = (old if isinstance(old, str) else format_number(old)) + value
+            new = _convert_like(old, (old if isinstance(old, str) else format_number(old)) + value, key)
         else:
             raise ScriptError(f"cannot apply [{op}] to {value!r}")
     bb.set(key, new)

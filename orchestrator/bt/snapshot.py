@@ -41,7 +41,7 @@ def snapshot_tree(tree: Tree) -> dict[str, Any]:
         }
         if isinstance(node, TreeSlot):
             installed = node.installed
-            slots[node.path] = None if installed is None else root_document(installed.name, installed)
+            slots[node.path] = None if installed is None else root_document("InstalledTree", installed)
     boards: dict[str, Any] = {}
     seen: dict[int, str] = {}
     for owner, board in tree.subtree_blackboards().items():
@@ -58,6 +58,7 @@ def snapshot_tree(tree: Tree) -> dict[str, Any]:
         "tree_id": tree.tree_id,
         "tick_count": tree.tick_count,
         "writes": tree.writes,
+        "woken": tree.woken,
         "nodes": nodes,
         "blackboards": boards,
         "slots": slots,
@@ -106,6 +107,7 @@ def restore_tree(tree: Tree, snapshot: Mapping[str, Any]) -> None:
         node._restore_memory(dict(entry["memory"]))
     tree.tick_count = int(snapshot["tick_count"])
     tree.writes = int(snapshot["writes"])
+    tree.woken = bool(snapshot["woken"])
     tree._log.clear()
 
 

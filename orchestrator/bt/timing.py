@@ -34,6 +34,11 @@ def _clock(node: TreeNode) -> float:
     return clock()
 
 
+def _elapsed_ms(now: float, start: float) -> float:
+    """Milliseconds from `start` to `now`, rounded to the microsecond so float seconds compare exactly at ties."""
+    return round((now - start) * 1_000_000) / 1000.0
+
+
 def _msec(node: TreeNode, port: str) -> int:
     value = node.get_input(port)
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
@@ -42,21 +47,22 @@ def _msec(node: TreeNode, port: str) -> int:
 
 
 class _Timed(DecoratorNode):
-    __slots__ = ("_start", "_started")
+    __slots__ = ("_fired", "_start", "_started")
 
     def __init__(self, child: TreeNode, *, name: str | None = None, **ports: Any) -> None:
         super().__init__(child, name=name, **ports)
         self._start = 0.0
-        self._started = False
+        self._started = self._fired = False
 
     def _memory(self) -> dict[str, Any]:
-        return {"start": self._start, "started": self._started}
+        return {"start": self._start, "started": self._started, "fired": self._fired}
 
     def _restore_memory(self, memory: dict[str, Any]) -> None:
         self._start, self._started = float(memory["start"]), bool(memory["started"])
+        self._fired = bool(memory["fired"])
 
     def _halt(self) -> None:
-        self._started = False
+        self._started = self._fired = False
         self._reset_children()
 
 
@@ -89,8 +95,10 @@ class Timeout(_Timed):
         if not self._started:
             self._started = True
             self._start = now
-        elif msec and (now - self._start) * 1000.0 >= msec:
+        elif msec and _elapsed_ms(now, self._start) >= msec:
             self._started = False
+            if self.child.status is RUNNING:
+                self._wake_up()  # BT.CPP's timer halts the child and wakes the tree when it fires
             self.child.halt()
             return FAILURE
         st = self.child.tick()
@@ -119,10 +127,14 @@ class Delay(_Timed):
         now = _clock(self)
         if not self._started:
             self._started = True
+            self._fired = False
             self._start = now
             return RUNNING
-        if (now - self._start) * 1000.0 < msec:
+        if _elapsed_ms(now, self._start) < msec:
             return RUNNING
+        if not self._fired:
+            self._fired = True
+            self._wake_up()  # BT.CPP's timer wakes the tree when the delay ends
         st = self.child.tick()
         if st is SUCCESS or st is FAILURE or st is SKIPPED:
             self._started = False
@@ -133,29 +145,33 @@ class Delay(_Timed):
 class Sleep(StatefulAction):
     """RUNNING until `msec` milliseconds of sim time passed since it started, then SUCCESS (at once if 0)."""
 
-    __slots__ = ("_until",)
+    __slots__ = ("_msec", "_start")
     registration_id = "Sleep"
     ports = (InputPort("msec", UnsignedInt),)
 
     def __init__(self, name: str | None = None, *, ports: Any = None, id: str | None = None) -> None:
         super().__init__(name, ports=ports, id=id)
-        self._until = 0.0
+        self._start = 0.0
+        self._msec = 0
 
     def _memory(self) -> dict[str, Any]:
-        return {"until": self._until}
+        return {"start": self._start, "msec": self._msec}
 
     def _restore_memory(self, memory: dict[str, Any]) -> None:
-        self._until = float(memory["until"])
+        self._start, self._msec = float(memory["start"]), int(memory["msec"])
 
     def on_start(self) -> Status:
         msec = _msec(self, "msec")
         if msec <= 0:
             return SUCCESS
-        self._until = _clock(self) + msec / 1000.0
+        self._start, self._msec = _clock(self), msec
         return RUNNING
 
     def on_running(self) -> Status:
-        return RUNNING if _clock(self) < self._until else SUCCESS
+        if _elapsed_ms(_clock(self), self._start) < self._msec:
+            return RUNNING
+        self._wake_up()  # BT.CPP's timer wakes the tree when the sleep ends
+        return SUCCESS
 
 
 __all__ = ["Delay", "Sleep", "Timeout", "UnsignedInt"]

@@ -27,6 +27,9 @@ from orchestrator.bt.core import (
 from orchestrator.bt.leaves import LeafNode
 from orchestrator.bt.ports import Blackboard, blackboard_key
 
+#: Re-ticks one Tree.tick() grants to nodes that wake the tree (see Tree.tick).
+MAX_WAKE_UPS = 64
+
 
 class SubTree(TreeNode):
     """Runs another BehaviorTree under its own blackboard.
@@ -159,6 +162,8 @@ class Tree:
         self.registry = registry
         #: Set by a node that asks to be ticked again at once (BT.CPP's wake-up signal).
         self.woken = False
+        #: What the root returned at the last tick (SKIPPED included, which `status` never is).
+        self.last_status = Status.IDLE
         self.tick_count = 0
         #: Blackboard entries its nodes wrote (set_output), for a replay that skips settled ticks.
         self.writes = 0
@@ -180,6 +185,11 @@ class Tree:
             raise TreeDefinitionError(f"{path}: two nodes have this path; rename one")
         node._bind(self, path, blackboard, self._log)
         self._nodes[path] = node
+        for how, key, _ in node._inputs.values():
+            if how == 1 and key:  # a {key} port: the entry exists from now on, as in BT.CPP
+                blackboard.declare(key)
+        for key in node._outputs.values():
+            blackboard.declare(key)
         if isinstance(node, SubTree):
             blackboard = node.make_blackboard(blackboard)
         segments = [self._segment(child) for child in node.children]
@@ -217,17 +227,23 @@ class Tree:
 
         A node that returned RUNNING only to let a reactive parent interrupt it
         (AsyncSequence, Repeat, RetryUntilSuccessful...) wakes the tree, which
-        then ticks the root again within this same tick.
+        then ticks the root again within this same tick — at most
+        `MAX_WAKE_UPS` times: BT.CPP spins on the signal while wall time runs
+        (a Sleep elsewhere ends the spin), but sim time stands still in a tick.
         """
         log = self._log
         self.tick_count += 1
         root = self.root
-        self.woken = False
         st = root.tick()
-        while self.woken and st is RUNNING:
+        spins = 0
+        # As BT.CPP's tickOnce: the signal is looked at (and consumed) only while the root runs.
+        while st is RUNNING and self.woken:
             self.woken = False
+            if spins == MAX_WAKE_UPS:
+                break
+            spins += 1
             st = root.tick()
-        self.woken = False
+        self.last_status = st
         out = log[:]
         log.clear()
         return out

@@ -11,6 +11,7 @@ relative to the including file. Writing XML is xml_save.py.
 from __future__ import annotations
 
 import difflib
+import re
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,7 +46,12 @@ class _El:
     children: list[_El] = field(default_factory=list)
 
 
+#: An `&` that starts no entity: tinyxml2 (so BT.CPP) keeps it as text, as in `code="a && b"`; expat would refuse it.
+_BARE_AMPERSAND = re.compile(r"&(?!(?:[A-Za-z_][\w.-]*|#[0-9]+|#x[0-9A-Fa-f]+);)")
+
+
 def _parse(text: str, source: str) -> _El:
+    text = _BARE_AMPERSAND.sub("&amp;", text)
     parser = expat.ParserCreate()
     stack: list[_El] = []
     top: list[_El] = []
@@ -72,6 +78,10 @@ class _Doc:
     trees: dict[str, _El]
     main: str | None
     registry: Registry
+    subtree_paths: set[str] = field(default_factory=set)
+    instances: int = 0
+    #: SubTree port models of the TreeNodesModel: subtree ID -> port -> default (None: none).
+    subtree_models: dict[str, dict[str, str | None]] = field(default_factory=dict)
 
     def fail(self, message: str, el: _El) -> TreeXmlError:
         return TreeXmlError(message, source=el.source, line=el.line)
@@ -126,8 +136,35 @@ def _read(doc: _Doc, text: str, source: str, base: Path | None, seen: tuple[str,
             if len(el.children) != 1:
                 raise doc.fail(f"BehaviorTree {tid!r} must have exactly one root node, has {len(el.children)}", el)
             doc.trees[tid] = el
-        elif el.tag not in ("TreeNodesModel", "include"):
+        elif el.tag == "TreeNodesModel":
+            _check_model(doc, el)
+        elif el.tag != "include":
             warnings.warn(f"{source}:{el.line}: element <{el.tag}> in <root> ignored", TreeXmlWarning, stacklevel=4)
+
+
+def _check_model(doc: _Doc, model: _El) -> None:
+    """BT.CPP reads the SubTree port declarations of a TreeNodesModel and refuses bad port names."""
+    for sub in model.children:
+        if sub.tag != "SubTree":
+            continue
+        sid = sub.attrs.get("ID")
+        if not sid:
+            raise doc.fail("<SubTree> in <TreeNodesModel> without ID", sub)
+        ports = doc.subtree_models.setdefault(sid, {})
+        for port in sub.children:
+            if port.tag not in ("input_port", "output_port", "inout_port"):
+                continue
+            name = port.attrs.get("name")
+            if name is None:
+                raise doc.fail("<SubTree> model port without a name", port)
+            if not name or name[0].isdigit():
+                raise doc.fail(f"port name {name!r} cannot be empty or start with a digit", port)
+            problem = model_name_problem(name)
+            if problem is not None and "Root" not in problem:
+                raise doc.fail(f"port {problem}", port)
+            if name in CONDITION_ATTRIBUTES or name in ("ID", "name", "_autoremap"):
+                raise doc.fail(f"port name {name!r} is a reserved attribute name", port)
+            ports[name] = port.attrs.get("default")
 
 
 def _include(doc: _Doc, el: _El, base: Path | None, seen: tuple[str, ...]) -> None:
@@ -186,10 +223,10 @@ def _check_scripts(doc: _Doc, el: _El, label: str, tag: str, ports: dict[str, st
             raise doc.fail(f"{label}: {port}={ports[port]!r}: {problem}", el)
 
 
-def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
+def _validate(doc: _Doc, el: _El, stack: tuple[str, ...], prefix: str = "") -> None:
     tag, attrs = _resolve(doc, el)
     if tag == "SubTree":
-        _validate_subtree(doc, el, attrs, stack)
+        _validate_subtree(doc, el, attrs, stack, prefix)
         return
     spec = doc.registry.get(tag)
     if spec is None:
@@ -215,12 +252,24 @@ def _validate(doc: _Doc, el: _El, stack: tuple[str, ...]) -> None:
             raise doc.fail(f"{label}: required port {port.name!r} missing", el)
     _check_scripts(doc, el, label, tag, ports, conds)
     n = len(el.children)
+    wanted = spec.tick_child_counts
+    if wanted is not None and n not in wanted:
+        warnings.warn(
+            f"{el.source}:{el.line}: {label} needs {' or '.join(map(str, wanted))} children, has {n}; "
+            "like BT.CPP it loads, and fails when ticked",
+            TreeXmlWarning,
+            stacklevel=5,
+        )
     low, high = spec.min_children, spec.max_children
     if n < low or (high is not None and n > high):
         want = f"exactly {low}" if low == high else f"at least {low}" if high is None else f"{low}..{high}"
         raise doc.fail(f"{label} needs {want} children, has {n}", el)
+    if tag == "ReactiveSequence":
+        asyncs = [c for c in el.children if _resolve(doc, c)[0] == "AsyncSequence"]
+        if len(asyncs) > 1:
+            raise doc.fail(f"{label} cannot have more than one async child (AsyncSequence)", el)
     for child in el.children:
-        _validate(doc, child, stack)
+        _validate(doc, child, stack, prefix)
 
 
 def _check_value(doc: _Doc, el: _El, label: str, port: Port, value: str) -> None:
@@ -237,7 +286,7 @@ def _check_value(doc: _Doc, el: _El, label: str, port: Port, value: str) -> None
         raise doc.fail(f"{label}: port {port.name!r}={value!r} is not a valid {port.groot_type}", el) from None
 
 
-def _validate_subtree(doc: _Doc, el: _El, attrs: dict[str, str], stack: tuple[str, ...]) -> None:
+def _validate_subtree(doc: _Doc, el: _El, attrs: dict[str, str], stack: tuple[str, ...], prefix: str) -> None:
     sid = attrs.get("ID")
     if not sid:
         raise doc.fail("<SubTree> without ID", el)
@@ -257,7 +306,17 @@ def _validate_subtree(doc: _Doc, el: _El, attrs: dict[str, str], stack: tuple[st
             raise doc.fail(f"<SubTree ID={sid!r}>: _autoremap={attrs['_autoremap']!r} is not a boolean", el) from None
     _, conds = split_attributes(attrs)
     _check_scripts(doc, el, f"<SubTree ID={sid!r}>", "SubTree", {}, conds)
-    _validate(doc, doc.trees[sid].children[0], stack + (sid,))
+    name = attrs.get("name")
+    doc.instances += 1
+    path = prefix + (name if name else f"{sid}::#{doc.instances}")
+    if path in doc.subtree_paths:
+        raise doc.fail(
+            f"<SubTree ID={sid!r} name={name!r}>: another SubTree under the same parent has this name "
+            "(BT.CPP refuses duplicate subtree paths; rename one or omit the name)",
+            el,
+        )
+    doc.subtree_paths.add(path)
+    _validate(doc, doc.trees[sid].children[0], stack + (sid,), path + "/")
 
 
 def _build(doc: _Doc, el: _El) -> TreeNode:
@@ -268,6 +327,9 @@ def _build(doc: _Doc, el: _El) -> TreeNode:
             sid = attrs.pop("ID")
             auto = to_bool(attrs.pop("_autoremap", "false"))
             remap, conds = split_attributes(attrs)
+            for port, default in doc.subtree_models.get(sid, {}).items():
+                if default is not None and port not in remap:
+                    remap[port] = default  # the model's default: a literal, or a {key} of the parent
             child = _build(doc, doc.trees[sid].children[0])
             node: TreeNode = SubTree(child, sid, remap=remap, autoremap=auto, name=name)
         else:

@@ -38,7 +38,7 @@ def test_remap_without_parent_is_rejected():
         Blackboard(remap={"a": "b"})
 
 
-@pytest.mark.parametrize("text, key", [("{a}", "a"), ("{ a }", "a"), ("a", None), ("{=}", "="), ("{", None)])
+@pytest.mark.parametrize("text, key", [("{a}", "a"), ("{ a }", " a "), ("a", None), ("{=}", "="), ("{", None)])
 def test_blackboard_key_parses_references(text, key):
     assert blackboard_key(text) == key
 

@@ -147,7 +147,7 @@ def test_unknown_port_error_names_the_line(registry):
             '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Parallel success_count="{}">\n<AlwaysSuccess/>\n'
             "</Parallel>\n</BehaviorTree>\n</root>",
             3,
-            "empty blackboard reference",
+            "'success_count'='{}' is not a valid int",
         ),
         (
             '<root BTCPP_format="4">\n<BehaviorTree ID="T">\n<Inverter>\n<AlwaysSuccess/>\n<AlwaysSuccess/>\n'

@@ -1,0 +1,7 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <Sequence>
+            <AlwaysSuccess/>
+          </Sequence>
+       </BehaviorTree>
+    </root>

@@ -1,0 +1,7 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <Sequence name="MySequence">
+            <AlwaysSuccess name="Success1"/>
+          </Sequence>
+       </BehaviorTree>
+    </root>

@@ -1,0 +1,10 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <Sequence>
+            <Inverter>
+              <AlwaysFailure/>
+            </Inverter>
+            <AlwaysSuccess/>
+          </Sequence>
+       </BehaviorTree>
+    </root>

@@ -1,0 +1,8 @@
+  <root BTCPP_format="4">
+    <BehaviorTree>
+      <AlwaysSuccess/>
+    </BehaviorTree>
+    <BehaviorTree>
+      <AlwaysFailure/>
+    </BehaviorTree>
+  </root>

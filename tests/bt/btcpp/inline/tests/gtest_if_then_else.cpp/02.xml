@@ -1,0 +1,9 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <IfThenElse>
+            <AlwaysFailure/>  <!-- condition -->
+            <TestA/>          <!-- then -->
+            <TestB/>          <!-- else -->
+          </IfThenElse>
+       </BehaviorTree>
+    </root>

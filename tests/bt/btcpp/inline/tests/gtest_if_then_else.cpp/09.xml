@@ -1,0 +1,10 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <IfThenElse>
+            <AlwaysSuccess/>
+            <TestA/>
+            <TestB/>
+            <TestC/>
+          </IfThenElse>
+       </BehaviorTree>
+    </root>

@@ -1,0 +1,5 @@
+<root BTCPP_format="4">
+    <BehaviorTree>
+    <SetBlackboard output_key="arg1" value="1" />
+    </BehaviorTree>
+</root>

@@ -1,0 +1,7 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <LoopInt queue="1;2;3" value="{val}">
+            <CountTicks/>
+          </LoopInt>
+       </BehaviorTree>
+    </root>

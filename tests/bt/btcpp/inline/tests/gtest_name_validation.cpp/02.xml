@@ -1,0 +1,5 @@
+    <root BTCPP_format="4">
+      <BehaviorTree ID="My_Main_Tree">
+        <AlwaysSuccess/>
+      </BehaviorTree>
+    </root>

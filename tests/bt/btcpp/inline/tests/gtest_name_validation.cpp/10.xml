@@ -1,0 +1,8 @@
+    <root BTCPP_format="4" main_tree_to_execute="MainTree">
+      <BehaviorTree ID="MainTree">
+        <SubTree ID="SubTree1"/>
+      </BehaviorTree>
+      <BehaviorTree ID="SubTree1">
+        <AlwaysSuccess/>
+      </BehaviorTree>
+    </root>

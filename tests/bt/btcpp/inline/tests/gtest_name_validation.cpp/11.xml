@@ -1,0 +1,8 @@
+    <root BTCPP_format="4" main_tree_to_execute="MainTree">
+      <BehaviorTree ID="MainTree">
+        <SubTree ID="Sub Tree"/>
+      </BehaviorTree>
+      <BehaviorTree ID="Sub Tree">
+        <AlwaysSuccess/>
+      </BehaviorTree>
+    </root>

@@ -1,0 +1,10 @@
+    <root BTCPP_format="4" main_tree_to_execute="MainTree">
+      <BehaviorTree ID="MainTree">
+        <AlwaysSuccess/>
+      </BehaviorTree>
+      <TreeNodesModel>
+        <SubTree ID="MySubTree">
+          <input_port name="input value"/>
+        </SubTree>
+      </TreeNodesModel>
+    </root>

@@ -1,0 +1,8 @@
+  <root BTCPP_format="4" >
+    <BehaviorTree ID="Main">
+      <Sequence>
+        <CreateAnimal out_animal="{pet}" />
+        <PrintCatName in_cat="{pet}" />
+      </Sequence>
+    </BehaviorTree>
+  </root>

@@ -1,0 +1,6 @@
+    <root BTCPP_format="4">
+      <BehaviorTree>
+        <NodeWithIntPorts input="42" output="{result}"/>
+      </BehaviorTree>
+    </root>
+  

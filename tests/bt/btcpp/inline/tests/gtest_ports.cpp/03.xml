@@ -1,0 +1,5 @@
+    <root BTCPP_format="4" >
+        <BehaviorTree ID="MainTree">
+            <NodeWithPorts da_port="66" />
+        </BehaviorTree>
+    </root>

@@ -1,0 +1,8 @@
+    <root BTCPP_format="4" >
+        <BehaviorTree ID="MainTree">
+            <Sequence>
+                <Script    code="A:=1" />
+                <CoroTest _skipIf="A==1" />
+            </Sequence>
+        </BehaviorTree>
+    </root>

@@ -1,0 +1,9 @@
+<root BTCPP_format="4" >
+  <BehaviorTree ID="Main">
+    <ReactiveSequence>
+      <AlwaysFailure name="failureA"/>
+      <AlwaysFailure name="failureB"/>
+      <Sleep msec="100"/>
+    </ReactiveSequence>
+  </BehaviorTree>
+</root>

@@ -1,0 +1,8 @@
+<root BTCPP_format="4">
+  <BehaviorTree>
+    <ReactiveSequence>
+      <DynamicCondition/>
+      <TrackingAction/>
+    </ReactiveSequence>
+  </BehaviorTree>
+</root>

@@ -1,0 +1,8 @@
+<root BTCPP_format="4">
+  <BehaviorTree>
+    <ReactiveSequence>
+      <CountingCondition/>
+      <Sleep msec="50"/>
+    </ReactiveSequence>
+  </BehaviorTree>
+</root>

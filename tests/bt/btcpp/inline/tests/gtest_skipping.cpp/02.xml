@@ -1,0 +1,9 @@
+    <root BTCPP_format="4" >
+        <BehaviorTree ID="MainTree">
+            <Sequence>
+                <TestA _skipIf="A==1"/>
+                <TestB _skipIf="A<2"/>
+                <TestC _skipIf="A>0"/>
+            </Sequence>
+        </BehaviorTree>
+    </root>

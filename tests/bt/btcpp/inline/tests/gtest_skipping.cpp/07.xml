@@ -1,0 +1,10 @@
+    <root BTCPP_format="4" >
+       <BehaviorTree>
+          <Sequence>
+            <Script code=" doit:=true "/>
+            <Sequence>
+              <TestA _while="doit"/>
+            </Sequence>
+          </Sequence>
+       </BehaviorTree>
+    </root>

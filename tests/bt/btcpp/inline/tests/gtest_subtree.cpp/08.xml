@@ -1,0 +1,13 @@
+<root BTCPP_format="4" >
+
+    <BehaviorTree ID="MainTree">
+        <Sequence>
+            <Script code = "value:=0" />
+            <SubTree ID="mySubtree" value="{value}"  />
+        </Sequence>
+    </BehaviorTree>
+
+    <BehaviorTree ID="mySubtree">
+        <Script code = "value:=1" />
+    </BehaviorTree>
+</root> 

@@ -1,0 +1,9 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <TryCatch>
+            <TestA/>
+            <TestB/>
+            <TestC/>  <!-- catch -->
+          </TryCatch>
+       </BehaviorTree>
+    </root>

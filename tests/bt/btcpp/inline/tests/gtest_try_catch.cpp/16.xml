@@ -1,0 +1,10 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <TryCatch>
+            <TestA/>
+            <TestB/>
+            <AlwaysFailure/>
+            <TestC/>  <!-- catch -->
+          </TryCatch>
+       </BehaviorTree>
+    </root>

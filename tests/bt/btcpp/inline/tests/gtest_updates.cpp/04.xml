@@ -1,0 +1,10 @@
+    <root BTCPP_format="4" >
+      <BehaviorTree ID="Main">
+        <Sequence>
+          <Script code="A:=1"/>
+          <Repeat num_cycles="2" >
+            <SubTree ID="Check" _autoremap="true"/>
+          </Repeat>
+        </Sequence>
+      </BehaviorTree>
+    </root>

@@ -1,0 +1,8 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <WhileDoElse>
+            <AlwaysFailure/>  <!-- condition -->
+            <TestA/>          <!-- do -->
+          </WhileDoElse>
+       </BehaviorTree>
+    </root>

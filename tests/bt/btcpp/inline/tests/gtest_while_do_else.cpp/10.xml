@@ -1,0 +1,10 @@
+    <root BTCPP_format="4">
+       <BehaviorTree>
+          <WhileDoElse>
+            <AlwaysSuccess/>
+            <TestA/>
+            <TestB/>
+            <TestC/>
+          </WhileDoElse>
+       </BehaviorTree>
+    </root>

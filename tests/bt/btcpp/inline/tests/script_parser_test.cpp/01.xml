@@ -1,0 +1,5 @@
+    <root BTCPP_format="4" >
+        <BehaviorTree ID="MainTree">
+            <Script code = "A:=THE_ANSWER; color1:=RED; color2:=BLUE; color3:=GREEN" />
+        </BehaviorTree>
+    </root>
