@@ -1,18 +1,33 @@
-"""Benchmark: ticks/s of a 50-node tree, ours (transitions recorded) next to py_trees.
+"""Benchmark: ticks/s of a 51-node tree, ours (transitions recorded) next to py_trees; scripts; the BT.CPP corpus.
 
 The tree: ReactiveSequence(condition, Sequence(48 immediate-success actions)),
 ticked to SUCCESS each round, so every node starts and resets every tick.
 py_trees ticks the equivalent tree (Sequence memory=False / memory=True).
+Script cost: a Sequence of 20 `Script` nodes (`n := n + 1`) against the same
+Sequence of 20 AlwaysSuccess, per Script tick. Corpus: BehaviorTree.CPP's
+own documents (tests/bt/btcpp/) loaded and ticked as BT.CPP 4.10 did.
 Prints one line per figure: `name: value unit`.
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import py_trees
 
-from orchestrator.bt import SUCCESS, Condition, ReactiveSequence, Sequence, StatefulAction, Tree
+from orchestrator.bt import (
+    SUCCESS,
+    Blackboard,
+    Condition,
+    ReactiveSequence,
+    Registry,
+    Sequence,
+    StatefulAction,
+    Tree,
+    load_tree,
+)
 
 ACTIONS = 48
 ROUNDS = 3
@@ -82,16 +97,44 @@ def rate(tick: callable) -> float:
     return best
 
 
+SCRIPTS = 20
+
+
+def scripted(leaf: str) -> callable:
+    body = "".join(leaf for _ in range(SCRIPTS))
+    xml = f'<root BTCPP_format="4"><BehaviorTree ID="S"><Sequence>{body}</Sequence></BehaviorTree></root>'
+    tree = load_tree(xml, Registry(), blackboard=Blackboard({"n": 0}))
+    tree.tick()
+    assert tree.status is SUCCESS
+    return tree.tick
+
+
+def corpus() -> tuple[int, int]:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from tests.bt import corpus as btcpp
+
+    want = btcpp.expected()
+    same = sum(1 for path in btcpp.documents() if btcpp.agrees(want[btcpp.key(path)], btcpp.traces(path)))
+    return same, len(want)
+
+
 def main() -> None:
     tick, transitions = ours()
     ours_rate = rate(tick)
     py_rate = rate(theirs())
+    script_rate = rate(scripted('<Script code="n := n + 1"/>'))
+    plain_rate = rate(scripted("<AlwaysSuccess/>"))
+    same, total = corpus()
     nodes = ACTIONS + 3
     print(f"bt ticks/s ({nodes} nodes, {transitions} transitions recorded per tick): {ours_rate:.0f} ticks/s")
     print(f"py_trees ticks/s ({nodes} nodes, same run): {py_rate:.0f} ticks/s")
     print(f"bt per node: {1e6 / ours_rate / nodes:.2f} us")
     print(f"py_trees per node: {1e6 / py_rate / nodes:.2f} us")
     print(f"bt speed-up over py_trees: {ours_rate / py_rate:.2f} x")
+    per_script = (1 / script_rate - 1 / plain_rate) / SCRIPTS * 1e6
+    print(f"Script node tick ({SCRIPTS} per tree, 'n := n + 1'): {1e6 / script_rate / SCRIPTS:.2f} us")
+    print(f"Script evaluation over an AlwaysSuccess tick: {per_script:.2f} us")
+    print(f"BT.CPP corpus loaded and ticked identically: {same} / {total} documents")
 
 
 if __name__ == "__main__":

@@ -101,8 +101,6 @@ class Sequence(_IndexedControl):
 
     __slots__ = ()
     registration_id = "Sequence"
-    #: AsyncSequence: return RUNNING (and wake the tree) after each child that succeeded at once.
-    asynchronous = False
 
     def _tick(self) -> Status:
         children = self.children
@@ -111,15 +109,9 @@ class Sequence(_IndexedControl):
             self._skipped = 0
         i = self._index
         while i < n:
-            child = children[i]
-            fresh = child.status is not RUNNING
-            st = child.tick()
+            st = children[i].tick()
             if st is SUCCESS:
                 i += 1
-                if self.asynchronous and fresh and i < n:
-                    self._index = i
-                    self._wake_up()
-                    return RUNNING
             elif st is RUNNING:
                 self._index = i
                 return RUNNING
@@ -137,11 +129,44 @@ class Sequence(_IndexedControl):
 
 
 class AsyncSequence(Sequence):
-    """A Sequence that returns RUNNING after each child that succeeds at once, so a reactive parent can interrupt it."""
+    """A Sequence that returns RUNNING after each child that succeeds at once, so a reactive parent can interrupt it.
+
+    Each such yield wakes the tree, which ticks again within the same tick (BT.CPP's tickOnce).
+    """
 
     __slots__ = ()
     registration_id = "AsyncSequence"
-    asynchronous = True
+
+    def _tick(self) -> Status:
+        children = self.children
+        n = len(children)
+        if self.status is not RUNNING:
+            self._skipped = 0
+        i = self._index
+        while i < n:
+            child = children[i]
+            fresh = child.status is not RUNNING
+            st = child.tick()
+            if st is SUCCESS:
+                i += 1
+                if fresh and i < n:
+                    self._index = i
+                    self._wake_up()
+                    return RUNNING
+            elif st is RUNNING:
+                self._index = i
+                return RUNNING
+            elif st is SKIPPED:
+                i += 1
+                self._skipped += 1
+            else:
+                self._index = 0
+                self._reset_children()
+                return FAILURE
+        all_skipped = self._skipped == n
+        self._index = self._skipped = 0
+        self._reset_children()
+        return SKIPPED if all_skipped else SUCCESS
 
 
 class SequenceWithMemory(_IndexedControl):
@@ -234,13 +259,14 @@ class Fallback(_IndexedControl):
         if self.status is not RUNNING:
             self._skipped = 0
         i = self._index
+        asynchronous = self.asynchronous
         while i < n:
             child = children[i]
-            fresh = child.status is not RUNNING
+            fresh = asynchronous and child.status is not RUNNING
             st = child.tick()
             if st is FAILURE:
                 i += 1
-                if self.asynchronous and fresh and i < n:
+                if fresh and i < n:
                     self._index = i
                     self._wake_up()
                     return RUNNING

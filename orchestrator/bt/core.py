@@ -1,20 +1,21 @@
-"""Status, transitions, errors and the node base class of the behavior-tree engine.
+"""Status, transitions and the node base class of the behavior-tree engine (errors re-exported from errors.py).
 
 `TreeNode` owns the public `tick()` / `halt()` templates: it records every
 status change as a `Transition`, runs the node's pre/post-condition scripts
 (BT.CPP's `_skipIf` ... `_post`), rejects invalid statuses and wraps any
 exception with the node's path. Subclasses override only the hooks `_tick`,
 `_halt` and, for snapshots, `_memory` / `_restore_memory`.
-Node families live in controls/decorators/leaves; the tree object in tree.py.
+Ports are read through port_values.py; node families live in
+controls/decorators/leaves; the tree object in tree.py.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from enum import IntEnum
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
-from orchestrator.errors import OrchestratorError
+from orchestrator.bt.errors import TreeDefinitionError, TreeError, TreeExecutionError, TreeXmlError
+from orchestrator.bt.port_values import PortValues
 
 if TYPE_CHECKING:
     from orchestrator.bt.ports import Blackboard, Port
@@ -52,32 +53,6 @@ class Transition(NamedTuple):
     after: str
 
 
-class TreeError(OrchestratorError):
-    """A behavior tree could not be defined, loaded or ticked."""
-
-
-class TreeDefinitionError(TreeError):
-    """A tree built in Python is malformed (wrong child count, unknown or bad port)."""
-
-
-class TreeXmlError(TreeError):
-    """A BTCPP XML document is malformed or does not match the registry."""
-
-    def __init__(self, message: str, *, source: str = "<string>", line: int | None = None) -> None:
-        self.source = source
-        self.line = line
-        where = f"{source}:{line}" if line is not None else source
-        super().__init__(f"{where}: {message}")
-
-
-class TreeExecutionError(TreeError):
-    """A node raised or misbehaved while ticked or halted; `path` says which."""
-
-    def __init__(self, path: str, message: str) -> None:
-        self.path = path
-        super().__init__(f"{path}: {message}")
-
-
 class _UnboundLog:
     """Stands in for a tree's log until the node is part of a Tree."""
 
@@ -92,7 +67,6 @@ _UNBOUND_TRANS = [[Transition("<unbound>", a.name, b.name) for b in Status] for 
 PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
 POST_CONDITIONS = ("_onHalted", "_onFailure", "_onSuccess", "_post")
 CONDITION_ATTRIBUTES = PRE_CONDITIONS + POST_CONDITIONS
-_LITERAL, _KEY, _DEFAULT = 0, 1, 2
 
 
 class _Conditions:
@@ -110,7 +84,7 @@ class _Conditions:
         self.env: Any = None
 
 
-class TreeNode:
+class TreeNode(PortValues):
     """Base of every node: status, children, ports, path and the tick/halt templates.
 
     A node whose status is not RUNNING starts afresh when ticked (except
@@ -125,11 +99,7 @@ class TreeNode:
 
     __slots__ = (
         "_conds",
-        "_decl",
-        "_given",
-        "_inputs",
         "_log",
-        "_outputs",
         "_trans",
         "blackboard",
         "children",
@@ -147,6 +117,8 @@ class TreeNode:
     registration_id: ClassVar[str] = ""
     #: Declared ports of the node type.
     ports: ClassVar[tuple[Port, ...]] = ()
+    #: Nodes with a timer (Sleep, Delay, Timeout) have `timer` and `_fire()`; the tree fires them when due.
+    has_timer: ClassVar[bool] = False
 
     def __init__(self, name: str | None = None, *, id: str | None = None) -> None:
         self.id = id or self.registration_id or type(self).__name__
@@ -322,108 +294,6 @@ class TreeNode:
         if memory:
             raise TreeExecutionError(self.path, f"{type(self).__name__} keeps no memory, got {sorted(memory)}")
 
-    # -- ports -------------------------------------------------------------
-    def _bind_ports(self, declared: tuple[Port, ...], given: Mapping[str, Any]) -> None:
-        """Check `given` (port -> literal string, value, or `{key}`) against `declared`; keep how to read each."""
-        from orchestrator.bt.ports import INPUT, OUTPUT, blackboard_key
-
-        self._decl = {p.name: p for p in declared}
-        self._given = {}
-        self._inputs = {}
-        self._outputs = {}
-        for key, value in given.items():
-            port = self._decl.get(key)
-            if port is None:
-                raise TreeDefinitionError(
-                    f"{self.id} {self.name!r}: unknown port {key!r} (declared: {sorted(self._decl) or 'none'})"
-                )
-            if not isinstance(value, str):
-                if port.direction == OUTPUT:
-                    raise TreeDefinitionError(f"{self.id} {self.name!r}: port {key!r} value must be a string")
-                self._given[key] = _format(value)
-                self._inputs[key] = (_LITERAL, value, port)
-                continue
-            self._given[key] = value
-            ref = blackboard_key(value)
-            if ref == "=":
-                ref = key
-            if port.direction == OUTPUT:
-                if ref is None:
-                    raise TreeDefinitionError(
-                        f"{self.id} {self.name!r}: output port {key!r} needs a {{key}} reference, got {value!r}"
-                    )
-                self._outputs[key] = ref
-                continue
-            if port.direction != INPUT and ref is not None:
-                self._outputs[key] = ref
-            if ref is not None:
-                self._inputs[key] = (_KEY, ref, port)
-            else:
-                try:
-                    self._inputs[key] = (_LITERAL, port.convert(value), port)
-                except (TypeError, ValueError) as exc:
-                    raise TreeDefinitionError(
-                        f"{self.id} {self.name!r}: port {key!r}={value!r} is not a valid {port.groot_type}: {exc}"
-                    ) from None
-        for port in declared:
-            if port.name in given or port.direction == OUTPUT:
-                continue
-            if port.required:
-                raise TreeDefinitionError(f"{self.id} {self.name!r}: required input port {port.name!r} missing")
-            ref = blackboard_key(port.default) if isinstance(port.default, str) else None
-            # A default may itself name a blackboard entry, as in BTCPP v4 (`default="{goal}"`).
-            self._inputs[port.name] = (_KEY, ref, port) if ref else (_DEFAULT, port.default, port)
-
-    def literal_input(self, name: str) -> Any:
-        """The literal (or default) value of input port `name`, or None when it names a blackboard entry."""
-        how, value, _ = self._inputs[name]
-        return None if how == _KEY else value
-
-    def get_input(self, name: str, *, strict: bool = False) -> Any:
-        """The value of input port `name`: its literal, its blackboard entry, or its default.
-
-        A `{key}` whose entry is not set gives the port's default (unless `strict`), else TreeExecutionError.
-        """
-        try:
-            how, value, port = self._inputs[name]
-        except KeyError:
-            raise TreeExecutionError(self.path, f"no input port {name!r}") from None
-        if how != _KEY:
-            return value
-        from orchestrator.bt.ports import blackboard_key
-
-        try:
-            found = self.blackboard.get(value)  # type: ignore[union-attr]
-        except KeyError:
-            default = port.default
-            if not strict and port.has_default and not (isinstance(default, str) and blackboard_key(default)):
-                return default  # an unset entry falls back to the port's literal default
-            raise TreeExecutionError(self.path, f"input port {name!r}: blackboard has no entry {value!r}") from None
-        if port.type not in _UNTYPED:
-            try:
-                return port.coerce(found)
-            except (TypeError, ValueError):
-                want = "an integer" if issubclass(port.type, int) else f"a valid {port.groot_type}"  # type: ignore[arg-type]
-                raise TreeExecutionError(
-                    self.path, f"input port {name!r}: blackboard entry {value!r}={found!r} is not {want}"
-                ) from None
-        return found
-
-    def set_output(self, name: str, value: Any) -> None:
-        """Write `value` to the blackboard entry that output port `name` refers to."""
-        try:
-            key = self._outputs[name]
-        except KeyError:
-            if name in self._decl and self._decl[name].direction != "input":
-                raise TreeExecutionError(self.path, f"output port {name!r} is not connected") from None
-            raise TreeExecutionError(self.path, f"no output port {name!r}") from None
-        self.blackboard.set(key, value)  # type: ignore[union-attr]
-        self.tree.writes += 1  # type: ignore[union-attr]
-
-    @property
-    def declared_ports(self) -> tuple[Port, ...]:
-        return tuple(self._decl.values()) if self._decl else tuple(type(self).ports)
-
     # -- description -------------------------------------------------------
     def attributes(self) -> dict[str, str]:
         """The XML attributes (ports as given, then condition scripts) this node was given, without `name`."""
@@ -450,16 +320,6 @@ class TreeNode:
         return f"<{type(self).__name__} {self.path} {self.status.name}>"
 
 
-def _untyped() -> frozenset[Any]:
-    from orchestrator.bt.ports import AnyTypeAllowed, AnyValue
-
-    return frozenset({str, object, AnyTypeAllowed, AnyValue})
-
-
-def _format(value: Any) -> str:
-    return ("true" if value else "false") if isinstance(value, bool) else str(value)
-
-
 def check_children(node: TreeNode, children: tuple[Any, ...], low: int, high: int | None) -> None:
     """Raise TreeDefinitionError unless low <= len(children) <= high and all are nodes."""
     for child in children:
@@ -471,4 +331,21 @@ def check_children(node: TreeNode, children: tuple[Any, ...], low: int, high: in
         raise TreeDefinitionError(f"{node.id} {node.name!r} needs {want} children, has {n}")
 
 
-_UNTYPED = _untyped()
+__all__ = [
+    "CONDITION_ATTRIBUTES",
+    "FAILURE",
+    "IDLE",
+    "POST_CONDITIONS",
+    "PRE_CONDITIONS",
+    "RUNNING",
+    "SKIPPED",
+    "SUCCESS",
+    "Status",
+    "Transition",
+    "TreeDefinitionError",
+    "TreeError",
+    "TreeExecutionError",
+    "TreeNode",
+    "TreeXmlError",
+    "check_children",
+]

@@ -2,7 +2,8 @@
 
 Each docstring opens with the node's status rules. Time comes only from the
 tree's injected clock (seconds of sim time), never the wall clock: where
-BTCPP's timer thread fires, these nodes compare the clock at the next tick.
+BT.CPP's timer thread fires, the tree fires the node's `_Timer` before the
+first tick at or after its deadline, and the node acts on it when ticked.
 """
 
 from __future__ import annotations
@@ -46,35 +47,73 @@ def _msec(node: TreeNode, port: str) -> int:
     return int(value)
 
 
-class _Timed(DecoratorNode):
-    __slots__ = ("_fired", "_start", "_started")
+class _Timer:
+    """BT.CPP's timer thread in sim time: armed at a start time for `msec`, it fires once the clock passes.
+
+    Firing wakes the tree (BT.CPP's timer emits the wake-up signal); the tree
+    fires due timers before each tick (`Tree.tick`), so a timer that ran out
+    between two ticks has fired even if its node is halted in the next one.
+    """
+
+    __slots__ = ("armed", "fired", "msec", "start")
+
+    def __init__(self) -> None:
+        self.armed = self.fired = False
+        self.start = 0.0
+        self.msec = 0
+
+    def arm(self, start: float, msec: int) -> None:
+        self.armed, self.fired, self.start, self.msec = True, False, start, msec
+
+    def cancel(self) -> None:
+        self.armed = False
+
+    def due(self, now: float) -> bool:
+        return _elapsed_ms(now, self.start) >= self.msec
+
+    def state(self) -> dict[str, Any]:
+        return {"armed": self.armed, "fired": self.fired, "start": self.start, "msec": self.msec}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.armed, self.fired = bool(state["armed"]), bool(state["fired"])
+        self.start, self.msec = float(state["start"]), int(state["msec"])
+
+
+class _TimedDecorator(DecoratorNode):
+    __slots__ = ("timer",)
+    has_timer = True
 
     def __init__(self, child: TreeNode, *, name: str | None = None, **ports: Any) -> None:
         super().__init__(child, name=name, **ports)
-        self._start = 0.0
-        self._started = self._fired = False
+        self.timer = _Timer()
 
     def _memory(self) -> dict[str, Any]:
-        return {"start": self._start, "started": self._started, "fired": self._fired}
+        return {"timer": self.timer.state()}
 
     def _restore_memory(self, memory: dict[str, Any]) -> None:
-        self._start, self._started = float(memory["start"]), bool(memory["started"])
-        self._fired = bool(memory["fired"])
+        self.timer.set_state(memory["timer"])
+
+    def _fire(self) -> None:
+        """The timer ran out (called by the tree before a tick)."""
+        self.timer.armed = False
+        self.timer.fired = True
 
     def _halt(self) -> None:
-        self._started = self._fired = False
+        self.timer.cancel()
+        self.timer.fired = False
         self._reset_children()
 
 
-class Timeout(_Timed):
+class Timeout(_TimedDecorator):
     """Fails a child that runs for `msec` milliseconds of sim time or more.
 
-    The clock starts at the tick that starts the child. A tick at or past the
-    deadline halts the child and returns FAILURE without ticking it; before
-    it, the child's status is returned. `msec=0` disables the limit.
+    The clock starts at the tick that starts the child. When the deadline
+    passes while the child runs, the child is halted and the tree woken (BT.CPP's
+    timer); the next tick returns FAILURE without ticking it. Before it, the
+    child's status is returned. `msec=0` disables the limit.
     """
 
-    __slots__ = ()
+    __slots__ = ("_started",)
     registration_id = "Timeout"
     ports = (
         InputPort(
@@ -88,31 +127,51 @@ class Timeout(_Timed):
 
             raise TreeDefinitionError(f"Timeout {name or 'Timeout'!r}: msec must be >= 0")
         super().__init__(child, name=name, msec=msec)
+        self._started = False
+
+    def _memory(self) -> dict[str, Any]:
+        return {"timer": self.timer.state(), "started": self._started}
+
+    def _restore_memory(self, memory: dict[str, Any]) -> None:
+        self.timer.set_state(memory["timer"])
+        self._started = bool(memory["started"])
+
+    def _fire(self) -> None:
+        super()._fire()
+        if self.child.status is RUNNING:
+            self.child.halt()
+        else:
+            self.timer.fired = False  # BT.CPP's timer only acts on a running child
 
     def _tick(self) -> Status:
         msec = _msec(self, "msec")
-        now = _clock(self)
         if not self._started:
             self._started = True
-            self._start = now
-        elif msec and _elapsed_ms(now, self._start) >= msec:
+            self.timer.fired = False
+            if msec > 0:
+                self.timer.arm(_clock(self), msec)
+        if self.timer.fired:
             self._started = False
-            if self.child.status is RUNNING:
-                self._wake_up()  # BT.CPP's timer halts the child and wakes the tree when it fires
-            self.child.halt()
+            self.timer.fired = False
             return FAILURE
         st = self.child.tick()
         if st is SUCCESS or st is FAILURE:
             self._started = False
+            self.timer.cancel()
             self.child.halt()
         return st
 
+    def _halt(self) -> None:
+        self._started = False
+        super()._halt()
 
-class Delay(_Timed):
+
+class Delay(_TimedDecorator):
     """Waits `delay_msec` milliseconds of sim time, then ticks its child and returns its status.
 
-    RUNNING while waiting (the first tick always waits) and while the child
-    runs; when the child completes, the next tick waits again. Halt resets it.
+    RUNNING while waiting (the first tick always waits; the tree is woken when
+    the delay ends) and while the child runs; when the child completes, the
+    next tick waits again. Halt resets it.
     """
 
     __slots__ = ()
@@ -124,54 +183,60 @@ class Delay(_Timed):
 
     def _tick(self) -> Status:
         msec = _msec(self, "delay_msec")
-        now = _clock(self)
-        if not self._started:
-            self._started = True
-            self._fired = False
-            self._start = now
+        timer = self.timer
+        if not timer.armed and not timer.fired:
+            timer.arm(_clock(self), msec)
             return RUNNING
-        if _elapsed_ms(now, self._start) < msec:
+        if not timer.fired:
             return RUNNING
-        if not self._fired:
-            self._fired = True
-            self._wake_up()  # BT.CPP's timer wakes the tree when the delay ends
         st = self.child.tick()
         if st is SUCCESS or st is FAILURE or st is SKIPPED:
-            self._started = False
+            timer.fired = False
             self.child.halt()
         return st
 
 
 class Sleep(StatefulAction):
-    """RUNNING until `msec` milliseconds of sim time passed since it started, then SUCCESS (at once if 0)."""
+    """RUNNING until `msec` milliseconds of sim time passed since it started (the tree is woken then), then SUCCESS.
 
-    __slots__ = ("_msec", "_start")
+    `msec=0` is SUCCESS at once; a halt cancels the wait.
+    """
+
+    __slots__ = ("timer",)
     registration_id = "Sleep"
     ports = (InputPort("msec", UnsignedInt),)
+    has_timer = True
 
     def __init__(self, name: str | None = None, *, ports: Any = None, id: str | None = None) -> None:
         super().__init__(name, ports=ports, id=id)
-        self._start = 0.0
-        self._msec = 0
+        self.timer = _Timer()
 
     def _memory(self) -> dict[str, Any]:
-        return {"start": self._start, "msec": self._msec}
+        return {"timer": self.timer.state()}
 
     def _restore_memory(self, memory: dict[str, Any]) -> None:
-        self._start, self._msec = float(memory["start"]), int(memory["msec"])
+        self.timer.set_state(memory["timer"])
+
+    def _fire(self) -> None:
+        self.timer.armed = False
+        self.timer.fired = True
 
     def on_start(self) -> Status:
         msec = _msec(self, "msec")
         if msec <= 0:
             return SUCCESS
-        self._start, self._msec = _clock(self), msec
+        self.timer.arm(_clock(self), msec)
         return RUNNING
 
     def on_running(self) -> Status:
-        if _elapsed_ms(_clock(self), self._start) < self._msec:
+        if self.timer.armed or not self.timer.fired:
             return RUNNING
-        self._wake_up()  # BT.CPP's timer wakes the tree when the sleep ends
+        self.timer.fired = False
         return SUCCESS
+
+    def on_halted(self) -> None:
+        self.timer.cancel()
+        self.timer.fired = False
 
 
 __all__ = ["Delay", "Sleep", "Timeout", "UnsignedInt"]

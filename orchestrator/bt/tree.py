@@ -169,6 +169,7 @@ class Tree:
         self.writes = 0
         self._log: list[Transition] = []
         self._nodes: dict[str, TreeNode] = {}
+        self._timers: list[Any] = []
         self._bind(root, f"{tree_id}/{self._segment(root)}", self.blackboard)
 
     @staticmethod
@@ -185,6 +186,8 @@ class Tree:
             raise TreeDefinitionError(f"{path}: two nodes have this path; rename one")
         node._bind(self, path, blackboard, self._log)
         self._nodes[path] = node
+        if node.has_timer:
+            self._timers.append(node)
         for how, key, _ in node._inputs.values():
             if how == 1 and key:  # a {key} port: the entry exists from now on, as in BT.CPP
                 blackboard.declare(key)
@@ -220,6 +223,8 @@ class Tree:
             self._detach(child)
         if node.tree is self:
             self._nodes.pop(node.path, None)
+            if node.has_timer:
+                self._timers.remove(node)
             node._unbind()
 
     def tick(self) -> list[Transition]:
@@ -233,6 +238,8 @@ class Tree:
         """
         log = self._log
         self.tick_count += 1
+        if self._timers:
+            self._fire_timers()
         root = self.root
         st = root.tick()
         spins = 0
@@ -247,6 +254,17 @@ class Tree:
         out = log[:]
         log.clear()
         return out
+
+    def _fire_timers(self) -> None:
+        """Fire the armed timers whose deadline passed since the last tick, waking the tree as BT.CPP's do."""
+        armed = [n for n in self._timers if n.timer.armed]
+        if not armed or self.clock is None:
+            return  # the clock is read only when a timer waits on it
+        now = self.clock()
+        for node in armed:
+            if node.timer.due(now):
+                node._fire()
+                self.woken = True
 
     def snapshot(self) -> dict[str, Any]:
         """The tree's state as JSON-serialisable data: statuses, node memory, blackboards, tick count, slots."""

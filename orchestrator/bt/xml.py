@@ -50,8 +50,21 @@ class _El:
 _BARE_AMPERSAND = re.compile(r"&(?!(?:[A-Za-z_][\w.-]*|#[0-9]+|#x[0-9A-Fa-f]+);)")
 
 
-def _parse(text: str, source: str) -> _El:
+_ATTRIBUTE_VALUE = re.compile(r"""(=\s*)("[^"]*"|'[^']*')""")
+_INDENTED_DECLARATION = re.compile(r"^(\s+)(<\?xml[^>]*\?>)")
+
+
+def escape_bare_ampersands(text: str) -> str:
+    """`text` as tinyxml2 reads it: a bare `&` is text (`code="a && b"`), so is `<` in a value (`_skipIf="A<2"`),
+    and an XML declaration may follow whitespace."""
+    # An XML declaration after whitespace (documents inlined in code): blanked, so lines keep their numbers.
+    text = _INDENTED_DECLARATION.sub(lambda m: m.group(1) + " " * len(m.group(2)), text)
     text = _BARE_AMPERSAND.sub("&amp;", text)
+    return _ATTRIBUTE_VALUE.sub(lambda m: m.group(1) + m.group(2).replace("<", "&lt;"), text)
+
+
+def _parse(text: str, source: str) -> _El:
+    text = escape_bare_ampersands(text)
     parser = expat.ParserCreate()
     stack: list[_El] = []
     top: list[_El] = []
@@ -415,6 +428,7 @@ def load_tree_file(path: str | Path, registry: Registry, **kwargs: Any) -> Tree:
 __all__ = [
     "NodeSpec",
     "TreeXmlWarning",
+    "escape_bare_ampersands",
     "load_root",
     "load_tree",
     "load_tree_file",

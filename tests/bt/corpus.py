@@ -3,7 +3,7 @@
 Each document's custom tags become dummy nodes: leaves whose statuses come
 from a seeded formula of (seed, uid, how often they ticked), decorators that
 pass their child's status on. `traces()` ticks the main tree ten times
-(`tickOnce`, 20 ms of sim time apart) for seeds 0-3 and records, per tick,
+(`tickOnce`, 70 ms of sim time apart; BT.CPP slept to the same marks on the wall clock) for seeds 0-3 and records, per tick,
 the leaves ticked (`T<uid><S|F|R>`), the leaves halted (`H<uid>`) and the
 root's status (`=S`); a raised error ends a trace with `|E`. BT.CPP 4.10 ran
 the same harness to write `expected.json`. Shared by the corpus test and the
@@ -32,11 +32,13 @@ from orchestrator.bt import (
 from orchestrator.bt.decorators import DecoratorNode
 from orchestrator.bt.ports import AnyTypeAllowed
 from orchestrator.bt.testing import ManualClock
-from orchestrator.bt.xml import TreeXmlWarning
+from orchestrator.bt.xml import TreeXmlWarning, escape_bare_ampersands
 
 HERE = Path(__file__).parent / "btcpp"
 EXPECTED = HERE / "expected.json"
 _EXPLICIT = {"Action", "Condition", "Control", "Decorator"}
+#: Seconds between ticks; BT.CPP's harness slept to the same 70 ms marks (no timer of the corpus fires within 10 ms of one).
+STEP = 0.07
 _LETTER = {SUCCESS: "S", FAILURE: "F", RUNNING: "R", Status.SKIPPED: "K", Status.IDLE: "I"}
 
 
@@ -47,7 +49,8 @@ def documents() -> list[Path]:
 
 def _elements(path: Path, seen: set[Path]) -> tuple[ET.Element | None, list[ET.Element]]:
     try:
-        root = ET.parse(path).getroot()
+        text = escape_bare_ampersands(path.read_text())  # as tinyxml2 (and xml.py) accept `a && b`
+        root = ET.fromstring(text)
     except (ET.ParseError, OSError):
         return None, []
     out = [root]
@@ -176,7 +179,7 @@ def traces(path: Path) -> dict[str, Any]:
             trace += "".join(e + " " for e in run.events)
             run.events.clear()
             trace += f"={_LETTER[tree.last_status]} "
-            clock.now = round(clock.now + 0.02, 6)
+            clock.now = round(clock.now + STEP, 6)
         out.append(trace.rstrip())
     return {"traces": out}
 
@@ -184,3 +187,24 @@ def traces(path: Path) -> dict[str, Any]:
 def expected() -> dict[str, Any]:
     """What BT.CPP 4.10 gave for each document (relative path -> rejected/traces)."""
     return json.loads(EXPECTED.read_text())
+
+
+def key(path: Path) -> str:
+    """A document's key in expected.json: its path under tests/bt/btcpp/."""
+    return path.relative_to(HERE).as_posix()
+
+
+def agrees(want: dict[str, Any], got: dict[str, Any]) -> bool:
+    """Both refuse the document, or both give the same traces.
+
+    Where BT.CPP's own runs differed (its timers run on the wall clock), each
+    seed's trace must be one BT.CPP gave.
+    """
+    if "rejected" in want:
+        return "rejected" in got
+    traces = got.get("traces")
+    if traces is None or "traces" not in want:
+        return False
+    if want.get("wall_clock_dependent"):
+        return all(t in seen for t, seen in zip(traces, want["observed"]))
+    return traces == want["traces"]

@@ -128,7 +128,7 @@ def test_restored_copy_ticks_as_the_original_from_every_tick(key):
 
 
 def test_snapshot_carries_slot_xml_blackboards_and_memory():
-    tree, clock = _fresh("slot")
+    tree, _clock = _fresh("slot")
     tree.tick()
     snap = tree.snapshot()
     assert snap["slots"]["T/Sequence/Plan"].startswith('<root BTCPP_format="4" main_tree_to_execute="InstalledTree">')

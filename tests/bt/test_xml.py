@@ -418,3 +418,15 @@ def test_swapping_a_loaded_tree_halts_running_action_once(registry):
         ("PlanManagerTree/ReactiveSequence", "RUNNING", "IDLE"),
     ]
     assert tree.halt() == [] and len(halted) == 1
+
+
+def test_bare_ampersands_and_less_than_in_attributes_load_as_tinyxml2_reads_them():
+    xml = """<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>
+      <Script code="a := 1; b := 2"/>
+      <ScriptCondition code="a<2 && b>1"/>
+      <AlwaysSuccess _skipIf="a<1 &amp;&amp; b<1"/>
+    </Sequence></BehaviorTree></root>"""
+    tree = load_tree(xml, Registry())
+    tree.tick()
+    assert tree.status is SUCCESS
+    assert tree.node("T/Sequence/ScriptCondition").attributes() == {"code": "a<2 && b>1"}
