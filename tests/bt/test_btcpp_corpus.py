@@ -16,11 +16,13 @@ from tests.bt import corpus
 
 #: Documents that behave differently here, and why (see README "Behavior trees", known differences).
 _SET_TWICE = (
-    "BT.CPP's SetBlackboard, writing a literal a second time to an entry whose only port is untyped (the "
-    "harness's dummy ports), parses the text as BT::Any and throws; here the second write succeeds"
+    "BT.CPP's SetBlackboard writes a BT::Any, after which the entry has that type (unless a typed port "
+    "gave it one; the harness's dummy ports are untyped): a later SetBlackboard of a literal to it tries to "
+    "parse the text as BT::Any and throws. Here the later write succeeds"
 )
 DIFFERENT = {
     "inline/tests/gtest_blackboard.cpp/05.xml": _SET_TWICE,
+    "inline/tests/gtest_blackboard.cpp/10.xml": _SET_TWICE,
     "inline/tests/gtest_port_type_rules.cpp/07.xml": _SET_TWICE,
     "inline/tests/gtest_port_type_rules.cpp/08.xml": _SET_TWICE,
     "inline/tests/gtest_port_type_rules.cpp/09.xml": _SET_TWICE,
