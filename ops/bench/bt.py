@@ -109,13 +109,23 @@ def scripted(leaf: str) -> callable:
     return tree.tick
 
 
-def corpus() -> tuple[int, int]:
+def corpus() -> tuple[int, int, int, int]:
+    """(documents BT.CPP loads that tick identically here, how many it loads, refused by both, refused by BT.CPP)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from tests.bt import corpus as btcpp
 
     want = btcpp.expected()
-    same = sum(1 for path in btcpp.documents() if btcpp.agrees(want[btcpp.key(path)], btcpp.traces(path)))
-    return same, len(want)
+    same_loaded = loaded = same_refused = refused = 0
+    for path in btcpp.documents():
+        expected = want[btcpp.key(path)]
+        agrees = btcpp.agrees(expected, btcpp.traces(path))
+        if "rejected" in expected:
+            refused += 1
+            same_refused += agrees
+        else:
+            loaded += 1
+            same_loaded += agrees
+    return same_loaded, loaded, same_refused, refused
 
 
 def main() -> None:
@@ -124,7 +134,7 @@ def main() -> None:
     py_rate = rate(theirs())
     script_rate = rate(scripted('<Script code="n := n + 1"/>'))
     plain_rate = rate(scripted("<AlwaysSuccess/>"))
-    same, total = corpus()
+    same_loaded, loaded, same_refused, refused = corpus()
     nodes = ACTIONS + 3
     print(f"bt ticks/s ({nodes} nodes, {transitions} transitions recorded per tick): {ours_rate:.0f} ticks/s")
     print(f"py_trees ticks/s ({nodes} nodes, same run): {py_rate:.0f} ticks/s")
@@ -134,7 +144,8 @@ def main() -> None:
     per_script = (1 / script_rate - 1 / plain_rate) / SCRIPTS * 1e6
     print(f"Script node tick ({SCRIPTS} per tree, 'n := n + 1'): {1e6 / script_rate / SCRIPTS:.2f} us")
     print(f"Script evaluation over an AlwaysSuccess tick: {per_script:.2f} us")
-    print(f"BT.CPP corpus loaded and ticked identically: {same} / {total} documents")
+    print(f"BT.CPP corpus, documents BT.CPP loads, loaded and ticked identically: {same_loaded} / {loaded} documents")
+    print(f"BT.CPP corpus, documents BT.CPP refuses, refused here too: {same_refused} / {refused} documents")
 
 
 if __name__ == "__main__":
