@@ -140,8 +140,6 @@ class TreeNode(PortValues):
     # -- templates ---------------------------------------------------------
     def tick(self) -> Status:
         """Tick the node once; returns RUNNING, SUCCESS, FAILURE or SKIPPED."""
-        if self._conds is not None:
-            return self._tick_with_conditions()
         before = self.status
         try:
             after = self._tick()
@@ -244,7 +242,21 @@ class TreeNode(PortValues):
             return
         try:
             self._halt()
-            if before is RUNNING and self._conds is not None:
+        except TreeError:
+            raise
+        except Exception as exc:
+            raise TreeExecutionError(self.path, f"halt: {type(exc).__name__}: {exc}") from exc
+        self.status = IDLE
+        self._log.append(self._trans[before][IDLE])
+
+    def _halt_with_conditions(self) -> None:
+        """`halt` of a node with scripts: `_onHalted` runs after a RUNNING node's halt."""
+        before = self.status
+        if before is IDLE:
+            return
+        try:
+            self._halt()
+            if before is RUNNING:
                 self._run_post("_onHalted")
         except TreeError:
             raise
@@ -254,11 +266,18 @@ class TreeNode(PortValues):
         self._log.append(self._trans[before][IDLE])
 
     def set_conditions(self, scripts: dict[str, str]) -> None:
-        """Attach pre/post-condition scripts (`_skipIf` ...: script text); ScriptError if one does not parse."""
+        """Attach pre/post-condition scripts (`_skipIf` ...: script text); ScriptError if one does not parse.
+
+        The node then ticks and halts through the templates that run them: its
+        class becomes a subclass whose `tick`/`halt` are `_tick_with_conditions`
+        / `_halt_with_conditions`, so nodes without scripts pay nothing for them.
+        """
         unknown = sorted(set(scripts) - set(CONDITION_ATTRIBUTES))
         if unknown:
             raise TreeDefinitionError(f"{self.id} {self.name!r}: unknown condition attribute {unknown[0]!r}")
         self._conds = _Conditions(scripts) if scripts else None
+        plain = node_class(self)
+        self.__class__ = _scripted_class(plain) if scripts else plain
 
     @property
     def conditions(self) -> dict[str, str]:
@@ -320,6 +339,35 @@ class TreeNode(PortValues):
         return f"<{type(self).__name__} {self.path} {self.status.name}>"
 
 
+_SCRIPTED: dict[type, type] = {}
+
+
+def _scripted_class(cls: type) -> type:
+    """`cls` with the tick/halt templates that run condition scripts (same slots, so an instance may switch)."""
+    sub = _SCRIPTED.get(cls)
+    if sub is None:
+        sub = type(
+            cls.__name__,
+            (cls,),
+            {
+                "__slots__": (),
+                "__module__": cls.__module__,
+                "__doc__": cls.__doc__,
+                "tick": TreeNode._tick_with_conditions,
+                "halt": TreeNode._halt_with_conditions,
+                "plain_class": cls,
+            },
+        )
+        _SCRIPTED[cls] = sub
+    return sub
+
+
+def node_class(node: TreeNode) -> type:
+    """The node's own class, also when scripts gave it the scripted subclass."""
+    cls = type(node)
+    return cls.__dict__.get("plain_class", cls)
+
+
 def check_children(node: TreeNode, children: tuple[Any, ...], low: int, high: int | None) -> None:
     """Raise TreeDefinitionError unless low <= len(children) <= high and all are nodes."""
     for child in children:
@@ -348,4 +396,5 @@ __all__ = [
     "TreeNode",
     "TreeXmlError",
     "check_children",
+    "node_class",
 ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 
-from orchestrator.bt.core import TreeNode
+from orchestrator.bt.core import TreeNode, node_class
 from orchestrator.bt.ports import INOUT, OUTPUT, Port, format_value
 from orchestrator.bt.registry import BTCPP_BUILTIN_TYPES, Registry
 from orchestrator.bt.tree import SubTree, Tree, TreeSlot
@@ -94,7 +94,7 @@ def _document(tree_id: str, top: TreeNode, nodes: Iterable[TreeNode], *, model: 
 
 
 def _is_btcpp_builtin(node: TreeNode) -> bool:
-    return type(node) in BTCPP_BUILTIN_TYPES
+    return node_class(node) in BTCPP_BUILTIN_TYPES
 
 
 def tree_nodes_model(registry: Registry) -> str:
