@@ -15,6 +15,8 @@ from typing import Any
 from orchestrator.bt.core import (
     FAILURE,
     RUNNING,
+    SKIPPED,
+    SUCCESS,
     Status,
     Transition,
     TreeDefinitionError,
@@ -24,6 +26,9 @@ from orchestrator.bt.core import (
 )
 from orchestrator.bt.leaves import LeafNode
 from orchestrator.bt.ports import Blackboard, blackboard_key
+
+#: Re-ticks one Tree.tick() grants to nodes that wake the tree (see Tree.tick).
+MAX_WAKE_UPS = 64
 
 
 class SubTree(TreeNode):
@@ -57,7 +62,7 @@ class SubTree(TreeNode):
     def _tick(self) -> Status:
         child = self.children[0]
         st = child.tick()
-        if st is not Status.RUNNING:
+        if st is SUCCESS or st is FAILURE:
             child.halt()
         return st
 
@@ -66,6 +71,7 @@ class SubTree(TreeNode):
         out.update(self.remap)
         if self.autoremap:
             out["_autoremap"] = "true"
+        out.update(self.conditions)
         return out
 
     def make_blackboard(self, parent: Blackboard) -> Blackboard:
@@ -97,6 +103,8 @@ class TreeSlot(LeafNode):
             return FAILURE
         root = self.children[0]
         st = root.tick()
+        if st is SKIPPED:
+            return FAILURE  # an installed tree that skips itself did not run the plan
         if st is not RUNNING:
             root.halt()
         return st
@@ -138,6 +146,8 @@ class Tree:
         blackboard: Blackboard | None = None,
         context: Any = None,
         clock: Callable[[], float] | None = None,
+        enums: Mapping[str, int] | None = None,
+        registry: Any = None,
     ) -> None:
         if "/" in tree_id:
             raise TreeDefinitionError(f"tree id {tree_id!r} must not contain '/'")
@@ -146,18 +156,26 @@ class Tree:
         self.blackboard = blackboard if blackboard is not None else Blackboard()
         self.context = context
         self.clock = clock
+        #: Scripting enums (name -> int) the tree's scripts and Switch nodes read.
+        self.enums: dict[str, int] = dict(enums or {})
+        #: The Registry the tree was loaded with (restore rebuilds a TreeSlot's content with it).
+        self.registry = registry
+        #: Set by a node that asks to be ticked again at once (BT.CPP's wake-up signal).
+        self.woken = False
+        #: What the root returned at the last tick (SKIPPED included, which `status` never is).
+        self.last_status = Status.IDLE
         self.tick_count = 0
         #: Blackboard entries its nodes wrote (set_output), for a replay that skips settled ticks.
         self.writes = 0
         self._log: list[Transition] = []
         self._nodes: dict[str, TreeNode] = {}
+        self._timers: list[Any] = []
         self._bind(root, f"{tree_id}/{self._segment(root)}", self.blackboard)
 
     @staticmethod
     def _segment(node: TreeNode) -> str:
-        if "/" in node.name:
-            raise TreeDefinitionError(f"node name {node.name!r} must not contain '/'")
-        return node.name
+        # BT.CPP allows "/" in instance names; our paths use it as the separator, so it is written %2F.
+        return node.name.replace("/", "%2F") if "/" in node.name else node.name
 
     def _bind(self, node: TreeNode, path: str, blackboard: Blackboard) -> None:
         if node.tree is not None and node.tree is not self:
@@ -168,6 +186,13 @@ class Tree:
             raise TreeDefinitionError(f"{path}: two nodes have this path; rename one")
         node._bind(self, path, blackboard, self._log)
         self._nodes[path] = node
+        if node.has_timer:
+            self._timers.append(node)
+        for how, key, _ in node._inputs.values():
+            if how == 1 and key:  # a {key} port: the entry exists from now on, as in BT.CPP
+                blackboard.declare(key)
+        for key in node._outputs.values():
+            blackboard.declare(key)
         if isinstance(node, SubTree):
             blackboard = node.make_blackboard(blackboard)
         segments = [self._segment(child) for child in node.children]
@@ -198,16 +223,63 @@ class Tree:
             self._detach(child)
         if node.tree is self:
             self._nodes.pop(node.path, None)
+            if node.has_timer:
+                self._timers.remove(node)
             node._unbind()
 
     def tick(self) -> list[Transition]:
-        """Tick the root once; the transitions since the last tick()/halt(), in order."""
+        """Tick the root once (as BT.CPP's `tickOnce`); the transitions since the last tick()/halt(), in order.
+
+        A node that returned RUNNING only to let a reactive parent interrupt it
+        (AsyncSequence, Repeat, RetryUntilSuccessful...) wakes the tree, which
+        then ticks the root again within this same tick — at most
+        `MAX_WAKE_UPS` times: BT.CPP spins on the signal while wall time runs
+        (a Sleep elsewhere ends the spin), but sim time stands still in a tick.
+        """
         log = self._log
         self.tick_count += 1
-        self.root.tick()
+        if self._timers:
+            self._fire_timers()
+        root = self.root
+        st = root.tick()
+        spins = 0
+        # As BT.CPP's tickOnce: the signal is looked at (and consumed) only while the root runs.
+        while st is RUNNING and self.woken:
+            self.woken = False
+            if spins == MAX_WAKE_UPS:
+                break
+            spins += 1
+            st = root.tick()
+        self.last_status = st
         out = log[:]
         log.clear()
         return out
+
+    def _fire_timers(self) -> None:
+        """Fire the armed timers whose deadline passed since the last tick, waking the tree as BT.CPP's do."""
+        armed = [n for n in self._timers if n.timer.armed]
+        if not armed or self.clock is None:
+            return  # the clock is read only when a timer waits on it
+        now = self.clock()
+        for node in armed:
+            if node.timer.due(now):
+                node._fire()
+                self.woken = True
+
+    def snapshot(self) -> dict[str, Any]:
+        """The tree's state as JSON-serialisable data: statuses, node memory, blackboards, tick count, slots."""
+        from orchestrator.bt.snapshot import snapshot_tree
+
+        return snapshot_tree(self)
+
+    def restore(self, snapshot: Mapping[str, Any]) -> None:
+        """Put a freshly loaded copy of the same tree into the state `snapshot()` recorded.
+
+        TreeExecutionError naming the path when the snapshot does not fit the tree's shape.
+        """
+        from orchestrator.bt.snapshot import restore_tree
+
+        restore_tree(self, snapshot)
 
     def halt(self) -> list[Transition]:
         """Halt the whole tree (on_halted once on every RUNNING leaf); the transitions to IDLE."""
@@ -243,6 +315,14 @@ class Tree:
             return (node.id, node.name, tuple(node.attributes().items()), tuple(walk(c) for c in children))
 
         return (self.tree_id, walk(self.root))
+
+    def subtree_blackboards(self) -> dict[str, Blackboard]:
+        """Every blackboard of the tree by owner path: "" the tree's own, then each SubTree's and TreeSlot's."""
+        out: dict[str, Blackboard] = {"": self.blackboard}
+        for path, node in self._nodes.items():
+            if isinstance(node, SubTree | TreeSlot) and node.children:
+                out[path] = node.children[0].blackboard  # type: ignore[assignment]
+        return out
 
     def __repr__(self) -> str:
         return f"<Tree {self.tree_id} {self.status.name} nodes={len(self._nodes)}>"
