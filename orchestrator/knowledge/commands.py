@@ -52,7 +52,14 @@ def sparql_query(
     file: Annotated[Path | None, typer.Option("--file", "-f", help="Read the query from this file instead.")] = None,
     db: DbOption = None,
     projection: ProjectionOption = None,
-    fmt: Annotated[str, typer.Option("--format", help="table, json, csv, tsv or xml.")] = "table",
+    fmt: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            help="table; for SELECT/ASK json, xml, csv or tsv; for CONSTRUCT/DESCRIBE turtle, ntriples, rdfxml, "
+            "jsonld or n3.",
+        ),
+    ] = "table",
     timeout: Annotated[
         float | None, typer.Option(help="Cancel the query after this many seconds (runs it in a worker process).")
     ] = None,
@@ -61,10 +68,11 @@ def sparql_query(
     from orchestrator.errors import ConfigurationError
     from orchestrator.knowledge.bootstrap import ensure_world_loaded
     from orchestrator.knowledge.projection import Projection, projection_path
-    from orchestrator.knowledge.sparql import run_query
+    from orchestrator.knowledge.result_formats import FORMAT_NAMES
+    from orchestrator.knowledge.sparql import NotAcceptable, run_query
 
-    if fmt not in ("table", "json", "csv", "tsv", "xml"):
-        raise ConfigurationError(f"--format {fmt!r}: use table, json, csv, tsv or xml")
+    if fmt != "table" and fmt not in FORMAT_NAMES:
+        raise ConfigurationError(f"--format {fmt!r}: use table or one of {', '.join(FORMAT_NAMES)}")
     if (query is None) == (file is None):
         raise ConfigurationError("give a QUERY or --file PATH (one of them)")
     if file is not None:
@@ -76,18 +84,21 @@ def sparql_query(
     store = open_store(url)
     try:
         ensure_world_loaded(store)
-        if timeout is not None:
-            from orchestrator.knowledge.query_worker import QueryWorker
+        try:
+            if timeout is not None:
+                from orchestrator.knowledge.query_worker import QueryWorker
 
-            worker = QueryWorker(url, projection_path(url, projection), timeout=timeout)
-            try:
-                out = worker.run(query, fmt)
-            finally:
-                worker.close()
-        else:
-            with Projection(projection_path(url, projection)) as folded:
-                folded.catch_up(store)
-                out = run_query(folded.store, query, fmt)
+                worker = QueryWorker(url, projection_path(url, projection), timeout=timeout)
+                try:
+                    out = worker.run(query, fmt)
+                finally:
+                    worker.close()
+            else:
+                with Projection(projection_path(url, projection)) as folded:
+                    folded.catch_up(store)
+                    out = run_query(folded.store, query, fmt)
+        except NotAcceptable as exc:
+            raise ConfigurationError(f"--format {fmt}: {exc}") from None
     finally:
         store.close()
     typer.echo(out.body.decode(), nl=not out.body.endswith(b"\n"))
@@ -100,26 +111,62 @@ def sparql_serve(
     host: Annotated[str, typer.Option(help="Interface to listen on.")] = "127.0.0.1",
     port: Annotated[int, typer.Option(help="TCP port.")] = 7878,
     timeout: Annotated[float, typer.Option(help="Seconds a query may run before it is cancelled (503).")] = 10.0,
+    token: Annotated[
+        str,
+        typer.Option(
+            envvar="AMRORCH_HTTP_TOKEN",
+            help="Bearer token clients must send (required beyond loopback; at least 16 characters).",
+        ),
+    ] = "",
+    cors_origin: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--cors-origin",
+            help="An origin browsers may query from, e.g. https://yasgui.example (repeatable; `*` for any).",
+        ),
+    ] = None,
+    concurrency: Annotated[int, typer.Option(help="Queries answered at once.")] = 2,
+    queue: Annotated[int, typer.Option(help="Queries waiting at most; beyond that 503 with Retry-After.")] = 16,
+    max_body_bytes: Annotated[int, typer.Option(help="Largest request body (413 beyond).")] = 1 << 20,
 ) -> None:
     """Serve the read-only SPARQL 1.1 Protocol endpoint at http://HOST:PORT/sparql."""
+    import threading
+
     import uvicorn
 
+    from orchestrator.errors import ConfigurationError
     from orchestrator.knowledge.bootstrap import ensure_world_loaded
     from orchestrator.knowledge.endpoint import create_sparql_app
     from orchestrator.knowledge.projection import projection_path
     from orchestrator.knowledge.query_worker import QueryWorker
+    from orchestrator.service.config import check_token, parse_origins
+    from orchestrator.service.guards import add_guards
 
+    check_token(token, host, setting="--token", host_setting="--host")
+    origins = parse_origins(",".join(cors_origin or ()), "--cors-origin")
+    if timeout <= 0 or concurrency < 1 or queue < 0 or max_body_bytes < 1024:
+        raise ConfigurationError("--timeout must be > 0, --concurrency >= 1, --queue >= 0 and --max-body-bytes >= 1024")
     url = resolve_database_url(db)
     store = open_store(url)
     try:
         ensure_world_loaded(store)
     finally:
         store.close()
-    worker = QueryWorker(url, projection_path(url, projection), timeout=timeout)
+    stop = threading.Event()
+    worker = QueryWorker(url, projection_path(url, projection), timeout=timeout, concurrency=concurrency, queue=queue)
+    app = create_sparql_app(worker, stop=stop)
+    add_guards(app, token=token, cors_origins=origins, max_body_bytes=max_body_bytes)
+
+    class _Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame) -> None:
+            stop.set()  # waiting and running queries end within the endpoint's short grace
+            super().handle_exit(sig, frame)
+
     try:
         worker.start()
-        uvicorn.run(create_sparql_app(worker), host=host, port=port, log_level="warning")
+        _Server(uvicorn.Config(app, host=host, port=port, log_level="warning", timeout_graceful_shutdown=5)).run()
     finally:
+        stop.set()
         worker.close()
 
 

@@ -1,24 +1,40 @@
-"""Queries with a time limit: a child process owns the projection and answers over a pipe.
+"""Queries with a time limit and a bounded queue: a child process owns the projection, threads of our own wait.
 
-pyoxigraph cannot interrupt a running query from Python, so a query past its
-limit is cancelled by killing the child; a fresh one starts for the next query.
-That is safe because the projection commits each batch with its checkpoint
-(`projection.py`). The child follows the log while idle and catches up before
-every query. It is not an HTTP layer (that is `endpoint.py`).
+pyoxigraph cannot interrupt a running query from Python, so a query past its limit is
+cancelled by killing the child; a fresh one starts for the next query. That is safe
+because the projection commits each batch with its checkpoint (`projection.py`). The
+child answers `concurrency` queries at once (one pipe and one thread each; pyoxigraph
+releases the GIL while it evaluates), follows the log while idle and catches up before
+every query. A query that was running when another one's time ran out is sent again to
+the fresh child (each run has the whole time limit, at most four runs). Callers `submit` and get a Future, resolved on
+the worker's own threads, so a web server never lends a thread of its own to a query;
+past `concurrency + queue` queries in flight `submit` refuses at once (QueueFull).
+It is not an HTTP layer (that is `endpoint.py`).
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 import multiprocessing
 import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from pathlib import Path
 
 from orchestrator.errors import OrchestratorError, StoreError
 from orchestrator.knowledge.sparql import (
+    Dataset,
+    DatasetError,
+    MalformedAccept,
+    NotAcceptable,
     QueryOutput,
     QuerySyntaxError,
     QueryTimedOut,
+    ResultPreference,
     UpdateNotAllowed,
     is_update,
 )
@@ -26,14 +42,39 @@ from orchestrator.knowledge.sparql import (
 _ERRORS: dict[str, type[OrchestratorError]] = {
     "syntax": QuerySyntaxError,
     "update": UpdateNotAllowed,
+    "dataset": DatasetError,
+    "accept": MalformedAccept,
+    "unacceptable": NotAcceptable,
     "error": StoreError,
 }
+#: Times a query is sent again after the child it ran in was killed for another query.
+_RESENDS = 3
 
 
-def _serve(conn: Connection, database_url: str, projection_path: str) -> None:
-    """The child: fold the log, then answer (query, format) requests until the pipe closes."""
+class QueueFull(OrchestratorError):
+    """Too many queries in flight; `retry_after` is a fair number of seconds to wait (HTTP 503)."""
+
+    def __init__(self, message: str, retry_after: int) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after
+
+
+class QueryCancelled(OrchestratorError):
+    """The worker is shutting down; the query was dropped or cut short (HTTP 503)."""
+
+
+@dataclass(frozen=True, slots=True)
+class QueryRequest:
+    """One read-only query as the endpoint received it."""
+
+    query: str
+    preference: ResultPreference = field(default_factory=lambda: ResultPreference.named("json"))
+    dataset: Dataset = field(default_factory=Dataset)
+
+
+def _serve(conns: list[Connection], database_url: str, projection_path: str) -> None:
+    """The child: fold the log, then answer requests on every pipe (a thread each) until they close."""
     from orchestrator.knowledge.projection import Projection
-    from orchestrator.knowledge.sparql import run_query
     from orchestrator.store import open_store
 
     try:
@@ -41,29 +82,49 @@ def _serve(conn: Connection, database_url: str, projection_path: str) -> None:
         projection = Projection(projection_path)
         projection.catch_up(event_store)
     except OrchestratorError as exc:
-        conn.send(("error", str(exc)))
+        conns[0].send(("error", str(exc)))
         return
     # Keep folding new events while idle, so a query rarely waits for a catch-up.
     stop = threading.Event()
     follower = threading.Thread(target=_follow, args=(projection, event_store, stop), daemon=True)
     follower.start()
-    conn.send(("ready", b"", ""))
+    answering = [threading.Thread(target=_answer, args=(c, projection, event_store), daemon=True) for c in conns]
+    for thread in answering:
+        thread.start()
+    conns[0].send(("ready", b"", ""))
+    for thread in answering:
+        thread.join()
+    stop.set()
+
+
+def _answer(conn: Connection, projection, event_store) -> None:
+    from orchestrator.knowledge.sparql import run_query
+
     while True:
         try:
-            query, fmt = conn.recv()
-        except EOFError:
-            stop.set()
+            request: QueryRequest = conn.recv()
+        except (EOFError, OSError):
             return
         try:
             projection.catch_up(event_store)
-            out = run_query(projection.store, query, fmt)
-            conn.send(("ok", out.body, out.media_type))
+            out = run_query(projection.store, request.query, request.preference, request.dataset)
+            reply: tuple = ("ok", out.body, out.media_type)
         except QuerySyntaxError as exc:
-            conn.send(("syntax", str(exc)))
+            reply = ("syntax", str(exc))
         except UpdateNotAllowed as exc:
-            conn.send(("update", str(exc)))
+            reply = ("update", str(exc))
+        except DatasetError as exc:
+            reply = ("dataset", str(exc))
+        except MalformedAccept as exc:
+            reply = ("accept", str(exc))
+        except NotAcceptable as exc:
+            reply = ("unacceptable", str(exc))
         except OrchestratorError as exc:
-            conn.send(("error", str(exc)))
+            reply = ("error", str(exc))
+        try:
+            conn.send(reply)
+        except (OSError, ValueError):
+            return
 
 
 def _follow(projection, event_store, stop: threading.Event) -> None:
@@ -73,81 +134,210 @@ def _follow(projection, event_store, stop: threading.Event) -> None:
         pass  # the next query's own catch-up reports the problem to the caller
 
 
+class _Child:
+    """One child process and the parent's end of its pipes (one per slot)."""
+
+    def __init__(self, process: multiprocessing.process.BaseProcess, conns: list[Connection]) -> None:
+        self.process = process
+        self.conns = conns
+        #: Set when it was killed because a query ran out of time (the others may be sent again).
+        self.killed_for_timeout = False
+
+    def kill(self) -> None:
+        self.process.kill()
+        self.process.join(10)
+        for conn in self.conns:
+            conn.close()
+
+
 class QueryWorker:
     """Runs read-only queries on the projection of `database_url`, each within `timeout` seconds.
 
-    Calls are serialised (the child owns the projection's lock). Thread-safe.
+    At most `concurrency` run at once, at most `queue` more wait; `submit` raises QueueFull
+    beyond that. Thread-safe.
     """
 
     def __init__(
-        self, database_url: str, projection_path: str | Path, *, timeout: float = 10.0, start_timeout: float = 120.0
+        self,
+        database_url: str,
+        projection_path: str | Path,
+        *,
+        timeout: float = 10.0,
+        concurrency: int = 2,
+        queue: int = 16,
+        start_timeout: float = 120.0,
     ) -> None:
+        if concurrency < 1 or queue < 0:
+            raise ValueError(f"concurrency {concurrency} must be >= 1 and queue {queue} >= 0")
         self.database_url = database_url
         self.projection_path = str(projection_path)
         self.timeout = timeout
+        self.concurrency = concurrency
+        self.queue = queue
         self.start_timeout = start_timeout
-        self._lock = threading.Lock()
-        self._process: multiprocessing.process.BaseProcess | None = None
-        self._conn: Connection | None = None
+        self._child_lock = threading.Lock()
+        self._child: _Child | None = None
+        self._admit_lock = threading.Lock()
+        self._in_flight = 0
+        self._closed = False
+        self._slots = itertools.count()
+        self._slot = threading.local()
+        self._pool: ThreadPoolExecutor | None = None
+        #: Counters for metrics and tests.
         self.restarts = 0
+        self.timeouts = 0
+        self.rejected = 0
 
-    def _start(self) -> Connection:
+    # -- the child ---------------------------------------------------------------------
+
+    def _start(self) -> _Child:
         context = multiprocessing.get_context("spawn")
-        parent, child = context.Pipe()
-        process = context.Process(target=_serve, args=(child, self.database_url, self.projection_path), daemon=True)
+        pipes = [context.Pipe() for _ in range(self.concurrency)]
+        process = context.Process(
+            target=_serve,
+            args=([child for _, child in pipes], self.database_url, self.projection_path),
+            daemon=True,
+            name="amrorch-sparql-child",
+        )
         process.start()
-        child.close()
-        if not parent.poll(self.start_timeout):
-            process.kill()
+        for _, child_end in pipes:
+            child_end.close()
+        parents = [parent for parent, _ in pipes]
+        child = _Child(process, parents)
+        if not parents[0].poll(self.start_timeout):
+            child.kill()
             raise StoreError(f"SPARQL query worker did not start within {self.start_timeout}s")
         try:
-            kind, *rest = parent.recv()
-        except EOFError:
+            kind, *rest = parents[0].recv()
+        except (EOFError, OSError):
+            child.kill()
             raise StoreError("SPARQL query worker exited while starting") from None
         if kind != "ready":
-            process.join(5)
+            child.kill()
             raise StoreError(f"SPARQL query worker could not start: {rest[0]}")
-        self._process, self._conn = process, parent
-        return parent
+        return child
+
+    def _current_child(self) -> _Child:
+        with self._child_lock:
+            if self._closed:
+                raise QueryCancelled("the SPARQL endpoint is shutting down")
+            if self._child is None:
+                self._child = self._start()
+            return self._child
+
+    def _retire(self, child: _Child, *, for_timeout: bool) -> None:
+        with self._child_lock:
+            if self._child is child:
+                self._child = None
+                child.killed_for_timeout = for_timeout
+                child.kill()
+                self.restarts += 1
 
     def start(self) -> None:
         """Start the child now (it folds the log first), so a problem shows before serving."""
-        with self._lock:
-            if self._conn is None:
-                self._start()
+        self._current_child()
 
-    def _stop(self) -> None:
-        if self._process is not None:
-            self._process.kill()
-            self._process.join(10)
-        if self._conn is not None:
-            self._conn.close()
-        self._process, self._conn = None, None
+    # -- queries ---------------------------------------------------------------------
 
-    def run(self, query: str, fmt: str = "json") -> QueryOutput:
-        """The serialised answer; raises UpdateNotAllowed, QuerySyntaxError, QueryTimedOut, StoreError."""
-        if is_update(query):
+    def submit(
+        self, request: QueryRequest, via: Callable[[QueryRequest], QueryOutput] | None = None
+    ) -> Future[QueryOutput]:
+        """Queue `request`; the Future resolves on this worker's threads. Raises QueueFull at once when full.
+
+        `via` answers in place of the child (a daemon without the projection forwards the query).
+        """
+        if is_update(request.query):
             raise UpdateNotAllowed("SPARQL UPDATE is not allowed: this endpoint is read-only")
-        with self._lock:
-            conn = self._conn or self._start()
-            try:
-                conn.send((query, fmt))
-                ready = conn.poll(self.timeout) if self.timeout > 0 else True
-            except (OSError, EOFError):
-                ready = False
-            if not ready:
-                self._stop()
-                self.restarts += 1
-                raise QueryTimedOut(f"query cancelled: it ran longer than {self.timeout:g}s")
-            try:
-                kind, *rest = conn.recv()
-            except EOFError:
-                self._stop()
-                raise StoreError("SPARQL query worker died while answering") from None
-        if kind == "ok":
-            return QueryOutput(rest[0], rest[1])
-        raise _ERRORS[kind](rest[0])
+        with self._admit_lock:
+            if self._closed:
+                raise QueryCancelled("the SPARQL endpoint is shutting down")
+            if self._in_flight >= self.concurrency + self.queue:
+                self.rejected += 1
+                raise QueueFull(
+                    f"{self._in_flight} SPARQL queries are running or waiting (limit "
+                    f"{self.concurrency} running + {self.queue} waiting); retry later",
+                    self.retry_after,
+                )
+            self._in_flight += 1
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.concurrency, "amrorch-sparql", initializer=self._take_slot)
+            pool = self._pool
+        future = pool.submit(via or self.execute, request)
+        future.add_done_callback(self._release)
+        return future
 
-    def close(self) -> None:
-        with self._lock:
-            self._stop()
+    @property
+    def retry_after(self) -> int:
+        """Seconds after which a slot is surely free again: the longest a query may run."""
+        return max(1, math.ceil(self.timeout))
+
+    @property
+    def in_flight(self) -> int:
+        return self._in_flight
+
+    def _take_slot(self) -> None:
+        self._slot.index = next(self._slots)
+
+    def _release(self, _future: Future) -> None:
+        with self._admit_lock:
+            self._in_flight -= 1
+
+    def run(self, query: str, fmt: str | ResultPreference = "json", dataset: Dataset | None = None) -> QueryOutput:
+        """Submit and wait: the serialised answer, or the error the query met."""
+        preference = ResultPreference.named(fmt) if isinstance(fmt, str) else fmt
+        return self.submit(QueryRequest(query, preference, dataset or Dataset())).result()
+
+    def execute(self, request: QueryRequest) -> QueryOutput:
+        """Answer `request` in the child, on one of this worker's threads (what `submit` runs)."""
+        slot = getattr(self._slot, "index", None)
+        if slot is None:
+            raise RuntimeError("QueryWorker.execute runs on the worker's own threads: use submit or run")
+        for _ in range(_RESENDS + 1):
+            child = self._current_child()
+            conn = child.conns[slot]
+            # Each run gets the whole time limit, counted from its start in a running child (not
+            # from a child's start-up, nor from an earlier run cut short by another query).
+            limit = self.timeout if self.timeout > 0 else None
+            try:
+                conn.send(request)
+                ready = conn.poll(limit)
+                reply = conn.recv() if ready else None
+            except (EOFError, OSError, ValueError):
+                # The child died: killed for another query's time limit (send this one again), or crashed.
+                if self._closed:
+                    raise QueryCancelled("the SPARQL endpoint shut down while the query ran") from None
+                if child.killed_for_timeout:
+                    continue
+                self._retire(child, for_timeout=False)
+                raise StoreError("SPARQL query worker died while answering") from None
+            if reply is None:
+                self.timeouts += 1
+                self._retire(child, for_timeout=True)
+                raise QueryTimedOut(f"query cancelled: it ran longer than {self.timeout:g}s")
+            kind, *rest = reply
+            if kind == "ok":
+                return QueryOutput(rest[0], rest[1])
+            raise _ERRORS[kind](rest[0])
+        raise QueryTimedOut("query cancelled: the worker restarted too often while it waited")
+
+    def close(self, grace: float = 0.0) -> None:
+        """Refuse new queries, drop the waiting ones, give running ones `grace` seconds, then stop the child."""
+        with self._admit_lock:
+            self._closed = True
+            pool = self._pool
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        deadline = time.monotonic() + grace
+        while self._in_flight and time.monotonic() < deadline:
+            time.sleep(0.02)
+        with self._child_lock:
+            child, self._child = self._child, None
+        if child is not None:
+            child.kill()
+
+    def stop_child(self) -> None:
+        """Stop the child and let go of the projection (queries running in it fail); the next query starts one."""
+        with self._child_lock:
+            child, self._child = self._child, None
+        if child is not None:
+            child.kill()

@@ -2,8 +2,9 @@
 
 Queries see the projection's default graph (history, the current world and the
 ontology) with the namespaces of `namespaces.py` predeclared, so the paper's
-Listings run verbatim. It refuses updates; it has no time limit of
-its own (the endpoint runs queries in a worker it can cancel, `query_worker.py`).
+Listings run verbatim; a request may name its dataset (`Dataset`). It refuses updates;
+it has no time limit of its own (the endpoint runs queries in a worker it can cancel,
+`query_worker.py`); result formats and their choice are `result_formats.py`.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ from pyoxigraph import (
     Literal,
     NamedNode,
     QueryBoolean,
-    QueryResultsFormat,
     QuerySolutions,
     QueryTriples,
     RdfFormat,
@@ -24,6 +24,15 @@ from pyoxigraph import (
 
 from orchestrator.errors import ConfigurationError, OrchestratorError, StoreError
 from orchestrator.knowledge.namespaces import PREFIXES
+from orchestrator.knowledge.result_formats import (
+    FORMAT_NAMES,
+    GRAPH_FORMATS,
+    SOLUTION_FORMATS,
+    MalformedAccept,
+    NotAcceptable,
+    ResultPreference,
+    excerpt,
+)
 
 
 class QuerySyntaxError(ConfigurationError):
@@ -42,16 +51,25 @@ class QueryTimedOut(OrchestratorError):
     """A query ran past its time limit and was cancelled."""
 
 
-#: Result formats by short name: (media type, pyoxigraph format for SELECT/ASK, for CONSTRUCT/DESCRIBE).
-FORMATS: dict[str, tuple[str, QueryResultsFormat | None, RdfFormat]] = {
-    "json": ("application/sparql-results+json", QueryResultsFormat.JSON, RdfFormat.N_TRIPLES),
-    "xml": ("application/sparql-results+xml", QueryResultsFormat.XML, RdfFormat.RDF_XML),
-    "csv": ("text/csv", QueryResultsFormat.CSV, RdfFormat.N_TRIPLES),
-    "tsv": ("text/tab-separated-values", QueryResultsFormat.TSV, RdfFormat.N_TRIPLES),
-    "turtle": ("text/turtle", None, RdfFormat.TURTLE),
-    "ntriples": ("application/n-triples", None, RdfFormat.N_TRIPLES),
-    "table": ("text/plain", None, RdfFormat.TURTLE),
-}
+class DatasetError(ConfigurationError):
+    """`default-graph-uri` / `named-graph-uri` name a graph that is no IRI or that the store does not hold."""
+
+
+@dataclass(frozen=True, slots=True)
+class Dataset:
+    """The RDF dataset a request names (SPARQL 1.1 Protocol `default-graph-uri`, `named-graph-uri`).
+
+    Unspecified (both empty): the query's FROM / FROM NAMED, else the store's default graph and
+    every named graph. Specified: exactly these graphs, in place of the query's own FROM clauses.
+    """
+
+    default_graphs: tuple[str, ...] = ()
+    named_graphs: tuple[str, ...] = ()
+
+    @property
+    def specified(self) -> bool:
+        return bool(self.default_graphs or self.named_graphs)
+
 
 _UPDATE_FORMS = ("INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD", "WITH")
 _SKIP = re.compile(r"(?:\s+|#[^\n]*)*")
@@ -91,41 +109,68 @@ class QueryOutput:
     media_type: str
 
 
-def run_query(store: Store, query: str, fmt: str = "json") -> QueryOutput:
-    """Run a read-only query and serialise its answer in `fmt` (a key of FORMATS).
+def run_query(
+    store: Store, query: str, fmt: str | ResultPreference = "json", dataset: Dataset | None = None
+) -> QueryOutput:
+    """Run a read-only query and serialise its answer in the format `fmt` names or prefers.
 
-    Raises UpdateNotAllowed for an update, QuerySyntaxError with the parser's position.
+    `fmt`: a short name (FORMAT_NAMES; "table" for a plain-text table) or the endpoint's
+    ResultPreference. Raises UpdateNotAllowed for an update, QuerySyntaxError with the parser's
+    position, DatasetError, NotAcceptable, MalformedAccept.
     """
-    if fmt not in FORMATS:
-        raise ConfigurationError(f"unknown result format {fmt!r}: use one of {', '.join(FORMATS)}")
+    if isinstance(fmt, str) and fmt != "table" and fmt not in FORMAT_NAMES:
+        raise ConfigurationError(f"unknown result format {fmt!r}: use table or one of {', '.join(FORMAT_NAMES)}")
+    preference = ResultPreference.named(fmt) if isinstance(fmt, str) else fmt
     if is_update(query):
         raise UpdateNotAllowed("SPARQL UPDATE is not allowed: this interface is read-only")
     if uses_service(query):
         raise ServiceNotAllowed("SERVICE (federated query) is not allowed: this interface answers from its own store")
+    options = _dataset_options(store, dataset) if dataset is not None and dataset.specified else {}
     try:
-        result = store.query(query, prefixes=PREFIXES)
+        result = store.query(query, prefixes=PREFIXES, **options)
     except SyntaxError as exc:
         raise QuerySyntaxError(f"malformed SPARQL query: {_one_line(str(exc))}") from None
     except OSError as exc:
         raise StoreError(f"query failed: {_one_line(str(exc))}") from None
     try:
-        return _serialise(result, fmt)
+        return _serialise(result, preference)
     except OSError as exc:
         # Evaluation is lazy: errors while reading the store surface here.
         raise StoreError(f"query failed: {_one_line(str(exc))}") from None
 
 
-def _serialise(result: QuerySolutions | QueryBoolean | QueryTriples, fmt: str) -> QueryOutput:
-    media_type, results_format, rdf_format = FORMATS[fmt]
-    if fmt == "table":
-        return QueryOutput(render_table(result).encode(), media_type)
-    if isinstance(result, QueryTriples):
-        rdf_media = {RdfFormat.TURTLE: "text/turtle", RdfFormat.RDF_XML: "application/rdf+xml"}
-        return QueryOutput(
-            result.serialize(format=rdf_format) or b"", rdf_media.get(rdf_format, "application/n-triples")
-        )
-    assert results_format is not None
-    return QueryOutput(result.serialize(format=results_format) or b"", media_type)
+def _dataset_options(store: Store, dataset: Dataset) -> dict[str, list[NamedNode]]:
+    """pyoxigraph's query options for a dataset, each graph checked to be one the store holds."""
+    held = {g.value for g in store.named_graphs() if isinstance(g, NamedNode)}
+
+    def graphs(parameter: str, iris: tuple[str, ...]) -> list[NamedNode]:
+        nodes = []
+        for iri in iris:
+            try:
+                node = NamedNode(iri)
+            except ValueError:
+                raise DatasetError(f"{parameter} {excerpt(iri)!r} is not an absolute IRI") from None
+            if iri not in held:
+                raise DatasetError(
+                    f"{parameter} <{excerpt(iri)}>: no such graph here, and this endpoint loads none from the web "
+                    f"(its graphs: {', '.join(f'<{g}>' for g in sorted(held)) or 'none'})"
+                )
+            nodes.append(node)
+        return nodes
+
+    # The protocol's dataset is exactly what it names: without default-graph-uri the default
+    # graph is empty, without named-graph-uri there are no named graphs.
+    return {
+        "default_graph": graphs("default-graph-uri", dataset.default_graphs),
+        "named_graphs": graphs("named-graph-uri", dataset.named_graphs),
+    }
+
+
+def _serialise(result: QuerySolutions | QueryBoolean | QueryTriples, preference: ResultPreference) -> QueryOutput:
+    if preference.formats == ("table",):
+        return QueryOutput(render_table(result).encode(), "text/plain")
+    chosen = preference.choose(GRAPH_FORMATS if isinstance(result, QueryTriples) else SOLUTION_FORMATS)
+    return QueryOutput(result.serialize(format=chosen.writer) or b"", chosen.media_type)  # type: ignore[arg-type]
 
 
 def render_table(result: QuerySolutions | QueryBoolean | QueryTriples) -> str:
@@ -160,3 +205,21 @@ def _short(term: object) -> str:
 def _one_line(message: str, limit: int = 240) -> str:
     flat = " ".join(message.split())
     return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+__all__ = [
+    "Dataset",
+    "DatasetError",
+    "MalformedAccept",
+    "NotAcceptable",
+    "QueryOutput",
+    "QuerySyntaxError",
+    "QueryTimedOut",
+    "ResultPreference",
+    "ServiceNotAllowed",
+    "UpdateNotAllowed",
+    "is_update",
+    "render_table",
+    "run_query",
+    "uses_service",
+]

@@ -3,25 +3,35 @@
 `create_app(service)` builds the app over a `ServiceState` (store, board, world
 catalogue, policy, metrics); it starts no threads and opens nothing. Errors map
 to statuses here: unknown names 422 (naming the field), unknown mission or
-request 404, a second answer or a taken mission id 409, a missing token 401.
+request 404, a second answer or a taken mission id 409, a missing token 401, a
+body over the limit 413. Input never causes a 500: JSON is decoded strictly
+(orjson: no lone surrogates, no NaN, no integer past 64 bits), models are strict
+(`true` is no integer), every integer and string is bounded, and an error echoes at
+most a short excerpt of the input. Every route declares its statuses and bodies
+in the OpenAPI document (`openapi.py`).
 """
 
 from __future__ import annotations
 
-import hmac
 import json
 import threading
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass, field
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
-from fastapi import FastAPI, Header, Query
-from fastapi.responses import JSONResponse, PlainTextResponse, StreamingResponse
+import orjson
+from fastapi import FastAPI, Header, Path, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
+from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from starlette.concurrency import iterate_in_threadpool
 
 from orchestrator.events import OperatorResponded, PolicyConfigured
-from orchestrator.knowledge.endpoint import QueryRunner, sparql_route
+from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.service.goals import (
+    IDEMPOTENCY_KEY,
+    IDEMPOTENCY_KEY_LENGTH,
     AnswerIn,
     FieldProblem,
     GoalIn,
@@ -29,11 +39,30 @@ from orchestrator.service.goals import (
     MissionExists,
     WorldCatalog,
     accept_goal,
+    input_excerpt,
+)
+from orchestrator.service.guards import MAX_BODY_BYTES, OPEN_PATHS, BearerToken, add_guards
+from orchestrator.service.openapi import SPARQL_GET, SPARQL_POST, install_openapi
+from orchestrator.service.schemas import (
+    AnswerOut,
+    GoalAcceptedOut,
+    HealthOut,
+    MissionOut,
+    MissionState,
+    RecordOut,
+    errors,
 )
 from orchestrator.service.views import MissionBoard, fold_mission
 from orchestrator.store import ANY_VERSION, EventStore, RecordedEvent
 
-OPEN_PATHS = frozenset({"/healthz"})
+#: Largest log position or stream version (the store's BIGINT); larger numbers are 422.
+MAX_POSITION = 2**63 - 1
+#: Longest mission id a path may name: the stream id `mission-<id>` fits the log's column (200).
+MISSION_ID_LENGTH = 192
+#: Longest help request id: the command id `answer-<id>` fits the log's column (200).
+REQUEST_ID_LENGTH = 128
+
+__all__ = ["OPEN_PATHS", "BearerToken", "ServiceState", "create_app", "record_json"]
 
 
 @dataclass
@@ -49,6 +78,9 @@ class ServiceState:
     token: str = ""
     sparql: QueryRunner | None = None
     health: dict[str, Any] = field(default_factory=dict)
+    #: Origins a browser may call the API from (CORS); empty: none but the API's own.
+    cors_origins: tuple[str, ...] = ()
+    max_body_bytes: int = MAX_BODY_BYTES
 
 
 class _EitherSet:
@@ -61,28 +93,29 @@ class _EitherSet:
         return self.a.is_set() or self.b.is_set()
 
 
-class BearerToken:
-    """ASGI middleware: every HTTP request but OPEN_PATHS needs `Authorization: Bearer <token>`.
+class _StrictJSONRequest(Request):
+    async def json(self) -> Any:
+        if not hasattr(self, "_json"):
+            # orjson refuses what json.loads lets through into the log: lone surrogates
+            # ("\ud800" cannot be stored as UTF-8), NaN and Infinity, integers past 64 bits.
+            self._json = orjson.loads(await self.body())
+        return self._json
 
-    Plain ASGI rather than Starlette's BaseHTTPMiddleware, which costs a task per request
-    and would not pass a streaming response through untouched.
-    """
 
-    def __init__(self, app, token: str) -> None:
-        self.app = app
-        self.token = token.encode()
+class StrictJSONRoute(APIRoute):
+    """A route whose JSON body is decoded by orjson (its JSONDecodeError is json's: FastAPI makes it a 422)."""
 
-    async def __call__(self, scope, receive, send) -> None:
-        if scope["type"] == "http" and scope["path"] not in OPEN_PATHS:
-            given = dict(scope["headers"]).get(b"authorization", b"")
-            scheme, _, token = given.partition(b" ")
-            if scheme.lower() != b"bearer" or not hmac.compare_digest(token.strip(), self.token):
-                response = JSONResponse(
-                    {"detail": "missing or wrong bearer token"}, status_code=401, headers={"WWW-Authenticate": "Bearer"}
-                )
-                await response(scope, receive, send)
-                return
-        await self.app(scope, receive, send)
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        handler = super().get_route_handler()
+
+        async def strict(request: Request) -> Response:
+            return await handler(_StrictJSONRequest(request.scope, request.receive))
+
+        return strict
+
+
+class EventStreamResponse(StreamingResponse):
+    media_type = "text/event-stream"
 
 
 def record_json(r: RecordedEvent) -> dict[str, Any]:
@@ -107,16 +140,51 @@ def _error(status: int, message: str) -> JSONResponse:
     return JSONResponse({"detail": message}, status_code=status)
 
 
+def _quoted(name: str, limit: int = 64) -> str:
+    return repr(name if len(name) <= limit else name[: limit - 3] + "...")
+
+
+async def _validation_failed(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    """FastAPI's 422, with at most an excerpt of each offending input (never the whole body)."""
+    detail = [
+        {
+            "loc": list(e.get("loc", ())),
+            "msg": str(e.get("msg", "invalid")),
+            "type": str(e.get("type", "value_error")),
+            "input": input_excerpt(e.get("input")),
+        }
+        for e in exc.errors()[:20]
+    ]
+    return JSONResponse({"detail": detail}, status_code=422)
+
+
 def create_app(service: ServiceState) -> FastAPI:
     """The API over `service` (see module docstring); OpenAPI at /openapi.json, docs at /docs."""
     app = FastAPI(title="amrorch", version="1", summary="Orchestrate AMR missions over an event log.")
+    app.router.route_class = StrictJSONRoute
+    app.add_exception_handler(RequestValidationError, _validation_failed)  # type: ignore[arg-type]
+    add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=service.max_body_bytes)
     store, board = service.store, service.board
+    guarded = (401,) if service.token else ()
 
-    if service.token:
-        app.add_middleware(BearerToken, token=service.token)
-
-    @app.post("/goals", status_code=201)
-    def post_goal(goal: GoalIn, idempotency_key: Annotated[str | None, Header(max_length=200)] = None):
+    @app.post(
+        "/goals",
+        status_code=201,
+        response_model=GoalAcceptedOut,
+        responses={
+            200: {
+                "model": GoalAcceptedOut,
+                "description": "A repeated Idempotency-Key: the first request's mission; nothing was written",
+            },
+            **errors(*guarded, 409, 413, 422),
+        },
+    )
+    def post_goal(
+        goal: GoalIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
         """Accept a goal as a new mission; a repeated Idempotency-Key returns the first (200)."""
         problems = service.catalog.goal_problems(goal)
         if problems:
@@ -124,7 +192,7 @@ def create_app(service: ServiceState) -> FastAPI:
         try:
             accepted = accept_goal(store, goal, service.policy, idempotency_key)
         except MissionExists as exc:
-            return _error(409, f"mission {exc.args[0]!r} exists already")
+            return _error(409, f"mission {_quoted(exc.args[0])} exists already")
         except IdempotencyConflict:
             return _error(409, "this Idempotency-Key was used for a different goal")
         body = {
@@ -135,53 +203,69 @@ def create_app(service: ServiceState) -> FastAPI:
         }
         return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
-    @app.get("/missions")
+    @app.get("/missions", response_model=list[MissionOut], responses=errors(*guarded, 422))
     def list_missions(
-        state: Literal["accepted", "running", "halted", "completed", "aborted"] | None = None,
-        offset: Annotated[int, Query(ge=0)] = 0,
+        state: MissionState | None = None,
+        offset: Annotated[int, Query(ge=0, le=MAX_POSITION)] = 0,
         limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
-    ) -> list[dict[str, Any]]:
+    ):
         """Missions the log holds, by id, with their state (from the daemon's read model)."""
         return board.listing(state)[offset : offset + limit]
 
-    @app.get("/missions/{mission_id}")
-    def get_mission(mission_id: str):
+    @app.get("/missions/{mission_id}", response_model=MissionOut, responses=errors(*guarded, 404, 422))
+    def get_mission(mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)]):
         """The mission's state folded from its stream now."""
         records = store.read_stream(f"mission-{mission_id}", decode=False)
         if not records:
-            return _error(404, f"no mission {mission_id!r}")
+            return _error(404, f"no mission {_quoted(mission_id)}")
         view = fold_mission(mission_id, records)
         for request in view.help_requests:
             request["answered"] = request["request_id"] in board.answered
         return view.as_json()
 
-    @app.get("/missions/{mission_id}/events")
+    @app.get("/missions/{mission_id}/events", response_model=list[RecordOut], responses=errors(*guarded, 404, 422))
     def mission_events(
-        mission_id: str, from_version: Annotated[int, Query(ge=1)] = 1, limit: Annotated[int | None, Query(ge=1)] = None
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        from_version: Annotated[int, Query(ge=1, le=MAX_POSITION)] = 1,
+        limit: Annotated[int | None, Query(ge=1, le=MAX_POSITION)] = None,
     ):
         """The mission stream's events from `from_version`, at most `limit`."""
         if not store.stream_version(f"mission-{mission_id}"):
-            return _error(404, f"no mission {mission_id!r}")
+            return _error(404, f"no mission {_quoted(mission_id)}")
         records = store.read_stream(f"mission-{mission_id}", from_version, decode=False)
         return [record_json(r) for r in records[:limit]]
 
-    @app.get("/events/stream", response_class=StreamingResponse)
+    @app.get(
+        "/events/stream",
+        response_class=EventStreamResponse,
+        responses={
+            200: {
+                "description": "Server-Sent Events, one per log event (`id` its position, `event` its type, "
+                "`data` the event as JSON), live until the client or the daemon goes",
+                "content": {"text/event-stream": {"schema": {"type": "string"}}},
+            },
+            **errors(*guarded, 422),
+        },
+    )
     async def event_stream(
-        start: Annotated[int, Query(alias="from", ge=1)] = 1,
-        mission: str | None = None,
-        last_event_id: Annotated[str | None, Header()] = None,
+        start: Annotated[int, Query(alias="from", ge=1, le=MAX_POSITION)] = 1,
+        mission: Annotated[str | None, Query(min_length=1, max_length=MISSION_ID_LENGTH)] = None,
+        last_event_id: Annotated[str | None, Header(max_length=20)] = None,
     ):
         """Server-Sent Events of the log from position `from` (or after `Last-Event-ID`), live."""
         if last_event_id is not None:
-            if not last_event_id.strip().isdigit():
+            text = last_event_id.strip()
+            if not (text.isascii() and text.isdigit()) or int(text) >= MAX_POSITION:
                 return _problems(
                     [
                         FieldProblem(
-                            ("header", "last-event-id"), "Last-Event-ID must be an event position", last_event_id
+                            ("header", "last-event-id"),
+                            f"Last-Event-ID must be an event position below {MAX_POSITION}",
+                            last_event_id,
                         )
                     ]
                 )
-            start = int(last_event_id) + 1
+            start = int(text) + 1
         closed = threading.Event()
         records = store.subscribe(
             start,
@@ -201,18 +285,23 @@ def create_app(service: ServiceState) -> FastAPI:
             finally:
                 closed.set()
 
-        return StreamingResponse(
-            frames(), media_type="text/event-stream", headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
-        )
+        return EventStreamResponse(frames(), headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 
-    @app.post("/operator/requests/{request_id}")
-    def answer_request(request_id: str, answer: AnswerIn):
+    @app.post(
+        "/operator/requests/{request_id}",
+        response_model=AnswerOut,
+        responses=errors(*guarded, 404, 409, 413, 422),
+    )
+    def answer_request(
+        request_id: Annotated[str, Path(min_length=1, max_length=REQUEST_ID_LENGTH)],
+        answer: AnswerIn,
+    ):
         """Answer a robot's help request (Fig. 14); 409 when it is answered already."""
         found = _find_request(store, board, request_id)
         if found is None:
-            return _error(404, f"no help request {request_id!r}")
+            return _error(404, f"no help request {_quoted(request_id)}")
         if request_id in board.answered:
-            return _error(409, f"help request {request_id!r} is answered already")
+            return _error(409, f"help request {_quoted(request_id)} is answered already")
         problems = service.catalog.answer_problems(answer, found)
         if problems:
             return _problems(problems)
@@ -228,11 +317,15 @@ def create_app(service: ServiceState) -> FastAPI:
             command_id=f"answer-{request_id}",
         )
         if positions[0] <= before:
-            return _error(409, f"help request {request_id!r} is answered already")
+            return _error(409, f"help request {_quoted(request_id)} is answered already")
         board.note_answered(request_id)
         return {"request_id": request_id, "action": answer.action, "position": positions[0]}
 
-    @app.get("/healthz")
+    @app.get(
+        "/healthz",
+        response_model=HealthOut,
+        responses={503: {"model": HealthOut, "description": "The log is unreachable or the worker failed"}},
+    )
     def healthz():
         """Liveness: the log is reachable and the worker (if any) has not failed; 503 otherwise."""
         try:
@@ -245,13 +338,35 @@ def create_app(service: ServiceState) -> FastAPI:
             status_code=503 if failed else 200,
         )
 
-    @app.get("/metrics", response_class=PlainTextResponse)
+    @app.get(
+        "/metrics",
+        response_class=PlainTextResponse,
+        responses={
+            200: {
+                "description": "Prometheus text exposition",
+                "content": {"text/plain": {"schema": {"type": "string"}}},
+            },
+            **errors(*guarded),
+        },
+    )
     def metrics():
         """Prometheus text exposition."""
         return PlainTextResponse(generate_latest(service.registry), media_type=CONTENT_TYPE_LATEST)
 
     if service.sparql is not None:
-        app.router.routes.append(sparql_route(service.sparql, "/sparql"))
+        runner = service.sparql
+
+        @app.get("/sparql", openapi_extra=SPARQL_GET, responses=errors(*guarded))
+        async def sparql_get(request: Request) -> Response:
+            """SPARQL 1.1 Protocol query via GET (read-only; see the endpoint's statuses)."""
+            return await answer_sparql(request, runner, service.stop)
+
+        @app.post("/sparql", openapi_extra=SPARQL_POST, responses=errors(*guarded, 413))
+        async def sparql_post(request: Request) -> Response:
+            """SPARQL 1.1 Protocol query via POST: a form, or the query as `application/sparql-query`."""
+            return await answer_sparql(request, runner, service.stop)
+
+    install_openapi(app, service.catalog)
     return app
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import ipaddress
 import os
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -72,21 +73,75 @@ class PolicyConfig:
         return PolicyConfigured(**dataclasses.asdict(self))
 
 
+#: Shortest bearer token accepted: 16 characters of RFC 6750's token alphabet (about 96 bits).
+MIN_TOKEN_LENGTH = 16
+_TOKEN = re.compile(r"[A-Za-z0-9\-._~+/]+=*")
+
+
+def is_loopback(host: str) -> bool:
+    """Whether `host` names a loopback interface (only local processes can connect)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_token(
+    token: str,
+    host: str,
+    *,
+    setting: str = "http.token",
+    host_setting: str = "http.host",
+    variable: str = "AMRORCH_HTTP_TOKEN",
+) -> None:
+    """Raise ConfigurationError for a token clients could not send or could guess, or none beyond loopback."""
+    if token:
+        if not _TOKEN.fullmatch(token):
+            raise ConfigurationError(
+                f"{setting}: a bearer token is letters, digits and -._~+/ (then = padding), with no spaces "
+                "or other characters"
+            )
+        if len(token) < MIN_TOKEN_LENGTH:
+            raise ConfigurationError(
+                f"{setting}: {len(token)} characters is too short to resist guessing; use at least "
+                f"{MIN_TOKEN_LENGTH} (e.g. `openssl rand -base64 24`)"
+            )
+    elif not is_loopback(host):
+        raise ConfigurationError(
+            f"{host_setting} {host!r} is not a loopback address: set {setting} (or {variable}) "
+            "so clients must send a bearer token"
+        )
+
+
+def parse_origins(text: str, setting: str = "http.cors_origins") -> tuple[str, ...]:
+    """CORS origins from a comma-separated list: `*`, or `scheme://host[:port]` each."""
+    origins = tuple(o.strip() for o in text.split(",") if o.strip())
+    for origin in origins:
+        if origin != "*" and not re.fullmatch(r"https?://[^/\s]+", origin):
+            raise ConfigurationError(f"{setting}: {origin!r} is not an origin (scheme://host[:port], no path), nor `*`")
+    return origins
+
+
 @dataclass(frozen=True, slots=True)
 class HttpConfig:
     host: str = "127.0.0.1"
     port: int = 8080
     #: Bearer token; required when `host` is not a loopback address.
     token: str = ""
+    #: Origins browsers may call the API from (CORS), comma-separated, or `*`; empty: none.
+    cors_origins: str = ""
+    #: Largest request body in bytes (413 beyond).
+    max_body_bytes: int = 1 << 20
 
     @property
     def on_loopback(self) -> bool:
-        if self.host == "localhost":
-            return True
-        try:
-            return ipaddress.ip_address(self.host).is_loopback
-        except ValueError:
-            return False
+        return is_loopback(self.host)
+
+    @property
+    def origins(self) -> tuple[str, ...]:
+        return parse_origins(self.cors_origins)
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +155,9 @@ class SparqlConfig:
     #: Directory of the on-disk projection ("" = beside the database).
     projection: str = ""
     timeout: float = 10.0
+    #: Queries answered at once; more wait in a queue of `queue`, past which /sparql is 503.
+    concurrency: int = 2
+    queue: int = 16
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,10 +189,16 @@ class ServiceConfig:
             raise ConfigurationError(f"log.format {self.log.format!r}: use one of {', '.join(LOG_FORMATS)}")
         if not 0 <= self.http.port <= 65535:
             raise ConfigurationError(f"http.port {self.http.port}: not a TCP port")
-        if not self.http.on_loopback and not self.http.token:
+        check_token(self.http.token, self.http.host, variable=f"{ENV_PREFIX}HTTP_TOKEN")
+        self.http.origins  # noqa: B018 (raises for a malformed origin)
+        if self.http.max_body_bytes < 1024:
+            raise ConfigurationError(f"http.max_body_bytes {self.http.max_body_bytes}: must be >= 1024")
+        if self.sparql.timeout <= 0:
+            raise ConfigurationError(f"sparql.timeout {self.sparql.timeout}: must be > 0")
+        if self.sparql.concurrency < 1 or self.sparql.queue < 0:
             raise ConfigurationError(
-                f"http.host {self.http.host!r} is not a loopback address: set http.token "
-                f"(or {ENV_PREFIX}HTTP_TOKEN) so clients must send a bearer token"
+                f"sparql.concurrency {self.sparql.concurrency} / sparql.queue {self.sparql.queue}: "
+                "need at least 1 running and 0 or more waiting"
             )
         return self
 

@@ -16,21 +16,32 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from orchestrator.errors import ConcurrencyError
 from orchestrator.events import GoalAccepted, PolicyConfigured
+from orchestrator.knowledge.result_formats import excerpt
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionOrder
 from orchestrator.store import NO_STREAM, EventStore
 
 _ID = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$"
+#: Longest name of a world-model thing (robot, location, component, type) a request may carry.
+NAME_LENGTH = 64
+#: Longest Idempotency-Key: the command id `goal:<key>` must fit the log's command id column (200).
+IDEMPOTENCY_KEY_LENGTH = 128
+#: Visible ASCII only, so a key reads the same in every log and header.
+IDEMPOTENCY_KEY = r"^[\x21-\x7e]+$"
+#: Longest quantity an order or an answer may name.
+MAX_QUANTITY = 1000
+#: Models take JSON types as they are: `true` is no integer and `"1"` no number.
+_STRICT = ConfigDict(extra="forbid", strict=True)
 
 
 class OrderIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = _STRICT
 
     order_id: str = Field(pattern=_ID)
-    component_type: str
-    component: str | None = None
-    destination: str
-    quantity: int = Field(default=1, ge=1, le=1000)
+    component_type: str = Field(min_length=1, max_length=NAME_LENGTH)
+    component: str | None = Field(default=None, min_length=1, max_length=NAME_LENGTH)
+    destination: str = Field(min_length=1, max_length=NAME_LENGTH)
+    quantity: int = Field(default=1, ge=1, le=MAX_QUANTITY)
     priority: Literal["HighPriority", "LowPriority"] = "LowPriority"
     time_constraint: Literal["TightSchedule", "FlexibleSchedule"] = "FlexibleSchedule"
 
@@ -38,9 +49,9 @@ class OrderIn(BaseModel):
 class GoalIn(BaseModel):
     """POST /goals body."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = _STRICT
 
-    robot: str
+    robot: str = Field(min_length=1, max_length=NAME_LENGTH)
     orders: list[OrderIn] = Field(min_length=1, max_length=100)
     mission_id: str | None = Field(default=None, pattern=_ID)
 
@@ -48,12 +59,12 @@ class GoalIn(BaseModel):
 class AnswerIn(BaseModel):
     """POST /operator/requests/{id} body: one of the actions of Fig. 14."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = _STRICT
 
     action: Literal["confirm", "retry", "partial", "change_destination", "abort"]
-    quantity: int | None = Field(default=None, ge=0)
-    destination: str | None = None
-    operator: str = "operator"
+    quantity: int | None = Field(default=None, ge=0, le=MAX_QUANTITY)
+    destination: str | None = Field(default=None, min_length=1, max_length=NAME_LENGTH)
+    operator: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
     note: str = Field(default="", max_length=2000)
 
 
@@ -66,7 +77,21 @@ class FieldProblem:
     input: Any = None
 
     def as_json(self) -> dict[str, Any]:
-        return {"loc": list(self.loc), "msg": self.msg, "type": "value_error.unknown_object", "input": self.input}
+        return {
+            "loc": list(self.loc),
+            "msg": self.msg,
+            "type": "value_error.unknown_object",
+            "input": input_excerpt(self.input),
+        }
+
+
+def input_excerpt(value: Any, limit: int = 80) -> Any:
+    """What of a client's input an error may echo: short strings and scalars whole, the rest cut or left out."""
+    if isinstance(value, str):
+        return excerpt(value, limit)
+    if value is None or isinstance(value, (bool, int, float)):
+        return value
+    return None
 
 
 class WorldCatalog:
@@ -89,7 +114,7 @@ class WorldCatalog:
             out.append(
                 FieldProblem(
                     ("body", "robot"),
-                    f"unknown robot {goal.robot!r} (known: {', '.join(sorted(self.robots))})",
+                    f"unknown robot {excerpt(goal.robot)!r} (known: {', '.join(sorted(self.robots))})",
                     goal.robot,
                 )
             )
@@ -103,7 +128,7 @@ class WorldCatalog:
                 out.append(
                     FieldProblem(
                         (*at, "destination"),
-                        f"unknown location {order.destination!r} (known: {', '.join(sorted(self.locations))})",
+                        f"unknown location {excerpt(order.destination)!r} (known: {', '.join(sorted(self.locations))})",
                         order.destination,
                     )
                 )
@@ -112,7 +137,7 @@ class WorldCatalog:
                     FieldProblem(
                         (*at, "component_type"),
                         f"unknown component type "
-                        f"{order.component_type!r} (known: {', '.join(sorted(self.component_types))})",
+                        f"{excerpt(order.component_type)!r} (known: {', '.join(sorted(self.component_types))})",
                         order.component_type,
                     )
                 )
@@ -120,7 +145,9 @@ class WorldCatalog:
                 kind = self.components.get(order.component)
                 if kind is None:
                     out.append(
-                        FieldProblem((*at, "component"), f"unknown component {order.component!r}", order.component)
+                        FieldProblem(
+                            (*at, "component"), f"unknown component {excerpt(order.component)!r}", order.component
+                        )
                     )
                 elif kind != order.component_type:
                     out.append(
@@ -151,7 +178,7 @@ class WorldCatalog:
             elif answer.destination not in self.locations:
                 out.append(
                     FieldProblem(
-                        ("body", "destination"), f"unknown location {answer.destination!r}", answer.destination
+                        ("body", "destination"), f"unknown location {excerpt(answer.destination)!r}", answer.destination
                     )
                 )
         return out

@@ -21,24 +21,34 @@ from __future__ import annotations
 import socket
 import threading
 from collections.abc import Callable
+from concurrent.futures import Future
 from pathlib import Path
 
 import httpx
 
 from orchestrator.errors import StoreError
-from orchestrator.knowledge.query_worker import QueryWorker
-from orchestrator.knowledge.sparql import QueryOutput, QuerySyntaxError, QueryTimedOut, UpdateNotAllowed
+from orchestrator.knowledge.query_worker import QueryRequest, QueryWorker
+from orchestrator.knowledge.sparql import (
+    NotAcceptable,
+    QueryOutput,
+    QuerySyntaxError,
+    QueryTimedOut,
+    ResultPreference,
+    UpdateNotAllowed,
+)
 from orchestrator.log import get_logger
 from orchestrator.store import EventStore
 from orchestrator.store.leases import LeaseTable
 
 log = get_logger("service.projector")
-_MEDIA = {
-    "json": "application/sparql-results+json",
-    "xml": "application/sparql-results+xml",
-    "csv": "text/csv",
-    "tsv": "text/tab-separated-values",
-}
+
+
+def dict_of_lists(pairs: list[tuple[str, str]]) -> dict[str, list[str]]:
+    """Form fields as httpx takes repeated keys."""
+    out: dict[str, list[str]] = {}
+    for key, value in pairs:
+        out.setdefault(key, []).append(value)
+    return out
 
 
 def projector_lease(directory: str | Path) -> str:
@@ -86,7 +96,7 @@ class ProjectorRole:
             if self.epoch is not None:
                 log.warning("projector.lost", lease=self.name, holder=self.holder)
                 self.epoch = None
-                self.worker.close()
+                self.worker.stop_child()
             taken = self.table.acquire(self.holder, [self.name], self.ttl, address=address)
             if taken:
                 self.epoch = taken[0].lease.epoch
@@ -98,34 +108,50 @@ class ProjectorRole:
                 self.table.release(self.holder, {self.name: self.epoch})
                 self.epoch = None
 
+    def submit(self, request: QueryRequest) -> Future[QueryOutput]:
+        """Queue `request` on the local QueryWorker's threads: answered there while holding the role, else forwarded."""
+        return self.worker.submit(request, via=self._answer)
+
     def run(self, query: str, fmt: str = "json") -> QueryOutput:
+        """Submit and wait (for callers without an event loop)."""
+        return self.submit(QueryRequest(query, ResultPreference.named(fmt))).result()
+
+    def _answer(self, request: QueryRequest) -> QueryOutput:
         address = self.address or self.own_address()
         if not self.holding and address is not None:
             self.maintain(address)  # free or expired: take it now rather than fail the query
         if self.holding:
-            return self.worker.run(query, fmt)
+            return self.worker.execute(request)
         lease = next((x for x in self.table.leases(self.name) if x.name == self.name), None)
         if lease is None or lease.holder is None or not lease.address:
             raise StoreError(f"no daemon holds the SPARQL projection at {self.worker.projection_path} yet; retry")
-        return self._forward(lease.address, query, fmt)
+        return self._forward(lease.address, request)
 
-    def _forward(self, address: str, query: str, fmt: str) -> QueryOutput:
-        headers = {"Accept": _MEDIA.get(fmt, "application/sparql-results+json")}
+    def _forward(self, address: str, request: QueryRequest) -> QueryOutput:
+        headers = {"Accept": request.preference.accept or "*/*"}
         if self.token:
             headers["Authorization"] = f"Bearer {self.token}"
+        form: list[tuple[str, str]] = [("query", request.query)]
+        form += [("format", f) for f in request.preference.formats]
+        form += [("default-graph-uri", g) for g in request.dataset.default_graphs]
+        form += [("named-graph-uri", g) for g in request.dataset.named_graphs]
         try:
             response = httpx.post(
-                f"{address}/sparql", data={"query": query, "format": fmt}, headers=headers, timeout=self.timeout + 5
+                f"{address}/sparql", data=dict_of_lists(form), headers=headers, timeout=self.timeout + 5
             )
         except httpx.HTTPError as exc:
             raise StoreError(f"the SPARQL projector at {address} did not answer: {exc}") from None
         text = response.text.strip()
         if response.status_code == 200:
-            return QueryOutput(response.content, response.headers.get("content-type", headers["Accept"]))
+            return QueryOutput(response.content, response.headers.get("content-type", "application/octet-stream"))
         if response.status_code == 400:
             raise QuerySyntaxError(text)
         if response.status_code == 403:
             raise UpdateNotAllowed(text)
+        if response.status_code == 406:
+            raise NotAcceptable(text)
+        if response.status_code == 503 and "Retry-After" in response.headers:
+            raise StoreError(text)
         if response.status_code == 503:
             raise QueryTimedOut(text)
         raise StoreError(f"the SPARQL projector at {address} answered {response.status_code}: {text}")

@@ -177,7 +177,13 @@ class Daemon:
         self.daemon_id = f"{socket.gethostname()}-{os.getpid()}-{next(_DAEMONS)}"
         self.sparql = ProjectorRole(
             self.store,
-            QueryWorker(config.database.url, where, timeout=config.sparql.timeout),
+            QueryWorker(
+                config.database.url,
+                where,
+                timeout=config.sparql.timeout,
+                concurrency=config.sparql.concurrency,
+                queue=config.sparql.queue,
+            ),
             self.daemon_id,
             ttl=config.workers.lease_ttl,
             token=config.http.token,
@@ -194,6 +200,8 @@ class Daemon:
             token=config.http.token,
             sparql=self.sparql,
             health={"worker": "none" if self.worker is None else "starting"},
+            cors_origins=config.http.origins,
+            max_body_bytes=config.http.max_body_bytes,
         )
         self.app = create_app(self.state)
         self.server = _Server(

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import socket
 import subprocess
-import sys
 import time
 import urllib.error
 import urllib.parse
@@ -15,9 +13,9 @@ from SPARQLWrapper import CSV, JSON, POST, TSV, SPARQLWrapper
 from SPARQLWrapper.SPARQLExceptions import QueryBadFormed
 
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
-from orchestrator.knowledge.endpoint import negotiate
 from orchestrator.store import open_store
 from tests.knowledge.histories import append_case_41
+from tests.knowledge.sparql_server import case_41_log, free_port, serve_command, sparql_server
 
 LISTING_1 = """PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>
 PREFIX on: <http://www.semanticweb.org/idmind#>
@@ -33,53 +31,11 @@ TABLE_3 = {"workstation_3": (10, 5), "workstation_2": (15, 10), "workstation_1":
 SLOW = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i . ?j ?k ?l }"
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def endpoint(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("endpoint")
-    url = f"sqlite:///{tmp / 'log.db'}"
-    with open_store(url) as store:
-        ensure_world_loaded(store)
-        append_case_41(store)
-    port = _free_port()
-    server = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "from orchestrator.cli import main; main()",
-            "sparql",
-            "serve",
-            "--db",
-            url,
-            "--port",
-            str(port),
-            "--timeout",
-            "2",
-        ],
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    base = f"http://127.0.0.1:{port}/sparql"
-    deadline = time.monotonic() + 60
-    while True:
-        try:
-            with urllib.request.urlopen(base + "?query=ASK%7B%7D", timeout=30) as response:
-                assert response.status == 200
-                break
-        except (urllib.error.URLError, ConnectionError):
-            if server.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(
-                    f"sparql serve did not start: {server.stderr.read() if server.stderr else ''}"
-                ) from None
-            time.sleep(0.2)
-    yield base, url
-    server.terminate()
-    server.wait(30)
+    url = case_41_log(tmp_path_factory.mktemp("endpoint"))
+    with sparql_server(url, "--timeout", "2") as base:
+        yield base, url
 
 
 def _client(base: str, query: str, fmt=JSON, method=None) -> SPARQLWrapper:
@@ -204,16 +160,7 @@ def test_bad_requests_name_the_problem(endpoint) -> None:
     base, _ = endpoint
     assert _status(base) == (400, "missing `query` parameter\n")
     code, body = _status(base + "?query=ASK%7B%7D", headers={"Accept": "image/png"})
-    assert code == 406 and "JSON, XML, CSV or TSV" in body
-
-
-def test_content_negotiation() -> None:
-    assert negotiate(None, None) == "json"
-    assert negotiate("csv", "application/sparql-results+json") == "csv"
-    assert negotiate(None, "text/csv;q=0.5, text/tab-separated-values") == "tsv"
-    assert negotiate(None, "application/sparql-results+xml;q=0.9, */*;q=0.1") == "xml"
-    assert negotiate(None, "image/png, text/csv;q=0") is None
-    assert negotiate("application/sparql-results+json", None) == "json"
+    assert code == 406 and "available as application/sparql-results+json" in body
 
 
 def test_the_route_mounts_in_a_fastapi_app_served_by_uvicorn(tmp_path) -> None:
@@ -232,7 +179,7 @@ def test_the_route_mounts_in_a_fastapi_app_served_by_uvicorn(tmp_path) -> None:
     worker = QueryWorker(url, projection_path(url), timeout=30)
     host = FastAPI()
     host.router.routes.append(sparql_route(worker))
-    port = _free_port()
+    port = free_port()
     server = uvicorn.Server(uvicorn.Config(host, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
@@ -265,22 +212,7 @@ def test_xml_results_and_accept_header_negotiation(endpoint) -> None:
 
 def test_serve_reports_a_projection_held_elsewhere_in_one_line(endpoint) -> None:
     _, url = endpoint
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            "from orchestrator.cli import main; main()",
-            "sparql",
-            "serve",
-            "--db",
-            url,
-            "--port",
-            str(_free_port()),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    result = subprocess.run(serve_command(url, free_port()), capture_output=True, text=True, timeout=120)
     assert result.returncode == 1
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(

@@ -1,0 +1,142 @@
+"""The HTTP API's response bodies as pydantic models, so the OpenAPI document says what each route returns.
+
+Request bodies live with their checks in `goals.py`; this module only describes answers
+(success bodies and the error shapes every route shares). It holds no logic.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+MissionState = Literal["accepted", "running", "halted", "completed", "aborted"]
+
+
+class ErrorOut(BaseModel):
+    """Any error but a validation error: what went wrong, in one sentence."""
+
+    detail: str
+
+
+class ProblemOut(BaseModel):
+    """One field that is wrong: where (`loc`), why (`msg`), the kind (`type`), a short excerpt of the input."""
+
+    loc: list[str | int]
+    msg: str
+    type: str
+    input: Any = None
+
+
+class ProblemsOut(BaseModel):
+    """422: every field that is wrong."""
+
+    detail: list[ProblemOut]
+
+
+class GoalAcceptedOut(BaseModel):
+    mission_id: str
+    #: Log position of the GoalAccepted event.
+    position: int
+    #: False when an Idempotency-Key repeated an earlier request (nothing was written).
+    created: bool
+    url: str
+
+
+class OrderOut(BaseModel):
+    order_id: str
+    destination: str
+    component_type: str
+    component: str | None
+    quantity: int
+    priority: str
+    time_constraint: str
+
+
+class FailureOut(BaseModel):
+    failure_id: str
+    kind: str | None
+    symptom: str | None
+    task: list[str]
+
+
+class RecoveryOut(BaseModel):
+    failure_id: str
+    strategy: str
+    rule: str
+
+
+class HelpRequestOut(BaseModel):
+    request_id: str
+    reason: str
+    options: list[str]
+    answered: bool
+
+
+class MissionOut(BaseModel):
+    """A mission as its stream tells it."""
+
+    mission_id: str
+    robot: str
+    state: MissionState
+    orders: list[OrderOut]
+    delivered: list[str]
+    plans: int
+    failures: list[FailureOut]
+    recoveries: list[RecoveryOut]
+    help_requests: list[HelpRequestOut]
+    reason: str | None
+    events: int
+    first_position: int | None
+    last_position: int | None
+    sim_duration: float | None
+
+
+class RecordOut(BaseModel):
+    """One event of the log with its envelope."""
+
+    position: int
+    stream_id: str
+    stream_version: int
+    event_type: str
+    schema_version: int
+    sim_time: float | None
+    recorded_at: float
+    metadata: dict[str, Any]
+    payload: dict[str, Any]
+
+
+class AnswerOut(BaseModel):
+    request_id: str
+    action: str
+    #: Log position of the OperatorResponded event.
+    position: int
+
+
+class HealthOut(BaseModel):
+    """Liveness: `ok`, or why not; other keys report the daemon's parts (the worker's state)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    status: Literal["ok", "failed", "unavailable"]
+    log_position: int | None = Field(default=None, description="Newest log position (when the log is reachable).")
+    detail: str | None = None
+
+
+#: Error responses by status, for a route's `responses=`.
+def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI `responses` entries for these error statuses, with their body models."""
+    described = {
+        400: "Malformed request",
+        401: "Missing or wrong bearer token (only when the daemon has a token)",
+        404: "No such resource",
+        409: "Conflict with what the log holds",
+        413: "Request body over the size limit",
+        415: "Unsupported content type",
+        422: "A field is missing, malformed or names nothing the world model knows",
+        503: "Unavailable for now; retry (see Retry-After when given)",
+    }
+    return {
+        status: {"model": ProblemsOut if status == 422 else ErrorOut, "description": described[status]}
+        for status in statuses
+    }
