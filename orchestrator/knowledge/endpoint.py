@@ -122,6 +122,7 @@ async def answer_sparql(request: Request, runner: QueryRunner, stop: threading.E
     except QueryCancelled as exc:
         return _error(503, str(exc), retry_after=1)
     waited = asyncio.wrap_future(future)
+    waited.add_done_callback(_consume)
     stopping_since: float | None = None
     loop = asyncio.get_running_loop()
     while not waited.done():
@@ -143,6 +144,12 @@ async def answer_sparql(request: Request, runner: QueryRunner, stop: threading.E
         out = future.result()
         return Response(out.body, media_type=out.media_type, headers={"Vary": "Accept"})
     return _failure(exc)
+
+
+def _consume(waited: asyncio.Future) -> None:
+    # The outcome is read from the concurrent future; mark the asyncio one's as read too.
+    if not waited.cancelled():
+        waited.exception()
 
 
 def _failure(exc: BaseException) -> Response:

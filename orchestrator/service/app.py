@@ -42,7 +42,7 @@ from orchestrator.service.goals import (
     input_excerpt,
 )
 from orchestrator.service.guards import MAX_BODY_BYTES, OPEN_PATHS, BearerToken, add_guards
-from orchestrator.service.openapi import SPARQL_GET, SPARQL_POST, install_openapi
+from orchestrator.service.openapi import install_openapi
 from orchestrator.service.schemas import (
     AnswerOut,
     GoalAcceptedOut,
@@ -356,14 +356,10 @@ def create_app(service: ServiceState) -> FastAPI:
     if service.sparql is not None:
         runner = service.sparql
 
-        @app.get("/sparql", openapi_extra=SPARQL_GET, responses=errors(*guarded))
-        async def sparql_get(request: Request) -> Response:
-            """SPARQL 1.1 Protocol query via GET (read-only; see the endpoint's statuses)."""
-            return await answer_sparql(request, runner, service.stop)
-
-        @app.post("/sparql", openapi_extra=SPARQL_POST, responses=errors(*guarded, 413))
-        async def sparql_post(request: Request) -> Response:
-            """SPARQL 1.1 Protocol query via POST: a form, or the query as `application/sparql-query`."""
+        # One route for both methods, so a 405 lists both in Allow; openapi.py documents each.
+        @app.api_route("/sparql", methods=["GET", "POST"], responses=errors(*guarded, 413))
+        async def sparql(request: Request) -> Response:
+            """SPARQL 1.1 Protocol query (read-only): GET with `query=`, POST as a form or `application/sparql-query`."""
             return await answer_sparql(request, runner, service.stop)
 
     install_openapi(app, service.catalog)

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import uuid
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from orchestrator.errors import ConcurrencyError
 from orchestrator.events import GoalAccepted, PolicyConfigured
@@ -34,6 +34,17 @@ MAX_QUANTITY = 1000
 _STRICT = ConfigDict(extra="forbid", strict=True)
 
 
+def _integral(value: Any) -> Any:
+    # JSON (and JSON Schema's "integer") does not tell 3 from 3.0; a fraction stays a float and is refused.
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
+#: An integer as JSON has them: 3 and 3.0, never true, "3" or 3.5 (constraints before the validator, so
+#: the JSON Schema keeps them as minimum/maximum).
+ORDER_QUANTITY = Annotated[int, Field(ge=1, le=MAX_QUANTITY), BeforeValidator(_integral)]
+ANSWER_QUANTITY = Annotated[int, Field(ge=0, le=MAX_QUANTITY), BeforeValidator(_integral)]
+
+
 class OrderIn(BaseModel):
     model_config = _STRICT
 
@@ -41,7 +52,7 @@ class OrderIn(BaseModel):
     component_type: str = Field(min_length=1, max_length=NAME_LENGTH)
     component: str | None = Field(default=None, min_length=1, max_length=NAME_LENGTH)
     destination: str = Field(min_length=1, max_length=NAME_LENGTH)
-    quantity: int = Field(default=1, ge=1, le=MAX_QUANTITY)
+    quantity: ORDER_QUANTITY = 1
     priority: Literal["HighPriority", "LowPriority"] = "LowPriority"
     time_constraint: Literal["TightSchedule", "FlexibleSchedule"] = "FlexibleSchedule"
 
@@ -62,7 +73,7 @@ class AnswerIn(BaseModel):
     model_config = _STRICT
 
     action: Literal["confirm", "retry", "partial", "change_destination", "abort"]
-    quantity: int | None = Field(default=None, ge=0, le=MAX_QUANTITY)
+    quantity: ANSWER_QUANTITY | None = None
     destination: str | None = Field(default=None, min_length=1, max_length=NAME_LENGTH)
     operator: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
     note: str = Field(default="", max_length=2000)

@@ -9,6 +9,7 @@ validates nothing itself (`goals.py` and `knowledge/endpoint.py` do).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 from fastapi import FastAPI
@@ -46,9 +47,9 @@ _QUERY_PARAMETER = {
     "schema": {"type": "string", "minLength": 1},
 }
 
-#: `openapi_extra` of GET /sparql.
+#: GET /sparql's parameters.
 SPARQL_GET: dict[str, Any] = {"parameters": [_QUERY_PARAMETER, *_GRAPHS_PARAMETERS, _FORMAT_PARAMETER]}
-#: `openapi_extra` of POST /sparql.
+#: POST /sparql's parameters and bodies.
 SPARQL_POST: dict[str, Any] = {
     "parameters": [*_GRAPHS_PARAMETERS, _FORMAT_PARAMETER],
     "requestBody": {
@@ -133,9 +134,12 @@ def _with_enum(schema: dict[str, Any], names: frozenset[str]) -> None:
 
 
 def _document(app: FastAPI, catalog: WorldCatalog) -> dict[str, Any]:
-    document = get_openapi(
-        title=app.title, version=app.version, summary=app.summary, description=app.description, routes=app.routes
-    )
+    with warnings.catch_warnings():
+        # /sparql is one route for two methods; its operation ids are set apart below.
+        warnings.filterwarnings("ignore", message="Duplicate Operation ID sparql", category=UserWarning)
+        document = get_openapi(
+            title=app.title, version=app.version, summary=app.summary, description=app.description, routes=app.routes
+        )
     schemas = document.get("components", {}).get("schemas", {})
     enums = {
         "GoalIn": {"robot": catalog.robots},
@@ -150,9 +154,25 @@ def _document(app: FastAPI, catalog: WorldCatalog) -> dict[str, Any]:
         for name, names in properties.items():
             if model in schemas and names:
                 _with_enum(schemas[model]["properties"][name], names)
+    if "OrderIn" in schemas and catalog.components:
+        # A named component must be of the order's component type.
+        by_type: dict[str, list[str]] = {}
+        for component, kind in catalog.components.items():
+            by_type.setdefault(kind, []).append(component)
+        schemas["OrderIn"]["anyOf"] = [
+            {
+                "properties": {
+                    "component_type": {"const": kind},
+                    "component": {"anyOf": [{"type": "string", "enum": sorted(names)}, {"type": "null"}]},
+                }
+            }
+            for kind, names in sorted(by_type.items())
+        ]
     sparql = document.get("paths", {}).get("/sparql", {})
-    for operation in sparql.values():
-        kept = {k: v for k, v in operation.get("responses", {}).items() if k in ("401", "413")}
+    for method, operation in sparql.items():
+        kept = {k: v for k, v in operation.get("responses", {}).items() if k == "401" or (k, method) == ("413", "post")}
+        operation.update(SPARQL_POST if method == "post" else SPARQL_GET)
+        operation["operationId"] = f"sparql_{method}"
         operation["responses"] = {**_SPARQL_RESPONSES, **kept}
     return document
 

@@ -101,6 +101,8 @@ class ProjectorRole:
             if taken:
                 self.epoch = taken[0].lease.epoch
                 log.info("projector.taken", lease=self.name, holder=self.holder, epoch=self.epoch)
+                # Fold the log now rather than in the first query's time.
+                self.worker.start()
 
     def release(self) -> None:
         with self._lock:
