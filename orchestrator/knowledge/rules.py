@@ -15,7 +15,8 @@ from rdflib.namespace import RDF, RDFS
 
 from orchestrator.errors import OntologyError
 from orchestrator.knowledge.namespaces import AMR, FRO
-from orchestrator.knowledge.ontology import PathsArg, read_graph, read_graphs
+from orchestrator.knowledge.ontology import PathsArg, ontology_files, read_graph
+from orchestrator.knowledge.source_lines import StatementIndex
 
 ALL_STRATEGIES_TRIED = "AllStrategiesTried"
 _A = rdflib.Namespace(AMR)
@@ -54,30 +55,68 @@ def _local(node: rdflib.term.Node) -> str:
     return str(node).rsplit("#", 1)[-1]
 
 
+class RuleProblem(OntologyError):
+    """What is wrong with one rule, and the statement at fault (located in the files by `load`)."""
+
+    def __init__(
+        self,
+        message: str,
+        rule: rdflib.term.Node,
+        prop: rdflib.term.Node | None = None,
+        value: rdflib.term.Node | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.rule, self.prop, self.value = rule, prop, value
+
+
 def _one(graph: rdflib.Graph, rule: rdflib.URIRef, prop: rdflib.URIRef) -> rdflib.term.Node | None:
     values = sorted(graph.objects(rule, prop))
     if len(values) > 1:
-        raise OntologyError(f"rule {_local(rule)}: {len(values)} values for amr:{_local(prop)}; expected one")
+        raise RuleProblem(
+            f"rule {_local(rule)}: {len(values)} values for amr:{_local(prop)} "
+            f"({', '.join(_local(v) for v in values)}); expected one",
+            rule,
+            prop,
+            values[-1],
+        )
     return values[0] if values else None
 
 
 def _require(graph: rdflib.Graph, rule: rdflib.URIRef, prop: rdflib.URIRef) -> rdflib.term.Node:
     value = _one(graph, rule, prop)
     if value is None:
-        raise OntologyError(f"rule {_local(rule)}: missing amr:{_local(prop)}")
+        raise RuleProblem(f"rule {_local(rule)}: missing amr:{_local(prop)}", rule)
     return value
+
+
+def _located(problem: RuleProblem, paths: PathsArg, graph: rdflib.Graph) -> OntologyError:
+    """`problem` with the file and line of the statement at fault, and where the thing it names is declared."""
+    index = StatementIndex(ontology_files(paths))
+    where = (
+        index.first(problem.rule, problem.prop, problem.value)
+        or index.first(problem.rule, problem.prop)
+        or index.first(problem.rule, RDF.type, _A.RecoveryRule)
+        or "ontology"
+    )
+    message = f"{where}: {problem}"
+    if problem.value is not None and isinstance(problem.value, rdflib.URIRef) and problem.prop != RDF.type:
+        declared = index.where(problem.value, RDF.type)
+        types = sorted(_local(t) for t in graph.objects(problem.value, RDF.type))
+        if declared:
+            path, line = declared[0]
+            message += f"; amr:{_local(problem.value)} is declared at {path}:{line} as {', '.join(types)}"
+        else:
+            loaded = ", ".join(p.name for p in ontology_files(paths))
+            message += f"; amr:{_local(problem.value)} is declared in none of the files loaded ({loaded})"
+    return OntologyError(message)
 
 
 def _subclasses(graph: rdflib.Graph, parent: rdflib.URIRef) -> set[rdflib.term.Node]:
     return set(graph.transitive_subjects(RDFS.subClassOf, parent)) - {parent}
 
 
-def _defining_file(node: rdflib.term.Node, paths: PathsArg) -> str:
-    """The file that types `node` an amr:RecoveryRule (for error messages only)."""
-    for path, graph in read_graphs(paths):
-        if (node, RDF.type, _A.RecoveryRule) in graph:
-            return str(path)
-    return "ontology"
+def _where_rule(node: rdflib.term.Node, paths: PathsArg) -> str:
+    return StatementIndex(ontology_files(paths)).first(node, RDF.type, _A.RecoveryRule) or "ontology"
 
 
 class RecoveryRules:
@@ -105,24 +144,34 @@ class RecoveryRules:
         strategies = {s for s in graph.subjects(RDF.type, _A.RecoveryStrategy)}
         rules: list[RecoveryRule] = []
         seen: dict[tuple[int, int], str] = {}
+        nodes: dict[str, rdflib.term.Node] = {}
         for node in sorted(graph.subjects(RDF.type, _A.RecoveryRule)):
             try:
                 rule = cls._read_rule(graph, node, narratives, strategies)
-            except OntologyError as exc:
-                raise OntologyError(f"{_defining_file(node, paths)}: {exc}") from exc
-            if (rule.table, rule.number) in seen:
-                raise OntologyError(
-                    f"rules {seen[(rule.table, rule.number)]} and {rule.rule_id} are both "
-                    f"Table {rule.table}, rule {rule.number}"
-                )
+                if (rule.table, rule.number) in seen:
+                    first = seen[(rule.table, rule.number)]
+                    raise RuleProblem(
+                        f"rules {first} and {rule.rule_id} are both Table {rule.table}, rule {rule.number} "
+                        f"({first} at {_where_rule(nodes[first], paths)})",
+                        node,
+                        _A.ruleNumber,
+                    )
+            except RuleProblem as problem:
+                raise _located(problem, paths, graph) from None
             seen[(rule.table, rule.number)] = rule.rule_id
+            nodes[rule.rule_id] = node
             rules.append(rule)
         contexts: dict[tuple, str] = {}
         for rule in rules:
             if rule.table == 1:
                 key = (rule.priority, rule.time_constraint, rule.resources)
                 if key in contexts:
-                    raise OntologyError(f"rules {contexts[key]} and {rule.rule_id} have the same Table 1 context")
+                    problem = RuleProblem(
+                        f"rules {contexts[key]} and {rule.rule_id} have the same Table 1 context "
+                        f"({contexts[key]} at {_where_rule(nodes[contexts[key]], paths)})",
+                        nodes[rule.rule_id],
+                    )
+                    raise _located(problem, paths, graph)
                 contexts[key] = rule.rule_id
         return cls(
             tuple(rules),
@@ -145,23 +194,35 @@ class RecoveryRules:
         table = _require(graph, node, _A.ruleTable)
         number = _require(graph, node, _A.ruleNumber)
         if not (isinstance(table, rdflib.Literal) and table.toPython() in (1, 2)):
-            raise OntologyError(f"rule {rule_id}: amr:ruleTable is {table!s}; expected 1 or 2")
+            raise RuleProblem(f"rule {rule_id}: amr:ruleTable is {table!s}; expected 1 or 2", node, _A.ruleTable)
         if not (isinstance(number, rdflib.Literal) and isinstance(number.toPython(), int)):
-            raise OntologyError(f"rule {rule_id}: amr:ruleNumber {number!s} is not an integer")
+            raise RuleProblem(f"rule {rule_id}: amr:ruleNumber {number!s} is not an integer", node, _A.ruleNumber)
         strategy = _require(graph, node, _A.recommendsStrategy)
         if strategy not in strategies:
-            raise OntologyError(f"rule {rule_id}: {_local(strategy)} is not an amr:RecoveryStrategy")
+            raise RuleProblem(
+                f"rule {rule_id}: {_local(strategy)} is not an amr:RecoveryStrategy",
+                node,
+                _A.recommendsStrategy,
+                strategy,
+            )
         fields: dict[str, str] = {}
         if table.toPython() == 2:
             narrative = _require(graph, node, _A.forNarrative)
             if narrative not in narratives:
-                raise OntologyError(f"rule {rule_id}: {_local(narrative)} is not a fro:FailureNarrative")
+                raise RuleProblem(
+                    f"rule {rule_id}: {_local(narrative)} is not a fro:FailureNarrative",
+                    node,
+                    _A.forNarrative,
+                    narrative,
+                )
             fields["narrative"] = _local(narrative)
         else:
             for field, prop, parent in _CONTEXT:
                 value = _require(graph, node, prop)
                 if value not in _subclasses(graph, parent):
-                    raise OntologyError(f"rule {rule_id}: {_local(value)} is not a subclass of amr:{_local(parent)}")
+                    raise RuleProblem(
+                        f"rule {rule_id}: {_local(value)} is not a subclass of amr:{_local(parent)}", node, prop, value
+                    )
                 fields[field] = _local(value)
         return RecoveryRule(rule_id, table.toPython(), number.toPython(), _local(strategy), **fields)
 

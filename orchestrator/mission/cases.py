@@ -109,7 +109,10 @@ def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None 
     from orchestrator.knowledge.bootstrap import ensure_world_loaded
     from sim.adapter import SimAdapter
 
+    # Every file the run reads is read and checked before the first append, so a broken one
+    # leaves the log as it was: the scenario, the rules, then the world (checked by ensure_world_loaded).
     adapter = SimAdapter.from_scenario(case.scenario, seed=case.seed)
+    rules = rules or RecoveryRules.load()
     # What a what-if replay needs to re-create this run (orchestrator.replay), after the world it starts from.
     ensure_world_loaded(store)
     store.append(

@@ -167,19 +167,57 @@ def test_a_narrative_with_several_rules_lets_table_1_choose(ontology_copy):
 
 def test_a_rule_naming_an_unknown_strategy_is_an_error_naming_the_rule(ontology_copy):
     _edit_rules(ontology_copy, "amr:recommendsStrategy amr:IgnoreFailure .", "amr:recommendsStrategy amr:Pray .")
-    with pytest.raises(OntologyError, match=r"rules.ttl: rule Table1Rule6: Pray is not an amr:RecoveryStrategy"):
+    with pytest.raises(
+        OntologyError, match=r"rules.ttl:55: rule Table1Rule6: Pray is not an amr:RecoveryStrategy"
+    ) as info:
+        RecoveryRules.load([ontology_copy])
+    assert "amr:Pray is declared in none of the files loaded (amrorch.ttl," in str(info.value)
+
+
+def test_a_strategy_mistyped_in_another_file_is_blamed_where_it_is_declared(ontology_copy):
+    # The rule is right; the strategy's own declaration (another file) has the wrong class.
+    (ontology_copy / "strategies.ttl").write_text(
+        "@prefix amr: <https://w3id.org/amrorch/ontology#> .\n"
+        "@prefix owl: <http://www.w3.org/2002/07/owl#> .\n"
+        "\n"
+        "amr:Pray a owl:NamedIndividual, amr:RecoverStrategy .\n"
+    )
+    _edit_rules(ontology_copy, "amr:recommendsStrategy amr:IgnoreFailure .", "amr:recommendsStrategy amr:Pray .")
+    with pytest.raises(OntologyError) as info:
+        RecoveryRules.load([ontology_copy])
+    message = str(info.value)
+    assert message.startswith(f"{ontology_copy / 'rules.ttl'}:55: rule Table1Rule6: Pray is not")
+    assert (
+        f"amr:Pray is declared at {ontology_copy / 'strategies.ttl'}:4 as NamedIndividual, RecoverStrategy" in message
+    )
+
+
+def test_rules_loaded_without_the_file_declaring_strategies_say_so(ontology_copy):
+    with pytest.raises(OntologyError) as info:
+        RecoveryRules.load([ontology_copy / "rules.ttl", ontology_copy / "failrecont.ttl"])
+    assert "is declared in none of the files loaded (rules.ttl, failrecont.ttl)" in str(info.value)
+
+
+def test_a_rule_file_with_a_syntax_error_names_its_line(ontology_copy):
+    _edit_rules(ontology_copy, "amr:ruleTable 1 ; amr:ruleNumber 6 ;", "amr:ruleTable 1 ; amr:ruleNumber 6 ;;; ]")
+    with pytest.raises(OntologyError, match=r"rules.ttl:53: Turtle syntax error"):
         RecoveryRules.load([ontology_copy])
 
 
 def test_two_rules_with_the_same_number_are_an_error(ontology_copy):
     _edit_rules(ontology_copy, "amr:ruleTable 2 ; amr:ruleNumber 11 ;", "amr:ruleTable 2 ; amr:ruleNumber 10 ;")
-    with pytest.raises(OntologyError, match="Table2Rule10 and Table2Rule11 are both Table 2, rule 10"):
+    with pytest.raises(
+        OntologyError,
+        match=r"rules.ttl:121: rules Table2Rule10 and Table2Rule11 are both Table 2, rule 10 \(Table2Rule10 at .*rules.ttl:113\)",
+    ):
         RecoveryRules.load([ontology_copy])
 
 
 def test_a_table_1_condition_outside_its_status_class_is_an_error(ontology_copy):
     _edit_rules(ontology_copy, "amr:whenTaskPriority amr:HighPriority", "amr:whenTaskPriority amr:TightSchedule")
-    with pytest.raises(OntologyError, match="rule Table1Rule1: TightSchedule is not a subclass of amr:Priority"):
+    with pytest.raises(
+        OntologyError, match=r"rules.ttl:24: rule Table1Rule1: TightSchedule is not a subclass of amr:Priority"
+    ):
         RecoveryRules.load([ontology_copy])
 
 
