@@ -56,12 +56,12 @@ def test_a_world_without_locations_or_robots_is_refused(tmp_path):
 
 def test_a_mission_on_a_broken_scenario_writes_nothing(tmp_path):
     scenario = tmp_path / "broken.yaml"
-    lab = data_path("domains", "lab", "case_4_1.yaml").read_text(encoding="utf-8")
-    scenario.write_text(lab + "\nrobots: [{name: idmind, start: nowhere_at_all}]\n", encoding="utf-8")
+    base = data_path("domains", "lab", "scenario.yaml")
+    scenario.write_text(f"name: broken\nbase: {base}\nrobots: [{{name: idmind, start: nowhere_at_all}}]\n")
     case = case_4_1()
     case = type(case)(**{**case.__dict__, "scenario": str(scenario)})
     with open_store(f"sqlite:///{tmp_path / 'log.db'}") as store:
         with pytest.raises(ScenarioError) as info:
             run_case(case, store)
-        assert str(info.value).startswith(f"{scenario}:")
+        assert str(info.value).startswith(f"{scenario}:3:") and "nowhere_at_all" in str(info.value)
         assert store.last_position() == 0
