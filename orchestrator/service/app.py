@@ -160,10 +160,15 @@ async def _validation_failed(_request: Request, exc: RequestValidationError) -> 
 
 def create_app(service: ServiceState) -> FastAPI:
     """The API over `service` (see module docstring); OpenAPI at /openapi.json, docs at /docs."""
-    app = FastAPI(title="amrorch", version="1", summary="Orchestrate AMR missions over an event log.")
+    app = FastAPI(
+        title="amrorch",
+        version="1",
+        summary="Orchestrate AMR missions over an event log.",
+        max_body_size=service.max_body_bytes,
+    )
     app.router.route_class = StrictJSONRoute
     app.add_exception_handler(RequestValidationError, _validation_failed)  # type: ignore[arg-type]
-    add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=service.max_body_bytes)
+    add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=None)
     store, board = service.store, service.board
     guarded = (401,) if service.token else ()
 

@@ -48,11 +48,15 @@ class BearerToken:
 
 
 def add_guards(
-    app: Starlette, *, token: str = "", cors_origins: Sequence[str] = (), max_body_bytes: int = MAX_BODY_BYTES
+    app: Starlette, *, token: str = "", cors_origins: Sequence[str] = (), max_body_bytes: int | None = MAX_BODY_BYTES
 ) -> None:
-    """Put the size limit, the bearer token (when set) and CORS for `cors_origins` (when any) before `app`."""
+    """Put the size limit, the bearer token (when set) and CORS for `cors_origins` (when any) before `app`.
+
+    `max_body_bytes=None` leaves the limit to the app (FastAPI's own `max_body_size`, whose 413 is JSON).
+    """
     # Starlette runs the middleware added last first.
-    app.add_middleware(RequestBodyLimitMiddleware, max_body_size=max_body_bytes)
+    if max_body_bytes is not None:
+        app.add_middleware(RequestBodyLimitMiddleware, max_body_size=max_body_bytes)
     if token:
         app.add_middleware(BearerToken, token=token)
     if cors_origins:

@@ -136,7 +136,11 @@ def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
         422: "A field is missing, malformed or names nothing the world model knows",
         503: "Unavailable for now; retry (see Retry-After when given)",
     }
-    return {
+    out: dict[int | str, dict[str, Any]] = {
         status: {"model": ProblemsOut if status == 422 else ErrorOut, "description": described[status]}
         for status in statuses
     }
+    if 413 in out:
+        # Refused by its Content-Length before the app reads it, the answer is Starlette's plain text.
+        out[413]["content"] = {"text/plain": {"schema": {"type": "string"}}}
+    return out

@@ -28,7 +28,12 @@ def _world(tmp_path: Path, old: str, new: str) -> Path:
     ("old", "new", "where", "message"),
     [
         ("on:box_1 a on:box ;", "on:box_1 a on:box ;;; <<", ":83:", "invalid Turtle"),
-        ('amr:xCoordinate "8.0"^^xsd:decimal', 'amr:xCoordinate "eight"', ":35:", "xCoordinate 'eight' is not a number"),
+        (
+            'amr:xCoordinate "8.0"^^xsd:decimal',
+            'amr:xCoordinate "eight"',
+            ":35:",
+            "xCoordinate 'eight' is not a number",
+        ),
     ],
     ids=["syntax", "number"],
 )
