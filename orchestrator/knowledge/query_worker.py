@@ -18,9 +18,8 @@ import itertools
 import math
 import multiprocessing
 import threading
-import time
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -183,6 +182,7 @@ class QueryWorker:
         self._slots = itertools.count()
         self._slot = threading.local()
         self._pool: ThreadPoolExecutor | None = None
+        self._futures: set[Future] = set()
         #: Counters for metrics and tests.
         self.restarts = 0
         self.timeouts = 0
@@ -263,6 +263,8 @@ class QueryWorker:
                 self._pool = ThreadPoolExecutor(self.concurrency, "amrorch-sparql", initializer=self._take_slot)
             pool = self._pool
         future = pool.submit(via or self.execute, request)
+        with self._admit_lock:
+            self._futures.add(future)
         future.add_done_callback(self._release)
         return future
 
@@ -278,9 +280,10 @@ class QueryWorker:
     def _take_slot(self) -> None:
         self._slot.index = next(self._slots)
 
-    def _release(self, _future: Future) -> None:
+    def _release(self, future: Future) -> None:
         with self._admit_lock:
             self._in_flight -= 1
+            self._futures.discard(future)
 
     def run(self, query: str, fmt: str | ResultPreference = "json", dataset: Dataset | None = None) -> QueryOutput:
         """Submit and wait: the serialised answer, or the error the query met."""
@@ -324,12 +327,11 @@ class QueryWorker:
         """Refuse new queries, drop the waiting ones, give running ones `grace` seconds, then stop the child."""
         with self._admit_lock:
             self._closed = True
-            pool = self._pool
+            pool, running = self._pool, list(self._futures)
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
-        deadline = time.monotonic() + grace
-        while self._in_flight and time.monotonic() < deadline:
-            time.sleep(0.02)
+        if running and grace > 0:
+            wait(running, timeout=grace)
         with self._child_lock:
             child, self._child = self._child, None
         if child is not None:

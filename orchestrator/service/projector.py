@@ -26,7 +26,7 @@ from pathlib import Path
 
 import httpx
 
-from orchestrator.errors import StoreError
+from orchestrator.errors import OrchestratorError, StoreError
 from orchestrator.knowledge.query_worker import QueryRequest, QueryWorker
 from orchestrator.knowledge.sparql import (
     NotAcceptable,
@@ -101,8 +101,15 @@ class ProjectorRole:
             if taken:
                 self.epoch = taken[0].lease.epoch
                 log.info("projector.taken", lease=self.name, holder=self.holder, epoch=self.epoch)
-                # Fold the log now rather than in the first query's time.
-                self.worker.start()
+                # Fold the log now rather than in the first query's time, off the renewal's path
+                # (a child's start takes longer than a short lease).
+                threading.Thread(target=self._warm_up, name="amrorch-projector-warm-up", daemon=True).start()
+
+    def _warm_up(self) -> None:
+        try:
+            self.worker.start()
+        except OrchestratorError as exc:  # the next query starts it again and reports the problem
+            log.warning("projector.warm_up_failed", lease=self.name, error=str(exc))
 
     def release(self) -> None:
         with self._lock:

@@ -54,10 +54,11 @@ def test_table_format_prints_prefixed_names_and_a_row_count(lab) -> None:
 
 
 def test_construct_answers_rdf(lab) -> None:
-    out = run_query(
-        lab, "CONSTRUCT { ?c on:hasLocation on:warehouse_2 } WHERE { ?c on:hasLocation on:warehouse_2 }", "json"
-    )
+    construct = "CONSTRUCT { ?c on:hasLocation on:warehouse_2 } WHERE { ?c on:hasLocation on:warehouse_2 }"
+    out = run_query(lab, construct, "ntriples")
     assert out.media_type == "application/n-triples" and out.body.count(b"\n") == 5
+    linked = run_query(lab, construct, "json")  # `json` of a graph is JSON-LD
+    assert linked.media_type == "application/ld+json" and len(json.loads(linked.body)) == 5
 
 
 @pytest.mark.parametrize(
