@@ -93,8 +93,12 @@ def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None 
     from orchestrator.knowledge.bootstrap import ensure_world_loaded
     from sim.scenario import load_scenario
 
+    # Every file the run reads is read and checked before the first append, so a broken one
+    # leaves the log as it was: the scenario, the rules, then the world (checked by ensure_world_loaded).
+    scenario = load_scenario(case.scenario)
+    rules = rules or RecoveryRules.load()
     ensure_world_loaded(store)
-    world = WorldHost.start(store, load_scenario(case.scenario), case.seed, pace=0.0, source=str(case.scenario))
+    world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=str(case.scenario))
     loop = Lockstep(
         store,
         world,
