@@ -37,6 +37,7 @@ SCANNED = [
     "orchestrator/service/goals.py",
     "orchestrator/service/views.py",
     "orchestrator/service/answers.py",
+    "orchestrator/service/schemas.py",
     "sim",
 ]
 
@@ -57,6 +58,8 @@ SHELL = {
     "orchestrator/service/metrics.py": "Prometheus counters, read-model refresh pacing",
     "orchestrator/service/projector.py": "the projector role's lease and forwarding",
     "orchestrator/service/server.py": "process lifecycle: threads, signals, child workers",
+    "orchestrator/service/guards.py": "CORS, bearer token, request-size limit before every route",
+    "orchestrator/service/openapi.py": "the OpenAPI document, enums of the world model's names",
     "orchestrator/service/fleet_views.py": "live poses for screens (5 Hz frames on the event stream), no history",
 }
 

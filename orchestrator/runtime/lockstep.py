@@ -26,7 +26,7 @@ from orchestrator.planning import Planner
 from orchestrator.runtime.appends import commit
 from orchestrator.runtime.driver import MissionDriver
 from orchestrator.runtime.scripts import Script
-from orchestrator.runtime.world_host import WorldHost
+from orchestrator.runtime.world import World
 from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent
 from orchestrator.vocabulary import mission_stream
 
@@ -77,7 +77,7 @@ TickFailed = Callable[[MissionDriver, Exception], None]
 
 
 class Lockstep:
-    """Steps a WorldHost (when this process owns the world) and MissionDrivers together (see module docstring).
+    """Steps a World (when this process owns it) and MissionDrivers together (see module docstring).
 
     The same loop serves the case studies and what-if (in memory or on a log of their
     own) and a daemon's worker, which plugs in fenced, retried writes (`writer`) and
@@ -87,7 +87,7 @@ class Lockstep:
     def __init__(
         self,
         store: EventStore,
-        world: WorldHost | None,
+        world: World | None,
         *,
         tick_period: float = 0.1,
         script: Script | None = None,

@@ -44,6 +44,7 @@ from orchestrator.runtime.claims import WORLD_LEASE, Claims, default_claims, mis
 from orchestrator.runtime.driver import MissionDriver
 from orchestrator.runtime.fold import fold_mission, mission_log
 from orchestrator.runtime.lockstep import Lockstep
+from orchestrator.runtime.world import World, WorldFactory
 from orchestrator.runtime.world_host import LiveFleet, WorldHost, WorldSettings
 from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
 from orchestrator.store.live import LiveTable
@@ -145,6 +146,7 @@ class FleetWorker:
         planner: Planner | None = None,
         rules: RecoveryRules | None = None,
         wall: Callable[[], float] = time.monotonic,
+        world_factory: WorldFactory | None = None,
     ) -> None:
         self.store = store
         self.source = source
@@ -160,6 +162,8 @@ class FleetWorker:
         self.planner = planner
         self.rules = rules
         self.wall = wall
+        #: Makes this worker's world when it takes the world's lease (default: the simulator of `source`).
+        self.world_factory: WorldFactory = world_factory or self._simulated_world
         self.stats = WorkerStats()
         self.held: dict[str, Fence | None] = {}
         self._known: dict[str, _Known] = {}
@@ -179,7 +183,7 @@ class FleetWorker:
         self._published = -1e9
 
     @property
-    def world(self) -> WorldHost | None:
+    def world(self) -> World | None:
         """The world this worker hosts (None: another worker owns it, or no one yet)."""
         return self.loop.world
 
@@ -303,43 +307,43 @@ class FleetWorker:
     # -- the world ------------------------------------------------------------------------
 
     def _take_world(self) -> None:
-        from sim.scenario import load_scenario
-
         fence = self.claims.take(self.worker_id, [WORLD_LEASE], 1)
         if WORLD_LEASE not in fence:
             return
         with self._held_lock:
             self.held[WORLD_LEASE] = fence[WORLD_LEASE]
-        scenario = load_scenario(self.source.scenario)
         started = time.perf_counter()
         try:
-            world = self._make_world(scenario, fence[WORLD_LEASE])
+            world = self.world_factory(self.store, fence[WORLD_LEASE])
         except FencingError as exc:  # it took too long and another worker has the world now
             self._lost(WORLD_LEASE, str(exc))
             return
-        how = "resumed" if world.resumed else "started"
-        self._install_world(world, how, started)
+        self._install_world(world, "resumed" if world.resumed else "started", started)
 
-    def _make_world(self, scenario, fence: Fence | None) -> WorldHost:
+    def _simulated_world(self, store: EventStore, fence: Fence | None) -> WorldHost:
+        """The default world: the simulator of `source`, taken up where the log left it, else started."""
+        from sim.scenario import load_scenario
+
+        scenario = load_scenario(self.source.scenario)
         try:
             return WorldHost.resume(
-                self.store, scenario, pace=self.pace, source=self.source.scenario, host=self.worker_id,
+                store, scenario, pace=self.pace, source=self.source.scenario, host=self.worker_id,
                 fence=fence, settings=self.settings, live=self.live,
             )  # fmt: skip
         except OrchestratorError as exc:
             if "holds no world" not in str(exc):
                 raise
         return WorldHost.start(
-            self.store, scenario, self.source.seed, pace=self.pace, source=self.source.scenario,
+            store, scenario, self.source.seed, pace=self.pace, source=self.source.scenario,
             host=self.worker_id, fence=fence, settings=self.settings, live=self.live,
         )  # fmt: skip
 
-    def _install_world(self, world: WorldHost, how: str, started: float) -> None:
+    def _install_world(self, world: World, how: str, started: float) -> None:
         # The world takes up the log from where it has read; the loop's clock is the world's from now on.
         self.loop.world = world
         self.loop.now = world.now if not self._clocked else max(world.now, self.loop.now)
         if world.now < self.loop.now:
-            world.fleet.run_until(self.loop.now)  # missions ticked on a published clock ahead of the log
+            world.catch_up_to(self.loop.now)  # missions ticked on a published clock ahead of the log
         self._clocked = True
         self.stats.world_owner = True
         self._pace_anchor = None

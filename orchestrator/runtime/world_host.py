@@ -229,6 +229,11 @@ class WorldHost:
     def now(self) -> float:
         return self.fleet.now
 
+    def catch_up_to(self, t: float) -> None:
+        """Run the simulation on to `t` with no new command (the next step records what happened)."""
+        if t > self.fleet.now:
+            self.fleet.run_until(t)
+
     # -- one step ----------------------------------------------------------------------
 
     def step_to(self, t: float, records: Iterable[RecordedEvent] | None = None) -> None:

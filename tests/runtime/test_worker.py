@@ -156,3 +156,39 @@ def test_a_help_request_nobody_answers_times_out_and_the_mission_goes_on(tmp_pat
     assert timed_out[0].sim_time - asked[0].sim_time == pytest.approx(30.0, abs=0.11)
     assert all(r.identical for r in verify(store))
     store.close()
+
+
+class _OnlyTheProtocol:
+    """A world that offers nothing but `runtime.world.World`: the worker must need nothing else."""
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        self.steps = 0
+
+    position = property(lambda self: self._inner.position)
+    resumed = property(lambda self: self._inner.resumed)
+    now = property(lambda self: self._inner.now)
+
+    def step_to(self, t, records=None):
+        self.steps += 1
+        self._inner.step_to(t, records)
+
+    def catch_up_to(self, t):
+        self._inner.catch_up_to(t)
+
+
+def test_the_worker_drives_any_world_its_factory_makes(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="m_bridge")), PolicyConfigured())
+    made: list[_OnlyTheProtocol] = []
+
+    def bridge(store, fence):
+        made.append(_OnlyTheProtocol(worker._simulated_world(store, fence)))
+        return made[-1]
+
+    worker = FleetWorker(store, LAB, pace=0.0, world_factory=bridge)
+    _until(worker, lambda: _ended(store, "m_bridge"))
+    assert len(made) == 1 and made[0].steps > 0 and worker.world is made[0]
+    assert store.read_stream("mission-m_bridge")[-2].event_type == "MissionCompleted"
+    assert all(r.identical for r in verify(store))
+    store.close()
