@@ -108,6 +108,7 @@ def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
     out: list[LogLine] = []
     versions: dict[str, int] = {}
     commands: dict[str, int] = {}  # command id -> line of its last use
+    command_streams: dict[str, set[str]] = {}  # command id -> the streams its append wrote
     for n, text in enumerate(lines, start=1):
         parsed = _parse_line(text, n, source)
         expected = versions.get(parsed.stream, 0) + 1
@@ -125,15 +126,21 @@ def parse_lines(lines: Iterable[str], source: str) -> list[LogLine]:
         command = parsed.metadata.get("command_id")
         if command is not None:
             last = commands.get(command)
-            if last is not None and (
-                last != n - 1 or out[-1].stream != parsed.stream or _append_key(out[-1]) != _append_key(parsed)
-            ):
+            if last is not None and (last != n - 1 or _append_key(out[-1]) != _append_key(parsed)):
                 raise LogFileError(
                     source,
                     n,
                     f"command_id {command!r} was used for another append (line {last}); a command appends once",
                 )
+            if last is not None and out[-1].stream != parsed.stream and parsed.stream in command_streams[command]:
+                raise LogFileError(
+                    source,
+                    n,
+                    f"command_id {command!r} appends to {parsed.stream!r} twice, with another stream between: "
+                    "one append writes each stream's events together",
+                )
             commands[command] = n
+            command_streams.setdefault(command, set()).add(parsed.stream)
         out.append(parsed)
     return out
 
@@ -223,7 +230,8 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
     The store must be empty or hold a prefix of the file (e.g. the lab world that
     `amrorch db upgrade` loads): those lines are skipped. Otherwise LogFileError at the
     first line that differs, before anything is written. Consecutive lines of one stream
-    with the same correlation and command id go in one append.
+    with the same correlation id go in one append, and consecutive lines of one command id
+    (on any streams) in one atomic `append_batch`, as they were written.
     """
     existing = store.read_all(1, len(lines) + 1, decode=False)
     if len(existing) > len(lines):
@@ -253,14 +261,16 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
             mission = head.metadata.get("correlation_id")
             lease = f"{MISSION_LEASE}{mission}" if mission else WORLD_LEASE
             fence = leases.restore(lease, head.metadata["epoch"])
-        positions = store.append(
-            head.stream,
-            [NewEvent(x.event, x.sim_time, x.metadata.get("causation_id")) for x in batch],
-            head.version - 1,
-            head.metadata.get("command_id"),
+        items: list[tuple[str, int, list[NewEvent]]] = []
+        for line in batch:
+            if not items or items[-1][0] != line.stream:
+                items.append((line.stream, line.version - 1, []))
+            items[-1][2].append(NewEvent(line.event, line.sim_time, line.metadata.get("causation_id")))
+        written = store.append_batch(
+            items, fence=fence, command_id=head.metadata.get("command_id"),
             correlation_id=head.metadata.get("correlation_id"),
-            fence=fence,
-        )
+        )  # fmt: skip
+        positions = [p for stream_positions in written for p in stream_positions]
         if positions != [x.line for x in batch]:
             raise StoreError(
                 f"{source}:{head.line}: {store.url_for_display} stored lines {head.line}-"
@@ -272,9 +282,13 @@ def import_lines(store: EventStore, lines: Sequence[LogLine], source: str) -> in
 
 
 def _batches(lines: Sequence[LogLine]) -> Iterator[list[LogLine]]:
+    """Consecutive lines one append wrote: one stream's with the same keys, or every stream's of one command."""
     batch: list[LogLine] = []
     for line in lines:
-        if batch and (line.stream != batch[0].stream or _append_key(line) != _append_key(batch[0])):
+        one_command = line.metadata.get("command_id") is not None
+        if batch and (
+            (line.stream != batch[0].stream and not one_command) or _append_key(line) != _append_key(batch[0])
+        ):
             yield batch
             batch = []
         batch.append(line)

@@ -83,7 +83,7 @@ ROBOT_PARAMS = (
 def shipped_scenarios() -> list[str]:
     """Names accepted by `load_scenario` besides paths."""
     folder = data_path("domains", "lab")
-    names = ["lab"] + sorted(p.stem for p in folder.glob("case_*.yaml"))
+    names = ["lab", "warehouse"] + sorted(p.stem for p in folder.glob("case_*.yaml"))
     return names
 
 
@@ -92,8 +92,8 @@ def resolve_scenario(name_or_path: str) -> Path:
     path = Path(name_or_path)
     if path.is_file():
         return path
-    if name_or_path == "lab":
-        return data_path("domains", "lab", "scenario.yaml")
+    if name_or_path in ("lab", "warehouse"):
+        return data_path("domains", name_or_path, "scenario.yaml")
     shipped = data_path("domains", "lab", f"{name_or_path}.yaml")
     if "/" not in name_or_path and shipped.is_file():
         return shipped

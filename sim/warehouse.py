@@ -4,6 +4,8 @@
 code (no files): docks on a grid in the west bay (2.4 m apart, so robots can
 pass between docked ones), racks east of it, drop stations along the south wall, an
 operator at every pick and drop location, and enough boxes for an hour of orders.
+`ops/tools/make_warehouse.py` writes it as the shipped scenario `warehouse`
+(`domains/warehouse/`), which `fleet.source = "sim:warehouse"` runs.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ def generate_warehouse(robots: int, boxes_per_pick: int = 200) -> tuple[Occupanc
     if not 1 <= robots <= 50:
         raise ValueError(f"the generated warehouse has docks for 1..50 robots, asked for {robots}")
     locations: dict[str, Location] = {}
-    for i in range(50):
+    for i in range(robots):  # a dock a robot: docks nobody uses would only lengthen every plan
         col, row = divmod(i, 10)
         locations[f"dock_{i + 1}"] = Location(
             f"dock_{i + 1}", "dock", Pose(1.5 + DOCK_SPACING * col, 2.5 + DOCK_SPACING * row, 0.0)

@@ -196,3 +196,20 @@ def test_a_log_written_by_leased_workers_imports_with_its_epochs(tmp_path, sqlit
     assert result.exit_code == 0, result.output
     with open_store(sqlite_url) as store:
         assert [(r.stream_id, r.metadata) for r in store.read_all(decode=False)] == written
+
+
+def test_a_command_that_writes_a_stream_twice_with_another_between_is_refused(tmp_path, sqlite_url):
+    lines = golden_lines(GOLDEN)
+    objs = [json.loads(t) for t in lines]
+    n = next(
+        i for i in range(1, len(objs) - 1) if objs[i - 1]["stream"] == objs[i + 1]["stream"] != objs[i]["stream"]
+    )  # lines n, n+1, n+2 (1-based): streams A, B, A
+
+    def same_append(o):
+        o["metadata"] = {"command_id": "c2"}
+
+    for k in (n, n + 1, n + 2):
+        lines = _mutate(lines, k, same_append)
+    result = runner.invoke(app, ["events", "import", str(_write(tmp_path, lines)), "--db", sqlite_url])
+    assert result.exit_code == 2 and f":{n + 2}: command_id 'c2' appends to" in result.output
+    assert _events(sqlite_url) <= 1  # nothing of the file (the lab world of `db upgrade` at most)

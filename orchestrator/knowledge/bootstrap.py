@@ -74,16 +74,17 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def ensure_world_loaded(store: EventStore, path: Path | None = None) -> int | None:
-    """Append WorldLoaded(lab) to an empty `world` stream; its position, or None if it had events.
+def ensure_world_loaded(store: EventStore, path: Path | None = None, *, world: WorldLoaded | None = None) -> int | None:
+    """Append WorldLoaded to an empty `world` stream; its position, or None if it had events.
 
-    The file (default: the shipped lab world) is checked first (`world_event`): a broken one raises
+    `world` is the event to load (a fleet's, `knowledge.scenario_world.world_for_scenario`), else
+    the file at `path` (default: the shipped lab world) is checked first (`world_event`): a broken one raises
     ConfigurationError and nothing is appended. Idempotent: the command id makes a repeated or
     concurrent call write nothing.
     """
     if store.stream_version(WORLD_STREAM) != NO_STREAM:
         return None
-    event = world_event(path or lab_world_path(), "lab")
+    event = world if world is not None else world_event(path or lab_world_path(), "lab")
     try:
         positions = store.append(WORLD_STREAM, [event], NO_STREAM, LOAD_COMMAND_ID, correlation_id=None, sim_time=0.0)
     except ConcurrencyError:

@@ -33,6 +33,7 @@ from orchestrator.events import (
     WorkerStopped,
 )
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
+from orchestrator.knowledge.scenario_world import world_for_scenario
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
@@ -254,7 +255,8 @@ class FleetWorker:
         """Renew the leases, drop what was lost, take the world if it is free, take up eligible missions."""
         self._beat = self.wall()
         if not self._loaded:
-            ensure_world_loaded(self.store)  # idempotent: the first worker on an empty log loads the lab
+            # Idempotent: the first worker on an empty log loads the fleet's world model.
+            ensure_world_loaded(self.store, world=world_for_scenario(self.source.scenario))
             self._loaded = True
         self._renew()
         self._drop_lost()
@@ -293,6 +295,11 @@ class FleetWorker:
 
     def stop_work(self) -> None:
         """Give every lease back (the missions and the world go on elsewhere, from the log)."""
+        if self.loop.world is not None:
+            try:
+                self.loop.world.halt()  # a snapshot: the next owner re-simulates nothing
+            except OrchestratorError as exc:
+                log.warning("world.halt_unrecorded", worker=self.worker_id, error=str(exc))
         self.loop.drivers.clear()
         self.loop.fences.clear()
         self.loop.world = None

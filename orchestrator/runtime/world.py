@@ -36,6 +36,10 @@ class World(Protocol):
         """Go on to sim time `t` without new commands (missions ticked on a clock ahead of the log)."""
         ...
 
+    def halt(self) -> None:
+        """The owner stops in good order: record what the next owner needs to take over quickly."""
+        ...
+
 
 #: Makes the world of a worker that has just taken the world's lease (its fence).
 WorldFactory = Callable[[EventStore, "Fence | None"], World]

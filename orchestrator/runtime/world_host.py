@@ -11,6 +11,12 @@ robot's action was taken up or ended in the step, when it docks, undocks or lose
 its localisation, and every `pose_every` sim seconds while it moves -- never once
 per control step. Every step's poses go to a `LiveFleet` (memory only) for the
 fleet views and the event stream. The host never decides anything for a mission.
+
+Every `snapshot_every` sim seconds (and at `halt`) the step also records a
+WorldSnapshot: the simulator's full state and the host's own, from which `resume`
+restores a world of any age and re-simulates only what came after it. A step whose
+write failed (the database away) keeps its events and writes them first next time,
+under the same command id, so nothing the world did is lost or written twice.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from orchestrator.events import (
     Event,
     InventoryChanged,
     ObservationRecorded,
+    WorldSnapshot,
     WorldStarted,
 )
 from orchestrator.fmath import numeric_stack
@@ -35,9 +42,11 @@ from orchestrator.log import get_logger
 from orchestrator.robot import SOFTWARE_ERROR, ActionHandle, ActionRejected, ActionStatus, check_action
 from orchestrator.runtime.appends import commit
 from orchestrator.runtime.bus import command_args
+from orchestrator.runtime.world_snapshot import pack, takeover_point, unpack
 from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent
 from orchestrator.vocabulary import HALTED_BY_MISSION, SIMULATION_STREAM, WORLD_STREAM, robot_stream
 from sim.fleet import Fleet, Job
+from sim.gridmap import OccupancyGrid
 from sim.specs import Scenario
 from sim.trace import TraceWriter
 
@@ -127,6 +136,12 @@ class WorldHost:
         self._paths: dict[str, list[list[float]]] = {}
         #: Whether this host took over a world the log already had (`resume`), not a fresh one.
         self.resumed = False
+        self._snapshot_at = fleet.now
+        self._unwritten: list[tuple[str, Event, float, int | None]] = []
+        self._commits = 0  # this host's writes, for their command ids
+        self._host_id = f"world:{position}"
+        self._scenario_source = fleet.scenario.name  # what a snapshot says loads the scenario again
+        self._seed = 0
 
     @classmethod
     def start(
@@ -141,14 +156,17 @@ class WorldHost:
         fence: Fence | None = None,
         settings: WorldSettings | None = None,
         live: LiveFleet | None = None,
+        grid: OccupancyGrid | None = None,
     ) -> WorldHost:
         """A fresh simulation of `scenario`, recorded as WorldStarted and every robot's first pose.
 
-        `source` is what loads the scenario again (a shipped name or a file path; default its name).
+        `source` is what loads the scenario again (a shipped name or a file path; default its name);
+        `grid` the map of a generated scenario (default: the scenario's map file).
         """
-        fleet = Fleet(scenario, seed, trace=TraceWriter())
+        fleet = Fleet(scenario, seed, trace=TraceWriter(), grid=grid)
         started = WorldStarted(source or scenario.name, int(seed), float(pace), numeric_stack(), host)
         world = cls(store, fleet, position=store.last_position(), fence=fence, settings=settings, live=live)
+        world._scenario_source, world._seed = started.scenario, started.seed
         events: list[tuple[str, Event]] = [(SIMULATION_STREAM, started)]
         events += [(robot_stream(name), world._pose_event(name)) for name in sorted(fleet.robots)]
         world._commit(events, fleet.now)
@@ -167,38 +185,54 @@ class WorldHost:
         fence: Fence | None = None,
         settings: WorldSettings | None = None,
         live: LiveFleet | None = None,
+        grid: OccupancyGrid | None = None,
     ) -> WorldHost:
         """Take over the world the log records: re-create the simulation where the log ends, then go on.
 
-        The simulation is re-run from its WorldStarted with every command the log holds
-        taken up at the sim time the world recorded taking it up (ActionAccepted, and the
-        halts it recorded), which gives back the exact state the previous owner had, since
-        the simulator is deterministic; its reports are not written again. Then a
-        WorldStarted with `restored_from` records the new owner, and the world goes on.
-        Raises OrchestratorError when the log holds no world of this scenario.
+        The simulation is restored from the latest WorldSnapshot (or, if the world has
+        none yet, started again from its WorldStarted) and re-run through the commands
+        the log holds after it, each taken up at the sim time the world recorded taking
+        it up (ActionAccepted, and the halts it recorded); since the simulator is
+        deterministic that gives back the exact state the previous owner had, and its
+        reports are not written again. Then a WorldStarted with `restored_from` (the
+        position restored from) records the new owner, and the world goes on. Raises
+        OrchestratorError when the log holds no world of this scenario.
         """
-        records = store.read_all()
-        started = next(
-            (r for r in reversed(records) if isinstance(r.event, WorldStarted) and r.event.restored_from is None), None
-        )
-        if started is None or not isinstance(started.event, WorldStarted):
+        point = takeover_point(store)
+        if point is None:
             raise OrchestratorError(f"{store.url_for_display}: the log holds no world to take over")
-        origin: WorldStarted = started.event
-        if origin.scenario not in (scenario.name, source):
+        if point.scenario not in (scenario.name, source):
             raise OrchestratorError(
-                f"the log's world is scenario {origin.scenario!r}, this worker is configured for {source or scenario.name!r}"
+                f"the log's world is scenario {point.scenario!r}, this worker is configured for {source or scenario.name!r}"
             )
-        fleet = Fleet(scenario, origin.seed, trace=TraceWriter())
-        world = cls(store, fleet, position=started.position, fence=fence, settings=settings, live=live)
+        origin = point.record
+        snapshot = point.snapshot
+        if snapshot is None:
+            fleet = Fleet(scenario, point.seed, trace=TraceWriter(), grid=grid)
+            world = cls(store, fleet, position=origin.position, fence=fence, settings=settings, live=live)
+            after = origin.position
+        else:
+            state = unpack(snapshot.state, f"{store.url_for_display} position {origin.position}")
+            try:
+                fleet = Fleet.restore(scenario, state["fleet"], grid=grid, trace=TraceWriter())
+            except OrchestratorError as exc:
+                raise OrchestratorError(f"the WorldSnapshot at position {origin.position}: {exc}") from None
+            world = cls(store, fleet, position=snapshot.through, fence=fence, settings=settings, live=live)
+            world._load_host_state(state["host"], f"the WorldSnapshot at position {origin.position}")
+            after = snapshot.through
         world.resumed = True
-        world._replay(records, started.position)
-        event = WorldStarted(origin.scenario, origin.seed, float(pace), numeric_stack(), host, started.position)
+        world._scenario_source, world._seed = point.scenario, point.seed
+        world._replay(store.read_all(after + 1), after, applied_from=origin.position)
+        world._snapshot_at = origin.sim_time or 0.0
+        event = WorldStarted(point.scenario, point.seed, float(pace), numeric_stack(), host, origin.position)
+        world._host_id = f"world:{world.position}"
         world._commit([(SIMULATION_STREAM, event)], fleet.now)
         world._publish()
         return world
 
-    def _replay(self, records: Sequence[RecordedEvent], after: int) -> None:
-        """Re-run the simulation through the log's commands (see `resume`), writing nothing."""
+    def _replay(self, records: Sequence[RecordedEvent], after: int, *, applied_from: int) -> None:
+        """Re-run the simulation through the log's commands after position `after` (see `resume`), writing
+        nothing; what the world recorded before `applied_from` (its snapshot) is in the restored state."""
         commands: dict[str, tuple[ActionStarted, int]] = {}
         last_time = self.fleet.now
         for r in records:
@@ -207,6 +241,8 @@ class WorldHost:
             event = r.event
             if isinstance(event, ActionStarted) and event.action_id:
                 commands[event.action_id] = (event, r.position)
+            elif r.position <= applied_from:
+                pass
             elif isinstance(event, ActionAccepted) and event.action_id in commands:
                 self.fleet.run_until(max(self.fleet.now, r.sim_time or 0.0))
                 command, position = commands[event.action_id]
@@ -239,7 +275,7 @@ class WorldHost:
     def step_to(self, t: float, records: Iterable[RecordedEvent] | None = None) -> None:
         """Take up the commands in the log after `position` (`records`, when the caller has read
         them; else the store is read), run the simulation to `t`, and record what happened."""
-        events: list[tuple[str, Event, float, int | None]] = []
+        events, self._unwritten = self._unwritten, []  # a step whose write failed is written first
         self._touched = set()
         for record in self.store.read_all(self.position + 1) if records is None else records:
             if record.position <= self.position:
@@ -250,8 +286,50 @@ class WorldHost:
             self.fleet.run_until(t)
         self._observe(events)
         self._poses(events)
+        if self.fleet.now - self._snapshot_at >= self.settings.snapshot_every - 1e-9:
+            events.append((SIMULATION_STREAM, self._snapshot_event(), self.fleet.now, None))
         self._commit_timed(events)
         self._publish()
+
+    def halt(self) -> None:
+        """Record a WorldSnapshot now (an owner stopping in good order), so the next owner re-runs nothing."""
+        events, self._unwritten = self._unwritten, []
+        self._observe(events)
+        events.append((SIMULATION_STREAM, self._snapshot_event(), self.fleet.now, None))
+        self._commit_timed(events)
+
+    def _snapshot_event(self) -> WorldSnapshot:
+        self._snapshot_at = self.fleet.now
+        state = {"fleet": self.fleet.snapshot(), "host": self._host_state()}
+        return WorldSnapshot(self._scenario_source, self._seed, self.position, pack(state))
+
+    def _host_state(self) -> dict:
+        """What the host keeps beside the simulator: which job answers which mission's action."""
+        running = [
+            [action_id, r.mission_id, r.job.handle.id, r.command_position]
+            for action_id, r in sorted(self._running.items())
+        ]
+        last_pose = {name: [t, docked, localised] for name, (t, docked, localised) in sorted(self._last_pose.items())}
+        return {"running": running, "next_handle": self._next_handle, "last_pose": last_pose}
+
+    def _load_host_state(self, state: dict, where: str) -> None:
+        jobs = {job.handle.id: job for job in self.fleet.jobs.values()}
+        try:
+            for action_id, mission_id, handle_id, command_position in state["running"]:
+                job = jobs.get(int(handle_id))
+                if job is None:
+                    raise OrchestratorError(
+                        f"{where}: action {action_id!r} names fleet job {handle_id}, which it lacks"
+                    )
+                self._running[str(action_id)] = _Running(job, str(mission_id), str(action_id), int(command_position))
+                self._by_handle[int(handle_id)] = str(action_id)
+            self._next_handle = int(state["next_handle"])
+            self._last_pose = {
+                str(name): (float(t), bool(docked), bool(localised))
+                for name, (t, docked, localised) in state["last_pose"].items()
+            }
+        except (KeyError, TypeError, ValueError) as exc:
+            raise OrchestratorError(f"{where}: the host's part of the snapshot is malformed ({exc!r})") from None
 
     def _command(self, event: Event | None, position: int, out: list) -> None:
         if isinstance(event, ActionStarted) and event.action_id:
@@ -294,7 +372,8 @@ class WorldHost:
         trace = self.fleet.trace
         assert trace is not None
         new = trace.records[self._trace_seen :]
-        self._trace_seen = len(trace.records)
+        trace.records.clear()  # a daemon runs for days: the trace is read once, then dropped
+        self._trace_seen = 0
         for record in new:
             data = record.data
             if record.kind == "action_finished":
@@ -366,7 +445,17 @@ class WorldHost:
         batches: dict[str, list[NewEvent]] = {}
         for stream, event, at, cause in events:
             batches.setdefault(stream, []).append(NewEvent(event, sim_time=at, causation_id=cause))
-        commit(self.store, batches, fence=self.fence, correlation_id=None)
+        self._unwritten = events
+        # One command id a write: retried after a lost answer, it is not written twice.
+        commit(
+            self.store,
+            batches,
+            fence=self.fence,
+            correlation_id=None,
+            command_id=f"{self._host_id}:{self._commits + 1}",
+        )
+        self._unwritten = []
+        self._commits += 1
 
     def _publish(self) -> None:
         fleet = self.fleet

@@ -28,6 +28,7 @@ from prometheus_client import CollectorRegistry
 
 from orchestrator.errors import ConfigurationError, OrchestratorError
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
+from orchestrator.knowledge.scenario_world import world_for_scenario
 from orchestrator.knowledge.projection import projection_path
 from orchestrator.knowledge.query_worker import QueryWorker
 from orchestrator.knowledge.world import WorldModel
@@ -88,7 +89,7 @@ def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     store = open_store(config.database.url)
     try:
-        ensure_world_loaded(store)
+        ensure_world_loaded(store, world=world_for_scenario(config.fleet.scenario))
         build_worker(store, config, worker_id).run(stop)
     finally:
         store.close()
@@ -167,9 +168,9 @@ class Daemon:
         self.stop = threading.Event()
         self.registry = CollectorRegistry()
         self.store = TimedStore(open_store(config.database.url), append_histogram(self.registry))
-        ensure_world_loaded(self.store)
-        self.board = MissionBoard()
         check_scenario(config.fleet.scenario)
+        ensure_world_loaded(self.store, world=world_for_scenario(config.fleet.scenario))
+        self.board = MissionBoard()
         self.live = LiveFleet()
         self.worker = None
         if config.workers.count:

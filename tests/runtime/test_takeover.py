@@ -19,19 +19,19 @@ from orchestrator.runtime.cases import CaseStudy, case_4_1, case_4_2
 from orchestrator.runtime.fold import fold_mission, mission_log
 from orchestrator.runtime.lockstep import Lockstep
 from orchestrator.runtime.scripts import Script
-from orchestrator.runtime.world_host import WorldHost
+from orchestrator.runtime.world_host import WorldHost, WorldSettings
 from orchestrator.store import open_store
 from orchestrator.vocabulary import SIMULATION_STREAM
 from sim.scenario import load_scenario
 
 
-def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = ()) -> list[str]:
+def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = (), settings: WorldSettings | None = None) -> list[str]:
     """The log of `case` run in lockstep, taken over from the log at each sim time of `cuts`."""
     with open_store(url) as store:
         ensure_world_loaded(store)
         scenario = load_scenario(case.scenario)
         script = Script(case.inputs, case.responders)  # the outside world: it does not die with the orchestrator
-        world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=case.scenario)
+        world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=case.scenario, settings=settings)
         loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=script)
         loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
         for cut in cuts:
@@ -40,7 +40,7 @@ def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = ()) -> list[str]:
                 break
             now = loop.now
             # The process dies: its world, its drivers and what it had read are gone.
-            world = WorldHost.resume(store, scenario, pace=0.0, source=case.scenario)
+            world = WorldHost.resume(store, scenario, pace=0.0, source=case.scenario, settings=settings)
             loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=script)
             loop.now = now
             records = store.read_all()
@@ -69,11 +69,19 @@ def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = ()) -> list[str]:
         return out
 
 
+SNAPSHOTS = {
+    "no snapshot": WorldSettings(snapshot_every=1e9),  # re-run from the world's start
+    "snapshots": WorldSettings(snapshot_every=3.0),  # restore the latest, re-run what came after it
+    "snapshot at the cut": WorldSettings(snapshot_every=0.05),  # one every step: nothing to re-run
+}
+
+
+@pytest.mark.parametrize("settings", list(SNAPSHOTS.values()), ids=list(SNAPSHOTS))
 @pytest.mark.parametrize("case", [case_4_1, case_4_2], ids=["4.1", "4.2"])
-def test_a_run_taken_over_at_three_points_logs_what_the_uninterrupted_run_logs(case, tmp_path):
-    whole = _run(case(), f"sqlite:///{tmp_path / 'whole.db'}")
+def test_a_run_taken_over_at_three_points_logs_what_the_uninterrupted_run_logs(case, settings, tmp_path):
+    whole = _run(case(), f"sqlite:///{tmp_path / 'whole.db'}", settings=SNAPSHOTS["no snapshot"])
     # Cuts mid-undock, mid-navigation (before 4.2's wall moves) and while an operator loads.
-    cut = _run(case(), f"sqlite:///{tmp_path / 'cut.db'}", cuts=(1.05, 9.95, 40.0))
+    cut = _run(case(), f"sqlite:///{tmp_path / 'cut.db'}", cuts=(1.05, 9.95, 40.0), settings=settings)
     assert len(cut) == len(whole)
     first = next((i for i, (a, b) in enumerate(zip(whole, cut)) if a != b), None)
     assert first is None, f"the taken-over run parts at event {first}: {whole[first]} vs {cut[first]}"
@@ -89,3 +97,18 @@ def test_the_new_world_owner_records_where_it_took_up_the_world(tmp_path):
         before = [r for r in store.read_all(1, started[1].position - 1) if r.stream_id.startswith("robot-")]
     # The simulation is taken up where the world last reported (the missions' clock went on to the cut).
     assert started[1].sim_time == before[-1].sim_time and started[1].sim_time <= 20.1
+
+
+def test_a_new_owner_restores_the_latest_snapshot_and_reads_only_the_log_after_it(tmp_path):
+    url = f"sqlite:///{tmp_path / 'cut.db'}"
+    _run(case_4_1(), url, cuts=(20.0,), settings=WorldSettings(snapshot_every=3.0))
+    with open_store(url) as store:
+        simulation = store.read_stream(SIMULATION_STREAM)
+    snapshots = [r for r in simulation if r.event_type == "WorldSnapshot"]
+    (origin, taken) = [r for r in simulation if r.event_type == "WorldStarted"]
+    before = [s for s in snapshots if s.position < taken.position]
+    # Snapshots every 3 s up to the cut, and the new owner took up the latest of them.
+    assert len(before) >= 6 and all(b.sim_time - a.sim_time < 3.1 for a, b in zip(before, before[1:]))
+    assert taken.event.restored_from == before[-1].position and taken.event.seed == origin.event.seed
+    state = before[-1].event.state
+    assert state["encoding"] == "zlib+base64" and len(state["data"]) < state["bytes"]

@@ -192,3 +192,76 @@ def test_the_worker_drives_any_world_its_factory_makes(tmp_path):
     assert store.read_stream("mission-m_bridge")[-2].event_type == "MissionCompleted"
     assert all(r.identical for r in verify(store))
     store.close()
+
+    def halt(self):
+        self._inner.halt()
+
+
+class _Outages:
+    """The real store, with the database away at chosen writes: before a write lands, and after it
+    landed but before its answer came back (the writer cannot tell which)."""
+
+    def __init__(self, store, before: set[int], after: set[int]) -> None:
+        self._store, self._before, self._after = store, before, after
+        self.writes = 0
+
+    def __getattr__(self, name):
+        return getattr(self._store, name)
+
+    def append_batch(self, items, **kwargs):
+        from orchestrator.errors import StoreUnavailable
+
+        self.writes += 1
+        if self.writes in self._before:
+            raise StoreUnavailable("the database went away (test)")
+        positions = self._store.append_batch(items, **kwargs)
+        if self.writes in self._after:
+            raise StoreUnavailable("the answer was lost (test)")
+        return positions
+
+
+def _shift(store, mission_id: str) -> list[tuple]:
+    return [
+        (r.stream_id, r.event_type, r.sim_time, {k: v for k, v in r.payload.items() if k not in ("wall_time", "host")})
+        for r in store.read_all(decode=False)
+        if r.stream_id not in ("system", "simulation") and r.event_type != "WorldLoaded"
+    ]
+
+
+def test_writes_lost_to_a_database_outage_are_retried_and_land_once(tmp_path):
+    logs = []
+    for name, before, after in (("calm", set(), set()), ("outages", {5, 9, 23, 40}, {7, 16, 31})):
+        store = open_store(f"sqlite:///{tmp_path / f'{name}.db'}")
+        flaky = _Outages(store, before, after)
+        accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="m")), PolicyConfigured())
+        worker = FleetWorker(flaky, LAB, pace=0.0)
+        stop = threading.Event()
+        worker.heartbeat()
+        while not _ended(store, "m"):
+            worker._retry(lambda: worker.step(stop))
+        assert worker.stats.store_retries == len(before) + len(after)
+        logs.append(_shift(store, "m"))
+        assert all(r.identical for r in verify(store))
+        store.close()
+    calm, outages = logs
+    assert len(outages) == len(calm) and outages == calm
+
+
+def test_a_world_owner_that_stops_in_good_order_leaves_a_snapshot_the_next_owner_restores(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="m")), PolicyConfigured())
+    first = FleetWorker(store, LAB, pace=0.0)
+    stop = threading.Event()
+    first.heartbeat()
+    while first.stats.sim_time < 25.0:
+        first.step(stop)
+    first.stop_work()
+    (halted,) = [r for r in store.read_stream("simulation") if r.event_type == "WorldSnapshot"][-1:]
+    assert halted.sim_time == pytest.approx(first.stats.sim_time)  # at the halt, not at the last 60 s mark
+    second = FleetWorker(store, LAB, pace=0.0)
+    _until(second, lambda: _ended(store, "m"))
+    taken = [r for r in store.read_stream("simulation") if r.event_type == "WorldStarted"][-1]
+    assert taken.event.restored_from == halted.position and taken.sim_time == halted.sim_time
+    assert store.read_stream("mission-m")[-2].event_type == "MissionCompleted"
+    assert all(r.identical for r in verify(store))
+    store.close()

@@ -1,0 +1,9 @@
+image: map.pgm
+resolution: 0.2
+origin:
+- -0.2
+- -0.2
+- 0.0
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
