@@ -27,7 +27,7 @@ def scenario_yaml(scenario: Scenario, boxes: int) -> str:
         "# The generated warehouse (sim/warehouse.py), written by ops/tools/make_warehouse.py: do not edit by",
         "# hand, run the tool. Rack banks with aisles, pick faces (warehouse), drop stations (workstation),",
         "# a dock a robot in the west bay, an operator at every pick and drop location.",
-        f"name: warehouse",
+        "name: warehouse",
         "map: map.yaml",
         "duration: 28800",
         f"pose_period: {scenario.pose_period}",

@@ -33,8 +33,8 @@ from orchestrator.events import (
     WorkerStopped,
 )
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
-from orchestrator.knowledge.scenario_world import world_for_scenario
 from orchestrator.knowledge.rules import RecoveryRules
+from orchestrator.knowledge.scenario_world import world_for_scenario
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
 from orchestrator.mission.state import MissionOrder

@@ -28,9 +28,9 @@ from prometheus_client import CollectorRegistry
 
 from orchestrator.errors import ConfigurationError, OrchestratorError
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
-from orchestrator.knowledge.scenario_world import world_for_scenario
 from orchestrator.knowledge.projection import projection_path
 from orchestrator.knowledge.query_worker import QueryWorker
+from orchestrator.knowledge.scenario_world import world_for_scenario
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
 from orchestrator.runtime.claims import default_claims

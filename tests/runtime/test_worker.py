@@ -238,7 +238,7 @@ def test_writes_lost_to_a_database_outage_are_retried_and_land_once(tmp_path):
         stop = threading.Event()
         worker.heartbeat()
         while not _ended(store, "m"):
-            worker._retry(lambda: worker.step(stop))
+            worker._retry(lambda w=worker, s=stop: w.step(s))
         assert worker.stats.store_retries == len(before) + len(after)
         logs.append(_shift(store, "m"))
         assert all(r.identical for r in verify(store))
