@@ -367,6 +367,18 @@ class RobotStatusChanged(Event):
 
 @register
 @dataclass(frozen=True, slots=True)
+class ComponentsReserved(Event):
+    """The components a mission's current plan will load, held for it so no other mission plans for them.
+
+    Each replaces the mission's earlier reservation; an empty `components` releases it (the mission ended).
+    """
+
+    mission_id: str
+    components: tuple[str, ...] = ()
+
+
+@register
+@dataclass(frozen=True, slots=True)
 class OperatorResponded(Event):
     """A human answered a request (Fig. 14: confirm, partial quantity, change destination, abort)."""
 

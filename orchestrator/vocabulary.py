@@ -24,6 +24,9 @@ ROBOT_PREFIX = "robot-"
 REPAIR_PLANNER = "amrorch-plan-repair"
 #: ActionFinished.detail of an action the mission halted while it ran; the world reads it as a cancel.
 HALTED_BY_MISSION = "halted by the mission"
+#: ActionFinished.detail prefixes of a move a robot or a person blocked (`sim/robot.py`): they move on,
+#: so the destination is not cut off.
+BLOCKED_BY_MOVABLE = ("blocked by robot ", "blocked by person ")
 
 END_EVENT_TYPES = end_event_types()
 

@@ -316,6 +316,11 @@ def _robot_status(t: _Triples, e: ev.RobotStatusChanged) -> None:
         t.add(t.event, amr("reason"), text(e.reason))
 
 
+def _components_reserved(t: _Triples, e: ev.ComponentsReserved) -> None:
+    for component in e.components:
+        t.add(t.event, amr("component"), on(component))
+
+
 def _policy(t: _Triples, e: ev.PolicyConfigured) -> None:
     t.add(t.event, RDFS_LABEL, text(e.name))
     t.add(t.event, amr("planningAttempts"), integer(e.planning_attempts))
@@ -352,6 +357,7 @@ _MAPPERS: dict[type[ev.Event], Callable[[_Triples, Any], None]] = {
     ev.InventoryChanged: _inventory_changed,
     ev.ObservationRecorded: _observation,
     ev.RobotStatusChanged: _robot_status,
+    ev.ComponentsReserved: _components_reserved,
     ev.PolicyConfigured: _policy,
     ev.WorkerStarted: _worker,
     ev.WorkerHeartbeat: _worker,

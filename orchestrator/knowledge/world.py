@@ -10,16 +10,18 @@ from __future__ import annotations
 
 import functools
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
+from urllib.parse import unquote
 
 from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
 
 from orchestrator import fmath
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
-from orchestrator.knowledge.namespaces import PREFIXES
+from orchestrator.knowledge.namespaces import HIST, PREFIXES
 from orchestrator.knowledge.tbox import world_vocabulary_triples
 from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local_name, on
 from orchestrator.knowledge.world_delta import (
@@ -72,6 +74,10 @@ SELECT ?c ?type ?loc ?expected WHERE {
   OPTIONAL { ?c on:hasLocation ?loc }
   OPTIONAL { ?c amr:expectedLocation ?expected }
 } ORDER BY ?c ?type"""
+
+_MISSION_IRI = HIST + "mission/"
+_RESERVATIONS = """
+SELECT ?c ?m WHERE { ?m amr:reserves ?c } ORDER BY ?c ?m"""
 
 _ROBOT = """
 SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
@@ -174,6 +180,8 @@ class WorldModel:
         # The plan monitor asks for every component each tick, planning and recovery for the locations.
         self._components = _Answer(frozenset({HAS_LOCATION, EXPECTED_LOCATION}))
         self._locations = _Answer(frozenset({X, Y}))
+        # The components answer and the believed location of each, by name, made from it.
+        self._believed: tuple[tuple | None, Mapping[str, str | None]] = (None, MappingProxyType({}))
         # Value replacements not yet written to the graph, by (subject, predicate): a robot's
         # pose arrives several times a second and is rarely read, so only the newest is written.
         self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
@@ -366,6 +374,27 @@ class WorldModel:
             for item in answer
             if (type is None or item.type == type) and (location is None or item.location == location)
         ]
+
+    def reservations(self) -> dict[str, tuple[str, ...]]:
+        """The missions holding each reserved component (`ComponentsReserved`), by component; in log order
+        a later plan may name one an earlier plan holds, so a component can have several holders."""
+        held: dict[str, list[str]] = {}
+        for row in self.query(_RESERVATIONS):
+            held.setdefault(local_name(row["c"]), []).append(unquote(str(row["m"]).removeprefix(_MISSION_IRI)))
+        return {c: tuple(ms) for c, ms in held.items()}
+
+    def reserved_by_others(self, mission_id: str) -> frozenset[str]:
+        """Components another mission holds: out of this one's reach unless its own order names them."""
+        return frozenset(c for c, holders in self.reservations().items() if any(m != mission_id for m in holders))
+
+    def believed_locations(self) -> Mapping[str, str | None]:
+        """Where a plan should fetch each component (known, else expected), by name; kept as `components` is."""
+        self.components()
+        answer = self._components.value
+        if self._believed[0] is not answer:
+            assert answer is not None
+            self._believed = (answer, MappingProxyType({c.name: c.believed_location for c in answer}))
+        return self._believed[1]
 
     def component(self, name: str) -> Component:
         for item in self.components():

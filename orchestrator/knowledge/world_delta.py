@@ -10,6 +10,8 @@ World events and their effect:
 - InventoryChanged: the component's known and expected locations are replaced
   by `location` (none: it is nowhere known).
 - RobotStatusChanged: the robot's agent status is replaced.
+- ComponentsReserved: the mission's reservations (`hist:mission/<id> amr:reserves on:<component>`)
+  are replaced by the components named (none: released).
 - ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?},
   "battery" {robot, level}, "docked" {robot, docked}, "carrying" {robot, components},
   "object_not_found" {component, location?}; other kinds change nothing.
@@ -25,6 +27,7 @@ from pyoxigraph import BlankNode, Literal, NamedNode, RdfFormat, Triple, parse
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import (
+    ComponentsReserved,
     Event,
     InventoryChanged,
     ObservationRecorded,
@@ -39,6 +42,7 @@ AGENT_STATUS = amr("hasAgentStatus")
 BATTERY = amr("batteryLevel")
 DOCKED = amr("docked")
 CARRIES = amr("carries")
+RESERVES = amr("reserves")
 X = amr("xCoordinate")
 Y = amr("yCoordinate")
 
@@ -123,6 +127,11 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
     if isinstance(event, RobotStatusChanged):
         robot = on(event.robot)
         return WorldDelta(remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(event.status)),))
+    if isinstance(event, ComponentsReserved):
+        mission = hist(f"mission/{event.mission_id}")
+        return WorldDelta(
+            remove=((mission, RESERVES),), add=tuple(Statement(mission, RESERVES, on(c)) for c in event.components)
+        )
     return NO_CHANGE
 
 

@@ -20,6 +20,7 @@ from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.state import DONE, FAILED, PENDING, MissionOrder
 from orchestrator.recovery.diagnosis import NEEDS_EQUIVALENT, TaskContext, diagnose
 from orchestrator.recovery.equivalent import EquivalentTask, find_equivalent
+from orchestrator.vocabulary import BLOCKED_BY_MOVABLE
 
 REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP = (
     "RepeatLastAction",
@@ -72,7 +73,7 @@ def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrd
         robot_location=here if failure.failure_kind == OBJECT_NOT_FOUND else None,
         ordering_location=order.destination,
         unavailable=ctx.state.unreachable,
-        exclude_components=frozenset(ctx.state.missing),
+        exclude_components=frozenset(ctx.state.missing) | ctx.world.reserved_by_others(ctx.state.mission_id),
     )
 
 
@@ -82,8 +83,13 @@ def learn_from(ctx: MissionContext, failure: FailureDetected) -> None:
     task = failure.task
     if failure.failure_kind == OBJECT_NOT_FOUND and task and task[0] == "wait_until_loading":
         state.missing.add(task[2])
-    if failure.failure_kind == PATH_PLANNING_PROBLEM and task and task[0] == "move_base":
+    if failure.failure_kind == PATH_PLANNING_PROBLEM and task and task[0] == "move_base" and not _movable(failure):
         state.unreachable[task[2]] = f"cut off: no path from {task[1]} to {task[2]}"
+
+
+def _movable(failure: FailureDetected) -> bool:
+    """Whether a robot or a person was in the way: it moves on, so the place is not cut off."""
+    return failure.detail.startswith(BLOCKED_BY_MOVABLE)
 
 
 def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation:

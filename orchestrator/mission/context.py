@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from orchestrator.bt import Registry, TreeSlot
 from orchestrator.events import (
+    ComponentsReserved,
     Event,
     FailureDetected,
     InventoryChanged,
@@ -61,7 +62,7 @@ class MissionContext:
     def emit(self, event: Event, stream_id: str | None = None) -> None:
         """Record a decision (mission stream by default); world-changing events also fold now."""
         self.outbox.append(PendingEvent(stream_id or self.mission_stream, event))
-        if isinstance(event, (InventoryChanged, ObservationRecorded, RobotStatusChanged)):
+        if isinstance(event, (ComponentsReserved, InventoryChanged, ObservationRecorded, RobotStatusChanged)):
             self.world.apply(event)
 
     def poll_finished(self, path: str) -> tuple[ActionHandle, ActionResult] | None:
@@ -82,7 +83,7 @@ class MissionContext:
 
     def observe(self, event: Event) -> None:
         """An input from outside the mission (world observation, new order, operator answer)."""
-        if isinstance(event, (InventoryChanged, ObservationRecorded, RobotStatusChanged)):
+        if isinstance(event, (ComponentsReserved, InventoryChanged, ObservationRecorded, RobotStatusChanged)):
             self.world.apply(event)
         if isinstance(event, OrderAdded) and event.mission_id == self.state.mission_id:
             order = MissionOrder.from_payload(event.order)

@@ -12,6 +12,7 @@ from orchestrator.errors import PlanningError
 from orchestrator.events import (
     ActionFinished,
     ActionStarted,
+    ComponentsReserved,
     GlobalRecoveryPerformed,
     HelpRequested,
     HelpTimedOut,
@@ -36,6 +37,7 @@ from orchestrator.mission.planning_world import planning_world
 from orchestrator.mission.state import PlanStep
 from orchestrator.planning import (
     PlanFound,
+    check_plan_objects,
     make_plan,
     outcome_event,
     plan_to_bt_xml,
@@ -123,16 +125,25 @@ def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, fa
 
 def resume_with(
     ctx: MissionContext, actions: tuple[tuple[str, ...], ...], old_plan: str | None, reason: str, failure_id: str
-) -> None:
-    """Dispatch a repaired plan (the rest of the old one) without calling the planner."""
+) -> bool:
+    """Dispatch a repaired plan (the rest of the old one) without calling the planner; False when the
+    world no longer knows what it names (recorded as a planner crash, as a planner's would be)."""
     state = ctx.state
+    try:
+        world = planning_world(ctx.world, state, loads={a[2]: a[1] for a in actions if a[0] == "wait_until_loading"})
+        check_plan_objects(actions, world)
+    except PlanningError as exc:
+        ctx.emit(PlannerCrashed(state.mission_id, REPAIR_PLANNER, 0, str(exc), ""))
+        state.planning_failed = True
+        return False
     plan_id = state.next_plan_id()
     ctx.emit(
         PlanProduced(
             state.mission_id, plan_id, actions, float(len(actions)), REPAIR_PLANNER, "1", 0.0, f"repair-of-{old_plan}"
         )
     )
-    _dispatch(ctx, plan_id, actions, old_plan, reason, failure_id, planning_world(ctx.world, state))
+    _dispatch(ctx, plan_id, actions, old_plan, reason, failure_id, world)
+    return True
 
 
 def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, failure_id, world) -> None:
@@ -143,10 +154,24 @@ def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, fail
     ctx.slot.install(root)
     state.plan_id = plan_id
     state.steps = [PlanStep(tuple(a)) for a in actions]
+    _reserve(ctx, tuple(sorted({a[2] for a in actions if a[0] == "wait_until_loading"})))
     state.unplanned_orders.clear()
     if old_plan is not None:
         ctx.emit(PlanAdapted(state.mission_id, old_plan, plan_id, failure_id, reason))
     ctx.emit(TreeDispatched(state.mission_id, plan_id, xml))
+
+
+def _reserve(ctx: MissionContext, components: tuple[str, ...]) -> None:
+    """Hold the components the plan will load (shared inventory: no other mission plans for them)."""
+    state = ctx.state
+    if components != state.reserved:
+        state.reserved = components
+        ctx.emit(ComponentsReserved(state.mission_id, components), WORLD_STREAM)
+
+
+def release_reservations(ctx: MissionContext) -> None:
+    """The mission ends: what it held is free for other missions."""
+    _reserve(ctx, ())
 
 
 def _empty_plan_xml() -> str:
@@ -213,8 +238,7 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
         return FAILURE
     old = state.plan_id
     if adaptation.kind == "resume":
-        resume_with(ctx, adaptation.actions, old, adaptation.reason, failure_id)
-        ok = True
+        ok = resume_with(ctx, adaptation.actions, old, adaptation.reason, failure_id)
     else:
         ok = plan_and_dispatch(ctx, old, adaptation.reason, failure_id)
     if ok:
@@ -290,6 +314,7 @@ def abort_mission(node) -> Status:
     )
     ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", ("reboot",)))
     ctx.emit(RobotStatusChanged(state.robot, "NonCandidateForMission", reason), WORLD_STREAM)
+    release_reservations(ctx)
     ctx.emit(MissionAborted(state.mission_id, reason))
     state.outcome = "aborted"
     return FAILURE
@@ -297,6 +322,7 @@ def abort_mission(node) -> Status:
 
 def mission_complete(node) -> Status:
     ctx: MissionContext = node.context
+    release_reservations(ctx)
     ctx.emit(MissionCompleted(ctx.state.mission_id, tuple(sorted(ctx.state.delivered))))
     ctx.state.outcome = "completed"
     return SUCCESS

@@ -151,7 +151,7 @@ def plan_feasible(node) -> bool:
 
 def infeasibility(ctx: MissionContext) -> tuple[PlanStep, str] | None:
     """The first pending load whose component the world model does not place at its location."""
-    believed = {c.name: c.believed_location for c in ctx.world.components()}
+    believed = ctx.world.believed_locations()
     for step in ctx.state.steps:
         if step.status != PENDING or step.name != "wait_until_loading":
             continue

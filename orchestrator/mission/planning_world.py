@@ -9,6 +9,8 @@ location when within 0.5 m of it, else at a pseudo-location `<robot>_pose`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from orchestrator import fmath
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionState
@@ -40,8 +42,13 @@ def robot_location(world: WorldModel, state: MissionState) -> tuple[str, tuple[f
     return pose_location(state.robot), xy
 
 
-def planning_world(world: WorldModel, state: MissionState) -> WorldState:
-    """The WorldState for planning the mission's open orders from where the robot is now."""
+def planning_world(world: WorldModel, state: MissionState, loads: Mapping[str, str] | None = None) -> WorldState:
+    """The WorldState for planning the mission's open orders from where the robot is now.
+
+    `loads` (component -> location) are the loads of a plan kept as it is (a repair, an operator's
+    retry): each is in the world where that plan loads it, whatever the mission believes of it.
+    """
+    loads = loads or {}
     locations = [Location(loc.name, loc.x, loc.y) for loc in sorted(world.locations(), key=lambda l: l.name)]
     here, xy = robot_location(world, state)
     if here == pose_location(state.robot):
@@ -53,8 +60,14 @@ def planning_world(world: WorldModel, state: MissionState) -> WorldState:
     wanted_names = {o.component for o in orders if o.component}
     carried = set(state.carrying)
     places = {loc.name for loc in locations}
+    held_elsewhere = world.reserved_by_others(state.mission_id)
     components = []
     for c in world.components():
+        if c.name in loads and c.name not in carried:
+            components.append(Component(c.name, c.type, loads[c.name]))
+            continue
+        if c.name in held_elsewhere and c.name not in wanted_names and c.name not in carried:
+            continue  # another mission's plan loads it
         if c.name in state.missing and c.name not in carried:
             continue
         if c.name not in wanted_names and c.type not in wanted_types and c.name not in carried:

@@ -96,6 +96,8 @@ class MissionState:
     tried: dict[tuple[tuple[str, ...], str], list[str]] = field(default_factory=dict)
     unreachable: dict[str, str] = field(default_factory=dict)
     missing: set[str] = field(default_factory=set)
+    #: Components the current plan will load, held in the world (`ComponentsReserved`).
+    reserved: tuple[str, ...] = ()
     planning_failed: bool = False
     abort_reason: str | None = None
     help: HelpRequested | None = None

@@ -9,13 +9,16 @@ It does not run a planner or parse anything: see `pddl_check.py` and `planners.p
 
 from __future__ import annotations
 
+import functools
 import hashlib
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 
 import networkx as nx
 
 from orchestrator.errors import PlanningError
-from orchestrator.planning.world import HIGH_PRIORITY, Order, WorldState
+from orchestrator.planning.world import HIGH_PRIORITY, Location, Order, Road, WorldState
 from orchestrator.resources import data_path
 
 DOMAIN_NAME = "amr_logistics"
@@ -108,7 +111,6 @@ def road_graph(world: WorldState) -> nx.Graph:
 
 def resolve_orders(world: WorldState) -> tuple[Delivery, ...]:
     """Bind every order to components; a type order takes the nearest free ones by road."""
-    graph = road_graph(world)
     taken: dict[str, str] = {}
     deliveries: list[Delivery] = []
     # named components first, so a type order never takes one that is ordered by name
@@ -120,7 +122,7 @@ def resolve_orders(world: WorldState) -> tuple[Delivery, ...]:
         deliveries.append(_delivery(order, order.component))
     carried_by = {r.carrying: r.location for r in world.robots if r.carrying}
     for order in typed:
-        distance = nx.single_source_dijkstra_path_length(graph, order.destination, weight="length")
+        distance = road_distances(world.locations, world.roads, order.destination)
         candidates = []
         for comp in world.components:
             if comp.component_type != order.component_type or comp.name in taken:
@@ -159,13 +161,29 @@ def move_lengths(world: WorldState, moves: str = ROADS) -> dict[tuple[str, str],
         return world.road_lengths()
     keep = used_locations(world)
     lengths: dict[tuple[str, str], float] = {}
-    for source, reach in nx.all_pairs_dijkstra_path_length(road_graph(world), weight="length"):
-        if source not in keep:
-            continue
-        for destination, length in reach.items():
+    for source in sorted(keep):
+        for destination, length in road_distances(world.locations, world.roads, source).items():
             if destination != source and destination in keep:
                 lengths[(source, destination)] = length
     return lengths
+
+
+@functools.lru_cache(maxsize=4096)
+def road_distances(locations: tuple[Location, ...], roads: tuple[Road, ...], source: str) -> Mapping[str, float]:
+    """Shortest road distance from `source` to every location it reaches (nearest first).
+
+    Kept per road network: a fleet's map changes rarely and each plan asks the same
+    sources again (a warehouse's all-pairs search took seconds a plan).
+    """
+    graph = _road_network(locations, roads)
+    if source not in graph:
+        return MappingProxyType({})
+    return MappingProxyType(nx.single_source_dijkstra_path_length(graph, source, weight="length"))
+
+
+@functools.lru_cache(maxsize=8)
+def _road_network(locations: tuple[Location, ...], roads: tuple[Road, ...]) -> nx.Graph:
+    return road_graph(WorldState(locations=locations, roads=roads, robots=()))
 
 
 def used_locations(world: WorldState) -> frozenset[str]:

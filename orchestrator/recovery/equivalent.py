@@ -8,6 +8,7 @@ the others were excluded. Pure: it reads the world model, it changes nothing.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -52,16 +53,23 @@ def find_equivalent(
 ) -> EquivalentTask:
     """Listings 1 and 2 on `world`, then Eq. (1)-(2c); the component is the first by name there.
 
+    `exclude_components` (missing, or reserved by another mission) are not counted where they lie.
+
     Only places are candidates: Listing 1 also counts what a robot carries (its holder is the
     robot), and another robot's load is not there for the taking.
     """
     places = {loc.name for loc in world.locations()}
     counts = {loc: n for loc, n in world.count_by_location(component_type).items() if loc in places}
     minima = {loc: world.minimum(loc, component_type) for loc in counts}
+    # What Listing 1 counts that is not for the taking: missing, or held by another mission.
+    held = Counter(
+        c.location for c in world.components(type=component_type) if c.name in exclude_components and c.location
+    )
+    available = {loc: n - held[loc] for loc, n in counts.items()}
     candidates = [
-        PickupCandidate(loc, *world.coordinates(loc), counts[loc], minima[loc])
-        for loc in sorted(counts)
-        if counts[loc] > 0
+        PickupCandidate(loc, *world.coordinates(loc), available[loc], minima[loc])
+        for loc in sorted(available)
+        if available[loc] > 0
     ]
     choice = choose_pickup_location(
         candidates,

@@ -33,7 +33,7 @@ from orchestrator.events import (
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.context import MissionContext, PendingEvent
-from orchestrator.mission.nodes import mission_registry
+from orchestrator.mission.nodes import mission_registry, release_reservations
 from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.planning.tiered import OptimalFirst
@@ -211,6 +211,7 @@ class MissionDriver:
         done = self.tree.status.name in ("SUCCESS", "FAILURE")
         if not done and now - self.started_at >= self.max_sim_time - 1e-9:
             transitions += self.tree.halt()
+            release_reservations(self.ctx)
             self.ctx.emit(MissionAborted(state.mission_id, f"sim time limit {self.max_sim_time:.0f} s reached"))
             state.outcome = "aborted"
             out.decisions += self.ctx.take_outbox()

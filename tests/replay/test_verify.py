@@ -11,6 +11,7 @@ import pytest
 from orchestrator.replay import verify
 from orchestrator.runtime.cases import case_4_1, case_4_2, run_case
 from orchestrator.store import open_store
+from orchestrator.vocabulary import is_input
 
 
 @pytest.fixture(scope="module")
@@ -128,6 +129,9 @@ def test_a_mission_still_running_verifies_up_to_where_its_log_ends(case_log, tmp
         recorded = [
             r for r in store.read_stream("mission-m41") if r.event_type not in ("PolicyConfigured", "GoalAccepted")
         ]
+        # and its decisions on the world's stream (the components its plans hold)
+        recorded += [r for r in store.read_stream("world") if r.correlation_id == "m41" and not is_input(r.event_type)]
+    assert any(r.event_type == "ComponentsReserved" for r in recorded)
     assert report.identical and not report.finished
     assert report.decisions == len(recorded)
 
@@ -185,7 +189,10 @@ def test_an_order_read_later_diverges_where_it_was_planned_in(case_log, tmp_path
     d = reports[1].divergence
     # The mission halts its running action for the new order only once it has read the order.
     assert reports[0].identical and d is not None and d.position is not None and order < d.position <= tick
-    assert (d.expected_type == "ActionFinished" and d.actual_type != d.expected_type) or d.actual_type is None
+    # (its first decision then: the new plan's reservation, or the halt of the running action)
+    assert (d.expected_type in ("ActionFinished", "ComponentsReserved") and d.actual_type != d.expected_type) or (
+        d.actual_type is None
+    )
 
 
 def _verify_all(db):
