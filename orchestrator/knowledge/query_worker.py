@@ -37,6 +37,7 @@ from orchestrator.knowledge.sparql import (
     UpdateNotAllowed,
     is_update,
 )
+from orchestrator.store.retry import ride_out
 
 _ERRORS: dict[str, type[OrchestratorError]] = {
     "syntax": QuerySyntaxError,
@@ -128,7 +129,7 @@ def _answer(conn: Connection, projection, event_store) -> None:
 
 def _follow(projection, event_store, stop: threading.Event) -> None:
     try:
-        projection.follow(event_store, stop)
+        ride_out(lambda: projection.follow(event_store, stop), what="projection", stop=stop)
     except OrchestratorError:
         pass  # the next query's own catch-up reports the problem to the caller
 

@@ -27,6 +27,7 @@ from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from starlette.concurrency import iterate_in_threadpool
 
+from orchestrator.errors import StoreUnavailable
 from orchestrator.events import OperatorResponded, PolicyConfigured
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
@@ -62,6 +63,8 @@ from orchestrator.store import EventStore, RecordedEvent
 
 #: Largest log position or stream version (the store's BIGINT); larger numbers are 422.
 MAX_POSITION = 2**63 - 1
+#: Seconds a client is told to wait (`Retry-After`) while the log is unavailable.
+RETRY_AFTER_SECONDS = 2
 #: Longest mission id a path may name: the stream id `mission-<id>` fits the log's column (200).
 MISSION_ID_LENGTH = 192
 #: Longest help request id: the command id `answer-<id>` fits the log's column (200).
@@ -168,6 +171,15 @@ async def _validation_failed(_request: Request, exc: RequestValidationError) -> 
     return JSONResponse({"detail": detail}, status_code=422)
 
 
+async def _store_unavailable(_request: Request, exc: StoreUnavailable) -> JSONResponse:
+    """The log is away for now (an outage, retried and never anyone's fault): 503 and when to try again."""
+    return JSONResponse(
+        {"detail": f"the event log is unavailable for now; retry: {input_excerpt(str(exc), 200)}"},
+        status_code=503,
+        headers={"Retry-After": str(RETRY_AFTER_SECONDS)},
+    )
+
+
 def create_app(service: ServiceState) -> FastAPI:
     """The API over `service` (see module docstring); OpenAPI at /openapi.json, docs at /docs."""
     app = FastAPI(
@@ -178,6 +190,7 @@ def create_app(service: ServiceState) -> FastAPI:
     )
     app.router.route_class = StrictJSONRoute
     app.add_exception_handler(RequestValidationError, _validation_failed)  # type: ignore[arg-type]
+    app.add_exception_handler(StoreUnavailable, _store_unavailable)  # type: ignore[arg-type]
     add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=None)
     store, board = service.store, service.board
     guarded = (401,) if service.token else ()

@@ -19,6 +19,7 @@ from orchestrator.events import Event
 from orchestrator.runtime.worker import WorkerStats
 from orchestrator.service.views import MissionBoard
 from orchestrator.store import RETRIES, EventStore, Fence, NewEvent, RecordedEvent, StoreStats, StreamAppend
+from orchestrator.store.retry import ride_out
 
 _LATENCY_BUCKETS = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5)
 
@@ -175,6 +176,11 @@ def register_service_metrics(registry: CollectorRegistry, board: MissionBoard, w
 
 
 def follow_log(store: EventStore, board: MissionBoard, stop: threading.Event) -> None:
-    """Fold the log into `board` until `stop` is set (the API's read model)."""
-    for recorded in store.subscribe(1, stop=stop, decode=False, idle_timeout=0.2):
-        board.apply((recorded,))
+    """Fold the log into `board` until `stop` is set (the API's read model); an outage is waited out and
+    the fold goes on after the last position it took in."""
+
+    def follow() -> None:
+        for recorded in store.subscribe(board.position + 1, stop=stop, decode=False, idle_timeout=0.2):
+            board.apply((recorded,))
+
+    ride_out(follow, what="read model", stop=stop)

@@ -168,7 +168,9 @@ class HealthOut(BaseModel):
 
 #: Error responses by status, for a route's `responses=`.
 def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
-    """OpenAPI `responses` entries for these error statuses, with their body models."""
+    """OpenAPI `responses` entries for these error statuses, with their body models; every route that reads
+    or writes the log may also answer 503 (the database is away), so it is always declared."""
+    statuses = tuple(dict.fromkeys((*statuses, 503)))
     described = {
         400: "Malformed request",
         401: "Missing or wrong bearer token (only when the daemon has a token)",

@@ -13,6 +13,8 @@ dies is started again.
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import functools
 import itertools
 import os
 import signal
@@ -26,7 +28,7 @@ from pathlib import Path
 import uvicorn
 from prometheus_client import CollectorRegistry
 
-from orchestrator.errors import ConfigurationError, OrchestratorError
+from orchestrator.errors import ConfigurationError, OrchestratorError, StoreUnavailable
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.projection import projection_path
 from orchestrator.knowledge.query_worker import QueryWorker
@@ -50,6 +52,8 @@ log = get_logger("service.server")
 
 #: Wall seconds before a child worker that died is started again.
 RESPAWN_DELAY = 1.0
+#: prctl(2) option: the signal a process gets when its parent thread ends.
+PR_SET_PDEATHSIG = 1
 _DAEMONS = itertools.count(1)
 
 
@@ -97,6 +101,16 @@ def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
             signal.signal(sig, handler)
 
 
+def die_with_parent(parent: int) -> None:
+    """In a child before it runs: SIGTERM to it when the thread that started it ends, so a daemon killed
+    with -9 leaves no worker behind (Linux PR_SET_PDEATHSIG; elsewhere nothing). A parent that died
+    before the call cannot signal any more: the child then exits at once."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
 class ChildWorkers:
     """The `workers.count - 1` `amrorch worker` processes of a daemon, started again when one dies."""
 
@@ -109,7 +123,10 @@ class ChildWorkers:
         self.restarts = 0
 
     def start(self) -> None:
-        self.processes = [subprocess.Popen(self.command, env=self.env) for _ in range(self.count)]
+        self.processes = [self._spawn() for _ in range(self.count)]
+
+    def _spawn(self) -> subprocess.Popen:
+        return subprocess.Popen(self.command, env=self.env, preexec_fn=functools.partial(die_with_parent, os.getpid()))
 
     def watch(self, stop: threading.Event) -> None:
         """Start again every child that exited while the daemon runs (a thread)."""
@@ -117,7 +134,7 @@ class ChildWorkers:
             for i, process in enumerate(self.processes):
                 if process.poll() is not None and not stop.is_set():
                     log.warning("worker.child_exited", pid=process.pid, returncode=process.returncode)
-                    self.processes[i] = subprocess.Popen(self.command, env=self.env)
+                    self.processes[i] = self._spawn()
                     self.restarts += 1
 
     def stop(self, timeout: float = 30.0) -> None:
@@ -265,6 +282,8 @@ class Daemon:
         while not self.stop.is_set() and address is not None:
             try:
                 self.sparql.maintain(address)
+            except StoreUnavailable as exc:  # an outage: the role is taken up again once the log is back
+                log.warning("projector.store_unavailable", error=str(exc))
             except OrchestratorError:
                 log.exception("projector.maintain_failed")
             self.stop.wait(self.config.workers.heartbeat)

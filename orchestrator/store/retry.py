@@ -143,4 +143,29 @@ def retry_unavailable(
     raise AssertionError("unreachable")  # pragma: no cover - the loop returns or raises
 
 
-__all__ = ["DEFAULT_BACKOFF", "RETRIES", "Backoff", "RetryCounter", "retry_unavailable"]
+def ride_out(
+    operation: Callable[[], T],
+    *,
+    what: str,
+    stop: threading.Event,
+    backoff: Backoff = DEFAULT_BACKOFF,
+    counter: RetryCounter = RETRIES,
+) -> T | None:
+    """`operation()` for a long-running follower (a read model, a projection): while it raises
+    StoreUnavailable it is called again, waits growing to `backoff.maximum` and staying there, for as
+    long as the outage lasts; None once `stop` is set. It resumes where `operation` itself says."""
+    delays = backoff.delays() or [backoff.maximum]
+    attempt = 0
+    while not stop.is_set():
+        try:
+            return operation()
+        except StoreUnavailable as exc:
+            delay = delays[min(attempt, len(delays) - 1)]
+            attempt += 1
+            counter.retried(what)
+            _log().warning("store.unavailable", operation=what, attempt=attempt, wait_s=round(delay, 3), error=str(exc))
+            stop.wait(delay)
+    return None
+
+
+__all__ = ["DEFAULT_BACKOFF", "RETRIES", "Backoff", "RetryCounter", "retry_unavailable", "ride_out"]

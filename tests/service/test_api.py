@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import httpx
 import pytest
 
 from orchestrator.events import HelpRequested
+from orchestrator.replay import verify
 from orchestrator.store import ANY_VERSION, open_store
 from tests.service.conftest import GOAL, wait_for
 
@@ -197,3 +202,37 @@ def test_the_next_goal_for_a_robot_waits_and_continues_in_the_same_world(running
     assert two[2]["position"] > one[-1]["position"] and two[2]["sim_time"] >= one[-1]["sim_time"]
     world = running.client.get("/world").json()
     assert world["sim_time"] >= two[-1]["sim_time"] and world["owner"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("running", [{"fleet.source": "sim:case_4_1", "fleet.pace": 10.0}], indirect=True)
+def test_of_concurrent_answers_exactly_one_is_taken_and_the_log_replays_identically(running):
+    running.client.post("/goals", json=SIX_BOXES).raise_for_status()
+    view = wait_for(lambda: (v := running.client.get("/missions/six").json())["help_requests"] and v, timeout=120)
+    request_id = view["help_requests"][0]["request_id"]
+    barrier = threading.Barrier(8)
+
+    def answer(n: int) -> int:
+        with httpx.Client(base_url=running.url, timeout=30) as client:
+            barrier.wait()
+            return client.post(
+                f"/operator/requests/{request_id}", json={"action": "retry", "operator": f"op{n}"}
+            ).status_code
+
+    with ThreadPoolExecutor(8) as pool:
+        codes = sorted(pool.map(answer, range(8)))
+    assert codes == [200] + [409] * 7, codes
+    # the retry fails again (box_1 is still missing): a second request, answered with abort, ends the mission
+    second = wait_for(
+        lambda: len((v := running.client.get("/missions/six").json())["help_requests"]) == 2 and v, timeout=120
+    )
+    last = second["help_requests"][1]["request_id"]
+    assert running.client.post(f"/operator/requests/{last}", json={"action": "abort"}).status_code == 200
+    wait_for(lambda: running.client.get("/missions/six").json()["state"] == "aborted", timeout=120)
+    late = running.client.post(f"/operator/requests/{request_id}", json={"action": "confirm"})
+    assert late.status_code == 409
+    with open_store(running.db_url) as store:
+        answers = [r.event for r in store.read_stream("mission-six") if r.event_type == "OperatorResponded"]
+        reports = verify(store)
+    assert [(a.request_id, a.action) for a in answers] == [(request_id, "retry"), (last, "abort")]
+    assert all(r.identical for r in reports), reports

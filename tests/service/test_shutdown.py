@@ -115,3 +115,40 @@ def test_restart_takes_up_the_world_and_the_missions_where_the_log_left_them(tmp
     assert [r.mission_id for r in reports] == ["cut", "later"] and all(r.identical for r in reports), [
         r.describe() for r in reports if not r.identical
     ]
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+def test_child_workers_die_with_a_daemon_killed_with_sigkill(tmp_path):
+    port = free_port()
+    process = subprocess.Popen(
+        [AMRORCH, "serve", "--db", f"sqlite:///{tmp_path / 'log.db'}", "--port", str(port), "--workers", "3"],
+        env=dict(os.environ, AMRORCH_FLEET_PACE="10"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        children = wait_for(lambda: len(kids := _children(process.pid)) == 2 and kids, timeout=60)
+        assert all(_alive(pid) for pid in children)
+        process.send_signal(signal.SIGKILL)
+        process.wait(10)
+        wait_for(lambda: not any(_alive(pid) for pid in children), timeout=30, interval=0.1)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        for pid in _children(process.pid):
+            os.kill(pid, signal.SIGKILL)
