@@ -16,6 +16,7 @@ def replay_command(
     policy: Annotated[str | None, typer.Option("--policy", help="TOML file of PolicyConfigured fields.")] = None,
     from_position: Annotated[int | None, typer.Option("--from", help="Log position the policy holds from.")] = None,
     db: Annotated[str | None, typer.Option("--db", help="Database URL (env AMRORCH_DATABASE_URL).")] = None,
+    jobs: Annotated[int, typer.Option("--jobs", min=1, help="With --all: verify in this many processes.")] = 1,
 ) -> None:
     """Verify that the log's decisions re-derive from its inputs (exit 1 at the first divergence), or what-if."""
     from orchestrator.store import open_store
@@ -31,12 +32,18 @@ def replay_command(
         raise ConfigurationError("--from goes with --policy")
     if (mission is None) == (not all_missions):
         raise ConfigurationError("pass a MISSION or --all")
+    if jobs > 1 and mission is not None:
+        raise ConfigurationError("--jobs goes with --all")
+    from orchestrator.replay.parallel import verify_in_processes
     from orchestrator.replay.verify import verify
+    from orchestrator.store import resolve_database_url
 
     with open_store(db) as store:
         if mission is not None and not store.stream_version(f"mission-{mission}"):
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
-        reports = verify(store, mission)
+        reports = verify(store, mission) if jobs == 1 else []
+    if jobs > 1:
+        reports = verify_in_processes(resolve_database_url(db), jobs)
     for report in reports:
         typer.echo(report.describe())
         if not report.identical:

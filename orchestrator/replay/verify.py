@@ -85,14 +85,20 @@ def verify(
     *,
     rules: RecoveryRules | None = None,
     records: Sequence[RecordedEvent] | None = None,
+    missions: Sequence[str] | None = None,
 ) -> list[ReplayReport]:
-    """Replay one mission (or every mission, in order of their goals) and compare; stops at a divergence.
+    """Replay one mission (or `missions`, or every mission, in order of their goals) and compare; stops at
+    a divergence. Each mission replays on its own (its robot's world as the log has it), so any subset
+    gives the same reports for its missions.
 
     Raises ConfigurationError for a mission the log does not hold.
     """
     records = list(store.read_all()) if records is None else records
     rules = rules or RecoveryRules.load()
-    ids = mission_ids(records) if mission_id is None else [mission_id]
+    if mission_id is not None:
+        ids = [mission_id]
+    else:
+        ids = mission_ids(records) if missions is None else list(missions)
     worlds = _RobotWorlds(records)
     logs = _mission_logs(records, ids)
     reports: list[ReplayReport] = []

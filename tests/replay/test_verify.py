@@ -198,3 +198,29 @@ def test_an_order_read_later_diverges_where_it_was_planned_in(case_log, tmp_path
 def _verify_all(db):
     with open_store(f"sqlite:///{db}") as store:
         return verify(store)
+
+
+def test_verify_in_processes_gives_the_reports_of_one_process(case_log):
+    from orchestrator.replay.parallel import verify_in_processes
+
+    with open_store(f"sqlite:///{case_log}") as store:
+        alone = verify(store)
+    together = verify_in_processes(f"sqlite:///{case_log}", 2)
+    assert [r.mission_id for r in together] == ["m41", "m42"]
+    assert together == alone and all(r.identical for r in together)
+
+
+def test_verify_in_processes_stops_at_the_first_divergence_in_goal_order(case_log, tmp_path):
+    from orchestrator.replay.parallel import verify_in_processes
+
+    db = _copy(case_log, tmp_path)
+    with sqlite3.connect(db) as conn:  # m41's first plan says it came from another problem
+        (position, payload) = conn.execute(
+            "SELECT position, payload FROM events WHERE event_type = 'PlanProduced' AND stream_id = 'mission-m41' "
+            "ORDER BY position LIMIT 1"
+        ).fetchone()
+        data = json.loads(payload)
+        data["input_hash"] = "0" * 64
+        conn.execute("UPDATE events SET payload = ? WHERE position = ?", (json.dumps(data), position))
+    reports = verify_in_processes(f"sqlite:///{db}", 2)
+    assert [r.mission_id for r in reports] == ["m41"] and not reports[0].identical
