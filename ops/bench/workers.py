@@ -2,13 +2,15 @@
 
 Figures, one line each (`name: value unit`), on SQLite (temporary file) and, when
 AMRORCH_TEST_DATABASE_URL (or AMRORCH_BENCH_DATABASE_URL) is set, on a scratch
-PostgreSQL database:
+PostgreSQL database (dropped after):
 - single-event appends per second, unfenced next to fenced (the fence check is one
   more SELECT ... FOR SHARE inside the append's transaction);
 - lease acquisitions per second (one lease a call, as a worker claims a goal);
-- resume: a mission run to near its end by one worker, then re-made from the log by
-  another (`replay.resume.resume_runner`): wall time of the original run and of the
-  re-run, and the re-run's speed in simulated seconds per wall second.
+- takeover: one FleetWorker (`--pace max`) runs the lab world and a mission to a sim
+  age, then stalls; a second FleetWorker takes the world and the mission over from the
+  log (the world restored from its latest WorldSnapshot, the mission folded from its
+  recorded ticks; nothing re-run): wall time of its take-up (one `heartbeat`) next to
+  the first worker's run to that age, at two ages (it must not grow with age).
 Usage: python ops/bench/workers.py [--quick]
 """
 
@@ -26,16 +28,18 @@ import sqlalchemy as sa
 
 from orchestrator.events import PolicyConfigured, WorkerHeartbeat
 from orchestrator.log import configure_logging
-from orchestrator.mission.simulation import SimulatedFleet
-from orchestrator.replay.resume import resume_runner
+from orchestrator.runtime.claims import LeasedClaims
+from orchestrator.runtime.worker import FleetSource, FleetWorker
 from orchestrator.service.goals import GoalIn, accept_goal
-from orchestrator.service.worker import LeasedClaims, MissionWorker
 from orchestrator.store import ANY_VERSION, open_store
 from orchestrator.store.leases import LeaseTable
 
 QUICK = "--quick" in sys.argv
 APPENDS = 300 if QUICK else 1000
 LEASES = 300 if QUICK else 2000
+#: Sim ages (s) at which the first worker stalls and the second takes over.
+AGES = (30.0, 90.0) if QUICK else (60.0, 240.0)
+TTL = 0.3  # the first worker's lease: it "dies" by not renewing it
 
 
 def appends(url: str, fenced: bool) -> float:
@@ -60,33 +64,45 @@ def acquisitions(url: str) -> float:
         return LEASES / (time.perf_counter() - started)
 
 
-def takeover(url: str) -> tuple[float, float, int, float]:
-    """(first run wall s, re-run wall s, events re-made, sim s) for one mission stopped 100 sim s in."""
-    goal = GoalIn.model_validate(
-        {
-            "robot": "idmind",
-            "mission_id": "bench",
-            "orders": [
-                {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}
-            ],
-        }
-    )
+def shuttle(i: int) -> GoalIn:
+    """box_1 between the two workstations: goal i needs goal i - 1 done (one robot, one mission at a time)."""
+    destination = ("workstation_2", "workstation_1")[i % 2]
+    order = {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": destination}
+    return GoalIn.model_validate({"robot": "idmind", "mission_id": f"bench{i:03d}", "orders": [order]})
+
+
+def takeover(url: str, age: float) -> dict[str, float]:
+    """The takeover of the module docstring at sim age `age`: wall times and what was taken over."""
     with open_store(url) as store:
-        accept_goal(store, goal, PolicyConfigured())
-        fleet = SimulatedFleet("lab", seed=1)
-        worker = MissionWorker(store, fleet, worker_id="first", claims=LeasedClaims(store, ttl=0.01))
+        for i in range(40):  # enough shuttles to keep the robot busy past `age`
+            accept_goal(store, shuttle(i), PolicyConfigured())
         stop = threading.Event()
+        first = FleetWorker(store, FleetSource("lab"), worker_id="first", claims=LeasedClaims(store, ttl=TTL), pace=0.0)
         started = time.perf_counter()
-        worker.discover()
-        runner = worker.running["bench"]
-        while runner.ctx.state.outcome is None and runner.adapter.now() < 100.0:
-            worker.tick_round(stop)
-        original = time.perf_counter() - started
-        time.sleep(0.05)  # the first worker "dies": its lease expires
-        [taken] = LeaseTable(store).acquire("second", ["mission:bench"], ttl=60)
+        first.heartbeat()
+        while first.stats.sim_time < age:
+            first.step(stop)
+            if first.wall() - first._beat >= 0.05:  # renew well within the TTL, take up the next shuttle
+                first.heartbeat()
+        ran = time.perf_counter() - started
+        if not first.drivers:
+            raise SystemExit(f"no mission was running at sim age {age} s: nothing to take over")
+        time.sleep(TTL + 0.1)  # the first worker "dies": its leases expire unrenewed
+        second = FleetWorker(store, FleetSource("lab"), worker_id="second", claims=LeasedClaims(store), pace=0.0)
         started = time.perf_counter()
-        again = resume_runner(store, "bench", taken.lease.fence)
-        return original, time.perf_counter() - started, again.store.remade, again.adapter.now()
+        second.heartbeat()
+        took = time.perf_counter() - started
+        if second.world is None or second.stats.missions_resumed != 1:
+            raise SystemExit(
+                f"the second worker did not take over (world {second.world is not None}, "
+                f"missions resumed {second.stats.missions_resumed})"
+            )
+        # It carries on: a few more steps, no error.
+        for _ in range(20):
+            second.step(stop)
+        events = sum(1 for _ in store.read_all(decode=False))
+        second.stop_work()
+        return {"ran": ran, "took": took, "sim": first.stats.sim_time, "events": events}
 
 
 def scratch_postgres() -> tuple[str, sa.Engine, str] | None:
@@ -101,33 +117,54 @@ def scratch_postgres() -> tuple[str, sa.Engine, str] | None:
     return admin.set(database=name).render_as_string(hide_password=False), engine, name
 
 
+def drop(engine: sa.Engine, name: str) -> None:
+    with engine.connect() as conn:
+        conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+
+
+def scratch_url(dialect: str, folder: Path, tag: str, made: list[tuple[sa.Engine, str]]) -> str:
+    """A fresh database for one measurement: a SQLite file in `folder`, or a scratch PostgreSQL database."""
+    if dialect == "sqlite":
+        return f"sqlite:///{folder / (tag + '.db')}"
+    pg = scratch_postgres()
+    assert pg is not None
+    made.append(pg[1:])
+    return pg[0]
+
+
 def main() -> None:
     configure_logging("warning", "console")
     folder = Path(tempfile.mkdtemp(prefix="amrorch-bench-workers-"))
-    urls = {"sqlite": lambda tag: f"sqlite:///{folder / (tag + '.db')}"}
-    pg = scratch_postgres()
-    if pg is not None:
-        pg_url, engine, name = pg
-        urls["postgresql"] = lambda tag: pg_url
-    try:
-        for dialect, url_for in urls.items():
-            rounds = [(appends(url_for("plain"), False), appends(url_for("fenced"), True)) for _ in range(3)]
+    dialects = ["sqlite"] + (["postgresql"] if scratch_postgres_url() else [])
+    for dialect in dialects:
+        made: list[tuple[sa.Engine, str]] = []
+        try:
+            rounds = [
+                (
+                    appends(scratch_url(dialect, folder, f"plain{k}", made), False),
+                    appends(scratch_url(dialect, folder, f"fenced{k}", made), True),
+                )
+                for k in range(3)
+            ]
             plain, fenced = max(r[0] for r in rounds), max(r[1] for r in rounds)
-            print(f"{dialect} append 1 event/txn unfenced: {plain:,.0f} events/s (best of 3, alternating)")
-            print(
-                f"{dialect} append 1 event/txn fenced: {fenced:,.0f} events/s ({100 * fenced / plain:.0f} % of unfenced)"
-            )
-            print(f"{dialect} lease acquisitions: {acquisitions(url_for('leases')):,.0f} /s")
-            original, rerun, events, sim = takeover(url_for("takeover"))
-            print(f"{dialect} mission to {sim:.0f} s sim, first run: {original:.2f} s wall")
-            print(
-                f"{dialect} takeover re-run of it: {rerun:.2f} s wall ({sim / rerun:,.0f}x real time, "
-                f"{events} events re-made, {100 * rerun / original:.0f} % of the first run)"
-            )
-    finally:
-        if pg is not None:
-            with engine.connect() as conn:
-                conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+            print(f"{dialect}_append_unfenced: {plain:,.0f} events/s (1 event/txn, best of 3, alternating)")
+            print(f"{dialect}_append_fenced: {fenced:,.0f} events/s ({100 * fenced / plain:.0f} % of unfenced)")
+            print(f"{dialect}_lease_acquisitions: {acquisitions(scratch_url(dialect, folder, 'leases', made)):,.0f} /s")
+            for age in AGES:
+                f = takeover(scratch_url(dialect, folder, f"takeover{age:.0f}", made), age)
+                print(
+                    f"{dialect}_takeover_at_{age:.0f}s: {f['took']:.2f} s wall (world restored from its snapshot, "
+                    f"mission folded, {f['events']} events in the log; peer: the first worker's run to "
+                    f"{f['sim']:.0f} s sim took {f['ran']:.2f} s at --pace max)"
+                )
+        finally:
+            for engine, name in made:
+                drop(engine, name)
+                engine.dispose()
+
+
+def scratch_postgres_url() -> str | None:
+    return os.environ.get("AMRORCH_BENCH_DATABASE_URL") or os.environ.get("AMRORCH_TEST_DATABASE_URL")
 
 
 if __name__ == "__main__":
