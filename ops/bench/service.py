@@ -7,11 +7,12 @@ directly on the store (what HTTP costs). Latency: goals posted one at a time
 to a daemon with its worker in fast-forward; the clock stops when the
 mission's first PlanProduced arrives on GET /events/stream (box_1 shuttles
 between two workstations, each mission's simulation started where the log left it).
-Sustained: a fleet of 10 robots (the lab world with nine more robots, built here in
-temporary files) driven by the real MissionWorker in fast-forward for one simulated
+Sustained: the 10-robot lab fleet (`orchestrator.runtime.lab_fleet`: one world, one
+clock) driven by a real FleetWorker in this process at `--pace max` for one simulated
 hour, each robot given its next shuttle goal (`accept_goal`) when its last one ends;
-every event stored: events per robot-hour, bytes per event, database size.
-Prints one line per figure: `name: value unit`. `--only sustained` runs one group.
+every event stored: events and bytes per robot-hour, bytes per event, database size.
+Prints one line per figure: `name: value unit`. `--only sustained` runs one group;
+`--quick` runs every group small (300 goals, 3 missions, 5 sim minutes).
 """
 
 from __future__ import annotations
@@ -35,12 +36,11 @@ import sqlalchemy as sa
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import configure_logging
 from orchestrator.logfile import export_lines, import_lines, parse_lines
-from orchestrator.mission.simulation import SimulatedFleet
 from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
+from orchestrator.runtime.worker import FleetSource, FleetWorker
 from orchestrator.service.config import load_config
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.server import Daemon
-from orchestrator.service.worker import MissionWorker
 from orchestrator.store import open_store
 
 GOALS = 3000
@@ -56,7 +56,10 @@ GOAL = {
 
 def start(db_url: str, workers: int) -> tuple[Daemon, threading.Thread]:
     daemon = Daemon(
-        load_config(environ={}, overrides={"database.url": db_url, "http.port": 0, "workers.count": workers})
+        load_config(
+            environ={},
+            overrides={"database.url": db_url, "http.port": 0, "workers.count": workers, "fleet.pace": 0.0},
+        )
     )
     thread = threading.Thread(target=daemon.serve, daemon=True)
     thread.start()
@@ -174,15 +177,13 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     store = open_store(f"sqlite:///{db}")
     names = fleet_names(robots)
     load_fleet_world(store, names)
-    fleet = SimulatedFleet(str(write_fleet_scenario(directory, names)), seed=1)
-    worker = MissionWorker(store, fleet, worker_id="bench", sim_speed=0.0)
+    scenario = write_fleet_scenario(directory, names)
+    worker = FleetWorker(store, FleetSource(str(scenario), seed=1, max_sim_time=sim_seconds + 1800.0), pace=0.0)
     policy = load_config(environ={}).policy.event()
     # Robot k shuttles its own box between workstations 2 and 1: no two robots want one component.
     box = {r: f"box_ws2_{k:02d}" for k, r in enumerate(names, start=1)}
     trips = {r: 0 for r in names}
     robot_of: dict[str, str] = {}
-    # Each mission's simulation starts at sim time 0: a robot's hour is the sum of its missions.
-    robot_time = dict.fromkeys(names, 0.0)
 
     def post(robot: str) -> None:
         trips[robot] += 1
@@ -197,50 +198,44 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
         robot_of[mission] = robot
 
     stop = threading.Event()
-    failed: list[BaseException] = []
-
-    def work() -> None:
-        try:
-            worker.run(stop)
-        except BaseException as exc:
-            failed.append(exc)
-            stop.set()
-
     started = time.perf_counter()
     for r in names:
         post(r)
-    thread = threading.Thread(target=work, name="bench-worker")
-    thread.start()
-    position, busy, outcomes = 1, set(names), {"completed": 0, "aborted": 0}
-    while busy and not stop.is_set():
-        store.wait_for_events(position - 1, 0.5)
+    worker.heartbeat()
+    position, outcomes = 1, {"completed": 0, "aborted": 0}
+    # One world, one clock: every robot's hour is the fleet's hour. A robot's next goal is given when
+    # its last one ends, until the shift's end; then the missions still running are driven to their end.
+    while worker.loop.now < sim_seconds or worker.drivers:
+        worker.step(stop)
+        ended = []
         for r in store.read_all(position, decode=False):
             position = r.position + 1
             if r.event_type in ("MissionCompleted", "MissionAborted"):
                 outcomes["completed" if r.event_type == "MissionCompleted" else "aborted"] += 1
-                robot = robot_of[r.stream_id.removeprefix("mission-")]
-                robot_time[robot] += r.sim_time or 0.0
-                if robot_time[robot] < sim_seconds:
-                    post(robot)
-                else:
-                    busy.discard(robot)
-    stop.set()
-    thread.join()
+                ended.append(robot_of[r.stream_id.removeprefix("mission-")])
+        for robot in ended:
+            if worker.loop.now < sim_seconds:
+                post(robot)
+        if ended or worker.wall() - worker._beat >= worker.heartbeat_every:
+            worker.heartbeat()  # takes up the goals just given
+        if worker.loop.now > sim_seconds + 1800.0:
+            raise SystemExit(f"missions still running half an hour after the shift: {sorted(worker.drivers)}")
     wall = time.perf_counter() - started
-    if failed:
-        raise SystemExit(f"the worker failed: {failed[0]!r}")
+    sim = worker.loop.now
+    worker.stop_work()
     records = store.read_all(decode=False)
     stats = store.stats()
-    # What a takeover pays to rebuild a mission's world at its start (a new mission copies the worker's).
+    # What a mission taken over pays to rebuild its robot's world model from the whole log, by the end.
     fold_started = time.perf_counter()
     WorldModel.from_store(store)
     fold = time.perf_counter() - fold_started
     store.close()
     payload_bytes = sum(len(json.dumps(r.payload, separators=(",", ":"))) for r in records)
-    robot_hours = sum(robot_time.values()) / 3600.0
+    robot_hours = robots * sim / 3600.0
     figures = {
         "events": len(records),
         "robot_hours": robot_hours,
+        "sim": sim,
         "wall": wall,
         "missions": sum(trips.values()),
         **outcomes,
@@ -248,8 +243,10 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
         "events_per_robot_hour": len(records) / robot_hours,
         "db_bytes": sum(p.stat().st_size for p in directory.glob(f"{db.name}*")),
         "payload_bytes_per_event": payload_bytes / len(records),
+        "bytes_per_robot_hour": payload_bytes / robot_hours,
         "ticks": stats.by_type.get("TreeTicked", 0),
         "poses": stats.by_type.get("ObservationRecorded", 0),
+        "snapshots": stats.by_type.get("WorldSnapshot", 0),
     }
     figures["db_bytes_per_event"] = figures["db_bytes"] / len(records)
     if pg_url:
@@ -279,12 +276,13 @@ def postgres_size(admin_url: str, records) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=("goals", "latency", "sustained"), help="run one group of figures")
+    parser.add_argument("--quick", action="store_true", help="every group, small")
     parser.add_argument("--robots", type=int, default=FLEET, help="sustained: fleet size")
     parser.add_argument(
         "--sim-seconds",
         type=float,
         default=SUSTAINED_SIM_SECONDS,
-        help="sustained: simulated seconds each robot keeps shuttling",
+        help="sustained: simulated seconds the fleet keeps shuttling",
     )
     parser.add_argument(
         "--pg",
@@ -293,6 +291,9 @@ def main() -> None:
         "(admin URL; default AMRORCH_BENCH_DATABASE_URL, else AMRORCH_TEST_DATABASE_URL)",
     )
     args = parser.parse_args()
+    if args.quick:
+        global GOALS, LATENCY_MISSIONS
+        GOALS, LATENCY_MISSIONS, args.sim_seconds = 320, 3, min(args.sim_seconds, 300.0)
     configure_logging("warning", "console")
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
@@ -329,12 +330,18 @@ def print_sustained(f: dict[str, float], robots: int) -> None:
             f"service_sustained_postgres_size: {f['pg_bytes'] / 1e6:.1f} MB "
             f"(pg_total_relation_size('events'), {f['pg_bytes'] / f['events']:.0f} B/event)"
         )
-    print(f"service_sustained_wall_time: {f['wall']:.0f} s (fast-forward, one MissionWorker, SQLite)")
+    print(
+        f"service_sustained_bytes_per_robot_hour: {f['bytes_per_robot_hour'] / 1000:.0f} kB (JSON payloads; "
+        f"{f['snapshots']} WorldSnapshot events)"
+    )
+    print(
+        f"service_sustained_wall_time: {f['wall']:.0f} s for {f['sim']:.0f} s sim (--pace max, one FleetWorker, SQLite)"
+    )
     print(
         f"service_sustained_world_fold_at_end: {f['fold']:.1f} s (WorldModel.from_store over the whole log: "
         "what resuming a mission taken over costs by the end)"
     )
-    print(f"service_sustained_speedup: {f['robot_hours'] * 3600 / robots / f['wall']:.0f} x real time")
+    print(f"service_sustained_speedup: {f['sim'] / f['wall']:.0f} x real time")
 
 
 if __name__ == "__main__":
