@@ -199,7 +199,11 @@ GROUPS = {"schemathesis": bench_schemathesis, "slow-sparql": bench_slow_sparql, 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=sorted(GROUPS))
+    parser.add_argument("--quick", action="store_true", help="the slow-SPARQL group only, 8 queries")
     args = parser.parse_args()
+    if args.quick:
+        global QUERIES
+        QUERIES, args.only = 8, args.only or "slow-sparql"
     for name, bench in GROUPS.items():
         if args.only in (None, name):
             with tempfile.TemporaryDirectory() as folder:

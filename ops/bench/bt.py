@@ -129,6 +129,9 @@ def corpus() -> tuple[int, int, int, int]:
 
 
 def main() -> None:
+    global ROUNDS, SECONDS
+    if "--quick" in sys.argv:  # one short round each
+        ROUNDS, SECONDS = 1, 0.2
     tick, transitions = ours()
     ours_rate = rate(tick)
     py_rate = rate(theirs())

@@ -12,7 +12,7 @@ and the shift runs to its end. Figures, one line each (`name: value unit`):
   blocker, without a break);
 - the log: events and bytes (payload + metadata as stored) per robot-hour
   (target <= 300 kB), and what share of it is poses and world snapshots.
-Usage: python ops/bench/fleet.py [--robots 20] [--hours 8] [--orders 480] [--seed 1]
+Usage: python ops/bench/fleet.py [--robots 20] [--hours 8] [--orders 480] [--seed 1] [--quick]
 """
 
 from __future__ import annotations
@@ -177,7 +177,10 @@ def main() -> None:
     parser.add_argument("--hours", type=float, default=8.0)
     parser.add_argument("--orders", type=int, default=480)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="5 robots, a quarter of an hour, 10 orders")
     args = parser.parse_args()
+    if args.quick:
+        args.robots, args.hours, args.orders = 5, 0.25, 10
     configure_logging("warning")
     run(args.robots, args.hours, args.orders, args.seed)
 

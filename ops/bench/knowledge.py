@@ -186,7 +186,10 @@ def main() -> None:
     parser.add_argument(
         "--missions", type=int, default=2700, help="missions of synthetic history (2700: about 1M triples)"
     )
+    parser.add_argument("--quick", action="store_true", help="27 missions (about 10k triples)")
     args = parser.parse_args()
+    if args.quick:
+        args.missions = 27
     log = synthetic_log(args.missions)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)

@@ -55,6 +55,7 @@ def _timed(fn, repeat: int = 1) -> float:
 
 
 def main() -> None:
+    # --quick: the same figures (they take seconds); accepted so that every bench script has it.
     files = ontology_files()
     print(f"ontology_parse_all_files: {_timed(lambda: [parse_file(p) for p in files], 5) * 1e3:.1f} ms")
     print(f"hermit_consistency_check: {_timed(check_consistency):.2f} s")

@@ -11,6 +11,7 @@ plan must equal the driver's. Also the time to turn the 5/50/50 plan into its BT
 
 from __future__ import annotations
 
+import sys
 import time
 
 from orchestrator.planning.bt_export import plan_to_bt_xml
@@ -50,19 +51,20 @@ def run(label: str, planner, world, moves: str) -> PlanFound | None:
 
 
 def main() -> None:
+    sizes = SIZES[:1] if "--quick" in sys.argv else SIZES  # --quick: the smallest size only
     DEFAULT_PLANNER.plan(build_problem(synthetic_world(1, 1, 3)))  # the resident server's start is not a task's
     results: dict[tuple[str, str], PlanFound | None] = {}
-    for robots, boxes, locations in SIZES:
+    for robots, boxes, locations in sizes:
         world = synthetic_world(robots, boxes, locations)
         for label, planner in PLANNERS:
             results[(label, world.name)] = run(label, planner, world, SHORTEST_PATHS)
         run("fd-lama-first", LAMA_FIRST, world, ROADS)
         run("default", DEFAULT_PLANNER, world, ROADS)
-    biggest_world = synthetic_world(*SIZES[-1])
+    biggest_world = synthetic_world(*sizes[-1])
     biggest = biggest_world.name
     default, lama = results[("default", biggest)], results[("fd-lama-first", biggest)]
     via_driver = results[("default-via-driver", biggest)]
-    solved_all = all(results[("default", synthetic_world(*s).name)] for s in SIZES)
+    solved_all = all(results[("default", synthetic_world(*s).name)] for s in sizes)
     print(f"planning.target.default_solves_all: {int(solved_all)} bool")
     if default is not None:
         print(f"planning.target.default_5_50_50_under_2s: {int(default.wall_time < 2.0)} bool")

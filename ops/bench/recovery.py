@@ -107,7 +107,8 @@ def _p90(values: list[float]) -> float:
 
 def main() -> None:
     configure_logging("warning")
-    runs = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+    quick = "--quick" in sys.argv  # one run per planner
+    runs = 1 if quick else int(sys.argv[1]) if len(sys.argv) > 1 else 20
     # Registered actions hold references to the node functions: wrap before any registry is built.
     install()
     whole: dict[str, list[float]] = defaultdict(list)

@@ -43,7 +43,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("events", nargs="?", type=int, default=100_000)
     parser.add_argument("--db", help="an existing log to measure (else one is built in a temporary folder)")
+    parser.add_argument("--quick", action="store_true", help="a log of about 3,000 events")
     args = parser.parse_args()
+    if args.quick:
+        args.events = 3000
     configure_logging("error", "console")
     with tempfile.TemporaryDirectory() as tmp:
         url = f"sqlite:///{args.db}" if args.db else f"sqlite:///{Path(tmp) / 'log.db'}"

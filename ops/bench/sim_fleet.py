@@ -55,7 +55,10 @@ def main() -> None:
     parser.add_argument("--robots", type=int, nargs="+", default=[1, 10, 50])
     parser.add_argument("--sim-seconds", type=float, default=3600.0)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="1 and 10 robots, 5 sim minutes")
     args = parser.parse_args()
+    if args.quick:
+        args.robots, args.sim_seconds = [1, 10], 300.0
     for n in args.robots:
         run(n, args.sim_seconds, args.seed)
 

@@ -1,7 +1,7 @@
 """Benchmark of the simulator core: MPC step time (vectorised vs a naive Python-loop build),
 cross-track error on the lab's longest route, and A* (own vs networkx) on the lab and a larger map.
 
-Run: .venv/bin/python ops/bench/sim_mpc.py   (prints one `name: value unit` line per figure)
+Run: .venv/bin/python ops/bench/sim_mpc.py [--quick]   (prints one `name: value unit` line per figure)
 Peers: the naive LTV-MPC (matrices rebuilt in Python loops each step, same OSQP);
 the issue's measurements elsewhere: naive 242 us/step (142 us building), CasADi/IPOPT NMPC 1.57 ms.
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 import time
 
 import numpy as np
@@ -190,6 +191,7 @@ def astar_figures(name: str, grid: OccupancyGrid, routes, radius: float) -> None
 
 
 def main() -> None:
+    quick = "--quick" in sys.argv  # three lab routes, no warehouse map
     params = RobotParams()
     lab = OccupancyGrid.load(data_path("domains", "lab", "map.yaml"))
     a, b, length = longest_route(lab, params)
@@ -200,7 +202,7 @@ def main() -> None:
     line("robot_longest_route_sim_time", sim_time, "s")
     # Step times over every lab route (about 2,000 steps) so the p99 is more than two samples.
     steps, cpu, osqp_times, calls, robot_steps = [], [], [], [], []
-    for a, b in itertools.combinations(sorted(LAB), 2):
+    for a, b in list(itertools.combinations(sorted(LAB), 2))[: 3 if quick else None]:
         m, _, step_wall, _ = drive_route(lab, params, a, b)
         steps += m.step_times
         cpu += m.cpu_times
@@ -230,6 +232,8 @@ def main() -> None:
 
     routes = list(itertools.combinations([LAB[k] for k in sorted(LAB)], 2))
     astar_figures("lab", lab, routes, params.radius + params.planning_margin)
+    if quick:
+        return
     big = warehouse_map()
     rng = np.random.default_rng(0)
     free = big.inflated(0.4)

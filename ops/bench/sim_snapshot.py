@@ -109,7 +109,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--quick", action="store_true", help="5 robots")
     args = parser.parse_args()
+    if args.quick:
+        args.robots = 5
     for label in ("idle", "idle_after_shift", "navigating"):
         measure(args.robots, args.seed, label)
 
