@@ -3,8 +3,10 @@
 A real daemon (`amrorch serve --fleet sim:warehouse --pace 1.0`, SQLite in a
 temporary folder, one in-process worker) is given shuttle orders over HTTP (the
 goals of ops/bench/fleet.py's shift, all at once: each robot does its own in turn),
-so that every robot has work. Over the measured window the bench reads the world
-owner's clock from `live_state` (its sim time and the wall time it was written).
+so that every robot has work. The window opens once every robot's first mission has
+started an action (start-up plans every mission at once; at most 5 minutes), and over
+it the bench reads the world owner's clock from `live_state` (its sim time and the
+wall time it was written).
 Figures, one line each (`name: value unit`):
 - pace error = |sim elapsed - wall elapsed| / wall elapsed (target < 1 %), and the
   largest drift between the two seen on the way;
@@ -35,7 +37,7 @@ from orchestrator.store import open_store
 from orchestrator.store.live import LiveTable
 
 AMRORCH = str(Path(sys.executable).parent / "amrorch")
-WARMUP = 20.0  # wall seconds after the world started before the window opens (missions planning)
+WARMUP_MAX = 300.0  # wall seconds the window waits at most for every robot's first mission to start moving
 
 
 def cpu_seconds(pid: int) -> float:
@@ -97,8 +99,14 @@ def main() -> None:
         live = LiveTable(store)
         while (value := live.get("world")) is None:
             time.sleep(0.1)
-        time.sleep(WARMUP)
+        # The window opens once every robot's first mission has planned and started (or after WARMUP_MAX):
+        # the start-up's planning of every mission at once is not the steady state measured.
+        began = time.perf_counter()
+        while started_missions(store) < len(names) and time.perf_counter() - began < WARMUP_MAX:
+            time.sleep(2.0)
+        warmup = time.perf_counter() - began
         first = live.get("world")
+        started_missions_at_open = started_missions(store)
         cpu0 = cpu_seconds(daemon.pid)
         ended0 = delivered(store)
         drift, moving = 0.0, []
@@ -127,7 +135,11 @@ def main() -> None:
             daemon.kill()
     error = abs(sim - wall) / wall
     share = cpu / wall
-    print(f"pace_setup: {len(names)} robots, sim:warehouse, --pace {args.pace:g}, SQLite, {len(goals)} orders given")
+    print(
+        f"pace_setup: {len(names)} robots, sim:warehouse, --pace {args.pace:g}, SQLite, {len(goals)} orders given; "
+        f"window opened {warmup:.0f} s after the world started (every robot's first mission under way: "
+        f"{started_missions_at_open} of {len(names)})"
+    )
     print(
         f"pace_error: {100 * error:.3f} % over {wall:.0f} s wall ({sim:.1f} s sim; target < 1 %: "
         f"{'MET' if error < 0.01 else 'MISSED'})"
@@ -139,6 +151,11 @@ def main() -> None:
     )
     mean_moving = sum(moving) / max(1, len(moving))
     print(f"pace_fleet_busy: {mean_moving:.1f} of {len(names)} robots moving on average, {done} orders delivered")
+
+
+def started_missions(store) -> int:
+    """Missions that have started an action (planned and dispatched)."""
+    return len({r.stream_id for r in store.read_all(decode=False) if r.event_type == "ActionStarted"})
 
 
 def delivered(store) -> int:

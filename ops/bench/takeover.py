@@ -245,8 +245,12 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
     time.sleep(2 * HEARTBEAT)  # their first heartbeats are over: they are idle standbys of the world
     orders.top_up()
     moving, epoch, doing = moving_robots(live)
+    waited = time.perf_counter()
+    while not moving and time.perf_counter() - waited < 120.0:  # all loading, planning or stuck: wait a little
+        orders.top_up()
+        moving, epoch, doing = moving_robots(live)
     if not moving:
-        raise SystemExit("no robot was moving at the kill: nothing to measure")
+        return {"moving": set(), "new": new, "cold_start": cold_start}
     last_position = store.read_all(decode=False)[-1].position
     kill_wall = time.time()
     killed = time.perf_counter()
@@ -319,6 +323,9 @@ def restore_cost(store, scenario: Path) -> tuple[float, int, float]:
 
 def report(age: float, f: dict, target: float) -> None:
     tag = f"takeover_at_{age / 60:.0f}min"
+    if not f["moving"]:
+        print(f"{tag}: MISSED: no robot moved for 2 min before the kill (the fleet stood still): nothing to measure")
+        return
     moving, back = f["moving"], f["back"]
     if set(back) != moving:
         print(f"{tag}: MISSED: {sorted(moving - set(back))} of {len(moving)} moving robots did not move within 300 s")
@@ -386,21 +393,24 @@ def main() -> None:
         workers = Workers(url, scenario, args.pace, folder)
         current = workers.start(args.workers)
         results = []
+        print(
+            f"takeover_setup: {ROBOTS} robots (lab fleet), {args.workers} workers, pace {args.pace:g}, PostgreSQL",
+            flush=True,
+        )
         for age in sorted(args.ages):
             wall, pace = run_to(live, orders, workers, age, args.pace)
             f = takeover(store, live, orders, workers, current, args.workers)
             current = f["new"]
             results.append((age, f, wall, pace))
-        orders.top_up()
-        cost, size, at = restore_cost(store, scenario)
-        workers.stop()
-        print(f"takeover_setup: {ROBOTS} robots (lab fleet), {args.workers} workers, pace {args.pace:g}, PostgreSQL")
-        for age, f, wall, pace in results:
             print(
                 f"takeover_run_to_{age / 60:.0f}min: {wall:.0f} s wall, achieved pace {pace:.1f} (asked {args.pace:g})"
             )
             report(age, f, 2.0)
-        totals = [max(f["back"].values()) for _, f, _, _ in results if set(f["back"]) == f["moving"]]
+            sys.stdout.flush()
+        orders.top_up()
+        cost, size, at = restore_cost(store, scenario)
+        workers.stop()
+        totals = [max(f["back"].values()) for _, f, _, _ in results if f["moving"] and set(f["back"]) == f["moving"]]
         if len(totals) == len(results) >= 2:
             grows = totals[-1] > 1.5 * totals[0] + 0.25
             print(f"takeover_growth_with_age: {totals[-1] / totals[0]:.2f} x ({'GROWS' if grows else 'flat'})")
@@ -410,6 +420,12 @@ def main() -> None:
             f"takeover_orders: {orders.ended['MissionCompleted']} delivered, {orders.ended['MissionAborted']} aborted"
             + (f" (first: {orders.reasons[0]})" if orders.reasons else "")
         )
+        why: dict[str, int] = {}
+        for reason in orders.reasons:
+            key = reason.split(": ", 1)[-1][:80]
+            why[key] = why.get(key, 0) + 1
+        for reason, n in sorted(why.items(), key=lambda kv: -kv[1])[:3]:
+            print(f"# aborted {n}x: {reason}")
         store.close()
     finally:
         if workers is not None:
