@@ -21,7 +21,8 @@ FAULT_FIELDS: dict[str, dict[str, str]] = {
     "move_wall": {"wall": "wall", "to": "rect"},
     "place_obstacle": {"obstacle": "text", "rect": "rect"},
     "remove_obstacle": {"obstacle": "obstacle"},
-    "empty_shelf": {"location": "location", "type": "?text"},
+    # `component_type`, not `type`: a fault's own `type` key names the fault.
+    "empty_shelf": {"location": "location", "component_type": "?text"},
     "drop_localisation": {"robot": "robot"},
     "drain_battery": {"robot": "robot", "level": "fraction"},
     "software_crash": {"robot": "robot"},
@@ -123,7 +124,7 @@ def parse_faults(spec: Spec, names: dict[str, set[str]]) -> tuple[Fault, ...]:
             elif field_kind == "fraction":
                 values["level"] = value.float(min_value=0.0, max_value=1.0)
             elif field_kind == "text":
-                if name == "type":
+                if name == "component_type":
                     values["component_type"] = value.str()
                 else:
                     target = value.str()

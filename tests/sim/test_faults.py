@@ -1,4 +1,9 @@
+from pathlib import Path
+
 from orchestrator.robot import ActionStatus
+from sim.adapter import SimAdapter
+from sim.fleet import Fleet
+from sim.scenario import load_scenario
 from tests.sim.simkit import fault, lab_adapter, run_to_end
 
 R = "idmind"
@@ -98,3 +103,17 @@ def test_back_up_and_clear_reverses_along_the_heading():
     assert run_to_end(adapter, adapter.back_up_and_clear(R)).status is ActionStatus.SUCCESS
     bx, by, _ = adapter.fleet.robots[R].pose
     assert abs(((x - bx) ** 2 + (y - by) ** 2) ** 0.5 - 0.3) < 1e-9
+
+
+def test_empty_shelf_written_in_a_scenario_yaml_empties_the_shelf(tmp_path):
+    lab = Path(load_scenario("lab").file)
+    case = tmp_path / "emptied.yaml"
+    case.write_text(
+        f"name: emptied\nbase: {lab}\nfaults:\n  - {{at: 3, type: empty_shelf, location: warehouse_1}}\n",
+        encoding="utf-8",
+    )
+    adapter = SimAdapter(Fleet(load_scenario(case), 1))
+    assert run_to_end(adapter, adapter.start("undock", {"r": R})).status is ActionStatus.SUCCESS
+    run_to_end(adapter, go(adapter, "warehouse_1"))
+    result = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": R}))
+    assert result.failure_kind == "ObjectNotFound"

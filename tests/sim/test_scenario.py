@@ -203,3 +203,13 @@ def test_committed_lab_map_is_what_the_generator_draws(tmp_path):
     grid = OccupancyGrid.load(lab / "map.yaml")
     assert grid.is_free((corridor.x0 + corridor.x1) / 2, (corridor.y0 + corridor.y1) / 2)
     assert not grid.is_free(corridor.x0 - 0.1, 3.5) and not grid.is_free(corridor.x1 + 0.1, 3.5)
+
+
+def test_empty_shelf_from_yaml_keeps_its_fault_type_and_reads_the_component_type(tmp_path):
+    text = MINIMAL + (
+        "faults:\n  - {at: 2, type: empty_shelf, location: warehouse_1}\n"
+        "  - {at: 3, type: empty_shelf, location: warehouse_1, component_type: box}\n"
+    )
+    every, boxes = load_scenario(write(tmp_path, text)).faults
+    assert (every.type, every.target, every.component_type) == ("empty_shelf", "warehouse_1", None)
+    assert (boxes.type, boxes.target, boxes.component_type) == ("empty_shelf", "warehouse_1", "box")
