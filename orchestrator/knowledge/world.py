@@ -23,6 +23,8 @@ from orchestrator.knowledge.namespaces import PREFIXES
 from orchestrator.knowledge.tbox import world_vocabulary_triples
 from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local_name, on
 from orchestrator.knowledge.world_delta import (
+    AGENT_STATUS,
+    BATTERY,
     EXPECTED_LOCATION,
     HAS_LOCATION,
     WorldDelta,
@@ -368,10 +370,37 @@ class WorldModel:
         ]
 
     def component(self, name: str) -> Component:
+        item = self.component_or_none(name)
+        if item is None:
+            raise ConfigurationError(f"world model has no component named {name!r}")
+        return item
+
+    def component_or_none(self, name: str) -> Component | None:
+        """The component named `name`, None when the world has none of that name."""
         for item in self.components():
             if item.name == name:
                 return item
-        raise ConfigurationError(f"world model has no component named {name!r}")
+        return None
+
+    def robot_status(self, name: str) -> str | None:
+        """The robot's agent status (CandidateForMission, NonCandidateForMission), None if unknown.
+
+        Read straight from the graph: the valid-plan check asks every tick."""
+        value = self._value(on(name), AGENT_STATUS)
+        return None if value is None else local_name(value)
+
+    def battery(self, name: str) -> float | None:
+        """The robot's last reported battery fraction, None if never reported."""
+        value = self._value(on(name), BATTERY)
+        return None if value is None else float(value.value)
+
+    def _value(self, subject: NamedNode, predicate: NamedNode):
+        pending = self._pending.get((subject, predicate))
+        if pending is not None:
+            return pending[0].object if pending else None
+        for quad in self._store.quads_for_pattern(subject, predicate, None, DefaultGraph()):
+            return quad.object
+        return None
 
     def count_by_location(self, component_type: str = "box") -> dict[str, int]:
         """Listing 1: how many components of the type each location holds, ordered by location."""

@@ -10,7 +10,7 @@ World events and their effect:
 - InventoryChanged: the component's known and expected locations are replaced
   by `location` (none: it is nowhere known).
 - RobotStatusChanged: the robot's agent status is replaced.
-- ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?},
+- ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?, battery?},
   "battery" {robot, level}, "docked" {robot, docked}, "carrying" {robot, components},
   "object_not_found" {component, location?}; other kinds change nothing.
 """
@@ -131,6 +131,11 @@ def _xy_keys(robot: NamedNode) -> tuple[tuple[NamedNode, NamedNode], ...]:
     return ((robot, X), (robot, Y))
 
 
+@lru_cache(maxsize=1024)
+def _pose_keys(robot: NamedNode) -> tuple[tuple[NamedNode, NamedNode], ...]:
+    return ((robot, X), (robot, Y), (robot, BATTERY))
+
+
 def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
     if kind == "object_not_found" and "component" in data:
         component = on(str(data["component"]))
@@ -139,13 +144,25 @@ def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
         return NO_CHANGE
     robot = on(str(data["robot"]))
     if kind in ("pose", "robot_location"):
-        location, x, y = data.get("location"), data.get("x"), data.get("y")
+        location, x, y, battery = data.get("location"), data.get("x"), data.get("y"), data.get("battery")
         if location is None and x is not None and y is not None:  # the simulator's pose, several a second
+            if battery is None:
+                return WorldDelta(
+                    remove=_xy_keys(robot), add=(Statement(robot, X, double(x)), Statement(robot, Y, double(y)))
+                )
             return WorldDelta(
-                remove=_xy_keys(robot), add=(Statement(robot, X, double(x)), Statement(robot, Y, double(y)))
+                remove=_pose_keys(robot),
+                add=(
+                    Statement(robot, X, double(x)),
+                    Statement(robot, Y, double(y)),
+                    Statement(robot, BATTERY, double(battery)),
+                ),
             )
         remove: list[tuple[NamedNode, NamedNode]] = []
         add: list[Statement] = []
+        if battery is not None:
+            remove.append((robot, BATTERY))
+            add.append(Statement(robot, BATTERY, double(battery)))
         if location is not None:
             remove.append((robot, HAS_LOCATION))
             add.append(Statement(robot, HAS_LOCATION, on(str(location))))

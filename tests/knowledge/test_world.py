@@ -254,3 +254,12 @@ def test_a_copy_holds_the_same_world_pending_pose_reports_included_and_is_indepe
     assert (copy.robot("idmind").x, copy.robot("idmind").y) == (3.0, 4.0)
     copy.apply(InventoryChanged("box_1", "box", "workstation_2", "warehouse_1"), 6)
     assert world.component("box_1") != copy.component("box_1")
+
+
+def test_a_pose_report_carries_the_battery_into_the_world_model() -> None:
+    world = WorldModel.lab()
+    world.apply(_pose(1.0, 2.0, theta=0.0, battery=0.42, localised=True, docked=False), 2)
+    assert world.robot("idmind").battery == 0.42
+    world.apply(_pose(1.5, 2.0, battery=0.01), 3)
+    world.apply(_pose(2.0, 2.0, location="workstation_2", battery=0.0), 4)
+    assert world.robot("idmind").battery == 0.0 and world.robot("idmind").x == 2.0
