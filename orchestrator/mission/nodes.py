@@ -45,6 +45,8 @@ from orchestrator.planning import (
 from orchestrator.robot import ActionStatus
 from orchestrator.vocabulary import HALTED_BY_MISSION, REPAIR_PLANNER, WORLD_STREAM
 
+NON_CANDIDATE = "NonCandidateForMission"
+
 _GLOBAL_ACTIONS = {
     "LocalizationFailures": "relocalise",
     "CollisionWithMovableObject": "back_up_and_clear",
@@ -58,7 +60,12 @@ def mission_registry() -> Registry:
     reg = Registry()
     reg.register_action("WaitForGoal", wait_for_goal, description="RUNNING until the mission has a goal")
     reg.register_condition("PlanValid", plan_valid, description="a feasible plan is dispatched")
-    reg.register_action("Planning", planning, description="plan_manager: world -> PDDL -> plan -> BT")
+    reg.register_action(
+        "Planning",
+        planning,
+        replanning_running,
+        description="plan_manager: world -> PDDL -> plan -> BT (a goal's missing component goes to recovery)",
+    )
     reg.register(TreeSlot, "ExecutePlan")
     reg.register_condition("PlanMonitor", plan_monitor, description="no new order waits to be planned in")
     reg.register_action(
@@ -95,9 +102,47 @@ def plan_valid(node) -> bool:
 
 
 def planning(node) -> Status:
-    """One plan_manager attempt; SUCCESS with the plan's tree dispatched."""
+    """One plan_manager attempt; SUCCESS with the plan's tree dispatched.
+
+    FAILURE without planning when the robot is NonCandidateForMission (the mission aborts
+    with that reason). A goal naming a component the log knows is missing is a failure
+    handed to recovery (an equivalent task), not to the planner, which would not know it.
+    """
     ctx: MissionContext = node.context
+    state = ctx.state
+    if state.abort_reason is not None:
+        return FAILURE
+    status = ctx.world.robot_status(state.robot)
+    if status == NON_CANDIDATE:
+        state.abort_reason = f"robot {state.robot} is {NON_CANDIDATE}: return it to service first"
+        return FAILURE
+    lost = _lost_component(ctx)
+    if lost is not None:
+        order, component = lost
+        expected = ctx.world.component_or_none(component)
+        where = (expected.expected_location or expected.location or "") if expected else ""
+        failure = ctx.fail(
+            "planning",
+            ("wait_until_loading", where, component, state.robot),
+            f"{component} for {order} is missing (recorded in the log before planning)",
+            adapt.OBJECT_NOT_FOUND,
+            "the goal names a component the world model places nowhere",
+        )
+        return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
     return SUCCESS if plan_and_dispatch(ctx, old_plan=None, reason="") else FAILURE
+
+
+def _lost_component(ctx: MissionContext) -> tuple[str, str] | None:
+    """(order id, component) of the first open order naming a component that is nowhere known."""
+    state = ctx.state
+    for order in state.open_orders():
+        component = order.component
+        if component is None or component in state.carrying:
+            continue
+        known = ctx.world.component_or_none(component)
+        if component in state.missing or known is None or known.believed_location is None:
+            return order.order_id, component
+    return None
 
 
 def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, failure_id: str = "") -> bool:
@@ -289,7 +334,8 @@ def abort_mission(node) -> Status:
         "no feasible plan" if state.planning_failed else "contextual and global recoveries exhausted"
     )
     ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", ("reboot",)))
-    ctx.emit(RobotStatusChanged(state.robot, "NonCandidateForMission", reason), WORLD_STREAM)
+    if ctx.world.robot_status(state.robot) != NON_CANDIDATE:
+        ctx.emit(RobotStatusChanged(state.robot, NON_CANDIDATE, reason), WORLD_STREAM)
     ctx.emit(MissionAborted(state.mission_id, reason))
     state.outcome = "aborted"
     return FAILURE
