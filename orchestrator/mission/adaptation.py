@@ -63,13 +63,15 @@ def _remaining(ctx: MissionContext, failed: tuple[str, ...], *, include_failed: 
 def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrder | None) -> EquivalentTask | None:
     if order is None or default_narrative(failure.failure_kind or "UnclassifiedFailure") not in NEEDS_EQUIVALENT:
         return None
-    here, xy = robot_location(ctx.world, ctx.state)
+    _, xy = robot_location(ctx.world, ctx.state)
+    task = failure.task
+    looked_at = task[1] if len(task) > 2 and task[0] == "wait_until_loading" and task[1] else None
     return find_equivalent(
         ctx.world,
         order.component_type,
         order.quantity,
         xy,
-        robot_location=here if failure.failure_kind == OBJECT_NOT_FOUND else None,
+        not_found_at=looked_at if failure.failure_kind == OBJECT_NOT_FOUND else None,
         ordering_location=order.destination,
         unavailable=ctx.state.unreachable,
         exclude_components=frozenset(ctx.state.missing),

@@ -45,7 +45,7 @@ def find_equivalent(
     quantity: int,
     robot_xy: tuple[float, float],
     *,
-    robot_location: str | None,
+    not_found_at: str | None,
     ordering_location: str | None,
     unavailable: Mapping[str, str] | None = None,
     exclude_components: frozenset[str] = frozenset(),
@@ -67,7 +67,7 @@ def find_equivalent(
         candidates,
         robot_xy,
         quantity,
-        robot_location=robot_location,
+        not_found_at=not_found_at,
         ordering_location=ordering_location,
         unavailable=unavailable,
     )

@@ -2,8 +2,9 @@
 
 Binary u_i per candidate location; minimise the robot's Euclidean distance to the
 chosen one (1) subject to (2a) the location can give `quantity` without falling
-below its own minimum, (2b) exactly one location, (2c) neither the robot's current
-location (nothing was seen there) nor the ordering location. The paper solved it
+below its own minimum, (2b) exactly one location, (2c) neither the location where the
+component was found missing (the paper's "robot's current location": nothing was seen
+there) nor the ordering location. The paper solved it
 with Gurobi; here SCIP through `ortools.linear_solver`. A pure function of its
 inputs: it records every candidate with its distance and why others were excluded.
 """
@@ -77,14 +78,14 @@ class OptimisationError(OrchestratorError):
 def _exclusion(
     c: PickupCandidate,
     quantity: int,
-    robot_location: str | None,
+    not_found_at: str | None,
     ordering_location: str | None,
     unavailable: Mapping[str, str],
 ) -> str | None:
     if c.location in unavailable:
         return f"{unavailable[c.location]} (2c)"
-    if c.location == robot_location:
-        return "robot's current location: the component was not found here (2c)"
+    if c.location == not_found_at:
+        return "the component was not found here (2c)"
     if c.location == ordering_location:
         return "the ordering location itself (2c)"
     spare = c.available - c.minimum
@@ -115,11 +116,14 @@ def choose_pickup_location(
     robot_xy: tuple[float, float],
     quantity: int = 1,
     *,
-    robot_location: str | None = None,
+    not_found_at: str | None = None,
     ordering_location: str | None = None,
     unavailable: Mapping[str, str] | None = None,
 ) -> PickupChoice:
     """Solve Eq. (1)-(2c) for the given candidates; deterministic for equal inputs.
+
+    `not_found_at` is where the component was looked for and found missing (None: it was
+    not looked for, e.g. the way there is blocked); where the robot stands is no reason.
 
     `unavailable` maps further locations to exclude (e.g. cut off by a closed
     corridor) to the reason, recorded with the candidate.
@@ -131,7 +135,7 @@ def choose_pickup_location(
         tuple(candidates),
         tuple(robot_xy),
         quantity,
-        robot_location,
+        not_found_at,
         ordering_location,
         tuple(sorted((unavailable or {}).items())),
     )
@@ -142,7 +146,7 @@ def _choose(
     candidates: tuple[PickupCandidate, ...],
     robot_xy: tuple[float, float],
     quantity: int,
-    robot_location: str | None,
+    not_found_at: str | None,
     ordering_location: str | None,
     unavailable_items: tuple[tuple[str, str], ...],
 ) -> PickupChoice:
@@ -157,7 +161,7 @@ def _choose(
             available=c.available,
             minimum=c.minimum,
             spare=c.available - c.minimum,
-            excluded=_exclusion(c, quantity, robot_location, ordering_location, unavailable or {}),
+            excluded=_exclusion(c, quantity, not_found_at, ordering_location, unavailable or {}),
         )
         for c in ordered
     ]
@@ -166,7 +170,7 @@ def _choose(
     for i, (c, _s) in enumerate(zip(ordered, scored, strict=True)):
         # (2a) linear in u_i: (c_i - w_i) u_i >= q u_i
         solver.Add((c.available - c.minimum) * u[i] >= quantity * u[i])
-        if c.location in (robot_location, ordering_location) or c.location in (unavailable or {}):
+        if c.location in (not_found_at, ordering_location) or c.location in (unavailable or {}):
             solver.Add(u[i] == 0)  # (2c)
     solver.Add(solver.Sum(u) == 1)  # (2b)
     # (1), with a tie-break far below any real distance difference (1e-9 m per rank).

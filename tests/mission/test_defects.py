@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from orchestrator.events import RobotStatusChanged
 from orchestrator.replay import verify
-from orchestrator.runtime.cases import BOX_ORDER, CaseStudy, stock_report_missing
+from orchestrator.runtime.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
 from orchestrator.runtime.scripts import ScheduledInput
 from orchestrator.vocabulary import WORLD_STREAM
 from tests.mission.helpers import events, run, store_at
@@ -52,4 +52,32 @@ def test_a_goal_for_a_component_known_missing_goes_to_recovery_not_to_the_planne
         (plan,) = events(store, "lost", "PlanProduced")
         assert ("wait_until_loading", "workstation_2", "box_ws2_01", "idmind") in plan.actions
         assert result.outcome == "completed" and result.delivered == ("order_1",)
+        assert_replays(store)
+
+
+def test_exclusion_2c_keeps_where_the_robot_stands_when_the_component_was_missing_elsewhere(tmp_path):
+    # The robot waits at workstation_2 (unloading the cylinder) when box_1 is reported missing at
+    # warehouse_1: workstation_2 is the nearest place with spare boxes and must stay a candidate.
+    def report_when_at_workstation_2(event, now):
+        unloading = type(event).__name__ == "ActionStarted" and event.action == "wait_until_unload"
+        if unloading and event.args[0] == "workstation_2":
+            return [stock_report_missing("box_1", "warehouse_1", now + 0.1)]
+        return []
+
+    case = _case(
+        "ws2",
+        scenario="case_4_1",
+        orders=(CYLINDER_ORDER, BOX_ORDER),
+        responders=(report_when_at_workstation_2,),
+    )
+    with store_at(tmp_path) as store:
+        result = run(case, store)
+        first = events(store, "ws2", "PlanProduced")[0].actions
+        unload_ws2 = first.index(("wait_until_unload", "workstation_2", "cylinder_1", "idmind"))
+        assert first.index(("wait_until_loading", "warehouse_1", "box_1", "idmind")) > unload_ws2
+        (decision,) = events(store, "ws2", "RecoveryDecided")
+        reasons = {c["location"]: c["excluded"] for c in decision.details["equivalent"]["candidates"]}
+        assert reasons["workstation_2"] is None
+        assert decision.details["chosen"] == "workstation_2"
+        assert result.outcome == "completed" and set(result.delivered) == {"order_1", "order_2"}
         assert_replays(store)

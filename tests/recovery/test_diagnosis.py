@@ -58,7 +58,7 @@ def test_unknown_kind_is_an_incomplete_diagnosis():
 
 def test_equivalent_task_in_the_lab_is_table_3_and_workstation_2():
     world = WorldModel.lab()
-    found = find_equivalent(world, "box", 1, (0.0, 0.0), robot_location="dock", ordering_location="workstation_1")
+    found = find_equivalent(world, "box", 1, (0.0, 0.0), not_found_at="dock", ordering_location="workstation_1")
     assert found.counts == {"workstation_1": 5, "workstation_2": 15, "workstation_3": 10}
     assert found.minima == {"workstation_1": 20, "workstation_2": 10, "workstation_3": 5}
     assert found.location == "workstation_2"
@@ -76,7 +76,7 @@ def test_unavailable_location_is_excluded_with_its_reason():
         "box",
         1,
         (0.0, 0.0),
-        robot_location="dock",
+        not_found_at="dock",
         ordering_location="workstation_1",
         unavailable={"workstation_2": "cut off by a closed corridor"},
     )

@@ -18,7 +18,7 @@ def _candidates(table=TABLE_3):
 
 def test_case_4_1_picks_workstation_2_by_distance():
     choice = choose_pickup_location(
-        _candidates(), (0.0, 0.0), 1, robot_location="dock", ordering_location="workstation_1"
+        _candidates(), (0.0, 0.0), 1, not_found_at="dock", ordering_location="workstation_1"
     )
     assert choice.chosen == "workstation_2"
     assert abs(choice.objective - 5.0) < 1e-6
@@ -36,16 +36,30 @@ def test_minimum_excludes_a_location_that_cannot_spare_the_quantity():
     assert choice.chosen == "workstation_2"
 
 
-def test_robot_location_is_excluded_even_when_nearest():
+def test_where_the_component_was_not_found_is_excluded_even_when_nearest():
     choice = choose_pickup_location(
         _candidates(),
         LAB["workstation_2"],
         1,
-        robot_location="workstation_2",
+        not_found_at="workstation_2",
         ordering_location="workstation_1",
     )
     assert choice.chosen == "workstation_3"
     assert "not found here" in {c.location: c for c in choice.candidates}["workstation_2"].excluded
+
+
+def test_the_robots_own_location_stays_a_candidate_when_the_component_was_missing_elsewhere():
+    choice = choose_pickup_location(
+        [*_candidates(), PickupCandidate("warehouse_1", 8.0, 6.0, 0, 0)],
+        LAB["workstation_2"],
+        1,
+        not_found_at="warehouse_1",
+        ordering_location="workstation_1",
+    )
+    assert choice.chosen == "workstation_2"
+    by_name = {c.location: c for c in choice.candidates}
+    assert by_name["workstation_2"].excluded is None
+    assert "not found here" in by_name["warehouse_1"].excluded
 
 
 def test_farther_robot_changes_the_choice():
