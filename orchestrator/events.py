@@ -263,11 +263,12 @@ def _upcast(event_type: str, version: int, target: int, payload: dict[str, Any],
 class PolicyConfigured(Event):
     """The retry and recovery policy in force from this point on (main tree of Fig. 2).
 
-    Schema v2 added `help_timeout` (v1 events are upcast with the default).
+    Schema v2 added `help_timeout` (v1 events are upcast with the default); v3 added
+    `battery_reserve` and `deadline_margin` (v2 events are upcast with the defaults).
     """
 
     is_input = True
-    schema_version = 2
+    schema_version = 3
     name: str = "default"
     planning_attempts: int = 3
     replanning_attempts: int = 3
@@ -278,11 +279,20 @@ class PolicyConfigured(Event):
     repeat_delay: float = 2.0
     #: Sim seconds a CallHelp request waits for a human before it counts as unanswered.
     help_timeout: float = 600.0
+    #: Battery fraction a plan must leave at its end; a plan needing more is infeasible (LowBattery).
+    battery_reserve: float = 0.05
+    #: Sim seconds of slack before an order's deadline under which its schedule is TightSchedule.
+    deadline_margin: float = 120.0
 
 
 @upcaster("PolicyConfigured", 1)
 def _policy_v1(payload: dict) -> dict:
     return {**payload, "help_timeout": 600.0}
+
+
+@upcaster("PolicyConfigured", 2)
+def _policy_v2(payload: dict) -> dict:
+    return {**payload, "battery_reserve": 0.05, "deadline_margin": 120.0}
 
 
 @register

@@ -47,6 +47,8 @@ SCHEDULING_FAILURES = "SchedulingFailures"
 PERCEPTION_FAILURES = "PerceptionFailures"
 HUMAN_ROBOT_INTERACTION_FAILURES = "HumanRobotInteractionFailures"
 MECHANICAL_ERROR = "MechanicalError"
+# The battery cannot carry the action (empty, or short of what the plan needs): amr:LowBattery.
+LOW_BATTERY = "LowBattery"
 SOFTWARE_ERROR = "SoftwareError"
 # The link to the robot dropped; the ontology reads it as the "temporary issue" narrative.
 NETWORK_OUTAGE = "NetworkOutage"
@@ -64,6 +66,7 @@ FAILURE_KINDS: tuple[str, ...] = (
     MECHANICAL_ERROR,
     SOFTWARE_ERROR,
     NETWORK_OUTAGE,
+    LOW_BATTERY,
 )
 
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from orchestrator import fmath
 from orchestrator.robot import (
     HUMAN_ROBOT_INTERACTION_FAILURES,
-    MECHANICAL_ERROR,
+    LOW_BATTERY,
     PERCEPTION_FAILURES,
     SOFTWARE_ERROR,
 )
@@ -119,7 +119,7 @@ class FleetActions:
             self._finish(job, SOFTWARE_ERROR, f"{name} is docked: undock first")
             return
         if robot.battery_at(self.now) <= 0.0:
-            self._finish(job, MECHANICAL_ERROR, f"{name}'s battery is empty")
+            self._finish(job, LOW_BATTERY, f"{name}'s battery is empty")
             return
         status = robot.start_navigation((destination.x, destination.y), self.now)
         if status.state is NavState.FAILED:

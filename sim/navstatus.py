@@ -16,7 +16,8 @@ COLLISION_MOVABLE = "CollisionWithMovableObject"
 COLLISION_FIXED = "CollisionWithFixedObject"
 LOCALIZATION = "LocalizationFailures"
 MECHANICAL = "MechanicalError"
-FAILURE_KINDS = (PATH_PLANNING, COLLISION_MOVABLE, COLLISION_FIXED, LOCALIZATION, MECHANICAL)
+LOW_BATTERY = "LowBattery"  # an empty battery: a ResourceFailure the dock's charger repairs, not a broken part
+FAILURE_KINDS = (PATH_PLANNING, COLLISION_MOVABLE, COLLISION_FIXED, LOCALIZATION, MECHANICAL, LOW_BATTERY)
 
 
 class RobotStateError(OrchestratorError):

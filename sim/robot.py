@@ -23,7 +23,7 @@ from sim.navstatus import (
     COLLISION_MOVABLE,
     IDLE,
     LOCALIZATION,
-    MECHANICAL,
+    LOW_BATTERY,
     PATH_PLANNING,
     RUNNING,
     NavState,
@@ -319,7 +319,7 @@ class Robot(RobotState):
             return self.status
         p = self.params
         if self.battery_at(now) <= 0.0:
-            return self._fail(MECHANICAL, f"robot {self.name}: battery empty")
+            return self._fail(LOW_BATTERY, f"robot {self.name}: battery empty")
         if not self.localised:
             return self._fail(LOCALIZATION, f"robot {self.name} lost localisation at ({self._x:.2f}, {self._y:.2f})")
         wx, wy, wt = self._watch

@@ -76,3 +76,12 @@ def test_a_v1_simulation_started_is_upcast_with_no_world_position():
         "SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3, "max_sim_time": 900.0}, position=7
     )
     assert event == SimulationStarted("m", "lab", 3, 900.0, None, {}) and event.schema_version == 3
+
+
+def test_a_v2_policy_is_upcast_with_the_battery_reserve_and_deadline_margin():
+    from orchestrator.events import PolicyConfigured
+
+    v2 = {"name": "default", "planning_attempts": 3, "help_timeout": 30.0}
+    event = decode_event("PolicyConfigured", 2, v2, position=4)
+    assert (event.help_timeout, event.battery_reserve, event.deadline_margin) == (30.0, 0.05, 120.0)
+    assert event.schema_version == 3 and decode_event("PolicyConfigured", 1, {}, position=1) == PolicyConfigured()

@@ -394,6 +394,12 @@ class WorldModel:
         value = self._value(on(name), BATTERY)
         return None if value is None else float(value.value)
 
+    def robot_xy(self, name: str) -> tuple[float, float] | None:
+        """The robot's last reported (x, y), None if none was reported."""
+        subject = on(name)
+        x, y = self._value(subject, X), self._value(subject, Y)
+        return None if x is None or y is None else (float(x.value), float(y.value))
+
     def _value(self, subject: NamedNode, predicate: NamedNode):
         pending = self._pending.get((subject, predicate))
         if pending is not None:

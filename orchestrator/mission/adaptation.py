@@ -4,7 +4,7 @@
 the rule that fired, trying the next rule while a chosen strategy cannot apply
 (no equivalent component, an order later tasks depend on). What it decides comes
 back as an `Adaptation` the Replanning node carries out: plan anew, resume with
-a repaired plan, wait for a human, or give up.
+a repaired plan, recharge at the dock and plan anew, wait for a human, or give up.
 """
 
 from __future__ import annotations
@@ -12,22 +12,28 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from orchestrator import fmath
+from orchestrator.errors import ConfigurationError
 from orchestrator.events import FailureDetected, HelpRequested, RecoveryDecided
 from orchestrator.knowledge.ontology import default_narrative
 from orchestrator.mission.context import MissionContext
+from orchestrator.mission.energy import DOCKING_STATION, plan_demand
 from orchestrator.mission.plan_nodes import apply_success
 from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.state import DONE, FAILED, PENDING, MissionOrder
+from orchestrator.mission.state import RUNNING as STEP_RUNNING
 from orchestrator.recovery.diagnosis import NEEDS_EQUIVALENT, TaskContext, diagnose
 from orchestrator.recovery.equivalent import EquivalentTask, find_equivalent
 
-REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP = (
+REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP, RECHARGE = (
     "RepeatLastAction",
     "ChangeForEquivalentTask",
     "RemoveFailureTask",
     "IgnoreFailure",
     "CallHelp",
+    "RechargeAtDock",
 )
+LOW_BATTERY = "LowBattery"
 PATH_PLANNING_PROBLEM = "PathPlanningProblem"
 OBJECT_NOT_FOUND = "ObjectNotFound"
 HELP_OPTIONS = ("confirm", "retry", "partial", "change_destination", "abort")
@@ -35,7 +41,8 @@ HELP_OPTIONS = ("confirm", "retry", "partial", "change_destination", "abort")
 
 @dataclass(frozen=True, slots=True)
 class Adaptation:
-    """What Replanning does next: `replan` from the world, `resume` with `actions`, `wait` for help, `fail`."""
+    """What Replanning does next: `replan` from the world, `resume` with `actions`, `recharge` at the
+    dock to `details["target"]` then replan, `wait` for help, `fail`."""
 
     kind: str
     reason: str
@@ -161,6 +168,10 @@ def _apply(
             return None
         state.removed.append(order.order_id)
         return Adaptation("replan", f"order {order.order_id} removed", details={"removed_order": order.order_id})
+    if strategy == RECHARGE:
+        if failure.failure_kind != LOW_BATTERY:
+            return None
+        return recharge_plan(ctx, task)
     if strategy == EQUIVALENT:
         if order is None or equivalent is None or equivalent.component is None:
             return None
@@ -171,6 +182,31 @@ def _apply(
             details={"chosen": equivalent.location, "unreachable": dict(state.unreachable)},
         )
     return None
+
+
+def recharge_plan(ctx: MissionContext, task: tuple[str, ...]) -> Adaptation:
+    """RechargeAtDock: charge until the rest of the plan, started again from the dock, and twice the
+    policy's reserve are in the battery (the simulator's energy model says how long that takes)."""
+    state = ctx.state
+    rest = [s.action for s in state.steps if s.status in (PENDING, FAILED, STEP_RUNNING) and s.name != "undock"]
+    dock = ctx.world.coordinates(_dock_of(ctx))
+    demand = plan_demand((("undock", state.robot), *rest), ctx.world, dock, ctx.energy)
+    target = min(1.0, round(demand.energy + 2 * ctx.policy.battery_reserve, 6))
+    level = ctx.world.battery(state.robot)
+    return Adaptation(
+        "recharge",
+        f"recharge at the dock to {target:.3f}",
+        details={"battery": level, "target": target, "plan_energy": round(demand.energy, 6)},
+    )
+
+
+def _dock_of(ctx: MissionContext) -> str:
+    """The docking station nearest the robot (the simulator's dock action drives to it)."""
+    _, (x, y) = robot_location(ctx.world, ctx.state)
+    docks = [loc for loc in ctx.world.locations() if loc.kind == DOCKING_STATION]
+    if not docks:
+        raise ConfigurationError("the world model has no docking station to recharge at")
+    return min(docks, key=lambda loc: (fmath.hypot(loc.x - x, loc.y - y), loc.name)).name
 
 
 def request_help(ctx: MissionContext, failure: FailureDetected | None, reason: str) -> Adaptation:

@@ -23,6 +23,7 @@ from orchestrator.events import (
 )
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.energy import DEFAULT_ENERGY, EnergyModel
 from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
@@ -45,6 +46,7 @@ class MissionContext:
     rules: RecoveryRules
     policy: PolicyConfigured
     planning_time_limit: float = 60.0
+    energy: EnergyModel = DEFAULT_ENERGY
     slot: TreeSlot | None = None
     registry: Registry | None = None
     handles: dict[str, ActionHandle] = field(default_factory=dict)

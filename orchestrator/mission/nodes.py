@@ -25,6 +25,7 @@ from orchestrator.events import (
 )
 from orchestrator.mission import adaptation as adapt
 from orchestrator.mission.context import MissionContext
+from orchestrator.mission.energy import charging_time
 from orchestrator.mission.plan_nodes import (
     action_halted,
     action_running,
@@ -46,6 +47,8 @@ from orchestrator.robot import ActionStatus
 from orchestrator.vocabulary import HALTED_BY_MISSION, REPAIR_PLANNER, WORLD_STREAM
 
 NON_CANDIDATE = "NonCandidateForMission"
+#: The handle key of a recharge's dock action (started by Replanning, not by a plan node).
+RECHARGE_DOCK = "recharge:dock"
 
 _GLOBAL_ACTIONS = {
     "LocalizationFailures": "relocalise",
@@ -72,6 +75,7 @@ def mission_registry() -> Registry:
         "Replanning",
         replanning_start,
         replanning_running,
+        replanning_halted,
         description="diagnose, choose a strategy by the ontology's rules, adapt",
     )
     reg.register_condition("RecoverableBySystem", recoverable_by_system, description="a system-level recovery can help")
@@ -225,6 +229,8 @@ def replanning_start(node) -> Status:
 
 def replanning_running(node) -> Status:
     ctx: MissionContext = node.context
+    if RECHARGE_DOCK in ctx.handles:
+        return _recharge_docking(ctx)
     waiting = ctx.state.deferred
     if waiting is not None:
         adaptation, failure_id, due = waiting
@@ -247,10 +253,73 @@ def replanning_running(node) -> Status:
     return _carry_out(ctx, adapt.apply_answer(ctx, answer), failure_id)
 
 
+def replanning_halted(node) -> None:
+    """A recharge's drive to the dock is halted with the node (the robot stops where it is)."""
+    ctx: MissionContext = node.context
+    handle = ctx.handles.pop(RECHARGE_DOCK, None)
+    if handle is not None and ctx.adapter.poll(handle).status is ActionStatus.RUNNING:
+        ctx.adapter.halt(handle)
+        _record_finished(ctx, handle, ActionStatus.HALTED, None, HALTED_BY_MISSION)
+
+
+def _record_finished(ctx: MissionContext, handle, status: ActionStatus, kind: str | None, detail: str) -> None:
+    state = ctx.state
+    ctx.emit(
+        ActionFinished(
+            state.mission_id,
+            state.robot,
+            handle.action,
+            handle.arg_values,
+            status.value,
+            kind,
+            detail,
+            ctx.adapter.action_id(handle),
+        )
+    )
+
+
+def _recharge(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str) -> Status:
+    """RechargeAtDock: dock (the robot drives back to its station first), then charge, then replan."""
+    state = ctx.state
+    state.recharge = (float(adaptation.details["target"]), failure_id)
+    if state.docked:
+        return _charge_then_replan(ctx)
+    handle = ctx.adapter.start("dock", {"r": state.robot})
+    ctx.handles[RECHARGE_DOCK] = handle
+    ctx.emit(ActionStarted(state.mission_id, state.robot, "dock", handle.arg_values, ctx.adapter.action_id(handle)))
+    return RUNNING
+
+
+def _recharge_docking(ctx: MissionContext) -> Status:
+    finished = ctx.poll_finished(RECHARGE_DOCK)
+    if finished is None:
+        return RUNNING
+    handle, result = finished
+    _record_finished(ctx, handle, result.status, result.failure_kind, result.detail)
+    if result.status is not ActionStatus.SUCCESS:
+        return FAILURE
+    ctx.state.docked = True
+    return _charge_then_replan(ctx)
+
+
+def _charge_then_replan(ctx: MissionContext) -> Status:
+    """Wait docked for as long as the energy model says charging to the target takes, then replan."""
+    state = ctx.state
+    assert state.recharge is not None
+    target, failure_id = state.recharge
+    level = ctx.world.battery(state.robot)
+    seconds = charging_time(level if level is not None else 0.0, target, ctx.energy)
+    replan = adapt.Adaptation("replan", f"recharged at the dock to {target:.3f} in {seconds:.0f} s")
+    state.deferred = (replan, failure_id, ctx.now() + seconds)
+    return RUNNING
+
+
 def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str, deferred: bool = False) -> Status:
     state = ctx.state
     if adaptation.kind == "wait":
         return RUNNING
+    if adaptation.kind == "recharge":
+        return _recharge(ctx, adaptation, failure_id)
     if adaptation.delay > 0 and not deferred:
         state.deferred = (adaptation, failure_id, ctx.now() + adaptation.delay)
         return RUNNING
@@ -264,6 +333,7 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
         ok = plan_and_dispatch(ctx, old, adaptation.reason, failure_id)
     if ok:
         state.current_failure = None
+        state.recharge = None
     return SUCCESS if ok else FAILURE
 
 
@@ -271,9 +341,11 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
 
 
 def recoverable_by_system(node) -> bool:
-    """System-level recovery cannot help a goal no plan reaches, or a mission a human aborted."""
+    """System-level recovery cannot help a goal no plan reaches, a mission a human aborted, or a
+    battery too low (restarting or backing up charges nothing)."""
     state = node.context.state
-    return not state.planning_failed and state.abort_reason is None
+    low_battery = state.current_failure is not None and state.current_failure.failure_kind == adapt.LOW_BATTERY
+    return not state.planning_failed and state.abort_reason is None and not low_battery
 
 
 def global_start(node) -> Status:

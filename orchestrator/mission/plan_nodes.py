@@ -5,7 +5,7 @@ ActionStarted / ActionFinished; a failed action becomes a FailureDetected that t
 next Replanning handles. Halting a running action asks the robot one last time,
 so a failure that happened during the last simulation step is not lost, then halts
 it. PlanFeasible checks, every tick, that what the rest of the plan needs is still
-where the world model believes it.
+where the world model believes it, and that the battery carries the rest of the plan.
 """
 
 from __future__ import annotations
@@ -13,10 +13,12 @@ from __future__ import annotations
 from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Status
 from orchestrator.events import ActionFinished, ActionStarted
 from orchestrator.mission.context import MissionContext
+from orchestrator.mission.energy import plan_demand
+from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.state import DONE, FAILED, PENDING, PlanStep
 from orchestrator.mission.state import RUNNING as STEP_RUNNING
 from orchestrator.planning.actions import ACTION_PORTS
-from orchestrator.robot import ActionRejected, ActionResult, ActionStatus
+from orchestrator.robot import LOW_BATTERY, ActionRejected, ActionResult, ActionStatus
 from orchestrator.vocabulary import HALTED_BY_MISSION
 
 OBJECT_NOT_FOUND = "ObjectNotFound"
@@ -131,31 +133,54 @@ def apply_success(ctx: MissionContext, action: tuple[str, ...]) -> None:
             state.delivered.append(order.order_id)
 
 
+_DETAILS = {
+    OBJECT_NOT_FOUND: "the world model no longer places the component where the plan loads it",
+    LOW_BATTERY: "the battery left does not carry the rest of the plan and the policy's reserve",
+}
+
+
 def plan_feasible(node) -> bool:
-    """Fig. 6's PlanFeasible: every component the rest of the plan loads is where it is believed."""
+    """Fig. 6's PlanFeasible: every component the rest of the plan loads is where it is believed,
+    and the battery carries the rest of the plan."""
     ctx: MissionContext = node.context
     problem = infeasibility(ctx)
     if problem is None:
         return True
-    step, symptom = problem
+    step, symptom, kind = problem
     if ctx.state.current_failure is None:
-        ctx.fail(
-            "monitor",
-            step.action,
-            symptom,
-            OBJECT_NOT_FOUND,
-            "the world model no longer places the component where the plan loads it",
-        )
+        ctx.fail("monitor", step.action, symptom, kind, _DETAILS[kind])
     return False
 
 
-def infeasibility(ctx: MissionContext) -> tuple[PlanStep, str] | None:
-    """The first pending load whose component the world model does not place at its location."""
+def infeasibility(ctx: MissionContext) -> tuple[PlanStep, str, str] | None:
+    """Why the rest of the plan cannot be carried out, with the step it fails at and the failure kind:
+    the first pending load whose component the world model does not place at its location
+    (ObjectNotFound), else a battery short of what the unfinished steps need (LowBattery)."""
     believed = {c.name: c.believed_location for c in ctx.world.components()}
     for step in ctx.state.steps:
         if step.status != PENDING or step.name != "wait_until_loading":
             continue
         location, component = step.action[1], step.action[2]
         if component in ctx.state.missing or believed.get(component) != location:
-            return step, f"{component} is not at {location} (world model: {believed.get(component)})"
-    return None
+            return step, f"{component} is not at {location} (world model: {believed.get(component)})", OBJECT_NOT_FOUND
+    return battery_shortfall(ctx)
+
+
+def battery_shortfall(ctx: MissionContext) -> tuple[PlanStep, str, str] | None:
+    """The first unfinished step, when the battery is below what the unfinished steps need plus
+    the policy's reserve (the simulator's energy model); None while it suffices or is unknown."""
+    level = ctx.world.battery(ctx.state.robot)
+    unfinished = [s for s in ctx.state.steps if s.status in (PENDING, STEP_RUNNING)]
+    if level is None or not unfinished:
+        return None
+    xy = ctx.world.robot_xy(ctx.state.robot) or robot_location(ctx.world, ctx.state)[1]
+    demand = plan_demand((s.action for s in unfinished), ctx.world, xy, ctx.energy)
+    needed = demand.energy + ctx.policy.battery_reserve
+    if level + 1e-9 >= needed:
+        return None
+    return (
+        unfinished[0],
+        f"battery {level:.3f} < {needed:.3f} (the rest of the plan: {demand.energy:.3f} for "
+        f"{demand.distance:.0f} m in {demand.seconds:.0f} s, reserve {ctx.policy.battery_reserve:g})",
+        LOW_BATTERY,
+    )

@@ -103,6 +103,8 @@ class MissionState:
     help_since: float = 0.0
     #: An adaptation waiting for its delay to pass: (adaptation, failure id, due sim time).
     deferred: tuple[Any, str, float] | None = None
+    #: A recharge under way: (target battery fraction, failure id).
+    recharge: tuple[float, str] | None = None
     outcome: str | None = None
 
     def next_plan_id(self) -> str:

@@ -8,7 +8,7 @@ happened as observation events in one transaction: ActionEnded on the robot's
 stream (causation: the command's position), InventoryChanged and injected faults
 on the world stream, and robot poses, coalesced: a pose is recorded when the
 robot's action was taken up or ended in the step, when it docks, undocks or loses
-its localisation, and every `pose_every` sim seconds while it moves -- never once
+its localisation, and every `pose_every` sim seconds while it moves or charges -- never once
 per control step. Every step's poses go to a `LiveFleet` (memory only) for the
 fleet views and the event stream. The host never decides anything for a mission.
 
@@ -421,6 +421,7 @@ class WorldHost:
                 or last is None
                 or flags != last[1:]
                 or (robot.v != 0.0 and now - last[0] >= self.settings.pose_every - 1e-9)
+                or (robot.docked and now - last[0] >= self.settings.pose_every - 1e-9 and _charging(robot, now))
             )
             if due:
                 out.append((robot_stream(name), self._pose_event(name), now, None))
@@ -496,3 +497,8 @@ def _json(value: Any) -> Any:
 
 
 __all__ = ["LiveFleet", "RobotView", "WorldHost", "WorldSettings"]
+
+
+def _charging(robot, now: float) -> bool:
+    """Docked and not yet full: its battery is reported as it charges (a recharge waits on it)."""
+    return robot.battery_level(now) < 1.0

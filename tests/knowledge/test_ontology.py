@@ -128,10 +128,11 @@ def test_recovery_strategy_is_a_dul_task_and_diagnosis_statuses_are_dul_diagnose
         "RemoveFailureTask",
         "IgnoreFailure",
         "CallHelp",
+        "RechargeAtDock",  # amrorch's, for LowBattery (issue 13)
     }
 
 
-def test_the_eleven_narratives_of_table_2_are_individuals(graph):
+def test_the_eleven_narratives_of_table_2_and_amrorchs_battery_one_are_individuals(graph):
     narratives = {str(s)[len(AMR) :] for s in graph.subjects(RDF.type, rdflib.URIRef(FRO + "FailureNarrative"))}
     assert narratives == {
         "IncompleteDiagnosis",
@@ -145,6 +146,7 @@ def test_the_eleven_narratives_of_table_2_are_individuals(graph):
         "CriticalSystemError",
         "MechanicalErrorNarrative",
         "SoftwareErrorNarrative",
+        "BatteryDepleted",
     }
 
 

@@ -37,6 +37,8 @@ TABLE_2 = {
     "MechanicalErrorNarrative": (10, "CallHelp"),
     "SoftwareErrorNarrative": (11, "CallHelp"),
 }
+# amrorch's addition (issue 13): LowBattery's narrative recharges at the dock.
+ADDED_TABLE_2 = {"BatteryDepleted": (12, "RechargeAtDock")}
 CONTEXTS = list(
     itertools.product(
         ("HighPriority", "LowPriority"),
@@ -70,7 +72,7 @@ def test_the_loaded_table_is_the_papers(rules):
     table1 = {(r.priority, r.time_constraint, r.resources): r.strategy for r in rules.rules if r.table == 1}
     table2 = {r.narrative: (r.number, r.strategy) for r in rules.rules if r.table == 2}
     assert table1 == TABLE_1
-    assert table2 == TABLE_2
+    assert table2 == {**TABLE_2, **ADDED_TABLE_2}
     assert [r.rule_id for r in rules.rules][:2] == ["Table1Rule1", "Table1Rule2"]
     assert [(r.table, r.number) for r in rules.rules] == sorted((r.table, r.number) for r in rules.rules)
 
@@ -155,7 +157,7 @@ def test_changing_a_rule_in_the_ontology_file_changes_the_decision(ontology_copy
 def test_a_narrative_with_several_rules_lets_table_1_choose(ontology_copy):
     (ontology_copy / "more-rules.ttl").write_text(
         "@prefix amr: <https://w3id.org/amrorch/ontology#> .\n"
-        "amr:Table2Rule12 a amr:RecoveryRule ; amr:ruleTable 2 ; amr:ruleNumber 12 ;\n"
+        "amr:Table2Rule13 a amr:RecoveryRule ; amr:ruleTable 2 ; amr:ruleNumber 13 ;\n"
         "    amr:forNarrative amr:EnvironmentalConstraint ; amr:recommendsStrategy amr:RepeatLastAction .\n"
     )
     rules = RecoveryRules.load([ontology_copy])
@@ -234,6 +236,7 @@ def test_cli_rules_prints_the_table_from_the_ontology():
     result = CliRunner().invoke(app, ["ontology", "rules"])
     assert result.exit_code == 0, result.output
     lines = result.output.splitlines()
-    assert len(lines) == 17
+    assert len(lines) == 18
     assert lines[0].startswith("Table1Rule1") and lines[0].endswith("-> ChangeForEquivalentTask")
-    assert lines[-1].startswith("Table2Rule11") and lines[-1].endswith("-> CallHelp")
+    assert lines[-2].startswith("Table2Rule11") and lines[-2].endswith("-> CallHelp")
+    assert lines[-1].startswith("Table2Rule12") and lines[-1].endswith("-> RechargeAtDock")

@@ -263,3 +263,12 @@ def test_a_pose_report_carries_the_battery_into_the_world_model() -> None:
     world.apply(_pose(1.5, 2.0, battery=0.01), 3)
     world.apply(_pose(2.0, 2.0, location="workstation_2", battery=0.0), 4)
     assert world.robot("idmind").battery == 0.0 and world.robot("idmind").x == 2.0
+
+
+def test_robot_xy_and_status_are_read_without_a_query() -> None:
+    world = WorldModel.lab()
+    assert world.robot_xy("idmind") is None and world.robot_status("idmind") == "CandidateForMission"
+    world.apply(_pose(1.0, 2.0), 2)
+    world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "aborted"), 3)
+    assert world.robot_xy("idmind") == (1.0, 2.0) and world.robot_status("idmind") == "NonCandidateForMission"
+    assert world.battery("idmind") == 1.0  # the lab's world file gives it a full battery

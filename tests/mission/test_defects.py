@@ -7,7 +7,7 @@ from orchestrator.replay import verify
 from orchestrator.runtime.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
 from orchestrator.runtime.scripts import ScheduledInput
 from orchestrator.vocabulary import WORLD_STREAM
-from tests.mission.helpers import events, run, store_at
+from tests.mission.helpers import events, run, scenario_file, store_at
 
 
 def _case(mission_id: str, scenario: str = "scenario", orders=(BOX_ORDER,), **kw) -> CaseStudy:
@@ -80,4 +80,35 @@ def test_exclusion_2c_keeps_where_the_robot_stands_when_the_component_was_missin
         assert reasons["workstation_2"] is None
         assert decision.details["chosen"] == "workstation_2"
         assert result.outcome == "completed" and set(result.delivered) == {"order_1", "order_2"}
+        assert_replays(store)
+
+
+def test_a_drained_battery_is_low_battery_caught_by_the_valid_plan_check_and_recharged_at_the_dock(tmp_path):
+    scenario = scenario_file(
+        tmp_path,
+        "drained",
+        "faults:\n  - {at: 1.0, type: drain_battery, robot: idmind, level: 0.01}\n",
+        base="scenario.yaml",
+    )
+    with store_at(tmp_path) as store:
+        result = run(_case("bat", scenario=scenario), store)
+        (failure,) = events(store, "bat", "FailureDetected")
+        assert (failure.source, failure.failure_kind) == ("monitor", "LowBattery")
+        assert failure.task == ("undock", "idmind")  # caught before driving off
+        (diagnosis,) = events(store, "bat", "FailureDiagnosed")
+        assert diagnosis.taxonomy == ("LowBattery", "ResourceFailures", "TaskFailure")
+        assert diagnosis.narrative == "BatteryDepleted"
+        (decision,) = events(store, "bat", "RecoveryDecided")
+        assert (decision.strategy, decision.rule) == ("RechargeAtDock", "Table2Rule12")
+        target = decision.details["target"]
+        assert decision.details["battery"] < 0.02 < target < 0.3
+        moves = [(a.action, a.args) for a in events(store, "bat", "ActionStarted")]
+        assert moves[:3] == [("undock", ("idmind",)), ("dock", ("idmind",)), ("undock", ("idmind",))]
+        replanned = [r for r in store.read_stream("mission-bat") if r.event_type == "PlanProduced"][-1]
+        docked_at = [r.sim_time for r in store.read_stream("mission-bat") if r.event_type == "ActionFinished"][1]
+        assert replanned.sim_time - docked_at > 100  # it charged before planning again
+        poses = [r.event.data for r in store.read_stream("robot-idmind") if r.event_type == "ObservationRecorded"]
+        assert min(p["battery"] for p in poses) > 0.0  # never ran flat
+        assert not events(store, "bat", "GlobalRecoveryPerformed")
+        assert result.outcome == "completed" and result.delivered == ("order_1",)
         assert_replays(store)

@@ -63,10 +63,12 @@ def test_lost_localisation_fails_the_move_until_relocalised():
     assert run_to_end(adapter, go(adapter, "warehouse_2")).status is ActionStatus.SUCCESS
 
 
-def test_drained_battery_is_a_mechanical_error():
+def test_drained_battery_is_low_battery_not_a_mechanical_error():
     adapter = undocked(faults=[fault(5.0, "drain_battery", R, level=0.0)])
     result = run_to_end(adapter, go(adapter, "warehouse_2"))
-    assert result.failure_kind == "MechanicalError"
+    assert (result.failure_kind, result.detail) == ("LowBattery", "robot idmind: battery empty")
+    # Starting a move on the empty battery is the same failure.
+    assert run_to_end(adapter, go(adapter, "warehouse_2")).failure_kind == "LowBattery"
 
 
 def test_absent_operator_leaves_the_robot_waiting_then_failing():

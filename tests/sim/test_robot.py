@@ -11,7 +11,7 @@ from sim.robot import (
     COLLISION_FIXED,
     COLLISION_MOVABLE,
     LOCALIZATION,
-    MECHANICAL,
+    LOW_BATTERY,
     PATH_PLANNING,
     NavState,
     Robot,
@@ -221,7 +221,7 @@ def test_battery_running_out_while_driving_fails_the_navigation():
     r = Robot("r1", RobotParams(drain_per_m=0.2), (1.0, 4.0, 0.0), w)
     r.start_navigation((11.0, 4.0), 0.0)
     drive([r])
-    assert r.status.failure_kind == MECHANICAL and "battery empty" in r.status.detail
+    assert r.status.failure_kind == LOW_BATTERY and "battery empty" in r.status.detail
     assert 4.5 < r.odometer < 5.5 and r.v == 0.0
 
 
