@@ -264,7 +264,8 @@ class PolicyConfigured(Event):
     """The retry and recovery policy in force from this point on (main tree of Fig. 2).
 
     Schema v2 added `help_timeout` (v1 events are upcast with the default); v3 added
-    `battery_reserve` and `deadline_margin` (v2 events are upcast with the defaults).
+    `battery_reserve`, `deadline_margin` and `high_priority_classes` (v2 events are upcast
+    with the defaults).
     """
 
     is_input = True
@@ -283,6 +284,8 @@ class PolicyConfigured(Event):
     battery_reserve: float = 0.05
     #: Sim seconds of slack before an order's deadline under which its schedule is TightSchedule.
     deadline_margin: float = 120.0
+    #: Order classes that are HighPriority (any other class is LowPriority).
+    high_priority_classes: tuple[str, ...] = ("urgent",)
 
 
 @upcaster("PolicyConfigured", 1)
@@ -292,7 +295,7 @@ def _policy_v1(payload: dict) -> dict:
 
 @upcaster("PolicyConfigured", 2)
 def _policy_v2(payload: dict) -> dict:
-    return {**payload, "battery_reserve": 0.05, "deadline_margin": 120.0}
+    return {**payload, "battery_reserve": 0.05, "deadline_margin": 120.0, "high_priority_classes": ["urgent"]}
 
 
 @register

@@ -350,7 +350,17 @@ def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, .
     seen: set[str] = set()
     for item in spec.seq():
         item.only(
-            "at", "id", "component_type", "destination", "quantity", "priority", "time_constraint", "component", "robot"
+            "at",
+            "id",
+            "component_type",
+            "destination",
+            "quantity",
+            "priority",
+            "time_constraint",
+            "component",
+            "robot",
+            "order_class",
+            "deadline",
         )
         order_id = item.req("id").str()
         if order_id in seen:
@@ -369,6 +379,10 @@ def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, .
             kwargs["component"] = item.req("component").str()
         if item.has("robot"):
             kwargs["robot"] = _name_in(item.req("robot"), names["robot"], "robot")
+        if item.has("order_class"):
+            kwargs["order_class"] = item.req("order_class").str()
+        if item.has("deadline"):
+            kwargs["deadline"] = item.req("deadline").float(min_value=0.0)
         out.append(
             OrderSpec(
                 at=item.req("at").float(min_value=0.0) if item.has("at") else 0.0,

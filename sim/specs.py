@@ -84,6 +84,9 @@ class OrderSpec:
     time_constraint: str = "FlexibleSchedule"
     component: str | None = None
     robot: str | None = None
+    #: The order's class (e.g. "urgent") and deadline (sim seconds): Table 1's context is computed from them.
+    order_class: str | None = None
+    deadline: float | None = None
 
     def as_order(self) -> dict[str, object]:
         """The order dict GoalAccepted / OrderAdded carry."""
@@ -97,6 +100,10 @@ class OrderSpec:
         }
         if self.component is not None:
             out["component"] = self.component
+        if self.order_class is not None:
+            out["order_class"] = self.order_class
+        if self.deadline is not None:
+            out["deadline"] = self.deadline
         return out
 
 

@@ -84,4 +84,5 @@ def test_a_v2_policy_is_upcast_with_the_battery_reserve_and_deadline_margin():
     v2 = {"name": "default", "planning_attempts": 3, "help_timeout": 30.0}
     event = decode_event("PolicyConfigured", 2, v2, position=4)
     assert (event.help_timeout, event.battery_reserve, event.deadline_margin) == (30.0, 0.05, 120.0)
+    assert event.high_priority_classes == ("urgent",)
     assert event.schema_version == 3 and decode_event("PolicyConfigured", 1, {}, position=1) == PolicyConfigured()

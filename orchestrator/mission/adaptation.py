@@ -15,14 +15,14 @@ from typing import Any
 from orchestrator import fmath
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import FailureDetected, HelpRequested, RecoveryDecided
-from orchestrator.knowledge.ontology import default_narrative
 from orchestrator.mission.context import MissionContext
 from orchestrator.mission.energy import DOCKING_STATION, plan_demand
 from orchestrator.mission.plan_nodes import apply_success
 from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.state import DONE, FAILED, PENDING, MissionOrder
 from orchestrator.mission.state import RUNNING as STEP_RUNNING
-from orchestrator.recovery.diagnosis import NEEDS_EQUIVALENT, TaskContext, diagnose
+from orchestrator.mission.task_context import task_context
+from orchestrator.recovery.diagnosis import TaskContext, diagnose
 from orchestrator.recovery.equivalent import EquivalentTask, find_equivalent
 
 REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP, RECHARGE = (
@@ -68,7 +68,9 @@ def _remaining(ctx: MissionContext, failed: tuple[str, ...], *, include_failed: 
 
 
 def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrder | None) -> EquivalentTask | None:
-    if order is None or default_narrative(failure.failure_kind or "UnclassifiedFailure") not in NEEDS_EQUIVALENT:
+    """Listings 1-2 and Eq. (1)-(2c) for the order's component type: whether the resources are
+    available (Table 1) whatever the narrative, and where ChangeForEquivalentTask would fetch."""
+    if order is None:
         return None
     _, xy = robot_location(ctx.world, ctx.state)
     task = failure.task
@@ -100,7 +102,7 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     state = ctx.state
     learn_from(ctx, failure)
     order = state.order_of(failure.task)
-    context = TaskContext(order.priority, order.time_constraint) if order else TaskContext()
+    context, evidence = task_context(ctx, order) if order else (TaskContext(), {})
     equivalent = _equivalent(ctx, failure, order)
     available = None if equivalent is None else equivalent.component is not None
     diagnosis = diagnose(failure, context, equivalent_available=available)
@@ -124,6 +126,8 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     details: dict[str, Any] = {"reason": rule.reason, "table": rule.table}
     if equivalent is not None:
         details["equivalent"] = equivalent.as_dict()
+    if evidence:
+        details["context"] = evidence
     details.update(adaptation.details if adaptation else {})
     if skipped:
         details["not_applicable"] = skipped
@@ -173,8 +177,8 @@ def _apply(
             return None
         return recharge_plan(ctx, task)
     if strategy == EQUIVALENT:
-        if order is None or equivalent is None or equivalent.component is None:
-            return None
+        if order is None or equivalent is None or equivalent.component is None or order.component in state.carrying:
+            return None  # nothing to fetch instead, or the order's component is already on board
         state.orders[order.order_id] = replace(order, component=equivalent.component)
         return Adaptation(
             "replan",

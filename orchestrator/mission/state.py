@@ -18,7 +18,12 @@ PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed"
 
 @dataclass(frozen=True, slots=True)
 class MissionOrder:
-    """An order as the goal gives it; `component` may be replaced by an equivalent one."""
+    """An order as the goal gives it; `component` may be replaced by an equivalent one.
+
+    `priority` and `time_constraint` are what the client states; `order_class` (e.g. "urgent")
+    and `deadline` (sim seconds) are the data Table 1's context is computed from when given
+    (`mission.task_context`). They are in the payload only when set, so older logs read the same.
+    """
 
     order_id: str
     destination: str
@@ -27,6 +32,8 @@ class MissionOrder:
     quantity: int = 1
     priority: str = "LowPriority"
     time_constraint: str = "FlexibleSchedule"
+    order_class: str | None = None
+    deadline: float | None = None
 
     @classmethod
     def from_payload(cls, payload: dict[str, Any]) -> MissionOrder:
@@ -38,9 +45,15 @@ class MissionOrder:
             quantity=int(payload.get("quantity", 1)),
             priority=str(payload.get("priority", "LowPriority")),
             time_constraint=str(payload.get("time_constraint", "FlexibleSchedule")),
+            order_class=None if payload.get("order_class") is None else str(payload["order_class"]),
+            deadline=None if payload.get("deadline") is None else float(payload["deadline"]),
         )
 
     def payload(self) -> dict[str, Any]:
+        optional = {"order_class": self.order_class, "deadline": self.deadline}
+        return self._stated() | {k: v for k, v in optional.items() if v is not None}
+
+    def _stated(self) -> dict[str, Any]:
         return {
             "order_id": self.order_id,
             "destination": self.destination,

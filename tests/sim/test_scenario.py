@@ -213,3 +213,20 @@ def test_empty_shelf_from_yaml_keeps_its_fault_type_and_reads_the_component_type
     every, boxes = load_scenario(write(tmp_path, text)).faults
     assert (every.type, every.target, every.component_type) == ("empty_shelf", "warehouse_1", None)
     assert (boxes.type, boxes.target, boxes.component_type) == ("empty_shelf", "warehouse_1", "box")
+
+
+def test_an_order_may_carry_its_class_and_deadline(tmp_path):
+    text = MINIMAL + (
+        "orders:\n  - {id: o1, component_type: box, destination: warehouse_1, order_class: urgent, deadline: 300}\n"
+    )
+    (order,) = load_scenario(write(tmp_path, text)).orders
+    assert order.as_order() == {
+        "order_id": "o1",
+        "component_type": "box",
+        "destination": "warehouse_1",
+        "quantity": 1,
+        "priority": "LowPriority",
+        "time_constraint": "FlexibleSchedule",
+        "order_class": "urgent",
+        "deadline": 300.0,
+    }
