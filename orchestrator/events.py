@@ -419,6 +419,18 @@ class OrderAdded(Event):
 
 @register
 @dataclass(frozen=True, slots=True)
+class OrderWithdrawn(Event):
+    """An order of a running mission no longer wanted (its client cancelled it); the plan is made
+    anew without it, and a failure of a task that served only it is an IrrelevantFailure."""
+
+    is_input = True
+    mission_id: str
+    order_id: str
+    reason: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
 class PlanProduced(Event):
     """A planner's plan. `actions` are (name, arg, ...) tuples in plan order."""
 

@@ -105,7 +105,8 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     context, evidence = task_context(ctx, order) if order else (TaskContext(), {})
     equivalent = _equivalent(ctx, failure, order)
     available = None if equivalent is None else equivalent.component is not None
-    diagnosis = diagnose(failure, context, equivalent_available=available)
+    irrelevant = order is None and state.serves_only_withdrawn(tuple(failure.task))
+    diagnosis = diagnose(failure, context, equivalent_available=available, irrelevant=irrelevant)
     ctx.emit(diagnosis)
     key = (tuple(failure.task), diagnosis.failure_class)
     tried = state.tried.setdefault(key, [])
@@ -164,6 +165,8 @@ def _apply(
             "resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True), delay=ctx.policy.repeat_delay
         )
     if strategy == IGNORE:
+        if state.replan_reason is not None:  # the rest of the plan serves a withdrawn order: plan anew
+            return Adaptation("replan", f"ignore the failed {task[0] if task else 'task'}; {state.replan_reason}")
         return Adaptation(
             "resume", f"ignore the failed {task[0] if task else 'task'}", _remaining(ctx, task, include_failed=False)
         )

@@ -18,6 +18,7 @@ from orchestrator.events import (
     ObservationRecorded,
     OperatorResponded,
     OrderAdded,
+    OrderWithdrawn,
     PolicyConfigured,
     RobotStatusChanged,
 )
@@ -90,6 +91,8 @@ class MissionContext:
             order = MissionOrder.from_payload(event.order)
             self.state.orders[order.order_id] = order
             self.state.unplanned_orders.append(order.order_id)
+        if isinstance(event, OrderWithdrawn) and event.mission_id == self.state.mission_id:
+            self.state.withdraw(event.order_id, event.reason)
         if isinstance(event, OperatorResponded):
             self.answers[event.request_id] = event
 

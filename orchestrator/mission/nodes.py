@@ -165,6 +165,7 @@ def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, fa
     plan_id = state.next_plan_id()
     ctx.emit(outcome_event(outcome, state.mission_id, plan_id, task.problem_text))
     state.planning_failed = False
+    state.replan_reason = None
     state.component_orders = {d.component: d.order_id for d in task.deliveries}
     _dispatch(ctx, plan_id, outcome.actions, old_plan, reason, failure_id, world)
     return True
@@ -209,8 +210,10 @@ def _empty_plan_xml() -> str:
 
 
 def plan_monitor(node) -> bool:
-    """FAILURE (so Replanning runs) when an order arrived that the plan does not serve yet."""
-    return not node.context.state.unplanned_orders
+    """FAILURE (so Replanning runs) when an order arrived that the plan does not serve yet, or
+    one it serves was withdrawn."""
+    state = node.context.state
+    return not state.unplanned_orders and state.replan_reason is None
 
 
 def replanning_start(node) -> Status:
@@ -219,6 +222,8 @@ def replanning_start(node) -> Status:
     state.deferred = None
     failure = state.current_failure
     if failure is None:
+        if state.replan_reason is not None and not state.unplanned_orders:
+            return _carry_out(ctx, adapt.Adaptation("replan", state.replan_reason), "")
         if not state.unplanned_orders:
             failure = ctx.fail("monitor", (), "the plan failed without a reported cause", None)
         else:
@@ -231,6 +236,11 @@ def replanning_running(node) -> Status:
     ctx: MissionContext = node.context
     if RECHARGE_DOCK in ctx.handles:
         return _recharge_docking(ctx)
+    failure = ctx.state.current_failure
+    if failure is not None and ctx.state.replan_reason is not None and ctx.state.serves_only_withdrawn(failure.task):
+        # The order the failed task served was withdrawn while its recovery waited: decide again.
+        ctx.state.deferred, ctx.state.help = None, None
+        return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
     waiting = ctx.state.deferred
     if waiting is not None:
         adaptation, failure_id, due = waiting

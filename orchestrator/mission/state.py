@@ -119,6 +119,9 @@ class MissionState:
     #: A recharge under way: (target battery fraction, failure id).
     recharge: tuple[float, str] | None = None
     outcome: str | None = None
+    #: Orders their client withdrew; the plan is made anew without them (`replan_reason` says why).
+    withdrawn: list[str] = field(default_factory=list)
+    replan_reason: str | None = None
 
     def next_plan_id(self) -> str:
         self.plans_made += 1
@@ -131,6 +134,21 @@ class MissionState:
     def next_help_id(self) -> str:
         self.help_requests += 1
         return f"{self.mission_id}-h{self.help_requests}"
+
+    def withdraw(self, order_id: str, reason: str = "") -> None:
+        """An open order is no longer wanted: closed, and the plan to be made anew without it."""
+        if order_id not in self.orders or order_id in self.withdrawn:
+            return
+        closed = order_id in self.delivered or order_id in self.removed
+        self.withdrawn.append(order_id)
+        if not closed:
+            self.removed.append(order_id)
+            self.replan_reason = f"order {order_id} withdrawn" + (f" ({reason})" if reason else "")
+
+    def serves_only_withdrawn(self, task: tuple[str, ...]) -> bool:
+        """Whether the task's order (as `order_of` finds it, closed orders included) was withdrawn."""
+        order_id = self._order_id_of(task)
+        return order_id is not None and order_id in self.withdrawn
 
     def open_orders(self) -> list[MissionOrder]:
         """Orders neither delivered nor removed, in order id order."""
@@ -147,6 +165,16 @@ class MissionState:
         of the first load or unload after it at its destination; anything else the
         order of the next step that names a component.
         """
+        component = self._component_served(task)
+        if component is None:
+            return None
+        order_id = self.component_orders.get(component)
+        for order in self.open_orders():
+            if order.order_id == order_id or (order_id is None and order.component == component):
+                return order
+        return None
+
+    def _component_served(self, task: tuple[str, ...]) -> str | None:
         component = _component_of(task) if task else None
         if component is None and task:
             start = next((i for i, s in enumerate(self.steps) if s.action == task), 0)
@@ -155,13 +183,16 @@ class MissionState:
                 at_destination = [a for a in later if a[1] == task[2]]
                 later = at_destination or later
             component = _component_of(later[0]) if later else None
+        return component
+
+    def _order_id_of(self, task: tuple[str, ...]) -> str | None:
+        component = self._component_served(task)
         if component is None:
             return None
         order_id = self.component_orders.get(component)
-        for order in self.open_orders():
-            if order.order_id == order_id or (order_id is None and order.component == component):
-                return order
-        return None
+        if order_id is not None:
+            return order_id
+        return next((oid for oid, o in sorted(self.orders.items()) if o.component == component), None)
 
 
 def _component_of(action: tuple[str, ...]) -> str | None:

@@ -18,6 +18,11 @@ EQUIVALENT_TASK_EXISTS = "EquivalentTaskExists"
 ENVIRONMENTAL_CONSTRAINT = "EnvironmentalConstraint"
 LACK_OF_RESOURCES = "LackOfResources"
 INCOMPLETE_DIAGNOSIS = "IncompleteDiagnosis"
+IRRELEVANT_FAILURE = "IrrelevantFailure"
+#: Narratives of the robot itself: they matter whatever the task served.
+ROBOT_NARRATIVES = frozenset(
+    {"CriticalSystemError", "MechanicalErrorNarrative", "SoftwareErrorNarrative", "BatteryDepleted"}
+)
 RESOURCES_AVAILABLE = "ResourcesAvailable"
 RESOURCES_NOT_AVAILABLE = "ResourcesNotAvailable"
 
@@ -38,16 +43,21 @@ def diagnose(
     context: TaskContext,
     *,
     equivalent_available: bool | None,
+    irrelevant: bool = False,
 ) -> FailureDiagnosed:
     """Classify `failure` (fro:TaskFailure) and name its narrative and Table 1 context.
 
     `equivalent_available` says whether the same kind of component can be had
     elsewhere (None: the question does not apply to this failure). A narrative that
-    needs an equivalent task becomes LackOfResources when none exists.
+    needs an equivalent task becomes LackOfResources when none exists. `irrelevant`: the
+    failed task serves no order any more (its order was withdrawn), so the failure is an
+    IrrelevantFailure (Table 2, rule 4) unless it is the robot's own (system, battery).
     """
     kind = failure.failure_kind if failure.failure_kind in failure_kinds() else UNCLASSIFIED
     narrative = default_narrative(kind)
-    if narrative in NEEDS_EQUIVALENT and equivalent_available is False:
+    if irrelevant and narrative not in ROBOT_NARRATIVES:
+        narrative = IRRELEVANT_FAILURE
+    elif narrative in NEEDS_EQUIVALENT and equivalent_available is False:
         narrative = LACK_OF_RESOURCES
     resources = RESOURCES_NOT_AVAILABLE if equivalent_available is False else RESOURCES_AVAILABLE
     return FailureDiagnosed(

@@ -20,7 +20,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator.errors import ConfigurationError
-from orchestrator.events import GoalAccepted, OperatorResponded, OrderAdded, PolicyConfigured, WorldStarted
+from orchestrator.events import (
+    GoalAccepted,
+    OperatorResponded,
+    OrderAdded,
+    OrderWithdrawn,
+    PolicyConfigured,
+    WorldStarted,
+)
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.planning import Planner
 from orchestrator.replay.memlog import MemoryLog
@@ -116,7 +123,7 @@ def outside_inputs(records: Sequence[RecordedEvent], mission_id: str, after: int
         if r.position <= after or r.event is None:
             continue
         event = r.event
-        ours = r.stream_id == stream and isinstance(event, (OrderAdded, OperatorResponded))
+        ours = r.stream_id == stream and isinstance(event, (OrderAdded, OrderWithdrawn, OperatorResponded))
         sensor = r.stream_id == WORLD_STREAM and r.correlation_id is None and event.event_type == "ObservationRecorded"
         sensor = sensor and getattr(event, "source", "sim") != "sim"
         legacy_answer = r.stream_id == WORLD_STREAM and isinstance(event, OperatorResponded)
@@ -230,7 +237,7 @@ def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):
 
 
 def _fed(r: RecordedEvent) -> bool:
-    return r.event_type in ("OrderAdded", "OperatorResponded", "ActionAccepted", "ActionEnded")
+    return r.event_type in ("OrderAdded", "OrderWithdrawn", "OperatorResponded", "ActionAccepted", "ActionEnded")
 
 
 def _same(r: RecordedEvent, a: RecordedEvent) -> bool:

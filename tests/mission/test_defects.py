@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from orchestrator.events import RobotStatusChanged
+from orchestrator.events import OrderWithdrawn, RobotStatusChanged
 from orchestrator.replay import verify
 from orchestrator.runtime.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
 from orchestrator.runtime.scripts import ScheduledInput
@@ -111,4 +111,43 @@ def test_a_drained_battery_is_low_battery_caught_by_the_valid_plan_check_and_rec
         assert min(p["battery"] for p in poses) > 0.0  # never ran flat
         assert not events(store, "bat", "GlobalRecoveryPerformed")
         assert result.outcome == "completed" and result.delivered == ("order_1",)
+        assert_replays(store)
+
+
+def test_a_failure_of_a_task_whose_order_was_withdrawn_is_irrelevant_and_ignored(tmp_path):
+    # A network outage fails the first move; while RepeatLastAction waits to repeat it, the order
+    # that move served is withdrawn: the failure is re-diagnosed IrrelevantFailure (Table 2, rule 4).
+    scenario = scenario_file(
+        tmp_path,
+        "withdrawn",
+        "faults:\n  - {at: 4.0, type: network_outage, robot: idmind, duration: 0.3}\n",
+        base="scenario.yaml",
+    )
+    served = {"warehouse_1": "order_1", "warehouse_2": "order_2"}
+
+    def withdraw_the_failed_moves_order(event, now):
+        if type(event).__name__ == "FailureDetected" and event.failure_id == "wd-f1":
+            order_id = served[event.task[2]]
+            return [ScheduledInput(now + 0.5, "mission-wd", OrderWithdrawn("wd", order_id, "client cancelled"))]
+        return []
+
+    case = _case(
+        "wd", scenario=scenario, orders=(BOX_ORDER, CYLINDER_ORDER), responders=(withdraw_the_failed_moves_order,)
+    )
+    with store_at(tmp_path) as store:
+        result = run(case, store)
+        failures = events(store, "wd", "FailureDetected")
+        (failure,) = failures
+        assert failure.failure_kind == "NetworkOutage"
+        withdrawn = served[failure.task[2]]
+        first, second = events(store, "wd", "FailureDiagnosed")
+        assert (first.narrative, second.narrative) == ("TemporaryIssue", "IrrelevantFailure")
+        decisions = [(d.strategy, d.rule) for d in events(store, "wd", "RecoveryDecided")]
+        assert decisions == [("RepeatLastAction", "Table2Rule8"), ("IgnoreFailure", "Table2Rule4")]
+        reasons = [a.reason for a in events(store, "wd", "PlanAdapted")]
+        assert reasons == [f"ignore the failed move_base; order {withdrawn} withdrawn (client cancelled)"]
+        final = events(store, "wd", "PlanProduced")[-1].actions
+        assert not any(step[0] == "wait_until_loading" and step[1] == failure.task[2] for step in final)
+        (kept,) = {"order_1", "order_2"} - {withdrawn}
+        assert result.outcome == "completed" and result.delivered == (kept,)
         assert_replays(store)

@@ -83,3 +83,12 @@ def test_unavailable_location_is_excluded_with_its_reason():
     assert found.location == "workstation_3"
     reasons = {c.location: c.excluded for c in found.choice.candidates}
     assert "closed corridor" in reasons["workstation_2"]
+
+
+def test_a_failure_of_a_task_that_serves_no_order_is_irrelevant_unless_it_is_the_robots_own():
+    for kind in ("NetworkOutage", "ObjectNotFound", "PathPlanningProblem"):
+        diagnosis = diagnose(_failure(kind), TaskContext(), equivalent_available=None, irrelevant=True)
+        assert diagnosis.narrative == "IrrelevantFailure", kind
+    for kind, narrative in (("SoftwareError", "SoftwareErrorNarrative"), ("LowBattery", "BatteryDepleted")):
+        diagnosis = diagnose(_failure(kind), TaskContext(), equivalent_available=None, irrelevant=True)
+        assert diagnosis.narrative == narrative, kind
