@@ -66,5 +66,5 @@ def completion_seconds(ctx: MissionContext, order: MissionOrder) -> float:
         ),
         len(unfinished),
     )
-    _, xy = robot_location(ctx.world, state)
+    xy = ctx.world.robot_xy(state.robot) or robot_location(ctx.world, state)[1]
     return plan_demand(unfinished[:end], ctx.world, xy, ctx.energy).seconds

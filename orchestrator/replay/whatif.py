@@ -100,6 +100,11 @@ def load_policy_file(path: str | Path, base: PolicyConfigured) -> PolicyConfigur
         if key not in fields:
             raise ConfigurationError(f"{path}: unknown field {key!r} (known: {', '.join(fields)})")
         kind = type(getattr(defaults, key))
+        if kind is tuple:  # a list of names, e.g. high_priority_classes
+            if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+                raise ConfigurationError(f"{path}: field {key!r} must be a list of strings, got {value!r}")
+            changes[key] = tuple(value)
+            continue
         ok = (isinstance(value, kind) and not isinstance(value, bool)) or (
             kind is float and isinstance(value, int) and not isinstance(value, bool)
         )

@@ -78,6 +78,8 @@ class PolicyConfig:
     tick_period: float = 0.1
     repeat_delay: float = 2.0
     help_timeout: float = 600.0
+    battery_reserve: float = 0.05
+    deadline_margin: float = 120.0
 
     def event(self) -> PolicyConfigured:
         return PolicyConfigured(**dataclasses.asdict(self))

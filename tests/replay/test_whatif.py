@@ -99,6 +99,14 @@ def test_policy_file_overrides_only_the_fields_it_sets(tmp_path):
     assert policy.name == "what-if:p"
 
 
+def test_a_policy_file_sets_the_context_fields_of_table_1(tmp_path):
+    path = tmp_path / "ctx.toml"
+    path.write_text('high_priority_classes = ["urgent", "line_stop"]\ndeadline_margin = 30\nbattery_reserve = 0.1\n')
+    policy = load_policy_file(path, PolicyConfigured())
+    assert policy.high_priority_classes == ("urgent", "line_stop")
+    assert (policy.deadline_margin, policy.battery_reserve) == (30.0, 0.1)
+
+
 @pytest.mark.parametrize(
     "body, message",
     [
@@ -108,6 +116,7 @@ def test_policy_file_overrides_only_the_fields_it_sets(tmp_path):
         ("replanning_attempts = -1\n", "must be >= 0"),
         ("tick_period = 0\n", "'tick_period' must be > 0"),
         ("replanning_attempts = \n", "not valid TOML"),
+        ("high_priority_classes = [1]\n", "'high_priority_classes' must be a list of strings"),
     ],
 )
 def test_bad_policy_files_name_the_file_and_the_field(tmp_path, body, message):
