@@ -131,7 +131,7 @@ def test_unknown_handle_is_rejected():
 
 
 def test_results_only_carry_taxonomy_failure_kinds():
-    assert "NetworkOutage" in FAILURE_KINDS and len(set(FAILURE_KINDS)) == 12
+    assert {"NetworkOutage", "LowBattery"} <= set(FAILURE_KINDS) and len(set(FAILURE_KINDS)) == 13
     with pytest.raises(ValueError, match="failure kind of the taxonomy"):
         ActionResult(ActionStatus.FAILURE, "Oops")
     with pytest.raises(ValueError, match="carries no failure kind"):
