@@ -24,8 +24,8 @@ from orchestrator.events import (
     TreeDispatched,
 )
 from orchestrator.mission import adaptation as adapt
+from orchestrator.mission import recharge
 from orchestrator.mission.context import MissionContext
-from orchestrator.mission.energy import charging_time
 from orchestrator.mission.plan_nodes import (
     action_halted,
     action_running,
@@ -47,8 +47,6 @@ from orchestrator.robot import ActionStatus
 from orchestrator.vocabulary import HALTED_BY_MISSION, REPAIR_PLANNER, WORLD_STREAM
 
 NON_CANDIDATE = "NonCandidateForMission"
-#: The handle key of a recharge's dock action (started by Replanning, not by a plan node).
-RECHARGE_DOCK = "recharge:dock"
 
 _GLOBAL_ACTIONS = {
     "LocalizationFailures": "relocalise",
@@ -234,8 +232,8 @@ def replanning_start(node) -> Status:
 
 def replanning_running(node) -> Status:
     ctx: MissionContext = node.context
-    if RECHARGE_DOCK in ctx.handles:
-        return _recharge_docking(ctx)
+    if recharge.docking(ctx):
+        return recharge.poll(ctx)
     failure = ctx.state.current_failure
     if failure is not None and ctx.state.replan_reason is not None and ctx.state.serves_only_withdrawn(failure.task):
         # The order the failed task served was withdrawn while its recovery waited: decide again.
@@ -265,63 +263,7 @@ def replanning_running(node) -> Status:
 
 def replanning_halted(node) -> None:
     """A recharge's drive to the dock is halted with the node (the robot stops where it is)."""
-    ctx: MissionContext = node.context
-    handle = ctx.handles.pop(RECHARGE_DOCK, None)
-    if handle is not None and ctx.adapter.poll(handle).status is ActionStatus.RUNNING:
-        ctx.adapter.halt(handle)
-        _record_finished(ctx, handle, ActionStatus.HALTED, None, HALTED_BY_MISSION)
-
-
-def _record_finished(ctx: MissionContext, handle, status: ActionStatus, kind: str | None, detail: str) -> None:
-    state = ctx.state
-    ctx.emit(
-        ActionFinished(
-            state.mission_id,
-            state.robot,
-            handle.action,
-            handle.arg_values,
-            status.value,
-            kind,
-            detail,
-            ctx.adapter.action_id(handle),
-        )
-    )
-
-
-def _recharge(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str) -> Status:
-    """RechargeAtDock: dock (the robot drives back to its station first), then charge, then replan."""
-    state = ctx.state
-    state.recharge = (float(adaptation.details["target"]), failure_id)
-    if state.docked:
-        return _charge_then_replan(ctx)
-    handle = ctx.adapter.start("dock", {"r": state.robot})
-    ctx.handles[RECHARGE_DOCK] = handle
-    ctx.emit(ActionStarted(state.mission_id, state.robot, "dock", handle.arg_values, ctx.adapter.action_id(handle)))
-    return RUNNING
-
-
-def _recharge_docking(ctx: MissionContext) -> Status:
-    finished = ctx.poll_finished(RECHARGE_DOCK)
-    if finished is None:
-        return RUNNING
-    handle, result = finished
-    _record_finished(ctx, handle, result.status, result.failure_kind, result.detail)
-    if result.status is not ActionStatus.SUCCESS:
-        return FAILURE
-    ctx.state.docked = True
-    return _charge_then_replan(ctx)
-
-
-def _charge_then_replan(ctx: MissionContext) -> Status:
-    """Wait docked for as long as the energy model says charging to the target takes, then replan."""
-    state = ctx.state
-    assert state.recharge is not None
-    target, failure_id = state.recharge
-    level = ctx.world.battery(state.robot)
-    seconds = charging_time(level if level is not None else 0.0, target, ctx.energy)
-    replan = adapt.Adaptation("replan", f"recharged at the dock to {target:.3f} in {seconds:.0f} s")
-    state.deferred = (replan, failure_id, ctx.now() + seconds)
-    return RUNNING
+    recharge.halt(node.context)
 
 
 def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str, deferred: bool = False) -> Status:
@@ -329,7 +271,7 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
     if adaptation.kind == "wait":
         return RUNNING
     if adaptation.kind == "recharge":
-        return _recharge(ctx, adaptation, failure_id)
+        return recharge.start(ctx, adaptation, failure_id)
     if adaptation.delay > 0 and not deferred:
         state.deferred = (adaptation, failure_id, ctx.now() + adaptation.delay)
         return RUNNING
