@@ -4,7 +4,7 @@
 the rule that fired, trying the next rule while a chosen strategy cannot apply
 (no equivalent component, an order later tasks depend on). What it decides comes
 back as an `Adaptation` the Replanning node carries out: plan anew, resume with
-a repaired plan, wait for a human, or give up.
+a repaired plan, recharge at the dock and plan anew, wait for a human, or give up.
 """
 
 from __future__ import annotations
@@ -12,23 +12,29 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from orchestrator import fmath
+from orchestrator.errors import ConfigurationError
 from orchestrator.events import FailureDetected, HelpRequested, RecoveryDecided
-from orchestrator.knowledge.ontology import default_narrative
 from orchestrator.mission.context import MissionContext
+from orchestrator.mission.energy import DOCKING_STATION, plan_demand
 from orchestrator.mission.plan_nodes import apply_success
 from orchestrator.mission.planning_world import robot_location
 from orchestrator.mission.state import DONE, FAILED, PENDING, MissionOrder
-from orchestrator.recovery.diagnosis import NEEDS_EQUIVALENT, TaskContext, diagnose
+from orchestrator.mission.state import RUNNING as STEP_RUNNING
+from orchestrator.mission.task_context import task_context
+from orchestrator.recovery.diagnosis import TaskContext, diagnose
 from orchestrator.recovery.equivalent import EquivalentTask, find_equivalent
 from orchestrator.vocabulary import BLOCKED_BY_MOVABLE
 
-REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP = (
+REPEAT, EQUIVALENT, REMOVE, IGNORE, HELP, RECHARGE = (
     "RepeatLastAction",
     "ChangeForEquivalentTask",
     "RemoveFailureTask",
     "IgnoreFailure",
     "CallHelp",
+    "RechargeAtDock",
 )
+LOW_BATTERY = "LowBattery"
 PATH_PLANNING_PROBLEM = "PathPlanningProblem"
 OBJECT_NOT_FOUND = "ObjectNotFound"
 HELP_OPTIONS = ("confirm", "retry", "partial", "change_destination", "abort")
@@ -36,7 +42,8 @@ HELP_OPTIONS = ("confirm", "retry", "partial", "change_destination", "abort")
 
 @dataclass(frozen=True, slots=True)
 class Adaptation:
-    """What Replanning does next: `replan` from the world, `resume` with `actions`, `wait` for help, `fail`."""
+    """What Replanning does next: `replan` from the world, `resume` with `actions`, `recharge` at the
+    dock to `details["target"]` then replan, `wait` for help, `fail`."""
 
     kind: str
     reason: str
@@ -62,15 +69,19 @@ def _remaining(ctx: MissionContext, failed: tuple[str, ...], *, include_failed: 
 
 
 def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrder | None) -> EquivalentTask | None:
-    if order is None or default_narrative(failure.failure_kind or "UnclassifiedFailure") not in NEEDS_EQUIVALENT:
+    """Listings 1-2 and Eq. (1)-(2c) for the order's component type: whether the resources are
+    available (Table 1) whatever the narrative, and where ChangeForEquivalentTask would fetch."""
+    if order is None:
         return None
-    here, xy = robot_location(ctx.world, ctx.state)
+    _, xy = robot_location(ctx.world, ctx.state)
+    task = failure.task
+    looked_at = task[1] if len(task) > 2 and task[0] == "wait_until_loading" and task[1] else None
     return find_equivalent(
         ctx.world,
         order.component_type,
         order.quantity,
         xy,
-        robot_location=here if failure.failure_kind == OBJECT_NOT_FOUND else None,
+        not_found_at=looked_at if failure.failure_kind == OBJECT_NOT_FOUND else None,
         ordering_location=order.destination,
         unavailable=ctx.state.unreachable,
         exclude_components=frozenset(ctx.state.missing) | ctx.world.reserved_by_others(ctx.state.mission_id),
@@ -97,10 +108,11 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     state = ctx.state
     learn_from(ctx, failure)
     order = state.order_of(failure.task)
-    context = TaskContext(order.priority, order.time_constraint) if order else TaskContext()
+    context, evidence = task_context(ctx, order) if order else (TaskContext(), {})
     equivalent = _equivalent(ctx, failure, order)
     available = None if equivalent is None else equivalent.component is not None
-    diagnosis = diagnose(failure, context, equivalent_available=available)
+    irrelevant = order is None and state.serves_only_withdrawn(tuple(failure.task))
+    diagnosis = diagnose(failure, context, equivalent_available=available, irrelevant=irrelevant)
     ctx.emit(diagnosis)
     key = (tuple(failure.task), diagnosis.failure_class)
     tried = state.tried.setdefault(key, [])
@@ -121,6 +133,8 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     details: dict[str, Any] = {"reason": rule.reason, "table": rule.table}
     if equivalent is not None:
         details["equivalent"] = equivalent.as_dict()
+    if evidence:
+        details["context"] = evidence
     details.update(adaptation.details if adaptation else {})
     if skipped:
         details["not_applicable"] = skipped
@@ -157,6 +171,8 @@ def _apply(
             "resume", f"repeat {task[0]}", _remaining(ctx, task, include_failed=True), delay=ctx.policy.repeat_delay
         )
     if strategy == IGNORE:
+        if state.replan_reason is not None:  # the rest of the plan serves a withdrawn order: plan anew
+            return Adaptation("replan", f"ignore the failed {task[0] if task else 'task'}; {state.replan_reason}")
         return Adaptation(
             "resume", f"ignore the failed {task[0] if task else 'task'}", _remaining(ctx, task, include_failed=False)
         )
@@ -165,9 +181,13 @@ def _apply(
             return None
         state.removed.append(order.order_id)
         return Adaptation("replan", f"order {order.order_id} removed", details={"removed_order": order.order_id})
-    if strategy == EQUIVALENT:
-        if order is None or equivalent is None or equivalent.component is None:
+    if strategy == RECHARGE:
+        if failure.failure_kind != LOW_BATTERY:
             return None
+        return recharge_plan(ctx, task)
+    if strategy == EQUIVALENT:
+        if order is None or equivalent is None or equivalent.component is None or order.component in state.carrying:
+            return None  # nothing to fetch instead, or the order's component is already on board
         state.orders[order.order_id] = replace(order, component=equivalent.component)
         return Adaptation(
             "replan",
@@ -175,6 +195,31 @@ def _apply(
             details={"chosen": equivalent.location, "unreachable": dict(state.unreachable)},
         )
     return None
+
+
+def recharge_plan(ctx: MissionContext, task: tuple[str, ...]) -> Adaptation:
+    """RechargeAtDock: charge until the rest of the plan, started again from the dock, and twice the
+    policy's reserve are in the battery (the simulator's energy model says how long that takes)."""
+    state = ctx.state
+    rest = [s.action for s in state.steps if s.status in (PENDING, FAILED, STEP_RUNNING) and s.name != "undock"]
+    dock = ctx.world.coordinates(_dock_of(ctx))
+    demand = plan_demand((("undock", state.robot), *rest), ctx.world, dock, ctx.energy)
+    target = min(1.0, round(demand.energy + 2 * ctx.policy.battery_reserve, 6))
+    level = ctx.world.battery(state.robot)
+    return Adaptation(
+        "recharge",
+        f"recharge at the dock to {target:.3f}",
+        details={"battery": level, "target": target, "plan_energy": round(demand.energy, 6)},
+    )
+
+
+def _dock_of(ctx: MissionContext) -> str:
+    """The docking station nearest the robot (the simulator's dock action drives to it)."""
+    _, (x, y) = robot_location(ctx.world, ctx.state)
+    docks = [loc for loc in ctx.world.locations() if loc.kind == DOCKING_STATION]
+    if not docks:
+        raise ConfigurationError("the world model has no docking station to recharge at")
+    return min(docks, key=lambda loc: (fmath.hypot(loc.x - x, loc.y - y), loc.name)).name
 
 
 def request_help(ctx: MissionContext, failure: FailureDetected | None, reason: str) -> Adaptation:

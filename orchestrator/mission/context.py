@@ -19,11 +19,13 @@ from orchestrator.events import (
     ObservationRecorded,
     OperatorResponded,
     OrderAdded,
+    OrderWithdrawn,
     PolicyConfigured,
     RobotStatusChanged,
 )
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.energy import DEFAULT_ENERGY, EnergyModel
 from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
@@ -46,6 +48,7 @@ class MissionContext:
     rules: RecoveryRules
     policy: PolicyConfigured
     planning_time_limit: float = 60.0
+    energy: EnergyModel = DEFAULT_ENERGY
     slot: TreeSlot | None = None
     registry: Registry | None = None
     handles: dict[str, ActionHandle] = field(default_factory=dict)
@@ -89,6 +92,8 @@ class MissionContext:
             order = MissionOrder.from_payload(event.order)
             self.state.orders[order.order_id] = order
             self.state.unplanned_orders.append(order.order_id)
+        if isinstance(event, OrderWithdrawn) and event.mission_id == self.state.mission_id:
+            self.state.withdraw(event.order_id, event.reason)
         if isinstance(event, OperatorResponded):
             self.answers[event.request_id] = event
 

@@ -25,6 +25,7 @@ from orchestrator.events import (
     TreeDispatched,
 )
 from orchestrator.mission import adaptation as adapt
+from orchestrator.mission import recharge
 from orchestrator.mission.context import MissionContext
 from orchestrator.mission.plan_nodes import (
     action_halted,
@@ -47,6 +48,8 @@ from orchestrator.planning import (
 from orchestrator.robot import ActionStatus
 from orchestrator.vocabulary import HALTED_BY_MISSION, REPAIR_PLANNER, WORLD_STREAM
 
+NON_CANDIDATE = "NonCandidateForMission"
+
 _GLOBAL_ACTIONS = {
     "LocalizationFailures": "relocalise",
     "CollisionWithMovableObject": "back_up_and_clear",
@@ -60,13 +63,19 @@ def mission_registry() -> Registry:
     reg = Registry()
     reg.register_action("WaitForGoal", wait_for_goal, description="RUNNING until the mission has a goal")
     reg.register_condition("PlanValid", plan_valid, description="a feasible plan is dispatched")
-    reg.register_action("Planning", planning, description="plan_manager: world -> PDDL -> plan -> BT")
+    reg.register_action(
+        "Planning",
+        planning,
+        replanning_running,
+        description="plan_manager: world -> PDDL -> plan -> BT (a goal's missing component goes to recovery)",
+    )
     reg.register(TreeSlot, "ExecutePlan")
     reg.register_condition("PlanMonitor", plan_monitor, description="no new order waits to be planned in")
     reg.register_action(
         "Replanning",
         replanning_start,
         replanning_running,
+        replanning_halted,
         description="diagnose, choose a strategy by the ontology's rules, adapt",
     )
     reg.register_condition("RecoverableBySystem", recoverable_by_system, description="a system-level recovery can help")
@@ -97,9 +106,47 @@ def plan_valid(node) -> bool:
 
 
 def planning(node) -> Status:
-    """One plan_manager attempt; SUCCESS with the plan's tree dispatched."""
+    """One plan_manager attempt; SUCCESS with the plan's tree dispatched.
+
+    FAILURE without planning when the robot is NonCandidateForMission (the mission aborts
+    with that reason). A goal naming a component the log knows is missing is a failure
+    handed to recovery (an equivalent task), not to the planner, which would not know it.
+    """
     ctx: MissionContext = node.context
+    state = ctx.state
+    if state.abort_reason is not None:
+        return FAILURE
+    status = ctx.world.robot_status(state.robot)
+    if status == NON_CANDIDATE:
+        state.abort_reason = f"robot {state.robot} is {NON_CANDIDATE}: return it to service first"
+        return FAILURE
+    lost = _lost_component(ctx)
+    if lost is not None:
+        order, component = lost
+        expected = ctx.world.component_or_none(component)
+        where = (expected.expected_location or expected.location or "") if expected else ""
+        failure = ctx.fail(
+            "planning",
+            ("wait_until_loading", where, component, state.robot),
+            f"{component} for {order} is missing (recorded in the log before planning)",
+            adapt.OBJECT_NOT_FOUND,
+            "the goal names a component the world model places nowhere",
+        )
+        return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
     return SUCCESS if plan_and_dispatch(ctx, old_plan=None, reason="") else FAILURE
+
+
+def _lost_component(ctx: MissionContext) -> tuple[str, str] | None:
+    """(order id, component) of the first open order naming a component that is nowhere known."""
+    state = ctx.state
+    for order in state.open_orders():
+        component = order.component
+        if component is None or component in state.carrying:
+            continue
+        known = ctx.world.component_or_none(component)
+        if component in state.missing or known is None or known.believed_location is None:
+            return order.order_id, component
+    return None
 
 
 def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, failure_id: str = "") -> bool:
@@ -118,6 +165,7 @@ def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, fa
     plan_id = state.next_plan_id()
     ctx.emit(outcome_event(outcome, state.mission_id, plan_id, task.problem_text))
     state.planning_failed = False
+    state.replan_reason = None
     state.component_orders = {d.component: d.order_id for d in task.deliveries}
     _dispatch(ctx, plan_id, outcome.actions, old_plan, reason, failure_id, world)
     return True
@@ -185,8 +233,10 @@ def _empty_plan_xml() -> str:
 
 
 def plan_monitor(node) -> bool:
-    """FAILURE (so Replanning runs) when an order arrived that the plan does not serve yet."""
-    return not node.context.state.unplanned_orders
+    """FAILURE (so Replanning runs) when an order arrived that the plan does not serve yet, or
+    one it serves was withdrawn."""
+    state = node.context.state
+    return not state.unplanned_orders and state.replan_reason is None
 
 
 def replanning_start(node) -> Status:
@@ -195,6 +245,8 @@ def replanning_start(node) -> Status:
     state.deferred = None
     failure = state.current_failure
     if failure is None:
+        if state.replan_reason is not None and not state.unplanned_orders:
+            return _carry_out(ctx, adapt.Adaptation("replan", state.replan_reason), "")
         if not state.unplanned_orders:
             failure = ctx.fail("monitor", (), "the plan failed without a reported cause", None)
         else:
@@ -205,6 +257,13 @@ def replanning_start(node) -> Status:
 
 def replanning_running(node) -> Status:
     ctx: MissionContext = node.context
+    if recharge.docking(ctx):
+        return recharge.poll(ctx)
+    failure = ctx.state.current_failure
+    if failure is not None and ctx.state.replan_reason is not None and ctx.state.serves_only_withdrawn(failure.task):
+        # The order the failed task served was withdrawn while its recovery waited: decide again.
+        ctx.state.deferred, ctx.state.help = None, None
+        return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
     waiting = ctx.state.deferred
     if waiting is not None:
         adaptation, failure_id, due = waiting
@@ -227,10 +286,17 @@ def replanning_running(node) -> Status:
     return _carry_out(ctx, adapt.apply_answer(ctx, answer), failure_id)
 
 
+def replanning_halted(node) -> None:
+    """A recharge's drive to the dock is halted with the node (the robot stops where it is)."""
+    recharge.halt(node.context)
+
+
 def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: str, deferred: bool = False) -> Status:
     state = ctx.state
     if adaptation.kind == "wait":
         return RUNNING
+    if adaptation.kind == "recharge":
+        return recharge.start(ctx, adaptation, failure_id)
     if adaptation.delay > 0 and not deferred:
         state.deferred = (adaptation, failure_id, ctx.now() + adaptation.delay)
         return RUNNING
@@ -243,6 +309,7 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
         ok = plan_and_dispatch(ctx, old, adaptation.reason, failure_id)
     if ok:
         state.current_failure = None
+        state.recharge = None
     return SUCCESS if ok else FAILURE
 
 
@@ -250,9 +317,11 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
 
 
 def recoverable_by_system(node) -> bool:
-    """System-level recovery cannot help a goal no plan reaches, or a mission a human aborted."""
+    """System-level recovery cannot help a goal no plan reaches, a mission a human aborted, or a
+    battery too low (restarting or backing up charges nothing)."""
     state = node.context.state
-    return not state.planning_failed and state.abort_reason is None
+    low_battery = state.current_failure is not None and state.current_failure.failure_kind == adapt.LOW_BATTERY
+    return not state.planning_failed and state.abort_reason is None and not low_battery
 
 
 def global_start(node) -> Status:
@@ -313,7 +382,8 @@ def abort_mission(node) -> Status:
         "no feasible plan" if state.planning_failed else "contextual and global recoveries exhausted"
     )
     ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", ("reboot",)))
-    ctx.emit(RobotStatusChanged(state.robot, "NonCandidateForMission", reason), WORLD_STREAM)
+    if ctx.world.robot_status(state.robot) != NON_CANDIDATE:
+        ctx.emit(RobotStatusChanged(state.robot, NON_CANDIDATE, reason), WORLD_STREAM)
     release_reservations(ctx)
     ctx.emit(MissionAborted(state.mission_id, reason))
     state.outcome = "aborted"

@@ -18,7 +18,12 @@ PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed"
 
 @dataclass(frozen=True, slots=True)
 class MissionOrder:
-    """An order as the goal gives it; `component` may be replaced by an equivalent one."""
+    """An order as the goal gives it; `component` may be replaced by an equivalent one.
+
+    `priority` and `time_constraint` are what the client states; `order_class` (e.g. "urgent")
+    and `deadline` (sim seconds) are the data Table 1's context is computed from when given
+    (`mission.task_context`). They are in the payload only when set, so older logs read the same.
+    """
 
     order_id: str
     destination: str
@@ -27,6 +32,8 @@ class MissionOrder:
     quantity: int = 1
     priority: str = "LowPriority"
     time_constraint: str = "FlexibleSchedule"
+    order_class: str | None = None
+    deadline: float | None = None
 
     @classmethod
     def from_payload(cls, payload: dict[str, Any]) -> MissionOrder:
@@ -38,9 +45,15 @@ class MissionOrder:
             quantity=int(payload.get("quantity", 1)),
             priority=str(payload.get("priority", "LowPriority")),
             time_constraint=str(payload.get("time_constraint", "FlexibleSchedule")),
+            order_class=None if payload.get("order_class") is None else str(payload["order_class"]),
+            deadline=None if payload.get("deadline") is None else float(payload["deadline"]),
         )
 
     def payload(self) -> dict[str, Any]:
+        optional = {"order_class": self.order_class, "deadline": self.deadline}
+        return self._stated() | {k: v for k, v in optional.items() if v is not None}
+
+    def _stated(self) -> dict[str, Any]:
         return {
             "order_id": self.order_id,
             "destination": self.destination,
@@ -105,7 +118,12 @@ class MissionState:
     help_since: float = 0.0
     #: An adaptation waiting for its delay to pass: (adaptation, failure id, due sim time).
     deferred: tuple[Any, str, float] | None = None
+    #: A recharge under way: (target battery fraction, failure id).
+    recharge: tuple[float, str] | None = None
     outcome: str | None = None
+    #: Orders their client withdrew; the plan is made anew without them (`replan_reason` says why).
+    withdrawn: list[str] = field(default_factory=list)
+    replan_reason: str | None = None
 
     def next_plan_id(self) -> str:
         self.plans_made += 1
@@ -118,6 +136,21 @@ class MissionState:
     def next_help_id(self) -> str:
         self.help_requests += 1
         return f"{self.mission_id}-h{self.help_requests}"
+
+    def withdraw(self, order_id: str, reason: str = "") -> None:
+        """An open order is no longer wanted: closed, and the plan to be made anew without it."""
+        if order_id not in self.orders or order_id in self.withdrawn:
+            return
+        closed = order_id in self.delivered or order_id in self.removed
+        self.withdrawn.append(order_id)
+        if not closed:
+            self.removed.append(order_id)
+            self.replan_reason = f"order {order_id} withdrawn" + (f" ({reason})" if reason else "")
+
+    def serves_only_withdrawn(self, task: tuple[str, ...]) -> bool:
+        """Whether the task's order (as `order_of` finds it, closed orders included) was withdrawn."""
+        order_id = self._order_id_of(task)
+        return order_id is not None and order_id in self.withdrawn
 
     def open_orders(self) -> list[MissionOrder]:
         """Orders neither delivered nor removed, in order id order."""
@@ -134,6 +167,16 @@ class MissionState:
         of the first load or unload after it at its destination; anything else the
         order of the next step that names a component.
         """
+        component = self._component_served(task)
+        if component is None:
+            return None
+        order_id = self.component_orders.get(component)
+        for order in self.open_orders():
+            if order.order_id == order_id or (order_id is None and order.component == component):
+                return order
+        return None
+
+    def _component_served(self, task: tuple[str, ...]) -> str | None:
         component = _component_of(task) if task else None
         if component is None and task:
             start = next((i for i, s in enumerate(self.steps) if s.action == task), 0)
@@ -142,13 +185,16 @@ class MissionState:
                 at_destination = [a for a in later if a[1] == task[2]]
                 later = at_destination or later
             component = _component_of(later[0]) if later else None
+        return component
+
+    def _order_id_of(self, task: tuple[str, ...]) -> str | None:
+        component = self._component_served(task)
         if component is None:
             return None
         order_id = self.component_orders.get(component)
-        for order in self.open_orders():
-            if order.order_id == order_id or (order_id is None and order.component == component):
-                return order
-        return None
+        if order_id is not None:
+            return order_id
+        return next((oid for oid, o in sorted(self.orders.items()) if o.component == component), None)
 
 
 def _component_of(action: tuple[str, ...]) -> str | None:

@@ -20,7 +20,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator.errors import ConfigurationError
-from orchestrator.events import GoalAccepted, OperatorResponded, OrderAdded, PolicyConfigured, WorldStarted
+from orchestrator.events import (
+    GoalAccepted,
+    OperatorResponded,
+    OrderAdded,
+    OrderWithdrawn,
+    PolicyConfigured,
+    WorldStarted,
+)
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.planning import Planner
 from orchestrator.replay.memlog import MemoryLog
@@ -93,6 +100,11 @@ def load_policy_file(path: str | Path, base: PolicyConfigured) -> PolicyConfigur
         if key not in fields:
             raise ConfigurationError(f"{path}: unknown field {key!r} (known: {', '.join(fields)})")
         kind = type(getattr(defaults, key))
+        if kind is tuple:  # a list of names, e.g. high_priority_classes
+            if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+                raise ConfigurationError(f"{path}: field {key!r} must be a list of strings, got {value!r}")
+            changes[key] = tuple(value)
+            continue
         ok = (isinstance(value, kind) and not isinstance(value, bool)) or (
             kind is float and isinstance(value, int) and not isinstance(value, bool)
         )
@@ -116,7 +128,7 @@ def outside_inputs(records: Sequence[RecordedEvent], mission_id: str, after: int
         if r.position <= after or r.event is None:
             continue
         event = r.event
-        ours = r.stream_id == stream and isinstance(event, (OrderAdded, OperatorResponded))
+        ours = r.stream_id == stream and isinstance(event, (OrderAdded, OrderWithdrawn, OperatorResponded))
         sensor = r.stream_id == WORLD_STREAM and r.correlation_id is None and event.event_type == "ObservationRecorded"
         sensor = sensor and getattr(event, "source", "sim") != "sim"
         legacy_answer = r.stream_id == WORLD_STREAM and isinstance(event, OperatorResponded)
@@ -230,7 +242,7 @@ def _parting(recorded: list[RecordedEvent], alternative: list[RecordedEvent]):
 
 
 def _fed(r: RecordedEvent) -> bool:
-    return r.event_type in ("OrderAdded", "OperatorResponded", "ActionAccepted", "ActionEnded")
+    return r.event_type in ("OrderAdded", "OrderWithdrawn", "OperatorResponded", "ActionAccepted", "ActionEnded")
 
 
 def _same(r: RecordedEvent, a: RecordedEvent) -> bool:

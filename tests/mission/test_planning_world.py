@@ -50,7 +50,7 @@ def test_a_box_another_mission_holds_is_left_out_until_it_is_released():
 
 def test_the_equivalent_task_never_picks_a_held_box_nor_counts_it_as_spare():
     world = WorldModel.lab()
-    kwargs = dict(robot_location=None, ordering_location="workstation_1")
+    kwargs = dict(not_found_at=None, ordering_location="workstation_1")
     free = find_equivalent(world, "box", 1, (0.0, 0.0), **kwargs)
     assert free.component is not None and free.location is not None
     held = frozenset(c.name for c in world.components(type="box", location=free.location))

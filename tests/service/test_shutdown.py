@@ -104,13 +104,15 @@ def test_restart_takes_up_the_world_and_the_missions_where_the_log_left_them(tmp
             r.event_type for r in store.read_stream("system") if r.event_type in ("WorkerStarted", "WorkerStopped")
         ]
         stream = store.read_stream("mission-cut")
-        worlds = [r for r in store.read_stream("simulation") if r.event_type == "WorldStarted"]
+        simulation = store.read_stream("simulation")
+        worlds = [r for r in simulation if r.event_type == "WorldStarted"]
         # One history: versions without a gap, and a replay re-derives every decision of it.
         assert [r.stream_version for r in stream] == list(range(1, len(stream) + 1))
         reports = verify(store)
     assert kinds == ["WorkerStarted", "WorkerStopped"] * 2
-    # One world: started once, then taken up where the log left it, its clock going on from there.
-    assert [w.event.restored_from for w in worlds] == [None, worlds[0].position]
+    # One world: started once, then taken up from the snapshot the stopping owner left, its clock going on.
+    halted = [r for r in simulation if r.event_type == "WorldSnapshot" and r.position < worlds[1].position][-1]
+    assert [w.event.restored_from for w in worlds] == [None, halted.position]
     assert worlds[1].sim_time >= stopped_at
     assert [r.mission_id for r in reports] == ["cut", "later"] and all(r.identical for r in reports), [
         r.describe() for r in reports if not r.identical

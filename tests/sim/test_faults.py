@@ -1,4 +1,9 @@
+from pathlib import Path
+
 from orchestrator.robot import ActionStatus
+from sim.adapter import SimAdapter
+from sim.fleet import Fleet
+from sim.scenario import load_scenario
 from tests.sim.simkit import fault, lab_adapter, run_to_end
 
 R = "idmind"
@@ -58,10 +63,12 @@ def test_lost_localisation_fails_the_move_until_relocalised():
     assert run_to_end(adapter, go(adapter, "warehouse_2")).status is ActionStatus.SUCCESS
 
 
-def test_drained_battery_is_a_mechanical_error():
+def test_drained_battery_is_low_battery_not_a_mechanical_error():
     adapter = undocked(faults=[fault(5.0, "drain_battery", R, level=0.0)])
     result = run_to_end(adapter, go(adapter, "warehouse_2"))
-    assert result.failure_kind == "MechanicalError"
+    assert (result.failure_kind, result.detail) == ("LowBattery", "robot idmind: battery empty")
+    # Starting a move on the empty battery is the same failure.
+    assert run_to_end(adapter, go(adapter, "warehouse_2")).failure_kind == "LowBattery"
 
 
 def test_absent_operator_leaves_the_robot_waiting_then_failing():
@@ -98,3 +105,17 @@ def test_back_up_and_clear_reverses_along_the_heading():
     assert run_to_end(adapter, adapter.back_up_and_clear(R)).status is ActionStatus.SUCCESS
     bx, by, _ = adapter.fleet.robots[R].pose
     assert abs(((x - bx) ** 2 + (y - by) ** 2) ** 0.5 - 0.3) < 1e-9
+
+
+def test_empty_shelf_written_in_a_scenario_yaml_empties_the_shelf(tmp_path):
+    lab = Path(load_scenario("lab").file)
+    case = tmp_path / "emptied.yaml"
+    case.write_text(
+        f"name: emptied\nbase: {lab}\nfaults:\n  - {{at: 3, type: empty_shelf, location: warehouse_1}}\n",
+        encoding="utf-8",
+    )
+    adapter = SimAdapter(Fleet(load_scenario(case), 1))
+    assert run_to_end(adapter, adapter.start("undock", {"r": R})).status is ActionStatus.SUCCESS
+    run_to_end(adapter, go(adapter, "warehouse_1"))
+    result = run_to_end(adapter, adapter.start("wait_until_loading", {"l": "warehouse_1", "o": "box_1", "r": R}))
+    assert result.failure_kind == "ObjectNotFound"
