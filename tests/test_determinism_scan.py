@@ -38,6 +38,11 @@ SCANNED = [
     "orchestrator/service/views.py",
     "orchestrator/service/answers.py",
     "orchestrator/service/schemas.py",
+    "orchestrator/adapters/__init__.py",
+    "orchestrator/adapters/vda5050/__init__.py",
+    "orchestrator/adapters/vda5050/models.py",
+    "orchestrator/adapters/vda5050/errors.py",
+    "orchestrator/adapters/vda5050/wire.py",
     "sim",
 ]
 
@@ -61,6 +66,8 @@ SHELL = {
     "orchestrator/service/guards.py": "CORS, bearer token, request-size limit before every route",
     "orchestrator/service/openapi.py": "the OpenAPI document, enums of the world model's names",
     "orchestrator/service/fleet_views.py": "live poses for screens (5 Hz frames on the event stream), no history",
+    "orchestrator/adapters/vda5050/mqtt.py": "the MQTT client: sockets and paho's network thread",
+    "orchestrator/adapters/vda5050/vehicles.py": "simulated robots behind MQTT, paced against the wall clock; VDA 5050 timestamps",
 }
 
 _CLOCK_CALLS = {"time", "time_ns", "monotonic", "monotonic_ns", "perf_counter", "perf_counter_ns", "sleep"}

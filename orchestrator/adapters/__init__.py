@@ -1,0 +1,1 @@
+"""Robot bridges behind the bus: worlds that reach real vehicles (VDA 5050 over MQTT)."""
