@@ -48,6 +48,7 @@ events_app = typer.Typer(help="Read the event log; export and import it as JSON 
 app.add_typer(db_app, name="db")
 app.add_typer(events_app, name="events")
 # Sub-apps of the areas (their modules import their heavy dependencies lazily).
+from orchestrator.adapters.vda5050.commands import agv_command  # noqa: E402
 from orchestrator.knowledge.commands import projection_app, sparql_app  # noqa: E402
 from orchestrator.knowledge.ontology_commands import ontology_app  # noqa: E402
 from orchestrator.replay.commands import replay_command  # noqa: E402
@@ -58,6 +59,7 @@ from sim.commands import sim_app  # noqa: E402
 app.add_typer(sparql_app, name="sparql")
 app.add_typer(projection_app, name="projection")
 app.add_typer(ontology_app, name="ontology")
+sim_app.command("agv")(agv_command)
 app.add_typer(sim_app, name="sim")
 app.add_typer(mission_app, name="mission")
 app.add_typer(operator_app, name="operator")

@@ -66,6 +66,7 @@ SHELL = {
     "orchestrator/service/guards.py": "CORS, bearer token, request-size limit before every route",
     "orchestrator/service/openapi.py": "the OpenAPI document, enums of the world model's names",
     "orchestrator/service/fleet_views.py": "live poses for screens (5 Hz frames on the event stream), no history",
+    "orchestrator/adapters/vda5050/commands.py": "the `sim agv` command: signals, the wall-clock loop",
     "orchestrator/adapters/vda5050/mqtt.py": "the MQTT client: sockets and paho's network thread",
     "orchestrator/adapters/vda5050/vehicles.py": "simulated robots behind MQTT, paced against the wall clock; VDA 5050 timestamps",
 }
