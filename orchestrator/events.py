@@ -562,6 +562,19 @@ class ActionEnded(Event):
     data: dict[str, Any] = field(default_factory=dict)
 
 
+@register
+@dataclass(frozen=True, slots=True)
+class VdaMessageSent(Event):
+    """A robot bridge sent a VDA 5050 `topic` message (an order or instantActions) for the command
+    `action_id`: what a new bridge reads to go on with the same orderId and not send an action twice."""
+
+    is_input = True
+    robot: str
+    topic: str
+    action_id: str
+    message: dict[str, Any] = field(default_factory=dict)
+
+
 # -- the world's simulation (stream `simulation`) -----------------------------------------
 
 

@@ -43,6 +43,8 @@ SCANNED = [
     "orchestrator/adapters/vda5050/models.py",
     "orchestrator/adapters/vda5050/errors.py",
     "orchestrator/adapters/vda5050/wire.py",
+    "orchestrator/adapters/vda5050/orders.py",
+    "orchestrator/adapters/vda5050/bridge.py",
     "sim",
 ]
 

@@ -76,3 +76,15 @@ def test_a_v1_simulation_started_is_upcast_with_no_world_position():
         "SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3, "max_sim_time": 900.0}, position=7
     )
     assert event == SimulationStarted("m", "lab", 3, 900.0, None, {}) and event.schema_version == 3
+
+
+def test_a_vda_message_sent_round_trips_and_is_an_input():
+    import json
+
+    from orchestrator.events import VdaMessageSent, input_event_types
+
+    message = {"orderId": "m/o1", "orderUpdateId": 2, "nodes": [{"nodeId": "dock", "sequenceId": 0}]}
+    event = VdaMessageSent("idmind", "order", "m/a3", message)
+    event_type, version, text = encode_event(event)
+    assert event_type == "VdaMessageSent" and "VdaMessageSent" in input_event_types()
+    assert decode_event(event_type, version, json.loads(text), 1) == event

@@ -39,10 +39,18 @@ class FleetConfig:
     pace: float = 1.0
     #: Sim seconds a mission may run before it is aborted.
     max_sim_time: float = 1800.0
+    #: `vda5050:` fleets: the scenario whose map (locations) and world model the robots work in.
+    map: str = ""
+    #: `vda5050:` fleets: the robots, `name=manufacturer/serialNumber, ...`.
+    robots: str = ""
+
+    @property
+    def is_vda5050(self) -> bool:
+        return self.source.startswith("vda5050:")
 
     @property
     def scenario(self) -> str:
-        return self.source.removeprefix("sim:")
+        return self.map if self.is_vda5050 else self.source.removeprefix("sim:")
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,8 +191,18 @@ class ServiceConfig:
 
     def check(self) -> ServiceConfig:
         """Raise ConfigurationError for a combination the daemon must refuse; return self."""
-        if not self.fleet.source.startswith("sim:") or not self.fleet.scenario:
-            raise ConfigurationError(f"fleet.source {self.fleet.source!r}: only `sim:<scenario>` fleets exist")
+        if self.fleet.is_vda5050:
+            from orchestrator.adapters.vda5050.bridge import VdaFleet
+            from orchestrator.adapters.vda5050.mqtt import BrokerUrl
+
+            BrokerUrl.parse(self.fleet.source.removeprefix("vda5050:"), "fleet.source")
+            if not self.fleet.map:
+                raise ConfigurationError("fleet.map: a vda5050 fleet names the scenario of its map (e.g. lab)")
+            VdaFleet.parse_robots(self.fleet.robots)
+        elif not self.fleet.source.startswith("sim:") or not self.fleet.scenario:
+            raise ConfigurationError(
+                f"fleet.source {self.fleet.source!r}: use `sim:<scenario>` or `vda5050:mqtt://HOST:PORT`"
+            )
         if self.workers.count < 0:
             raise ConfigurationError(f"workers.count {self.workers.count}: must be >= 0")
         if not 0 < self.workers.heartbeat <= self.workers.lease_ttl / 2:

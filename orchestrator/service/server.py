@@ -78,7 +78,19 @@ def build_worker(
         capacity=config.workers.capacity,
         settings=WorldSettings(config.world.pose_every, config.world.snapshot_every),
         live=live,
+        world_factory=_world_factory(config, worker_id, live),
     )
+
+
+def _world_factory(config: ServiceConfig, worker_id: str | None, live: LiveFleet | None):
+    """The bridge to VDA 5050 vehicles for a `vda5050:` fleet; None: the simulator (the worker's default)."""
+    if not config.fleet.is_vda5050:
+        return None
+    from orchestrator.adapters.vda5050.bridge import vda_fleet, vda_world_factory
+
+    fleet = vda_fleet(config.fleet.source, config.fleet.map, config.fleet.robots)
+    settings = WorldSettings(config.world.pose_every, config.world.snapshot_every)
+    return vda_world_factory(fleet, pace=config.fleet.pace, host=worker_id or "", settings=settings, live=live)
 
 
 def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:

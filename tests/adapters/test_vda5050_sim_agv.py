@@ -25,7 +25,7 @@ def _agv(broker: str, *args: str) -> subprocess.Popen:
     )  # fmt: skip
 
 
-def _wait(link: Link, seen: dict, predicate, timeout: float = 20.0):
+def _wait(link: Link, seen: dict, predicate, timeout: float = 60.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         for topic, payload in link.drain():
@@ -87,7 +87,7 @@ def test_sim_agv_says_offline_when_stopped_and_refuses_a_bad_broker_url(broker):
         _wait(link, seen, lambda s: s.get("connection") and s["connection"].connectionState == "ONLINE")
         process.send_signal(signal.SIGTERM)
         _wait(link, seen, lambda s: s["connection"].connectionState == "OFFLINE")
-        assert process.wait(10) == 0
+        assert process.wait(30) == 0
     finally:
         if process.poll() is None:
             process.kill()

@@ -59,7 +59,17 @@ def test_a_bad_environment_value_names_the_variable():
         ({"workers.count": -1}, "must be >= 0"),
         ({"workers.heartbeat": 6.0}, "at most half of workers.lease_ttl"),
         ({"workers.capacity": 0}, "must be >= 1"),
-        ({"fleet.source": "ros:lab"}, "only `sim:<scenario>`"),
+        ({"fleet.source": "ros:lab"}, "use `sim:<scenario>` or `vda5050:mqtt://HOST:PORT`"),
+        ({"fleet.source": "vda5050:tcp://x"}, "fleet.source 'tcp://x': expected mqtt://HOST:PORT"),
+        ({"fleet.source": "vda5050:mqtt://127.0.0.1:1883", "fleet.robots": "r=a/b"}, "fleet.map: a vda5050 fleet"),
+        (
+            {"fleet.source": "vda5050:mqtt://127.0.0.1:1883", "fleet.map": "lab", "fleet.robots": "idmind"},
+            "fleet.robots: 'idmind' is not name=manufacturer/serialNumber",
+        ),
+        (
+            {"fleet.source": "vda5050:mqtt://127.0.0.1:1883", "fleet.map": "lab", "fleet.robots": "a=m/1, a=m/2"},
+            "robot 'a' is listed twice",
+        ),
         ({"fleet.pace": -1.0}, "must be >= 0"),
         ({"world.snapshot_every": 0.0}, "must be > 0"),
     ],
@@ -92,3 +102,19 @@ def test_the_systemd_units_start_commands_with_options_the_cli_has(unit):
     assert helped.exit_code == 0, helped.output
     for option in (a for a in args if a.startswith("--")):
         assert option in helped.output, f"{unit}: {command} has no option {option}"
+
+
+def test_a_vda5050_fleet_names_its_broker_map_and_robots():
+    overrides = {
+        "fleet.source": "vda5050:mqtt://127.0.0.1:1883",
+        "fleet.map": "lab",
+        "fleet.robots": "idmind=amrorch/idmind, r2=acme/SN-42",
+    }
+    config = load_config(environ={}, overrides=overrides).check()
+    assert config.fleet.is_vda5050 and config.fleet.scenario == "lab"
+    from orchestrator.adapters.vda5050.bridge import vda_fleet
+
+    fleet = vda_fleet(config.fleet.source, config.fleet.map, config.fleet.robots)
+    assert (fleet.broker.host, fleet.broker.port) == ("127.0.0.1", 1883)
+    assert [str(v) for v in fleet.robots.values()] == ["amrorch/idmind", "acme/SN-42"]
+    assert set(fleet.locations) >= {"dock", "warehouse_1", "workstation_2"}

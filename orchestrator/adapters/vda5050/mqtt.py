@@ -9,6 +9,7 @@ from __future__ import annotations
 import queue
 import threading
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from urllib.parse import urlsplit
 
 import paho.mqtt.client as paho
@@ -36,6 +37,11 @@ class BrokerUrl:
 
     def __str__(self) -> str:
         return f"mqtt://{self.host}:{self.port}"
+
+
+def timestamp() -> str:
+    """Now, as VDA 5050 headers write it (ISO 8601, UTC, milliseconds): a header, never a decision's input."""
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
 class Link:
@@ -76,8 +82,14 @@ class Link:
     def _on_message(self, client, userdata, message) -> None:
         self.inbox.put((message.topic, bytes(message.payload)))
 
-    def publish(self, topic: str, payload: bytes, *, retain: bool = False) -> None:
-        self.client.publish(topic, payload, qos=1, retain=retain)
+    def publish(self, topic: str, payload: bytes, *, retain: bool = False, wait: float = 0.0) -> None:
+        """Send at QoS 1; `wait` > 0: block up to that many seconds until the broker has it."""
+        info = self.client.publish(topic, payload, qos=1, retain=retain)
+        if wait > 0:
+            try:
+                info.wait_for_publish(wait)
+            except (RuntimeError, ValueError):
+                pass  # not connected: the message is lost, as it would be on a real link
 
     def drain(self) -> list[tuple[str, bytes]]:
         """Every message received since the last drain, in arrival order."""
@@ -95,4 +107,4 @@ class Link:
         self.client.loop_stop()
 
 
-__all__ = ["BrokerUrl", "Link"]
+__all__ = ["BrokerUrl", "Link", "timestamp"]

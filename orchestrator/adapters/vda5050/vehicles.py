@@ -17,11 +17,10 @@ import json
 import threading
 import time
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 
 from orchestrator.adapters.vda5050 import models as m
 from orchestrator.adapters.vda5050.errors import ERROR_TYPE_OF
-from orchestrator.adapters.vda5050.mqtt import BrokerUrl, Link
+from orchestrator.adapters.vda5050.mqtt import BrokerUrl, Link, timestamp
 from orchestrator.adapters.vda5050.wire import MessageRefused, Vehicle, decode, encode, parse_topic
 from orchestrator.errors import OrchestratorError
 from orchestrator.log import get_logger
@@ -45,11 +44,6 @@ NODE_ACTIONS: dict[str, tuple[str, bool]] = {
     "restartSoftware": ("restart_software", False),
 }
 INSTANT_ACTIONS = ("cancelOrder", "startPause", "stopPause", "factsheetRequest", "stateRequest")
-
-
-def timestamp() -> str:
-    """Now, as VDA 5050 writes it (ISO 8601, UTC, milliseconds)."""
-    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
 @dataclass(slots=True)
@@ -77,6 +71,7 @@ class SimVehicle:
     node_states: list[m.NodeState] = field(default_factory=list)
     edge_states: list[m.EdgeState] = field(default_factory=list)
     action_states: dict[str, m.ActionState] = field(default_factory=dict)
+    ran: set[str] = field(default_factory=set)  # every actionId taken: none runs twice
     errors: list[m.Error] = field(default_factory=list)
     job: Job | None = None
     step: _Step | None = None
@@ -164,7 +159,7 @@ class SimVehicles:
         for v in self.vehicles.values():
             link = self.links[v.robot]
             if clean:
-                link.publish(v.vehicle.topic("connection"), self._connection(v, "OFFLINE"), retain=True)
+                link.publish(v.vehicle.topic("connection"), self._connection(v, "OFFLINE"), retain=True, wait=2.0)
             link.close(clean=clean)
 
     def take_messages(self) -> None:
@@ -237,7 +232,8 @@ class SimVehicles:
                     orderId=order.orderId,
                 )
                 return
-            v.node_states, v.edge_states, v.errors = [], [], []
+            v.node_states, v.edge_states, v.errors, v.action_states = [], [], [], {}
+            v.last_sequence = nodes[0].sequenceId
         for node in nodes:
             if node.nodeId not in self.scenario.locations:
                 self._error(
@@ -246,6 +242,7 @@ class SimVehicles:
                     "WARNING",
                     f"no location {node.nodeId!r} on this vehicle's map",
                     nodeId=node.nodeId,
+                    orderId=order.orderId,
                 )
                 return
         v.order_id, v.order_update_id = order.orderId, order.orderUpdateId
@@ -264,11 +261,12 @@ class SimVehicles:
             if not node.released:
                 break
             for action in node.actions:
-                if action.actionId in v.action_states:
+                if action.actionId in v.ran:
                     continue  # run once, whatever is sent again
                 v.action_states[action.actionId] = m.ActionState(
                     actionId=action.actionId, actionType=action.actionType, actionStatus="WAITING"
                 )
+                v.ran.add(action.actionId)
                 v.steps.append(_Step("action", action=action, node=node.nodeId))
 
     def _base(self, v: SimVehicle) -> tuple[str, int]:
@@ -379,7 +377,7 @@ class SimVehicles:
             args = (("r", v.robot),)
             if takes_load:
                 load = str(step.action.parameter("loadId", step.action.parameter("loadType", "")))
-                args = (("l", step.node), ("o", load), ("r", v.robot))
+                args = (("l", str(step.action.parameter("location", step.node))), ("o", load), ("r", v.robot))
                 quantity = step.action.parameter("quantity")
                 if quantity is not None:
                     args += (("quantity", str(int(quantity))),)
@@ -507,4 +505,4 @@ class SimVehicles:
         return encode("factsheet", sheet)
 
 
-__all__ = ["MANUFACTURER", "MAP_ID", "NODE_ACTIONS", "SimVehicle", "SimVehicles", "timestamp"]
+__all__ = ["MANUFACTURER", "MAP_ID", "NODE_ACTIONS", "SimVehicle", "SimVehicles"]
