@@ -97,3 +97,8 @@ def test_case_4_1_over_vda5050_ends_as_in_the_simulator_and_replays_identically(
     reports = verify(store, case.mission_id)
     assert all(r.identical for r in reports), [r.describe() for r in reports]
     store.close()
+    amrorch = str(Path(sys.executable).with_name("amrorch"))
+    cli = subprocess.run(
+        [amrorch, "replay", "--all", "--verify", "--db", f"sqlite:///{tmp_path / 'vda.db'}"], capture_output=True
+    )
+    assert cli.returncode == 0, cli.stdout.decode() + cli.stderr.decode()
