@@ -167,7 +167,10 @@ class VdaBridge:
     def _fold(self, records: list[RecordedEvent]) -> None:
         for r in records:
             event = r.event
-            robot = self.robots.get(getattr(event, "robot", ""))
+            name = (
+                event.data.get("robot", "") if isinstance(event, ObservationRecorded) else getattr(event, "robot", "")
+            )
+            robot = self.robots.get(str(name))
             if robot is None:
                 continue
             if isinstance(event, ActionStarted) and event.action_id:
@@ -189,6 +192,8 @@ class VdaBridge:
                         robot.command.cancel_id = event.message["actions"][0]["actionId"]
             elif isinstance(event, ActionAccepted) and robot.command and robot.command.action_id == event.action_id:
                 robot.command.accepted = True
+            elif _halts(event) and robot.command and robot.command.action_id == event.action_id:
+                robot.command.halt_requested = True  # cancelled on the first step unless its cancel was sent
             elif isinstance(event, ActionEnded) and robot.command and robot.command.action_id == event.action_id:
                 robot.command = None
                 if event.status != ActionStatus.SUCCESS.value:
@@ -224,8 +229,11 @@ class VdaBridge:
         for topic, payload in self.link.drain():
             self._message(topic, payload, touched)
         for robot in self.robots.values():  # held until the vehicle has said where it is, or taken over unsent
-            if robot.command is not None and not robot.command.sent and robot.state is not None:
-                self._send(robot, robot.command)
+            command = robot.command
+            if command is not None and command.halt_requested and not command.cancel_id:
+                self._cancel(robot, command)
+            elif command is not None and not command.sent and robot.state is not None:
+                self._send(robot, command)
         self._poses(touched)
         self._commit()
         self._publish()
@@ -262,12 +270,8 @@ class VdaBridge:
             robot.command = Command(event.action_id, event.mission_id, event.action, args, position)
             if robot.state is not None:  # else sent when the vehicle's first state comes
                 self._send(robot, robot.command)
-        elif (
-            isinstance(event, ActionFinished)
-            and event.action_id
-            and event.status == ActionStatus.HALTED.value
-            and event.detail == HALTED_BY_MISSION
-        ):
+        elif _halts(event):
+            assert isinstance(event, ActionFinished)
             robot = self.robots.get(event.robot)
             if robot is not None and robot.command is not None and robot.command.action_id == event.action_id:
                 self._cancel(robot, robot.command)
@@ -458,6 +462,16 @@ class VdaBridge:
                 s.operatingMode, command.action if command else "", command.mission_id if command else "",
             )  # fmt: skip
         self.live.publish(self._now, views)
+
+
+def _halts(event: Event | None) -> bool:
+    """Whether `event` is a mission cancelling its running action (a command to the robot)."""
+    return (
+        isinstance(event, ActionFinished)
+        and bool(event.action_id)
+        and event.status == ActionStatus.HALTED.value
+        and event.detail == HALTED_BY_MISSION
+    )
 
 
 def _args(event: ActionStarted) -> dict[str, str]:

@@ -57,6 +57,7 @@ class Command:
     sent: bool = False
     accepted: bool = False
     cancel_id: str = ""
+    halt_requested: bool = False
 
     @property
     def is_move(self) -> bool:
