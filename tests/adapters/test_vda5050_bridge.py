@@ -10,7 +10,7 @@ import pytest
 
 from orchestrator.adapters.vda5050.bridge import VdaBridge, vda_fleet
 from orchestrator.adapters.vda5050.mqtt import BrokerUrl, Link
-from orchestrator.events import ActionAccepted, ActionEnded, ActionStarted, ObservationRecorded
+from orchestrator.events import ActionAccepted, ActionEnded, ActionStarted, ObservationRecorded, VdaMessageSent
 from orchestrator.robot import NETWORK_OUTAGE, SOFTWARE_ERROR
 from orchestrator.runtime.appends import commit
 from orchestrator.store import NewEvent, open_store
@@ -103,3 +103,23 @@ def test_an_invalid_state_is_logged_with_robot_and_field_and_dropped(bridge, bro
     assert "idmind" in text and "headerId" in text
     a1 = _command(bridge, "undock", "idmind", n=1)  # the bridge goes on
     assert _step_until(bridge, lambda e: isinstance(e, ActionEnded) and e.action_id == a1)[0].status == "SUCCESS"
+
+
+def test_a_vehicle_that_went_connectionbroken_while_no_one_owned_the_world_fails_on_takeover(bridge, agv):
+    a1 = _command(bridge, "undock", "idmind", n=1)
+    _step_until(bridge, lambda e: isinstance(e, ActionEnded) and e.action_id == a1)
+    a2 = _command(bridge, "move_base", "dock", "warehouse_2", "idmind", n=2)
+    _step_until(bridge, lambda e: isinstance(e, ActionAccepted) and e.action_id == a2)
+    bridge.close()  # the owner dies (nothing more is written) ...
+    os.killpg(agv.pid, signal.SIGKILL)  # ... and the vehicle's link breaks before anyone takes over
+    time.sleep(1.0)
+    fleet = bridge.fleet
+    successor = VdaBridge.resume(bridge.store, fleet, pace=20.0)
+    try:
+        assert successor.resumed and successor.robots["idmind"].command.action_id == a2
+        ended = _step_until(successor, lambda e: isinstance(e, ActionEnded) and e.action_id == a2)
+        assert (ended[0].status, ended[0].failure_kind) == ("FAILURE", NETWORK_OUTAGE)
+        sent = [r.event for r in successor.store.read_all(1) if isinstance(r.event, VdaMessageSent)]
+        assert [e.action_id for e in sent] == [a1, a2]  # nothing sent again
+    finally:
+        successor.close()
