@@ -62,10 +62,10 @@ def vehicles(broker):
     process.wait()
 
 
-def test_case_4_1_over_vda5050_ends_as_in_the_simulator_and_replays_identically(broker, vehicles, tmp_path):
+def test_case_4_1_over_vda5050_ends_as_in_the_simulator_and_replays_identically(broker, vehicles, any_url):
     case = case_4_1()
     fleet = vda_fleet(f"vda5050:{broker}", case.scenario, "idmind=amrorch/idmind")
-    store = open_store(f"sqlite:///{tmp_path / 'vda.db'}")
+    store = open_store(any_url)
     ensure_world_loaded(store)
     world = vda_world_factory(fleet, pace=PACE)(store, None)
     assert isinstance(world, VdaBridge) and not world.resumed
@@ -98,7 +98,5 @@ def test_case_4_1_over_vda5050_ends_as_in_the_simulator_and_replays_identically(
     assert all(r.identical for r in reports), [r.describe() for r in reports]
     store.close()
     amrorch = str(Path(sys.executable).with_name("amrorch"))
-    cli = subprocess.run(
-        [amrorch, "replay", "--all", "--verify", "--db", f"sqlite:///{tmp_path / 'vda.db'}"], capture_output=True
-    )
+    cli = subprocess.run([amrorch, "replay", "--all", "--verify", "--db", any_url], capture_output=True)
     assert cli.returncode == 0, cli.stdout.decode() + cli.stderr.decode()

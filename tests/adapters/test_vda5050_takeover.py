@@ -46,8 +46,8 @@ def _until(store, predicate, timeout: float, what: str):
     raise AssertionError(f"{what}: not within {timeout} s")
 
 
-def test_a_daemon_killed_mid_order_is_taken_over_without_resending(broker, tmp_path):
-    db = f"sqlite:///{tmp_path / 'fleet.db'}"
+def test_a_daemon_killed_mid_order_is_taken_over_without_resending(broker, tmp_path, any_url):
+    db = any_url
     config = tmp_path / "amrorch.toml"
     config.write_text(
         f'[database]\nurl = "{db}"\n'
