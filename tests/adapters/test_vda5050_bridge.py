@@ -123,3 +123,30 @@ def test_a_vehicle_that_went_connectionbroken_while_no_one_owned_the_world_fails
         assert [e.action_id for e in sent] == [a1, a2]  # nothing sent again
     finally:
         successor.close()
+
+
+def test_an_order_recorded_as_sent_by_an_owner_that_died_before_sending_it_reaches_the_vehicle(bridge):
+    from orchestrator.adapters.vda5050 import models as m
+    from orchestrator.adapters.vda5050.orders import Command, VehicleOrder
+
+    a1 = _command(bridge, "undock", "idmind", n=1)
+    bridge.close()  # the owner records the order it is about to send, and dies before sending it:
+    command = Command(a1, "t", "undock", {"r": "idmind"}, bridge.store.last_position())
+    nodes, edges = VehicleOrder("idmind").plan(command, "dock", {})
+    header = {
+        "headerId": 0,
+        "timestamp": "2026-12-22T00:00:00.000Z",
+        "manufacturer": "amrorch",
+        "serialNumber": "idmind",
+    }
+    order = m.Order(**header, orderId=command.order_id, orderUpdateId=0, nodes=nodes, edges=edges)
+    sent = VdaMessageSent("idmind", "order", a1, order.model_dump(mode="json", exclude_none=True))
+    commit(bridge.store, {robot_stream("idmind"): [NewEvent(sent, sim_time=bridge.now)]})
+    successor = VdaBridge.resume(bridge.store, bridge.fleet, pace=20.0)
+    try:
+        ended = _step_until(successor, lambda e: isinstance(e, ActionEnded) and e.action_id == a1)
+        assert ended[0].status == "SUCCESS"
+        orders = [r.event for r in successor.store.read_all(1) if isinstance(r.event, VdaMessageSent)]
+        assert len(orders) == 1  # sent again, not recorded again
+    finally:
+        successor.close()

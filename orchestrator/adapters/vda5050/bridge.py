@@ -185,13 +185,14 @@ class VdaBridge:
                         robot.command.update_id = int(event.message["orderUpdateId"])
                         robot.command.destination = nodes[-1]["nodeId"]
                         robot.command.destination_sequence = int(nodes[-1]["sequenceId"])
+                        robot.command.resend = dict(event.message)
                 elif event.topic == "instantActions":
                     robot.order.headers["instantActions"] = int(event.message["headerId"])
                     robot.order.open = False
                     if robot.command is not None and robot.command.action_id == event.action_id:
                         robot.command.cancel_id = event.message["actions"][0]["actionId"]
             elif isinstance(event, ActionAccepted) and robot.command and robot.command.action_id == event.action_id:
-                robot.command.accepted = True
+                robot.command.accepted, robot.command.resend = True, None
             elif _halts(event) and robot.command and robot.command.action_id == event.action_id:
                 robot.command.halt_requested = True  # cancelled on the first step unless its cancel was sent
             elif isinstance(event, ActionEnded) and robot.command and robot.command.action_id == event.action_id:
@@ -234,6 +235,8 @@ class VdaBridge:
                 self._cancel(robot, command)
             elif command is not None and not command.sent and robot.state is not None:
                 self._send(robot, command)
+            elif command is not None and command.resend is not None and robot.state is not None:
+                self._resend(robot, command)
         self._poses(touched)
         self._commit()
         self._publish()
@@ -286,6 +289,19 @@ class VdaBridge:
         )  # fmt: skip
         self._publish_message(robot, "order", order, command)
         command.sent = True
+
+    def _resend(self, robot: _Robot, command: Command) -> None:
+        """Taken over: the last owner recorded this order update as sent, but the vehicle's state does not
+        show it (the owner may have died between recording and sending). The same update again is
+        ignored by a vehicle that has it (VDA 5050: an orderUpdateId already taken), so it is sent once more."""
+        message, command.resend = command.resend, None
+        assert message is not None and robot.state is not None
+        if command.accepted or command.taken_up(robot.state) or command.ended(robot.state) is not None:
+            return  # the vehicle has it: its state is read as usual
+        log.info("vda5050.resent", robot=robot.name, order=command.order_id, update=command.update_id)
+        self.link.publish(
+            robot.vehicle.topic("order", self.fleet.interface), encode("order", m.Order.model_validate(message))
+        )
 
     def _cancel(self, robot: _Robot, command: Command) -> None:
         command.cancel_id = f"{command.action_id}/cancel"

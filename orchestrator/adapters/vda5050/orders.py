@@ -58,6 +58,8 @@ class Command:
     accepted: bool = False
     cancel_id: str = ""
     halt_requested: bool = False
+    #: The order message recorded as sent, when a takeover must make sure the vehicle has it.
+    resend: dict | None = None
 
     @property
     def is_move(self) -> bool:
