@@ -122,9 +122,10 @@ def ingest(broker: str, robots: int, state_every: float, seconds: float) -> tupl
             backlog = max(backlog, world.link.inbox.qsize())
             time.sleep(max(0.0, wall0 + 0.1 * steps - time.monotonic()))  # 10 Hz, as the daemon's tick
         wall = time.monotonic() - wall0
-        rate = (world.received - received0) / wall
         cpu = (time.process_time() - cpu0) / wall
-        offered = len(counter.drain()) / wall
+        offered = len(counter.drain()) / wall  # what was on the broker up to now ...
+        world.step_to(world.now + 0.1)  # ... which the bridge has all taken in after one more step
+        rate = (world.received - received0) / wall
         counter.close()
         world.close()
         return rate, offered, backlog, cpu

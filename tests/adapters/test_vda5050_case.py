@@ -21,6 +21,8 @@ from orchestrator.runtime.lockstep import Lockstep
 from orchestrator.runtime.scripts import Script
 from orchestrator.store import open_store
 
+pytestmark = pytest.mark.slow  # a broker, simulated vehicles and daemons in processes of their own
+
 PACE = 20.0
 
 

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from orchestrator.events import (
     ActionAccepted,
     ActionEnded,
@@ -20,6 +22,8 @@ from orchestrator.replay.verify import verify
 from orchestrator.service.config import PolicyConfig
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.store import open_store
+
+pytestmark = pytest.mark.slow  # a broker, simulated vehicles and daemons in processes of their own
 
 PACE = 10.0
 AMRORCH = str(Path(sys.executable).with_name("amrorch"))
