@@ -45,6 +45,7 @@ SCANNED = [
     "orchestrator/adapters/vda5050/wire.py",
     "orchestrator/adapters/vda5050/orders.py",
     "orchestrator/adapters/vda5050/bridge.py",
+    "orchestrator/adapters/vda5050/fleet.py",
     "sim",
 ]
 

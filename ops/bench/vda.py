@@ -32,7 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from figures import figure
 
-from orchestrator.adapters.vda5050.bridge import VdaBridge, vda_fleet
+from orchestrator.adapters.vda5050.bridge import VdaBridge
+from orchestrator.adapters.vda5050.fleet import vda_fleet
 from orchestrator.adapters.vda5050.mqtt import BrokerUrl, Link
 from orchestrator.adapters.vda5050.wire import Vehicle
 from orchestrator.events import ActionAccepted, ActionEnded, ActionStarted, WorkerStarted, WorldStarted

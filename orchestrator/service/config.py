@@ -192,7 +192,7 @@ class ServiceConfig:
     def check(self) -> ServiceConfig:
         """Raise ConfigurationError for a combination the daemon must refuse; return self."""
         if self.fleet.is_vda5050:
-            from orchestrator.adapters.vda5050.bridge import VdaFleet
+            from orchestrator.adapters.vda5050.fleet import VdaFleet
             from orchestrator.adapters.vda5050.mqtt import BrokerUrl
 
             BrokerUrl.parse(self.fleet.source.removeprefix("vda5050:"), "fleet.source")

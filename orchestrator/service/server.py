@@ -86,7 +86,8 @@ def _world_factory(config: ServiceConfig, worker_id: str | None, live: LiveFleet
     """The bridge to VDA 5050 vehicles for a `vda5050:` fleet; None: the simulator (the worker's default)."""
     if not config.fleet.is_vda5050:
         return None
-    from orchestrator.adapters.vda5050.bridge import vda_fleet, vda_world_factory
+    from orchestrator.adapters.vda5050.bridge import vda_world_factory
+    from orchestrator.adapters.vda5050.fleet import vda_fleet
 
     fleet = vda_fleet(config.fleet.source, config.fleet.map, config.fleet.robots)
     settings = WorldSettings(config.world.pose_every, config.world.snapshot_every)

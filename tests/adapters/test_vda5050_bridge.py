@@ -8,7 +8,8 @@ import time
 
 import pytest
 
-from orchestrator.adapters.vda5050.bridge import VdaBridge, vda_fleet
+from orchestrator.adapters.vda5050.bridge import VdaBridge
+from orchestrator.adapters.vda5050.fleet import vda_fleet
 from orchestrator.adapters.vda5050.mqtt import BrokerUrl, Link
 from orchestrator.events import ActionAccepted, ActionEnded, ActionStarted, ObservationRecorded, VdaMessageSent
 from orchestrator.robot import NETWORK_OUTAGE, SOFTWARE_ERROR

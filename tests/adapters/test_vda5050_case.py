@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.adapters.vda5050.bridge import VdaBridge, vda_fleet, vda_world_factory
+from orchestrator.adapters.vda5050.bridge import VdaBridge, vda_world_factory
+from orchestrator.adapters.vda5050.fleet import vda_fleet
 from orchestrator.events import ActionAccepted, ActionEnded, InventoryChanged, VdaMessageSent
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.rules import RecoveryRules

@@ -112,7 +112,7 @@ def test_a_vda5050_fleet_names_its_broker_map_and_robots():
     }
     config = load_config(environ={}, overrides=overrides).check()
     assert config.fleet.is_vda5050 and config.fleet.scenario == "lab"
-    from orchestrator.adapters.vda5050.bridge import vda_fleet
+    from orchestrator.adapters.vda5050.fleet import vda_fleet
 
     fleet = vda_fleet(config.fleet.source, config.fleet.map, config.fleet.robots)
     assert (fleet.broker.host, fleet.broker.port) == ("127.0.0.1", 1883)
