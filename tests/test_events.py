@@ -86,3 +86,15 @@ def test_a_v2_policy_is_upcast_with_the_battery_reserve_and_deadline_margin():
     assert (event.help_timeout, event.battery_reserve, event.deadline_margin) == (30.0, 0.05, 120.0)
     assert event.high_priority_classes == ("urgent",)
     assert event.schema_version == 3 and decode_event("PolicyConfigured", 1, {}, position=1) == PolicyConfigured()
+
+
+def test_a_vda_message_sent_round_trips_and_is_an_input():
+    import json
+
+    from orchestrator.events import VdaMessageSent, input_event_types
+
+    message = {"orderId": "m/o1", "orderUpdateId": 2, "nodes": [{"nodeId": "dock", "sequenceId": 0}]}
+    event = VdaMessageSent("idmind", "order", "m/a3", message)
+    event_type, version, text = encode_event(event)
+    assert event_type == "VdaMessageSent" and "VdaMessageSent" in input_event_types()
+    assert decode_event(event_type, version, json.loads(text), 1) == event
