@@ -37,6 +37,7 @@ SCANNED = [
     "orchestrator/service/goals.py",
     "orchestrator/service/views.py",
     "orchestrator/service/answers.py",
+    "orchestrator/service/inbox.py",
     "orchestrator/service/schemas.py",
     "sim",
 ]
@@ -60,6 +61,8 @@ SHELL = {
     "orchestrator/service/server.py": "process lifecycle: threads, signals, child workers",
     "orchestrator/service/guards.py": "CORS, bearer token, request-size limit before every route",
     "orchestrator/service/openapi.py": "the OpenAPI document, enums of the world model's names",
+    "orchestrator/service/console.py": "serves the console's static pages and the routes only screens need",
+    "orchestrator/service/world_map.py": "reads the scenario's map image for screens",
     "orchestrator/service/fleet_views.py": "live poses for screens (5 Hz frames on the event stream), no history",
 }
 

@@ -30,6 +30,7 @@ from starlette.concurrency import iterate_in_threadpool
 from orchestrator.events import OperatorResponded, PolicyConfigured
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
+from orchestrator.service.console import install_console
 from orchestrator.service.fleet_views import FleetViews, live_frames
 from orchestrator.service.goals import (
     IDEMPOTENCY_KEY,
@@ -43,7 +44,8 @@ from orchestrator.service.goals import (
     accept_goal,
     input_excerpt,
 )
-from orchestrator.service.guards import MAX_BODY_BYTES, OPEN_PATHS, BearerToken, add_guards
+from orchestrator.service.guards import MAX_BODY_BYTES, OPEN_PATHS, OPEN_PREFIXES, BearerToken, add_guards
+from orchestrator.service.inbox import request_card
 from orchestrator.service.openapi import install_openapi
 from orchestrator.service.schemas import (
     AnswerOut,
@@ -71,7 +73,7 @@ RequestState = Literal["pending", "answered", "all"]
 #: Longest robot name a path may name (its stream id `robot-<name>` fits the log's column).
 ROBOT_NAME_LENGTH = 192
 
-__all__ = ["OPEN_PATHS", "BearerToken", "ServiceState", "create_app", "record_json"]
+__all__ = ["OPEN_PATHS", "OPEN_PREFIXES", "BearerToken", "ServiceState", "create_app", "record_json"]
 
 
 @dataclass
@@ -306,8 +308,10 @@ def create_app(service: ServiceState) -> FastAPI:
         responses=errors(*guarded, 422),
     )
     def list_requests(state: RequestState = "pending") -> list[dict[str, Any]]:
-        """Help requests across the fleet, newest first (`pending`: not answered, mission still open)."""
-        return board.help_requests(state)
+        """Help requests across the fleet, newest first (`pending`: not answered, mission still open), each
+        with what the robot needs (Fig. 14: component, code, location, shelf, parts per box, quantity)."""
+        catalog = service.catalog
+        return [request_card(r, catalog.facts, catalog.locations) for r in board.help_requests(state)]
 
     @app.post(
         "/operator/requests/{request_id}",
@@ -403,6 +407,7 @@ def create_app(service: ServiceState) -> FastAPI:
             """SPARQL 1.1 Protocol query (read-only): GET with `query=`, POST as a form or `application/sparql-query`."""
             return await answer_sparql(request, runner, service.stop)
 
+    install_console(app, service, mission_id_length=MISSION_ID_LENGTH, guarded=guarded)
     install_openapi(app, service.catalog)
     return app
 

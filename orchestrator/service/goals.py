@@ -19,6 +19,7 @@ from orchestrator.events import GoalAccepted, PolicyConfigured
 from orchestrator.knowledge.result_formats import excerpt
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionOrder
+from orchestrator.service.inbox import component_facts
 from orchestrator.store import NO_STREAM, EventStore
 
 _ID = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$"
@@ -117,6 +118,10 @@ class WorldCatalog:
         self.component_types = frozenset(self.components.values())
         rows = world.query("SELECT ?r WHERE { ?r a cora:Robot }")
         self.robots = frozenset(str(r["r"]).rsplit("#", 1)[-1] for r in rows)
+        #: What the operator's screen shows of each component (Fig. 14), by code.
+        self.facts = component_facts(world)
+        self.location_kinds = {loc.name: loc.kind for loc in world.locations()}
+        self.coordinates = {loc.name: (loc.x, loc.y) for loc in world.locations()}
 
     def goal_problems(self, goal: GoalIn) -> list[FieldProblem]:
         """Every unknown name in `goal`, each with the field it sits in."""

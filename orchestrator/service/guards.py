@@ -17,14 +17,16 @@ from starlette.middleware.body_limit import RequestBodyLimitMiddleware
 from starlette.middleware.cors import CORSMiddleware
 from starlette.responses import JSONResponse
 
-#: Paths open without a token (liveness probes).
-OPEN_PATHS = frozenset({"/healthz"})
+#: Paths open without a token (liveness probes; `/` leads to the console).
+OPEN_PATHS = frozenset({"/healthz", "/", "/console"})
+#: Path prefixes open without a token: the console's static pages, which hold no data (their calls need it).
+OPEN_PREFIXES = ("/console/",)
 #: Default request-body limit: a goal of 100 orders is a few kB, a long SPARQL query tens of kB.
 MAX_BODY_BYTES = 1 << 20
 
 
 class BearerToken:
-    """Every HTTP request but OPEN_PATHS needs `Authorization: Bearer <token>`, else 401.
+    """Every HTTP request but OPEN_PATHS and OPEN_PREFIXES needs `Authorization: Bearer <token>`, else 401.
 
     Plain ASGI rather than Starlette's BaseHTTPMiddleware, which costs a task per request
     and would not pass a streaming response through untouched.
@@ -35,7 +37,8 @@ class BearerToken:
         self.token = token.encode()
 
     async def __call__(self, scope, receive, send) -> None:
-        if scope["type"] == "http" and scope["path"] not in OPEN_PATHS:
+        path = scope["path"]
+        if scope["type"] == "http" and path not in OPEN_PATHS and not path.startswith(OPEN_PREFIXES):
             given = dict(scope["headers"]).get(b"authorization", b"")
             scheme, _, token = given.partition(b" ")
             if scheme.lower() != b"bearer" or not hmac.compare_digest(token.strip(), self.token):
@@ -70,4 +73,4 @@ def add_guards(
         )
 
 
-__all__ = ["MAX_BODY_BYTES", "OPEN_PATHS", "BearerToken", "add_guards"]
+__all__ = ["MAX_BODY_BYTES", "OPEN_PATHS", "OPEN_PREFIXES", "BearerToken", "add_guards"]

@@ -74,14 +74,35 @@ class HelpRequestOut(BaseModel):
     #: Log position and sim time of the HelpRequested event.
     position: int | None = None
     sim_time: float | None = None
+    #: The failure it follows (CallHelp), its kind, and the task that failed.
+    failure_id: str | None = None
+    failure_kind: str | None = None
+    task: list[str] = []
+    #: The order that task served (None when the mission has none open).
+    order: OrderOut | None = None
 
 
 class FleetRequestOut(HelpRequestOut):
-    """A help request in the fleet's inbox (GET /operator/requests)."""
+    """A help request in the fleet's inbox (GET /operator/requests), with the fields of Fig. 14."""
 
     mission_id: str
     robot: str
     pending: bool
+    #: The component's name (its label), its type and its code in the world model.
+    component: str | None
+    component_type: str | None
+    code: str | None
+    #: Where the component was to be loaded (or is expected), its shelf and parts per box (world model).
+    location: str | None
+    shelf: int | None
+    parts_per_box: int | None
+    #: The order's quantity and destination.
+    quantity: int | None
+    destination: str | None
+    #: What the robot says, in one sentence.
+    message: str
+    #: Locations a change_destination answer may name.
+    destinations: list[str]
 
 
 class PoseOut(BaseModel):
@@ -187,3 +208,63 @@ def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
         # Refused by its Content-Length before the app reads it, the answer is Starlette's plain text.
         out[413]["content"] = {"text/plain": {"schema": {"type": "string"}}}
     return out
+
+
+class LocationOut(BaseModel):
+    name: str
+    kind: str
+    x: float
+    y: float
+
+
+class MapOut(BaseModel):
+    """The scenario's map frame: the image, its size in pixels, metres per pixel, the lower-left corner."""
+
+    image: str
+    width: int
+    height: int
+    resolution: float
+    origin: list[float]
+    locations: list[LocationOut]
+
+
+class CatalogLocationOut(BaseModel):
+    name: str
+    kind: str
+
+
+class CatalogComponentOut(BaseModel):
+    name: str
+    type: str
+    #: Where it is known (or expected) to be.
+    location: str | None
+
+
+class CatalogOut(BaseModel):
+    """The world model's names a goal may use."""
+
+    robots: list[str]
+    locations: list[CatalogLocationOut]
+    component_types: list[str]
+    components: list[CatalogComponentOut]
+
+
+class QueryExampleOut(BaseModel):
+    name: str
+    title: str
+    query: str
+
+
+class TimelineEntryOut(BaseModel):
+    position: int
+    sim_time: float | None
+    recorded_at: float
+    kind: str
+    text: str
+
+
+class TimelineOut(BaseModel):
+    """A mission's audit: its steps in a sentence each, and how many behavior-tree ticks it ran."""
+
+    ticks: int
+    entries: list[TimelineEntryOut]

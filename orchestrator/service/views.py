@@ -73,6 +73,7 @@ class MissionView:
         elif kind == "RecoveryDecided":
             self.recoveries.append({"failure_id": p["failure_id"], "strategy": p["strategy"], "rule": p["rule"]})
         elif kind == "HelpRequested":
+            failure = self.failures[-1] if self.failures else None
             self.help_requests.append(
                 {
                     "request_id": p["request_id"],
@@ -81,6 +82,11 @@ class MissionView:
                     "answered": False,
                     "position": r.position,
                     "sim_time": r.sim_time,
+                    # The failure it follows (CallHelp), for the operator's screen (Fig. 14).
+                    "failure_id": None if failure is None else failure["failure_id"],
+                    "failure_kind": None if failure is None else failure["kind"],
+                    "task": [] if failure is None else list(failure["task"]),
+                    "order": _order_of(self.orders, self.delivered, [] if failure is None else failure["task"]),
                 }
             )
         elif kind == "MissionCompleted":
@@ -119,6 +125,15 @@ class MissionView:
             "last_position": self.last_position,
             "sim_duration": None if self.sim_started is None else round(self.sim_last - self.sim_started, 3),
         }
+
+
+def _order_of(orders: list[dict[str, Any]], delivered: list[str], task: list[str]) -> dict[str, Any] | None:
+    """The order a failed task served: the one whose component the task names, else the first open one."""
+    for order in orders:
+        if order.get("component") and order["component"] in task[1:]:
+            return dict(order)
+    open_ = [o for o in orders if o["order_id"] not in delivered]
+    return dict(open_[0]) if open_ else None
 
 
 def fold_mission(
