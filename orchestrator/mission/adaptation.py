@@ -211,7 +211,13 @@ def apply_answer(ctx: MissionContext, answer) -> Adaptation:
             delay=ctx.policy.repeat_delay,
         )
     if order is not None and answer.action == "partial" and answer.quantity:
-        state.orders[order.order_id] = replace(order, quantity=int(answer.quantity))
+        # The operator gives part of the order. When the named component was not found
+        # where the plan loads it, any component of its type will do (the operator's screen
+        # asks for a quantity of parts, not for that box), else a replan could not fetch it.
+        lost = failure is not None and failure.failure_kind == "ObjectNotFound" and order.component in task
+        state.orders[order.order_id] = replace(
+            order, quantity=int(answer.quantity), component=None if lost else order.component
+        )
     if order is not None and answer.action == "change_destination" and answer.destination:
         state.orders[order.order_id] = replace(order, destination=answer.destination)
     return Adaptation("replan", f"operator {answer.operator}: {answer.action}")

@@ -78,7 +78,10 @@ def install_console(app: FastAPI, service: "ServiceState", *, mission_id_length:
         "/world/map.png",
         response_class=Response,
         responses={
-            200: {"description": "The scenario's occupancy map", "content": {"image/png": {}}},
+            200: {
+                "description": "The scenario's occupancy map",
+                "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+            },
             **errors(*guarded, 404),
         },
     )

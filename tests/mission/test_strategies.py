@@ -82,6 +82,24 @@ def test_call_help_when_no_equivalent_exists_and_the_operator_aborts(tmp_path):
         assert result.outcome == "aborted"
 
 
+def test_call_help_answered_partial_fetches_that_many_of_the_type_when_the_named_box_is_lost(tmp_path):
+    six = MissionOrder("order_1", "workstation_1", "box", "box_1", 6, "HighPriority", "TightSchedule")
+
+    def partial_three(event, now):
+        if type(event).__name__ == "HelpRequested" and "reboot" not in event.options:
+            return [ScheduledInput(now + 1.0, "world", OperatorResponded(event.request_id, "partial", "tester", 3))]
+        return []
+
+    case = _case("case_4_1", "part", orders=(six,), responders=(partial_three,))
+    with store_at(tmp_path) as store:
+        result = run(case, store)
+        assert [d.strategy for d in events(store, "part", "RecoveryDecided")] == ["CallHelp"]
+        finished = events(store, "part", "ActionFinished")
+        loaded = [a.args[1] for a in finished if a.action == "wait_until_loading" and a.status == "SUCCESS"]
+        assert len(loaded) == 3 and "box_1" not in loaded
+        assert result.outcome == "completed" and result.delivered == ("order_1",)
+
+
 def test_call_help_answered_confirm_goes_on_with_the_humans_fix(tmp_path):
     scenario = scenario_file(
         tmp_path,
