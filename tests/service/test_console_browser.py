@@ -1,0 +1,173 @@
+"""The operator console in a real headless Chromium (Debian's `chromium`, driven by Playwright), against a
+real daemon: a goal from the form, the robot on the map, a help request in the inbox answered "partial 3",
+the mission completed with its tree, a second page finding the request gone, the token sign-in.
+
+No browser is downloaded: Playwright drives the system's Chromium (`AMRORCH_CHROMIUM`, else `chromium` on
+PATH). A missing browser fails these tests; it is not a reason to skip them. Screenshots go to
+`AMRORCH_CONSOLE_SCREENSHOTS` when set (docs/ for the README), else to the test's temporary folder.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import Browser, Page, expect, sync_playwright
+
+TOKEN = "console-token-0123456789"
+SIX_BOXES_BOX_1 = {"mission": "six", "quantity": "6"}
+
+
+def chromium_path() -> str:
+    """The system Chromium, or a test failure that says how to install it."""
+    found = os.environ.get("AMRORCH_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+    if not found:
+        pytest.fail(
+            "no Chromium for the console's browser tests: `apt-get install -y chromium` (or set AMRORCH_CHROMIUM)"
+        )
+    return found
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    with sync_playwright() as p:
+        launched = p.chromium.launch(
+            executable_path=chromium_path(), args=["--no-sandbox", "--autoplay-policy=no-user-gesture-required"]
+        )
+        yield launched
+        launched.close()
+
+
+@pytest.fixture
+def shots(tmp_path) -> Path:
+    folder = Path(os.environ.get("AMRORCH_CONSOLE_SCREENSHOTS") or tmp_path)
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _page(browser: Browser, url: str, width: int = 1280, height: int = 800) -> Page:
+    page = browser.new_context(viewport={"width": width, "height": height}, base_url=url).new_page()
+    page.on("pageerror", lambda exc: pytest.fail(f"a script error in the console: {exc}"))
+    return page
+
+
+def _robot_x(page: Page) -> float:
+    return float(page.locator('[data-robot="idmind"]').get_attribute("data-x") or "nan")
+
+
+def _submit_goal(page: Page) -> None:
+    page.goto("/#/goal")
+    form = page.locator("#goal-form")
+    form.locator('[name="mission_id"]').fill("no spaces please")
+    form.locator('[name="orders.0.component"]').select_option("box_1")
+    form.locator('[name="orders.0.destination"]').select_option("workstation_1")
+    form.locator('[name="orders.0.quantity"]').fill("6")
+    form.locator('[name="orders.0.priority"]').select_option("HighPriority")
+    form.locator('[name="orders.0.time_constraint"]').select_option("TightSchedule")
+    form.get_by_role("button", name="Submit goal").click()
+    # The server's 422 stands beside the field it names; nothing was accepted.
+    expect(page.locator('[data-error-for="mission_id"]')).to_contain_text("String should match pattern")
+    form.locator('[name="mission_id"]').fill("six")
+    form.get_by_role("button", name="Submit goal").click()
+    expect(page.locator("#new-mission")).to_have_text("six")
+    expect(page.locator('[data-error-for="mission_id"]')).to_have_text("")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("running", [{"fleet.source": "sim:case_4_1", "fleet.pace": 20.0}], indirect=True)
+def test_goal_map_inbox_partial_answer_and_a_completed_mission_in_the_browser(running, browser, shots):
+    watcher = _page(browser, running.url)  # live: map, then the inbox an answer elsewhere empties
+    watcher.goto("/#/map")
+    expect(watcher.locator('[data-location="warehouse_1"]')).to_be_visible()
+    expect(watcher.locator('[data-robot="idmind"]')).to_be_visible()
+    start_x = _robot_x(watcher)
+
+    operator = _page(browser, running.url)
+    _submit_goal(operator)
+    expect(operator.locator("#badge")).to_have_text("1", timeout=60_000)
+    # The marker followed the robot from the dock to warehouse_1, where box_1 is missing.
+    assert abs(_robot_x(watcher) - start_x) > 1.0
+
+    stale_context = browser.new_context(viewport={"width": 1280, "height": 800}, base_url=running.url)
+    stale_context.route("**/events/stream**", lambda route: route.abort())  # sees no live update
+    stale = stale_context.new_page()
+    stale.goto("/#/inbox")
+    watcher.goto("/#/inbox")
+    operator.goto("/#/inbox")
+    card = operator.locator('[data-request="six-h1"]')
+    expect(card).to_be_visible()
+    for text in ("box_1", "warehouse_1", "Shelf", "12", "Parts per box", "10", "Quantity", "6", "ObjectNotFound"):
+        expect(card).to_contain_text(text)
+    expect(card.locator("[data-action]")).to_have_count(5)
+    operator.screenshot(path=str(shots / "console-inbox.png"))
+    card.locator('[data-action="change_destination"]').click()
+    expect(card.locator('select[name="destination"] option')).not_to_have_count(0)
+    card.locator('[data-action="partial"]').click()
+    card.locator('input[name="quantity"]').fill("3")
+    expect(watcher.locator('[data-request="six-h1"]')).to_be_visible()
+    card.get_by_role("button", name="Send partial").click()
+    expect(card).to_have_count(0)
+    expect(watcher.locator('[data-request="six-h1"]')).to_have_count(0, timeout=2_000)  # answered elsewhere
+
+    stale_card = stale.locator('[data-request="six-h1"]')
+    stale_card.locator('[data-action="confirm"]').click()
+    expect(stale.locator("#toast")).to_contain_text("answered this request already")
+    expect(stale_card).to_have_count(0)
+    stale_context.close()
+
+    watcher.goto("/#/map")
+    expect(watcher.locator('[data-robot="idmind"]')).to_be_visible()
+    xs = []
+    for _ in range(20):
+        xs.append(_robot_x(watcher))
+        if len(set(xs)) > 2:
+            break
+        time.sleep(0.5)
+    assert len(set(xs)) > 2, f"the marker did not move: {xs}"
+    watcher.screenshot(path=str(shots / "console-map.png"))
+
+    operator.goto("/#/mission/six")
+    expect(operator.locator("#mission-state-badge")).to_have_text("completed", timeout=180_000)
+    expect(operator.locator('.node[data-path="MainTree/Mission"]')).to_have_attribute("data-status", "SUCCESS")
+    expect(operator.locator('.node[data-path="MainTree/Mission/MissionComplete"]')).to_have_attribute(
+        "data-status", "SUCCESS"
+    )
+    expect(operator.locator(".failure")).to_contain_text("CallHelp")
+    expect(operator.locator(".failure code.rule")).to_have_text("Table2Rule6")
+    expect(operator.locator("main")).to_contain_text("operator console answered six-h1: partial")
+    operator.screenshot(path=str(shots / "console-mission.png"), full_page=True)
+
+
+@pytest.mark.parametrize("running", [{"http.token": TOKEN, "workers.count": 0}], indirect=True)
+def test_token_sign_in_stores_the_token_and_a_wrong_one_is_refused(running, browser):
+    page = _page(browser, running.url)
+    page.goto("/")
+    dialog = page.locator("#login")
+    expect(dialog).to_be_visible()
+    page.fill("#token-input", "not-the-token")
+    page.get_by_role("button", name="Sign in").click()
+    expect(page.locator("#login-error")).to_contain_text("not the daemon's")
+    page.fill("#token-input", TOKEN)
+    page.get_by_role("button", name="Sign in").click()
+    expect(dialog).to_be_hidden()
+    expect(page.locator("main")).to_contain_text("No robot needs help right now.")
+    assert page.evaluate("localStorage.getItem('amrorch.token')") == TOKEN
+    page.reload()
+    expect(page.locator("main")).to_contain_text("No robot needs help right now.")
+    expect(dialog).to_be_hidden()
+    expect(page.locator("#live")).to_have_text("live")
+
+
+@pytest.mark.parametrize("running", [{"workers.count": 0}], indirect=True)
+@pytest.mark.parametrize("width", [768, 1280])
+def test_every_page_fits_a_tablet_and_a_laptop_without_sideways_scrolling(running, browser, width):
+    page = _page(browser, running.url, width=width, height=1024 if width == 768 else 800)
+    for route, text in (("inbox", "Operator inbox"), ("missions", "Missions"), ("map", "Fleet map"),
+                        ("goal", "New goal"), ("history", "History")):  # fmt: skip
+        page.goto(f"/#/{route}")
+        expect(page.locator("main h1")).to_have_text(text)
+        assert page.evaluate("document.documentElement.scrollWidth") <= width, route
