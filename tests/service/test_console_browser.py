@@ -1,6 +1,7 @@
 """The operator console in a real headless Chromium (Debian's `chromium`, driven by Playwright), against a
 real daemon: a goal from the form, the robot on the map, a help request in the inbox answered "partial 3",
-the mission completed with its tree, a second page finding the request gone, the token sign-in.
+the mission completed with its tree, a second page finding the request gone, the token sign-in, a
+daemon restart the page rides out (its stream resumes after the last event it saw).
 
 No browser is downloaded: Playwright drives the system's Chromium (`AMRORCH_CHROMIUM`, else `chromium` on
 PATH). A missing browser fails these tests; it is not a reason to skip them. Screenshots go to
@@ -11,15 +12,18 @@ from __future__ import annotations
 
 import os
 import shutil
+import socket
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import httpx
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
+from tests.service.conftest import GOAL, start_daemon
+
 TOKEN = "console-token-0123456789"
-SIX_BOXES_BOX_1 = {"mission": "six", "quantity": "6"}
 
 
 def chromium_path() -> str:
@@ -171,3 +175,29 @@ def test_every_page_fits_a_tablet_and_a_laptop_without_sideways_scrolling(runnin
         page.goto(f"/#/{route}")
         expect(page.locator("main h1")).to_have_text(text)
         assert page.evaluate("document.documentElement.scrollWidth") <= width, route
+
+
+def test_the_page_survives_a_daemon_restart_and_its_stream_resumes(tmp_path, browser):
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    db_url = f"sqlite:///{tmp_path / 'log.db'}"
+    daemon, thread = start_daemon(db_url, **{"http.port": port, "workers.count": 0})
+    page = _page(browser, f"http://127.0.0.1:{port}")
+    try:
+        page.goto("/#/missions")
+        expect(page.locator("#live")).to_have_text("live")
+        httpx.post(f"http://127.0.0.1:{port}/goals", json=dict(GOAL, mission_id="before")).raise_for_status()
+        expect(page.locator('a[href="#/mission/before"]')).to_be_visible()  # an event seen: Last-Event-ID is set
+        assert page.evaluate("import('/console/js/live.js').then((m) => m.lastEventId())") is not None
+        daemon.shutdown()
+        thread.join(30)
+        expect(page.locator("#live")).to_have_text("reconnecting…")
+        daemon, thread = start_daemon(db_url, **{"http.port": port, "workers.count": 0})
+        expect(page.locator("#live")).to_have_text("live", timeout=15_000)
+        httpx.post(f"http://127.0.0.1:{port}/goals", json=dict(GOAL, mission_id="after-restart")).raise_for_status()
+        # The resumed stream brings the new mission's GoalAccepted; the list refreshes without a reload.
+        expect(page.locator('a[href="#/mission/after-restart"]')).to_be_visible(timeout=10_000)
+    finally:
+        daemon.shutdown()
+        thread.join(30)
