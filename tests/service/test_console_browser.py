@@ -10,7 +10,9 @@ PATH). A missing browser fails these tests; it is not a reason to skip them. Scr
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import shutil
 import socket
 import time
@@ -201,3 +203,23 @@ def test_the_page_survives_a_daemon_restart_and_its_stream_resumes(tmp_path, bro
     finally:
         daemon.shutdown()
         thread.join(30)
+
+
+@pytest.mark.parametrize("running", [{"workers.count": 0}], indirect=True)
+def test_history_runs_an_example_query_into_a_table_and_downloads_it(running, browser):
+    page = _page(browser, running.url)
+    page.goto("/#/history")
+    page.get_by_role("button", name="listing-1").click()
+    expect(page.locator("#sparql")).to_have_value(re.compile("SELECT \\?location"))
+    result = page.locator("#sparql-result")
+    expect(result.locator("th")).to_have_text(["location", "count"])
+    expect(result.locator("tbody tr").first).to_be_visible()
+    with page.expect_download() as csv:
+        page.get_by_role("button", name="Download CSV").click()
+    assert Path(csv.value.path()).read_text().splitlines()[0].strip() == "location,count"
+    with page.expect_download() as js:
+        page.get_by_role("button", name="Download JSON").click()
+    assert json.loads(Path(js.value.path()).read_text())["head"]["vars"] == ["location", "count"]
+    page.fill("#sparql", "SELECT nonsense")
+    page.get_by_role("button", name="Run query").click()
+    expect(page.locator("main .error")).to_contain_text("400")
