@@ -147,6 +147,12 @@ def test_goal_map_inbox_partial_answer_and_a_completed_mission_in_the_browser(ru
     expect(operator.locator("main")).to_contain_text("operator console answered six-h1: partial")
     operator.screenshot(path=str(shots / "console-mission.png"), full_page=True)
 
+    operator.goto("/#/history")  # the dashboard: counters from /metrics, success rate from the history
+    expect(operator.locator('[data-chart="missions"] [data-bar="completed"]')).to_have_attribute("data-value", "1")
+    expect(operator.locator('[data-chart="failures"] [data-bar="ObjectNotFound"]')).to_have_attribute("data-value", "1")
+    expect(operator.locator('[data-chart="recoveries"] [data-bar="CallHelp"]')).to_have_attribute("data-value", "1")
+    operator.screenshot(path=str(shots / "console-history.png"))
+
 
 @pytest.mark.parametrize("running", [{"http.token": TOKEN, "workers.count": 0}], indirect=True)
 def test_token_sign_in_stores_the_token_and_a_wrong_one_is_refused(running, browser):

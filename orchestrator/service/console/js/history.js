@@ -2,6 +2,7 @@
 // away, the answer as a table, and CSV or JSON downloads of the same query.
 import { api, authHeaders } from "./api.js";
 import { h, table } from "./dom.js";
+import { dashboard } from "./dashboard.js";
 
 async function run(query, accept) {
   const r = await fetch("/sparql", { method: "POST", headers: authHeaders({ "Content-Type": "application/sparql-query", Accept: accept }), body: query });
@@ -35,7 +36,8 @@ export async function historyPage(main) {
       a.remove();
     } catch (err) { error.textContent = err.message; }
   };
-  main.append(h("h1", {}, "History"),
+  const board = h("section", { class: "panel" }, h("h2", {}, "Dashboard"), await dashboard());
+  main.append(h("h1", {}, "History"), board, h("h2", {}, "Query the history (SPARQL)"),
     h("p", { class: "examples" }, "Examples: ", examples.map((e) => h("button", { class: "chip", title: e.title, onclick: () => { box.value = e.query; go(); } }, e.name))),
     box,
     h("p", {}, h("button", { class: "primary", onclick: go }, "Run query"), " ",
