@@ -28,6 +28,7 @@ def test_data_folders_are_mapped_into_the_wheel():
     for folder in ("ontology", "domains", "migrations"):
         assert config["package-dir"][f"orchestrator.data.{folder}"] == folder
         assert (ROOT / folder).is_dir()
+    assert config["package-dir"]["orchestrator.data.queries"] == "docs/queries"
 
 
 def _requirement_name(spec: str) -> str:
@@ -65,5 +66,9 @@ def test_building_the_wheel_prints_no_warnings(tmp_path):
         "orchestrator/data/migrations/versions/0001_events.py",
         "orchestrator/data/ontology/rules.ttl",
         "orchestrator/fmath.py",
+        "orchestrator/data/queries/listing-1.rq",
+        "orchestrator/service/console/index.html",
+        "orchestrator/service/console/js/app.js",
+        "orchestrator/service/console/vendor/d3-hierarchy/LICENSE",
     ):
         assert member in names, f"{member} is missing from the wheel"
