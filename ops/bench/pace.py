@@ -11,7 +11,7 @@ Figures, one line each (`name: value unit`):
 - pace error = |sim elapsed - wall elapsed| / wall elapsed (target < 1 %), and the
   largest drift between the two seen on the way;
 - the daemon process's CPU over the window (user + system from /proc, every thread)
-  as a share of one core (target < 25 %);
+  as a share of one core (target < 25 %), and with its child processes (the planner);
 - how busy the fleet was: robots moving (mean over samples), orders delivered.
 Usage: python ops/bench/pace.py [--minutes 10] [--robots 20] [--quick]
 """
@@ -45,6 +45,24 @@ def cpu_seconds(pid: int) -> float:
     text = Path(f"/proc/{pid}/stat").read_text()
     fields = text[text.rindex(")") + 2 :].split()  # after "pid (comm) "
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def tree_cpu_seconds(pid: int) -> float:
+    """CPU seconds of `pid`, its reaped children and every live descendant (the resident planner, ...)."""
+    text = Path(f"/proc/{pid}/stat").read_text()
+    fields = text[text.rindex(")") + 2 :].split()
+    total = sum(int(fields[k]) for k in (11, 12, 13, 14)) / os.sysconf("SC_CLK_TCK")
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            children = (task / "children").read_text().split()
+        except OSError:
+            continue
+        for child in children:
+            try:
+                total += tree_cpu_seconds(int(child))
+            except OSError:  # it exited meanwhile
+                pass
+    return total
 
 
 def free_port() -> int:
@@ -107,7 +125,7 @@ def main() -> None:
         warmup = time.perf_counter() - began
         first = live.get("world")
         started_missions_at_open = started_missions(store)
-        cpu0 = cpu_seconds(daemon.pid)
+        cpu0, tree0 = cpu_seconds(daemon.pid), tree_cpu_seconds(daemon.pid)
         ended0 = delivered(store)
         drift, moving = 0.0, []
         end = first.updated_at + window
@@ -123,6 +141,7 @@ def main() -> None:
             if daemon.poll() is not None:
                 raise SystemExit(f"the daemon exited ({daemon.returncode})")
         cpu = cpu_seconds(daemon.pid) - cpu0
+        tree = tree_cpu_seconds(daemon.pid) - tree0
         wall = last.updated_at - first.updated_at
         sim = last.sim_time - first.sim_time
         done = delivered(store) - ended0
@@ -148,6 +167,10 @@ def main() -> None:
     print(
         f"pace_daemon_cpu: {100 * share:.1f} % of one core ({cpu:.1f} s CPU over {wall:.0f} s; target < 25 %: "
         f"{'MET' if share < 0.25 else 'MISSED'})"
+    )
+    print(
+        f"pace_daemon_cpu_with_children: {100 * tree / wall:.1f} % of one core ({tree:.1f} s CPU: the daemon and "
+        "its child processes, the resident planner among them)"
     )
     mean_moving = sum(moving) / max(1, len(moving))
     print(f"pace_fleet_busy: {mean_moving:.1f} of {len(names)} robots moving on average, {done} orders delivered")
