@@ -379,6 +379,21 @@ class OperatorResponded(Event):
     note: str = ""
 
 
+@register
+@dataclass(frozen=True, slots=True)
+class RobotServiceChanged(Event):
+    """An operator took a robot out of service or returned it (`POST /robots/{id}/service`): an
+    out-of-service robot gets no work, and the work it holds is re-assigned. `answers`: the robot's
+    `reboot` help requests a return to service answers."""
+
+    is_input = True
+    robot: str
+    in_service: bool
+    operator: str = "operator"
+    reason: str = ""
+    answers: tuple[str, ...] = ()
+
+
 # -- missions ---------------------------------------------------------------
 
 
@@ -402,6 +417,38 @@ class OrderAdded(Event):
     is_input = True
     mission_id: str
     order: dict[str, Any]
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class TaskAssigned(Event):
+    """The dispatcher gave a goal named without a robot to `robot` ("" when every robot was excluded).
+
+    `candidates`: every robot's travel, queued work, cost and exclusion reason (`dispatch.assign`);
+    `inputs_through`: the log position the decision read to; `policy`: the dispatch policy used.
+    Replay re-derives it from the log through `inputs_through` and the goal (`dispatch.verify`).
+    """
+
+    mission_id: str
+    robot: str
+    candidates: tuple[dict[str, Any], ...]
+    inputs_through: int
+    policy: dict[str, Any] = field(default_factory=dict)
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class TaskReassigned(Event):
+    """A mission not yet started moved from `previous_robot` (out of service, battery below the
+    threshold, or "" unassigned) to `robot`, for `reason`; fields as `TaskAssigned`."""
+
+    mission_id: str
+    previous_robot: str
+    robot: str
+    reason: str
+    candidates: tuple[dict[str, Any], ...]
+    inputs_through: int
+    policy: dict[str, Any] = field(default_factory=dict)
 
 
 @register

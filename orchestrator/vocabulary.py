@@ -26,6 +26,9 @@ REPAIR_PLANNER = "amrorch-plan-repair"
 HALTED_BY_MISSION = "halted by the mission"
 
 END_EVENT_TYPES = end_event_types()
+#: The dispatcher's decisions on a mission stream: they give the mission its robot before it starts and
+#: are re-derived by the dispatcher's replay (`orchestrator.dispatch.verify`), never by the mission's.
+DISPATCH_EVENT_TYPES = frozenset({"TaskAssigned", "TaskReassigned"})
 
 
 def mission_stream(mission_id: str) -> str:
@@ -59,6 +62,7 @@ def world_model_stream(stream_id: str) -> bool:
 
 
 __all__ = [
+    "DISPATCH_EVENT_TYPES",
     "END_EVENT_TYPES",
     "HALTED_BY_MISSION",
     "MISSION_PREFIX",

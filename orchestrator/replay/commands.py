@@ -31,18 +31,27 @@ def replay_command(
         raise ConfigurationError("--from goes with --policy")
     if (mission is None) == (not all_missions):
         raise ConfigurationError("pass a MISSION or --all")
+    from orchestrator.dispatch.verify import verify_dispatch
     from orchestrator.replay.verify import verify
+    from orchestrator.vocabulary import DISPATCH_EVENT_TYPES
 
     with open_store(db) as store:
         if mission is not None and not store.stream_version(f"mission-{mission}"):
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
-        reports = verify(store, mission)
+        records = list(store.read_all())
+        reports = verify(store, mission, records=records)
     for report in reports:
         typer.echo(report.describe())
         if not report.identical:
             raise typer.Exit(1)
     if not reports:
         typer.echo("no missions in the log")
+    # The dispatcher's decisions re-derive from the whole log's prefix, whichever mission was asked for.
+    if any(r.event_type in DISPATCH_EVENT_TYPES for r in records):
+        dispatch = verify_dispatch(records)
+        typer.echo(dispatch.describe())
+        if not dispatch.identical:
+            raise typer.Exit(1)
 
 
 def _what_if(db: str | None, mission: str, policy_file: str, from_position: int | None) -> None:

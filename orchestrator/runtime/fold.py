@@ -28,7 +28,14 @@ from orchestrator.runtime.divergence import Divergence, comparable
 from orchestrator.runtime.driver import MissionDriver, TickOutput
 from orchestrator.runtime.recorded import RecordedPlanner
 from orchestrator.store import RecordedEvent
-from orchestrator.vocabulary import END_EVENT_TYPES, WORLD_STREAM, is_input, mission_stream, robot_stream
+from orchestrator.vocabulary import (
+    DISPATCH_EVENT_TYPES,
+    END_EVENT_TYPES,
+    WORLD_STREAM,
+    is_input,
+    mission_stream,
+    robot_stream,
+)
 
 _EPS = 1e-9
 
@@ -99,6 +106,10 @@ def mission_log(records: Sequence[RecordedEvent], mission_id: str) -> MissionLog
     )
     pending: list[RecordedEvent] = []
     for r in own:
+        if r.event_type in DISPATCH_EVENT_TYPES:
+            if r.stream_id == stream and not log.ticks and not pending and r.position > goal.position:
+                log.robot = r.payload["robot"]  # the robot it had when it started
+            continue
         if r.position <= goal.position or is_input(r.event_type) or r.correlation_id not in (None, mission_id):
             continue
         if r.correlation_id is None and r.stream_id != stream:

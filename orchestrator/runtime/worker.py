@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from orchestrator.dispatch.desk import DispatchDesk
 from orchestrator.errors import FencingError, OrchestratorError, StoreUnavailable
 from orchestrator.events import (
     GoalAccepted,
@@ -49,7 +50,15 @@ from orchestrator.runtime.world import World, WorldFactory
 from orchestrator.runtime.world_host import LiveFleet, WorldHost, WorldSettings
 from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
 from orchestrator.store.live import LiveTable
-from orchestrator.vocabulary import END_EVENT_TYPES, SYSTEM_STREAM, WORLD_STREAM, mission_of_stream, robot_stream
+from orchestrator.vocabulary import (
+    DISPATCH_EVENT_TYPES,
+    END_EVENT_TYPES,
+    SYSTEM_STREAM,
+    WORLD_STREAM,
+    mission_of_stream,
+    mission_stream,
+    robot_stream,
+)
 
 log = get_logger("runtime.worker")
 
@@ -94,6 +103,7 @@ class _Known:
     goal_position: int = 0
     robot: str = ""
     finished: bool = False
+    started: bool = False
 
 
 class RobotWorlds:
@@ -169,6 +179,8 @@ class FleetWorker:
         self.held: dict[str, Fence | None] = {}
         self._known: dict[str, _Known] = {}
         self._worlds = RobotWorlds()
+        #: The fleet as the dispatcher sees it; the world's owner moves queued work with it (`_reassign`).
+        self.dispatch = DispatchDesk(store)
         self.loop = Lockstep(
             store, None, tick_period=tick_period, planner=planner, rules=rules, writer=self._write,
             on_failure=self._failed, on_world_lost=lambda exc: self._lost(WORLD_LEASE, str(exc)), position=0,
@@ -235,6 +247,7 @@ class FleetWorker:
                 return True
             self.stats.world_steps += 1
             self.stats.sim_time = loop.now - self.tick_period
+            self._reassign(self.stats.sim_time)
             self._publish(self.stats.sim_time)
             self._ended()
             return True
@@ -377,6 +390,26 @@ class FleetWorker:
             else:
                 time.sleep(due - now)
 
+    def _reassign(self, t: float) -> None:
+        """Move the queued work of robots that may not work (the world's owner decides, fenced by its lease)."""
+        moves = self.dispatch.reassign()
+        if not moves:
+            return
+        for move in moves:  # one commit a mission: each is correlated with its own mission
+            try:
+                self._retry(
+                    lambda m=move: commit(
+                        self.store, {mission_stream(m.mission_id): [NewEvent(m, sim_time=t)]},
+                        fence=self.held.get(WORLD_LEASE), correlation_id=m.mission_id,
+                        command_id=f"reassign:{m.mission_id}:{m.inputs_through}",
+                    )
+                )  # fmt: skip
+            except FencingError as exc:
+                self._lost(WORLD_LEASE, str(exc))
+                return
+        self.loop.catch_up()
+        log.info("dispatch.reassigned", missions=[m.mission_id for m in moves], robots=[m.robot for m in moves])
+
     def _publish(self, t: float) -> None:
         if self._live_table is None:
             return
@@ -431,10 +464,16 @@ class FleetWorker:
         """Take up the eligible missions (the earliest unfinished goal of each robot) this worker may hold."""
         first: dict[str, str] = {}
         for _, mission_id in sorted(
-            (k.goal_position, m) for m, k in self._known.items() if k.goal_position and not k.finished
+            (k.goal_position, m) for m, k in self._known.items() if k.goal_position and not k.finished and k.robot
         ):
             first.setdefault(self._known[mission_id].robot, mission_id)
-        wanted = sorted(mission_lease(m) for m in first.values() if mission_lease(m) not in self.held)
+        # A robot that may not work (out of service, battery below the threshold) starts nothing new.
+        wanted = sorted(
+            mission_lease(m)
+            for m in first.values()
+            if mission_lease(m) not in self.held
+            and (self._known[m].started or not self.dispatch.book.may_work(self._known[m].robot))
+        )
         room = self.capacity - len(self.drivers)
         if not wanted or room <= 0:
             return
@@ -460,14 +499,17 @@ class FleetWorker:
         event = goal.event
         assert isinstance(event, GoalAccepted)
         policy = next((r.event for r in stream if isinstance(r.event, PolicyConfigured)), PolicyConfigured())
+        robot = next(
+            (r.payload["robot"] for r in reversed(stream) if r.event_type in DISPATCH_EVENT_TYPES), event.robot
+        )
         t = self._mission_time()
         try:
             driver = MissionDriver(
                 mission_id=mission_id,
-                robot=event.robot,
+                robot=robot,
                 orders=[MissionOrder.from_payload(o) for o in event.orders],
                 policy=policy,
-                world=self._worlds.copy(event.robot),
+                world=self._worlds.copy(robot),
                 position=self.loop.tail.last,
                 started_at=t,
                 planner=self.planner,
@@ -481,7 +523,7 @@ class FleetWorker:
         driver.fold_mission_inputs(r for r in stream if r.position > goal.position)
         self.loop.add(driver, self.held.get(mission_lease(mission_id)))
         self.stats.missions_started += 1
-        log.info("mission.started", mission=mission_id, robot=event.robot, worker=self.worker_id)
+        log.info("mission.started", mission=mission_id, robot=robot, worker=self.worker_id)
 
     def _resume(self, mission_id: str, first_position: int) -> None:
         began = time.perf_counter()
@@ -564,8 +606,9 @@ class FleetWorker:
         self.loop.catch_up()
 
     def _index(self, new: list[RecordedEvent]) -> None:
-        """Fold records the loop read into the robots' world models and the mission index."""
+        """Fold records the loop read into the robots' world models, the dispatcher and the mission index."""
         self._worlds.fold(new)
+        self.dispatch.fold(new)
         for r in new:
             mission_id = mission_of_stream(r.stream_id)
             if mission_id is None:
@@ -573,6 +616,10 @@ class FleetWorker:
             known = self._known.setdefault(mission_id, _Known())
             if r.event_type == "GoalAccepted" and isinstance(r.event, GoalAccepted):
                 known.goal_position, known.robot = r.position, r.event.robot
+            elif r.event_type in DISPATCH_EVENT_TYPES:
+                known.robot = r.payload["robot"]
+            elif r.event_type == "TreeTicked":
+                known.started = True
             elif r.event_type in END_EVENT_TYPES:
                 known.finished = True
                 if mission_id in self.loop.drivers and r.correlation_id != mission_id:

@@ -27,8 +27,10 @@ from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from starlette.concurrency import iterate_in_threadpool
 
-from orchestrator.events import OperatorResponded, PolicyConfigured
+from orchestrator.dispatch.desk import DispatchDesk
+from orchestrator.events import OperatorResponded, OrderAdded, PolicyConfigured, RobotServiceChanged
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
+from orchestrator.mission.state import MissionOrder
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
 from orchestrator.service.fleet_views import FleetViews, live_frames
 from orchestrator.service.goals import (
@@ -39,14 +41,25 @@ from orchestrator.service.goals import (
     GoalIn,
     IdempotencyConflict,
     MissionExists,
+    OrderIn,
+    ServiceIn,
     WorldCatalog,
     accept_goal,
     input_excerpt,
 )
 from orchestrator.service.guards import MAX_BODY_BYTES, OPEN_PATHS, BearerToken, add_guards
+from orchestrator.service.mission_commands import (
+    CommandReused,
+    MissionNotFound,
+    MissionStateConflict,
+    change_service,
+    mission_command,
+    open_reboot_requests,
+)
 from orchestrator.service.openapi import install_openapi
 from orchestrator.service.schemas import (
     AnswerOut,
+    CommandOut,
     FleetRequestOut,
     GoalAcceptedOut,
     HealthOut,
@@ -54,6 +67,7 @@ from orchestrator.service.schemas import (
     MissionState,
     RecordOut,
     RobotOut,
+    ServiceOut,
     WorldOut,
     errors,
 )
@@ -91,6 +105,8 @@ class ServiceState:
     cors_origins: tuple[str, ...] = ()
     max_body_bytes: int = MAX_BODY_BYTES
     fleet: FleetViews | None = None
+    #: Chooses the robot of a goal named without one (made over `store` when not given).
+    dispatcher: DispatchDesk | None = None
 
 
 class _EitherSet:
@@ -181,6 +197,9 @@ def create_app(service: ServiceState) -> FastAPI:
     add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=None)
     store, board = service.store, service.board
     guarded = (401,) if service.token else ()
+    if service.dispatcher is None:
+        service.dispatcher = DispatchDesk(store)
+    dispatcher = service.dispatcher
 
     @app.post(
         "/goals",
@@ -200,12 +219,14 @@ def create_app(service: ServiceState) -> FastAPI:
             str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
         ] = None,
     ):
-        """Accept a goal as a new mission; a repeated Idempotency-Key returns the first (200)."""
+        """Accept a goal as a new mission; a repeated Idempotency-Key returns the first (200). Without a
+        `robot` the fleet chooses (TaskAssigned: every candidate's cost and exclusion reason)."""
+        service.catalog.refresh()
         problems = service.catalog.goal_problems(goal)
         if problems:
             return _problems(problems)
         try:
-            accepted = accept_goal(store, goal, service.policy, idempotency_key)
+            accepted = accept_goal(store, goal, service.policy, idempotency_key, dispatcher)
         except MissionExists as exc:
             return _error(409, f"mission {_quoted(exc.args[0])} exists already")
         except IdempotencyConflict:
@@ -215,6 +236,7 @@ def create_app(service: ServiceState) -> FastAPI:
             "position": accepted.position,
             "created": accepted.created,
             "url": f"/missions/{accepted.mission_id}",
+            "robot": accepted.robot,
         }
         return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
@@ -361,6 +383,90 @@ def create_app(service: ServiceState) -> FastAPI:
         if found is None:
             return _error(404, f"no robot {_quoted(robot)}")
         return found
+
+    @app.post(
+        "/robots/{robot}/service",
+        response_model=ServiceOut,
+        responses={
+            201: {"model": ServiceOut, "description": "The service change was recorded"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+        status_code=200,
+    )
+    def post_service(
+        robot: Annotated[str, Path(min_length=1, max_length=ROBOT_NAME_LENGTH)],
+        change: ServiceIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Take a robot out of service (its queued work is re-assigned; it gets none) or return it (201); a
+        return answers its `reboot` help requests. 409 when it is in that state already; a repeat with the
+        same Idempotency-Key returns the first (200)."""
+        service.catalog.refresh()
+        if robot not in service.catalog.robots:
+            return _error(404, f"no robot {_quoted(robot)}")
+        dispatcher.catch_up()
+        if idempotency_key is None and dispatcher.book.robot_in_service(robot) == change.in_service:
+            state = "in service" if change.in_service else "out of service"
+            return _error(409, f"robot {_quoted(robot)} is {state} already")
+        answers = ()
+        if change.in_service:
+            answers = open_reboot_requests(store.read_all(decode=False), robot, board.answered)
+        event = RobotServiceChanged(robot, change.in_service, change.operator, change.reason, answers)
+        recorded = change_service(store, event, idempotency_key)
+        if recorded.created:
+            for request_id in answers:
+                board.note_answered(request_id)
+        elif dispatcher.book.robot_in_service(robot) != change.in_service:
+            return _error(409, "this Idempotency-Key was used for a different service change")
+        body = {"robot": robot, "in_service": change.in_service, "position": recorded.position,
+                "created": recorded.created}  # fmt: skip
+        return JSONResponse(body, status_code=201 if recorded.created else 200)
+
+    @app.post(
+        "/missions/{mission_id}/orders",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def post_order(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        order: OrderIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Add an order to a running mission (OrderAdded; the planner merges it into the current plan).
+        409 once the mission has ended or when it has an order of that id already."""
+        service.catalog.refresh()
+        problems = service.catalog.order_problems(order)
+        if problems:
+            return _problems(problems)
+        records = store.read_stream(f"mission-{mission_id}", decode=False)
+        if not records:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        mine = f"order:{mission_id}:{idempotency_key}"
+        view = fold_mission(mission_id, records)
+        if any(o.get("order_id") == order.order_id for o in view.orders) and not any(
+            r.command_id == mine for r in records
+        ):
+            return _error(409, f"mission {_quoted(mission_id)} has an order {_quoted(order.order_id)} already")
+        payload = MissionOrder.from_payload(order.model_dump()).payload()
+        try:
+            recorded = mission_command(store, mission_id, OrderAdded(mission_id, payload), "order", idempotency_key)
+        except MissionNotFound:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        except MissionStateConflict as exc:
+            return _error(409, str(exc))
+        except CommandReused:
+            return _error(409, "this Idempotency-Key was used for a different command")
+        body = {"mission_id": mission_id, "event_type": "OrderAdded", "position": recorded.position,
+                "created": recorded.created}  # fmt: skip
+        return JSONResponse(body, status_code=201 if recorded.created else 200)
 
     @app.get(
         "/healthz",

@@ -8,18 +8,21 @@ the first mission and writes nothing. It does not run missions (`worker.py`).
 
 from __future__ import annotations
 
+import threading
 import uuid
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
+from orchestrator.dispatch.desk import DispatchDesk
 from orchestrator.errors import ConcurrencyError
 from orchestrator.events import GoalAccepted, PolicyConfigured
 from orchestrator.knowledge.result_formats import excerpt
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionOrder
 from orchestrator.store import NO_STREAM, EventStore
+from orchestrator.vocabulary import WORLD_STREAM
 
 _ID = r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$"
 #: Longest name of a world-model thing (robot, location, component, type) a request may carry.
@@ -62,9 +65,20 @@ class GoalIn(BaseModel):
 
     model_config = _STRICT
 
-    robot: str = Field(min_length=1, max_length=NAME_LENGTH)
+    #: None: the fleet chooses (the dispatcher's TaskAssigned).
+    robot: str | None = Field(default=None, min_length=1, max_length=NAME_LENGTH)
     orders: list[OrderIn] = Field(min_length=1, max_length=100)
     mission_id: str | None = Field(default=None, pattern=_ID)
+
+
+class ServiceIn(BaseModel):
+    """POST /robots/{robot}/service body: take the robot out of service or return it."""
+
+    model_config = _STRICT
+
+    in_service: bool
+    operator: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
+    reason: str = Field(default="", max_length=2000)
 
 
 class AnswerIn(BaseModel):
@@ -108,20 +122,52 @@ def input_excerpt(value: Any, limit: int = 80) -> Any:
 class WorldCatalog:
     """The names a goal may use: robots, locations, component types and components of the world model.
 
-    Taken once from the world model at start-up: the daemon adds no robots or places.
+    Built from a world model; with a `store`, `refresh()` folds the `world` stream's new events
+    into it first, so a component or place the log gained since start-up is known (the API
+    refreshes before every check).
     """
 
-    def __init__(self, world: WorldModel) -> None:
+    def __init__(self, world: WorldModel, store: EventStore | None = None) -> None:
+        self._world, self._store = world, store
+        self._lock = threading.Lock()
+        self._take(world)
+
+    def _take(self, world: WorldModel) -> None:
         self.locations = frozenset(loc.name for loc in world.locations())
         self.components = {c.name: c.type for c in world.components()}
         self.component_types = frozenset(self.components.values())
         rows = world.query("SELECT ?r WHERE { ?r a cora:Robot }")
         self.robots = frozenset(str(r["r"]).rsplit("#", 1)[-1] for r in rows)
 
+    def refresh(self) -> None:
+        """Fold the world stream's events since the last look (nothing without a store)."""
+        if self._store is None:
+            return
+        with self._lock:
+            version = self._store.stream_version(WORLD_STREAM)
+            if version <= self._version:
+                return
+            new = self._store.read_stream(WORLD_STREAM, self._version + 1)
+            for r in new:
+                if r.position > self._world.position:
+                    self._world.apply(r.event, r.position)
+            self._version = version
+            self._take(self._world)
+
+    _version: int = 0
+
+    @classmethod
+    def following(cls, store: EventStore) -> WorldCatalog:
+        """The catalogue of the log's world now, kept up with it by `refresh()`."""
+        world = WorldModel.from_store(store)
+        catalog = cls(world, store)
+        catalog._version = store.stream_version(WORLD_STREAM)
+        return catalog
+
     def goal_problems(self, goal: GoalIn) -> list[FieldProblem]:
         """Every unknown name in `goal`, each with the field it sits in."""
         out: list[FieldProblem] = []
-        if goal.robot not in self.robots:
+        if goal.robot is not None and goal.robot not in self.robots:
             out.append(
                 FieldProblem(
                     ("body", "robot"),
@@ -135,39 +181,43 @@ class WorldCatalog:
             if order.order_id in seen:
                 out.append(FieldProblem((*at, "order_id"), f"order id {order.order_id!r} repeats", order.order_id))
             seen.add(order.order_id)
-            if order.destination not in self.locations:
+            out.extend(self.order_problems(order, at))
+        return out
+
+    def order_problems(self, order: OrderIn, at: tuple[str | int, ...] = ("body",)) -> list[FieldProblem]:
+        """Every unknown name in one order, each with the field (under `at`) it sits in."""
+        out: list[FieldProblem] = []
+        if order.destination not in self.locations:
+            out.append(
+                FieldProblem(
+                    (*at, "destination"),
+                    f"unknown location {excerpt(order.destination)!r} (known: {', '.join(sorted(self.locations))})",
+                    order.destination,
+                )
+            )
+        if order.component_type not in self.component_types:
+            out.append(
+                FieldProblem(
+                    (*at, "component_type"),
+                    f"unknown component type "
+                    f"{excerpt(order.component_type)!r} (known: {', '.join(sorted(self.component_types))})",
+                    order.component_type,
+                )
+            )
+        if order.component is not None:
+            kind = self.components.get(order.component)
+            if kind is None:
+                out.append(
+                    FieldProblem((*at, "component"), f"unknown component {excerpt(order.component)!r}", order.component)
+                )
+            elif kind != order.component_type:
                 out.append(
                     FieldProblem(
-                        (*at, "destination"),
-                        f"unknown location {excerpt(order.destination)!r} (known: {', '.join(sorted(self.locations))})",
-                        order.destination,
+                        (*at, "component"),
+                        f"component {order.component!r} is a {kind}, not a {order.component_type}",
+                        order.component,
                     )
                 )
-            if order.component_type not in self.component_types:
-                out.append(
-                    FieldProblem(
-                        (*at, "component_type"),
-                        f"unknown component type "
-                        f"{excerpt(order.component_type)!r} (known: {', '.join(sorted(self.component_types))})",
-                        order.component_type,
-                    )
-                )
-            if order.component is not None:
-                kind = self.components.get(order.component)
-                if kind is None:
-                    out.append(
-                        FieldProblem(
-                            (*at, "component"), f"unknown component {excerpt(order.component)!r}", order.component
-                        )
-                    )
-                elif kind != order.component_type:
-                    out.append(
-                        FieldProblem(
-                            (*at, "component"),
-                            f"component {order.component!r} is a {kind}, not a {order.component_type}",
-                            order.component,
-                        )
-                    )
         return out
 
     def answer_problems(self, answer: AnswerIn, options: list[str]) -> list[FieldProblem]:
@@ -195,11 +245,16 @@ class WorldCatalog:
         return out
 
 
+#: Events that give a mission its robot, the last one standing.
+_ASSIGNING = ("GoalAccepted", "TaskAssigned", "TaskReassigned")
+
+
 @dataclass(frozen=True, slots=True)
 class Acceptance:
     mission_id: str
     position: int
     created: bool
+    robot: str = ""
 
 
 class MissionExists(Exception):
@@ -211,36 +266,47 @@ class IdempotencyConflict(Exception):
 
 
 def accept_goal(
-    store: EventStore, goal: GoalIn, policy: PolicyConfigured, idempotency_key: str | None = None
+    store: EventStore,
+    goal: GoalIn,
+    policy: PolicyConfigured,
+    idempotency_key: str | None = None,
+    dispatcher: DispatchDesk | None = None,
 ) -> Acceptance:
-    """Record the goal as a new mission; a repeated `idempotency_key` returns the first mission."""
+    """Record the goal as a new mission; a repeated `idempotency_key` returns the first mission.
+
+    A goal without a robot is recorded with robot "" and the dispatcher's TaskAssigned in the
+    same batch (`dispatcher` is then required).
+    """
     mission_id = goal.mission_id or f"m-{uuid.uuid4().hex[:12]}"
     orders = tuple(MissionOrder.from_payload(o.model_dump()).payload() for o in goal.orders)
     command_id = None if idempotency_key is None else f"goal:{idempotency_key}"
     stream = f"mission-{mission_id}"
+    robot = goal.robot or ""
     # Only a retry can return positions written before: a given mission id needs the log's
     # end to tell a retry from the first call; a fresh random id tells it by the stream.
     before = store.last_position() if command_id and goal.mission_id else 0
+    events: list = [policy, GoalAccepted(mission_id, robot, orders)]
+    if goal.robot is None:
+        if dispatcher is None:
+            raise ValueError("a goal without a robot needs the dispatcher")
+        events.append(dispatcher.assign(mission_id, orders))
     try:
-        positions = store.append(
-            stream,
-            [policy, GoalAccepted(mission_id, goal.robot, orders)],
-            NO_STREAM,
-            command_id,
-            correlation_id=mission_id,
-        )
+        positions = store.append(stream, events, NO_STREAM, command_id, correlation_id=mission_id)
     except ConcurrencyError:
         raise MissionExists(mission_id) from None
+    chosen = events[-1].robot
     if command_id is None:
-        return Acceptance(mission_id, positions[-1], True)
-    (last,) = store.read_all(positions[-1], 1, decode=False)
-    if last.stream_id == stream and (goal.mission_id is None or positions[0] > before):
-        return Acceptance(mission_id, last.position, True)
+        return Acceptance(mission_id, positions[1], True, chosen)
+    (accepted,) = store.read_all(positions[1], 1, decode=False)
+    if accepted.stream_id == stream and (goal.mission_id is None or positions[0] > before):
+        return Acceptance(mission_id, accepted.position, True, chosen)
     # A retry: the positions are the first request's, and so is the mission.
     if (
-        last.payload.get("robot") != goal.robot
-        or list(last.payload.get("orders", ())) != list(orders)
-        or (goal.mission_id is not None and last.stream_id != stream)
+        accepted.payload.get("robot") != robot
+        or list(accepted.payload.get("orders", ())) != list(orders)
+        or (goal.mission_id is not None and accepted.stream_id != stream)
     ):
         raise IdempotencyConflict(idempotency_key or "")
-    return Acceptance(last.stream_id.removeprefix("mission-"), last.position, False)
+    first = store.read_stream(accepted.stream_id, decode=False)
+    robot = next((r.payload["robot"] for r in reversed(first) if r.event_type in _ASSIGNING), robot)
+    return Acceptance(accepted.stream_id.removeprefix("mission-"), accepted.position, False, robot)

@@ -41,6 +41,28 @@ class GoalAcceptedOut(BaseModel):
     #: False when an Idempotency-Key repeated an earlier request (nothing was written).
     created: bool
     url: str
+    #: The robot that does it: the goal's, or the dispatcher's choice ("" while no robot can).
+    robot: str = ""
+
+
+class ServiceOut(BaseModel):
+    """A robot's service state as recorded (RobotServiceChanged)."""
+
+    robot: str
+    in_service: bool
+    #: Log position of the RobotServiceChanged event.
+    position: int
+    created: bool
+
+
+class CommandOut(BaseModel):
+    """A mission command recorded: its event type and log position."""
+
+    mission_id: str
+    event_type: str
+    position: int
+    #: False when an Idempotency-Key repeated an earlier request (nothing was written).
+    created: bool
 
 
 class OrderOut(BaseModel):

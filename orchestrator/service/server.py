@@ -31,7 +31,6 @@ from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.projection import projection_path
 from orchestrator.knowledge.query_worker import QueryWorker
 from orchestrator.knowledge.scenario_world import world_for_scenario
-from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
 from orchestrator.runtime.claims import default_claims
 from orchestrator.runtime.worker import FleetSource, FleetWorker
@@ -202,7 +201,7 @@ class Daemon:
         self.state = ServiceState(
             store=self.store,
             board=self.board,
-            catalog=WorldCatalog(WorldModel.from_store(self.store)),
+            catalog=WorldCatalog.following(self.store),
             policy=config.policy.event(),
             registry=self.registry,
             stop=self.stop,

@@ -13,7 +13,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from orchestrator.dispatch.book import CANDIDATE, NON_CANDIDATE
 from orchestrator.store import RecordedEvent
+from orchestrator.vocabulary import DISPATCH_EVENT_TYPES
 
 ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED = "accepted", "running", "halted", "completed", "aborted"
 #: Every state a mission view can be in.
@@ -57,6 +59,9 @@ class MissionView:
             self.orders = [dict(o) for o in p["orders"]]
         elif kind == "OrderAdded":
             self.orders.append(dict(p["order"]))
+        elif kind in DISPATCH_EVENT_TYPES:
+            self.robot = p["robot"]
+            return  # the dispatcher's choice: no worker has started the mission for it
         elif kind in _GOAL_BATCH:
             pass
         elif kind == "PlanProduced":
@@ -170,6 +175,10 @@ class MissionBoard:
                     self._answered(r.payload["request_id"])
                 elif r.event_type == "RobotStatusChanged":
                     self.robot_status[r.payload["robot"]] = r.payload["status"]
+                elif r.event_type == "RobotServiceChanged":
+                    self.robot_status[r.payload["robot"]] = CANDIDATE if r.payload["in_service"] else NON_CANDIDATE
+                    for request_id in r.payload.get("answers", ()):
+                        self._answered(request_id)
 
     def _answered(self, request_id: str) -> None:
         self.answered.add(request_id)

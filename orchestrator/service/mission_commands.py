@@ -1,0 +1,105 @@
+"""Commands on a mission and a robot from the HTTP API: each one input event, written once, or refused.
+
+A mission command (an order added) is appended to the mission's stream at the version
+its check read, so a command racing the mission's end is refused rather than written
+after it; an `Idempotency-Key` becomes the command id and a repeat returns the first
+position. A robot's service change is a `RobotServiceChanged` on the world stream; a
+return to service answers the robot's open `reboot` help requests. Pure log work: the
+routes are in `app.py`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from orchestrator.errors import ConcurrencyError, OrchestratorError
+from orchestrator.events import Event, RobotServiceChanged
+from orchestrator.store import ANY_VERSION, EventStore, NewEvent, RecordedEvent
+from orchestrator.vocabulary import END_EVENT_TYPES, WORLD_STREAM, mission_stream
+
+#: Times a command re-checks its mission when the stream moved under it (its worker ticked).
+_ATTEMPTS = 50
+#: The help request option a robot out of service leaves (`mission/nodes.py`, AbortMission).
+REBOOT = "reboot"
+
+
+class MissionNotFound(OrchestratorError):
+    """No mission of that id in the log."""
+
+
+class MissionStateConflict(OrchestratorError):
+    """The mission's state forbids the command (it has ended, or is not in the state the command needs)."""
+
+
+class CommandReused(OrchestratorError):
+    """The Idempotency-Key was used before for a different command."""
+
+
+@dataclass(frozen=True, slots=True)
+class Recorded:
+    position: int
+    created: bool
+
+
+def mission_command(
+    store: EventStore, mission_id: str, event: Event, kind: str, idempotency_key: str | None = None
+) -> Recorded:
+    """Append `event` to the open mission `mission_id`; `kind` names the command in its command id."""
+    stream = mission_stream(mission_id)
+    command_id = None if idempotency_key is None else f"{kind}:{mission_id}:{idempotency_key}"
+    for _ in range(_ATTEMPTS):
+        records = store.read_stream(stream, decode=False)
+        if not records:
+            raise MissionNotFound(f"no mission {mission_id!r}")
+        if command_id is not None:
+            mine = next((r for r in records if r.command_id == command_id), None)
+            if mine is not None:
+                if mine.event_type != type(event).event_type:
+                    raise CommandReused(idempotency_key or "")
+                return Recorded(mine.position, False)
+        ended = next((r for r in records if r.event_type in END_EVENT_TYPES), None)
+        if ended is not None:
+            raise MissionStateConflict(f"mission {mission_id!r} has ended ({ended.event_type})")
+        try:
+            (position,) = store.append(stream, [NewEvent(event)], len(records), command_id, correlation_id=None)
+            return Recorded(position, True)
+        except ConcurrencyError:
+            continue  # the mission moved on (a tick): check it again
+    raise MissionStateConflict(f"mission {mission_id!r} kept changing; try again")
+
+
+def open_reboot_requests(records: list[RecordedEvent], robot: str, answered: set[str]) -> tuple[str, ...]:
+    """Ids of `reboot` help requests of the robot's missions not yet answered, in log order."""
+    out = []
+    robots: dict[str, str] = {}
+    for r in records:
+        if r.event_type in ("GoalAccepted", "TaskAssigned", "TaskReassigned"):
+            robots[r.stream_id] = r.payload["robot"]
+        elif (
+            r.event_type == "HelpRequested"
+            and robots.get(r.stream_id) == robot
+            and REBOOT in r.payload.get("options", ())
+            and r.payload["request_id"] not in answered
+        ):
+            out.append(r.payload["request_id"])
+    return tuple(out)
+
+
+def change_service(store: EventStore, event: RobotServiceChanged, idempotency_key: str | None = None) -> Recorded:
+    """Record a robot's service change on the world stream (a repeated key returns the first)."""
+    command_id = None if idempotency_key is None else f"service:{event.robot}:{idempotency_key}"
+    before = store.last_position()
+    (position,) = store.append(WORLD_STREAM, [NewEvent(event)], ANY_VERSION, command_id, correlation_id=None)
+    return Recorded(position, position > before)
+
+
+__all__ = [
+    "REBOOT",
+    "CommandReused",
+    "MissionNotFound",
+    "MissionStateConflict",
+    "Recorded",
+    "change_service",
+    "mission_command",
+    "open_reboot_requests",
+]
