@@ -30,6 +30,7 @@ SCANNED = [
     "orchestrator/planning",
     "orchestrator/knowledge",
     "orchestrator/recovery",
+    "orchestrator/dispatch",
     "orchestrator/mission",
     "orchestrator/replay",
     "orchestrator/runtime",
@@ -37,6 +38,7 @@ SCANNED = [
     "orchestrator/service/goals.py",
     "orchestrator/service/views.py",
     "orchestrator/service/answers.py",
+    "orchestrator/service/mission_commands.py",
     "orchestrator/service/schemas.py",
     "sim",
 ]

@@ -154,7 +154,9 @@ def test_the_openapi_document_declares_every_status_and_body(running):
     assert {"200", "400", "403", "406", "503"} <= sparql["get"]["responses"].keys()
     assert "text/turtle" in sparql["get"]["responses"]["200"]["content"]
     robot = document["components"]["schemas"]["GoalIn"]["properties"]["robot"]
-    assert robot["enum"] == ["idmind"]
+    # Optional (the fleet chooses when it is left out); when given, one of the world's robots.
+    (named,) = [b for b in robot["anyOf"] if b.get("type") == "string"]
+    assert named["enum"] == ["idmind"] and {"type": "null"} in robot["anyOf"]
     for path, operations in document["paths"].items():
         for method, operation in operations.items():
             for status, response in operation["responses"].items():
