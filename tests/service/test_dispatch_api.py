@@ -1,0 +1,99 @@
+"""Dispatch and mission commands over HTTP against a real daemon: the fleet chooses, robots leave and return."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from orchestrator.cli import app as cli
+from orchestrator.store import open_store
+from tests.service.conftest import GOAL, wait_for
+
+API_ONLY = [{"workers.count": 0}]
+FLEET_GOAL = {"orders": GOAL["orders"]}
+
+
+def _events(running, mission_id: str) -> list[dict]:
+    return running.client.get(f"/missions/{mission_id}/events").json()
+
+
+def test_a_goal_without_a_robot_is_assigned_runs_and_replays(running):
+    response = running.client.post("/goals", json=FLEET_GOAL)
+    assert response.status_code == 201, response.text
+    body = response.json()
+    assert body["robot"] == "idmind"
+    mission_id = body["mission_id"]
+    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["state"] == "completed" and v)
+    assert view["robot"] == "idmind" and view["delivered"] == ["o1"]
+    types = [e["event_type"] for e in _events(running, mission_id)]
+    assert types[:3] == ["PolicyConfigured", "GoalAccepted", "TaskAssigned"]
+    assigned = _events(running, mission_id)[2]["payload"]
+    assert assigned["robot"] == "idmind" and assigned["candidates"][0]["robot"] == "idmind"
+    assert assigned["candidates"][0]["excluded"] == "" and assigned["candidates"][0]["travel"] > 0
+    result = CliRunner().invoke(cli, ["replay", "--all", "--verify", "--db", running.db_url])
+    assert result.exit_code == 0, result.output
+    assert "dispatch: identical (1 decisions)" in result.output
+
+
+def test_an_out_of_service_robot_gets_no_work_until_it_is_returned(running):
+    out = running.client.post("/robots/idmind/service", json={"in_service": False, "reason": "wheel check"})
+    assert out.status_code == 201, out.text
+    again = running.client.post("/robots/idmind/service", json={"in_service": False})
+    assert again.status_code == 409 and "out of service already" in again.json()["detail"]
+    assert wait_for(lambda: running.client.get("/robots/idmind").json()["in_service"] is False)
+    named = running.client.post("/goals", json=dict(GOAL, mission_id="named")).json()["mission_id"]
+    waiting = running.client.post("/goals", json=dict(FLEET_GOAL, mission_id="fleet"))
+    assert waiting.status_code == 201 and waiting.json()["robot"] == ""
+    (assigned,) = [e for e in _events(running, "fleet") if e["event_type"] == "TaskAssigned"]
+    assert assigned["payload"]["candidates"][0]["excluded"] == "out of service"
+    t0 = running.client.get("/world").json()["sim_time"] or 0.0
+    wait_for(lambda: (running.client.get("/world").json()["sim_time"] or 0.0) > t0 + 2.0)  # the world goes on
+    assert [e["event_type"] for e in _events(running, named)] == ["PolicyConfigured", "GoalAccepted"]
+    back = running.client.post("/robots/idmind/service", json={"in_service": True})
+    assert back.status_code == 201
+    done = wait_for(lambda: (v := running.client.get("/missions/fleet").json())["state"] == "completed" and v)
+    assert done["robot"] == "idmind"
+    moved = [e for e in _events(running, "fleet") if e["event_type"] == "TaskReassigned"]
+    assert [(m["payload"]["previous_robot"], m["payload"]["robot"], m["payload"]["reason"]) for m in moved] == [
+        ("", "idmind", "unassigned")
+    ]
+    assert wait_for(lambda: running.client.get(f"/missions/{named}").json()["state"] == "completed")
+    result = CliRunner().invoke(cli, ["replay", "--all", "--verify", "--db", running.db_url])
+    assert result.exit_code == 0, result.output
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_service_changes_are_checked_and_idempotent(running):
+    assert running.client.post("/robots/nobody/service", json={"in_service": False}).status_code == 404
+    assert running.client.post("/robots/idmind/service", json={"in_service": "no"}).status_code == 422
+    assert running.client.post("/robots/idmind/service", json={"in_service": True}).status_code == 409
+    key = {"Idempotency-Key": "svc-1"}
+    first = running.client.post("/robots/idmind/service", json={"in_service": False}, headers=key)
+    again = running.client.post("/robots/idmind/service", json={"in_service": False}, headers=key)
+    assert (first.status_code, again.status_code) == (201, 200)
+    assert first.json()["position"] == again.json()["position"]
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_an_order_is_added_once_to_an_open_mission_and_refused_once_it_ended(running):
+    mission_id = running.client.post("/goals", json=dict(GOAL, mission_id="m1")).json()["mission_id"]
+    order = {"order_id": "o2", "component_type": "box", "destination": "workstation_2"}
+    assert running.client.post("/missions/nope/orders", json=order).status_code == 404
+    bad = running.client.post(f"/missions/{mission_id}/orders", json=dict(order, destination="mars"))
+    assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["body", "destination"]
+    key = {"Idempotency-Key": "add-o2"}
+    first = running.client.post(f"/missions/{mission_id}/orders", json=order, headers=key)
+    again = running.client.post(f"/missions/{mission_id}/orders", json=order, headers=key)
+    assert (first.status_code, again.status_code) == (201, 200), first.text
+    assert first.json()["position"] == again.json()["position"]
+    twice = running.client.post(f"/missions/{mission_id}/orders", json=order)
+    assert twice.status_code == 409 and "has an order 'o2' already" in twice.json()["detail"]
+    view = running.client.get(f"/missions/{mission_id}").json()
+    assert [o["order_id"] for o in view["orders"]] == ["o1", "o2"]
+    from orchestrator.events import MissionAborted
+    from orchestrator.store import ANY_VERSION
+
+    with open_store(running.db_url) as store:
+        store.append(f"mission-{mission_id}", [MissionAborted(mission_id, "test")], ANY_VERSION)
+    late = running.client.post(f"/missions/{mission_id}/orders", json=dict(order, order_id="o3"))
+    assert late.status_code == 409 and "has ended" in late.json()["detail"]
