@@ -453,6 +453,31 @@ class TaskReassigned(Event):
 
 @register
 @dataclass(frozen=True, slots=True)
+class CancellationRequested(Event):
+    """An operator cancelled the mission (`POST /missions/{id}/cancel`): it drops its open orders, halts
+    what runs, sends the robot back to its dock and ends with MissionCancelled."""
+
+    is_input = True
+    mission_id: str
+    operator: str = "operator"
+    reason: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class MissionUpdated(Event):
+    """An operator changed the mission's priority or deadline (`PATCH /missions/{id}`); None: unchanged.
+    `deadline` is a sim time (s); the new priority holds for every open order."""
+
+    is_input = True
+    mission_id: str
+    priority: str | None = None
+    deadline: float | None = None
+    operator: str = "operator"
+
+
+@register
+@dataclass(frozen=True, slots=True)
 class PlanProduced(Event):
     """A planner's plan. `actions` are (name, arg, ...) tuples in plan order."""
 
@@ -739,6 +764,18 @@ class MissionAborted(Event):
     ends_stream = True
     mission_id: str
     reason: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class MissionCancelled(Event):
+    """The mission ended because an operator cancelled it, its robot back at the dock; `delivered`: the
+    orders it had delivered before."""
+
+    ends_stream = True
+    mission_id: str
+    reason: str
+    delivered: tuple[str, ...] = ()
 
 
 @register

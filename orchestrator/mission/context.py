@@ -8,13 +8,16 @@ land in one transaction.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from orchestrator.bt import Registry, TreeSlot
 from orchestrator.events import (
+    CancellationRequested,
     Event,
     FailureDetected,
     InventoryChanged,
+    MissionUpdated,
     ObservationRecorded,
     OperatorResponded,
     OrderAdded,
@@ -23,7 +26,7 @@ from orchestrator.events import (
 )
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
-from orchestrator.mission.state import MissionOrder, MissionState
+from orchestrator.mission.state import CANCELLED, MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
 
@@ -90,6 +93,19 @@ class MissionContext:
             self.state.unplanned_orders.append(order.order_id)
         if isinstance(event, OperatorResponded):
             self.answers[event.request_id] = event
+        if isinstance(event, CancellationRequested) and event.mission_id == self.state.mission_id:
+            state = self.state
+            if state.cancelled is None:
+                state.cancelled = f"cancelled by {event.operator}" + (f": {event.reason}" if event.reason else "")
+                state.removed.extend(o.order_id for o in state.open_orders())
+                state.unplanned_orders.append(CANCELLED)  # the plan monitor fails: a plan of the way back
+        if isinstance(event, MissionUpdated) and event.mission_id == self.state.mission_id:
+            state = self.state
+            if event.priority is not None:
+                for order in state.open_orders():
+                    state.orders[order.order_id] = dataclasses.replace(order, priority=event.priority)
+            if event.deadline is not None:
+                state.deadline = event.deadline
 
     def fail(
         self, source: str, task: tuple[str, ...], symptom: str, kind: str | None, detail: str = ""

@@ -16,6 +16,7 @@ from orchestrator.events import (
     HelpRequested,
     HelpTimedOut,
     MissionAborted,
+    MissionCancelled,
     MissionCompleted,
     PlanAdapted,
     PlannerCrashed,
@@ -172,6 +173,8 @@ def replanning_start(node) -> Status:
     if failure is None:
         if not state.unplanned_orders:
             failure = ctx.fail("monitor", (), "the plan failed without a reported cause", None)
+        elif state.cancelled is not None:
+            return _carry_out(ctx, adapt.Adaptation("replan", f"{state.cancelled}: back to the dock"), "")
         else:
             new = ", ".join(state.unplanned_orders)
             return _carry_out(ctx, adapt.Adaptation("replan", f"new order(s) {new}"), "")
@@ -297,6 +300,10 @@ def abort_mission(node) -> Status:
 
 def mission_complete(node) -> Status:
     ctx: MissionContext = node.context
+    if ctx.state.cancelled is not None:  # the way back is done
+        ctx.emit(MissionCancelled(ctx.state.mission_id, ctx.state.cancelled, tuple(sorted(ctx.state.delivered))))
+        ctx.state.outcome = "cancelled"
+        return SUCCESS
     ctx.emit(MissionCompleted(ctx.state.mission_id, tuple(sorted(ctx.state.delivered))))
     ctx.state.outcome = "completed"
     return SUCCESS

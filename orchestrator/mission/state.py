@@ -16,6 +16,10 @@ from orchestrator.planning import Order
 PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed", "skipped"
 
 
+#: What a cancellation puts among the unplanned orders: the plan monitor fails and the way back is planned.
+CANCELLED = "<cancelled>"
+
+
 @dataclass(frozen=True, slots=True)
 class MissionOrder:
     """An order as the goal gives it; `component` may be replaced by an equivalent one."""
@@ -98,6 +102,10 @@ class MissionState:
     missing: set[str] = field(default_factory=set)
     planning_failed: bool = False
     abort_reason: str | None = None
+    #: Why an operator cancelled the mission (None: not cancelled): it plans only the way back.
+    cancelled: str | None = None
+    #: Sim time the operator wants the mission done by (MissionUpdated), None: none given.
+    deadline: float | None = None
     help: HelpRequested | None = None
     #: Sim time the pending help request was made (it times out after the policy's help_timeout).
     help_since: float = 0.0

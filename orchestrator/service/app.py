@@ -28,7 +28,14 @@ from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_l
 from starlette.concurrency import iterate_in_threadpool
 
 from orchestrator.dispatch.desk import DispatchDesk
-from orchestrator.events import OperatorResponded, OrderAdded, PolicyConfigured, RobotServiceChanged
+from orchestrator.events import (
+    CancellationRequested,
+    MissionUpdated,
+    OperatorResponded,
+    OrderAdded,
+    PolicyConfigured,
+    RobotServiceChanged,
+)
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.mission.state import MissionOrder
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
@@ -37,10 +44,12 @@ from orchestrator.service.goals import (
     IDEMPOTENCY_KEY,
     IDEMPOTENCY_KEY_LENGTH,
     AnswerIn,
+    CancelIn,
     FieldProblem,
     GoalIn,
     IdempotencyConflict,
     MissionExists,
+    MissionPatchIn,
     OrderIn,
     ServiceIn,
     WorldCatalog,
@@ -71,7 +80,7 @@ from orchestrator.service.schemas import (
     WorldOut,
     errors,
 )
-from orchestrator.service.views import MissionBoard, fold_mission
+from orchestrator.service.views import ENDED, MissionBoard, fold_mission
 from orchestrator.store import EventStore, RecordedEvent
 
 #: Largest log position or stream version (the store's BIGINT); larger numbers are 422.
@@ -449,11 +458,10 @@ def create_app(service: ServiceState) -> FastAPI:
         records = store.read_stream(f"mission-{mission_id}", decode=False)
         if not records:
             return _error(404, f"no mission {_quoted(mission_id)}")
-        mine = f"order:{mission_id}:{idempotency_key}"
+        mine = None if idempotency_key is None else f"order:{mission_id}:{idempotency_key}"
         view = fold_mission(mission_id, records)
-        if any(o.get("order_id") == order.order_id for o in view.orders) and not any(
-            r.command_id == mine for r in records
-        ):
+        retry = mine is not None and any(r.command_id == mine for r in records)
+        if any(o.get("order_id") == order.order_id for o in view.orders) and not retry:
             return _error(409, f"mission {_quoted(mission_id)} has an order {_quoted(order.order_id)} already")
         payload = MissionOrder.from_payload(order.model_dump()).payload()
         try:
@@ -467,6 +475,77 @@ def create_app(service: ServiceState) -> FastAPI:
         body = {"mission_id": mission_id, "event_type": "OrderAdded", "position": recorded.position,
                 "created": recorded.created}  # fmt: skip
         return JSONResponse(body, status_code=201 if recorded.created else 200)
+
+    def _command(mission_id: str, event, kind: str, idempotency_key: str | None, check=None):
+        """Record a mission command (see `mission_commands`); `check(view)` names a state that forbids it."""
+        records = store.read_stream(f"mission-{mission_id}", decode=False)
+        if not records:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        mine = None if idempotency_key is None else f"{kind}:{mission_id}:{idempotency_key}"
+        if check is not None and (mine is None or not any(r.command_id == mine for r in records)):
+            view = fold_mission(mission_id, records)
+            why = f"has ended ({view.state})" if view.state in ENDED else check(view)
+            if why:
+                return _error(409, f"mission {_quoted(mission_id)} {why}")
+        try:
+            recorded = mission_command(store, mission_id, event, kind, idempotency_key)
+        except MissionNotFound:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        except MissionStateConflict as exc:
+            return _error(409, str(exc))
+        except CommandReused:
+            return _error(409, "this Idempotency-Key was used for a different command")
+        body = {"mission_id": mission_id, "event_type": type(event).event_type, "position": recorded.position,
+                "created": recorded.created}  # fmt: skip
+        return JSONResponse(body, status_code=201 if recorded.created else 200)
+
+    @app.post(
+        "/missions/{mission_id}/cancel",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def post_cancel(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        cancel: CancelIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Cancel a mission (CancellationRequested): its open orders are dropped, what runs is halted, the robot
+        goes back to its dock, and it ends with MissionCancelled. 409 once it has ended or was cancelled."""
+        event = CancellationRequested(mission_id, cancel.operator, cancel.reason)
+        return _command(
+            mission_id, event, "cancel", idempotency_key, lambda v: "is cancelled already" if v.cancel_requested else ""
+        )
+
+    @app.patch(
+        "/missions/{mission_id}",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def patch_mission(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        patch: MissionPatchIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Change a mission's priority (for its open orders) or deadline (MissionUpdated). 422 when it changes
+        nothing; 409 once the mission has ended or is cancelled."""
+        if patch.priority is None and patch.deadline is None:
+            return _problems([FieldProblem(("body",), "give a priority or a deadline to change")])
+        event = MissionUpdated(mission_id, patch.priority, patch.deadline, patch.operator)
+        return _command(
+            mission_id, event, "update", idempotency_key, lambda v: "is cancelled" if v.cancel_requested else ""
+        )
 
     @app.get(
         "/healthz",

@@ -81,6 +81,34 @@ class ServiceIn(BaseModel):
     reason: str = Field(default="", max_length=2000)
 
 
+class CancelIn(BaseModel):
+    """POST /missions/{id}/cancel body."""
+
+    model_config = _STRICT
+
+    operator: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
+    reason: str = Field(default="", max_length=2000)
+
+
+#: Latest deadline a PATCH may set (sim seconds: a year).
+MAX_DEADLINE = 366 * 24 * 3600.0
+
+
+def _number(value: Any) -> Any:
+    # JSON does not tell 3 from 3.0: an integral deadline is a number too (strict mode refuses ints).
+    return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
+class MissionPatchIn(BaseModel):
+    """PATCH /missions/{id} body: a new priority for its open orders and/or a deadline (sim time, s)."""
+
+    model_config = _STRICT
+
+    priority: Literal["HighPriority", "LowPriority"] | None = None
+    deadline: Annotated[float, Field(ge=0.0, le=MAX_DEADLINE), BeforeValidator(_number)] | None = None
+    operator: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
+
+
 class AnswerIn(BaseModel):
     """POST /operator/requests/{id} body: one of the actions of Fig. 14."""
 

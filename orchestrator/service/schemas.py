@@ -10,7 +10,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-MissionState = Literal["accepted", "running", "halted", "completed", "aborted"]
+MissionState = Literal["accepted", "running", "halted", "completed", "aborted", "cancelled"]
 
 
 class ErrorOut(BaseModel):
@@ -151,6 +151,8 @@ class MissionOut(BaseModel):
     recoveries: list[RecoveryOut]
     help_requests: list[HelpRequestOut]
     reason: str | None
+    #: Sim time the mission should be done by (PATCH /missions/{id}), None: none given.
+    deadline: float | None = None
     events: int
     first_position: int | None
     last_position: int | None

@@ -18,8 +18,11 @@ from orchestrator.store import RecordedEvent
 from orchestrator.vocabulary import DISPATCH_EVENT_TYPES
 
 ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED = "accepted", "running", "halted", "completed", "aborted"
+CANCELLED = "cancelled"
 #: Every state a mission view can be in.
-STATES = (ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED)
+STATES = (ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED, CANCELLED)
+#: States a mission ends in.
+ENDED = (COMPLETED, ABORTED, CANCELLED)
 #: Events of a mission stream that mean a worker has started driving it.
 _GOAL_BATCH = ("PolicyConfigured", "GoalAccepted")
 
@@ -43,6 +46,8 @@ class MissionView:
     last_position: int | None = None
     sim_started: float | None = None
     sim_last: float | None = None
+    cancel_requested: bool = False
+    deadline: float | None = None
     _halted_at: float | None = None
 
     def apply(self, r: RecordedEvent) -> None:
@@ -92,6 +97,19 @@ class MissionView:
             self.state, self.delivered = COMPLETED, list(p.get("delivered", ()))
         elif kind == "MissionAborted":
             self.state, self.reason = ABORTED, p.get("reason")
+        elif kind == "MissionCancelled":
+            self.state, self.reason = CANCELLED, p.get("reason")
+            self.delivered = list(p.get("delivered", ()))
+        elif kind == "CancellationRequested":
+            self.cancel_requested = True
+        elif kind == "MissionUpdated":
+            if p.get("priority") is not None:
+                done = set(self.delivered)
+                self.orders = [
+                    o if o.get("order_id") in done else {**o, "priority": p["priority"]} for o in self.orders
+                ]
+            if p.get("deadline") is not None:
+                self.deadline = p["deadline"]
         elif kind == "MissionHalted":  # logs of the runner before the shared world
             self.state, self._halted_at = HALTED, r.sim_time
             return
@@ -119,6 +137,7 @@ class MissionView:
             "recoveries": self.recoveries,
             "help_requests": self.help_requests,
             "reason": self.reason,
+            "deadline": self.deadline,
             "events": self.events,
             "first_position": self.first_position,
             "last_position": self.last_position,
@@ -192,7 +211,7 @@ class MissionBoard:
             out = []
             for mission_id, view in self.missions.items():
                 for request in view.help_requests:
-                    pending = not request["answered"] and view.state not in (COMPLETED, ABORTED)
+                    pending = not request["answered"] and view.state not in ENDED
                     if state == "all" or (state == "pending") == pending:
                         out.append({**request, "mission_id": mission_id, "robot": view.robot, "pending": pending})
             return sorted(out, key=lambda r: r.get("position", 0), reverse=True)

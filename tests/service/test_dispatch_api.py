@@ -97,3 +97,42 @@ def test_an_order_is_added_once_to_an_open_mission_and_refused_once_it_ended(run
         store.append(f"mission-{mission_id}", [MissionAborted(mission_id, "test")], ANY_VERSION)
     late = running.client.post(f"/missions/{mission_id}/orders", json=dict(order, order_id="o3"))
     assert late.status_code == 409 and "has ended" in late.json()["detail"]
+
+
+def test_a_cancelled_mission_halts_goes_back_to_its_dock_and_ends_cancelled(running):
+    mission_id = running.client.post("/goals", json=dict(GOAL, mission_id="c1")).json()["mission_id"]
+    wait_for(lambda: any(e["event_type"] == "ActionStarted" for e in _events(running, mission_id)))
+    first = running.client.post(f"/missions/{mission_id}/cancel", json={"reason": "line stopped"})
+    assert first.status_code == 201, first.text
+    again = running.client.post(f"/missions/{mission_id}/cancel", json={})
+    assert again.status_code == 409 and "cancelled already" in again.json()["detail"]
+    view = wait_for(lambda: (v := running.client.get(f"/missions/{mission_id}").json())["state"] == "cancelled" and v)
+    assert view["reason"] == "cancelled by operator: line stopped" and view["delivered"] == []
+    events = _events(running, mission_id)
+    types = [e["event_type"] for e in events]
+    at = types.index("CancellationRequested")
+    assert "PlanProduced" in types[at:] and types[-2:] == ["MissionCancelled", "TreeTicked"]
+    way_back = [e for e in events[at:] if e["event_type"] == "PlanProduced"][-1]["payload"]["actions"]
+    assert way_back[-1][0] == "dock" and not any(a[0] == "wait_until_loading" for a in way_back)
+    assert wait_for(lambda: running.client.get("/robots/idmind").json()["docked"] is True)
+    late = running.client.post(f"/missions/{mission_id}/cancel", json={})
+    assert late.status_code == 409 and "has ended" in late.json()["detail"]
+    result = CliRunner().invoke(cli, ["replay", "--all", "--verify", "--db", running.db_url])
+    assert result.exit_code == 0, result.output
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_patch_changes_priority_and_deadline_and_refuses_what_changes_nothing(running):
+    mission_id = running.client.post("/goals", json=dict(GOAL, mission_id="p1")).json()["mission_id"]
+    assert running.client.patch("/missions/nope", json={"priority": "HighPriority"}).status_code == 404
+    empty = running.client.patch(f"/missions/{mission_id}", json={})
+    assert empty.status_code == 422 and "priority or a deadline" in empty.json()["detail"][0]["msg"]
+    assert running.client.patch(f"/missions/{mission_id}", json={"priority": "Urgent"}).status_code == 422
+    assert running.client.patch(f"/missions/{mission_id}", json={"deadline": -1}).status_code == 422
+    done = running.client.patch(f"/missions/{mission_id}", json={"priority": "HighPriority", "deadline": 120})
+    assert done.status_code == 201 and done.json()["event_type"] == "MissionUpdated"
+    view = running.client.get(f"/missions/{mission_id}").json()
+    assert view["orders"][0]["priority"] == "HighPriority" and view["deadline"] == 120.0
+    assert running.client.post(f"/missions/{mission_id}/cancel", json={}).status_code == 201
+    refused = running.client.patch(f"/missions/{mission_id}", json={"deadline": 60})
+    assert refused.status_code == 409 and "is cancelled" in refused.json()["detail"]
