@@ -21,11 +21,13 @@ from typing import Annotated, Any, Literal
 
 import orjson
 from fastapi import FastAPI, Header, Path, Query, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from starlette.concurrency import iterate_in_threadpool
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from orchestrator.dispatch.desk import DispatchDesk
 from orchestrator.events import (
@@ -193,6 +195,22 @@ async def _validation_failed(_request: Request, exc: RequestValidationError) -> 
     return JSONResponse({"detail": detail}, status_code=422)
 
 
+async def _http_error(request: Request, exc: StarletteHTTPException) -> Response:
+    """FastAPI's answer, but a 405's Allow lists the methods of every route of the path (GET and PATCH
+    /missions/{id} are two routes; Starlette names only the first it tried)."""
+    if exc.status_code != 405:
+        return await http_exception_handler(request, exc)
+    path = request.url.path
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        regex, allowed = getattr(route, "path_regex", None), getattr(route, "methods", None)
+        if regex is not None and allowed and regex.match(path):
+            methods |= set(allowed)
+    return JSONResponse(
+        {"detail": "Method Not Allowed"}, status_code=405, headers={"Allow": ", ".join(sorted(methods))}
+    )
+
+
 def create_app(service: ServiceState) -> FastAPI:
     """The API over `service` (see module docstring); OpenAPI at /openapi.json, docs at /docs."""
     app = FastAPI(
@@ -203,6 +221,7 @@ def create_app(service: ServiceState) -> FastAPI:
     )
     app.router.route_class = StrictJSONRoute
     app.add_exception_handler(RequestValidationError, _validation_failed)  # type: ignore[arg-type]
+    app.add_exception_handler(StarletteHTTPException, _http_error)  # type: ignore[arg-type]
     add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=None)
     store, board = service.store, service.board
     guarded = (401,) if service.token else ()

@@ -102,7 +102,17 @@ def _number(value: Any) -> Any:
 class MissionPatchIn(BaseModel):
     """PATCH /missions/{id} body: a new priority for its open orders and/or a deadline (sim time, s)."""
 
-    model_config = _STRICT
+    # At least one of the two, as the document says it (a patch that changes nothing is a 422).
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        json_schema_extra={
+            "anyOf": [
+                {"required": ["priority"], "properties": {"priority": {"type": "string"}}},
+                {"required": ["deadline"], "properties": {"deadline": {"type": "number"}}},
+            ]
+        },
+    )
 
     priority: Literal["HighPriority", "LowPriority"] | None = None
     deadline: Annotated[float, Field(ge=0.0, le=MAX_DEADLINE), BeforeValidator(_number)] | None = None
