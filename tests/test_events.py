@@ -8,11 +8,18 @@ import pytest
 
 from orchestrator.errors import EventDecodingError, EventEncodingError
 from orchestrator.events import (
+    CancellationRequested,
+    MissionCancelled,
+    MissionUpdated,
     PlanProduced,
+    RobotServiceChanged,
+    TaskAssigned,
+    TaskReassigned,
     TreeTicked,
     current_decoders,
     decode_event,
     encode_event,
+    end_event_types,
     registered_event_types,
 )
 
@@ -76,3 +83,27 @@ def test_a_v1_simulation_started_is_upcast_with_no_world_position():
         "SimulationStarted", 1, {"mission_id": "m", "scenario": "lab", "seed": 3, "max_sim_time": 900.0}, position=7
     )
     assert event == SimulationStarted("m", "lab", 3, 900.0, None, {}) and event.schema_version == 3
+
+
+@pytest.mark.parametrize(
+    "event",
+    [
+        TaskAssigned("m1", "amr_01", ({"robot": "amr_01", "travel": 1.5, "excluded": ""},), 7, {"queue_limit": 10}),
+        TaskReassigned("m1", "amr_01", "amr_02", "out of service (wheel)", (), 9, {}),
+        RobotServiceChanged("amr_01", False, "ana", "wheel", ("m0-h1",)),
+        CancellationRequested("m1", "ana", "line stopped"),
+        MissionUpdated("m1", "HighPriority", 120.0, "ana"),
+        MissionCancelled("m1", "cancelled by ana", ("o1",)),
+    ],
+)
+def test_dispatch_and_lifecycle_events_round_trip(event):
+    import json
+
+    event_type, version, text = encode_event(event)
+    assert decode_event(event_type, version, json.loads(text), 1) == event
+
+
+def test_operator_commands_are_inputs_and_a_cancellation_ends_its_stream():
+    assert RobotServiceChanged.is_input and CancellationRequested.is_input and MissionUpdated.is_input
+    assert not TaskAssigned.is_input and not TaskReassigned.is_input  # re-derived by replay
+    assert MissionCancelled.ends_stream and "MissionCancelled" in end_event_types()

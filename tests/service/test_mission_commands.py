@@ -1,0 +1,78 @@
+"""Mission and robot commands on a real log: written once, refused once the mission ended, reboot requests answered."""
+
+from __future__ import annotations
+
+import pytest
+
+from orchestrator.events import (
+    CancellationRequested,
+    GoalAccepted,
+    HelpRequested,
+    MissionAborted,
+    OrderAdded,
+    PolicyConfigured,
+    RobotServiceChanged,
+)
+from orchestrator.service.mission_commands import (
+    CommandReused,
+    MissionNotFound,
+    MissionStateConflict,
+    change_service,
+    mission_command,
+    open_reboot_requests,
+)
+from orchestrator.service.views import MissionBoard
+from orchestrator.store import ANY_VERSION, NO_STREAM, open_store
+
+ORDER = {"order_id": "o2", "component_type": "box", "destination": "workstation_2"}
+
+
+@pytest.fixture
+def store(any_url):
+    with open_store(any_url) as s:
+        yield s
+
+
+def _mission(store, mission_id: str, robot: str = "idmind") -> None:
+    store.append(f"mission-{mission_id}", [PolicyConfigured(), GoalAccepted(mission_id, robot, ())], NO_STREAM)
+
+
+def test_a_command_is_written_once_per_key_and_a_key_names_one_command(store):
+    _mission(store, "m1")
+    first = mission_command(store, "m1", OrderAdded("m1", ORDER), "order", "k1")
+    again = mission_command(store, "m1", OrderAdded("m1", ORDER), "order", "k1")
+    assert first.created and not again.created and first.position == again.position
+    with pytest.raises(CommandReused):
+        mission_command(store, "m1", CancellationRequested("m1"), "order", "k1")
+    with pytest.raises(MissionNotFound):
+        mission_command(store, "nope", OrderAdded("nope", ORDER), "order")
+
+
+def test_a_command_to_an_ended_mission_is_refused(store):
+    _mission(store, "m1")
+    store.append("mission-m1", [MissionAborted("m1", "test")], ANY_VERSION)
+    with pytest.raises(MissionStateConflict, match="has ended"):
+        mission_command(store, "m1", OrderAdded("m1", ORDER), "order")
+
+
+def test_returning_a_robot_to_service_answers_its_reboot_requests(store):
+    _mission(store, "m1")
+    _mission(store, "m2", robot="other")
+    store.append(
+        "mission-m1",
+        [HelpRequested("m1", "m1-h1", "mission aborted: exhausted", ("reboot",)), MissionAborted("m1", "exhausted")],
+        ANY_VERSION,
+    )
+    store.append("mission-m2", [HelpRequested("m2", "m2-h1", "mission aborted", ("reboot",))], ANY_VERSION)
+    board = MissionBoard()
+    board.apply(store.read_all(decode=False))
+    assert {r["request_id"] for r in board.help_requests("all") if not r["answered"]} == {"m1-h1", "m2-h1"}
+    answers = open_reboot_requests(store.read_all(decode=False), "idmind", board.answered)
+    assert answers == ("m1-h1",)
+    recorded = change_service(store, RobotServiceChanged("idmind", True, "ana", "rebooted", answers), "r1")
+    again = change_service(store, RobotServiceChanged("idmind", True, "ana", "rebooted", answers), "r1")
+    assert recorded.created and not again.created and recorded.position == again.position
+    board.apply(store.read_all(recorded.position, decode=False))
+    assert "m1-h1" in board.answered and "m2-h1" not in board.answered
+    assert board.robot_status["idmind"] == "CandidateForMission"
+    assert open_reboot_requests(store.read_all(decode=False), "idmind", board.answered) == ()
