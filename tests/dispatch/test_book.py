@@ -143,3 +143,21 @@ def test_book_folds_the_same_whatever_the_batches(log):
         many.fold([r])
     assert one.assign_goal("x", [ORDER]) == many.assign_goal("x", [ORDER])
     assert _events(log, TaskReassigned) == []
+
+
+def test_queued_work_of_a_robot_whose_battery_falls_below_the_threshold_moves(log):
+    desk = DispatchDesk(log)
+    for robot in [f"amr_{k:02d}" for k in range(3, 21)]:
+        _out_of_service(log, robot)
+    log.append("world", [RobotServiceChanged("amr_02", False)], ANY_VERSION)
+    assert [_goal(log, desk, f"m{k}").robot for k in range(2)] == ["amr_01", "amr_01"]
+    log.append("world", [RobotServiceChanged("amr_02", True)], ANY_VERSION)
+    log.append(
+        "robot-amr_01",
+        [ObservationRecorded("sim", "pose", {"robot": "amr_01", "x": 1.5, "y": 2.5, "theta": 0.0, "battery": 0.2})],
+        ANY_VERSION,
+    )
+    desk.catch_up()
+    moves = desk.reassign()
+    assert [(m.mission_id, m.robot) for m in moves] == [("m0", "amr_02"), ("m1", "amr_02")]
+    assert all(m.reason == "battery 0.200 below the threshold 0.250" for m in moves)

@@ -136,3 +136,17 @@ def test_patch_changes_priority_and_deadline_and_refuses_what_changes_nothing(ru
     assert running.client.post(f"/missions/{mission_id}/cancel", json={}).status_code == 201
     refused = running.client.patch(f"/missions/{mission_id}", json={"deadline": 60})
     assert refused.status_code == 409 and "is cancelled" in refused.json()["detail"]
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_the_catalogue_follows_the_log_a_component_added_later_may_be_ordered(running):
+    goal = {"robot": "idmind", "orders": [dict(GOAL["orders"][0], component="box_new")]}
+    before = running.client.post("/goals", json=goal)
+    assert before.status_code == 422 and "unknown component 'box_new'" in before.text
+    from orchestrator.events import InventoryChanged
+    from orchestrator.store import ANY_VERSION
+
+    with open_store(running.db_url) as store:
+        store.append("world", [InventoryChanged("box_new", "box", "warehouse_2")], ANY_VERSION)
+    after = running.client.post("/goals", json=goal)
+    assert after.status_code == 201, after.text
