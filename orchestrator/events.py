@@ -465,6 +465,19 @@ class CancellationRequested(Event):
 
 @register
 @dataclass(frozen=True, slots=True)
+class PlanSubmitted(Event):
+    """A person wrote the mission's next plan (`POST /missions/{id}/plan`, Fig. 3), checked against the world
+    when it was taken; the mission checks it again and dispatches it (PlanProduced by the planner "human")."""
+
+    is_input = True
+    mission_id: str
+    actions: tuple[tuple[str, ...], ...]
+    text: str
+    author: str = "operator"
+
+
+@register
+@dataclass(frozen=True, slots=True)
 class MissionUpdated(Event):
     """An operator changed the mission's priority or deadline (`PATCH /missions/{id}`); None: unchanged.
     `deadline` is a sim time (s); the new priority holds for every open order."""

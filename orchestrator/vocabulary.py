@@ -22,6 +22,8 @@ ROBOT_PREFIX = "robot-"
 
 #: The planner name of the mission's own plan repair (no planner was asked): a decision, not an input.
 REPAIR_PLANNER = "amrorch-plan-repair"
+#: The planner name of a plan a person wrote (PlanSubmitted): a decision re-derived from that input.
+HUMAN_PLANNER = "human"
 #: ActionFinished.detail of an action the mission halted while it ran; the world reads it as a cancel.
 HALTED_BY_MISSION = "halted by the mission"
 
@@ -65,6 +67,7 @@ __all__ = [
     "DISPATCH_EVENT_TYPES",
     "END_EVENT_TYPES",
     "HALTED_BY_MISSION",
+    "HUMAN_PLANNER",
     "MISSION_PREFIX",
     "REPAIR_PLANNER",
     "ROBOT_PREFIX",

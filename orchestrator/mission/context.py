@@ -21,12 +21,13 @@ from orchestrator.events import (
     ObservationRecorded,
     OperatorResponded,
     OrderAdded,
+    PlanSubmitted,
     PolicyConfigured,
     RobotStatusChanged,
 )
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
-from orchestrator.mission.state import CANCELLED, MissionOrder, MissionState
+from orchestrator.mission.state import CANCELLED, WRITTEN_PLAN, MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
 
@@ -99,6 +100,10 @@ class MissionContext:
                 state.cancelled = f"cancelled by {event.operator}" + (f": {event.reason}" if event.reason else "")
                 state.removed.extend(o.order_id for o in state.open_orders())
                 state.unplanned_orders.append(CANCELLED)  # the plan monitor fails: a plan of the way back
+        written = isinstance(event, PlanSubmitted) and event.mission_id == self.state.mission_id
+        if written and self.state.cancelled is None:
+            self.state.written_plan = (tuple(tuple(a) for a in event.actions), event.author)
+            self.state.unplanned_orders.append(WRITTEN_PLAN)
         if isinstance(event, MissionUpdated) and event.mission_id == self.state.mission_id:
             state = self.state
             if event.priority is not None:

@@ -20,6 +20,7 @@ from orchestrator.events import (
     MissionCompleted,
     PlanAdapted,
     PlannerCrashed,
+    PlanNotFound,
     PlanProduced,
     RobotStatusChanged,
     TreeDispatched,
@@ -34,7 +35,7 @@ from orchestrator.mission.plan_nodes import (
     plan_feasible,
 )
 from orchestrator.mission.planning_world import planning_world
-from orchestrator.mission.state import PlanStep
+from orchestrator.mission.state import WRITTEN_PLAN, PlanStep
 from orchestrator.planning import (
     PlanFound,
     make_plan,
@@ -43,8 +44,9 @@ from orchestrator.planning import (
     register_plan_actions,
     register_plan_feasible,
 )
+from orchestrator.planning.written import check_written_plan
 from orchestrator.robot import ActionStatus
-from orchestrator.vocabulary import HALTED_BY_MISSION, REPAIR_PLANNER, WORLD_STREAM
+from orchestrator.vocabulary import HALTED_BY_MISSION, HUMAN_PLANNER, REPAIR_PLANNER, WORLD_STREAM
 
 _GLOBAL_ACTIONS = {
     "LocalizationFailures": "relocalise",
@@ -98,6 +100,8 @@ def plan_valid(node) -> bool:
 def planning(node) -> Status:
     """One plan_manager attempt; SUCCESS with the plan's tree dispatched."""
     ctx: MissionContext = node.context
+    if ctx.state.written_plan is not None:  # a person wrote the first plan
+        return SUCCESS if dispatch_written_plan(ctx) else FAILURE
     return SUCCESS if plan_and_dispatch(ctx, old_plan=None, reason="") else FAILURE
 
 
@@ -136,6 +140,26 @@ def resume_with(
     _dispatch(ctx, plan_id, actions, old_plan, reason, failure_id, planning_world(ctx.world, state))
 
 
+def dispatch_written_plan(ctx: MissionContext) -> bool:
+    """Check the plan a person wrote on the world as it is now; dispatch it (planner "human"), or record why
+    not (PlanNotFound naming the failing step) and let the planner make the next plan."""
+    state = ctx.state
+    assert state.written_plan is not None
+    actions, author = state.written_plan
+    state.written_plan = None
+    state.unplanned_orders = [o for o in state.unplanned_orders if o != WRITTEN_PLAN]
+    world = planning_world(ctx.world, state)
+    text = "\n".join(f"({' '.join(a)})" for a in actions)
+    check = check_written_plan(text, world, f"plan by {author}")
+    if check.error is not None:  # the world moved on since the API checked it: the planner takes over
+        ctx.emit(PlanNotFound(state.mission_id, HUMAN_PLANNER, check.error, ""))
+        return plan_and_dispatch(ctx, state.plan_id, f"the plan written by {author} was refused")
+    plan_id = state.next_plan_id()
+    ctx.emit(PlanProduced(state.mission_id, plan_id, actions, check.cost, HUMAN_PLANNER, "1", 0.0, f"by-{author}"))
+    _dispatch(ctx, plan_id, actions, state.plan_id, f"plan written by {author}", "", world)
+    return True
+
+
 def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, failure_id, world) -> None:
     state = ctx.state
     xml = plan_to_bt_xml(actions, world) if actions else _empty_plan_xml()
@@ -144,7 +168,8 @@ def _dispatch(ctx: MissionContext, plan_id: str, actions, old_plan, reason, fail
     ctx.slot.install(root)
     state.plan_id = plan_id
     state.steps = [PlanStep(tuple(a)) for a in actions]
-    state.unplanned_orders.clear()
+    # A written plan still waiting keeps the plan monitor failing, so it replaces this one next.
+    state.unplanned_orders = [WRITTEN_PLAN] if state.written_plan is not None else []
     if old_plan is not None:
         ctx.emit(PlanAdapted(state.mission_id, old_plan, plan_id, failure_id, reason))
     ctx.emit(TreeDispatched(state.mission_id, plan_id, xml))
@@ -175,6 +200,8 @@ def replanning_start(node) -> Status:
             failure = ctx.fail("monitor", (), "the plan failed without a reported cause", None)
         elif state.cancelled is not None:
             return _carry_out(ctx, adapt.Adaptation("replan", f"{state.cancelled}: back to the dock"), "")
+        elif state.written_plan is not None:
+            return SUCCESS if dispatch_written_plan(ctx) else FAILURE
         else:
             new = ", ".join(state.unplanned_orders)
             return _carry_out(ctx, adapt.Adaptation("replan", f"new order(s) {new}"), "")

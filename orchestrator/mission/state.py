@@ -18,6 +18,8 @@ PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed"
 
 #: What a cancellation puts among the unplanned orders: the plan monitor fails and the way back is planned.
 CANCELLED = "<cancelled>"
+#: What a submitted plan puts among the unplanned orders: the plan monitor fails and the written plan goes in.
+WRITTEN_PLAN = "<written plan>"
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +108,8 @@ class MissionState:
     cancelled: str | None = None
     #: Sim time the operator wants the mission done by (MissionUpdated), None: none given.
     deadline: float | None = None
+    #: A plan a person wrote, waiting to replace the current one: (actions, author).
+    written_plan: tuple[tuple[tuple[str, ...], ...], str] | None = None
     help: HelpRequested | None = None
     #: Sim time the pending help request was made (it times out after the policy's help_timeout).
     help_since: float = 0.0

@@ -30,16 +30,19 @@ from starlette.concurrency import iterate_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from orchestrator.dispatch.desk import DispatchDesk
+from orchestrator.errors import OrchestratorError
 from orchestrator.events import (
     CancellationRequested,
     MissionUpdated,
     OperatorResponded,
     OrderAdded,
+    PlanSubmitted,
     PolicyConfigured,
     RobotServiceChanged,
 )
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.mission.state import MissionOrder
+from orchestrator.planning.written import check_written_plan
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
 from orchestrator.service.fleet_views import FleetViews, live_frames
 from orchestrator.service.goals import (
@@ -53,6 +56,7 @@ from orchestrator.service.goals import (
     MissionExists,
     MissionPatchIn,
     OrderIn,
+    PlanIn,
     ServiceIn,
     WorldCatalog,
     accept_goal,
@@ -66,6 +70,7 @@ from orchestrator.service.mission_commands import (
     change_service,
     mission_command,
     open_reboot_requests,
+    written_plan_world,
 )
 from orchestrator.service.openapi import install_openapi
 from orchestrator.service.schemas import (
@@ -564,6 +569,44 @@ def create_app(service: ServiceState) -> FastAPI:
         event = MissionUpdated(mission_id, patch.priority, patch.deadline, patch.operator)
         return _command(
             mission_id, event, "update", idempotency_key, lambda v: "is cancelled" if v.cancel_requested else ""
+        )
+
+    @app.post(
+        "/missions/{mission_id}/plan",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def post_plan(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        written: PlanIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Give a mission a plan written by a person (PDDL plan text, Fig. 3): checked against the world and
+        the mission's open orders as the log has them now, then dispatched (PlanSubmitted) or refused with the
+        failing step (422). 409 once the mission has ended or is cancelled."""
+        records = store.read_stream(f"mission-{mission_id}", decode=False)
+        if not records:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        view = fold_mission(mission_id, records)
+        if view.state in ENDED or view.cancel_requested or not view.robot:
+            why = "has no robot yet" if not view.robot else "has ended or is cancelled"
+            return _error(409, f"mission {_quoted(mission_id)} {why}")
+        try:
+            world = written_plan_world(store, view)
+        except OrchestratorError as exc:
+            return _error(409, f"mission {_quoted(mission_id)}: its world cannot be planned: {exc}")
+        check = check_written_plan(written.plan, world, "plan")
+        if check.error is not None:
+            return _problems([FieldProblem(("body", "plan"), check.error)])
+        event = PlanSubmitted(mission_id, check.actions, written.plan, written.author)
+        return _command(
+            mission_id, event, "plan", idempotency_key, lambda v: "is cancelled" if v.cancel_requested else ""
         )
 
     @app.get(

@@ -119,6 +119,15 @@ class MissionPatchIn(BaseModel):
     operator: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
 
 
+class PlanIn(BaseModel):
+    """POST /missions/{id}/plan body: PDDL plan text, one `(action arg ...)` a line (`;` comments)."""
+
+    model_config = _STRICT
+
+    plan: str = Field(min_length=1, max_length=20_000)
+    author: str = Field(default="operator", min_length=1, max_length=NAME_LENGTH)
+
+
 class AnswerIn(BaseModel):
     """POST /operator/requests/{id} body: one of the actions of Fig. 14."""
 

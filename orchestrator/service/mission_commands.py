@@ -14,6 +14,10 @@ from dataclasses import dataclass
 
 from orchestrator.errors import ConcurrencyError, OrchestratorError
 from orchestrator.events import Event, RobotServiceChanged
+from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.planning_world import planning_world
+from orchestrator.mission.state import MissionOrder, MissionState
+from orchestrator.planning import WorldState
 from orchestrator.store import ANY_VERSION, EventStore, NewEvent, RecordedEvent
 from orchestrator.vocabulary import END_EVENT_TYPES, WORLD_STREAM, mission_stream
 
@@ -85,6 +89,23 @@ def open_reboot_requests(records: list[RecordedEvent], robot: str, answered: set
     return tuple(out)
 
 
+def written_plan_world(store: EventStore, view) -> WorldState:
+    """The planning world a written plan must run in: the log's world now, the mission's robot where it
+    stands, its orders not yet delivered (`view`: the mission's `MissionView`)."""
+    world = WorldModel.from_store(store, robots=(view.robot,))
+    robot = world.robot(view.robot)
+    orders = {o["order_id"]: MissionOrder.from_payload(o) for o in view.orders}
+    state = MissionState(
+        view.mission_id,
+        view.robot,
+        orders=orders,
+        delivered=list(view.delivered),
+        docked=robot.docked,
+        carrying=list(robot.carrying),
+    )
+    return planning_world(world, state)
+
+
 def change_service(store: EventStore, event: RobotServiceChanged, idempotency_key: str | None = None) -> Recorded:
     """Record a robot's service change on the world stream (a repeated key returns the first)."""
     command_id = None if idempotency_key is None else f"service:{event.robot}:{idempotency_key}"
@@ -102,4 +123,5 @@ __all__ = [
     "change_service",
     "mission_command",
     "open_reboot_requests",
+    "written_plan_world",
 ]

@@ -150,3 +150,31 @@ def test_the_catalogue_follows_the_log_a_component_added_later_may_be_ordered(ru
         store.append("world", [InventoryChanged("box_new", "box", "warehouse_2")], ANY_VERSION)
     after = running.client.post("/goals", json=goal)
     assert after.status_code == 201, after.text
+
+
+PLAN = """; box_1 to workstation_1, by hand
+(undock idmind)
+(move_base dock warehouse_1 idmind)
+(wait_until_loading warehouse_1 box_1 idmind)
+(move_base warehouse_1 workstation_1 idmind)
+(wait_until_unload workstation_1 box_1 idmind)
+(dock idmind)
+"""
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_a_written_plan_is_refused_with_its_failing_step_or_recorded(running):
+    mission_id = running.client.post("/goals", json=dict(GOAL, mission_id="w1")).json()["mission_id"]
+    assert running.client.post("/missions/nope/plan", json={"plan": PLAN}).status_code == 404
+    bad = running.client.post(f"/missions/{mission_id}/plan", json={"plan": PLAN.replace("(undock idmind)\n", "")})
+    assert bad.status_code == 422
+    assert bad.json()["detail"][0]["msg"] == "step 1 (move_base dock warehouse_1 idmind): precondition does not hold"
+    key = {"Idempotency-Key": "plan-1"}
+    first = running.client.post(f"/missions/{mission_id}/plan", json={"plan": PLAN, "author": "ana"}, headers=key)
+    again = running.client.post(f"/missions/{mission_id}/plan", json={"plan": PLAN, "author": "ana"}, headers=key)
+    assert (first.status_code, again.status_code) == (201, 200), first.text
+    (submitted,) = [e for e in _events(running, mission_id) if e["event_type"] == "PlanSubmitted"]
+    assert submitted["payload"]["actions"][0] == ["undock", "idmind"] and submitted["payload"]["author"] == "ana"
+    assert running.client.post(f"/missions/{mission_id}/cancel", json={}).status_code == 201
+    late = running.client.post(f"/missions/{mission_id}/plan", json={"plan": PLAN})
+    assert late.status_code == 409
