@@ -404,6 +404,21 @@ class OperatorResponded(Event):
     note: str = ""
 
 
+@register
+@dataclass(frozen=True, slots=True)
+class RobotServiceChanged(Event):
+    """An operator took a robot out of service or returned it (`POST /robots/{id}/service`): an
+    out-of-service robot gets no work, and the work it holds is re-assigned. `answers`: the robot's
+    `reboot` help requests a return to service answers."""
+
+    is_input = True
+    robot: str
+    in_service: bool
+    operator: str = "operator"
+    reason: str = ""
+    answers: tuple[str, ...] = ()
+
+
 # -- missions ---------------------------------------------------------------
 
 
@@ -439,6 +454,76 @@ class OrderWithdrawn(Event):
     mission_id: str
     order_id: str
     reason: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class TaskAssigned(Event):
+    """The dispatcher gave a goal named without a robot to `robot` ("" when every robot was excluded).
+
+    `candidates`: every robot's travel, queued work, cost and exclusion reason (`dispatch.assign`);
+    `inputs_through`: the log position the decision read to; `policy`: the dispatch policy used.
+    Replay re-derives it from the log through `inputs_through` and the goal (`dispatch.verify`).
+    """
+
+    mission_id: str
+    robot: str
+    candidates: tuple[dict[str, Any], ...]
+    inputs_through: int
+    policy: dict[str, Any] = field(default_factory=dict)
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class TaskReassigned(Event):
+    """A mission not yet started moved from `previous_robot` (out of service, battery below the
+    threshold, or "" unassigned) to `robot`, for `reason`; fields as `TaskAssigned`."""
+
+    mission_id: str
+    previous_robot: str
+    robot: str
+    reason: str
+    candidates: tuple[dict[str, Any], ...]
+    inputs_through: int
+    policy: dict[str, Any] = field(default_factory=dict)
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class CancellationRequested(Event):
+    """An operator cancelled the mission (`POST /missions/{id}/cancel`): it drops its open orders, halts
+    what runs, sends the robot back to its dock and ends with MissionCancelled."""
+
+    is_input = True
+    mission_id: str
+    operator: str = "operator"
+    reason: str = ""
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class PlanSubmitted(Event):
+    """A person wrote the mission's next plan (`POST /missions/{id}/plan`, Fig. 3), checked against the world
+    when it was taken; the mission checks it again and dispatches it (PlanProduced by the planner "human")."""
+
+    is_input = True
+    mission_id: str
+    actions: tuple[tuple[str, ...], ...]
+    text: str
+    author: str = "operator"
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class MissionUpdated(Event):
+    """An operator changed the mission's priority or deadline (`PATCH /missions/{id}`); None: unchanged.
+    `deadline` is a sim time (s); the new priority holds for every open order."""
+
+    is_input = True
+    mission_id: str
+    priority: str | None = None
+    deadline: float | None = None
+    operator: str = "operator"
 
 
 @register
@@ -742,6 +827,18 @@ class MissionAborted(Event):
     ends_stream = True
     mission_id: str
     reason: str
+
+
+@register
+@dataclass(frozen=True, slots=True)
+class MissionCancelled(Event):
+    """The mission ended because an operator cancelled it, its robot back at the dock; `delivered`: the
+    orders it had delivered before."""
+
+    ends_stream = True
+    mission_id: str
+    reason: str
+    delivered: tuple[str, ...] = ()
 
 
 @register

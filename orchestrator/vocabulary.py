@@ -22,6 +22,8 @@ ROBOT_PREFIX = "robot-"
 
 #: The planner name of the mission's own plan repair (no planner was asked): a decision, not an input.
 REPAIR_PLANNER = "amrorch-plan-repair"
+#: The planner name of a plan a person wrote (PlanSubmitted): a decision re-derived from that input.
+HUMAN_PLANNER = "human"
 #: ActionFinished.detail of an action the mission halted while it ran; the world reads it as a cancel.
 HALTED_BY_MISSION = "halted by the mission"
 #: ActionFinished.detail prefixes of a move a robot or a person blocked (`sim/robot.py`): they move on,
@@ -29,6 +31,9 @@ HALTED_BY_MISSION = "halted by the mission"
 BLOCKED_BY_MOVABLE = ("blocked by robot ", "blocked by person ")
 
 END_EVENT_TYPES = end_event_types()
+#: The dispatcher's decisions on a mission stream: they give the mission its robot before it starts and
+#: are re-derived by the dispatcher's replay (`orchestrator.dispatch.verify`), never by the mission's.
+DISPATCH_EVENT_TYPES = frozenset({"TaskAssigned", "TaskReassigned"})
 
 
 def mission_stream(mission_id: str) -> str:
@@ -62,8 +67,10 @@ def world_model_stream(stream_id: str) -> bool:
 
 
 __all__ = [
+    "DISPATCH_EVENT_TYPES",
     "END_EVENT_TYPES",
     "HALTED_BY_MISSION",
+    "HUMAN_PLANNER",
     "MISSION_PREFIX",
     "REPAIR_PLANNER",
     "ROBOT_PREFIX",

@@ -9,7 +9,8 @@ World events and their effect:
   per position, so a rebuild yields the same triples).
 - InventoryChanged: the component's known and expected locations are replaced
   by `location` (none: it is nowhere known).
-- RobotStatusChanged: the robot's agent status is replaced.
+- RobotStatusChanged: the robot's agent status is replaced; so does RobotServiceChanged (an operator
+  taking a robot out of service or returning it: NonCandidate- / CandidateForMission).
 - ComponentsReserved: the mission's reservations (`hist:mission/<id> amr:reserves on:<component>`)
   are replaced by the components named (none: released).
 - ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?, battery?},
@@ -31,6 +32,7 @@ from orchestrator.events import (
     Event,
     InventoryChanged,
     ObservationRecorded,
+    RobotServiceChanged,
     RobotStatusChanged,
     WorldLoaded,
 )
@@ -127,6 +129,10 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
     if isinstance(event, RobotStatusChanged):
         robot = on(event.robot)
         return WorldDelta(remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(event.status)),))
+    if isinstance(event, RobotServiceChanged):  # an operator's word: the agent status follows it
+        robot = on(event.robot)
+        status = "CandidateForMission" if event.in_service else "NonCandidateForMission"
+        return WorldDelta(remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(status)),))
     if isinstance(event, ComponentsReserved):
         mission = hist(f"mission/{event.mission_id}")
         return WorldDelta(

@@ -8,25 +8,29 @@ land in one transaction.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from orchestrator.bt import Registry, TreeSlot
 from orchestrator.events import (
+    CancellationRequested,
     ComponentsReserved,
     Event,
     FailureDetected,
     InventoryChanged,
+    MissionUpdated,
     ObservationRecorded,
     OperatorResponded,
     OrderAdded,
     OrderWithdrawn,
+    PlanSubmitted,
     PolicyConfigured,
     RobotStatusChanged,
 )
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.energy import DEFAULT_ENERGY, EnergyModel
-from orchestrator.mission.state import MissionOrder, MissionState
+from orchestrator.mission.state import CANCELLED, WRITTEN_PLAN, MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.robot import ActionHandle, ActionResult, ActionStatus, RobotAdapter
 
@@ -96,6 +100,23 @@ class MissionContext:
             self.state.withdraw(event.order_id, event.reason)
         if isinstance(event, OperatorResponded):
             self.answers[event.request_id] = event
+        if isinstance(event, CancellationRequested) and event.mission_id == self.state.mission_id:
+            state = self.state
+            if state.cancelled is None:
+                state.cancelled = f"cancelled by {event.operator}" + (f": {event.reason}" if event.reason else "")
+                state.removed.extend(o.order_id for o in state.open_orders())
+                state.unplanned_orders.append(CANCELLED)  # the plan monitor fails: a plan of the way back
+        written = isinstance(event, PlanSubmitted) and event.mission_id == self.state.mission_id
+        if written and self.state.cancelled is None:
+            self.state.written_plan = (tuple(tuple(a) for a in event.actions), event.author)
+            self.state.unplanned_orders.append(WRITTEN_PLAN)
+        if isinstance(event, MissionUpdated) and event.mission_id == self.state.mission_id:
+            state = self.state
+            if event.priority is not None:
+                for order in state.open_orders():
+                    state.orders[order.order_id] = dataclasses.replace(order, priority=event.priority)
+            if event.deadline is not None:
+                state.deadline = event.deadline
 
     def fail(
         self, source: str, task: tuple[str, ...], symptom: str, kind: str | None, detail: str = ""

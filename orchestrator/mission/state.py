@@ -16,6 +16,12 @@ from orchestrator.planning import Order
 PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed", "skipped"
 
 
+#: What a cancellation puts among the unplanned orders: the plan monitor fails and the way back is planned.
+CANCELLED = "<cancelled>"
+#: What a submitted plan puts among the unplanned orders: the plan monitor fails and the written plan goes in.
+WRITTEN_PLAN = "<written plan>"
+
+
 @dataclass(frozen=True, slots=True)
 class MissionOrder:
     """An order as the goal gives it; `component` may be replaced by an equivalent one.
@@ -113,6 +119,12 @@ class MissionState:
     reserved: tuple[str, ...] = ()
     planning_failed: bool = False
     abort_reason: str | None = None
+    #: Why an operator cancelled the mission (None: not cancelled): it plans only the way back.
+    cancelled: str | None = None
+    #: Sim time the operator wants the mission done by (MissionUpdated), None: none given.
+    deadline: float | None = None
+    #: A plan a person wrote, waiting to replace the current one: (actions, author).
+    written_plan: tuple[tuple[tuple[str, ...], ...], str] | None = None
     help: HelpRequested | None = None
     #: Sim time the pending help request was made (it times out after the policy's help_timeout).
     help_since: float = 0.0

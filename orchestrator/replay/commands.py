@@ -34,14 +34,17 @@ def replay_command(
         raise ConfigurationError("pass a MISSION or --all")
     if jobs > 1 and mission is not None:
         raise ConfigurationError("--jobs goes with --all")
+    from orchestrator.dispatch.verify import verify_dispatch
     from orchestrator.replay.parallel import verify_in_processes
     from orchestrator.replay.verify import verify
     from orchestrator.store import resolve_database_url
+    from orchestrator.vocabulary import DISPATCH_EVENT_TYPES
 
     with open_store(db) as store:
         if mission is not None and not store.stream_version(f"mission-{mission}"):
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
-        reports = verify(store, mission) if jobs == 1 else []
+        records = list(store.read_all())
+        reports = verify(store, mission, records=records) if jobs == 1 else []
     if jobs > 1:
         reports = verify_in_processes(resolve_database_url(db), jobs)
     for report in reports:
@@ -50,6 +53,12 @@ def replay_command(
             raise typer.Exit(1)
     if not reports:
         typer.echo("no missions in the log")
+    # The dispatcher's decisions re-derive from the whole log's prefix, whichever mission was asked for.
+    if any(r.event_type in DISPATCH_EVENT_TYPES for r in records):
+        dispatch = verify_dispatch(records)
+        typer.echo(dispatch.describe())
+        if not dispatch.identical:
+            raise typer.Exit(1)
 
 
 def _what_if(db: str | None, mission: str, policy_file: str, from_position: int | None) -> None:

@@ -21,15 +21,28 @@ from typing import Annotated, Any, Literal
 
 import orjson
 from fastapi import FastAPI, Header, Path, Query, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 from starlette.concurrency import iterate_in_threadpool
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from orchestrator.errors import StoreUnavailable
-from orchestrator.events import OperatorResponded, PolicyConfigured
+from orchestrator.dispatch.desk import DispatchDesk
+from orchestrator.errors import OrchestratorError, StoreUnavailable
+from orchestrator.events import (
+    CancellationRequested,
+    MissionUpdated,
+    OperatorResponded,
+    OrderAdded,
+    PlanSubmitted,
+    PolicyConfigured,
+    RobotServiceChanged,
+)
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
+from orchestrator.mission.state import MissionOrder
+from orchestrator.planning.written import check_written_plan
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
 from orchestrator.service.console import install_console
 from orchestrator.service.fleet_views import FleetViews, live_frames
@@ -37,19 +50,34 @@ from orchestrator.service.goals import (
     IDEMPOTENCY_KEY,
     IDEMPOTENCY_KEY_LENGTH,
     AnswerIn,
+    CancelIn,
     FieldProblem,
     GoalIn,
     IdempotencyConflict,
     MissionExists,
+    MissionPatchIn,
+    OrderIn,
+    PlanIn,
+    ServiceIn,
     WorldCatalog,
     accept_goal,
     input_excerpt,
 )
 from orchestrator.service.guards import MAX_BODY_BYTES, OPEN_PATHS, OPEN_PREFIXES, BearerToken, add_guards
 from orchestrator.service.inbox import request_card
+from orchestrator.service.mission_commands import (
+    CommandReused,
+    MissionNotFound,
+    MissionStateConflict,
+    change_service,
+    mission_command,
+    open_reboot_requests,
+    written_plan_world,
+)
 from orchestrator.service.openapi import install_openapi
 from orchestrator.service.schemas import (
     AnswerOut,
+    CommandOut,
     FleetRequestOut,
     GoalAcceptedOut,
     HealthOut,
@@ -57,10 +85,11 @@ from orchestrator.service.schemas import (
     MissionState,
     RecordOut,
     RobotOut,
+    ServiceOut,
     WorldOut,
     errors,
 )
-from orchestrator.service.views import MissionBoard, fold_mission
+from orchestrator.service.views import ENDED, MissionBoard, fold_mission
 from orchestrator.store import EventStore, RecordedEvent
 
 #: Largest log position or stream version (the store's BIGINT); larger numbers are 422.
@@ -96,6 +125,8 @@ class ServiceState:
     cors_origins: tuple[str, ...] = ()
     max_body_bytes: int = MAX_BODY_BYTES
     fleet: FleetViews | None = None
+    #: Chooses the robot of a goal named without one (made over `store` when not given).
+    dispatcher: DispatchDesk | None = None
 
 
 class _EitherSet:
@@ -182,6 +213,22 @@ async def _store_unavailable(_request: Request, exc: StoreUnavailable) -> JSONRe
     )
 
 
+async def _http_error(request: Request, exc: StarletteHTTPException) -> Response:
+    """FastAPI's answer, but a 405's Allow lists the methods of every route of the path (GET and PATCH
+    /missions/{id} are two routes; Starlette names only the first it tried)."""
+    if exc.status_code != 405:
+        return await http_exception_handler(request, exc)
+    path = request.url.path
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        regex, allowed = getattr(route, "path_regex", None), getattr(route, "methods", None)
+        if regex is not None and allowed and regex.match(path):
+            methods |= set(allowed)
+    return JSONResponse(
+        {"detail": "Method Not Allowed"}, status_code=405, headers={"Allow": ", ".join(sorted(methods))}
+    )
+
+
 def create_app(service: ServiceState) -> FastAPI:
     """The API over `service` (see module docstring); OpenAPI at /openapi.json, docs at /docs."""
     app = FastAPI(
@@ -193,9 +240,13 @@ def create_app(service: ServiceState) -> FastAPI:
     app.router.route_class = StrictJSONRoute
     app.add_exception_handler(RequestValidationError, _validation_failed)  # type: ignore[arg-type]
     app.add_exception_handler(StoreUnavailable, _store_unavailable)  # type: ignore[arg-type]
+    app.add_exception_handler(StarletteHTTPException, _http_error)  # type: ignore[arg-type]
     add_guards(app, token=service.token, cors_origins=service.cors_origins, max_body_bytes=None)
     store, board = service.store, service.board
     guarded = (401,) if service.token else ()
+    if service.dispatcher is None:
+        service.dispatcher = DispatchDesk(store)
+    dispatcher = service.dispatcher
 
     @app.post(
         "/goals",
@@ -215,12 +266,14 @@ def create_app(service: ServiceState) -> FastAPI:
             str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
         ] = None,
     ):
-        """Accept a goal as a new mission; a repeated Idempotency-Key returns the first (200)."""
+        """Accept a goal as a new mission; a repeated Idempotency-Key returns the first (200). Without a
+        `robot` the fleet chooses (TaskAssigned: every candidate's cost and exclusion reason)."""
+        service.catalog.refresh()
         problems = service.catalog.goal_problems(goal)
         if problems:
             return _problems(problems)
         try:
-            accepted = accept_goal(store, goal, service.policy, idempotency_key)
+            accepted = accept_goal(store, goal, service.policy, idempotency_key, dispatcher)
         except MissionExists as exc:
             return _error(409, f"mission {_quoted(exc.args[0])} exists already")
         except IdempotencyConflict:
@@ -230,6 +283,7 @@ def create_app(service: ServiceState) -> FastAPI:
             "position": accepted.position,
             "created": accepted.created,
             "url": f"/missions/{accepted.mission_id}",
+            "robot": accepted.robot,
         }
         return JSONResponse(body, status_code=201 if accepted.created else 200, headers={"Location": body["url"]})
 
@@ -378,6 +432,198 @@ def create_app(service: ServiceState) -> FastAPI:
         if found is None:
             return _error(404, f"no robot {_quoted(robot)}")
         return found
+
+    @app.post(
+        "/robots/{robot}/service",
+        response_model=ServiceOut,
+        responses={
+            201: {"model": ServiceOut, "description": "The service change was recorded"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+        status_code=200,
+    )
+    def post_service(
+        robot: Annotated[str, Path(min_length=1, max_length=ROBOT_NAME_LENGTH)],
+        change: ServiceIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Take a robot out of service (its queued work is re-assigned; it gets none) or return it (201); a
+        return answers its `reboot` help requests. 409 when it is in that state already; a repeat with the
+        same Idempotency-Key returns the first (200)."""
+        service.catalog.refresh()
+        if robot not in service.catalog.robots:
+            return _error(404, f"no robot {_quoted(robot)}")
+        dispatcher.catch_up()
+        if idempotency_key is None and dispatcher.book.robot_in_service(robot) == change.in_service:
+            state = "in service" if change.in_service else "out of service"
+            return _error(409, f"robot {_quoted(robot)} is {state} already")
+        answers = ()
+        if change.in_service:
+            answers = open_reboot_requests(store.read_all(decode=False), robot, board.answered)
+        event = RobotServiceChanged(robot, change.in_service, change.operator, change.reason, answers)
+        recorded = change_service(store, event, idempotency_key)
+        if recorded.created:
+            for request_id in answers:
+                board.note_answered(request_id)
+        elif dispatcher.book.robot_in_service(robot) != change.in_service:
+            return _error(409, "this Idempotency-Key was used for a different service change")
+        body = {"robot": robot, "in_service": change.in_service, "position": recorded.position,
+                "created": recorded.created}  # fmt: skip
+        return JSONResponse(body, status_code=201 if recorded.created else 200)
+
+    @app.post(
+        "/missions/{mission_id}/orders",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def post_order(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        order: OrderIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Add an order to a running mission (OrderAdded; the planner merges it into the current plan).
+        409 once the mission has ended or when it has an order of that id already."""
+        service.catalog.refresh()
+        problems = service.catalog.order_problems(order)
+        if problems:
+            return _problems(problems)
+        records = store.read_stream(f"mission-{mission_id}", decode=False)
+        if not records:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        mine = None if idempotency_key is None else f"order:{mission_id}:{idempotency_key}"
+        view = fold_mission(mission_id, records)
+        retry = mine is not None and any(r.command_id == mine for r in records)
+        if any(o.get("order_id") == order.order_id for o in view.orders) and not retry:
+            return _error(409, f"mission {_quoted(mission_id)} has an order {_quoted(order.order_id)} already")
+        payload = MissionOrder.from_payload(order.model_dump()).payload()
+        try:
+            recorded = mission_command(store, mission_id, OrderAdded(mission_id, payload), "order", idempotency_key)
+        except MissionNotFound:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        except MissionStateConflict as exc:
+            return _error(409, str(exc))
+        except CommandReused:
+            return _error(409, "this Idempotency-Key was used for a different command")
+        body = {"mission_id": mission_id, "event_type": "OrderAdded", "position": recorded.position,
+                "created": recorded.created}  # fmt: skip
+        return JSONResponse(body, status_code=201 if recorded.created else 200)
+
+    def _command(mission_id: str, event, kind: str, idempotency_key: str | None, check=None):
+        """Record a mission command (see `mission_commands`); `check(view)` names a state that forbids it."""
+        records = store.read_stream(f"mission-{mission_id}", decode=False)
+        if not records:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        mine = None if idempotency_key is None else f"{kind}:{mission_id}:{idempotency_key}"
+        if check is not None and (mine is None or not any(r.command_id == mine for r in records)):
+            view = fold_mission(mission_id, records)
+            why = f"has ended ({view.state})" if view.state in ENDED else check(view)
+            if why:
+                return _error(409, f"mission {_quoted(mission_id)} {why}")
+        try:
+            recorded = mission_command(store, mission_id, event, kind, idempotency_key)
+        except MissionNotFound:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        except MissionStateConflict as exc:
+            return _error(409, str(exc))
+        except CommandReused:
+            return _error(409, "this Idempotency-Key was used for a different command")
+        body = {"mission_id": mission_id, "event_type": type(event).event_type, "position": recorded.position,
+                "created": recorded.created}  # fmt: skip
+        return JSONResponse(body, status_code=201 if recorded.created else 200)
+
+    @app.post(
+        "/missions/{mission_id}/cancel",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def post_cancel(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        cancel: CancelIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Cancel a mission (CancellationRequested): its open orders are dropped, what runs is halted, the robot
+        goes back to its dock, and it ends with MissionCancelled. 409 once it has ended or was cancelled."""
+        event = CancellationRequested(mission_id, cancel.operator, cancel.reason)
+        return _command(
+            mission_id, event, "cancel", idempotency_key, lambda v: "is cancelled already" if v.cancel_requested else ""
+        )
+
+    @app.patch(
+        "/missions/{mission_id}",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def patch_mission(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        patch: MissionPatchIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Change a mission's priority (for its open orders) or deadline (MissionUpdated). 422 when it changes
+        nothing; 409 once the mission has ended or is cancelled."""
+        if patch.priority is None and patch.deadline is None:
+            return _problems([FieldProblem(("body",), "give a priority or a deadline to change")])
+        event = MissionUpdated(mission_id, patch.priority, patch.deadline, patch.operator)
+        return _command(
+            mission_id, event, "update", idempotency_key, lambda v: "is cancelled" if v.cancel_requested else ""
+        )
+
+    @app.post(
+        "/missions/{mission_id}/plan",
+        status_code=201,
+        response_model=CommandOut,
+        responses={
+            200: {"model": CommandOut, "description": "A repeated Idempotency-Key: nothing was written"},
+            **errors(*guarded, 404, 409, 413, 422),
+        },
+    )
+    def post_plan(
+        mission_id: Annotated[str, Path(min_length=1, max_length=MISSION_ID_LENGTH)],
+        written: PlanIn,
+        idempotency_key: Annotated[
+            str | None, Header(min_length=1, max_length=IDEMPOTENCY_KEY_LENGTH, pattern=IDEMPOTENCY_KEY)
+        ] = None,
+    ):
+        """Give a mission a plan written by a person (PDDL plan text, Fig. 3): checked against the world and
+        the mission's open orders as the log has them now, then dispatched (PlanSubmitted) or refused with the
+        failing step (422). 409 once the mission has ended or is cancelled."""
+        records = store.read_stream(f"mission-{mission_id}", decode=False)
+        if not records:
+            return _error(404, f"no mission {_quoted(mission_id)}")
+        view = fold_mission(mission_id, records)
+        if view.state in ENDED or view.cancel_requested or not view.robot:
+            why = "has no robot yet" if not view.robot else "has ended or is cancelled"
+            return _error(409, f"mission {_quoted(mission_id)} {why}")
+        try:
+            world = written_plan_world(store, view)
+        except OrchestratorError as exc:
+            return _error(409, f"mission {_quoted(mission_id)}: its world cannot be planned: {exc}")
+        check = check_written_plan(written.plan, world, "plan")
+        if check.error is not None:
+            return _problems([FieldProblem(("body", "plan"), check.error)])
+        event = PlanSubmitted(mission_id, check.actions, written.plan, written.author)
+        return _command(
+            mission_id, event, "plan", idempotency_key, lambda v: "is cancelled" if v.cancel_requested else ""
+        )
 
     @app.get(
         "/healthz",

@@ -10,7 +10,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-MissionState = Literal["accepted", "running", "halted", "completed", "aborted"]
+MissionState = Literal["accepted", "running", "halted", "completed", "aborted", "cancelled"]
 
 
 class ErrorOut(BaseModel):
@@ -41,6 +41,28 @@ class GoalAcceptedOut(BaseModel):
     #: False when an Idempotency-Key repeated an earlier request (nothing was written).
     created: bool
     url: str
+    #: The robot that does it: the goal's, or the dispatcher's choice ("" while no robot can).
+    robot: str = ""
+
+
+class ServiceOut(BaseModel):
+    """A robot's service state as recorded (RobotServiceChanged)."""
+
+    robot: str
+    in_service: bool
+    #: Log position of the RobotServiceChanged event.
+    position: int
+    created: bool
+
+
+class CommandOut(BaseModel):
+    """A mission command recorded: its event type and log position."""
+
+    mission_id: str
+    event_type: str
+    position: int
+    #: False when an Idempotency-Key repeated an earlier request (nothing was written).
+    created: bool
 
 
 class OrderOut(BaseModel):
@@ -150,6 +172,8 @@ class MissionOut(BaseModel):
     recoveries: list[RecoveryOut]
     help_requests: list[HelpRequestOut]
     reason: str | None
+    #: Sim time the mission should be done by (PATCH /missions/{id}), None: none given.
+    deadline: float | None = None
     events: int
     first_position: int | None
     last_position: int | None

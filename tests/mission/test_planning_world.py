@@ -75,3 +75,15 @@ def test_a_move_a_robot_blocked_does_not_cut_the_destination_off():
     assert state.unreachable == {}
     learn_from(ctx, no_path)
     assert "workstation_2" in state.unreachable
+
+
+def test_a_return_to_service_makes_an_aborted_missions_robot_a_candidate_again():
+    from orchestrator.events import RobotServiceChanged, RobotStatusChanged
+
+    world = WorldModel.lab()
+    world.apply(RobotStatusChanged("idmind", "NonCandidateForMission", "no feasible plan"))
+    assert world.robot_status("idmind") == "NonCandidateForMission"
+    world.apply(RobotServiceChanged("idmind", True, "ana", "rebooted", ("m-h2",)))
+    assert world.robot_status("idmind") == "CandidateForMission"
+    world.apply(RobotServiceChanged("idmind", False, "ana", "wheel"))
+    assert world.robot_status("idmind") == "NonCandidateForMission"

@@ -20,10 +20,11 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.events import PolicyConfigured
+from orchestrator.events import PolicyConfigured, RobotServiceChanged
 from orchestrator.replay import verify
 from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.service.goals import GoalIn, accept_goal
+from orchestrator.service.mission_commands import change_service, open_reboot_requests
 from orchestrator.store import open_store
 from orchestrator.store.leases import LeaseTable
 from tests.service.conftest import wait_for
@@ -93,6 +94,18 @@ def running_mission(store) -> tuple[str, str] | None:
     return None
 
 
+def _return_to_service(store) -> bool:
+    """Answer every open reboot request by returning its robot to service; False (keep waiting)."""
+    records = store.read_all(decode=False)
+    answered = {r.payload.get("request_id") for r in records if r.event_type == "OperatorResponded"}
+    answered |= {a for r in records if r.event_type == "RobotServiceChanged" for a in r.payload.get("answers", ())}
+    for robot in ROBOTS:
+        answers = open_reboot_requests(records, robot, answered)
+        if answers:
+            change_service(store, RobotServiceChanged(robot, True, "floor", "rebooted", answers), f"{answers[-1]}")
+    return False
+
+
 def world_owner(store) -> str | None:
     held = [lease.holder for lease in LeaseTable(store).leases("world") if lease.name == "world"]
     return held[0] if held else None
@@ -121,7 +134,9 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
         workers[victim].send_signal(signal.SIGKILL)
         workers[victim].wait(10)
         killed.append(victim)
-        wait_for(lambda: _ended(store) == MISSIONS, timeout=900, interval=0.5)
+        # An aborted mission takes its robot out of service; the floor's operator returns it (the answer to
+        # its reboot request), as POST /robots/{id}/service does, so the robot's next orders run.
+        wait_for(lambda: _return_to_service(store) or _ended(store) == MISSIONS, timeout=900, interval=0.5)
     finally:
         for _name, process in workers.items():
             if process.poll() is None:
@@ -132,11 +147,6 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
     assert all(code == 0 for name, code in codes.items() if name not in killed), (codes, logs)
 
     records = store.read_all()
-    from orchestrator.logfile import export_lines
-
-    Path("/tmp/forty_dump.jsonl").write_text(
-        "".join(l if l.endswith("\n") else l + "\n" for l in export_lines(records))
-    )
     by_stream: dict[str, list] = {}
     for r in records:
         by_stream.setdefault(r.stream_id, []).append(r)
