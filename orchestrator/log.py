@@ -29,6 +29,10 @@ def configure_logging(level: str = "info", fmt: str = "auto") -> None:
         # Not cached: a module's logger follows a later configure_logging (a test, a CLI run).
         cache_logger_on_first_use=False,
     )
+    # SQLAlchemy's pool prints a traceback ("Exception during reset or similar") when it cannot roll
+    # back a connection the database dropped; it discards that connection, and the store reports the
+    # outage itself (StoreUnavailable, `store.retry` / `store.unavailable` lines).
+    logging.getLogger("sqlalchemy.pool").setLevel(logging.CRITICAL)
 
 
 class _Stderr:

@@ -19,6 +19,7 @@ import sqlalchemy as sa
 
 from orchestrator.errors import ConfigurationError
 from orchestrator.store.base import EventStore
+from orchestrator.store.faults import translate
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,6 +41,7 @@ class LiveTable:
         if not hasattr(inner, "engine"):
             raise ConfigurationError(f"{type(store).__name__} has no live_state table (a SQL event store has)")
         self._engine: sa.Engine = inner.engine
+        self._url = getattr(inner, "url_for_display", "the event store")
         self._put = sa.text(
             "INSERT INTO live_state (name, epoch, sim_time, payload, updated_at) "
             "VALUES (:name, :epoch, :sim_time, :payload, :updated_at) "
@@ -50,7 +52,7 @@ class LiveTable:
         self._get = sa.text("SELECT name, epoch, sim_time, payload, updated_at FROM live_state WHERE name = :name")
 
     def put(self, name: str, epoch: int, sim_time: float, payload: dict[str, Any]) -> None:
-        """Overwrite `name` (unless it holds a newer epoch)."""
+        """Overwrite `name` (unless it holds a newer epoch); StoreUnavailable while the database is away."""
         values = {
             "name": name,
             "epoch": int(epoch),
@@ -58,12 +60,19 @@ class LiveTable:
             "payload": orjson.dumps(payload).decode(),
             "updated_at": time.time(),  # for people reading the table; nothing decides on it
         }
-        with self._engine.begin() as conn:
-            conn.execute(self._put, values)
+        try:
+            with self._engine.begin() as conn:
+                conn.execute(self._put, values)
+        except Exception as exc:
+            raise translate(exc, self._url, f"write live state {name!r}") from exc
 
     def get(self, name: str) -> LiveValue | None:
-        with self._engine.connect() as conn:
-            row = conn.execute(self._get, {"name": name}).first()
+        """The newest value of `name`, or None; StoreUnavailable while the database is away."""
+        try:
+            with self._engine.connect() as conn:
+                row = conn.execute(self._get, {"name": name}).first()
+        except Exception as exc:
+            raise translate(exc, self._url, f"read live state {name!r}") from exc
         if row is None:
             return None
         return LiveValue(

@@ -17,6 +17,7 @@ import sqlalchemy as sa
 from orchestrator.errors import StoreUnavailable
 from orchestrator.store import NO_STREAM, Backoff, open_store, retry_unavailable
 from orchestrator.store.leases import LeaseTable
+from orchestrator.store.live import LiveTable
 from orchestrator.store.postgres import WRITE_LOCK_KEY
 from orchestrator.store.retry import RetryCounter
 from tests.store.contract import ping
@@ -85,6 +86,35 @@ def test_a_connection_lost_mid_append_is_unavailable_names_its_cause_and_is_neve
         for i in range(10):  # more appends than the pool holds: none gets the dead connection
             store.append("mission-a", [ping(3 + i)], 1 + i)
         assert store.last_position() == 11
+
+
+def test_live_state_read_cut_off_is_unavailable_and_the_next_read_reconnects(pg_url) -> None:
+    # The world's clock row is read by every worker each step: a dropped connection there is an outage to
+    # ride out (StoreUnavailable), not a worker's crash.
+    with open_store(pg_url) as store, _admin(pg_url) as admin:
+        live = LiveTable(store)
+        live.put("world", 1, 5.0, {"robots": {}})
+        admin.execute("BEGIN")
+        admin.execute("LOCK TABLE live_state IN ACCESS EXCLUSIVE MODE")  # the read will wait for it
+        outcome: list = []
+        reader = threading.Thread(target=lambda: outcome.append(_capture(lambda: live.get("world"))))
+        reader.start()
+        deadline = time.monotonic() + 20
+        waiting: list = []
+        while not waiting and time.monotonic() < deadline:
+            waiting = admin.execute(
+                "SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND wait_event_type = 'Lock' "
+                "AND pid <> pg_backend_pid()"
+            ).fetchall()
+            time.sleep(0.02)
+        assert waiting, "the read never waited on the table lock"
+        admin.execute("SELECT pg_terminate_backend(%s)", waiting[0])
+        reader.join(20)
+        admin.execute("COMMIT")
+        (error,) = outcome
+        assert isinstance(error, StoreUnavailable), error
+        assert "read live state 'world'" in str(error)
+        assert live.get("world").sim_time == 5.0
 
 
 def _capture(fn):
