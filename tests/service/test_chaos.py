@@ -15,6 +15,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -104,7 +105,7 @@ def _env(scenario: Path) -> dict[str, str]:
         AMRORCH_FLEET_SOURCE=f"sim:{scenario}",
         AMRORCH_FLEET_PACE="20",
         AMRORCH_LOG_FORMAT="json",
-        AMRORCH_LOG_LEVEL="warning",
+        AMRORCH_LOG_LEVEL="info",  # store.retry lines are counted
     )
 
 
@@ -124,8 +125,8 @@ def _ended(url: str) -> int | None:
 @pytest.mark.slow
 @pytest.mark.skipif(os.geteuid() != 0, reason="runs its own PostgreSQL server as the postgres user (CI is root)")
 def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
-    root = tmp_path / "chaos"
-    root.mkdir()
+    # Not under tmp_path: pytest's base directory is root's own (mode 700), the server runs as postgres.
+    root = Path(tempfile.mkdtemp(prefix="amrorch-chaos-"))
     shutil.chown(root, "postgres", "postgres")
     cluster = Cluster(root)
     cluster.start()
@@ -198,14 +199,30 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
             assert shown == expected
             reports = verify(store, records=records)
         assert len(reports) == MISSIONS and all(r.identical for r in reports), [r.describe() for r in reports]
+        print(_figures(injected, records, logs))
     finally:
         for process in processes.values():
             if process.poll() is None:
                 process.send_signal(signal.SIGTERM)
         codes = {name: process.wait(60) for name, process in processes.items()}
         cluster.stop("fast")
+        shutil.rmtree(root, ignore_errors=True)
     assert all(code == 0 for code in codes.values()), (codes, _tails(logs))
 
 
 def _tails(logs: Path) -> str:
     return "\n".join(f"== {f.name}\n{f.read_text()[-2000:]}" for f in sorted(logs.glob("*.log")))
+
+
+def _figures(injected: list[tuple[str, int]], records: list, logs: Path) -> str:
+    """One line for the note: faults, backends terminated, missions completed, retries, longest stall."""
+    text = "".join(f.read_text() for f in logs.glob("*.log"))
+    retries = text.count('"event": "store.retry"') + text.count('"event": "store.unavailable"')
+    mission_times = sorted(r.recorded_at for r in records if r.stream_id.startswith("mission-"))
+    stall = max((b - a for a, b in zip(mission_times, mission_times[1:], strict=False)), default=0.0)
+    completed = sum(1 for r in records if r.event_type == "MissionCompleted")
+    return (
+        f"chaos: {len(injected)} faults ({sum(1 for f, _ in injected if f == 'terminate')} terminations killing "
+        f"{sum(n for _, n in injected)} backends, 2 restarts), {completed}/{MISSIONS} missions completed, "
+        f"{retries} store retries logged, longest gap between mission events {stall:.1f} s"
+    )
