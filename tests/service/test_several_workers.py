@@ -1,5 +1,5 @@
 """Three `amrorch worker` processes on one PostgreSQL log, one world: the world's owner and another
-worker are killed -9 mid-shift.
+worker are killed -9 mid-shift, and two replacements are started as a supervisor would.
 
 Ten robots of the lab fleet share one simulation; forty orders keep them busy at the
 same time. Afterwards every order ended delivered (or aborted with its reason);
@@ -134,6 +134,10 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
         workers[victim].send_signal(signal.SIGKILL)
         workers[victim].wait(10)
         killed.append(victim)
+        # The supervisor (systemd's Restart=, `serve --workers`) starts replacements: with one worker left at
+        # its capacity the robots of missions nobody may drive would stand where they stopped, in the way.
+        for name in ("w4", "w5"):
+            workers[name] = start_worker(pg_url, name, tmp_path, scenario)
         # An aborted mission takes its robot out of service; the floor's operator returns it (the answer to
         # its reboot request), as POST /robots/{id}/service does, so the robot's next orders run.
         wait_for(lambda: _return_to_service(store) or _ended(store) == MISSIONS, timeout=900, interval=0.5)
@@ -183,7 +187,8 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
     assert world_epochs[0] == (1, killed[0]) and any(w != killed[0] for _, w in world_epochs[1:])
     worlds = [r.event for r in by_stream["simulation"] if r.event_type == "WorldStarted"]
     assert worlds[0].restored_from is None and all(w.restored_from is not None for w in worlds[1:])
-    assert {e.worker_id for e in taken if e.lease.startswith("mission:")} == set(workers)
+    drove = {e.worker_id for e in taken if e.lease.startswith("mission:")}
+    assert {f"w{i}" for i in range(1, WORKERS + 1)} <= drove and drove & {"w4", "w5"}
 
     # One holder at a time: along each mission's events (and the world's) the lease epoch never goes back.
     for i in range(MISSIONS):
