@@ -126,10 +126,14 @@ def test_a_payload_field_the_file_lacks_takes_its_default(tmp_path, sqlite_url):
 
 def test_a_command_id_used_twice_is_refused(tmp_path, sqlite_url):
     lines = golden_lines(GOLDEN)
-    lines = _mutate(lines, 9, lambda o: o["metadata"].update(command_id="c1"))
-    lines = _mutate(lines, 11, lambda o: o["metadata"].update(command_id="c1"))
+    # Two appends of one event each (a tick's events share their append's command_id).
+    ids = [json.loads(text)["metadata"].get("command_id") for text in lines]
+    first, second = [n for n, cid in enumerate(ids, start=1) if cid and ids.count(cid) == 1 and n > 1][:2]
+    lines = _mutate(lines, first, lambda o: o["metadata"].update(command_id="c1"))
+    lines = _mutate(lines, second, lambda o: o["metadata"].update(command_id="c1"))
     result = runner.invoke(app, ["events", "import", str(_write(tmp_path, lines)), "--db", sqlite_url])
-    assert result.exit_code == 2 and ":11: command_id 'c1' was used for another append (line 9)" in result.output
+    assert result.exit_code == 2, result.output
+    assert f":{second}: command_id 'c1' was used for another append (line {first})" in result.output
 
 
 def test_import_after_db_upgrade_skips_the_lab_world_it_already_holds(sqlite_url):
