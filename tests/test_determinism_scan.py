@@ -73,7 +73,7 @@ SHELL = {
     "orchestrator/service/openapi.py": "the OpenAPI document, enums of the world model's names",
     "orchestrator/service/console.py": "serves the console's static pages and the routes only screens need",
     "orchestrator/service/world_map.py": "reads the scenario's map image for screens",
-    "orchestrator/service/fleet_views.py": "live poses for screens (5 Hz frames on the event stream), no history",
+    "orchestrator/service/fleet_views.py": "live poses for screens (10 Hz frames on the event stream), no history",
     "orchestrator/adapters/vda5050/commands.py": "the `sim agv` command: signals, the wall-clock loop",
     "orchestrator/adapters/vda5050/mqtt.py": "the MQTT client: sockets and paho's network thread",
     "orchestrator/adapters/vda5050/vehicles.py": "simulated robots behind MQTT, paced against the wall clock; VDA 5050 timestamps",

@@ -21,8 +21,8 @@ from orchestrator.store import EventStore, RecordedEvent
 from orchestrator.store.leases import LeaseTable
 from orchestrator.store.live import LiveTable
 
-#: Wall seconds between pose frames on the event stream (5 Hz).
-POSE_PERIOD = 0.2
+#: Wall seconds between pose frames on the event stream (10 Hz).
+POSE_PERIOD = 0.1
 
 
 class FleetViews:
