@@ -229,3 +229,47 @@ def test_history_runs_an_example_query_into_a_table_and_downloads_it(running, br
     page.fill("#sparql", "SELECT nonsense")
     page.get_by_role("button", name="Run query").click()
     expect(page.locator("main .error")).to_contain_text("400")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("running", [{"fleet.source": "sim:lab", "fleet.pace": 5.0}], indirect=True)
+def test_mission_commands_and_a_robots_service_from_the_console(running, browser):
+    """Priority, a new order (and a refused one), cancel, on the mission page; out of service and back on the map."""
+    assert running.client.post("/goals", json={**GOAL, "mission_id": "ctl"}).status_code == 201
+    page = _page(browser, running.url)
+    page.goto("/#/mission/ctl")
+    controls = page.locator("#mission-controls")
+    expect(controls.locator("#priority-form")).to_be_visible()
+
+    controls.locator('select[name="priority"]').select_option("HighPriority")
+    controls.get_by_role("button", name="Set priority").click()
+    expect(page.locator("main table").first).to_contain_text("HighPriority")
+    assert running.client.get("/missions/ctl").json()["orders"][0]["priority"] == "HighPriority"
+
+    form = controls.locator("#order-form")
+    form.locator('[name="order_id"]').fill("o1")  # the mission has an o1: the server's 409 is shown
+    form.get_by_role("button", name="Add order").click()
+    expect(page.locator("#mission-command-error")).to_contain_text("o1")
+    form = page.locator("#order-form")
+    form.locator('[name="order_id"]').fill("o2")
+    form.locator('[name="destination"]').select_option("workstation_2")
+    form.get_by_role("button", name="Add order").click()
+    expect(page.locator("main table").first).to_contain_text("o2")
+    orders = running.client.get("/missions/ctl").json()["orders"]
+    assert [(o["order_id"], o["destination"]) for o in orders] == [("o1", "workstation_1"), ("o2", "workstation_2")]
+
+    page.get_by_role("button", name="Cancel mission…").click()
+    page.locator('#cancel-form [name="reason"]').fill("shift over")
+    page.get_by_role("button", name="Confirm cancel").click()
+    expect(page.locator("#mission-state-badge")).to_have_text("cancelled", timeout=120_000)
+    expect(page.locator("#mission-controls")).to_contain_text("No commands")
+
+    page.goto("/#/map")
+    page.locator('[data-robot="idmind"]').click()
+    panel = page.locator(".robot-panel")
+    panel.get_by_role("button", name="Take out of service").click()
+    expect(panel).to_contain_text("no (NonCandidateForMission)")
+    assert running.client.get("/robots/idmind").json()["in_service"] is False
+    panel.get_by_role("button", name="Return to service").click()
+    expect(panel.get_by_role("button", name="Take out of service")).to_be_visible()
+    assert running.client.get("/robots/idmind").json()["in_service"] is True

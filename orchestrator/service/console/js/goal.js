@@ -31,7 +31,7 @@ export async function goalPage(main) {
   const general = h("p", { class: "error", role: "alert" });
   const result = h("p");
   const form = h("form", { id: "goal-form", novalidate: true },
-    h("label", {}, "Robot", h("select", { name: "robot" }, options(cat.robots)), slot("robot")),
+    h("label", {}, "Robot", h("select", { name: "robot" }, options([{ value: "", label: "any robot (the fleet chooses)" }, ...cat.robots], cat.robots[0])), slot("robot")),
     h("label", {}, "Mission id (optional)", h("input", { name: "mission_id", placeholder: "generated" }), slot("mission_id")),
     orders, slot("orders"),
     h("p", {}, h("button", { type: "button", onclick: () => orders.append(row(orders.children.length)) }, "Add an order"), " ",
@@ -42,7 +42,8 @@ export async function goalPage(main) {
     problems.forEach((el) => (el.textContent = ""));
     general.textContent = result.textContent = "";
     const data = new FormData(form);
-    const body = { robot: data.get("robot"), orders: [] };
+    const body = { orders: [] };
+    if (data.get("robot")) body.robot = data.get("robot");
     if (data.get("mission_id")) body.mission_id = data.get("mission_id");
     for (let i = 0; i < orders.children.length; i++) {
       const o = { order_id: data.get(`orders.${i}.order_id`), component_type: data.get(`orders.${i}.component_type`), destination: data.get(`orders.${i}.destination`),

@@ -2,6 +2,7 @@
 // path, live from the event stream's pose frames; a click on a robot opens its panel.
 import { api } from "./api.js";
 import { bus } from "./live.js";
+import { serviceButton } from "./controls.js";
 import { fmt, h, svg } from "./dom.js";
 
 export async function mapPage(main) {
@@ -70,6 +71,7 @@ export async function mapPage(main) {
       h("dt", {}, "Mission"), h("dd", {}, r.mission ? h("a", { href: `#/mission/${encodeURIComponent(r.mission)}` }, r.mission) : "–"),
       h("dt", {}, "In service"), h("dd", {}, r.in_service ? "yes" : `no (${r.status})`),
       h("dt", {}, "Pose"), h("dd", {}, r.pose ? `${fmt(r.pose.x, 2)}, ${fmt(r.pose.y, 2)} m, ${fmt(((r.pose.theta || 0) * 180) / Math.PI, 0)}°` : "–")),
+      serviceButton(r, () => showPanel(name)),
       h("button", { onclick: () => { panel.hidden = true; selected = null; } }, "Close"));
   }
   for (const r of await api("/robots")) place(r.robot, { ...r.pose, action: r.action });

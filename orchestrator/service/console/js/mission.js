@@ -3,6 +3,7 @@
 import { api } from "./api.js";
 import { bus, debounce } from "./live.js";
 import { fmt, h, table } from "./dom.js";
+import { missionControls } from "./controls.js";
 import { drawTree } from "./tree.js";
 
 function section(title, ...content) {
@@ -45,16 +46,24 @@ function failureView(f) {
 
 export async function missionPage(main, id) {
   const title = h("h1", {}, `Mission ${id}`);
-  const parts = { head: h("div"), orders: h("div"), plan: h("div"), tree: h("div", { class: "scroll tree" }), failures: h("div"), help: h("div"), timeline: h("div") };
-  main.append(title, parts.head,
+  const parts = { head: h("div"), controls: h("div"), orders: h("div"), plan: h("div"), tree: h("div", { class: "scroll tree" }), failures: h("div"), help: h("div"), timeline: h("div") };
+  main.append(title, parts.head, section("Commands", parts.controls),
     h("div", { class: "grid2" }, section("Goal and orders", parts.orders), section("Plan", parts.plan)),
     section("Behavior tree", h("p", { class: "legend" }, ["SUCCESS", "RUNNING", "FAILURE", "IDLE"].map((s) => h("span", { class: `chip s-${s.toLowerCase()}` }, s))), parts.tree),
     section("Failures and recovery", parts.failures), section("Help requests", parts.help), section("Timeline", parts.timeline));
 
+  const catalog = await api("/world/catalog");
   const load = async () => {
     const [view, events, timeline] = await Promise.all([
       api(`/missions/${encodeURIComponent(id)}`), api(`/missions/${encodeURIComponent(id)}/events`), api(`/missions/${encodeURIComponent(id)}/timeline`),
     ]);
+    const ended = ["completed", "aborted", "cancelled"].includes(view.state);
+    // The commands are redrawn when the mission ends or their choices change, not on every event (a form being filled stays).
+    const key = `${view.state === "halted" ? "running" : ended ? view.state : "open"}|${view.orders.map((o) => `${o.order_id}:${o.priority}`).join(",")}|${view.delivered.join(",")}`;
+    if (parts.controls.dataset.key !== key) {
+      parts.controls.dataset.key = key;
+      parts.controls.replaceChildren(missionControls(view, catalog, load));
+    }
     parts.head.replaceChildren(h("p", {}, h("span", { class: `state ${view.state}`, id: "mission-state-badge" }, view.state), ` robot ${view.robot} · ${view.events} events · ${fmt(view.sim_duration)} sim s`, view.reason ? h("span", { class: "error" }, ` · ${view.reason}`) : ""));
     parts.orders.replaceChildren(table([
       { label: "Order", key: "order_id" }, { label: "Component", cell: (o) => o.component || "any" }, { label: "Type", key: "component_type" },
