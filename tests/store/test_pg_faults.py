@@ -59,24 +59,13 @@ def test_a_connection_lost_mid_append_is_unavailable_names_its_cause_and_is_neve
         invalidated = _invalidations(store)
         store.append("mission-a", [ping(1)], NO_STREAM)
         admin.execute("SELECT pg_advisory_lock(%s)", (WRITE_LOCK_KEY,))  # the append will wait for it
-        outcome: list[BaseException | list[int]] = []
-        appender = threading.Thread(
-            target=lambda: outcome.append(_capture(lambda: store.append("mission-a", [ping(2)], 1)))
+        error = _cut_off_while_waiting(
+            admin,
+            lambda: store.append("mission-a", [ping(2)], 1),
+            "wait_event_type = 'Lock' AND wait_event = 'advisory'",
+            "the append",
         )
-        appender.start()
-        deadline = time.monotonic() + 20
-        waiting: list[tuple[int]] = []
-        while not waiting and time.monotonic() < deadline:
-            waiting = admin.execute(
-                "SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND wait_event_type = 'Lock' "
-                "AND wait_event = 'advisory'"
-            ).fetchall()
-            time.sleep(0.02)
-        assert waiting, "the append never waited on the write lock"
-        admin.execute("SELECT pg_terminate_backend(%s)", waiting[0])
-        appender.join(20)
         admin.execute("SELECT pg_advisory_unlock(%s)", (WRITE_LOCK_KEY,))
-        (error,) = outcome
         assert isinstance(error, StoreUnavailable)
         assert isinstance(error.original, psycopg.OperationalError)  # the append's error, not the rollback's
         assert "terminating connection due to administrator command" in str(error)
@@ -96,25 +85,32 @@ def test_live_state_read_cut_off_is_unavailable_and_the_next_read_reconnects(pg_
         live.put("world", 1, 5.0, {"robots": {}})
         admin.execute("BEGIN")
         admin.execute("LOCK TABLE live_state IN ACCESS EXCLUSIVE MODE")  # the read will wait for it
-        outcome: list = []
-        reader = threading.Thread(target=lambda: outcome.append(_capture(lambda: live.get("world"))))
-        reader.start()
-        deadline = time.monotonic() + 20
-        waiting: list = []
-        while not waiting and time.monotonic() < deadline:
-            waiting = admin.execute(
-                "SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND wait_event_type = 'Lock' "
-                "AND pid <> pg_backend_pid()"
-            ).fetchall()
-            time.sleep(0.02)
-        assert waiting, "the read never waited on the table lock"
-        admin.execute("SELECT pg_terminate_backend(%s)", waiting[0])
-        reader.join(20)
+        error = _cut_off_while_waiting(admin, lambda: live.get("world"), "wait_event_type = 'Lock'", "the read")
         admin.execute("COMMIT")
-        (error,) = outcome
         assert isinstance(error, StoreUnavailable), error
         assert "read live state 'world'" in str(error)
         assert live.get("world").sim_time == 5.0
+
+
+def _cut_off_while_waiting(admin: psycopg.Connection, call, waiting_on: str, what: str):
+    """Run `call` in a thread, terminate its backend once pg_stat_activity shows it waiting
+    (`waiting_on`: a condition on that view), and return what it returned or raised."""
+    outcome: list = []
+    worker = threading.Thread(target=lambda: outcome.append(_capture(call)))
+    worker.start()
+    deadline = time.monotonic() + 20
+    waiting: list = []
+    while not waiting and time.monotonic() < deadline:
+        waiting = admin.execute(
+            f"SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND pid <> pg_backend_pid() "
+            f"AND {waiting_on}"
+        ).fetchall()
+        time.sleep(0.02)
+    assert waiting, f"{what} never waited"
+    admin.execute("SELECT pg_terminate_backend(%s)", waiting[0])
+    worker.join(20)
+    (result,) = outcome
+    return result
 
 
 def _capture(fn):
@@ -187,20 +183,7 @@ def test_open_store_losing_its_connection_while_migrating_is_one_line(pg_url) ->
 
     with _admin(pg_url) as admin:
         admin.execute("SELECT pg_advisory_lock(%s)", (_MIGRATION_LOCK_KEY,))  # another worker migrating
-        outcome: list = []
-        opener = threading.Thread(target=lambda: outcome.append(_capture(lambda: open_store(pg_url))))
-        opener.start()
-        deadline = time.monotonic() + 20
-        waiting: list = []
-        while not waiting and time.monotonic() < deadline:
-            waiting = admin.execute(
-                "SELECT pid FROM pg_stat_activity WHERE datname = current_database() AND wait_event = 'advisory'"
-            ).fetchall()
-            time.sleep(0.02)
-        assert waiting, "open_store never waited for the migration lock"
-        admin.execute("SELECT pg_terminate_backend(%s)", waiting[0])
-        opener.join(20)
-        (error,) = outcome
+        error = _cut_off_while_waiting(admin, lambda: open_store(pg_url), "wait_event = 'advisory'", "open_store")
     assert isinstance(error, StoreUnavailable), error
     shown = sa.make_url(pg_url).render_as_string(hide_password=True)
     assert str(error).startswith(f"lost the connection to {shown} while upgrading its schema: terminating connection")
