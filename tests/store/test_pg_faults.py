@@ -137,8 +137,12 @@ def test_retried_appends_with_command_ids_write_once_while_backends_are_terminat
 
         thread = threading.Thread(target=killer)
         thread.start()
+        written = 0
         try:
-            for n in range(batches):
+            # At least `batches`, and on until the killer has hit a few backends and an append was
+            # retried (a fast machine writes 150 batches before the killer has woken five times).
+            while written < batches or ((sum(kills) <= 5 or counter.total == 0) and written < 40 * batches):
+                n = written
                 items = [
                     (f"mission-m{n % 5}", -1, [ping(n * 10 + i) for i in range(size)]),
                     ("robot-r1", -1, [ping(n * 10 + 9)]),
@@ -149,6 +153,7 @@ def test_retried_appends_with_command_ids_write_once_while_backends_are_terminat
                     backoff=Backoff(attempts=30, initial=0.01, maximum=0.2),
                     counter=counter,
                 )
+                written += 1
         finally:
             done.set()
             thread.join(30)
@@ -159,7 +164,7 @@ def test_retried_appends_with_command_ids_write_once_while_backends_are_terminat
         by_command: dict[str, int] = {}
         for r in records:
             by_command[r.command_id] = by_command.get(r.command_id, 0) + 1
-        assert by_command == {f"tick-{n}": size + 1 for n in range(batches)}
+        assert by_command == {f"tick-{n}": size + 1 for n in range(written)}
         for stream in store.stream_ids():
             versions = [r.stream_version for r in store.read_stream(stream, decode=False)]
             assert versions == list(range(1, len(versions) + 1))
