@@ -138,6 +138,7 @@ class WorldHost:
         self.resumed = False
         self._snapshot_at = fleet.now
         self._unwritten: list[tuple[str, Event, float, int | None]] = []
+        self._pending: list[tuple[int, ActionStarted]] = []  # commands a take-over found not taken up
         self._commits = 0  # this host's writes, for their command ids
         self._host_id = f"world:{position}"
         self._scenario_source = fleet.scenario.name  # what a snapshot says loads the scenario again
@@ -227,6 +228,12 @@ class WorldHost:
         event = WorldStarted(point.scenario, point.seed, float(pace), numeric_stack(), host, origin.position)
         world._host_id = f"world:{world.position}"
         world._commit([(SIMULATION_STREAM, event)], fleet.now)
+        taken_up: list = []
+        for position, command in world._pending:
+            world._start(command, position, taken_up)
+        world._pending = []
+        if taken_up:
+            world._commit_timed(taken_up)
         world._publish()
         return world
 
@@ -234,11 +241,14 @@ class WorldHost:
         """Re-run the simulation through the log's commands after position `after` (see `resume`), writing
         nothing; what the world recorded before `applied_from` (its snapshot) is in the restored state."""
         commands: dict[str, tuple[ActionStarted, int]] = {}
+        answered: set[str] = set()  # commands the world took up or refused, or the mission ended
         last_time = self.fleet.now
         for r in records:
             if r.position <= after:
                 continue
             event = r.event
+            if isinstance(event, ActionAccepted | ActionEnded | ActionFinished) and event.action_id:
+                answered.add(event.action_id)
             if isinstance(event, ActionStarted) and event.action_id:
                 commands[event.action_id] = (event, r.position)
             elif r.position <= applied_from:
@@ -260,6 +270,12 @@ class WorldHost:
             self.position = r.position
         self.fleet.run_until(max(self.fleet.now, last_time))
         self._observe([])  # what the re-run reported is in the log already
+        # Commands the last owner never took up (it stopped between the mission's write and its next
+        # step) are this owner's to take up, once it has recorded itself.
+        self._pending = sorted(
+            ((position, command) for action_id, (command, position) in commands.items() if action_id not in answered),
+            key=lambda pending: pending[0],
+        )
 
     @property
     def now(self) -> float:

@@ -112,3 +112,33 @@ def test_a_new_owner_restores_the_latest_snapshot_and_reads_only_the_log_after_i
     assert taken.event.restored_from == before[-1].position and taken.event.seed == origin.event.seed
     state = before[-1].event.state
     assert state["encoding"] == "zlib+base64" and len(state["data"]) < state["bytes"]
+
+
+def _not_taken_up(store) -> list[str]:
+    records = store.read_all(decode=False)
+    answered = {r.payload["action_id"] for r in records if r.event_type in ("ActionAccepted", "ActionEnded")}
+    return [
+        r.payload["action_id"]
+        for r in records
+        if r.event_type == "ActionStarted" and r.payload["action_id"] not in answered
+    ]
+
+
+def test_a_command_the_last_owner_never_took_up_is_taken_up_by_the_next(tmp_path):
+    # The owner stopped between a mission's command and its own next step: the new owner takes it up
+    # (before, it read past it, and the robot stood still until the mission's sim time ran out).
+    case = case_4_1()
+    with open_store(f"sqlite:///{tmp_path / 'cut.db'}") as store:
+        ensure_world_loaded(store)
+        scenario = load_scenario(case.scenario)
+        world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=case.scenario)
+        loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=Script(case.inputs, case.responders))
+        loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+        loop.run(until=lambda: bool(_not_taken_up(store)) or not loop.drivers)
+        (command,) = _not_taken_up(store)
+        WorldHost.resume(store, scenario, pace=0.0, source=case.scenario)
+        assert _not_taken_up(store) == []
+        records = store.read_all(decode=False)
+        accepted = [r for r in records if r.event_type == "ActionAccepted" and r.payload["action_id"] == command]
+        taken = [r for r in records if r.event_type == "WorldStarted"][-1]
+        assert len(accepted) == 1 and accepted[0].position > taken.position
