@@ -44,7 +44,7 @@ from orchestrator.service.goals import WorldCatalog
 from orchestrator.service.metrics import TimedStore, append_histogram, follow_log, register_service_metrics
 from orchestrator.service.projector import ProjectorRole
 from orchestrator.service.views import MissionBoard
-from orchestrator.store import EventStore, open_store
+from orchestrator.store import EventStore, open_store, retry_unavailable
 
 log = get_logger("service.server")
 
@@ -103,9 +103,10 @@ def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
     check_scenario(config.fleet.scenario)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    store = open_store(config.database.url)
+    world = world_for_scenario(config.fleet.scenario)
+    store = retry_unavailable(lambda: open_store(config.database.url), what="open the event store", stop=stop)
     try:
-        ensure_world_loaded(store, world=world_for_scenario(config.fleet.scenario))
+        retry_unavailable(lambda: ensure_world_loaded(store, world=world), what="load the world", stop=stop)
         build_worker(store, config, worker_id).run(stop)
     finally:
         store.close()
@@ -196,9 +197,12 @@ class Daemon:
         self.config = config.check()
         self.stop = threading.Event()
         self.registry = CollectorRegistry()
-        self.store = TimedStore(open_store(config.database.url), append_histogram(self.registry))
+        # Start-up rides out an outage as the running daemon does (a connection lost here is no reason to exit).
         check_scenario(config.fleet.scenario)
-        ensure_world_loaded(self.store, world=world_for_scenario(config.fleet.scenario))
+        world = world_for_scenario(config.fleet.scenario)
+        opened = retry_unavailable(lambda: open_store(config.database.url), what="open the event store")
+        self.store = TimedStore(opened, append_histogram(self.registry))
+        retry_unavailable(lambda: ensure_world_loaded(self.store, world=world), what="load the world")
         self.board = MissionBoard()
         self.live = LiveFleet()
         self.worker = None
@@ -231,7 +235,7 @@ class Daemon:
         self.state = ServiceState(
             store=self.store,
             board=self.board,
-            catalog=WorldCatalog.following(self.store),
+            catalog=retry_unavailable(lambda: WorldCatalog.following(self.store), what="read the world's catalogue"),
             policy=config.policy.event(),
             registry=self.registry,
             stop=self.stop,

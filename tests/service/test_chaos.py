@@ -39,6 +39,7 @@ PG_BIN = (
     / "bin"
 )
 MISSIONS = 30
+END_TYPES = ("MissionCompleted", "MissionAborted")
 ROBOTS = fleet_names(3)
 SEED = 5050
 
@@ -186,7 +187,12 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
                 for s, items in by_stream.items()
                 if s.startswith("mission-")
             }
-            assert all(kinds == ["MissionCompleted"] for kinds in ends.values()), (ends, _tails(logs))
+            odd = {
+                s: [(r.event_type, r.payload.get("reason")) for r in by_stream[s] if r.event_type in END_TYPES]
+                for s, kinds in ends.items()
+                if kinds != ["MissionCompleted"]
+            }
+            assert not odd, (odd, _tails(logs))
             expected = {
                 s.removeprefix("mission-"): fold_mission(s.removeprefix("mission-"), items).state
                 for s, items in by_stream.items()

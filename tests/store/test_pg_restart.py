@@ -9,8 +9,10 @@ from __future__ import annotations
 import glob
 import os
 import shutil
+import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -133,3 +135,31 @@ def test_open_store_while_the_server_is_down_is_one_line(cluster) -> None:
         open_store(cluster.url)
     assert str(caught.value).startswith(f"cannot connect to postgresql+psycopg://postgres@127.0.0.1:{cluster.port}/")
     assert "\n" not in str(caught.value)
+
+
+@pytest.mark.slow
+def test_a_worker_started_while_the_server_is_down_comes_up_once_it_is_back(cluster, tmp_path) -> None:
+    cluster.stop("fast")
+    log = tmp_path / "w1.log"
+    env = dict(os.environ, AMRORCH_FLEET_SOURCE="sim:lab", AMRORCH_LOG_FORMAT="json", AMRORCH_LOG_LEVEL="info")
+    with open(log, "wb") as out:
+        worker = subprocess.Popen(
+            [str(Path(sys.executable).parent / "amrorch"), "worker", "--db", cluster.url, "--id", "w1"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=out,
+        )
+    try:
+        time.sleep(3.0)
+        assert worker.poll() is None, log.read_text()  # it waits for the database, it does not exit
+        cluster.start()
+        deadline = time.monotonic() + 60
+        while '"worker.started"' not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert '"worker.started"' in log.read_text(), log.read_text()
+    finally:
+        worker.send_signal(signal.SIGTERM)
+        code = worker.wait(60)
+    text = log.read_text()
+    assert code == 0, text
+    assert '"store.retry"' in text and "open the event store" in text
