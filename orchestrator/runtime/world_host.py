@@ -138,7 +138,6 @@ class WorldHost:
         self.resumed = False
         self._snapshot_at = fleet.now
         self._unwritten: list[tuple[str, Event, float, int | None]] = []
-        self._pending: list[tuple[int, ActionStarted]] = []  # commands a take-over found not taken up
         self._commits = 0  # this host's writes, for their command ids
         self._host_id = f"world:{position}"
         self._scenario_source = fleet.scenario.name  # what a snapshot says loads the scenario again
@@ -223,23 +222,26 @@ class WorldHost:
             after = snapshot.through
         world.resumed = True
         world._scenario_source, world._seed = point.scenario, point.seed
-        world._replay(store.read_all(after + 1), after, applied_from=origin.position)
+        pending = world._replay(store.read_all(after + 1), after, applied_from=origin.position)
         world._snapshot_at = origin.sim_time or 0.0
         event = WorldStarted(point.scenario, point.seed, float(pace), numeric_stack(), host, origin.position)
         world._host_id = f"world:{world.position}"
         world._commit([(SIMULATION_STREAM, event)], fleet.now)
-        taken_up: list = []
-        for position, command in world._pending:
+        taken_up: list = []  # commands the last owner never took up: this owner's, once it has recorded itself
+        for position, command in pending:
             world._start(command, position, taken_up)
-        world._pending = []
         if taken_up:
             world._commit_timed(taken_up)
         world._publish()
         return world
 
-    def _replay(self, records: Sequence[RecordedEvent], after: int, *, applied_from: int) -> None:
+    def _replay(
+        self, records: Sequence[RecordedEvent], after: int, *, applied_from: int
+    ) -> list[tuple[int, ActionStarted]]:
         """Re-run the simulation through the log's commands after position `after` (see `resume`), writing
-        nothing; what the world recorded before `applied_from` (its snapshot) is in the restored state."""
+        nothing; what the world recorded before `applied_from` (its snapshot) is in the restored state.
+        Returns the commands nobody took up yet (the last owner stopped between a mission's write and its
+        next step), with their positions, in log order."""
         commands: dict[str, tuple[ActionStarted, int]] = {}
         answered: set[str] = set()  # commands the world took up or refused, or the mission ended
         last_time = self.fleet.now
@@ -270,9 +272,7 @@ class WorldHost:
             self.position = r.position
         self.fleet.run_until(max(self.fleet.now, last_time))
         self._observe([])  # what the re-run reported is in the log already
-        # Commands the last owner never took up (it stopped between the mission's write and its next
-        # step) are this owner's to take up, once it has recorded itself.
-        self._pending = sorted(
+        return sorted(
             ((position, command) for action_id, (command, position) in commands.items() if action_id not in answered),
             key=lambda pending: pending[0],
         )

@@ -2,7 +2,7 @@
 // (POST /missions/{id}/cancel, POST /missions/{id}/orders, PATCH /missions/{id}), and a robot's
 // service state (POST /robots/{id}/service). The server's refusals (409, 422) are shown where asked.
 import { api } from "./api.js";
-import { h, toast } from "./dom.js";
+import { h, options, toast } from "./dom.js";
 
 const ENDED = new Set(["completed", "aborted", "cancelled"]);
 const PRIORITIES = ["LowPriority", "HighPriority"];
@@ -30,8 +30,6 @@ async function command(what, call, message, done) {
   }
 }
 
-const choices = (values, selected) => values.map((o) => h("option", { value: o.value, selected: o.value === selected }, o.label));
-
 /** The controls of mission `view` (nothing but a line once it has ended); `reload` redraws its page. */
 export function missionControls(view, catalog, reload) {
   if (ENDED.has(view.state)) return h("p", { class: "muted", id: "mission-controls" }, `No commands: the mission has ended (${view.state}).`);
@@ -40,7 +38,7 @@ export function missionControls(view, catalog, reload) {
   const open = view.orders.filter((o) => !view.delivered.includes(o.order_id));
   const current = open.some((o) => o.priority === "HighPriority") ? "HighPriority" : "LowPriority";
 
-  const priority = h("select", { name: "priority", "aria-label": "priority" }, choices(PRIORITIES.map((p) => ({ value: p, label: p })), current));
+  const priority = h("select", { name: "priority", "aria-label": "priority" }, options(PRIORITIES, current));
   const setPriority = h("form", { class: "inline", id: "priority-form" },
     h("label", {}, "Priority of its open orders ", priority), " ",
     h("button", { type: "submit" }, "Set priority"));
@@ -52,17 +50,17 @@ export function missionControls(view, catalog, reload) {
   const taken = new Set(view.orders.map((o) => o.order_id));
   let n = view.orders.length + 1;
   while (taken.has(`o${n}`)) n += 1;
-  const type = h("select", { name: "component_type", "aria-label": "component type" }, choices(catalog.component_types.map((t) => ({ value: t, label: t }))));
+  const type = h("select", { name: "component_type", "aria-label": "component type" }, options(catalog.component_types));
   const component = h("select", { name: "component", "aria-label": "component" });
   const fill = () => component.replaceChildren(h("option", { value: "" }, "any of this type"),
-    ...choices(catalog.components.filter((c) => c.type === type.value).map((c) => ({ value: c.name, label: c.location ? `${c.name} (${c.location})` : c.name }))));
+    ...options(catalog.components.filter((c) => c.type === type.value).map((c) => ({ value: c.name, label: c.location ? `${c.name} (${c.location})` : c.name }))));
   type.addEventListener("change", fill);
   fill();
   const destination = h("select", { name: "destination", "aria-label": "destination" },
-    choices(catalog.locations.map((l) => ({ value: l.name, label: `${l.name} (${l.kind})` })), catalog.locations.find((l) => l.kind === "workstation")?.name));
+    options(catalog.locations.map((l) => ({ value: l.name, label: `${l.name} (${l.kind})` })), catalog.locations.find((l) => l.kind === "workstation")?.name));
   const orderId = h("input", { name: "order_id", value: `o${n}`, size: 6, "aria-label": "order id" });
   const quantity = h("input", { name: "quantity", type: "number", value: "1", min: "0", "aria-label": "quantity" });
-  const orderPriority = h("select", { name: "order_priority", "aria-label": "order priority" }, choices(PRIORITIES.map((p) => ({ value: p, label: p }))));
+  const orderPriority = h("select", { name: "order_priority", "aria-label": "order priority" }, options(PRIORITIES));
   const addOrder = h("form", { class: "inline", id: "order-form" },
     orderId, " ", type, " ", component, " to ", destination, " × ", quantity, " ", orderPriority, " ",
     h("button", { type: "submit" }, "Add order"));

@@ -38,3 +38,6 @@ export function toast(text, kind = "info") {
 }
 
 export const fmt = (v, digits = 1) => (v === null || v === undefined ? "–" : typeof v === "number" ? v.toFixed(digits) : v);
+
+// <option>s for a select: plain names or {value, label}; `selected` is preselected.
+export const options = (values, selected) => values.map((v) => (typeof v === "string" ? { value: v, label: v } : v)).map((o) => h("option", { value: o.value, selected: o.value === selected }, o.label));

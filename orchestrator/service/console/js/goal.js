@@ -1,8 +1,7 @@
 // A new goal from the world model's names; the server's 422 messages go beside their fields.
 import { api } from "./api.js";
-import { h, toast } from "./dom.js";
+import { h, options, toast } from "./dom.js";
 
-const options = (values, selected) => values.map((v) => (typeof v === "string" ? { value: v, label: v } : v)).map((o) => h("option", { value: o.value, selected: o.value === selected }, o.label));
 
 export async function goalPage(main) {
   const cat = await api("/world/catalog");
