@@ -265,11 +265,12 @@ class PolicyConfigured(Event):
 
     Schema v2 added `help_timeout` (v1 events are upcast with the default); v3 added
     `battery_reserve`, `deadline_margin` and `high_priority_classes` (v2 events are upcast
-    with the defaults).
+    with the defaults); v4 added `max_sim_time`, so a replay knows the limit the mission ran
+    under (v3 events are upcast with 1800 s, the only limit there was).
     """
 
     is_input = True
-    schema_version = 3
+    schema_version = 4
     name: str = "default"
     planning_attempts: int = 3
     replanning_attempts: int = 3
@@ -286,6 +287,8 @@ class PolicyConfigured(Event):
     deadline_margin: float = 120.0
     #: Order classes that are HighPriority (any other class is LowPriority).
     high_priority_classes: tuple[str, ...] = ("urgent",)
+    #: Sim seconds the mission may run from its first tick before it is aborted.
+    max_sim_time: float = 1800.0
 
 
 @upcaster("PolicyConfigured", 1)
@@ -296,6 +299,11 @@ def _policy_v1(payload: dict) -> dict:
 @upcaster("PolicyConfigured", 2)
 def _policy_v2(payload: dict) -> dict:
     return {**payload, "battery_reserve": 0.05, "deadline_margin": 120.0, "high_priority_classes": ["urgent"]}
+
+
+@upcaster("PolicyConfigured", 3)
+def _policy_v3(payload: dict) -> dict:
+    return {**payload, "max_sim_time": 1800.0}
 
 
 @register

@@ -104,7 +104,7 @@ def run(robots: int, hours: float, count: int, seed: int) -> None:
     plan = orders(count, hours, names, seed)
     with tempfile.TemporaryDirectory() as tmp:
         store = open_store(f"sqlite:///{Path(tmp) / 'shift.db'}")
-        worker = FleetWorker(store, FleetSource(SCENARIO, seed, max_sim_time=hours * 3600.0 + 3600.0), pace=0.0)
+        worker = FleetWorker(store, FleetSource(SCENARIO, seed), pace=0.0)
         stop = threading.Event()
         watch = Watch()
         end = hours * 3600.0
@@ -115,7 +115,7 @@ def run(robots: int, hours: float, count: int, seed: int) -> None:
             given = False
             while pending and pending[0][0] <= worker.loop.now:
                 _, goal = pending.pop(0)
-                accept_goal(store, goal, PolicyConfigured())
+                accept_goal(store, goal, PolicyConfigured(max_sim_time=hours * 3600.0 + 3600.0))
                 given = True
             if given:
                 worker.heartbeat()

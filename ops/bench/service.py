@@ -18,6 +18,7 @@ Prints one line per figure: `name: value unit`. `--only sustained` runs one grou
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import signal
@@ -178,8 +179,8 @@ def sustained(directory: Path, robots: int, sim_seconds: float, pg_url: str | No
     names = fleet_names(robots)
     load_fleet_world(store, names)
     scenario = write_fleet_scenario(directory, names)
-    worker = FleetWorker(store, FleetSource(str(scenario), seed=1, max_sim_time=sim_seconds + 1800.0), pace=0.0)
-    policy = load_config(environ={}).policy.event()
+    worker = FleetWorker(store, FleetSource(str(scenario), seed=1), pace=0.0)
+    policy = dataclasses.replace(load_config(environ={}).policy.event(), max_sim_time=sim_seconds + 1800.0)
     # Robot k shuttles its own box between workstations 2 and 1: no two robots want one component.
     box = {r: f"box_ws2_{k:02d}" for k, r in enumerate(names, start=1)}
     trips = {r: 0 for r in names}

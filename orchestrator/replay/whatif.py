@@ -112,7 +112,7 @@ def load_policy_file(path: str | Path, base: PolicyConfigured) -> PolicyConfigur
             raise ConfigurationError(f"{path}: field {key!r} must be {kind.__name__}, got {value!r}")
         if kind is int and value < 0:
             raise ConfigurationError(f"{path}: field {key!r} must be >= 0, got {value}")
-        if key in ("tick_period", "repeat_delay") and not value > 0:
+        if key in ("tick_period", "repeat_delay", "max_sim_time") and not value > 0:
             raise ConfigurationError(f"{path}: field {key!r} must be > 0, got {value}")
         changes[key] = float(value) if kind is float else value
     changes.setdefault("name", f"what-if:{path.stem}")

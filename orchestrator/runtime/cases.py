@@ -38,7 +38,6 @@ class CaseStudy:
     responders: tuple[Responder, ...] = ()
     policy: PolicyConfigured = field(default_factory=PolicyConfigured)
     seed: int = 1
-    max_sim_time: float = 1800.0
 
 
 BOX_ORDER = MissionOrder("order_1", "workstation_1", "box", "box_1", 1, "HighPriority", "TightSchedule")
@@ -107,7 +106,7 @@ def run_case(case: CaseStudy, store: EventStore, *, rules: RecoveryRules | None 
         planner=planner,
         rules=rules,
     )
-    loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+    loop.start_mission(case.mission_id, case.robot, case.orders, case.policy)
     loop.run()
     return loop.ended[case.mission_id]
 

@@ -89,15 +89,14 @@ class MissionDriver:
         started_at: float,
         planner: Planner | None = None,
         rules: RecoveryRules | None = None,
-        max_sim_time: float = 1800.0,
         tree_file: str | None = None,
     ) -> None:
         self.mission_id = mission_id
         self.robot = robot
         self.policy = policy
         self.position = position
+        #: Sim time of the mission's first tick, from which its `policy.max_sim_time` runs.
         self.started_at = started_at
-        self.max_sim_time = max_sim_time
         self._now = started_at
         self.robot_link = LoggedRobot(mission_id, robot, self.now, lambda: {loc.name for loc in world.locations()})
         self.ctx = MissionContext(
@@ -204,15 +203,20 @@ class MissionDriver:
         if self.finished:
             return TickOutput(finished=True)
         self._now = now
+        if self.ticks == 0 and self.tree.tick_count == 0:
+            # The limit runs from the first tick, the time a replay reads off the log (a worker that
+            # does not own the world may start a driver at a clock reading a little before it).
+            self.started_at = now
         transitions = self.tree.tick()
         self.ticks += 1
         out = TickOutput(self.ctx.take_outbox())
         state = self.ctx.state
         done = self.tree.status.name in ("SUCCESS", "FAILURE")
-        if not done and now - self.started_at >= self.max_sim_time - 1e-9:
+        limit = self.policy.max_sim_time
+        if not done and now - self.started_at >= limit - 1e-9:
             transitions += self.tree.halt()
             release_reservations(self.ctx)
-            self.ctx.emit(MissionAborted(state.mission_id, f"sim time limit {self.max_sim_time:.0f} s reached"))
+            self.ctx.emit(MissionAborted(state.mission_id, f"sim time limit {limit:.0f} s reached"))
             state.outcome = "aborted"
             out.decisions += self.ctx.take_outbox()
             done = True

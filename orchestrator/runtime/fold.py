@@ -165,7 +165,6 @@ def fold_mission(
     live_planner: Planner | None = None,
     log: MissionLog | None = None,
     world: WorldModel | None = None,
-    max_sim_time: float = 1800.0,
     tree_file: str | None = None,
 ) -> FoldResult:
     """Re-run `mission_id`'s recorded ticks against `records` (the log, decoded, in position order).
@@ -201,7 +200,6 @@ def fold_mission(
         started_at=first.ticked.sim_time or 0.0,
         planner=planner,
         rules=rules,
-        max_sim_time=max_sim_time,
         tree_file=tree_file,
     )
     stream = mission_stream(mission_id)

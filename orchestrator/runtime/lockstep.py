@@ -127,7 +127,6 @@ class Lockstep:
         orders: Sequence[MissionOrder],
         policy: PolicyConfigured,
         *,
-        max_sim_time: float = 1800.0,
         tree_file: str | None = None,
     ) -> MissionDriver:
         """Accept a goal now (PolicyConfigured and GoalAccepted) and drive it from the next step."""
@@ -150,7 +149,6 @@ class Lockstep:
             started_at=self.now,
             planner=self.planner,
             rules=self.rules,
-            max_sim_time=max_sim_time,
             tree_file=tree_file,
         )
         self.add(driver)

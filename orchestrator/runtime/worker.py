@@ -76,7 +76,6 @@ class FleetSource:
 
     scenario: str
     seed: int = 1
-    max_sim_time: float = 1800.0
 
 
 @dataclass
@@ -514,7 +513,6 @@ class FleetWorker:
                 started_at=t,
                 planner=self.planner,
                 rules=self.rules,
-                max_sim_time=self.source.max_sim_time,
             )
         except OrchestratorError as exc:
             log.warning("mission.not_started", mission=mission_id, error=str(exc))
@@ -533,7 +531,6 @@ class FleetWorker:
             world = WorldModel.from_store(self.store, mlog.ticks[0].inputs_through, robots=(mlog.robot,))
             result = fold_mission(
                 records, mission_id, rules=self.rules, live_planner=self.planner or OptimalFirst(), log=mlog, world=world,
-                max_sim_time=self.source.max_sim_time,
             )  # fmt: skip
         except OrchestratorError as exc:
             log.warning("mission.not_resumed", mission=mission_id, error=str(exc))

@@ -191,6 +191,10 @@ class ServiceConfig:
     log: LogConfig = field(default_factory=LogConfig)
     sparql: SparqlConfig = field(default_factory=SparqlConfig)
 
+    def goal_policy(self) -> PolicyConfigured:
+        """The policy recorded with every accepted goal: `[policy]` and the fleet's mission time limit."""
+        return dataclasses.replace(self.policy.event(), max_sim_time=self.fleet.max_sim_time)
+
     def check(self) -> ServiceConfig:
         """Raise ConfigurationError for a combination the daemon must refuse; return self."""
         if self.fleet.is_vda5050:

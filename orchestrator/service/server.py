@@ -72,7 +72,7 @@ def build_worker(
     """A fleet worker of `config` on `store`: it takes the world when that is free, and leases missions."""
     return FleetWorker(
         store,
-        FleetSource(config.fleet.scenario, config.fleet.seed, config.fleet.max_sim_time),
+        FleetSource(config.fleet.scenario, config.fleet.seed),
         worker_id=worker_id,
         claims=default_claims(store, config.workers.lease_ttl),
         pace=config.fleet.pace,
@@ -236,7 +236,7 @@ class Daemon:
             store=self.store,
             board=self.board,
             catalog=retry_unavailable(lambda: WorldCatalog.following(self.store), what="read the world's catalogue"),
-            policy=config.policy.event(),
+            policy=config.goal_policy(),
             registry=self.registry,
             stop=self.stop,
             token=config.http.token,

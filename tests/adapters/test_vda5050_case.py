@@ -76,7 +76,7 @@ def test_case_4_1_over_vda5050_ends_as_in_the_simulator_and_replays_identically(
     loop = Lockstep(
         store, world, tick_period=case.policy.tick_period, script=Script(case.inputs), rules=RecoveryRules.load()
     )
-    loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+    loop.start_mission(case.mission_id, case.robot, case.orders, case.policy)
     try:
         _paced(loop, lambda: not loop.drivers)
     finally:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from orchestrator.events import OperatorResponded
+from orchestrator.events import OperatorResponded, PolicyConfigured
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.mission.state import MissionOrder
 from orchestrator.runtime.cases import BOX_ORDER, CYLINDER_ORDER, CaseStudy, stock_report_missing
@@ -186,7 +186,9 @@ def test_replanning_three_times_global_recovery_twice_then_abort(tmp_path):
         "faults:\n  - {at: 0.0, type: operator_absent, operator: operator_warehouse_1}\n",
         base="scenario.yaml",
     )
-    case = _case(scenario, "stuck", responders=(_answer_every_help("retry"),), max_sim_time=3600)
+    case = _case(
+        scenario, "stuck", responders=(_answer_every_help("retry"),), policy=PolicyConfigured(max_sim_time=3600)
+    )
     with store_at(tmp_path) as store:
         result = run(case, store)
         failures = events(store, "stuck", "FailureDetected")

@@ -224,3 +224,32 @@ def test_verify_in_processes_stops_at_the_first_divergence_in_goal_order(case_lo
         conn.execute("UPDATE events SET payload = ? WHERE position = ?", (json.dumps(data), position))
     reports = verify_in_processes(f"sqlite:///{db}", 2)
     assert [r.mission_id for r in reports] == ["m41"] and not reports[0].identical
+
+
+def test_a_mission_that_ran_out_of_sim_time_verifies_under_the_limit_it_recorded(tmp_path):
+    """The limit is the mission's recorded policy, and it runs from the first tick: a worker that does not
+    own the world starts its driver at a clock reading that may lie before the tick it first runs."""
+    from orchestrator.events import PolicyConfigured
+    from orchestrator.knowledge.bootstrap import ensure_world_loaded
+    from orchestrator.runtime.lockstep import Lockstep
+    from orchestrator.runtime.scripts import Script
+    from orchestrator.runtime.world_host import WorldHost
+    from sim.scenario import load_scenario
+
+    case = case_4_1("short")
+    policy = PolicyConfigured(max_sim_time=30.0)  # case 4.1 needs about 114 s
+    with open_store(f"sqlite:///{tmp_path / 'log.db'}") as store:
+        ensure_world_loaded(store)
+        world = WorldHost.start(store, load_scenario(case.scenario), case.seed, pace=0.0, source=case.scenario)
+        loop = Lockstep(store, world, tick_period=policy.tick_period, script=Script(case.inputs, case.responders))
+        loop.run(until=lambda: loop.now > 5.0)
+        driver = loop.start_mission(case.mission_id, case.robot, case.orders, policy)
+        driver.started_at -= 0.35  # the clock it was started at, read a few ticks before its first
+        loop.run()
+        (aborted,) = [r for r in store.read_stream("mission-short") if r.event_type == "MissionAborted"]
+        first = next(r for r in store.read_stream("mission-short") if r.event_type == "TreeTicked")
+        assert aborted.payload["reason"] == "sim time limit 30 s reached"
+        assert abs(aborted.sim_time - first.sim_time - 30.0) < 1e-6
+        (report,) = verify(store, "short")
+    assert report.identical, report.divergence.describe()
+    assert report.finished

@@ -40,7 +40,7 @@ def stuck(tmp_path_factory):
         robot="idmind",
         orders=(BOX_ORDER,),
         responders=(_answer_every_help("retry"),),
-        max_sim_time=3600,
+        policy=PolicyConfigured(max_sim_time=3600),
     )
     store = store_at(tmp)
     result = run_case(case, store)

@@ -33,7 +33,7 @@ def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = (), settings: Worl
         script = Script(case.inputs, case.responders)  # the outside world: it does not die with the orchestrator
         world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=case.scenario, settings=settings)
         loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=script)
-        loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+        loop.start_mission(case.mission_id, case.robot, case.orders, case.policy)
         for cut in cuts:
             loop.run(until=lambda loop=loop, cut=cut: loop.now > cut or not loop.drivers)
             if not loop.drivers:
@@ -47,7 +47,7 @@ def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = (), settings: Worl
             log = mission_log(records, case.mission_id)
             start = WorldModel.from_store(store, log.ticks[0].inputs_through, robots=(case.robot,))
             result = fold_mission(
-                records, case.mission_id, log=log, world=start, max_sim_time=case.max_sim_time,
+                records, case.mission_id, log=log, world=start,
                 live_planner=OptimalFirst(),
             )  # fmt: skip
             assert result.identical, result.divergence.describe()
@@ -133,7 +133,7 @@ def test_a_command_the_last_owner_never_took_up_is_taken_up_by_the_next(tmp_path
         scenario = load_scenario(case.scenario)
         world = WorldHost.start(store, scenario, case.seed, pace=0.0, source=case.scenario)
         loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=Script(case.inputs, case.responders))
-        loop.start_mission(case.mission_id, case.robot, case.orders, case.policy, max_sim_time=case.max_sim_time)
+        loop.start_mission(case.mission_id, case.robot, case.orders, case.policy)
         loop.run(until=lambda: bool(_not_taken_up(store)) or not loop.drivers)
         (command,) = _not_taken_up(store)
         WorldHost.resume(store, scenario, pace=0.0, source=case.scenario)

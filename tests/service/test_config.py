@@ -30,6 +30,12 @@ def test_environment_overrides_the_file_and_options_override_both(tmp_path):
     assert load_config(environ={"AMRORCH_CONFIG": str(path)}).http.port == 9001
 
 
+def test_every_goal_records_the_fleets_sim_time_limit_in_its_policy():
+    config = load_config(environ={"AMRORCH_FLEET_MAX_SIM_TIME": "900", "AMRORCH_POLICY_HELP_TIMEOUT": "60"})
+    policy = config.goal_policy()
+    assert (policy.max_sim_time, policy.help_timeout, policy.tick_period) == (900.0, 60.0, 0.1)
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [
