@@ -3,6 +3,8 @@
 ; Moves follow the road graph; a move costs its road length (integer-scaled), every
 ; other action costs 1. (must-precede ?h ?o): ?o may be unloaded only once ?h is at
 ; its order's destination -- how a HighPriority order comes before a LowPriority one.
+; (transfer-point ?l): components are loaded and unloaded only there (not at a dock, nor
+; at the pose of a robot caught between locations).
 (define (domain amr_logistics)
   (:requirements :strips :typing :disjunctive-preconditions :universal-preconditions :action-costs)
   (:types location robot component)
@@ -15,7 +17,8 @@
     (component-at ?o - component ?l - location)
     (road ?from ?to - location)
     (order-destination ?o - component ?l - location)
-    (must-precede ?h ?o - component))
+    (must-precede ?h ?o - component)
+    (transfer-point ?l - location))
   (:functions
     (road-length ?from ?to - location) - number
     (total-cost) - number)
@@ -33,13 +36,13 @@
 
   (:action wait_until_loading
     :parameters (?l - location ?o - component ?r - robot)
-    :precondition (and (undocked ?r) (robot-at ?r ?l) (component-at ?o ?l) (hand-empty ?r))
+    :precondition (and (undocked ?r) (robot-at ?r ?l) (transfer-point ?l) (component-at ?o ?l) (hand-empty ?r))
     :effect (and (not (component-at ?o ?l)) (not (hand-empty ?r)) (carrying ?r ?o)
                  (increase (total-cost) 1)))
 
   (:action wait_until_unload
     :parameters (?l - location ?o - component ?r - robot)
-    :precondition (and (undocked ?r) (robot-at ?r ?l) (carrying ?r ?o)
+    :precondition (and (undocked ?r) (robot-at ?r ?l) (transfer-point ?l) (carrying ?r ?o)
                        (forall (?h - component ?d - location)
                          (imply (and (must-precede ?h ?o) (order-destination ?h ?d))
                                 (component-at ?h ?d))))

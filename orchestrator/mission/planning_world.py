@@ -13,6 +13,7 @@ from collections.abc import Mapping
 
 from orchestrator import fmath
 from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.energy import DOCKING_STATION
 from orchestrator.mission.state import MissionState
 from orchestrator.planning import Component, Location, Robot, WorldState, complete_roads
 
@@ -49,10 +50,13 @@ def planning_world(world: WorldModel, state: MissionState, loads: Mapping[str, s
     retry): each is in the world where that plan loads it, whatever the mission believes of it.
     """
     loads = loads or {}
-    locations = [Location(loc.name, loc.x, loc.y) for loc in sorted(world.locations(), key=lambda l: l.name)]
+    locations = [
+        Location(loc.name, loc.x, loc.y, transfers=loc.kind != DOCKING_STATION)
+        for loc in sorted(world.locations(), key=lambda l: l.name)
+    ]
     here, xy = robot_location(world, state)
     if here == pose_location(state.robot):
-        locations.append(Location(here, round(xy[0], 3), round(xy[1], 3)))
+        locations.append(Location(here, round(xy[0], 3), round(xy[1], 3), transfers=False))
     cut_off = set(state.unreachable)
     roads = tuple(r for r in complete_roads(locations) if r.a not in cut_off and r.b not in cut_off)
     orders = state.open_orders()

@@ -227,6 +227,10 @@ def problem_text(world: WorldState, deliveries: tuple[Delivery, ...], moves: str
     for comp in sorted(world.components, key=lambda c: c.name):
         if comp.location is not None:
             init.append(f"(component-at {comp.name} {comp.location})")
+    listed = set(locations)
+    for loc in sorted(world.locations, key=lambda loc: loc.name):
+        if loc.transfers and loc.name in listed:
+            init.append(f"(transfer-point {loc.name})")
     for (a, b), length in sorted(move_lengths(world, moves).items()):
         init.append(f"(road {a} {b})")
         init.append(f"(= (road-length {a} {b}) {road_cost(length)})")

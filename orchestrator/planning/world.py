@@ -28,6 +28,9 @@ class Location:
     name: str
     x: float
     y: float
+    #: A component may be loaded or unloaded here: not at a docking station, nor at the pose
+    #: pseudo-location of a robot caught between two locations (nobody works there).
+    transfers: bool = True
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,7 +13,7 @@ from orchestrator.planning.world import (
 )
 
 LAB_LOCATIONS = (
-    Location("dock", 0, 0),
+    Location("dock", 0, 0, transfers=False),
     Location("warehouse_1", 8, 6),
     Location("warehouse_2", 8, -6),
     Location("workstation_1", 2, 8),

@@ -139,3 +139,29 @@ def test_planner_leaves_no_temporary_directory(world_4_1, tmp_path, monkeypatch)
     monkeypatch.setattr(tempfile, "tempdir", None)
     assert isinstance(LAMA_FIRST.plan(build_problem(world_4_1)), PlanFound)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_component_no_order_wants_is_put_down_at_a_transfer_point_not_where_the_robot_stopped():
+    """A robot caught between locations with a component on board that no order names any more (its order
+    was cancelled or moved): the new plan unloads it where someone works, never at the robot's pose or a dock."""
+    from orchestrator.planning.tiered import OptimalFirst
+    from orchestrator.planning.world import Component, Location, Order, Robot, complete_roads
+    from tests.planning.planning_lab import LAB_LOCATIONS, lab_world
+
+    locations = (*LAB_LOCATIONS, Location("idmind_pose", 5.0, 5.0, transfers=False))
+    world = lab_world(
+        locations=locations,
+        roads=complete_roads(locations),
+        robots=(Robot("idmind", "idmind_pose", docked=False, carrying="box_9"),),
+        components=(Component("box_1", "box", "warehouse_1"), Component("box_9", "box", None)),
+        orders=(Order("order_1", "workstation_1", component="box_1"),),
+    )
+    text = build_problem(world).problem_text
+    assert "(transfer-point warehouse_1)" in text and "(transfer-point idmind_pose)" not in text
+    assert "(transfer-point dock)" not in text
+    outcome = solve(build_problem(world), OptimalFirst())
+    assert isinstance(outcome, PlanFound)
+    transfers = [a for a in outcome.actions if a[0] in ("wait_until_loading", "wait_until_unload")]
+    assert ("wait_until_unload", "workstation_1", "box_1", "idmind") in transfers
+    assert any(a[0] == "wait_until_unload" and a[2] == "box_9" for a in transfers)
+    assert all(a[1] not in ("idmind_pose", "dock") for a in transfers), transfers
