@@ -17,6 +17,7 @@ from __future__ import annotations
 import itertools
 import math
 import multiprocessing
+import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor, wait
@@ -72,11 +73,20 @@ class QueryRequest:
     dataset: Dataset = field(default_factory=Dataset)
 
 
+#: The child's nice increment: a query running flat out on every core yields them to the daemon's
+#: API and mission loop (threads started after it inherit it, so every query thread has it).
+QUERY_NICENESS = 10
+
+
 def _serve(conns: list[Connection], database_url: str, projection_path: str) -> None:
     """The child: fold the log, then answer requests on every pipe (a thread each) until they close."""
     from orchestrator.knowledge.projection import Projection
     from orchestrator.store import open_store
 
+    try:
+        os.nice(QUERY_NICENESS)
+    except OSError:  # not allowed here: queries compete with the daemon as equals
+        pass
     try:
         event_store = open_store(database_url)
         projection = Projection(projection_path)

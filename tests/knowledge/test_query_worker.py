@@ -43,3 +43,21 @@ def test_a_query_cut_short_by_another_ones_time_limit_is_answered_by_the_fresh_c
         assert time.monotonic() > killed_at
     finally:
         worker.close()
+
+
+def test_the_query_child_yields_the_cpu_to_the_daemon(tmp_path):
+    """Queries running flat out on every core must not starve the API and the mission loop."""
+    import os
+
+    from orchestrator.knowledge.query_worker import QUERY_NICENESS
+
+    url = case_41_log(tmp_path)
+    worker = QueryWorker(url, projection_path(url), timeout=30, concurrency=2)
+    try:
+        worker.start()
+        assert worker.run("ASK {}").body
+        child = worker._child.process.pid
+        ours = os.getpriority(os.PRIO_PROCESS, 0)
+        assert os.getpriority(os.PRIO_PROCESS, child) == min(ours + QUERY_NICENESS, 19)
+    finally:
+        worker.close()
