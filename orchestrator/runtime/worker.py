@@ -193,6 +193,10 @@ class FleetWorker:
         self._lost_names: set[str] = set()
         self._pace_anchor: tuple[float, float] | None = None  # (wall, sim) the pace counts from
         self._published = -1e9
+        #: Missions leased and not yet looked at (`_take_leased`; the database may go away in between).
+        self._untaken: list[str] = []
+        #: Missions leased to be folded from the log, one a step (`_resume_next`), oldest goal first.
+        self._to_resume: list[tuple[str, int]] = []
 
     @property
     def world(self) -> World | None:
@@ -249,10 +253,12 @@ class FleetWorker:
             self._reassign(self.stats.sim_time)
             self._publish(self.stats.sim_time)
             self._ended()
+            self._resume_next()
             return True
+        resumed = self._resume_next()
         clock = self._clock()
         if clock is None or not loop.drivers:
-            return False
+            return resumed
         if not self._clocked:
             loop.now, self._clocked = clock, True
         ticked = False
@@ -276,6 +282,7 @@ class FleetWorker:
             self._take_world()
         self._catch_up()
         self._discover()
+        self._resume_next()
 
     def _renew(self) -> None:
         with self._held_lock:
@@ -314,6 +321,8 @@ class FleetWorker:
                 log.warning("world.halt_unrecorded", worker=self.worker_id, error=str(exc))
         self.loop.drivers.clear()
         self.loop.fences.clear()
+        self._to_resume.clear()
+        self._untaken.clear()
         self.loop.world = None
         self.stats.world_owner = False
         with self._held_lock:
@@ -473,15 +482,22 @@ class FleetWorker:
             if mission_lease(m) not in self.held
             and (self._known[m].started or not self.dispatch.book.may_work(self._known[m].robot))
         )
-        room = self.capacity - len(self.drivers)
-        if not wanted or room <= 0:
-            return
-        for name, fence in sorted(self.claims.take(self.worker_id, wanted, room).items()):
-            with self._held_lock:
-                self.held[name] = fence
-            self._take(name.removeprefix("mission:"), fence)
+        room = self.capacity - len(self.drivers) - len(self._to_resume) - len(self._untaken)
+        if wanted and room > 0:
+            for name, fence in sorted(self.claims.take(self.worker_id, wanted, room).items()):
+                with self._held_lock:
+                    self.held[name] = fence
+                self._untaken.append(name.removeprefix("mission:"))
+        self._take_leased()
 
-    def _take(self, mission_id: str, fence: Fence | None) -> None:
+    def _take_leased(self) -> None:
+        while self._untaken:
+            mission_id = self._untaken[0]
+            if mission_lease(mission_id) in self.held:
+                self._take(mission_id)  # the database away: it stays first, taken up at the next heartbeat
+            self._untaken.pop(0)
+
+    def _take(self, mission_id: str) -> None:
         """Start or fold a mission just leased, from what the log says now."""
         stream = self.store.read_stream(f"mission-{mission_id}")
         if any(r.event_type in END_EVENT_TYPES for r in stream):
@@ -490,9 +506,23 @@ class FleetWorker:
             return
         goal = next(r for r in stream if isinstance(r.event, GoalAccepted))
         if any(r.event_type == "TreeTicked" for r in stream):
-            self._resume(mission_id, stream[0].position)
+            # Folding a mission takes a while on an old log: one a step, so the world this worker
+            # may have just taken up goes on moving its robots meanwhile.
+            self._to_resume.append((mission_id, stream[0].position))
         else:
             self._start(mission_id, goal, stream)
+
+    def _resume_next(self) -> bool:
+        """Fold the next mission waiting to be taken up (if its lease is still held); whether one was."""
+        while self._to_resume:
+            mission_id, first_position = self._to_resume[0]
+            if mission_lease(mission_id) not in self.held:  # lost meanwhile: another worker folds it
+                self._to_resume.pop(0)
+                continue
+            self._resume(mission_id, first_position)  # the database away: it stays first, tried again
+            self._to_resume.pop(0)
+            return True
+        return False
 
     def _start(self, mission_id: str, goal: RecordedEvent, stream: list[RecordedEvent]) -> None:
         event = goal.event
@@ -532,6 +562,8 @@ class FleetWorker:
             result = fold_mission(
                 records, mission_id, rules=self.rules, live_planner=self.planner or OptimalFirst(), log=mlog, world=world,
             )  # fmt: skip
+        except StoreUnavailable:
+            raise  # the database, not the mission: retried
         except OrchestratorError as exc:
             log.warning("mission.not_resumed", mission=mission_id, error=str(exc))
             self._abort(mission_id, f"could not resume: {exc}")

@@ -265,3 +265,40 @@ def test_a_world_owner_that_stops_in_good_order_leaves_a_snapshot_the_next_owner
     assert store.read_stream("mission-m")[-2].event_type == "MissionCompleted"
     assert all(r.identical for r in verify(store))
     store.close()
+
+
+def test_a_new_world_owner_folds_the_missions_it_takes_up_one_a_step_and_its_robots_move_meanwhile(tmp_path):
+    """A worker taking over the world and every mission of a dead one must not hold the world still while it
+    folds them all: it folds one a step, the world steps in between, and each mission ends as it would."""
+    from orchestrator.runtime.claims import LeasedClaims
+    from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
+
+    robots = fleet_names(3)
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    load_fleet_world(store, robots)
+    source = FleetSource(str(write_fleet_scenario(tmp_path, robots)), seed=1)
+    for k, robot in enumerate(robots, start=1):
+        order = {"order_id": "o1", "component_type": "box", "component": f"box_ws2_{k:02d}",
+                 "destination": "workstation_1"}  # fmt: skip
+        accept_goal(store, GoalIn.model_validate({"robot": robot, "mission_id": f"m{k}", "orders": [order]}),
+                    PolicyConfigured())  # fmt: skip
+    stop = threading.Event()
+    first = FleetWorker(store, source, worker_id="first", claims=LeasedClaims(store, ttl=0.3), pace=0.0)
+    first.heartbeat()
+    while first.stats.sim_time < 20.0:
+        first.step(stop)
+    assert len(first.drivers) == 3
+    time.sleep(0.4)  # the first worker dies: its leases run out
+    second = FleetWorker(store, source, worker_id="second", claims=LeasedClaims(store, ttl=60), pace=0.0)
+    second.heartbeat()
+    assert second.world is not None and len(second.drivers) == 1  # the world taken, one mission folded
+    second.step(stop)
+    assert len(second.drivers) == 2 and second.stats.world_steps == 1  # the world stepped before the next fold
+    second.step(stop)
+    assert len(second.drivers) == 3 and second.stats.world_steps == 2 and second.stats.missions_resumed == 3
+    _until(second, lambda: not second.drivers)
+    ends = [
+        r.event_type for r in store.read_all(decode=False) if r.event_type in ("MissionCompleted", "MissionAborted")
+    ]
+    assert ends == ["MissionCompleted"] * 3
+    assert all(report.identical for report in verify(store)), "every mission re-derives, takeover included"
