@@ -177,7 +177,7 @@ def _apply(
             "resume", f"ignore the failed {task[0] if task else 'task'}", _remaining(ctx, task, include_failed=False)
         )
     if strategy == REMOVE:
-        if order is None or order.component in state.carrying:
+        if order is None or state.on_board_for(order):
             return None
         state.removed.append(order.order_id)
         return Adaptation("replan", f"order {order.order_id} removed", details={"removed_order": order.order_id})
@@ -186,7 +186,7 @@ def _apply(
             return None
         return recharge_plan(ctx, task)
     if strategy == EQUIVALENT:
-        if order is None or equivalent is None or equivalent.component is None or order.component in state.carrying:
+        if order is None or equivalent is None or equivalent.component is None or state.on_board_for(order):
             return None  # nothing to fetch instead, or the order's component is already on board
         state.orders[order.order_id] = replace(order, component=equivalent.component)
         return Adaptation(

@@ -172,6 +172,10 @@ class MissionState:
     def remaining_steps(self) -> list[PlanStep]:
         return [s for s in self.steps if s.status in (PENDING, RUNNING, FAILED)]
 
+    def on_board_for(self, order: MissionOrder) -> bool:
+        """Whether the robot carries a component for `order` (named by it, or bound to it by the planner)."""
+        return any(c == order.component or self.component_orders.get(c) == order.order_id for c in self.carrying)
+
     def order_of(self, task: tuple[str, ...]) -> MissionOrder | None:
         """The open order a plan step serves.
 

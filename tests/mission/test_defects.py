@@ -151,3 +151,33 @@ def test_a_failure_of_a_task_whose_order_was_withdrawn_is_irrelevant_and_ignored
         (kept,) = {"order_1", "order_2"} - {withdrawn}
         assert result.outcome == "completed" and result.delivered == (kept,)
         assert_replays(store)
+
+
+def test_a_box_on_board_for_a_type_order_is_not_swapped_for_another_when_the_way_is_cut_off(tmp_path):
+    """An order for any box: the planner bound box_ws2_01 to it and the robot carries it when a wall cuts
+    workstation_1 off. Fetching an equivalent box makes no sense (and left the one on board unwanted, to be
+    put down where the robot stood); the robot asks for help with the box on board."""
+    from dataclasses import replace
+
+    from orchestrator.events import OperatorResponded
+
+    wall = "faults:\n  - {at: 56.0, type: move_wall, wall: cardboard_warehouse_1, to: [-10.0, 5.5, 20.0, 5.9]}\n"
+    scenario = scenario_file(tmp_path, "cut", wall, base="scenario.yaml")
+
+    def abort_when_asked(event, now):
+        if type(event).__name__ == "HelpRequested":
+            return [ScheduledInput(now + 1.0, WORLD_STREAM, OperatorResponded(event.request_id, "abort", "tester"))]
+        return []
+
+    case = _case("typed", scenario, orders=(replace(BOX_ORDER, component=None),), responders=(abort_when_asked,))
+    with store_at(tmp_path) as store:
+        run(case, store)
+        loads = [a for actions in (p.actions for p in events(store, "typed", "PlanProduced")) for a in actions]
+        assert ("wait_until_loading", "workstation_2", "box_ws2_01", "idmind") in loads
+        (failure,) = events(store, "typed", "FailureDetected")
+        assert failure.failure_kind == "PathPlanningProblem" and failure.task[0] == "move_base"
+        (decision,) = events(store, "typed", "RecoveryDecided")
+        assert decision.strategy == "CallHelp"
+        assert decision.details["not_applicable"] == {"ChangeForEquivalentTask": "does not apply here"}
+        assert len(events(store, "typed", "PlanProduced")) == 1  # no plan to put the box down at the pose
+        assert_replays(store)
