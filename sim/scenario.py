@@ -16,6 +16,7 @@ from orchestrator.robot import ACTION_PORTS
 from sim.faults import parse_faults, parse_rect
 from sim.shapes import Pose, Rect
 from sim.specs import (
+    ORDER_TRIGGERS,
     PRIORITIES,
     TIME_CONSTRAINTS,
     ItemSpec,
@@ -361,6 +362,7 @@ def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, .
             "robot",
             "order_class",
             "deadline",
+            "on",
         )
         order_id = item.req("id").str()
         if order_id in seen:
@@ -383,6 +385,11 @@ def _orders(spec: Spec | None, names: dict[str, set[str]]) -> tuple[OrderSpec, .
             kwargs["order_class"] = item.req("order_class").str()
         if item.has("deadline"):
             kwargs["deadline"] = item.req("deadline").float(min_value=0.0)
+        if item.has("on"):
+            on = item.req("on").str()
+            if on not in ORDER_TRIGGERS:
+                raise item.req("on").error(f"expected one of: {', '.join(ORDER_TRIGGERS)}, got {on!r}")
+            kwargs["on"] = on
         out.append(
             OrderSpec(
                 at=item.req("at").float(min_value=0.0) if item.has("at") else 0.0,

@@ -73,7 +73,9 @@ class ScriptStep:
 
 @dataclass(frozen=True, slots=True)
 class OrderSpec:
-    """A transport order the orchestrator receives at sim time `at` (the shape of GoalAccepted.orders)."""
+    """A transport order the orchestrator receives at sim time `at` (the shape of GoalAccepted.orders), or,
+    with `on` = "failure", `at` sim seconds after the mission's first recorded failure (a new order
+    that arrives with a failure, as in case study 4.2)."""
 
     at: float
     order_id: str
@@ -87,6 +89,7 @@ class OrderSpec:
     #: The order's class (e.g. "urgent") and deadline (sim seconds): Table 1's context is computed from them.
     order_class: str | None = None
     deadline: float | None = None
+    on: str | None = None
 
     def as_order(self) -> dict[str, object]:
         """The order dict GoalAccepted / OrderAdded carry."""
@@ -108,6 +111,8 @@ class OrderSpec:
 
 
 PRIORITIES = ("HighPriority", "LowPriority")
+#: What an order's `on` may name: "failure", the mission's first recorded failure.
+ORDER_TRIGGERS = ("failure",)
 TIME_CONSTRAINTS = ("TightSchedule", "FlexibleSchedule")
 
 

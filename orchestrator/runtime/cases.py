@@ -7,15 +7,19 @@ box is fetched from the workstation Listings 1-2 and Eq. (1)-(2c) choose.
 4.2 (PathPlanningProblem + a new order): a wall moves across the corridor to
 warehouse_1 while the robot drives there; with the failure a HighPriority order
 for a cylinder arrives, and the new plan serves both (Fig. 16).
-Each runs in lockstep (`orchestrator.runtime.lockstep`): the same seed, the same log.
+The orders come from each scenario's `orders:` (`scenario_orders`): those at 0 s are
+the goal; a later one, or one `on: failure`, arrives as an OrderAdded, the event
+`POST /missions/{id}/orders` records. Each runs in lockstep
+(`orchestrator.runtime.lockstep`): the same seed, the same log.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from orchestrator.events import Event, FailureDetected, ObservationRecorded, OrderAdded, PolicyConfigured
+from orchestrator.errors import ConfigurationError
+from orchestrator.events import FailureDetected, ObservationRecorded, OrderAdded, PolicyConfigured
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.mission.state import MissionOrder
 from orchestrator.runtime.lockstep import Lockstep, MissionEnd
@@ -55,31 +59,71 @@ def stock_report_missing(component: str, location: str, at: float) -> ScheduledI
     )
 
 
+@dataclass(frozen=True, slots=True)
+class ScenarioOrders:
+    """A scenario's `orders:` as one mission's: its robot, its goal, and the orders that arrive later."""
+
+    robot: str
+    goal: tuple[MissionOrder, ...]
+    inputs: tuple[ScheduledInput, ...] = ()
+    responders: tuple[Responder, ...] = ()
+
+
+def scenario_orders(scenario: str, mission_id: str) -> ScenarioOrders:
+    """The orders of `scenario` (a shipped name or a file) for one mission: those at 0 s are its goal,
+    a later one an OrderAdded at its time, one `on: failure` an OrderAdded `at` seconds after the
+    mission's first failure. ConfigurationError names the scenario when they do not make one mission."""
+    from sim.scenario import load_scenario
+
+    specs = load_scenario(scenario).orders
+    canonical = {o.order_id: MissionOrder.from_payload(o.as_order()) for o in specs}  # as the API records them
+    robots = sorted({o.robot for o in specs if o.robot is not None})
+    if len(robots) != 1:
+        found = ", ".join(robots) or "none"
+        raise ConfigurationError(f"scenario {scenario}: its orders must name one robot for one mission ({found})")
+    goal = tuple(canonical[o.order_id] for o in specs if o.on is None and o.at == 0)
+    if not goal:
+        raise ConfigurationError(f"scenario {scenario}: no order at 0 s to be the mission's goal")
+    stream = mission_stream(mission_id)
+    inputs = tuple(
+        ScheduledInput(o.at, stream, OrderAdded(mission_id, canonical[o.order_id].payload()))
+        for o in specs
+        if o.on is None and o.at > 0
+    )
+
+    def with_failure(order: dict, delay: float) -> Responder:
+        return on_first(
+            FailureDetected, lambda event, now: [ScheduledInput(now + delay, stream, OrderAdded(mission_id, order))]
+        )
+
+    responders = tuple(with_failure(canonical[o.order_id].payload(), o.at) for o in specs if o.on == "failure")
+    return ScenarioOrders(robots[0], goal, inputs, responders)
+
+
 def case_4_1(mission_id: str = "case-4-1", seed: int = 1) -> CaseStudy:
+    orders = scenario_orders("case_4_1", mission_id)
     return CaseStudy(
         name="4.1 ObjectNotFound",
         scenario="case_4_1",
         mission_id=mission_id,
-        robot="idmind",
-        orders=(BOX_ORDER,),
-        inputs=(stock_report_missing("box_1", "warehouse_1", 0.1),),
+        robot=orders.robot,
+        orders=orders.goal,
+        inputs=(*orders.inputs, stock_report_missing("box_1", "warehouse_1", 0.1)),
+        responders=orders.responders,
         seed=seed,
     )
 
 
 def case_4_2(mission_id: str = "case-4-2", seed: int = 1) -> CaseStudy:
-    box = MissionOrder("order_1", "workstation_1", "box", "box_1", 1, "LowPriority", "TightSchedule")
-
-    def cylinder_order(event: Event, now: float) -> Iterable[ScheduledInput]:
-        yield ScheduledInput(now + 0.1, mission_stream(mission_id), OrderAdded(mission_id, CYLINDER_ORDER.payload()))
-
+    orders = scenario_orders("case_4_2", mission_id)
     return CaseStudy(
         name="4.2 PathPlanningProblem and a HighPriority order",
         scenario="case_4_2",
         mission_id=mission_id,
-        robot="idmind",
-        orders=(box,),
-        responders=(on_first(FailureDetected, cylinder_order),),
+        robot=orders.robot,
+        orders=orders.goal,
+        inputs=orders.inputs,
+        responders=orders.responders,
         seed=seed,
     )
 

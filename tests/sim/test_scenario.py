@@ -99,6 +99,11 @@ def test_minimal_scenario_defaults(tmp_path):
             "expected one of: HighPriority, LowPriority",
         ),
         ("orders:\n  - {id: o1, destination: dock}\n", 8, "missing field 'component_type'"),
+        (
+            "orders:\n  - {id: o1, component_type: box, destination: dock, on: arrival}\n",
+            8,
+            "expected one of: failure, got 'arrival'",
+        ),
     ],
 )
 def test_bad_scenario_names_file_line_and_field(tmp_path, addition, line, needle):
@@ -155,7 +160,7 @@ def test_robot_params_must_be_fields_of_robot_params(tmp_path):
 
 
 def test_case_orders_have_the_shape_of_goal_accepted():
-    first, second = load_scenario("case_4_2").orders
+    (first,) = load_scenario("case_4_1").orders
     assert first.as_order() == {
         "order_id": "order_1",
         "component_type": "box",
@@ -165,8 +170,11 @@ def test_case_orders_have_the_shape_of_goal_accepted():
         "time_constraint": "TightSchedule",
         "component": "box_1",
     }
-    assert (second.at, second.component_type, second.destination) == (8.0, "cylinder", "workstation_2")
-    assert load_scenario("case_4_1").orders == (first,)
+    box, cylinder = load_scenario("case_4_2").orders
+    assert (box.priority, box.on) == ("LowPriority", None)
+    assert (cylinder.on, cylinder.at, cylinder.component_type, cylinder.destination) == (
+        "failure", 0.1, "cylinder", "workstation_2"
+    )  # fmt: skip
 
 
 def test_an_obstacle_placed_by_a_fault_can_be_removed_later(tmp_path):
