@@ -220,6 +220,8 @@ class ServiceConfig:
             raise ConfigurationError(f"workers.capacity {self.workers.capacity}: must be >= 1")
         if not self.fleet.pace >= 0:
             raise ConfigurationError(f"fleet.pace {self.fleet.pace}: must be >= 0 (0 = as fast as it goes)")
+        if not self.fleet.max_sim_time > 0:
+            raise ConfigurationError(f"fleet.max_sim_time {self.fleet.max_sim_time}: must be > 0 sim seconds")
         if not (self.world.snapshot_every > 0 and self.world.pose_every > 0):
             raise ConfigurationError("world.snapshot_every and world.pose_every must be > 0 sim seconds")
         if self.log.format not in LOG_FORMATS:

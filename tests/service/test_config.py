@@ -77,6 +77,7 @@ def test_a_bad_environment_value_names_the_variable():
             "robot 'a' is listed twice",
         ),
         ({"fleet.pace": -1.0}, "must be >= 0"),
+        ({"fleet.max_sim_time": 0.0}, "fleet.max_sim_time 0.0: must be > 0"),
         ({"world.snapshot_every": 0.0}, "must be > 0"),
     ],
 )
