@@ -14,6 +14,7 @@ It is not an HTTP layer (that is `endpoint.py`).
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import multiprocessing
@@ -83,10 +84,8 @@ def _serve(conns: list[Connection], database_url: str, projection_path: str) -> 
     from orchestrator.knowledge.projection import Projection
     from orchestrator.store import open_store
 
-    try:
+    with contextlib.suppress(OSError):  # not allowed here: queries compete with the daemon as equals
         os.nice(QUERY_NICENESS)
-    except OSError:  # not allowed here: queries compete with the daemon as equals
-        pass
     try:
         event_store = open_store(database_url)
         projection = Projection(projection_path)
