@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 import pytest
@@ -82,10 +83,11 @@ def start_worker(db_url: str, name: str, log_dir: Path, scenario: Path) -> subpr
         )
 
 
-def running_mission(store) -> tuple[str, str] | None:
-    """(mission, holder) of a mission that has planned and not ended, held by a live lease."""
+def running_mission(store, dead: Iterable[str] = ()) -> tuple[str, str] | None:
+    """(mission, holder) of a mission that has planned and not ended, held by a worker not in `dead` (a dead
+    worker's leases keep its name until a live worker has room to take them over)."""
     for lease in LeaseTable(store).leases("mission:"):
-        if lease.holder is None:
+        if lease.holder is None or lease.holder in dead:
             continue
         stream = store.read_stream(f"mission-{lease.name.removeprefix('mission:')}", decode=False)
         kinds = {r.event_type for r in stream}
@@ -128,9 +130,7 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
         workers[owner].wait(10)
         killed.append(owner)
         wait_for(lambda: (o := world_owner(store)) not in (None, owner) and o, timeout=60)
-        victim_mission, victim = wait_for(
-            lambda: (m := running_mission(store)) and m[1] not in killed and m, timeout=120, interval=0.05
-        )
+        victim_mission, victim = wait_for(lambda: running_mission(store, killed), timeout=120, interval=0.05)
         workers[victim].send_signal(signal.SIGKILL)
         workers[victim].wait(10)
         killed.append(victim)
