@@ -13,7 +13,8 @@ over the last ~0.5 s), kills every old worker (the world's owner among them) wit
 SIGKILL, and measures the wall time until every one of those robots moves again (its
 pose advancing between two publications of the new owner). Figures, one line each:
 - takeover at each age: that wall time from the kill (target < 2 s; it must not grow
-  with age), split into the wait for the dead owner's lease (TTL) and what follows;
+  with age), split into the wait for the dead owner's lease (its presence seen gone, or
+  else its TTL) and what follows;
 - the same seen in the log: the first pose report of each robot under the new
   world's epoch (its `recorded_at`) minus the kill;
 - snapshot restore cost: the new owner's take-up (`world.taken` in its log: restore
@@ -42,6 +43,7 @@ import sqlalchemy as sa
 
 from orchestrator.events import PolicyConfigured
 from orchestrator.log import configure_logging
+from orchestrator.runtime.claims import PRESENCE_GRACE
 from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.runtime.world_snapshot import takeover_point, unpack
 from orchestrator.service.goals import GoalIn, accept_goal
@@ -53,7 +55,8 @@ from sim.trace import TraceWriter
 
 AMRORCH = str(Path(sys.executable).parent / "amrorch")
 ROBOTS = 10
-TTL = 2.0  # workers.lease_ttl (s, --ttl): a dead owner's world is free this long after its last renewal
+TTL = 2.0  # workers.lease_ttl (s, --ttl): the dead owner's world is free this long after its last renewal
+# at the latest; on PostgreSQL its presence (`store/presence.py`) frees it sooner
 HEARTBEAT = 0.5  # workers.heartbeat (s, --heartbeat)
 POLL = 0.02  # wall seconds between the bench's reads of live_state
 MOVED = 1e-4  # m: a pose that changed by more than this moved
@@ -341,7 +344,8 @@ def report(age: float, f: dict, target: float) -> None:
     if began is not None:
         print(
             f"{tag}_lease_wait: {began:.2f} s (kill until a standby began taking the world: the dead owner's "
-            f"lease running out, TTL {TTL:g} s, standbys' heartbeat {HEARTBEAT:g} s)"
+            f"presence seen gone at two looks {PRESENCE_GRACE:g} s apart, or its TTL {TTL:g} s; standbys' "
+            f"heartbeat {HEARTBEAT:g} s)"
         )
         print(f"{tag}_after_lease: {total - began:.2f} s (take-up began until every moving robot moved)")
     print(

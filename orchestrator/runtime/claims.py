@@ -5,11 +5,19 @@ database; expiry on the database server's clock). A lease taken (fresh, released
 expired) is recorded as `LeaseTaken` in `system`, so the log says who held what from
 when; renewing one writes nothing to the log. `SoleClaims` is the only worker of a
 store without a lease table: everything is its own, unfenced.
+
+Where the store knows its workers' sessions (PostgreSQL, `store/presence.py`), a worker
+holds its presence while it holds or takes leases, and takes over the leases of a holder
+it has seen absent at two looks at least `grace` seconds apart, without waiting for their
+TTL: a worker killed with SIGKILL hands its roles on within about a heartbeat.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
 
 from orchestrator.errors import OrchestratorError
 from orchestrator.events import LeaseTaken
@@ -31,6 +39,9 @@ class Claims(Protocol):
 
     def release(self, worker_id: str, held: dict[str, Fence | None]) -> None: ...
 
+    def leave(self, worker_id: str) -> None:
+        """The worker holds nothing now: its presence (if any) ends until it takes a lease again."""
+
 
 class SoleClaims:
     """The only worker: every lease is its own, unfenced; nothing to renew or release."""
@@ -44,20 +55,59 @@ class SoleClaims:
     def release(self, worker_id: str, held: dict[str, Fence | None]) -> None:
         return None
 
+    def leave(self, worker_id: str) -> None:
+        return None
+
+
+#: Wall seconds a holder must be seen absent before its leases are taken (its connection may be
+#: being re-made, which takes milliseconds while the database is up).
+PRESENCE_GRACE = 0.4
+
 
 class LeasedClaims:
     """Leases in the store's `leases` table, `ttl` seconds at a time (see module docstring)."""
 
-    def __init__(self, store: EventStore, *, ttl: float = 10.0) -> None:
+    def __init__(
+        self,
+        store: EventStore,
+        *,
+        ttl: float = 10.0,
+        grace: float = PRESENCE_GRACE,
+        wall: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.store = store
         self.table = LeaseTable(store)
         self.ttl = ttl
+        self.grace = grace
+        self.wall = wall
+        self._presence: Any = None
+        self._presence_lock = threading.Lock()  # take (the loop) and renew (the renewals' thread)
+        #: holder -> when this worker first saw it absent (forgotten once it is seen present).
+        self._absent_since: dict[str, float] = {}
+
+    def _present(self, worker_id: str) -> None:
+        with self._presence_lock:
+            if self._presence is None:
+                self._presence = self.table.presence(worker_id)
+
+    def _gone(self, worker_id: str, names: list[str]) -> set[str]:
+        """The holders of `names` seen absent at two looks `grace` apart, this one and an earlier one."""
+        now = self.wall()
+        gone = set()
+        for holder, present in self.table.presence_of_holders(names, worker_id).items():
+            if present:
+                self._absent_since.pop(holder, None)
+            elif now - self._absent_since.setdefault(holder, now) >= self.grace:
+                gone.add(holder)
+        return gone
 
     def take(self, worker_id: str, names: list[str], limit: int) -> dict[str, Fence | None]:
         if limit <= 0 or not names:
             return {}
+        self._present(worker_id)
         out: dict[str, Fence | None] = {}
-        for item in self.table.acquire(worker_id, names, self.ttl, limit=limit):
+        gone = self._gone(worker_id, names)
+        for item in self.table.acquire(worker_id, names, self.ttl, limit=limit, steal_from=gone):
             out[item.lease.name] = item.lease.fence
             if item.previous_holder != worker_id:
                 self.store.append(
@@ -69,10 +119,18 @@ class LeasedClaims:
         return out
 
     def renew(self, worker_id: str, held: dict[str, Fence | None]) -> set[str]:
+        if held:
+            self._present(worker_id)
         return self.table.renew(worker_id, {n: f.epoch for n, f in held.items() if f is not None}, self.ttl)
 
     def release(self, worker_id: str, held: dict[str, Fence | None]) -> None:
         self.table.release(worker_id, {n: f.epoch for n, f in held.items() if f is not None})
+
+    def leave(self, worker_id: str) -> None:
+        with self._presence_lock:
+            presence, self._presence = self._presence, None
+        if presence is not None:
+            presence.close()
 
 
 def default_claims(store: EventStore, ttl: float = 10.0) -> Claims:

@@ -331,6 +331,7 @@ class FleetWorker:
             self.claims.release(self.worker_id, held)
         except OrchestratorError:
             log.warning("worker.release_failed", worker=self.worker_id)
+        self.claims.leave(self.worker_id)
 
     # -- the world ------------------------------------------------------------------------
 

@@ -29,6 +29,8 @@ class Dialect(abc.ABC):
     now_sql: str
     #: Suffix of the lease acquisition SELECT that locks the rows it returns, skipping locked ones.
     skip_locked: str = ""
+    #: SQL condition, on a `leases` row, that its holder's session is gone (None: not known here).
+    absent_sql: str | None = None
 
     @abc.abstractmethod
     def begin_write(self, cursor: Any) -> None:
@@ -55,6 +57,10 @@ class Dialect(abc.ABC):
     @abc.abstractmethod
     def wait_for_events(self, store: SqlEventStore, after_position: int, timeout: float) -> None:
         """Block until an event after `after_position` may exist, or `timeout` passes."""
+
+    def presence(self, holder: str) -> Any:
+        """Start holding `holder`'s presence (`presence.py`); None where the family has no sessions to watch."""
+        return None
 
     def close(self) -> None:
         """Release dialect-held resources (listen connections)."""

@@ -5,7 +5,8 @@ for every worker, whatever their hosts say) and a fencing epoch that grows by on
 on every acquisition. Appends that carry a `Fence` (lease, epoch) are refused by
 the store once the epoch moved on (`SqlEventStore.append`), so a worker whose lease
 was taken over cannot write another event for what it held, even if it does not
-know yet. Acquisition is `SELECT ... FOR UPDATE SKIP LOCKED` on PostgreSQL (workers
+know yet. On PostgreSQL a holder that died is seen at once (`presence.py`), so its
+leases need not wait for the TTL. Acquisition is `SELECT ... FOR UPDATE SKIP LOCKED` on PostgreSQL (workers
 never wait on each other's candidates) and `BEGIN IMMEDIATE` on SQLite.
 """
 
@@ -68,9 +69,17 @@ class LeaseTable:
         return in_transaction(self._engine, self._dialect, self._dialect.begin_lease, work, url=self._url, doing=doing)
 
     def acquire(
-        self, holder: str, names: Iterable[str], ttl: float, *, limit: int | None = None, address: str | None = None
+        self,
+        holder: str,
+        names: Iterable[str],
+        ttl: float,
+        *,
+        limit: int | None = None,
+        address: str | None = None,
+        steal_from: Iterable[str] = (),
     ) -> list[Acquired]:
-        """Take the free, expired or already own leases among `names` (at most `limit`), in name order.
+        """Take the free, expired or already own leases among `names` (at most `limit`), in name order,
+        and those of the holders in `steal_from` that are absent right now (`presence.py`).
 
         A lease that changes hands gets epoch + 1; one already held is renewed with its
         epoch. Rows are created on first sight. Leases another transaction is taking
@@ -81,9 +90,11 @@ class LeaseTable:
             return []
         p, now = self._p, self._now
         marks = ", ".join([p] * len(wanted))
+        gone = sorted(set(steal_from) - {holder}) if self._dialect.absent_sql else []
+        steal = f" OR (holder IN ({', '.join([p] * len(gone))}) AND {self._dialect.absent_sql})" if gone else ""
         select = (
             f"SELECT name, holder, epoch FROM leases WHERE name IN ({marks}) "
-            f"AND (holder IS NULL OR holder = {p} OR expires_at < {now}) ORDER BY name"
+            f"AND (holder IS NULL OR holder = {p} OR expires_at < {now}{steal}) ORDER BY name"
             + (f" LIMIT {int(limit)}" if limit is not None else "")
             + self._dialect.skip_locked
         )
@@ -98,7 +109,7 @@ class LeaseTable:
                 "ON CONFLICT (name) DO NOTHING",
                 [(n,) for n in wanted],
             )
-            cursor.execute(select, (*wanted, holder))
+            cursor.execute(select, (*wanted, holder, *gone))
             out = []
             for name, previous, epoch in cursor.fetchall():
                 epoch = epoch if previous == holder else epoch + 1
@@ -108,6 +119,29 @@ class LeaseTable:
             return out
 
         return self._run(work)
+
+    def presence(self, holder: str) -> Any:
+        """Start holding `holder`'s presence (a `SessionPresence`; None where presence is not known)."""
+        return self._dialect.presence(holder)
+
+    def presence_of_holders(self, names: Iterable[str], holder: str) -> dict[str, bool]:
+        """Whether each holder, other than `holder`, of unexpired leases among `names` has its session
+        (`presence.py`); empty where presence is not known."""
+        wanted = sorted(set(names))
+        if not wanted or not self._dialect.absent_sql:
+            return {}
+        p, now = self._p, self._now
+
+        def work(cursor) -> dict[str, bool]:
+            cursor.execute(
+                f"SELECT holder, bool_or({self._dialect.absent_sql}) FROM leases "
+                f"WHERE name IN ({', '.join([p] * len(wanted))}) AND holder IS NOT NULL AND holder <> {p} "
+                f"AND expires_at >= {now} GROUP BY holder",
+                (*wanted, holder),
+            )
+            return {row[0]: not row[1] for row in cursor.fetchall()}
+
+        return reading(self._engine, self._dialect, work, url=self._url, doing="read the holders' presence")
 
     def renew(self, holder: str, held: Mapping[str, int], ttl: float) -> set[str]:
         """Extend `holder`'s leases `held` (name -> epoch) in one statement; the names it no longer holds.

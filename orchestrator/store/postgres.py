@@ -6,6 +6,7 @@ transaction-level advisory lock before it assigns positions; the lock is held
 until commit, and PostgreSQL makes the commit visible before it releases the
 lock, so the next writer's positions always follow a visible predecessor.
 Live readers LISTEN on a channel each append NOTIFYs; polling is the fallback.
+Each worker's session advisory lock says it is alive (`presence.py`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import sqlalchemy as sa
 from psycopg.types.string import TextLoader
 
 from orchestrator.store.dialect import Dialect
+from orchestrator.store.presence import ABSENT_SQL, SessionPresence
 
 if TYPE_CHECKING:
     from orchestrator.store.sql import SqlEventStore
@@ -35,6 +37,7 @@ class PostgresDialect(Dialect):
     share_lock = " FOR SHARE"
     now_sql = "extract(epoch from clock_timestamp())::float8"
     skip_locked = " FOR UPDATE SKIP LOCKED"
+    absent_sql = ABSENT_SQL
 
     def __init__(self, conninfo: str) -> None:
         self._conninfo = conninfo
@@ -93,6 +96,9 @@ class PostgresDialect(Dialect):
                 break
         except psycopg.Error:
             listener.close()
+
+    def presence(self, holder: str) -> SessionPresence:
+        return SessionPresence(self._conninfo, holder)
 
     def close(self) -> None:
         with self._lock:

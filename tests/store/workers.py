@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import threading
 
 from orchestrator.errors import ConcurrencyError
 from orchestrator.store import open_store
@@ -44,3 +45,16 @@ def append_batches_forever(url: str, batch_size: int) -> None:
                 command_id=f"batch-{n}",
             )
             n += 1
+
+
+def hold_leases_forever(url: str, holder: str, names: list[str], ready) -> None:
+    """Take `names` for a minute's TTL with presence (as a worker does), signal `ready`, and idle until killed."""
+    from orchestrator.runtime.claims import LeasedClaims
+
+    with open_store(url, upgrade=False) as store:
+        claims = LeasedClaims(store, ttl=60.0)
+        taken = claims.take(holder, names, len(names))
+        assert sorted(taken) == sorted(names), taken
+        assert claims._presence.wait_held(10.0)
+        ready.set()
+        threading.Event().wait()
