@@ -207,6 +207,8 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
             assert set(odd) == robot_failures and len(robot_failures) <= 1, (odd, _tails(logs))
             if robot_failures:
                 print(f"chaos: aborted by a robot's failure, not an outage: {odd}")
+                for s in sorted(robot_failures):
+                    print(_story(by_stream[s], records))
             expected = {
                 s.removeprefix("mission-"): fold_mission(s.removeprefix("mission-"), items).state
                 for s, items in by_stream.items()
@@ -232,6 +234,26 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
 
 def _tails(logs: Path) -> str:
     return "\n".join(f"== {f.name}\n{f.read_text()[-2000:]}" for f in sorted(logs.glob("*.log")))
+
+
+_STORY = ("GoalAccepted", "PlanProduced", "FailureDetected", "FailureDiagnosed", "RecoveryDecided", "HelpRequested")
+
+
+def _story(mission: list, records: list) -> str:
+    """A mission's failures and what recovery made of them, with the world's events about its robot."""
+    robot = next(r.payload["robot"] for r in mission if r.event_type == "GoalAccepted")
+    first, last = mission[0].position, mission[-1].position
+    own = {r.position for r in mission}
+    lines = [
+        f"  {r.sim_time} {r.stream_id} {r.event_type} {r.payload}"
+        for r in records
+        if first <= r.position <= last
+        and (
+            (r.position in own and r.event_type in _STORY + END_TYPES)
+            or (not r.stream_id.startswith("mission-") and robot in str(r.payload) and "Pose" not in r.event_type)
+        )
+    ]
+    return "\n".join(lines)
 
 
 def _figures(injected: list[tuple[str, int]], records: list, logs: Path) -> str:
