@@ -266,12 +266,11 @@ class PolicyConfigured(Event):
     Schema v2 added `help_timeout` (v1 events are upcast with the default); v3 added
     `battery_reserve`, `deadline_margin` and `high_priority_classes` (v2 events are upcast
     with the defaults); v4 added `max_sim_time`, so a replay knows the limit the mission ran
-    under (v3 events are upcast with 1800 s, the only limit there was); v5 added
-    `repeat_limit` (v4 events are upcast with 1: RepeatLastAction was tried once per task).
+    under (v3 events are upcast with 1800 s, the only limit there was).
     """
 
     is_input = True
-    schema_version = 5
+    schema_version = 4
     name: str = "default"
     planning_attempts: int = 3
     replanning_attempts: int = 3
@@ -280,9 +279,6 @@ class PolicyConfigured(Event):
     tick_period: float = 0.1
     #: Sim seconds RepeatLastAction waits before repeating (a temporary issue may pass).
     repeat_delay: float = 2.0
-    #: Times RepeatLastAction may be chosen for one task and failure class before it counts as tried
-    #: (robots crowding a station block each other again and again, each time for a while).
-    repeat_limit: int = 2
     #: Sim seconds a CallHelp request waits for a human before it counts as unanswered.
     help_timeout: float = 600.0
     #: Battery fraction a plan must leave at its end; a plan needing more is infeasible (LowBattery).
@@ -308,11 +304,6 @@ def _policy_v2(payload: dict) -> dict:
 @upcaster("PolicyConfigured", 3)
 def _policy_v3(payload: dict) -> dict:
     return {**payload, "max_sim_time": 1800.0}
-
-
-@upcaster("PolicyConfigured", 4)
-def _policy_v4(payload: dict) -> dict:
-    return {**payload, "repeat_limit": 1}
 
 
 @register

@@ -329,8 +329,7 @@ class Robot(RobotState):
         elif now - wt > p.stuck_timeout:
             if self._blocker is not None:
                 kind, name = self._blocker
-                # A robot or a person in the way can move off: a temporary issue, not a path that is gone.
-                return self._fail(COLLISION_MOVABLE, f"blocked by {kind} {name} for {now - self._blocked_since:.0f} s")
+                return self._fail(PATH_PLANNING, f"blocked by {kind} {name} for {now - self._blocked_since:.0f} s")
             return self._fail(PATH_PLANNING, f"no progress for {now - wt:.0f} s")
 
         if self._mode == "wait":

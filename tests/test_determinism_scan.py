@@ -178,6 +178,9 @@ ALLOWED: dict[str, set[str]] = {
     # The worker paces the world's steps to wall time and times its leases and retries (the shell
     # of the runtime); the decisions it drives are the driver's, timed by the world's sim clock.
     "orchestrator/runtime/worker.py": {"wall clock"},
+    # How long a lease holder has been seen without its database session (`presence.py`): which
+    # worker holds a role, never what a mission decides.
+    "orchestrator/runtime/claims.py": {"wall clock"},
     # The CLI's `mission case` times the run it prints; decides nothing.
     "orchestrator/runtime/commands.py": {"wall clock"},
     # The `sim` CLI's paced mode paces the sim clock against real time (imperative shell).

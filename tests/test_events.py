@@ -92,20 +92,13 @@ def test_a_v2_policy_is_upcast_with_the_battery_reserve_and_deadline_margin():
     event = decode_event("PolicyConfigured", 2, v2, position=4)
     assert (event.help_timeout, event.battery_reserve, event.deadline_margin) == (30.0, 0.05, 120.0)
     assert event.high_priority_classes == ("urgent",)
-    assert event.schema_version == 5
-    assert decode_event("PolicyConfigured", 1, {}, position=1) == PolicyConfigured(repeat_limit=1)
+    assert event.schema_version == 4 and decode_event("PolicyConfigured", 1, {}, position=1) == PolicyConfigured()
 
 
 def test_a_v3_policy_is_upcast_with_the_one_sim_time_limit_there_was():
     v3 = {"name": "default", "help_timeout": 30.0, "battery_reserve": 0.1}
     event = decode_event("PolicyConfigured", 3, v3, position=4)
-    assert (event.max_sim_time, event.battery_reserve, event.schema_version) == (1800.0, 0.1, 5)
-
-
-def test_a_v4_policy_is_upcast_to_repeat_once_as_the_rules_did_then():
-    v4 = {"name": "default", "repeat_delay": 3.0, "max_sim_time": 900.0}
-    event = decode_event("PolicyConfigured", 4, v4, position=4)
-    assert (event.repeat_limit, event.repeat_delay, event.max_sim_time) == (1, 3.0, 900.0)
+    assert (event.max_sim_time, event.battery_reserve, event.schema_version) == (1800.0, 0.1, 4)
 
 
 def test_a_vda_message_sent_round_trips_and_is_an_input():

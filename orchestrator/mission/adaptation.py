@@ -116,8 +116,6 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
     ctx.emit(diagnosis)
     key = (tuple(failure.task), diagnosis.failure_class)
     tried = state.tried.setdefault(key, [])
-    # RepeatLastAction counts as tried once it was chosen `repeat_limit` times for this task and failure.
-    exhausted = frozenset(s for s in tried if s != REPEAT or tried.count(REPEAT) >= ctx.policy.repeat_limit)
     skipped: dict[str, str] = {}
     while True:
         rule = ctx.rules.select(
@@ -125,7 +123,7 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
             diagnosis.priority,
             diagnosis.time_constraint,
             diagnosis.resources,
-            exhausted | frozenset(skipped),
+            frozenset(tried) | frozenset(skipped),
         )
         adaptation = _apply(ctx, rule.strategy, failure, order, equivalent)
         if adaptation is not None or rule.strategy == HELP:
@@ -146,7 +144,7 @@ def decide_recovery(ctx: MissionContext, failure: FailureDetected) -> Adaptation
             failure_id=failure.failure_id,
             strategy=rule.strategy,
             rule=rule.rule_id,
-            excluded_strategies=tuple(sorted(exhausted | set(skipped))),
+            excluded_strategies=tuple(sorted(set(tried[:-1]) | set(skipped))),
             details=details,
         )
     )

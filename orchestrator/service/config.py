@@ -85,7 +85,6 @@ class PolicyConfig:
     action_retry_attempts: int = 1
     tick_period: float = 0.1
     repeat_delay: float = 2.0
-    repeat_limit: int = 2
     help_timeout: float = 600.0
     battery_reserve: float = 0.05
     deadline_margin: float = 120.0
@@ -210,8 +209,6 @@ class ServiceConfig:
             raise ConfigurationError(
                 f"fleet.source {self.fleet.source!r}: use `sim:<scenario>` or `vda5050:mqtt://HOST:PORT`"
             )
-        if self.policy.repeat_limit < 0:
-            raise ConfigurationError(f"policy.repeat_limit {self.policy.repeat_limit}: must be >= 0")
         if self.workers.count < 0:
             raise ConfigurationError(f"workers.count {self.workers.count}: must be >= 0")
         if not 0 < self.workers.heartbeat <= self.workers.lease_ttl / 2:

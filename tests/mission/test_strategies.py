@@ -114,8 +114,7 @@ def test_call_help_answered_confirm_goes_on_with_the_humans_fix(tmp_path):
     with store_at(tmp_path) as store:
         result = run(case, store)
         decisions = [d.strategy for d in events(store, "conf", "RecoveryDecided")]
-        # The absent operator is a temporary issue: repeated `policy.repeat_limit` times, then a human.
-        assert decisions == ["RepeatLastAction"] * PolicyConfigured().repeat_limit + ["CallHelp"]
+        assert decisions == ["RepeatLastAction", "CallHelp"]
         assert [a.action for a in events(store, "conf", "ActionFinished")][-1] == "dock"
         assert result.outcome == "completed" and result.delivered == ("order_1",)
 

@@ -1,9 +1,8 @@
 """Every row of Table 1 reached from a scenario, its context computed from the order's data.
 
 Table 1 decides when the narrative's own strategy was tried for the same task and failure
-(`RecoveryRules.select`, step 4). Network outages on the first move, one more than
-`policy.repeat_limit` (TemporaryIssue: RepeatLastAction first, that many times), reach the rows
-whose strategy is not RepeatLastAction; a crashed
+(`RecoveryRules.select`, step 4). Two network outages on the first move (TemporaryIssue:
+RepeatLastAction first) reach the rows whose strategy is not RepeatLastAction; a crashed
 navigation software (SoftwareError: CallHelp first, a human answers "retry") the two rows
 that repeat. Priority comes from the order's class and the schedule from its deadline
 against the plan's estimated completion; the labels the client states say the opposite,
@@ -14,17 +13,16 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.events import OperatorResponded, PolicyConfigured
+from orchestrator.events import OperatorResponded
 from orchestrator.mission.state import MissionOrder
 from orchestrator.runtime.cases import CaseStudy
 from orchestrator.runtime.scripts import ScheduledInput
 from tests.mission.helpers import events, run, scenario_file, store_at
 from tests.mission.test_defects import assert_replays
 
-#: One network outage more than RepeatLastAction may be chosen for the same task and failure.
-OUTAGES = "faults:\n" + "".join(
-    f"  - {{at: {4.0 * (k + 1)}, type: network_outage, robot: idmind, duration: 1.0}}\n"
-    for k in range(PolicyConfigured().repeat_limit + 1)
+TWO_OUTAGES = (
+    "faults:\n  - {at: 4.0, type: network_outage, robot: idmind, duration: 1.0}\n"
+    "  - {at: 8.0, type: network_outage, robot: idmind, duration: 1.0}\n"
 )
 CRASH = "faults:\n  - {at: 4.0, type: software_crash, robot: idmind}\n"
 NEAR, FAR = 100.0, 5000.0  # deadlines: the plan needs about 200 s
@@ -58,12 +56,12 @@ def _answer_every_help(action: str):
 @pytest.mark.parametrize(
     "rule, order_class, deadline, quantity, faults, strategy",
     [
-        ("Table1Rule1", "urgent", NEAR, 1, OUTAGES, "ChangeForEquivalentTask"),
-        ("Table1Rule2", "urgent", NEAR, 6, OUTAGES, "CallHelp"),
+        ("Table1Rule1", "urgent", NEAR, 1, TWO_OUTAGES, "ChangeForEquivalentTask"),
+        ("Table1Rule2", "urgent", NEAR, 6, TWO_OUTAGES, "CallHelp"),
         ("Table1Rule3", "urgent", FAR, 1, CRASH, "RepeatLastAction"),
         ("Table1Rule4", "standard", NEAR, 1, CRASH, "RepeatLastAction"),
-        ("Table1Rule5", "standard", NEAR, 6, OUTAGES, "CallHelp"),
-        ("Table1Rule6", "standard", FAR, 6, OUTAGES, "IgnoreFailure"),
+        ("Table1Rule5", "standard", NEAR, 6, TWO_OUTAGES, "CallHelp"),
+        ("Table1Rule6", "standard", FAR, 6, TWO_OUTAGES, "IgnoreFailure"),
     ],
 )
 def test_every_table_1_row_is_reached_from_a_scenario(
@@ -81,18 +79,16 @@ def test_every_table_1_row_is_reached_from_a_scenario(
     )
     with store_at(tmp_path) as store:
         run(case, store)
-        # The failure Table 1 decides: after the repeats of the outages, after the human's retry of the crash.
-        k = PolicyConfigured().repeat_limit if faults == OUTAGES else 1
-        failures = events(store, "t1", "FailureDetected")
-        assert len({f.task for f in failures[: k + 1]}) == 1
-        diagnosis = events(store, "t1", "FailureDiagnosed")[k]
+        first, second = events(store, "t1", "FailureDetected")[:2]
+        assert first.task == second.task
+        diagnosis = events(store, "t1", "FailureDiagnosed")[1]
         priority, schedule = (
             ("HighPriority" if order_class == "urgent" else "LowPriority"),
             ("TightSchedule" if deadline == NEAR else "FlexibleSchedule"),
         )
         resources = "ResourcesAvailable" if quantity == 1 else "ResourcesNotAvailable"
         assert (diagnosis.priority, diagnosis.time_constraint, diagnosis.resources) == (priority, schedule, resources)
-        decision = events(store, "t1", "RecoveryDecided")[k]
+        decision = events(store, "t1", "RecoveryDecided")[1]
         assert (decision.rule, decision.strategy) == (rule, strategy)
         context = decision.details["context"]
         assert context["priority_from"] == f"class {order_class}" and context["deadline"] == deadline

@@ -165,9 +165,8 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
     assert all(len(ends) == 1 for ends in outcomes.values()), "a mission ended twice"
     aborted = {s: e[0].event.reason for s, e in outcomes.items() if e[0].event_type == "MissionAborted"}
     assert all(reason for reason in aborted.values())
-    # Ten robots crowd the lab: a robot blocked by others again and again runs out of repeats and recoveries,
-    # or asks for help and waits out unanswered requests (600 s each) to its sim time limit. Nothing else may
-    # abort one: not the kills.
+    # Ten robots crowd the lab: a robot blocked by another asks for help, and a mission that waits out two
+    # unanswered requests (600 s each) meets its sim time limit. Nothing else may abort one: not the kills.
     assert set(aborted.values()) <= {"sim time limit 1800 s reached", "contextual and global recoveries exhausted"}, (
         aborted,
         logs,

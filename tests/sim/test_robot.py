@@ -136,8 +136,8 @@ def test_two_robots_facing_each_other_in_a_narrow_corridor_time_out():
     b.start_navigation((1.0, 3.0), 0.0)
     end = drive([a, b], until=200.0)
     assert end < 60.0
-    for r, other in ((a, b), (b, a)):  # each stopped for the other, which can move off: not a path problem
-        assert r.status.failure_kind == COLLISION_MOVABLE
+    for r, other in ((a, b), (b, a)):
+        assert r.status.failure_kind == PATH_PLANNING
         assert f"blocked by robot {other.name} for" in r.status.detail
 
 
