@@ -203,10 +203,10 @@ def fold_mission(
         tree_file=tree_file,
     )
     stream = mission_stream(mission_id)
-    driver.fold_mission_inputs(
-        r for r in records if log.goal_position < r.position <= through and r.stream_id == stream
-    )
     index = _first_after(records, through)
+    # Records are in position order: the slice after the goal, not a scan of the log per mission.
+    since_goal = records[_first_after(records, log.goal_position, 0) : index]
+    driver.fold_mission_inputs(r for r in since_goal if r.stream_id == stream)
     matched = 0
     for n, tick in enumerate(log.ticks):
         stop = _first_after(records, tick.inputs_through, index)
