@@ -9,7 +9,7 @@ store without a lease table: everything is its own, unfenced.
 Where the store knows its workers' sessions (PostgreSQL, `store/presence.py`), a worker
 holds its presence while it holds or takes leases, and takes over the leases of a holder
 it has seen absent at two looks at least `grace` seconds apart, without waiting for their
-TTL: a worker killed with SIGKILL hands its roles on within about a heartbeat.
+TTL: a worker killed with SIGKILL hands its roles on within about two of the takers' heartbeats.
 """
 
 from __future__ import annotations

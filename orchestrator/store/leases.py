@@ -6,8 +6,9 @@ on every acquisition. Appends that carry a `Fence` (lease, epoch) are refused by
 the store once the epoch moved on (`SqlEventStore.append`), so a worker whose lease
 was taken over cannot write another event for what it held, even if it does not
 know yet. On PostgreSQL a holder that died is seen at once (`presence.py`), so its
-leases need not wait for the TTL. Acquisition is `SELECT ... FOR UPDATE SKIP LOCKED` on PostgreSQL (workers
-never wait on each other's candidates) and `BEGIN IMMEDIATE` on SQLite.
+leases need not wait for the TTL. Acquisition is `SELECT ... FOR UPDATE SKIP LOCKED`
+on PostgreSQL (workers never wait on each other's candidates) and `BEGIN IMMEDIATE`
+on SQLite.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ A lease alone frees a dead holder's roles only when its TTL runs out. On Postgre
 worker also holds a session-level advisory lock (`PRESENCE_KEY`, hashtext(holder)) on a
 connection of its own for as long as it lives. The server drops the lock the moment that
 session ends: a process killed with SIGKILL, or its host's kernel, closes the socket.
-Other workers read `pg_locks` to see which holders are present (`absent_sql`).
+Other workers read `pg_locks` to see which holders are present (`ABSENT_SQL`).
 
 A connection can also be dropped while the process lives (`pg_terminate_backend`, a
 restart). So the thread that keeps the lock waits on the connection's socket and re-makes
@@ -73,7 +73,8 @@ class SessionPresence:
             try:
                 self._hold(conn)
             except (psycopg.Error, OSError) as exc:
-                log.debug("presence.lost", holder=self.holder, error=str(exc).strip().splitlines()[:1])
+                text = str(exc).strip()
+                log.debug("presence.lost", holder=self.holder, error=text.splitlines()[0] if text else repr(exc))
             finally:
                 self._held.clear()
                 with contextlib.suppress(Exception):
