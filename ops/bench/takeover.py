@@ -21,7 +21,7 @@ pose advancing between two publications of the new owner). Figures, one line eac
   the latest WorldSnapshot, re-simulate what followed it), and in this process the
   decode + `Fleet.restore` of that snapshot alone, with its size;
 - the replacements' cold start, and leases they lost to late renewals.
-Usage: python ops/bench/takeover.py [--pace 20] [--ages 600 3600] [--workers 3] [--ttl 2] [--quick]
+Usage: python ops/bench/takeover.py [--pace 20] [--ages 600 3600] [--workers 3] [--robots 10] [--ttl 2] [--quick]
 """
 
 from __future__ import annotations
@@ -369,11 +369,12 @@ def report(age: float, f: dict, target: float) -> None:
 
 
 def main() -> None:
-    global TTL, HEARTBEAT
+    global TTL, HEARTBEAT, ROBOTS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pace", type=float, default=20.0, help="sim seconds per wall second")
     parser.add_argument("--ages", type=float, nargs="+", default=[600.0, 3600.0], help="sim ages of the kills (s)")
     parser.add_argument("--workers", type=int, default=3)
+    parser.add_argument("--robots", type=int, default=ROBOTS, help="robots of the lab fleet (1-11)")
     parser.add_argument("--ttl", type=float, default=TTL, help="workers.lease_ttl (s)")
     parser.add_argument("--heartbeat", type=float, default=HEARTBEAT, help="workers.heartbeat (s)")
     parser.add_argument("--quick", action="store_true", help="kills at 60 s and 180 s sim, pace 20")
@@ -381,7 +382,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.quick:
         args.ages, args.pace = [60.0, 180.0], 20.0
-    TTL, HEARTBEAT = args.ttl, args.heartbeat
+    TTL, HEARTBEAT, ROBOTS = args.ttl, args.heartbeat, args.robots
     configure_logging("warning", "console")
     url, engine, name = scratch_database()
     folder = Path(tempfile.mkdtemp(prefix="amrorch-bench-takeover-"))
