@@ -205,7 +205,7 @@ def fold_mission(
     stream = mission_stream(mission_id)
     index = _first_after(records, through)
     # Records are in position order: the slice after the goal, not a scan of the log per mission.
-    since_goal = records[_first_after(records, log.goal_position, 0) : index]
+    since_goal = records[_first_after(records, log.goal_position) : index]
     driver.fold_mission_inputs(r for r in since_goal if r.stream_id == stream)
     matched = 0
     for n, tick in enumerate(log.ticks):

@@ -135,9 +135,9 @@ class LeaseTable:
 
         def work(cursor) -> dict[str, bool]:
             cursor.execute(
-                f"SELECT holder, bool_or({self._dialect.absent_sql}) FROM leases "
+                f"SELECT DISTINCT holder, {self._dialect.absent_sql} FROM leases "
                 f"WHERE name IN ({', '.join([p] * len(wanted))}) AND holder IS NOT NULL AND holder <> {p} "
-                f"AND expires_at >= {now} GROUP BY holder",
+                f"AND expires_at >= {now}",
                 (*wanted, holder),
             )
             return {row[0]: not row[1] for row in cursor.fetchall()}
