@@ -202,6 +202,10 @@ class Lockstep:
                 batches = {s: [NewEvent(e, sim_time=t) for e in events] for s, events in out.batches(driver.stream)}
                 # One command id a tick: a write retried after a lost answer is not written twice.
                 self.writer(driver, batches, f"tick:{driver.mission_id}:{driver.tree.tick_count}")
+                if any(stream != driver.stream for stream in batches):
+                    # What it wrote to the world (a reservation, an inventory change) is seen by the missions
+                    # ticked after it in this step: two plans never hold the same component.
+                    self.catch_up()
             if out.finished and mission_id in self.drivers:
                 self._end(driver, t)
         keep = [d.position for d in self.drivers.values()]

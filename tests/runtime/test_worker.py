@@ -13,6 +13,7 @@ from orchestrator.replay import verify
 from orchestrator.runtime.worker import FleetSource, FleetWorker
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.store import ANY_VERSION, open_store
+from orchestrator.vocabulary import WORLD_STREAM
 from tests.service.conftest import GOAL
 
 LAB = FleetSource("lab", seed=1)
@@ -302,3 +303,35 @@ def test_a_new_world_owner_folds_the_missions_it_takes_up_one_a_step_and_its_rob
     ]
     assert ends == ["MissionCompleted"] * 3
     assert all(report.identical for report in verify(store)), "every mission re-derives, takeover included"
+
+
+def test_missions_that_plan_in_the_same_step_never_hold_the_same_component(tmp_path):
+    from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
+
+    robots = fleet_names(3)
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    load_fleet_world(store, robots)
+    scenario = write_fleet_scenario(tmp_path, robots)
+    for k, robot in enumerate(robots):
+        goal = {"robot": robot, "mission_id": f"m{k}", "orders": [{"order_id": "o1", "component_type": "box",
+                "destination": "workstation_1"}]}  # fmt: skip
+        accept_goal(store, GoalIn.model_validate(goal), PolicyConfigured())
+    worker = FleetWorker(store, FleetSource(str(scenario)), pace=0.0)
+    worker.heartbeat()
+    stop = threading.Event()
+    while len(reservations := _first_reservations(store)) < len(robots):
+        worker.step(stop)
+        assert worker.stats.sim_time < 60.0, reservations
+    # Each plans "a box" the same moment: the planner's nearest is the same for all, so without seeing the
+    # reservations of the missions ticked before it in the step every one would plan for it.
+    held = [c for components in reservations.values() for c in components]
+    assert len(held) == len(robots) and len(set(held)) == len(held), reservations
+    store.close()
+
+
+def _first_reservations(store) -> dict[str, list[str]]:
+    first: dict[str, list[str]] = {}
+    for r in store.read_stream(WORLD_STREAM, decode=False):
+        if r.event_type == "ComponentsReserved" and r.payload["components"]:
+            first.setdefault(r.payload["mission_id"], r.payload["components"])
+    return first
