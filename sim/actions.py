@@ -18,7 +18,7 @@ from orchestrator.robot import (
     PERCEPTION_FAILURES,
     SOFTWARE_ERROR,
 )
-from sim.jobs import NAVIGATE, OPERATOR, TIMER, Job
+from sim.jobs import HELD, NAVIGATE, OPERATOR, TIMER, Job
 from sim.operators import LOAD, UNLOAD, Outcome, Request
 from sim.robot import NavState, Robot
 
@@ -47,6 +47,8 @@ class FleetActions:
             self.robots[job.handle.robot].cancel_navigation()
         elif phase == OPERATOR:
             self.operators[job.handle.arg("l")].withdraw(job.handle.robot, job.handle.id)
+        elif phase == HELD:
+            self.held.pop(job.handle.robot, None)
 
     def _after(self: Fleet, job: Job, delay: float, effect: str | None = None) -> None:
         """Finish `job` successfully after `delay` seconds, applying `effect` (see sim.jobs) first."""
@@ -114,13 +116,46 @@ class FleetActions:
     def _start_move_base(self: Fleet, job: Job) -> None:
         name = job.handle.robot
         robot = self.robots[name]
-        destination = self.scenario.locations[job.handle.arg("destination")].pose
         if robot.docked:
             self._finish(job, SOFTWARE_ERROR, f"{name} is docked: undock first")
             return
         if robot.battery_at(self.now) <= 0.0:
             self._finish(job, LOW_BATTERY, f"{name}'s battery is empty")
             return
+        destination = job.handle.arg("destination")
+        holder = self.spot_holder(destination, name)
+        if holder is not None:
+            job.phase = HELD
+            self.held[name] = job
+            self.record("spot_held", robot=name, location=destination, holder=holder)
+            self._ensure_tick()
+            return
+        self._drive(job)
+
+    def spot_holder(self: Fleet, location: str, robot: str) -> str | None:
+        """The other robot that holds `location`: one driving there, or one standing at it that waits for
+        no spot itself (two robots held for each other's spot both go: they pass in the aisle)."""
+        pose = self.scenario.locations[location].pose
+        for name in sorted(self.robots):
+            if name == robot:
+                continue
+            job = self.jobs.get(name)
+            running = job is not None and not job.result.done
+            if running and job is not None and job.phase == NAVIGATE:
+                if job.handle.action == "move_base" and job.handle.arg("destination") == location:
+                    return name
+                continue
+            if running and job is not None and job.phase == HELD:
+                continue
+            if fmath.dist(self.robots[name].pose[:2], (pose.x, pose.y)) <= AT_LOCATION_TOLERANCE:
+                return name
+        return None
+
+    def _drive(self: Fleet, job: Job) -> None:
+        """Start the navigation of a move_base job to its destination."""
+        name = job.handle.robot
+        robot = self.robots[name]
+        destination = self.scenario.locations[job.handle.arg("destination")].pose
         status = robot.start_navigation((destination.x, destination.y), self.now)
         if status.state is NavState.FAILED:
             self._finish(job, status.failure_kind, status.detail)

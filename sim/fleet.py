@@ -2,7 +2,8 @@
 
 `Fleet` owns the scheduler and advances only when asked (`run_until`). Robots
 that navigate get a control step every DT on a shared tick aligned to multiples
-of DT; robots that wait (loading, docked, idle) cost nothing. Actions are jobs
+of DT; robots that wait (loading, docked, idle) cost nothing. A robot with no running
+action steps aside for a robot it has kept from moving (`sim.stepaside`). Actions are jobs
 (`sim.jobs`) started by `begin` and finished by events; `sim.adapter.SimAdapter`
 wraps this in the robot action interface. Every pending event is data dispatched
 to a handler registered by its owner, so `snapshot()` writes the whole simulation
@@ -16,6 +17,9 @@ import math
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
+from orchestrator import fmath
 from orchestrator.robot import (
     NETWORK_OUTAGE,
     SOFTWARE_ERROR,
@@ -29,19 +33,27 @@ from sim.faults import Fault
 from sim.gridmap import OccupancyGrid
 from sim.injector import inject
 from sim.inventory import Inventory, InventoryChange
-from sim.jobs import Job
+from sim.jobs import HELD, Job
 from sim.kernel import EventHandle, Scheduler
 from sim.operators import Operator
 from sim.robot import NavState, Robot, RobotParams
 from sim.shapes import Rect
 from sim.specs import Scenario
 from sim.statecodec import Reader
+from sim.stepaside import aside_spot
 from sim.trace import TraceWriter
 from sim.world import World
 
 DT = 0.1  # control period, seconds
 # The fleet's event handlers (names in the scheduler's queue and in snapshots; JOB_TIMER is the actions').
 CONTROL_TICK, SAMPLE_POSES, FAULT = "fleet:control_tick", "fleet:sample_poses", "fleet:fault"
+# A robot that has made no progress for STEP_ASIDE_AFTER seconds with a standing robot in its way, one
+# that has run no action for as long, gets that robot to step aside: to the nearest spot within
+# STEP_ASIDE_REACH metres that keeps both radii and STEP_ASIDE_MARGIN off the waiting robot's route.
+STEP_ASIDE_AFTER = 5.0
+STEP_ASIDE_REACH = 3.0
+STEP_ASIDE_MARGIN = 0.15
+_STEPS_PER_SECOND = 10  # control ticks between looks for a robot to step aside
 
 
 class Fleet(FleetActions):
@@ -111,6 +123,9 @@ class Fleet(FleetActions):
         self.network_down_until: dict[str, float] = {}
         self.software_failed: set[str] = set()
         self._moving: dict[str, Job] = {}
+        self.held: dict[str, Job] = {}  # move_base jobs waiting for another robot to leave their destination
+        self.stepping_aside: set[str] = set()  # robots driving off another's route, with no job
+        self.idle_since: dict[str, float] = {}  # when each robot's last job ended (never run: absent)
         self.control_steps = 0  # robot control steps run so far (waiting robots add none)
         self._tick: EventHandle | None = None
         self._last_pose: dict[str, tuple] = {}
@@ -176,6 +191,10 @@ class Fleet(FleetActions):
         previous = self.jobs.get(robot)
         if previous is not None and not previous.result.done:
             self._finish(previous, None, f"preempted by {handle.action} (handle {handle.id})", halted=True)
+        if robot in self.stepping_aside:
+            self.stepping_aside.discard(robot)
+            self.robots[robot].cancel_navigation()
+        self.idle_since.pop(robot, None)
         job = Job(handle, self.now)
         self.jobs[robot] = job
         self.record("action_started", robot=robot, action=handle.action, args=list(handle.arg_values), handle=handle.id)
@@ -208,6 +227,7 @@ class Fleet(FleetActions):
             status = ActionStatus.SUCCESS if failure_kind is None else ActionStatus.FAILURE
         job.result = ActionResult(status, failure_kind, detail, data)
         self._moving.pop(job.handle.robot, None)
+        self.idle_since[job.handle.robot] = self.now
         h = job.handle
         self.record(
             "action_finished",
@@ -232,8 +252,11 @@ class Fleet(FleetActions):
     def _control_tick(self, k: int) -> None:
         self._tick = None
         now = self.now
-        self.control_steps += len(self._moving)
-        for name in sorted(self._moving):
+        self.control_steps += len(self._moving) + len(self.stepping_aside)
+        for name in sorted(self._moving.keys() | self.stepping_aside):
+            if name in self.stepping_aside:
+                self._step_aside(name, now)
+                continue
             job = self._moving.get(name)
             if job is None:  # ended by something earlier in this tick
                 continue
@@ -252,8 +275,103 @@ class Fleet(FleetActions):
                 self._finish(job, status.failure_kind, status.detail)
             elif robot.path is not path:
                 self._record_path(name)
-        if self._moving:
+        self._release_spots(now, look=k % _STEPS_PER_SECOND == 0)
+        if k % _STEPS_PER_SECOND == 0:
+            self._make_way(now)
+        if self._tick is None and (self._moving or self.stepping_aside or self.held):
             self._tick = self.sched.schedule((k + 1) * DT, CONTROL_TICK, k + 1)
+
+    def _release_spots(self, now: float, look: bool) -> None:
+        """Start each held move whose destination is free; with `look`, have a robot standing idle on a
+        wanted spot step aside (once per second: the search is not free)."""
+        for name in sorted(self.held):
+            job = self.held[name]
+            destination = job.handle.arg("destination")
+            holder = self.spot_holder(destination, name)
+            if holder is None:
+                del self.held[name]
+                job.phase = ""
+                if name in self.stepping_aside:
+                    self.stepping_aside.discard(name)
+                    self.robots[name].cancel_navigation()
+                self._drive(job)
+            elif look and self._may_step_aside(holder, now):
+                spot = self.scenario.locations[destination].pose
+                waiting = self.robots[name]
+                self._send_aside(holder, name, waiting.pose[:2], (spot.x, spot.y), waiting, now)
+
+    def _step_aside(self, name: str, now: float) -> None:
+        """One control step of a robot stepping aside; it stops there, or where it fails."""
+        robot = self.robots[name]
+        status = robot.control_step(now, DT)
+        if status.state is not NavState.RUNNING:
+            self.stepping_aside.discard(name)
+            x, y, _ = robot.pose
+            self.record("stepped_aside", robot=name, x=x, y=y, detail=status.detail)
+
+    def _make_way(self, now: float) -> None:
+        """Have each standing robot that waits for nothing and has kept a navigating one from moving
+        for STEP_ASIDE_AFTER seconds step off that one's route."""
+        for name in sorted(self._moving):
+            robot = self.robots[name]
+            blocker = robot.blocker
+            if blocker is None or blocker[0] != "robot" or robot.stalled_for(now) < STEP_ASIDE_AFTER:
+                continue
+            if blocker[1] in self.robots and robot.goal is not None and self._may_step_aside(blocker[1], now):
+                self._send_aside(blocker[1], name, robot.pose[:2], robot.goal, robot, now)
+
+    def _may_step_aside(self, name: str, now: float) -> bool:
+        """Whether `name` stands and waits for nothing it must stay for: no action for STEP_ASIDE_AFTER
+        seconds, or a move held that long for its destination. Never docked, never already moving."""
+        if name in self._moving or name in self.stepping_aside or self.robots[name].docked:
+            return False
+        job = self.jobs.get(name)
+        if job is not None and not job.result.done:
+            return job.phase == HELD and now - job.started >= STEP_ASIDE_AFTER
+        return now - self.idle_since.get(name, 0.0) >= STEP_ASIDE_AFTER
+
+    def _send_aside(
+        self,
+        name: str,
+        for_robot: str,
+        start: tuple[float, float],
+        goal: tuple[float, float],
+        waiting: Robot,
+        now: float,
+    ) -> None:
+        """Start `name` driving to a spot off the route of `waiting` from `start` to `goal`, if there is one."""
+        standing = self.robots[name]
+        spot = self._spot_aside(standing, start, goal, waiting, now)
+        if spot is None or fmath.dist(spot, standing.pose[:2]) < standing.params.goal_tolerance:
+            return
+        if standing.start_navigation(spot, now).state is NavState.RUNNING:
+            self.stepping_aside.add(name)
+            self.record("step_aside", robot=name, to=list(spot), making_way_for=for_robot)
+            self._record_path(name)
+
+    def _spot_aside(
+        self, standing: Robot, start: tuple[float, float], goal: tuple[float, float], waiting: Robot, now: float
+    ) -> tuple[float, float] | None:
+        """Where `standing` goes to clear the route of `waiting` from `start` to `goal` (None: nowhere near)."""
+        margin = waiting.radius + waiting.params.planning_margin
+        route = self.world.persistent_path(start, goal, margin) or self.world.persistent_path(
+            start, goal, waiting.radius
+        )
+        if route is None:
+            return None
+        pts = np.asarray(route)
+        seg = [
+            np.linspace(a, b, max(2, int(fmath.hypot(*(b - a)) / (self.grid.resolution / 2)) + 2))
+            for a, b in zip(pts, pts[1:])
+        ]
+        dense = np.vstack(seg) if seg else pts
+        clearance = standing.radius + waiting.radius + STEP_ASIDE_MARGIN
+        for inflate in (standing.radius + standing.params.planning_margin, standing.radius):
+            grid = self.world.planning_grid(now, inflate, standing.name)
+            spot = aside_spot(grid, standing.pose[:2], dense, clearance, STEP_ASIDE_REACH)
+            if spot is not None:
+                return spot
+        return None
 
     # -- faults ---------------------------------------------------------------------------
 

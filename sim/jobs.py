@@ -3,7 +3,8 @@
 A job is in one phase at a time, and the phase says how it is stopped: `TIMER` (a
 scheduled finish, applying the effect `then` first: undock, dock, relocalise, ...),
 `NAVIGATE` (the robot drives; on arrival the job finishes, or with `then == "dock"`
-docks there), `OPERATOR` (a request waits at the operator of the action's location),
+docks there), `HELD` (a move waits where it stands until another robot leaves its
+destination: one robot to a spot), `OPERATOR` (a request waits at the operator of the action's location),
 or none. No closures: a job is a snapshot (`state` / `from_state`). Running jobs is
 `sim.fleet`'s business; this module only holds the values.
 """
@@ -16,8 +17,8 @@ from orchestrator.robot import FAILURE_KINDS, ActionHandle, ActionResult, Action
 from sim.kernel import EventHandle, Scheduler
 from sim.statecodec import Reader
 
-TIMER, NAVIGATE, OPERATOR = "timer", "navigate", "operator"
-PHASES = ("", TIMER, NAVIGATE, OPERATOR)
+TIMER, NAVIGATE, OPERATOR, HELD = "timer", "navigate", "operator", "held"
+PHASES = ("", TIMER, NAVIGATE, OPERATOR, HELD)
 # What a TIMER job does just before it succeeds (None: nothing), and what a NAVIGATE job does on arrival.
 EFFECTS = ("undock", "dock", "relocalise", "back_up", "restart_software")
 RUNNING = ActionResult(ActionStatus.RUNNING)

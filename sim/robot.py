@@ -148,6 +148,15 @@ class Robot(RobotState):
         return self.status.state is NavState.RUNNING
 
     @property
+    def blocker(self) -> tuple[str, str] | None:
+        """(kind, name) of the person or robot last seen in the way, while no progress has been made since."""
+        return self._blocker
+
+    def stalled_for(self, now: float) -> float:
+        """Seconds since navigation last made 0.25 m of progress (0 when not navigating)."""
+        return now - self._watch[2] if self.navigating else 0.0
+
+    @property
     def battery(self) -> float:
         """Battery level as of the last update (see battery_at)."""
         return self._battery

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from sim.faults import Fault
 from sim.gridmap import OccupancyGrid
-from sim.jobs import NAVIGATE, OPERATOR, Job
+from sim.jobs import HELD, NAVIGATE, OPERATOR, Job
 from sim.robot import RobotParams
 from sim.shapes import Rect
 from sim.specs import Scenario
@@ -31,7 +31,10 @@ from sim.trace import TraceWriter
 if TYPE_CHECKING:
     from sim.fleet import Fleet
 
-SCHEMA = 1  # bump with any change to what a snapshot holds or means; add an upgrade for the old one
+SCHEMA = 2  # bump with any change to what a snapshot holds or means; add an upgrade for the old one
+#: Schema 1 had no robots stepping aside or held for a spot (`stepping_aside`, `idle_since`, `held`): it
+#: reads as none, every robot idle for long.
+READS = (1, SCHEMA)
 
 
 def canonical_json(value: Any) -> str:
@@ -60,9 +63,10 @@ def open_snapshot(snapshot: Any) -> Reader:
     if "schema" not in snapshot:
         raise SnapshotError("snapshot: missing field 'schema' (not a fleet snapshot?)")
     schema = snapshot["schema"]
-    if schema != SCHEMA or isinstance(schema, bool):
+    if schema not in READS or isinstance(schema, bool):
         raise SnapshotError(
-            f"snapshot.schema: this simulator reads schema {SCHEMA}, the snapshot has schema {schema!r}; "
+            f"snapshot.schema: this simulator reads schemas {', '.join(map(str, READS))}, the snapshot has "
+            f"schema {schema!r}; "
             "restore it with the code version that took it"
         )
     if not isinstance(snapshot.get("digest"), str):
@@ -151,6 +155,9 @@ def take(fleet: Fleet) -> dict[str, Any]:
         "network_down_until": dict(fleet.network_down_until),
         "software_failed": sorted(fleet.software_failed),
         "moving": list(fleet._moving),
+        "stepping_aside": sorted(fleet.stepping_aside),
+        "held": sorted(fleet.held),
+        "idle_since": {name: fleet.idle_since[name] for name in sorted(fleet.idle_since)},
         "control_steps": fleet.control_steps,
         "tick": None if fleet._tick is None else fleet._tick.seq,
         "last_pose": {name: list(state) for name, state in fleet._last_pose.items()},
@@ -201,6 +208,25 @@ def restore(
         if job is None or job.phase != NAVIGATE:
             raise item.error(f"{item.value!r} has no navigating job")
         fleet._moving[item.str()] = job
+    upgraded = r["schema"].int() == 1
+    fleet.held = {}
+    for item in [] if upgraded else r["held"].list():
+        job = fleet.jobs.get(item.str())
+        if job is None or job.phase != HELD:
+            raise item.error(f"{item.value!r} has no held job")
+        fleet.held[item.str()] = job
+    fleet.stepping_aside = set()
+    for item in [] if upgraded else r["stepping_aside"].list():
+        name = item.str()
+        job = fleet.jobs.get(name)
+        if name not in fleet.robots or not fleet.robots[name].navigating or (job is not None and not job.result.done):
+            raise item.error(f"{item.value!r} is not a robot navigating without a job")
+        fleet.stepping_aside.add(name)
+    fleet.idle_since = {}
+    for name, t in [] if upgraded else r["idle_since"].items():
+        if name not in fleet.robots:
+            raise t.error(f"unknown robot {name!r}")
+        fleet.idle_since[name] = t.float()
     fleet.control_steps = r["control_steps"].int(min_value=0)
     tick = r["tick"].opt_int(min_value=0)
     fleet._tick = None if tick is None else sched.pending(tick)

@@ -3,7 +3,9 @@
 Kinds: `meta` (scenario, seed, map, locations), `pose` (robot pose, battery,
 localisation, docked, at the scenario's pose period), `path` (a planned global
 path), `action_started`, `action_finished`, `inventory` (a component moved),
-`fault` (an injected fault). Lines are written with sorted keys and rounded
+`fault` (an injected fault), `step_aside` / `stepped_aside` (a robot with no running
+action drives off another's route, and where it stopped: `sim.stepaside`), `spot_held` (a
+move waits for another robot to leave its destination). Lines are written with sorted keys and rounded
 floats so a trace is byte-identical for the same seed and scenario. This module
 does not run anything; `sim.fleet` produces records, `to_events` maps them.
 """
@@ -25,7 +27,18 @@ from orchestrator.events import (
     ObservationRecorded,
 )
 
-KINDS = ("meta", "pose", "path", "action_started", "action_finished", "inventory", "fault")
+KINDS = (
+    "meta",
+    "pose",
+    "path",
+    "action_started",
+    "action_finished",
+    "inventory",
+    "fault",
+    "step_aside",
+    "stepped_aside",
+    "spot_held",
+)
 _DIGITS = 4
 
 

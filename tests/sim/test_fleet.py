@@ -127,3 +127,92 @@ def test_reserved_spots_are_never_shared_and_busy_spots_make_robots_wait():
                 spans.append((t, leave))
         assert len(spans) >= 2
         assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:])), (spot, spans)  # one robot at a time
+
+
+def niche_fleet(tmp_path, robots):
+    """Two rooms joined by a 1 m wide corridor (x 4..8, y 2.5..3.5) with a niche off it (x 5.5..6.5,
+    y 3.5..4.8): robots cannot pass each other in the corridor, only where one stands in the niche."""
+    import numpy as np
+
+    from sim.gridmap import OccupancyGrid
+    from sim.scenario import load_scenario
+    from sim.trace import TraceWriter
+
+    res = 0.05
+    occ = np.zeros((round(6 / res), round(12 / res)), dtype=bool)
+    occ[:4, :] = occ[-4:, :] = occ[:, :4] = occ[:, -4:] = True
+    grid = OccupancyGrid.from_array(occ, res).with_rect(4.0, 0.0, 8.0, 2.5).with_rect(4.0, 3.5, 8.0, 6.0)
+    grid.with_rect(5.5, 3.5, 6.5, 4.8, occupied=False).save(tmp_path / "map.yaml")
+    listed = "\n".join(f"  - {{name: {name}, start: {start}}}" for name, start in robots)
+    (tmp_path / "scenario.yaml").write_text(
+        "name: niche\nmap: map.yaml\nduration: 300\npose_period: 0.5\nlocations:\n"
+        "  west: {kind: waypoint, pose: [1.5, 3.0, 0.0]}\n"
+        "  west_2: {kind: waypoint, pose: [1.5, 1.5, 0.0]}\n"
+        "  east: {kind: workstation, pose: [10.5, 3.0, 0.0]}\n"
+        "  lane: {kind: waypoint, pose: [6.0, 3.0, 0.0]}\n"
+        f"robots:\n{listed}\n"
+    )
+    fleet = Fleet(load_scenario(str(tmp_path / "scenario.yaml")), 1, trace=TraceWriter())
+    return SimAdapter(fleet)
+
+
+def closest_approach(adapter, until, handles):
+    """Advance until every handle's action ended (or `until`); the least distance between two robots on the way."""
+    fleet = adapter.fleet
+    names = sorted(fleet.robots)
+    least = float("inf")
+    while adapter.now() < until and not all(adapter.poll(h).done for h in handles):
+        adapter.advance(0.1)
+        poses = [fleet.robots[n].pose for n in names]
+        for i in range(len(poses)):
+            for j in range(i + 1, len(poses)):
+                least = min(least, ((poses[i][0] - poses[j][0]) ** 2 + (poses[i][1] - poses[j][1]) ** 2) ** 0.5)
+    return least
+
+
+def test_a_robot_standing_idle_in_a_corridor_steps_into_a_niche_for_one_that_must_pass(tmp_path):
+    adapter = niche_fleet(tmp_path, [("a", "lane"), ("b", "west")])
+    fleet = adapter.fleet
+    move = adapter.start("move_base", {"r": "b", "source": "west", "destination": "east"})
+    least = closest_approach(adapter, 120.0, [move])
+    result = adapter.poll(move)
+    # Without stepping aside, b stands before a until its stuck timeout (30 s) fails the move.
+    assert result.status is ActionStatus.SUCCESS, result
+    (aside,) = [r for r in fleet.trace.records if r.kind == "step_aside"]
+    assert aside.data["robot"] == "a" and aside.data["making_way_for"] == "b" and aside.t >= 5.0
+    assert fleet.robots["a"].pose[1] >= 3.0 + 0.3 + 0.3 + 0.1  # clear of b's way along the corridor
+    assert least >= 0.6  # never closer than the two radii
+    assert not fleet.stepping_aside
+
+
+def test_a_robot_held_for_its_destination_waits_where_it_stands_until_the_other_leaves(tmp_path):
+    adapter = niche_fleet(tmp_path, [("a", "west"), ("b", "west_2")])
+    fleet = adapter.fleet
+    first = adapter.start("move_base", {"r": "a", "source": "west", "destination": "east"})
+    adapter.advance(1.0)
+    second = adapter.start("move_base", {"r": "b", "source": "west_2", "destination": "east"})
+    assert fleet.held == {"b": fleet.jobs["b"]}
+    held = [r.data for r in fleet.trace.records if r.kind == "spot_held"]
+    assert held == [{"robot": "b", "location": "east", "holder": "a"}]
+    start = fleet.robots["b"].pose
+    while not adapter.poll(first).done:
+        adapter.advance(0.1)
+        assert fleet.robots["b"].pose == start  # b waits at west_2, not in the corridor
+    assert adapter.poll(first).status is ActionStatus.SUCCESS and "b" in fleet.held
+    # a stands idle on the spot: after a while it steps aside, and b's move goes on.
+    least = closest_approach(adapter, adapter.now() + 120.0, [second])
+    assert adapter.poll(second).status is ActionStatus.SUCCESS
+    (aside,) = [r for r in fleet.trace.records if r.kind == "step_aside"]
+    assert aside.data == {"robot": "a", "to": aside.data["to"], "making_way_for": "b"}
+    assert least >= 0.6 and not fleet.held
+
+
+def test_two_robots_held_for_each_others_spot_both_go(tmp_path):
+    adapter = niche_fleet(tmp_path, [("a", "west"), ("b", "east")])
+    one = adapter.start("move_base", {"r": "a", "source": "west", "destination": "east"})
+    other = adapter.start("move_base", {"r": "b", "source": "east", "destination": "west"})
+    assert "b" not in adapter.fleet.held  # a is driving away from west: it holds east, not west
+    adapter.advance(0.5)
+    assert adapter.fleet.jobs["a"].phase == "navigate"
+    closest_approach(adapter, 200.0, [one, other])
+    assert adapter.poll(one).done and adapter.poll(other).done

@@ -333,7 +333,12 @@ def resealed(snapshot, change):
 @pytest.mark.parametrize(
     "change, message",
     [
-        (lambda s: s.update(schema=2), r"snapshot.schema: this simulator reads schema 1, the snapshot has schema 2"),
+        (
+            lambda s: s.update(schema=3),
+            r"snapshot.schema: this simulator reads schemas 1, 2, the snapshot has schema 3",
+        ),
+        (lambda s: s.update(stepping_aside=["idmind"]), r"snapshot.stepping_aside\[0\]: 'idmind' is not a robot"),
+        (lambda s: s.update(idle_since={"ghost": 1.0}), r"snapshot.idle_since.ghost: unknown robot 'ghost'"),
         (lambda s: s.pop("schema"), r"missing field 'schema'"),
         (lambda s: s["robots"]["idmind"].pop("pose"), r"snapshot.robots.idmind: missing field 'pose'"),
         (lambda s: s["robots"]["idmind"].update(v="fast"), r"snapshot.robots.idmind.v: expected a finite number"),
@@ -353,6 +358,19 @@ def resealed(snapshot, change):
 def test_a_snapshot_of_another_schema_or_a_malformed_one_is_a_clear_error(lab_run, lab_snapshot, change, message):
     with pytest.raises(SnapshotError, match=message):
         Fleet.restore(lab_run.scenario, resealed(lab_snapshot, change), grid=lab_run.grid)
+
+
+def test_a_schema_1_snapshot_reads_as_no_robot_stepping_aside_and_continues_the_same(lab_run, lab_snapshot):
+    def older(s):
+        s.update(schema=1)
+        del s["stepping_aside"], s["idle_since"]
+
+    old = Fleet.restore(lab_run.scenario, resealed(lab_snapshot, older), grid=lab_run.grid)
+    new = Fleet.restore(lab_run.scenario, lab_snapshot, grid=lab_run.grid)
+    assert old.stepping_aside == set() and old.idle_since == {}
+    for fleet in (old, new):
+        fleet.run_until(fleet.now + 30.0)
+    assert old.snapshot()["robots"] == new.snapshot()["robots"]
 
 
 def test_a_damaged_snapshot_or_one_for_another_scenario_is_refused(lab_run, lab_snapshot):
