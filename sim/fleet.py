@@ -2,8 +2,9 @@
 
 `Fleet` owns the scheduler and advances only when asked (`run_until`). Robots
 that navigate get a control step every DT on a shared tick aligned to multiples
-of DT; robots that wait (loading, docked, idle) cost nothing. A robot with no running
-action steps aside for a robot it has kept from moving (`sim.stepaside`). Actions are jobs
+of DT; robots that wait (loading, docked, idle) cost nothing. A named location takes one
+robot (a move to a spot another robot holds waits, phase `held`), and a robot that waits
+for nothing steps aside for one it keeps from moving (`sim.stepaside`). Actions are jobs
 (`sim.jobs`) started by `begin` and finished by events; `sim.adapter.SimAdapter`
 wraps this in the robot action interface. Every pending event is data dispatched
 to a handler registered by its owner, so `snapshot()` writes the whole simulation
