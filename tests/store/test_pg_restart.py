@@ -150,8 +150,13 @@ def test_a_worker_started_while_the_server_is_down_comes_up_once_it_is_back(clus
             stderr=out,
         )
     try:
-        time.sleep(3.0)
+        # Until it has tried and is retrying (its start-up imports take seconds on a loaded machine).
+        deadline = time.monotonic() + 60
+        while '"store.retry"' not in log.read_text() and time.monotonic() < deadline and worker.poll() is None:
+            time.sleep(0.2)
+        time.sleep(1.0)
         assert worker.poll() is None, log.read_text()  # it waits for the database, it does not exit
+        assert '"store.retry"' in log.read_text() and "open the event store" in log.read_text(), log.read_text()
         cluster.start()
         deadline = time.monotonic() + 60
         while '"worker.started"' not in log.read_text() and time.monotonic() < deadline:
