@@ -50,14 +50,19 @@ def aside_spot(
     near = d_start <= span * span
     rr, cc, d_start = rr[near], cc[near], d_start[near]
     keep = math.ceil(clearance / res)
+    # The route's cells in the window grown by `keep` on every side (cells beyond it are too far to matter);
+    # each window cell's nearest route cell by the exact Euclidean transform, its squared distance in integers.
+    h, w = hi_r - lo_r + 2 * keep, hi_c - lo_c + 2 * keep
     route_cells = np.array([grid.world_to_cell(float(x), float(y)) for x, y in route], dtype=np.int64).reshape(-1, 2)
-    route_r, route_c = route_cells[:, 0] - lo_r, route_cells[:, 1] - lo_c
-    close = (route_r >= -keep) & (route_r < hi_r - lo_r + keep) & (route_c >= -keep) & (route_c < hi_c - lo_c + keep)
-    route_r, route_c = route_r[close], route_c[close]
-    if len(route_r):
-        across_r, across_c = rr[:, None] - route_r[None, :], cc[:, None] - route_c[None, :]
-        d_route = (across_r * across_r + across_c * across_c).min(axis=1)
-        ok = d_route >= keep * keep
+    route_r, route_c = route_cells[:, 0] - lo_r + keep, route_cells[:, 1] - lo_c + keep
+    inside = (route_r >= 0) & (route_r < h) & (route_c >= 0) & (route_c < w)
+    if inside.any():
+        on_route = np.zeros((h, w), dtype=bool)
+        on_route[route_r[inside], route_c[inside]] = True
+        nearest = ndimage.distance_transform_edt(~on_route, return_distances=False, return_indices=True)
+        gr, gc = rr + keep, cc + keep
+        across_r, across_c = nearest[0][gr, gc] - gr, nearest[1][gr, gc] - gc
+        ok = across_r * across_r + across_c * across_c >= keep * keep
         rr, cc, d_start = rr[ok], cc[ok], d_start[ok]
     if not len(rr):
         return None
