@@ -14,6 +14,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 from urllib.parse import unquote
 
 from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
@@ -187,6 +188,8 @@ class WorldModel:
         # Value replacements not yet written to the graph, by (subject, predicate): a robot's
         # pose arrives several times a second and is rarely read, so only the newest is written.
         self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
+        # Single values read from the graph since the last change (the valid-plan check asks each tick).
+        self._values: dict[tuple[NamedNode, NamedNode], Any] = {}
         #: Reads of the graph (every question but those answered from a kept answer).
         self.reads = 0
         #: Bumped whenever a kept answer (components, locations) is dropped.
@@ -268,6 +271,7 @@ class WorldModel:
         reset, keys, add = delta.reset, delta.remove, delta.add
         if not (reset or keys or add):
             return
+        self._values.clear()
         replaces = not reset and bool(keys)
         for t in add if replaces else ():
             if (t.subject, t.predicate) not in keys:
@@ -338,6 +342,13 @@ class WorldModel:
             things = (local_name(row["loc"]) for row in self.query(_LOCATION_THINGS))
             self._locations.keep(tuple(sorted(seen.values(), key=lambda loc: loc.name)), things)
         return list(self._locations.value)
+
+    def locations_answer(self) -> tuple[Location, ...]:
+        """`locations()` as the kept answer itself: the same object until a location changes."""
+        self.locations()
+        answer = self._locations.value
+        assert answer is not None
+        return answer
 
     def coordinates(self, name: str) -> tuple[float, float]:
         """(x, y) of a location, or of a robot (its observed pose, else its location's)."""
@@ -430,12 +441,19 @@ class WorldModel:
         return None if x is None or y is None else (float(x.value), float(y.value))
 
     def _value(self, subject: NamedNode, predicate: NamedNode):
-        pending = self._pending.get((subject, predicate))
+        key = (subject, predicate)
+        pending = self._pending.get(key)
         if pending is not None:
             return pending[0].object if pending else None
+        values = self._values
+        if key in values:
+            return values[key]
+        value = None
         for quad in self._store.quads_for_pattern(subject, predicate, None, DefaultGraph()):
-            return quad.object
-        return None
+            value = quad.object
+            break
+        values[key] = value
+        return value
 
     def count_by_location(self, component_type: str = "box") -> dict[str, int]:
         """Listing 1: how many components of the type each location holds, ordered by location."""

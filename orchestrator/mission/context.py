@@ -58,6 +58,8 @@ class MissionContext:
     handles: dict[str, ActionHandle] = field(default_factory=dict)
     outbox: list[PendingEvent] = field(default_factory=list)
     answers: dict[str, OperatorResponded] = field(default_factory=dict)
+    #: The valid-plan check's last energy estimate: (start, steps, the world's locations) -> PlanDemand.
+    demand_memo: tuple | None = None
 
     @property
     def mission_stream(self) -> str:

@@ -174,7 +174,17 @@ def battery_shortfall(ctx: MissionContext) -> tuple[PlanStep, str, str] | None:
     if level is None or not unfinished:
         return None
     xy = ctx.world.robot_xy(ctx.state.robot) or robot_location(ctx.world, ctx.state)[1]
-    demand = plan_demand((s.action for s in unfinished), ctx.world, xy, ctx.energy)
+    # Asked every tick, and the answer changes only with a new pose or plan step: the last one is kept.
+    key, locations, memo = (
+        (xy, tuple(s.action for s in unfinished), ctx.energy),
+        ctx.world.locations_answer(),
+        ctx.demand_memo,
+    )
+    if memo is not None and memo[1] is locations and memo[0] == key:
+        demand = memo[2]
+    else:
+        demand = plan_demand((s.action for s in unfinished), ctx.world, xy, ctx.energy)
+        ctx.demand_memo = (key, locations, demand)
     needed = demand.energy + ctx.policy.battery_reserve
     if level + 1e-9 >= needed:
         return None

@@ -272,3 +272,16 @@ def test_robot_xy_and_status_are_read_without_a_query() -> None:
     world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "aborted"), 3)
     assert world.robot_xy("idmind") == (1.0, 2.0) and world.robot_status("idmind") == "NonCandidateForMission"
     assert world.battery("idmind") == 1.0  # the lab's world file gives it a full battery
+
+
+def test_a_single_value_read_again_after_a_change_is_the_new_one() -> None:
+    world = WorldModel.lab()
+    world.apply(_pose(1.0, 2.0, battery=0.5), 2)
+    world.query("SELECT ?s WHERE { ?s ?p ?o } LIMIT 1")  # writes the pending pose into the graph
+    assert world.robot_xy("idmind") == (1.0, 2.0) and world.battery("idmind") == 0.5
+    assert world.robot_xy("idmind") == (1.0, 2.0)  # kept: read from the graph once
+    world.apply(_pose(3.0, 4.0, battery=0.25), 3)
+    world.query("SELECT ?s WHERE { ?s ?p ?o } LIMIT 1")
+    assert world.robot_xy("idmind") == (3.0, 4.0) and world.battery("idmind") == 0.25
+    world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "aborted"), 4)
+    assert world.robot_status("idmind") == "NonCandidateForMission"
