@@ -2,8 +2,8 @@
 which is restarted twice (once with `-m immediate`) and has its backends terminated ten times at
 seeded random moments while 30 missions run on a three-robot fleet.
 
-Afterwards every mission completed (an outage is never a mission's failure; at most one may end
-aborted by its robot's own recorded failure, robots meeting in the lab), no stream ends twice,
+Afterwards every mission completed (an outage is never a mission's failure, and robots meeting in
+the lab neither: one robot to a spot, stepping aside), no stream ends twice,
 every stream's versions run 1..n, the processes are still the ones started, `GET /missions` says
 what the log says, and `replay --all --verify` re-derives every decision.
 """
@@ -41,8 +41,6 @@ PG_BIN = (
 )
 MISSIONS = 30
 END_TYPES = ("MissionCompleted", "MissionAborted")
-#: How a mission ends when its robot's failures outlast recovery (never how an outage ends one).
-ROBOT_REASONS = ("sim time limit 1800 s reached", "contextual and global recoveries exhausted")
 ROBOTS = fleet_names(3)
 SEED = 5050
 
@@ -195,20 +193,10 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
                 for s, kinds in ends.items()
                 if kinds != ["MissionCompleted"]
             }
-            # A mission a robot's own failure aborted (robots meeting in the lab; see the planning defect in
-            # issue 15's note) is not an outage's doing; one such in 30 is let pass, named in the output.
-            robot_failures = {
-                s
-                for s, ends_ in odd.items()
-                if len(ends_) == 1
-                and ends_[0] in (("MissionAborted", reason) for reason in ROBOT_REASONS)
-                and any(r.event_type == "FailureDetected" and r.payload.get("source") == "action" for r in by_stream[s])
-            }
-            assert set(odd) == robot_failures and len(robot_failures) <= 1, (odd, _tails(logs))
-            if robot_failures:
-                print(f"chaos: aborted by a robot's failure, not an outage: {odd}")
-                for s in sorted(robot_failures):
-                    print(_story(by_stream[s], records))
+            # None aborted: on an outage's account never, and robots that meet in the lab wait for a spot or
+            # step aside rather than stand in each other's way until their sim time limit.
+            stories = "\n".join(_story(by_stream[s], records) for s in sorted(odd))
+            assert not odd, (odd, stories, _tails(logs))
             expected = {
                 s.removeprefix("mission-"): fold_mission(s.removeprefix("mission-"), items).state
                 for s, items in by_stream.items()
