@@ -151,6 +151,18 @@ class FleetActions:
                 return name
         return None
 
+    def waiting_for(self: Fleet, robot: str) -> tuple[str, str, str | None] | None:
+        """What keeps `robot` from going on, as (kind, name, location): the robot holding the spot its move
+        waits for (with that spot), else the robot or person in its way while it makes no progress; None
+        when nothing does."""
+        job = self.jobs.get(robot)
+        if job is not None and not job.result.done and job.phase == HELD:
+            destination = job.handle.arg("destination")
+            holder = self.spot_holder(destination, robot)
+            return None if holder is None else ("robot", holder, destination)
+        blocker = self.robots[robot].blocker if self.robots[robot].navigating else None
+        return None if blocker is None else (blocker[0], blocker[1], None)
+
     def _drive(self: Fleet, job: Job) -> None:
         """Start the navigation of a move_base job to its destination."""
         name = job.handle.robot

@@ -125,7 +125,7 @@ class Fleet(FleetActions):
         self.software_failed: set[str] = set()
         self._moving: dict[str, Job] = {}
         self.held: dict[str, Job] = {}  # move_base jobs waiting for another robot to leave their destination
-        self.stepping_aside: set[str] = set()  # robots driving off another's route, with no job
+        self.stepping_aside: set[str] = set()  # robots driving off another's route: no job, or a held move
         self.idle_since: dict[str, float] = {}  # when each robot's last job ended (never run: absent)
         self.control_steps = 0  # robot control steps run so far (waiting robots add none)
         self._tick: EventHandle | None = None

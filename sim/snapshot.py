@@ -219,8 +219,10 @@ def restore(
     for item in [] if upgraded else r["stepping_aside"].list():
         name = item.str()
         job = fleet.jobs.get(name)
-        if name not in fleet.robots or not fleet.robots[name].navigating or (job is not None and not job.result.done):
-            raise item.error(f"{item.value!r} is not a robot navigating without a job")
+        # It waits for nothing else: no running job, or a move held for its destination (`Fleet._may_step_aside`).
+        busy = job is not None and not job.result.done and fleet.held.get(name) is not job
+        if name not in fleet.robots or not fleet.robots[name].navigating or busy:
+            raise item.error(f"{item.value!r} is not a robot navigating with no job or a held move")
         fleet.stepping_aside.add(name)
     fleet.idle_since = {}
     for name, t in [] if upgraded else r["idle_since"].items():

@@ -11,10 +11,14 @@ of imports, more on a loaded machine: it is reported on its own), notes the robo
 that are moving (their pose in the world owner's `live_state` publication changed
 over the last ~0.5 s), kills every old worker (the world's owner among them) with
 SIGKILL, and measures the wall time until every one of those robots moves again (its
-pose advancing between two publications of the new owner). Figures, one line each:
+pose advancing between two publications of the new owner), its move ends, or the new
+world shows it waiting for traffic (`waiting_for`: a spot another robot holds, a robot in
+its way; the world has taken it up and goes on with it as the old one would have).
+Figures, one line each:
 - takeover at each age: that wall time from the kill (target < 2 s; it must not grow
   with age), split into the wait for the dead owner's lease (its presence seen gone, or
-  else its TTL) and what follows;
+  else its TTL) and what follows; and, on its own line, until the last of them moved,
+  waits for traffic included;
 - the same seen in the log: the first pose report of each robot under the new
   world's epoch (its `recorded_at`) minus the kill;
 - snapshot restore cost: the new owner's take-up (`world.taken` in its log: restore
@@ -187,6 +191,16 @@ def actions(value) -> dict[str, str]:
     return {name: str(r.get("action") or "") for name, r in value.payload["robots"].items()}
 
 
+def waiting(value) -> dict[str, str]:
+    """Robots the world shows waiting for another robot or a person (traffic), with whom, by name."""
+    out = {}
+    for name, r in value.payload["robots"].items():
+        w = r.get("waiting_for")
+        if w:
+            out[name] = f"{w['name']} to leave {w['spot']}" if w.get("spot") else f"{w['kind']} {w['name']} in the way"
+    return out
+
+
 def moved(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return abs(a[0] - b[0]) > MOVED or abs(a[1] - b[1]) > MOVED
 
@@ -262,13 +276,16 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
     prev: dict[str, tuple[float, float]] | None = None
     back: dict[str, float] = {}
     ended: set[str] = set()  # robots whose move ended in the new world before a pose change was seen
+    # Robots the new world holds for traffic (a spot another robot holds, a robot in the way) before they
+    # move: the world goes on with them as the old one would have, so they count as taken up then.
+    waited: dict[str, tuple[float, str]] = {}
     deadline = killed + 300.0
     while set(back) != moving and time.perf_counter() < deadline:
         value = live.get("world")
         now = time.perf_counter()
         if value is not None and value.epoch > epoch:
             world_at = world_at or now
-            p, a = poses(value), actions(value)
+            p, a, w = poses(value), actions(value), waiting(value)
             if prev is not None:
                 for name in moving - set(back):
                     if moved(prev[name], p[name]):
@@ -276,6 +293,8 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
                     elif a[name] != doing[name]:
                         back[name] = now - killed
                         ended.add(name)
+                    elif name in w and name not in waited:
+                        waited[name] = (now - killed, w[name])
             prev = p
         time.sleep(POLL)
     # The same in the log: each robot's first pose report under a newer world epoch (recorded_at, wall clock).
@@ -299,6 +318,7 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
         "moving": moving,
         "back": back,
         "ended": ended,
+        "waited": waited,
         "world_at": None if world_at is None else world_at - killed,
         "logged": logged,
         "cold_start": cold_start,
@@ -324,6 +344,12 @@ def restore_cost(store, scenario: Path) -> tuple[float, int, float]:
     return time.perf_counter() - began, size, record.sim_time or 0.0
 
 
+def taken_up(f: dict) -> float:
+    """Seconds from the kill until every robot moving at it moved again or the new world held it for traffic."""
+    back, waited = f["back"], f["waited"]
+    return max(min(back[n], waited[n][0]) if n in waited else back[n] for n in f["moving"])
+
+
 def report(age: float, f: dict, target: float) -> None:
     tag = f"takeover_at_{age / 60:.0f}min"
     if not f["moving"]:
@@ -333,12 +359,19 @@ def report(age: float, f: dict, target: float) -> None:
     if set(back) != moving:
         print(f"{tag}: MISSED: {sorted(moving - set(back))} of {len(moving)} moving robots did not move within 300 s")
         return
-    total = max(back.values())
+    waited = f["waited"]
+    moved_again = max(back.values())
+    total = taken_up(f)
     taken = f["world_taken"] or {}
     print(
-        f"{tag}: {total:.2f} s from kill -9 until all {len(moving)} moving robots moved again "
-        f"(target < {target:.0f} s: {'MET' if total < target else 'MISSED'}; "
-        f"{len(f['ended'])} of them by their move ending in the new world)"
+        f"{tag}: {total:.2f} s from kill -9 until all {len(moving)} moving robots moved again or, in the new "
+        f"world, waited for traffic (target < {target:.0f} s: {'MET' if total < target else 'MISSED'}; "
+        f"{len(f['ended'])} of them by their move ending in the new world, {len(waited)} waiting)"
+    )
+    print(
+        f"{tag}_moved_again: {moved_again:.2f} s (until the last of them moved, waits for traffic included; "
+        + ("; ".join(f"{n} waited for {why} from {t:.2f} s" for n, (t, why) in sorted(waited.items())) or "none waited")
+        + ")"
     )
     began = f["take_up_began"]
     if began is not None:
@@ -415,7 +448,7 @@ def main() -> None:
         orders.top_up()
         cost, size, at = restore_cost(store, scenario)
         workers.stop()
-        totals = [max(f["back"].values()) for _, f, _, _ in results if f["moving"] and set(f["back"]) == f["moving"]]
+        totals = [taken_up(f) for _, f, _, _ in results if f["moving"] and set(f["back"]) == f["moving"]]
         if len(totals) == len(results) >= 2:
             grows = totals[-1] > 1.5 * totals[0] + 0.25
             print(f"takeover_growth_with_age: {totals[-1] / totals[0]:.2f} x ({'GROWS' if grows else 'flat'})")

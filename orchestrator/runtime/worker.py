@@ -427,11 +427,7 @@ class FleetWorker:
             return
         self._published = now
         fence = self.held.get(WORLD_LEASE)
-        robots = {
-            name: {"x": v.x, "y": v.y, "theta": v.theta, "v": v.v, "battery": v.battery, "docked": v.docked,
-                   "localised": v.localised, "mode": v.mode, "action": v.action, "mission": v.mission}
-            for name, v in self.live.robots.items()
-        }  # fmt: skip
+        robots = {name: v.as_json() for name, v in self.live.robots.items()}
         self._live_table.put("world", fence.epoch if fence else 0, t, {"pace": self.pace, "robots": robots})
 
     def _clock(self) -> float | None:

@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from orchestrator.errors import OrchestratorError
+from orchestrator.errors import OrchestratorError, StoreError
 from orchestrator.events import (
     ActionAccepted,
     ActionEnded,
@@ -42,7 +42,7 @@ from orchestrator.log import get_logger
 from orchestrator.robot import SOFTWARE_ERROR, ActionHandle, ActionRejected, ActionStatus, check_action
 from orchestrator.runtime.appends import commit
 from orchestrator.runtime.bus import command_args
-from orchestrator.runtime.world_snapshot import pack, takeover_point, unpack
+from orchestrator.runtime.world_snapshot import TakeoverPoint, pack, takeover_points, unpack
 from orchestrator.store import EventStore, Fence, NewEvent, RecordedEvent
 from orchestrator.vocabulary import HALTED_BY_MISSION, SIMULATION_STREAM, WORLD_STREAM, robot_stream
 from sim.fleet import Fleet, Job
@@ -54,6 +54,10 @@ log = get_logger("runtime.world")
 
 #: Trace records the log is told about (the rest -- paths, metadata -- only reach the live views).
 _POSE_KEYS = ("x", "y", "theta", "battery", "localised", "docked")
+
+
+class SnapshotRefused(OrchestratorError):
+    """A WorldSnapshot that does not restore (its position and why); the one before it is tried."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +84,18 @@ class RobotView:
     action: str = ""
     mission: str = ""
     path: list[list[float]] = field(default_factory=list)
+    #: What keeps it from going on (`Fleet.waiting_for`): (kind, name, the spot held or None), else None.
+    waiting_for: tuple[str, str, str | None] | None = None
+
+    def as_json(self) -> dict[str, Any]:
+        """The view as the owner publishes it to other processes and the API shows it (no path)."""
+        waiting = self.waiting_for
+        return {
+            "x": self.x, "y": self.y, "theta": self.theta, "v": self.v, "battery": self.battery,
+            "docked": self.docked, "localised": self.localised, "mode": self.mode, "action": self.action,
+            "mission": self.mission,
+            "waiting_for": None if waiting is None else {"kind": waiting[0], "name": waiting[1], "spot": waiting[2]},
+        }  # fmt: skip
 
 
 class LiveFleet:
@@ -189,8 +205,9 @@ class WorldHost:
     ) -> WorldHost:
         """Take over the world the log records: re-create the simulation where the log ends, then go on.
 
-        The simulation is restored from the latest WorldSnapshot (or, if the world has
-        none yet, started again from its WorldStarted) and re-run through the commands
+        The simulation is restored from the latest WorldSnapshot that restores (one that
+        does not is logged, `world.snapshot_refused`, and the one before it tried; if the
+        world has none, it is started again from its WorldStarted) and re-run through the commands
         the log holds after it, each taken up at the sim time the world recorded taking
         it up (ActionAccepted, and the halts it recorded); since the simulator is
         deterministic that gives back the exact state the previous owner had, and its
@@ -198,35 +215,34 @@ class WorldHost:
         position restored from) records the new owner, and the world goes on. Raises
         OrchestratorError when the log holds no world of this scenario.
         """
-        point = takeover_point(store)
-        if point is None:
-            raise OrchestratorError(f"{store.url_for_display}: the log holds no world to take over")
-        if point.scenario not in (scenario.name, source):
-            raise OrchestratorError(
-                f"the log's world is scenario {point.scenario!r}, this worker is configured for {source or scenario.name!r}"
-            )
-        origin = point.record
-        snapshot = point.snapshot
-        if snapshot is None:
-            fleet = Fleet(scenario, point.seed, trace=TraceWriter(), grid=grid)
-            world = cls(store, fleet, position=origin.position, fence=fence, settings=settings, live=live)
-            after = origin.position
-        else:
-            state = unpack(snapshot.state, f"{store.url_for_display} position {origin.position}")
+        refused: list[str] = []
+        for point in takeover_points(store):
+            if point.scenario not in (scenario.name, source):
+                raise OrchestratorError(
+                    f"the log's world is scenario {point.scenario!r}, this worker is configured for "
+                    f"{source or scenario.name!r}"
+                )
             try:
-                fleet = Fleet.restore(scenario, state["fleet"], grid=grid, trace=TraceWriter())
-            except OrchestratorError as exc:
-                raise OrchestratorError(f"the WorldSnapshot at position {origin.position}: {exc}") from None
-            world = cls(store, fleet, position=snapshot.through, fence=fence, settings=settings, live=live)
-            world._load_host_state(state["host"], f"the WorldSnapshot at position {origin.position}")
-            after = snapshot.through
+                world, after = cls._restored(store, scenario, point, fence, settings, live, grid)
+            except SnapshotRefused as exc:
+                # A snapshot this code cannot restore (damaged, or a bug of the code that wrote it): the one
+                # before it, re-run through the commands since, gives the same world, only later.
+                log.warning("world.snapshot_refused", position=point.record.position, error=str(exc))
+                refused.append(str(exc))
+                continue
+            break
+        else:
+            if refused:
+                raise OrchestratorError(f"no snapshot of the log's world restores: {refused[-1]}")
+            raise OrchestratorError(f"{store.url_for_display}: the log holds no world to take over")
+        origin = point.record
         world.resumed = True
         world._scenario_source, world._seed = point.scenario, point.seed
         pending = world._replay(store.read_all(after + 1), after, applied_from=origin.position)
         world._snapshot_at = origin.sim_time or 0.0
         event = WorldStarted(point.scenario, point.seed, float(pace), numeric_stack(), host, origin.position)
         world._host_id = f"world:{world.position}"
-        world._commit([(SIMULATION_STREAM, event)], fleet.now)
+        world._commit([(SIMULATION_STREAM, event)], world.fleet.now)
         taken_up: list = []  # commands the last owner never took up: this owner's, once it has recorded itself
         for position, command in pending:
             world._start(command, position, taken_up)
@@ -234,6 +250,37 @@ class WorldHost:
             world._commit_timed(taken_up)
         world._publish()
         return world
+
+    @classmethod
+    def _restored(
+        cls,
+        store: EventStore,
+        scenario: Scenario,
+        point: TakeoverPoint,
+        fence: Fence | None,
+        settings: WorldSettings | None,
+        live: LiveFleet | None,
+        grid: OccupancyGrid | None,
+    ) -> tuple[WorldHost, int]:
+        """The world as `point` holds it, and the log position it has taken in; SnapshotRefused for a
+        snapshot that does not restore."""
+        origin, snapshot = point.record, point.snapshot
+        if snapshot is None:
+            fleet = Fleet(scenario, point.seed, trace=TraceWriter(), grid=grid)
+            return cls(
+                store, fleet, position=origin.position, fence=fence, settings=settings, live=live
+            ), origin.position
+        where = f"the WorldSnapshot at position {origin.position}"
+        try:
+            state = unpack(snapshot.state, f"{store.url_for_display} position {origin.position}")
+            fleet = Fleet.restore(scenario, state["fleet"], grid=grid, trace=TraceWriter())
+            world = cls(store, fleet, position=snapshot.through, fence=fence, settings=settings, live=live)
+            world._load_host_state(state["host"], where)
+        except StoreError:
+            raise
+        except OrchestratorError as exc:
+            raise SnapshotRefused(f"{where}: {str(exc).removeprefix(where + ': ')}") from None
+        return world, snapshot.through
 
     def _replay(
         self, records: Sequence[RecordedEvent], after: int, *, applied_from: int
@@ -499,6 +546,7 @@ class WorldHost:
                 job.handle.action if running and job is not None else "",
                 mission,
                 self._paths.get(name, []) if robot.navigating else [],
+                fleet.waiting_for(name),
             )
         self.live.publish(fleet.now, views)
 
@@ -512,7 +560,7 @@ def _json(value: Any) -> Any:
     return value
 
 
-__all__ = ["LiveFleet", "RobotView", "WorldHost", "WorldSettings"]
+__all__ = ["LiveFleet", "RobotView", "SnapshotRefused", "WorldHost", "WorldSettings"]
 
 
 def _charging(robot, now: float) -> bool:

@@ -15,6 +15,7 @@ import base64
 import binascii
 import json
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,6 +71,12 @@ def takeover_point(store: EventStore, *, chunk: int = 16) -> TakeoverPoint | Non
     snapshot met before a WorldStarted without `restored_from` is the current world's (a
     new world's start would come after the old world's snapshots).
     """
+    return next(takeover_points(store, chunk=chunk), None)
+
+
+def takeover_points(store: EventStore, *, chunk: int = 16) -> Iterator[TakeoverPoint]:
+    """The current world's snapshots, newest first, then its start: where a new owner may restore from,
+    in the order to try them (an older one only when a newer one cannot be restored)."""
     upper = store.stream_version(SIMULATION_STREAM)
     while upper > 0:
         lower = max(1, upper - chunk + 1)
@@ -77,11 +84,11 @@ def takeover_point(store: EventStore, *, chunk: int = 16) -> TakeoverPoint | Non
         for record in reversed(part):
             event = record.event
             if isinstance(event, WorldSnapshot):
-                return TakeoverPoint(event.scenario, event.seed, record)
-            if isinstance(event, WorldStarted) and event.restored_from is None:
-                return TakeoverPoint(event.scenario, event.seed, record)
+                yield TakeoverPoint(event.scenario, event.seed, record)
+            elif isinstance(event, WorldStarted) and event.restored_from is None:
+                yield TakeoverPoint(event.scenario, event.seed, record)
+                return
         upper, chunk = lower - 1, chunk * 2
-    return None
 
 
-__all__ = ["ENCODING", "TakeoverPoint", "pack", "takeover_point", "unpack"]
+__all__ = ["ENCODING", "TakeoverPoint", "pack", "takeover_point", "takeover_points", "unpack"]

@@ -84,6 +84,7 @@ class FleetViews:
             "localised": None if pose is None else pose.get("localised"),
             "state": _state(pose),
             "action": None if pose is None else (pose.get("action") or None),
+            "waiting_for": None if pose is None else pose.get("waiting_for"),
             "mission": self.board.current_mission(name),
             "status": status,
             "in_service": status != "NonCandidateForMission",
@@ -125,10 +126,7 @@ def live_frames(
 
 
 def _view_json(v) -> dict[str, Any]:
-    return {
-        "x": v.x, "y": v.y, "theta": v.theta, "v": v.v, "battery": v.battery, "docked": v.docked,
-        "localised": v.localised, "mode": v.mode, "action": v.action, "mission": v.mission, "path": v.path,
-    }  # fmt: skip
+    return {**v.as_json(), "path": v.path}
 
 
 def _state(pose: dict[str, Any] | None) -> str:

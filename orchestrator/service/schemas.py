@@ -133,6 +133,15 @@ class PoseOut(BaseModel):
     theta: float | None
 
 
+class WaitingOut(BaseModel):
+    """Who keeps a robot from going on: the robot holding the spot its move waits for (`spot`), or the
+    robot or person in its way (`spot` null)."""
+
+    kind: str
+    name: str
+    spot: str | None
+
+
 class RobotOut(BaseModel):
     """A robot as the world's owner publishes it and the log's read model knows it."""
 
@@ -145,6 +154,8 @@ class RobotOut(BaseModel):
     state: Literal["docked", "busy", "idle", "unknown"]
     action: str | None
     mission: str | None
+    #: Who it waits for (traffic), null when nothing holds it up.
+    waiting_for: WaitingOut | None = None
     status: str
     in_service: bool
 

@@ -9,6 +9,8 @@ uninterrupted run: the same events, at the same sim times, in the same order
 from __future__ import annotations
 
 import json
+import sqlite3
+from collections.abc import Callable
 
 import pytest
 
@@ -25,8 +27,15 @@ from orchestrator.vocabulary import SIMULATION_STREAM
 from sim.scenario import load_scenario
 
 
-def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = (), settings: WorldSettings | None = None) -> list[str]:
-    """The log of `case` run in lockstep, taken over from the log at each sim time of `cuts`."""
+def _run(
+    case: CaseStudy,
+    url: str,
+    cuts: tuple[float, ...] = (),
+    settings: WorldSettings | None = None,
+    damage: Callable[[str], None] | None = None,
+) -> list[str]:
+    """The log of `case` run in lockstep, taken over from the log at each sim time of `cuts` (after
+    `damage(url)`, when given)."""
     with open_store(url) as store:
         ensure_world_loaded(store)
         scenario = load_scenario(case.scenario)
@@ -40,6 +49,8 @@ def _run(case: CaseStudy, url: str, cuts: tuple[float, ...] = (), settings: Worl
                 break
             now = loop.now
             # The process dies: its world, its drivers and what it had read are gone.
+            if damage is not None:
+                damage(url)
             world = WorldHost.resume(store, scenario, pace=0.0, source=case.scenario, settings=settings)
             loop = Lockstep(store, world, tick_period=case.policy.tick_period, script=script)
             loop.now = now
@@ -85,6 +96,42 @@ def test_a_run_taken_over_at_three_points_logs_what_the_uninterrupted_run_logs(c
     assert len(cut) == len(whole)
     first = next((i for i, (a, b) in enumerate(zip(whole, cut)) if a != b), None)
     assert first is None, f"the taken-over run parts at event {first}: {whole[first]} vs {cut[first]}"
+
+
+def _damage_snapshots(newest: int) -> Callable[[str], None]:
+    """Make the `newest` latest WorldSnapshots of a SQLite log unrestorable, as a bug of the code that
+    wrote them would (their state no longer unpacks)."""
+
+    def damage(url: str) -> None:
+        with sqlite3.connect(url.removeprefix("sqlite:///")) as db:
+            rows = db.execute(
+                "SELECT position, payload FROM events WHERE event_type = 'WorldSnapshot' ORDER BY position DESC LIMIT ?",
+                (newest,),
+            ).fetchall()
+            for position, payload in rows:
+                value = json.loads(payload)
+                value["state"] = {"encoding": "zlib+base64", "data": "not a snapshot"}
+                db.execute("UPDATE events SET payload = ? WHERE position = ?", (json.dumps(value), position))
+
+    return damage
+
+
+@pytest.mark.parametrize("newest", [1, 1000], ids=["the latest snapshot", "every snapshot"])
+def test_a_snapshot_that_does_not_restore_is_passed_over_for_the_one_before_it(newest, tmp_path):
+    settings = WorldSettings(snapshot_every=3.0)
+    whole = _run(case_4_1(), f"sqlite:///{tmp_path / 'whole.db'}", settings=settings)
+    url = f"sqlite:///{tmp_path / 'cut.db'}"
+    cut = _run(case_4_1(), url, cuts=(9.95, 40.0), settings=settings, damage=_damage_snapshots(newest))
+    assert cut == whole  # the older snapshot (or the world's start), re-run to the cut, is the same world
+    with open_store(url) as store:
+        simulation = store.read_stream(SIMULATION_STREAM)
+    snapshots = [r.position for r in simulation if r.event_type == "WorldSnapshot"]
+    origin, *taken = [r for r in simulation if r.event_type == "WorldStarted"]
+    assert len(taken) == 2
+    for t in taken:
+        before = [p for p in snapshots if p < t.position]
+        expected = before[-2] if newest == 1 else origin.position
+        assert t.event.restored_from == expected
 
 
 def test_the_new_world_owner_records_where_it_took_up_the_world(tmp_path):

@@ -114,7 +114,8 @@ def test_a_cancelled_mission_halts_goes_back_to_its_dock_and_ends_cancelled(runn
     assert "PlanProduced" in types[at:] and types[-2:] == ["MissionCancelled", "TreeTicked"]
     way_back = [e for e in events[at:] if e["event_type"] == "PlanProduced"][-1]["payload"]["actions"]
     assert way_back[-1][0] == "dock" and not any(a[0] == "wait_until_loading" for a in way_back)
-    assert wait_for(lambda: running.client.get("/robots/idmind").json()["docked"] is True)
+    docked = wait_for(lambda: (r := running.client.get("/robots/idmind").json())["docked"] is True and r)
+    assert docked["waiting_for"] is None  # docked, nobody in its way
     late = running.client.post(f"/missions/{mission_id}/cancel", json={})
     assert late.status_code == 409 and "has ended" in late.json()["detail"]
     result = CliRunner().invoke(cli, ["replay", "--all", "--verify", "--db", running.db_url])

@@ -4,8 +4,9 @@ from orchestrator.robot import ActionStatus
 from sim.adapter import SimAdapter
 from sim.driver import OrderDriver
 from sim.fleet import Fleet
+from sim.trace import TraceWriter
 from sim.warehouse import drop_locations, generate_warehouse, pick_locations
-from tests.sim.simkit import lab_adapter, run_to_end
+from tests.sim.simkit import lab_adapter, niche_scenario, run_to_end
 
 R = "idmind"
 
@@ -130,30 +131,8 @@ def test_reserved_spots_are_never_shared_and_busy_spots_make_robots_wait():
 
 
 def niche_fleet(tmp_path, robots):
-    """Two rooms joined by a 1 m wide corridor (x 4..8, y 2.5..3.5) with a niche off it (x 5.5..6.5,
-    y 3.5..4.8): robots cannot pass each other in the corridor, only where one stands in the niche."""
-    import numpy as np
-
-    from sim.gridmap import OccupancyGrid
-    from sim.scenario import load_scenario
-    from sim.trace import TraceWriter
-
-    res = 0.05
-    occ = np.zeros((round(6 / res), round(12 / res)), dtype=bool)
-    occ[:4, :] = occ[-4:, :] = occ[:, :4] = occ[:, -4:] = True
-    grid = OccupancyGrid.from_array(occ, res).with_rect(4.0, 0.0, 8.0, 2.5).with_rect(4.0, 3.5, 8.0, 6.0)
-    grid.with_rect(5.5, 3.5, 6.5, 4.8, occupied=False).save(tmp_path / "map.yaml")
-    listed = "\n".join(f"  - {{name: {name}, start: {start}}}" for name, start in robots)
-    (tmp_path / "scenario.yaml").write_text(
-        "name: niche\nmap: map.yaml\nduration: 300\npose_period: 0.5\nlocations:\n"
-        "  west: {kind: waypoint, pose: [1.5, 3.0, 0.0]}\n"
-        "  west_2: {kind: waypoint, pose: [1.5, 1.5, 0.0]}\n"
-        "  east: {kind: workstation, pose: [10.5, 3.0, 0.0]}\n"
-        "  lane: {kind: waypoint, pose: [6.0, 3.0, 0.0]}\n"
-        f"robots:\n{listed}\n"
-    )
-    fleet = Fleet(load_scenario(str(tmp_path / "scenario.yaml")), 1, trace=TraceWriter())
-    return SimAdapter(fleet)
+    """The niche corridor of `niche_scenario` (two rooms, a 1 m corridor, a niche off it), on an adapter."""
+    return SimAdapter(Fleet(niche_scenario(tmp_path, robots), 1, trace=TraceWriter()))
 
 
 def closest_approach(adapter, until, handles):
@@ -198,6 +177,7 @@ def test_a_robot_held_for_its_destination_waits_where_it_stands_until_the_other_
     while not adapter.poll(first).done:
         adapter.advance(0.1)
         assert fleet.robots["b"].pose == start  # b waits at west_2, not in the corridor
+        assert fleet.waiting_for("b") == ("robot", "a", "east") and fleet.waiting_for("a") is None
     assert adapter.poll(first).status is ActionStatus.SUCCESS and "b" in fleet.held
     # a stands idle on the spot: after a while it steps aside, and b's move goes on.
     least = closest_approach(adapter, adapter.now() + 120.0, [second])
@@ -205,6 +185,18 @@ def test_a_robot_held_for_its_destination_waits_where_it_stands_until_the_other_
     (aside,) = [r for r in fleet.trace.records if r.kind == "step_aside"]
     assert aside.data == {"robot": "a", "to": aside.data["to"], "making_way_for": "b"}
     assert least >= 0.6 and not fleet.held
+    assert fleet.waiting_for("b") is None
+
+
+def test_a_robot_kept_from_progress_by_another_says_which(tmp_path):
+    adapter = niche_fleet(tmp_path, [("a", "lane"), ("b", "west")])
+    fleet = adapter.fleet
+    adapter.start("move_base", {"r": "b", "source": "west", "destination": "east"})
+    seen = set()
+    while adapter.now() < 5.0:  # before a steps aside (after 5 s): b stands before it in the corridor
+        adapter.advance(0.1)
+        seen.add(fleet.waiting_for("b"))
+    assert ("robot", "a", None) in seen and fleet.waiting_for("a") is None
 
 
 def test_two_robots_held_for_each_others_spot_both_go(tmp_path):

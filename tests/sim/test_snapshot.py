@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from orchestrator import fmath
+from orchestrator.robot import ActionStatus
 from sim.adapter import SimAdapter
 from sim.driver import OrderDriver, ScriptDriver
 from sim.faults import FAULT_TYPES
@@ -33,7 +34,7 @@ from sim.specs import PersonSpec
 from sim.statecodec import Reader, SnapshotError
 from sim.trace import TraceWriter
 from sim.warehouse import drop_locations, generate_warehouse, pick_locations
-from tests.sim.simkit import fault
+from tests.sim.simkit import fault, niche_scenario
 from tests.sim.snapkit import RecordingAdapter, canonical, records, replay, restore
 
 EVERY = 0.7
@@ -163,6 +164,28 @@ def test_case_study_scenarios_continue_identically_from_every_snapshot(name):
     scenario = load_scenario(name)
     run = record(scenario, 3, lambda adapter: ScriptDriver(adapter, scenario.scripts).run(scenario.duration))
     assert any(r.kind == "action_finished" for r in run.trace.records)
+    check_restores(run, full=2, grid_for_restore=None)
+
+
+def test_a_held_robot_stepping_aside_continues_identically_from_its_snapshots(tmp_path):
+    # x waits in the corridor for `east`, where z stands docked (a docked robot never steps aside); a must
+    # pass x to reach east_2, so after 5 s x, held all that time, steps into the niche with its move held.
+    scenario = niche_scenario(tmp_path, [("a", "west"), ("x", "lane"), ("z", "east")], east="dock")
+
+    def drive(adapter):
+        held = adapter.start("move_base", {"r": "x", "source": "lane", "destination": "east"})
+        adapter.advance(0.5)
+        passing = adapter.start("move_base", {"r": "a", "source": "west", "destination": "east_2"})
+        while not adapter.poll(passing).done and adapter.now() < 90.0:
+            adapter.advance(0.1)
+        assert adapter.poll(passing).status is ActionStatus.SUCCESS
+        assert not adapter.poll(held).done  # still waiting for z to leave east
+
+    run = record(scenario, 1, drive)
+    (aside,) = [r for r in run.trace.records if r.kind == "step_aside"]
+    assert aside.data["robot"] == "x" and aside.data["making_way_for"] == "a"
+    held_aside = [at for at, state in run.fleet_states() if "x" in state["stepping_aside"] and "x" in state["held"]]
+    assert held_aside  # a snapshot was taken while x stepped aside with its move held
     check_restores(run, full=2, grid_for_restore=None)
 
 

@@ -60,6 +60,7 @@ export async function mapPage(main) {
     m.heading.setAttribute("transform", `rotate(${(-(pose.theta || 0) * 180) / Math.PI})`);
     if (pose.path !== undefined) m.path.setAttribute("points", (pose.path || []).map(([a, b]) => px(a, b).map((v) => v.toFixed(1)).join(",")).join(" "));
   };
+  const waitingText = (w) => !w ? "–" : w.spot ? `${w.name} to leave ${w.spot}` : `${w.kind} ${w.name} in the way`;
   async function showPanel(name) {
     selected = name;
     const r = await api(`/robots/${encodeURIComponent(name)}`);
@@ -68,6 +69,7 @@ export async function mapPage(main) {
       h("dt", {}, "State"), h("dd", {}, r.state),
       h("dt", {}, "Battery"), h("dd", {}, r.battery === null ? "–" : `${Math.round(r.battery * 100)} %`),
       h("dt", {}, "Action"), h("dd", {}, r.action || "–"),
+      h("dt", {}, "Waiting for"), h("dd", {}, waitingText(r.waiting_for)),
       h("dt", {}, "Mission"), h("dd", {}, r.mission ? h("a", { href: `#/mission/${encodeURIComponent(r.mission)}` }, r.mission) : "–"),
       h("dt", {}, "In service"), h("dd", {}, r.in_service ? "yes" : `no (${r.status})`),
       h("dt", {}, "Pose"), h("dd", {}, r.pose ? `${fmt(r.pose.x, 2)}, ${fmt(r.pose.y, 2)} m, ${fmt(((r.pose.theta || 0) * 180) / Math.PI, 0)}°` : "–")),
