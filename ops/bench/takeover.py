@@ -8,8 +8,8 @@ given before the last one ends, so every robot keeps moving. At each sim age of
 `--ages` (default 10 min and 1 h) the bench starts as many new workers and waits
 until each has recorded WorkerStarted (a cold `amrorch worker` start takes seconds
 of imports, more on a loaded machine: it is reported on its own), notes the robots
-that are moving (their pose in the world owner's `live_state` publication changed
-over the last ~0.5 s), kills every old worker (the world's owner among them) with
+that are moving (navigating, and their pose in the world owner's `live_state`
+publication changed over the last ~0.5 s), kills every old worker (the world's owner among them) with
 SIGKILL, and measures the wall time until every one of those robots moves again (its
 pose advancing between two publications of the new owner), its move ends, or the new
 world shows it waiting for traffic (`waiting_for`: a spot another robot holds, a robot in
@@ -206,15 +206,17 @@ def moved(a: tuple[float, float], b: tuple[float, float]) -> bool:
 
 
 def moving_robots(live: LiveTable, window: float = 0.5) -> tuple[set[str], int, dict[str, str]]:
-    """The robots whose published pose changed over `window` wall seconds, the publisher's epoch, and
-    every robot's action."""
+    """The robots navigating now whose published pose changed over `window` wall seconds, the publisher's
+    epoch, and every robot's action. (A robot that arrived within the window and now waits for an
+    operator is not moving: it would count as taken up only once the operator is done.)"""
     before = live.get("world")
     time.sleep(window)
     after = live.get("world")
     if before is None or after is None or after.epoch != before.epoch:
         return set(), -1, {}
     a, b = poses(before), poses(after)
-    return {n for n in b if n in a and moved(a[n], b[n])}, after.epoch, actions(after)
+    navigating = {n for n, r in after.payload["robots"].items() if r.get("mode")}
+    return {n for n in b if n in a and n in navigating and moved(a[n], b[n])}, after.epoch, actions(after)
 
 
 def run_to(live: LiveTable, orders: Orders, workers: Workers, age: float, pace: float) -> tuple[float, float]:
@@ -279,6 +281,8 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
     # Robots the new world holds for traffic (a spot another robot holds, a robot in the way) before they
     # move: the world goes on with them as the old one would have, so they count as taken up then.
     waited: dict[str, tuple[float, str]] = {}
+    # What each moving robot did in the new world's publications until it was back: (s, action, mode).
+    story: dict[str, list[tuple[float, str, str]]] = {name: [] for name in moving}
     deadline = killed + 300.0
     while set(back) != moving and time.perf_counter() < deadline:
         value = live.get("world")
@@ -286,6 +290,10 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
         if value is not None and value.epoch > epoch:
             world_at = world_at or now
             p, a, w = poses(value), actions(value), waiting(value)
+            for name in moving - set(back):
+                seen = (a[name], str(value.payload["robots"][name].get("mode") or ""))
+                if not story[name] or story[name][-1][1:] != seen:
+                    story[name].append((now - killed, *seen))
             if prev is not None:
                 for name in moving - set(back):
                     if moved(prev[name], p[name]):
@@ -319,6 +327,8 @@ def takeover(store, live: LiveTable, orders: Orders, workers: Workers, old: list
         "back": back,
         "ended": ended,
         "waited": waited,
+        "story": story,
+        "doing": doing,
         "world_at": None if world_at is None else world_at - killed,
         "logged": logged,
         "cold_start": cold_start,
@@ -372,6 +382,12 @@ def report(age: float, f: dict, target: float) -> None:
         f"{tag}_moved_again: {moved_again:.2f} s (until the last of them moved, waits for traffic included; "
         + ("; ".join(f"{n} waited for {why} from {t:.2f} s" for n, (t, why) in sorted(waited.items())) or "none waited")
         + ")"
+    )
+    slowest = max(moving, key=lambda n: back[n])
+    steps = ", ".join(f"{t:.2f} s {a or 'no action'}/{m or '-'}" for t, a, m in f["story"][slowest])
+    print(
+        f"{tag}_slowest: {slowest} ({f['doing'][slowest] or 'no action'} at the kill) back at {back[slowest]:.2f} s; "
+        f"in the new world (action/mode): {steps}"
     )
     began = f["take_up_began"]
     if began is not None:

@@ -171,6 +171,11 @@ class RobotState:
     y: float | None = None
 
 
+@functools.lru_cache(maxsize=1)
+def _vocabulary_quads() -> tuple[Quad, ...]:
+    return tuple(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
+
+
 class WorldModel:
     """The current world as a fold of world events. Build with `lab()`, `from_turtle`, `from_store`."""
 
@@ -178,7 +183,7 @@ class WorldModel:
         self._store = Store()
         # The world vocabulary (class hierarchy) sits in its own graph; world events
         # replace only the default graph. Queries see the union of both.
-        self._store.extend(Quad(t.subject, t.predicate, t.object, _VOCABULARY) for t in world_vocabulary_triples())
+        self._store.extend(_vocabulary_quads())
         self.position = 0
         # The plan monitor asks for every component each tick, planning and recovery for the locations.
         self._components = _Answer(frozenset({HAS_LOCATION, EXPECTED_LOCATION}))
@@ -252,11 +257,8 @@ class WorldModel:
     def copy(self) -> WorldModel:
         """An independent model of the same world (cheap: the world graph is small, history is not in it)."""
         model = WorldModel()
-        triples = tuple(
-            Triple(q.subject, q.predicate, q.object)
-            for q in self._flush().quads_for_pattern(None, None, None, DefaultGraph())
-        )
-        model._apply_delta(WorldDelta(reset=True, add=triples))
+        # Quads of the default graph go over as they are; the new model keeps no answer yet.
+        model._store.extend(self._flush().quads_for_pattern(None, None, None, DefaultGraph()))
         model.position = self.position
         return model
 
@@ -277,7 +279,8 @@ class WorldModel:
             if (t.subject, t.predicate) not in keys:
                 replaces = False
                 break
-        touched = keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
+        # A reset drops every kept answer: the keys it touches need not be listed.
+        touched = () if reset else keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
         for answer in (self._components, self._locations):
             if answer.value is not None and (reset or answer.changed_by(touched)):
                 answer.value = None

@@ -16,18 +16,24 @@ WALL_CLOCK_FIELDS = frozenset({"wall_time"})
 MACHINE_FIELDS = frozenset({"numerics"})
 
 
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+_LEFT_OUT = WALL_CLOCK_FIELDS | MACHINE_FIELDS
+
+
 def plain(value):
     """`value` as JSON would give it back: tuples become lists, all the way down."""
+    if type(value) in _SCALARS:  # most values: no isinstance chain, no recursion
+        return value
     if isinstance(value, (tuple, list)):
-        return [plain(v) for v in value]
+        return [v if type(v) in _SCALARS else plain(v) for v in value]
     if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
+        return {k: v if type(v) in _SCALARS else plain(v) for k, v in value.items()}
     return value
 
 
 def comparable(payload: dict) -> dict:
     """A payload without its wall-clock fields, as JSON values."""
-    return {k: plain(v) for k, v in payload.items() if k not in WALL_CLOCK_FIELDS and k not in MACHINE_FIELDS}
+    return {k: v if type(v) in _SCALARS else plain(v) for k, v in payload.items() if k not in _LEFT_OUT}
 
 
 @dataclass(frozen=True)
