@@ -30,6 +30,8 @@ from orchestrator.knowledge.world_delta import (
     BATTERY,
     EXPECTED_LOCATION,
     HAS_LOCATION,
+    RESERVED_AT,
+    RESERVES,
     WorldDelta,
     X,
     Y,
@@ -79,8 +81,9 @@ SELECT ?c ?type ?loc ?expected WHERE {
 } ORDER BY ?c ?type"""
 
 _MISSION_IRI = HIST + "mission/"
+_RESERVATION_KEYS = frozenset({RESERVES, RESERVED_AT})
 _RESERVATIONS = """
-SELECT ?c ?m WHERE { ?m amr:reserves ?c } ORDER BY ?c ?m"""
+SELECT ?c ?m ?at WHERE { ?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at } } ORDER BY ?c ?at ?m"""
 
 _ROBOT = """
 SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
@@ -195,6 +198,8 @@ class WorldModel:
         self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
         # Single values read from the graph since the last change (the valid-plan check asks each tick).
         self._values: dict[tuple[NamedNode, NamedNode], Any] = {}
+        # The reservations answer, until a reservation changes (the plan monitor asks each tick).
+        self._reservations: Mapping[str, tuple[str, ...]] | None = None
         #: Reads of the graph (every question but those answered from a kept answer).
         self.reads = 0
         #: Bumped whenever a kept answer (components, locations) is dropped.
@@ -281,6 +286,8 @@ class WorldModel:
                 break
         # A reset drops every kept answer: the keys it touches need not be listed.
         touched = () if reset else keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
+        if self._reservations is not None and (reset or any(p in _RESERVATION_KEYS for _, p in touched)):
+            self._reservations = None
         for answer in (self._components, self._locations):
             if answer.value is not None and (reset or answer.changed_by(touched)):
                 answer.value = None
@@ -392,16 +399,30 @@ class WorldModel:
         ]
 
     def reservations(self) -> dict[str, tuple[str, ...]]:
-        """The missions holding each reserved component (`ComponentsReserved`), by component; in log order
-        a later plan may name one an earlier plan holds, so a component can have several holders."""
-        held: dict[str, list[str]] = {}
-        for row in self.query(_RESERVATIONS):
-            held.setdefault(local_name(row["c"]), []).append(unquote(str(row["m"]).removeprefix(_MISSION_IRI)))
-        return {c: tuple(ms) for c, ms in held.items()}
+        """The missions holding each reserved component (`ComponentsReserved`), by component, the earliest
+        reservation in the log first. Two workers planning at the same instant can both reserve one
+        component: it stays the first one's (`reserved_first_by_others`)."""
+        return dict(self._held())
+
+    def _held(self) -> Mapping[str, tuple[str, ...]]:
+        if self._reservations is None:
+            held: dict[str, list[str]] = {}
+            for row in self.query(_RESERVATIONS):
+                held.setdefault(local_name(row["c"]), []).append(unquote(str(row["m"]).removeprefix(_MISSION_IRI)))
+            self._reservations = MappingProxyType({c: tuple(ms) for c, ms in held.items()})
+        return self._reservations
+
+    def reserved_first_by_others(self, mission_id: str) -> dict[str, str]:
+        """Components `mission_id` holds that another mission reserved before it, with that mission: the
+        other plan keeps them, this one has to do without."""
+        return {
+            c: holders[0] for c, holders in self._held().items() if mission_id in holders and holders[0] != mission_id
+        }
 
     def reserved_by_others(self, mission_id: str) -> frozenset[str]:
-        """Components another mission holds: out of this one's reach unless its own order names them."""
-        return frozenset(c for c, holders in self.reservations().items() if any(m != mission_id for m in holders))
+        """Components another mission holds (and reserved first, when this one holds them too): out of this
+        one's reach unless its own order names them."""
+        return frozenset(c for c, holders in self._held().items() if holders[0] != mission_id)
 
     def believed_locations(self) -> Mapping[str, str | None]:
         """Where a plan should fetch each component (known, else expected), by name; kept as `components` is."""

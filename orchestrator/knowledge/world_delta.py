@@ -12,7 +12,8 @@ World events and their effect:
 - RobotStatusChanged: the robot's agent status is replaced; so does RobotServiceChanged (an operator
   taking a robot out of service or returning it: NonCandidate- / CandidateForMission).
 - ComponentsReserved: the mission's reservations (`hist:mission/<id> amr:reserves on:<component>`)
-  are replaced by the components named (none: released).
+  are replaced by the components named (none: released), with the event's log position
+  (`amr:reservedAt`).
 - ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?, battery?},
   "battery" {robot, level}, "docked" {robot, docked}, "carrying" {robot, components},
   "object_not_found" {component, location?}; other kinds change nothing.
@@ -36,7 +37,7 @@ from orchestrator.events import (
     RobotStatusChanged,
     WorldLoaded,
 )
-from orchestrator.knowledge.terms import RDF_TYPE, amr, boolean, double, hist, on
+from orchestrator.knowledge.terms import RDF_TYPE, amr, boolean, double, hist, integer, on
 
 HAS_LOCATION = on("hasLocation")
 EXPECTED_LOCATION = amr("expectedLocation")
@@ -45,6 +46,7 @@ BATTERY = amr("batteryLevel")
 DOCKED = amr("docked")
 CARRIES = amr("carries")
 RESERVES = amr("reserves")
+RESERVED_AT = amr("reservedAt")
 X = amr("xCoordinate")
 Y = amr("yCoordinate")
 
@@ -135,9 +137,10 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
         return WorldDelta(remove=((robot, AGENT_STATUS),), add=(Statement(robot, AGENT_STATUS, amr(status)),))
     if isinstance(event, ComponentsReserved):
         mission = hist(f"mission/{event.mission_id}")
-        return WorldDelta(
-            remove=((mission, RESERVES),), add=tuple(Statement(mission, RESERVES, on(c)) for c in event.components)
-        )
+        add = tuple(Statement(mission, RESERVES, on(c)) for c in event.components)
+        if add:  # where in the log it reserved them: of two plans holding one component the earlier keeps it
+            add += (Statement(mission, RESERVED_AT, integer(position)),)
+        return WorldDelta(remove=((mission, RESERVES), (mission, RESERVED_AT)), add=add)
     return NO_CHANGE
 
 

@@ -157,12 +157,16 @@ def infeasibility(ctx: MissionContext) -> tuple[PlanStep, str, str] | None:
     the first pending load whose component the world model does not place at its location
     (ObjectNotFound), else a battery short of what the unfinished steps need (LowBattery)."""
     believed = ctx.world.believed_locations()
+    lost = ctx.world.reserved_first_by_others(ctx.state.mission_id) if ctx.state.reserved else {}
     for step in ctx.state.steps:
         if step.status != PENDING or step.name != "wait_until_loading":
             continue
         location, component = step.action[1], step.action[2]
         if component in ctx.state.missing or believed.get(component) != location:
             return step, f"{component} is not at {location} (world model: {believed.get(component)})", OBJECT_NOT_FOUND
+        if component in lost and not any(o.component == component for o in ctx.state.open_orders()):
+            # Another worker's mission planned for it at the same instant, and its reservation came first.
+            return step, f"{component} is held by mission {lost[component]}, which reserved it first", OBJECT_NOT_FOUND
     return battery_shortfall(ctx)
 
 

@@ -23,6 +23,7 @@ from orchestrator.bt import Blackboard, Tree, TreeSlot, load_tree_file
 from orchestrator.bt.tree import as_event_transitions
 from orchestrator.errors import ConfigurationError
 from orchestrator.events import (
+    ComponentsReserved,
     Event,
     MissionAborted,
     ObservationRecorded,
@@ -143,8 +144,14 @@ class MissionDriver:
                 continue
             self.position = record.position
             event = record.event
-            if event is None or (record.correlation_id == self.mission_id and not is_input(record.event_type)):
-                continue  # not decoded, or this mission's own decision: applied when it was made
+            if event is None:
+                continue
+            if record.correlation_id == self.mission_id and not is_input(record.event_type):
+                # Its own decision, applied when it was made; a reservation again, now with its place in the
+                # log (of two missions holding one component, the earlier reservation keeps it).
+                if isinstance(event, ComponentsReserved):
+                    self.ctx.world.apply(event, record.position)
+                continue
             self._fold_one(record.stream_id, event, record.position, record.sim_time)
 
     def fold_mission_inputs(self, records: Iterable[RecordedEvent]) -> None:

@@ -285,3 +285,16 @@ def test_a_single_value_read_again_after_a_change_is_the_new_one() -> None:
     assert world.robot_xy("idmind") == (3.0, 4.0) and world.battery("idmind") == 0.25
     world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "aborted"), 4)
     assert world.robot_status("idmind") == "NonCandidateForMission"
+
+
+def test_of_two_reservations_of_one_component_the_earlier_in_the_log_keeps_it() -> None:
+    world = WorldModel.lab()
+    world.apply(ev.ComponentsReserved("m2", ("box_1",)), 12)
+    world.apply(ev.ComponentsReserved("m1", ("box_1", "box_2")), 10)  # written before m2's, folded after
+    assert world.reservations() == {"box_1": ("m1", "m2"), "box_2": ("m1",)}
+    assert world.reserved_first_by_others("m2") == {"box_1": "m1"}
+    assert world.reserved_first_by_others("m1") == {}
+    assert world.reserved_by_others("m1") == frozenset()  # m2's later claim takes nothing from m1
+    assert world.reserved_by_others("m2") == {"box_1", "box_2"}
+    world.apply(ev.ComponentsReserved("m1", ()), 20)  # m1 ends: the box is m2's
+    assert world.reserved_first_by_others("m2") == {} and world.reserved_by_others("m2") == frozenset()

@@ -335,3 +335,50 @@ def _first_reservations(store) -> dict[str, list[str]]:
         if r.event_type == "ComponentsReserved" and r.payload["components"]:
             first.setdefault(r.payload["mission_id"], r.payload["components"])
     return first
+
+
+def test_two_workers_that_plan_for_one_component_at_once_leave_it_to_the_first_reservation(tmp_path):
+    # Each mission's tick is written only after every mission of the step has ticked, as if each ran on
+    # a worker of its own and all decided at the same instant: none sees the others' reservations.
+    from orchestrator.mission.state import MissionOrder
+    from orchestrator.runtime.appends import commit
+    from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
+    from orchestrator.runtime.lockstep import Lockstep
+    from orchestrator.runtime.world_host import WorldHost
+    from sim.scenario import load_scenario
+
+    robots = fleet_names(3)
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    load_fleet_world(store, robots)
+    path = str(write_fleet_scenario(tmp_path, robots))
+    world = WorldHost.start(store, load_scenario(path), 1, pace=0.0, source=path)
+    deferred: list = []
+    loop = Lockstep(
+        store, world, writer=lambda driver, batches, command_id: deferred.append((driver, batches, command_id))
+    )
+    order = MissionOrder.from_payload({"order_id": "o1", "component_type": "box", "destination": "workstation_1"})
+    for k, robot in enumerate(robots):
+        loop.start_mission(f"m{k}", robot, [order], PolicyConfigured())
+    while loop.drivers and loop.now < 1800.0:
+        loop.step()
+        for driver, batches, command_id in deferred:
+            commit(store, batches, correlation_id=driver.mission_id, command_id=command_id)
+        deferred.clear()
+    first = _first_reservations(store)
+    held = [components[0] for components in first.values()]
+    assert len(set(held)) == 1, first  # the race: every mission planned for the same nearest box
+    records = store.read_all(decode=False)
+    losers = [
+        r.payload["mission_id"] for r in records
+        if r.event_type == "FailureDetected" and "which reserved it first" in r.payload["symptom"]
+    ]  # fmt: skip
+    assert sorted(losers) == ["m1", "m2"]  # m0's reservation came first: it keeps the box
+    loaded = [
+        r.payload["args"] for r in records
+        if r.event_type == "ActionStarted" and r.payload["action"] == "wait_until_loading"
+    ]  # fmt: skip
+    ends = [r.event_type for r in records if r.event_type in ("MissionCompleted", "MissionAborted")]
+    assert ends == ["MissionCompleted"] * 3, ends
+    assert len(loaded) == 3, loaded  # each box loaded once: the losers planned other boxes before driving
+    assert all(report.identical for report in verify(store)), "every mission re-derives, the race included"
+    store.close()
