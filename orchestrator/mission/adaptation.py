@@ -76,12 +76,14 @@ def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrd
     _, xy = robot_location(ctx.world, ctx.state)
     task = failure.task
     looked_at = task[1] if len(task) > 2 and task[0] == "wait_until_loading" and task[1] else None
+    # A component another mission reserved first is still where it was: its location may have others.
+    taken = looked_at is not None and task[2] in ctx.world.reserved_first_by_others(ctx.state.mission_id)
     return find_equivalent(
         ctx.world,
         order.component_type,
         order.quantity,
         xy,
-        not_found_at=looked_at if failure.failure_kind == OBJECT_NOT_FOUND else None,
+        not_found_at=looked_at if failure.failure_kind == OBJECT_NOT_FOUND and not taken else None,
         ordering_location=order.destination,
         unavailable=ctx.state.unreachable,
         exclude_components=frozenset(ctx.state.missing) | ctx.world.reserved_by_others(ctx.state.mission_id),

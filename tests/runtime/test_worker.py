@@ -380,5 +380,8 @@ def test_two_workers_that_plan_for_one_component_at_once_leave_it_to_the_first_r
     ends = [r.event_type for r in records if r.event_type in ("MissionCompleted", "MissionAborted")]
     assert ends == ["MissionCompleted"] * 3, ends
     assert len(loaded) == 3, loaded  # each box loaded once: the losers planned other boxes before driving
+    # wait_until_loading (l, o, r): three boxes, all from the contested box's workstation, which has others.
+    places, boxes = {args[0] for args in loaded}, {args[1] for args in loaded}
+    assert len(boxes) == 3 and len(places) == 1, loaded
     assert all(report.identical for report in verify(store)), "every mission re-derives, the race included"
     store.close()
