@@ -179,11 +179,8 @@ def battery_shortfall(ctx: MissionContext) -> tuple[PlanStep, str, str] | None:
         return None
     xy = ctx.world.robot_xy(ctx.state.robot) or robot_location(ctx.world, ctx.state)[1]
     # Asked every tick, and the answer changes only with a new pose or plan step: the last one is kept.
-    key, locations, memo = (
-        (xy, tuple(s.action for s in unfinished), ctx.energy),
-        ctx.world.locations_answer(),
-        ctx.demand_memo,
-    )
+    key = (xy, tuple(s.action for s in unfinished), ctx.energy)
+    locations, memo = ctx.world.locations_answer(), ctx.demand_memo
     if memo is not None and memo[1] is locations and memo[0] == key:
         demand = memo[2]
     else:

@@ -223,7 +223,7 @@ class WorldHost:
                     f"{source or scenario.name!r}"
                 )
             try:
-                world, after = cls._restored(store, scenario, point, fence, settings, live, grid)
+                world = cls._restored(store, scenario, point, fence, settings, live, grid)
             except SnapshotRefused as exc:
                 # A snapshot this code cannot restore (damaged, or a bug of the code that wrote it): the one
                 # before it, re-run through the commands since, gives the same world, only later.
@@ -235,7 +235,7 @@ class WorldHost:
             if refused:
                 raise OrchestratorError(f"no snapshot of the log's world restores: {refused[-1]}")
             raise OrchestratorError(f"{store.url_for_display}: the log holds no world to take over")
-        origin = point.record
+        origin, after = point.record, world.position
         world.resumed = True
         world._scenario_source, world._seed = point.scenario, point.seed
         pending = world._replay(store.read_all(after + 1), after, applied_from=origin.position)
@@ -261,15 +261,13 @@ class WorldHost:
         settings: WorldSettings | None,
         live: LiveFleet | None,
         grid: OccupancyGrid | None,
-    ) -> tuple[WorldHost, int]:
-        """The world as `point` holds it, and the log position it has taken in; SnapshotRefused for a
-        snapshot that does not restore."""
+    ) -> WorldHost:
+        """The world as `point` holds it, its `position` what it has taken in of the log; SnapshotRefused
+        for a snapshot that does not restore."""
         origin, snapshot = point.record, point.snapshot
         if snapshot is None:
             fleet = Fleet(scenario, point.seed, trace=TraceWriter(), grid=grid)
-            return cls(
-                store, fleet, position=origin.position, fence=fence, settings=settings, live=live
-            ), origin.position
+            return cls(store, fleet, position=origin.position, fence=fence, settings=settings, live=live)
         where = f"the WorldSnapshot at position {origin.position}"
         try:
             state = unpack(snapshot.state, f"{store.url_for_display} position {origin.position}")
@@ -280,7 +278,7 @@ class WorldHost:
             raise
         except OrchestratorError as exc:
             raise SnapshotRefused(f"{where}: {str(exc).removeprefix(where + ': ')}") from None
-        return world, snapshot.through
+        return world
 
     def _replay(
         self, records: Sequence[RecordedEvent], after: int, *, applied_from: int
