@@ -12,7 +12,7 @@ and the shift runs to its end. Figures, one line each (`name: value unit`):
   blocker, without a break);
 - the log: events and bytes (payload + metadata as stored) per robot-hour
   (target <= 300 kB), and what share of it is poses and world snapshots.
-Usage: python ops/bench/fleet.py [--robots 20] [--hours 8] [--orders 480] [--seed 1] [--quick]
+Usage: python ops/bench/fleet.py [--robots 20] [--hours 8] [--orders 480] [--seed 1] [--quick] [--keep PATH]
 """
 
 from __future__ import annotations
@@ -98,12 +98,15 @@ class Watch:
                 self.waiting_since.pop(name, None)
 
 
-def run(robots: int, hours: float, count: int, seed: int) -> None:
+def run(robots: int, hours: float, count: int, seed: int, keep: Path | None = None) -> None:
     scenario = load_scenario(SCENARIO)
     names = [r.name for r in scenario.robots][:robots]
     plan = orders(count, hours, names, seed)
     with tempfile.TemporaryDirectory() as tmp:
-        store = open_store(f"sqlite:///{Path(tmp) / 'shift.db'}")
+        path = keep or Path(tmp) / "shift.db"
+        if path.exists():
+            raise SystemExit(f"{path}: exists; --keep writes a new log")
+        store = open_store(f"sqlite:///{path}")
         worker = FleetWorker(store, FleetSource(SCENARIO, seed), pace=0.0)
         stop = threading.Event()
         watch = Watch()
@@ -178,11 +181,12 @@ def main() -> None:
     parser.add_argument("--orders", type=int, default=480)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="5 robots, a quarter of an hour, 10 orders")
+    parser.add_argument("--keep", type=Path, help="write the shift's log to this SQLite file and keep it")
     args = parser.parse_args()
     if args.quick:
         args.robots, args.hours, args.orders = 5, 0.25, 10
     configure_logging("warning")
-    run(args.robots, args.hours, args.orders, args.seed)
+    run(args.robots, args.hours, args.orders, args.seed, args.keep)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from types import MappingProxyType
 from typing import Any
 from urllib.parse import unquote
 
-from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, Store, Triple, Variable
+from pyoxigraph import DefaultGraph, Literal, NamedNode, Quad, RdfFormat, Store, Triple, Variable
 
 from orchestrator import fmath
 from orchestrator.errors import ConfigurationError
@@ -265,6 +265,21 @@ class WorldModel:
         # Quads of the default graph go over as they are; the new model keeps no answer yet.
         model._store.extend(self._flush().quads_for_pattern(None, None, None, DefaultGraph()))
         model.position = self.position
+        return model
+
+    def facts(self) -> bytes:
+        """The world's facts as they are now, as N-Triples (the vocabulary is not among them)."""
+        return self._flush().dump(format=RdfFormat.N_TRIPLES, from_graph=DefaultGraph())
+
+    @classmethod
+    def from_facts(cls, ntriples: bytes, position: int) -> WorldModel:
+        """The world model whose facts are `ntriples` (`facts` of a model), folded through `position`.
+
+        Raises SyntaxError for text that is not N-Triples.
+        """
+        model = cls()
+        model._store.load(ntriples, format=RdfFormat.N_TRIPLES, to_graph=DefaultGraph())
+        model.position = position
         return model
 
     def apply(self, event: Event | None, position: int = 0) -> None:

@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from orchestrator.dispatch.book import FleetBook
 from orchestrator.dispatch.desk import DispatchDesk
 from orchestrator.errors import FencingError, OrchestratorError, StoreUnavailable
 from orchestrator.events import (
@@ -44,11 +45,19 @@ from orchestrator.planning.tiered import OptimalFirst
 from orchestrator.runtime.appends import commit
 from orchestrator.runtime.claims import WORLD_LEASE, Claims, default_claims, mission_lease
 from orchestrator.runtime.driver import MissionDriver
+from orchestrator.runtime.fleet_index import (
+    CHECKPOINT,
+    CheckpointUnreadable,
+    FleetIndex,
+    KnownMission,
+    robot_world,
+)
 from orchestrator.runtime.fold import fold_mission, mission_log
-from orchestrator.runtime.lockstep import Lockstep
+from orchestrator.runtime.lockstep import Lockstep, LogTail
 from orchestrator.runtime.world import World, WorldFactory
 from orchestrator.runtime.world_host import LiveFleet, WorldHost, WorldSettings
 from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
+from orchestrator.store.checkpoints import CheckpointTable
 from orchestrator.store.live import LiveTable
 from orchestrator.vocabulary import (
     DISPATCH_EVENT_TYPES,
@@ -66,6 +75,8 @@ log = get_logger("runtime.worker")
 _MAX_LAG = 1.0
 #: Wall seconds between the world owner's writes of its clock and poses to `live_state` (10 Hz).
 _PUBLISH_EVERY = 0.1
+#: Index checkpoints kept: a mission taken over folds its world from the newest one before its first tick.
+_CHECKPOINTS_KEPT = 8
 #: Wall seconds between retries while the database is away (doubling up to the last).
 _BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 
@@ -95,47 +106,6 @@ class WorkerStats:
     _window: tuple[float, int] = field(default=(0.0, 0))
 
 
-@dataclass(slots=True)
-class _Known:
-    """What the worker's scan of the log learned about one mission."""
-
-    goal_position: int = 0
-    robot: str = ""
-    finished: bool = False
-    started: bool = False
-
-
-class RobotWorlds:
-    """One world model per robot (the world stream and that robot's reports), folded as the log grows.
-
-    A new mission's world model is a copy of its robot's; folding once for every robot
-    instead of once per mission keeps a mission's start cheap whatever the log's age.
-    """
-
-    def __init__(self) -> None:
-        self.base = WorldModel()  # the world stream alone: for robots first seen later
-        self.models: dict[str, WorldModel] = {}
-
-    def fold(self, records: list[RecordedEvent]) -> None:
-        for r in records:
-            if r.stream_id == WORLD_STREAM:
-                self.base.apply(r.event, r.position)
-                for model in self.models.values():
-                    model.apply(r.event, r.position)
-            elif r.stream_id.startswith("robot-"):
-                robot = r.stream_id.removeprefix("robot-")
-                model = self.models.get(robot)
-                if model is None:
-                    model = self.models[robot] = self.base.copy()
-                model.apply(r.event, r.position)
-
-    def copy(self, robot: str) -> WorldModel:
-        model = self.models.get(robot)
-        if model is None:
-            model = self.models[robot] = self.base.copy()
-        return model.copy()
-
-
 class FleetWorker:
     """Runs the world (when it is this worker's) and this worker's missions (see module docstring)."""
 
@@ -157,6 +127,7 @@ class FleetWorker:
         rules: RecoveryRules | None = None,
         wall: Callable[[], float] = time.monotonic,
         world_factory: WorldFactory | None = None,
+        index_checkpoint_every: int = 5000,
     ) -> None:
         self.store = store
         self.source = source
@@ -176,10 +147,14 @@ class FleetWorker:
         self.world_factory: WorldFactory = world_factory or self._simulated_world
         self.stats = WorkerStats()
         self.held: dict[str, Fence | None] = {}
-        self._known: dict[str, _Known] = {}
-        self._worlds = RobotWorlds()
         #: The fleet as the dispatcher sees it; the world's owner moves queued work with it (`_reassign`).
         self.dispatch = DispatchDesk(store)
+        #: What this worker knows of the log (robots' worlds, the book, the missions): see `fleet_index`.
+        self.index = FleetIndex(self.dispatch.book)
+        self.index_checkpoint_every = index_checkpoint_every
+        self._checkpoints = _checkpoint_table(store)
+        self._checkpointed = 0  # the position of the newest index checkpoint written or restored
+        self._restored = False  # whether the index has looked for a checkpoint yet
         self.loop = Lockstep(
             store, None, tick_period=tick_period, planner=planner, rules=rules, writer=self._write,
             on_failure=self._failed, on_world_lost=lambda exc: self._lost(WORLD_LEASE, str(exc)), position=0,
@@ -276,11 +251,15 @@ class FleetWorker:
             # Idempotent: the first worker on an empty log loads the fleet's world model.
             ensure_world_loaded(self.store, world=world_for_scenario(self.source.scenario))
             self._loaded = True
+        if not self._restored:
+            self._restore_index()
         self._renew()
         self._drop_lost()
         if self.host_world and self.world is None:
             self._take_world()
         self._catch_up()
+        if self.world is not None:
+            self._checkpoint_index()
         self._discover()
         self._resume_next()
 
@@ -317,6 +296,7 @@ class FleetWorker:
         if self.loop.world is not None:
             try:
                 self.loop.world.halt()  # a snapshot: the next owner re-simulates nothing
+                self._checkpoint_index(force=True)
             except OrchestratorError as exc:
                 log.warning("world.halt_unrecorded", worker=self.worker_id, error=str(exc))
         self.loop.drivers.clear()
@@ -469,15 +449,15 @@ class FleetWorker:
         """Take up the eligible missions (the earliest unfinished goal of each robot) this worker may hold."""
         first: dict[str, str] = {}
         for _, mission_id in sorted(
-            (k.goal_position, m) for m, k in self._known.items() if k.goal_position and not k.finished and k.robot
+            (k.goal_position, m) for m, k in self.index.known.items() if k.goal_position and not k.finished and k.robot
         ):
-            first.setdefault(self._known[mission_id].robot, mission_id)
+            first.setdefault(self.index.known[mission_id].robot, mission_id)
         # A robot that may not work (out of service, battery below the threshold) starts nothing new.
         wanted = sorted(
             mission_lease(m)
             for m in first.values()
             if mission_lease(m) not in self.held
-            and (self._known[m].started or not self.dispatch.book.may_work(self._known[m].robot))
+            and (self.index.known[m].started or not self.dispatch.book.may_work(self.index.known[m].robot))
         )
         room = self.capacity - len(self.drivers) - len(self._to_resume) - len(self._untaken)
         if wanted and room > 0:
@@ -498,7 +478,7 @@ class FleetWorker:
         """Start or fold a mission just leased, from what the log says now."""
         stream = self.store.read_stream(f"mission-{mission_id}")
         if any(r.event_type in END_EVENT_TYPES for r in stream):
-            self._known[mission_id].finished = True
+            self.index.known[mission_id].finished = True
             self._release(mission_lease(mission_id))
             return
         goal = next(r for r in stream if isinstance(r.event, GoalAccepted))
@@ -535,7 +515,7 @@ class FleetWorker:
                 robot=robot,
                 orders=[MissionOrder.from_payload(o) for o in event.orders],
                 policy=policy,
-                world=self._worlds.copy(robot),
+                world=self.index.worlds.copy(robot),
                 position=self.loop.tail.last,
                 started_at=t,
                 planner=self.planner,
@@ -555,7 +535,7 @@ class FleetWorker:
         records = self.store.read_all(first_position)
         try:
             mlog = mission_log(records, mission_id)
-            world = WorldModel.from_store(self.store, mlog.ticks[0].inputs_through, robots=(mlog.robot,))
+            world = self._robot_world_at(mlog.robot, mlog.ticks[0].inputs_through)
             result = fold_mission(
                 records, mission_id, rules=self.rules, live_planner=self.planner or OptimalFirst(), log=mlog, world=world,
             )  # fmt: skip
@@ -588,7 +568,7 @@ class FleetWorker:
 
     def _done(self, mission_id: str) -> None:
         self.loop.drop(mission_id)
-        self._known.setdefault(mission_id, _Known()).finished = True
+        self.index.known.setdefault(mission_id, KnownMission()).finished = True
         self._release(mission_lease(mission_id))
 
     def _release(self, name: str) -> None:
@@ -632,24 +612,66 @@ class FleetWorker:
         self.loop.catch_up()
 
     def _index(self, new: list[RecordedEvent]) -> None:
-        """Fold records the loop read into the robots' world models, the dispatcher and the mission index."""
-        self._worlds.fold(new)
-        self.dispatch.fold(new)
+        """Fold records the loop read into the index; drop the missions held here that someone else ended."""
+        self.index.fold(new)
         for r in new:
-            mission_id = mission_of_stream(r.stream_id)
-            if mission_id is None:
-                continue
-            known = self._known.setdefault(mission_id, _Known())
-            if r.event_type == "GoalAccepted" and isinstance(r.event, GoalAccepted):
-                known.goal_position, known.robot = r.position, r.event.robot
-            elif r.event_type in DISPATCH_EVENT_TYPES:
-                known.robot = r.payload["robot"]
-            elif r.event_type == "TreeTicked":
-                known.started = True
-            elif r.event_type in END_EVENT_TYPES:
-                known.finished = True
+            if r.event_type in END_EVENT_TYPES:
+                mission_id = mission_of_stream(r.stream_id)
                 if mission_id in self.loop.drivers and r.correlation_id != mission_id:
                     self._done(mission_id)  # ended by someone else (an operator's abort)
+
+    def _restore_index(self) -> None:
+        """Start the index (and the loop's reading) at the newest checkpoint it can restore, not at 0."""
+        self._restored = True
+        if self._checkpoints is None or self.loop.tail.last > 0 or self.index.position > 0:
+            return
+        began = time.perf_counter()
+        last = self.store.last_position()
+        for position in self._checkpoints.positions(CHECKPOINT, last):
+            data = self._checkpoints.get(CHECKPOINT, position)
+            if data is None:  # pruned meanwhile
+                continue
+            try:
+                index = FleetIndex.decode(data, FleetBook(self.dispatch.book.policy))
+            except CheckpointUnreadable as exc:
+                log.warning("index.checkpoint_refused", worker=self.worker_id, position=position, error=str(exc))
+                continue
+            self.index, self.dispatch.book = index, index.book
+            self.loop.tail = LogTail(self.store, index.position)
+            self._checkpointed = index.position
+            log.info(
+                "index.restored", worker=self.worker_id, position=index.position,
+                seconds=round(time.perf_counter() - began, 3),
+            )  # fmt: skip
+            return
+
+    def _checkpoint_index(self, force: bool = False) -> None:
+        """Write the index as a checkpoint when it has folded `index_checkpoint_every` positions since the last."""
+        if self._checkpoints is None or self.index.position <= self._checkpointed:
+            return
+        if not force and self.index.position - self._checkpointed < self.index_checkpoint_every:
+            return
+        self._checkpoints.put(CHECKPOINT, self.index.position, self.index.encode(), keep=_CHECKPOINTS_KEPT)
+        self._checkpointed = self.index.position
+
+    def _robot_world_at(self, robot: str, position: int) -> WorldModel:
+        """The robot's world model as of `position`: the newest checkpoint at or before it and the log
+        after it, else the robot's streams from the log's start."""
+        for at in self._checkpoints.positions(CHECKPOINT, position) if self._checkpoints is not None else ():
+            data = self._checkpoints.get(CHECKPOINT, at)
+            if data is None:
+                continue
+            try:
+                model = robot_world(data, robot)
+            except CheckpointUnreadable as exc:
+                log.warning("index.checkpoint_refused", worker=self.worker_id, position=at, error=str(exc))
+                continue
+            streams = (WORLD_STREAM, robot_stream(robot))
+            for r in self.store.read_all(at + 1, limit=position - at):
+                if r.position <= position and r.stream_id in streams:
+                    model.apply(r.event, r.position)
+            return model
+        return WorldModel.from_store(self.store, position, robots=(robot,))
 
     def _retry(self, work: Callable[[], object], stop: threading.Event | None = None):
         """Run `work`, retrying while the database is away (StoreUnavailable), with backoff; never gives up
@@ -687,4 +709,11 @@ def _live_table(store: EventStore) -> LiveTable | None:
         return None
 
 
-__all__ = ["FleetSource", "FleetWorker", "RobotWorlds", "WorkerStats", "robot_stream"]
+def _checkpoint_table(store: EventStore) -> CheckpointTable | None:
+    try:
+        return CheckpointTable(store)
+    except OrchestratorError:
+        return None
+
+
+__all__ = ["FleetSource", "FleetWorker", "WorkerStats", "robot_stream"]

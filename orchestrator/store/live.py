@@ -31,17 +31,22 @@ class LiveValue:
     updated_at: float
 
 
+def sql_engine(store: EventStore, table: str) -> tuple[sa.Engine, str]:
+    """The SQLAlchemy engine under `store` (through wrapping stores) and its URL for messages;
+    ConfigurationError for a store without tables (`table` names the one asked for)."""
+    inner = store
+    while not hasattr(inner, "engine") and hasattr(inner, "inner"):
+        inner = inner.inner  # a wrapping store (metrics)
+    if not hasattr(inner, "engine"):
+        raise ConfigurationError(f"{type(store).__name__} has no {table} table (a SQL event store has)")
+    return inner.engine, getattr(inner, "url_for_display", "the event store")
+
+
 class LiveTable:
     """The `live_state` table of a SQL event store (see module docstring)."""
 
     def __init__(self, store: EventStore) -> None:
-        inner = store
-        while not hasattr(inner, "engine") and hasattr(inner, "inner"):
-            inner = inner.inner  # a wrapping store (metrics)
-        if not hasattr(inner, "engine"):
-            raise ConfigurationError(f"{type(store).__name__} has no live_state table (a SQL event store has)")
-        self._engine: sa.Engine = inner.engine
-        self._url = getattr(inner, "url_for_display", "the event store")
+        self._engine, self._url = sql_engine(store, "live_state")
         self._put = sa.text(
             "INSERT INTO live_state (name, epoch, sim_time, payload, updated_at) "
             "VALUES (:name, :epoch, :sim_time, :payload, :updated_at) "
@@ -80,4 +85,4 @@ class LiveTable:
         )
 
 
-__all__ = ["LiveTable", "LiveValue"]
+__all__ = ["LiveTable", "LiveValue", "sql_engine"]

@@ -92,6 +92,17 @@ live_state = sa.Table(
     sa.Column("updated_at", sa.Float(), nullable=False),
 )
 
+#: Checkpoints: derived state (a worker's index of the log) folded up to `position`, so a reader
+#: folds only what came after; never history, deletable at any time (`orchestrator.store.checkpoints`).
+checkpoints = sa.Table(
+    "checkpoints",
+    metadata,
+    sa.Column("name", sa.String(200), primary_key=True),
+    sa.Column("position", sa.BigInteger(), primary_key=True),
+    sa.Column("payload", sa.LargeBinary(), nullable=False),
+    sa.Column("written_at", sa.Float(), nullable=False),
+)
+
 #: Streams that have ended: the position and type of the event that ended each (`Event.ends_stream`).
 #: The append transaction reads it to refuse anything after a stream's end and writes it when an
 #: append carries an end event (`orchestrator.store.sql`).
