@@ -21,8 +21,9 @@ import os
 import socket
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from orchestrator.dispatch.book import FleetBook
 from orchestrator.dispatch.desk import DispatchDesk
@@ -70,6 +71,7 @@ from orchestrator.vocabulary import (
 )
 
 log = get_logger("runtime.worker")
+T = TypeVar("T")
 
 #: Wall seconds a paced world may fall behind before it stops trying to catch up (the pace restarts).
 _MAX_LAG = 1.0
@@ -621,29 +623,29 @@ class FleetWorker:
                     self._done(mission_id)  # ended by someone else (an operator's abort)
 
     def _restore_index(self) -> None:
-        """Start the index (and the loop's reading) at the newest checkpoint it can restore, not at 0."""
-        self._restored = True
+        """Start the index (and the loop's reading) at the newest checkpoint it can restore, not at 0.
+
+        Looked for once; the database away raises StoreUnavailable, and the next heartbeat looks again.
+        """
         if self._checkpoints is None or self.loop.tail.last > 0 or self.index.position > 0:
+            self._restored = True
             return
         began = time.perf_counter()
-        last = self.store.last_position()
-        for position in self._checkpoints.positions(CHECKPOINT, last):
-            data = self._checkpoints.get(CHECKPOINT, position)
-            if data is None:  # pruned meanwhile
-                continue
-            try:
-                index = FleetIndex.decode(data, FleetBook(self.dispatch.book.policy))
-            except CheckpointUnreadable as exc:
-                log.warning("index.checkpoint_refused", worker=self.worker_id, position=position, error=str(exc))
-                continue
-            self.index, self.dispatch.book = index, index.book
-            self.loop.tail = LogTail(self.store, index.position)
-            self._checkpointed = index.position
-            log.info(
-                "index.restored", worker=self.worker_id, position=index.position,
-                seconds=round(time.perf_counter() - began, 3),
-            )  # fmt: skip
+        policy = self.dispatch.book.policy
+        found = next(
+            self._checkpoints_at(self.store.last_position(), lambda d: FleetIndex.decode(d, FleetBook(policy))), None
+        )
+        self._restored = True
+        if found is None:
             return
+        _, index = found
+        self.index, self.dispatch.book = index, index.book
+        self.loop.tail = LogTail(self.store, index.position)
+        self._checkpointed = index.position
+        log.info(
+            "index.restored", worker=self.worker_id, position=index.position,
+            seconds=round(time.perf_counter() - began, 3),
+        )  # fmt: skip
 
     def _checkpoint_index(self, force: bool = False) -> None:
         """Write the index as a checkpoint when it has folded `index_checkpoint_every` positions since the last."""
@@ -657,21 +659,28 @@ class FleetWorker:
     def _robot_world_at(self, robot: str, position: int) -> WorldModel:
         """The robot's world model as of `position`: the newest checkpoint at or before it and the log
         after it, else the robot's streams from the log's start."""
-        for at in self._checkpoints.positions(CHECKPOINT, position) if self._checkpoints is not None else ():
-            data = self._checkpoints.get(CHECKPOINT, at)
-            if data is None:
-                continue
-            try:
-                model = robot_world(data, robot)
-            except CheckpointUnreadable as exc:
-                log.warning("index.checkpoint_refused", worker=self.worker_id, position=at, error=str(exc))
-                continue
+        for at, model in self._checkpoints_at(position, lambda d: robot_world(d, robot)):
             streams = (WORLD_STREAM, robot_stream(robot))
-            for r in self.store.read_all(at + 1, limit=position - at):
+            for r in self.store.read_all(at + 1, limit=position - at) if position > at else ():
                 if r.position <= position and r.stream_id in streams:
                     model.apply(r.event, r.position)
             return model
         return WorldModel.from_store(self.store, position, robots=(robot,))
+
+    def _checkpoints_at(self, at_most: int, read: Callable[[bytes], T]) -> Iterator[tuple[int, T]]:
+        """Each index checkpoint at or before `at_most`, newest first, as its position and what `read`
+        makes of it; the ones it cannot read are logged and passed over."""
+        table = self._checkpoints
+        for position in table.positions(CHECKPOINT, at_most) if table is not None else ():
+            data = table.get(CHECKPOINT, position) if table is not None else None
+            if data is None:  # pruned meanwhile
+                continue
+            try:
+                value = read(data)
+            except CheckpointUnreadable as exc:
+                log.warning("index.checkpoint_refused", worker=self.worker_id, position=position, error=str(exc))
+                continue
+            yield position, value
 
     def _retry(self, work: Callable[[], object], stop: threading.Event | None = None):
         """Run `work`, retrying while the database is away (StoreUnavailable), with backoff; never gives up
