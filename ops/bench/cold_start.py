@@ -12,7 +12,8 @@ Figures, one line each, the peer in the same run:
 - a mission taken over: its robot's world model at the log's end, folded from the
   log's start (`WorldModel.from_store`, the peer) and from the checkpoint
   (`FleetWorker._robot_world_at`);
-- the first heartbeat with the world (its snapshot restored too), from the checkpoint.
+- the first heartbeat with the world (its snapshot restored too), from the checkpoint,
+  and the halt after it (a snapshot and a checkpoint written).
 Usage: python ops/bench/cold_start.py [--log PATH] [--hours 8] [--robots 20] [--orders 480]
 """
 
@@ -108,7 +109,10 @@ def run(log: Path) -> None:
             conn.execute(sa.text("DELETE FROM checkpoints WHERE position <> :p"), {"p": folded.index.position})
 
     figure(
-        "cold_start_with_world", _timed(with_world, 1), "s", note="the index from the checkpoint, the world's snapshot"
+        "cold_start_with_world",
+        _timed(with_world),
+        "s",
+        note="the index from the checkpoint, the world's newest snapshot, and the halt that writes one",
     )
     store.close()
 

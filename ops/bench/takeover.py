@@ -427,7 +427,7 @@ def main() -> None:
     parser.add_argument("--ttl", type=float, default=TTL, help="workers.lease_ttl (s)")
     parser.add_argument("--heartbeat", type=float, default=HEARTBEAT, help="workers.heartbeat (s)")
     parser.add_argument("--quick", action="store_true", help="kills at 60 s and 180 s sim, pace 20")
-    parser.add_argument("--keep", action="store_true", help="keep the workers' logs (printed folder)")
+    parser.add_argument("--keep", action="store_true", help="keep the workers' logs and the database (printed)")
     args = parser.parse_args()
     if args.quick:
         args.ages, args.pace = [60.0, 180.0], 20.0
@@ -484,11 +484,12 @@ def main() -> None:
     finally:
         if workers is not None:
             workers.stop()
-        with engine.connect() as conn:
-            conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        if not args.keep:
+            with engine.connect() as conn:
+                conn.execute(sa.text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
         engine.dispose()
         if args.keep:
-            print(f"# worker logs in {folder}")
+            print(f"# worker logs in {folder}; the log in {url} (drop it when done)")
 
 
 if __name__ == "__main__":

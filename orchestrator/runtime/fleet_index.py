@@ -22,6 +22,7 @@ from typing import Any
 
 import orjson
 
+from orchestrator.dispatch.assign import DispatchPolicy
 from orchestrator.dispatch.book import FleetBook, MissionEntry, RobotEntry
 from orchestrator.errors import OrchestratorError
 from orchestrator.events import GoalAccepted
@@ -144,28 +145,29 @@ class FleetIndex:
         return zlib.compress(orjson.dumps(payload), 6)
 
     @classmethod
-    def decode(cls, data: bytes, book: FleetBook) -> FleetIndex:
-        """The index a checkpoint holds, its book folded into `book` (a fresh one: its policy is kept).
+    def decode(cls, data: bytes, policy: DispatchPolicy | None = None) -> FleetIndex:
+        """The index a checkpoint holds, its book deciding by `policy` (not in the checkpoint: configured).
 
         Raises CheckpointUnreadable for another format or a damaged payload.
         """
         payload = _payload(data)
         try:
-            base = _lines(payload["base"]["facts"].encode())
+            saved, base = payload["book"], _lines(payload["base"]["facts"].encode())
+            book = FleetBook(
+                policy or DispatchPolicy(),
+                world=_rebuilt(saved["world"], base),
+                position=int(saved["position"]),
+                robots={r[0]: RobotEntry(r[0], bool(r[1]), float(r[2]), str(r[3])) for r in saved["robots"]},
+                missions={
+                    m[0]: MissionEntry(m[0], int(m[1]), str(m[2]), list(m[3]), bool(m[4]), bool(m[5]))
+                    for m in saved["missions"]
+                },
+            )
             index = cls(book, int(payload["position"]))
             index.worlds = RobotWorlds(
                 WorldModel.from_facts(payload["base"]["facts"].encode(), int(payload["base"]["position"])),
                 {name: _rebuilt(diff, base) for name, diff in payload["robots"].items()},
             )
-            saved = payload["book"]
-            book.position = int(saved["position"])
-            book.world = _rebuilt(saved["world"], base)
-            book.robots = {r[0]: RobotEntry(r[0], bool(r[1]), float(r[2]), str(r[3])) for r in saved["robots"]}
-            book.missions = {
-                m[0]: MissionEntry(m[0], int(m[1]), str(m[2]), list(m[3]), bool(m[4]), bool(m[5]))
-                for m in saved["missions"]
-            }
-            book._travel = None
             index.known = {k[0]: KnownMission(int(k[1]), str(k[2]), False, bool(k[3])) for k in payload["known"]}
         except _DAMAGE as exc:
             raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None

@@ -25,7 +25,6 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from orchestrator.dispatch.book import FleetBook
 from orchestrator.dispatch.desk import DispatchDesk
 from orchestrator.errors import FencingError, OrchestratorError, StoreUnavailable
 from orchestrator.events import (
@@ -632,9 +631,7 @@ class FleetWorker:
             return
         began = time.perf_counter()
         policy = self.dispatch.book.policy
-        found = next(
-            self._checkpoints_at(self.store.last_position(), lambda d: FleetIndex.decode(d, FleetBook(policy))), None
-        )
+        found = next(self._checkpoints_at(self.store.last_position(), lambda d: FleetIndex.decode(d, policy)), None)
         self._restored = True
         if found is None:
             return

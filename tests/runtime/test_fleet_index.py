@@ -129,7 +129,7 @@ def test_an_index_encodes_to_what_it_decodes_from_and_refuses_what_it_cannot_rea
     index = FleetIndex(FleetBook())
     index.fold(records[:half])
     data = index.encode()
-    again = FleetIndex.decode(data, FleetBook())
+    again = FleetIndex.decode(data)
     assert again.encode() == data and again.position == records[half - 1].position
     for robot in fleet_names(3):
         assert _facts(robot_world(data, robot)) == _facts(index.worlds.world(robot))
@@ -139,7 +139,7 @@ def test_an_index_encodes_to_what_it_decodes_from_and_refuses_what_it_cannot_rea
     assert again.encode() == index.encode(), "a restored index folds on as the original does"
     for junk in (b"", b"not zlib", __import__("zlib").compress(b'{"format": 0}'), __import__("zlib").compress(b"[]")):
         with pytest.raises(CheckpointUnreadable):
-            FleetIndex.decode(junk, FleetBook())
+            FleetIndex.decode(junk)
     store.close()
 
 
