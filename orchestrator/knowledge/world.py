@@ -461,6 +461,13 @@ class WorldModel:
                 return item
         return None
 
+    def carried_by(self, robot: str) -> tuple[str, ...]:
+        """The components on `robot`, by name: the ones it reports carrying, and the ones whose location is
+        the robot itself (a load the simulator recorded); what a mission that starts on it finds there."""
+        located = (c.name for c in self.components() if c.location == robot)
+        reported = self._robot_or_none(robot)
+        return tuple(sorted({*located, *(reported.carrying if reported is not None else ())}))
+
     def robot_status(self, name: str) -> str | None:
         """The robot's agent status (CandidateForMission, NonCandidateForMission), None if unknown.
 

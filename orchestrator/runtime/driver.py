@@ -101,7 +101,13 @@ class MissionDriver:
         self._now = started_at
         self.robot_link = LoggedRobot(mission_id, robot, self.now, lambda: {loc.name for loc in world.locations()})
         self.ctx = MissionContext(
-            state=MissionState(mission_id=mission_id, robot=robot, docked=world.robot(robot).docked),
+            # A robot can start a mission carrying what an earlier mission left on it (aborted after a load).
+            state=MissionState(
+                mission_id=mission_id,
+                robot=robot,
+                docked=world.robot(robot).docked,
+                carrying=list(world.carried_by(robot)),
+            ),
             world=world,
             adapter=self.robot_link,
             planner=planner or OptimalFirst(),

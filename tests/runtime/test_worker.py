@@ -385,3 +385,25 @@ def test_two_workers_that_plan_for_one_component_at_once_leave_it_to_the_first_r
     assert len(boxes) == 3 and len(places) == 1, loaded
     assert all(report.identical for report in verify(store)), "every mission re-derives, the race included"
     store.close()
+
+
+def test_a_robot_left_carrying_a_box_by_an_aborted_mission_delivers_it_in_its_next_mission(tmp_path):
+    """The first mission runs out of sim time with box_1 on the robot; the next one for box_1 must know the
+    robot carries it (before, its planning world had no box_1 anywhere and it aborted: no feasible plan)."""
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="m1")), PolicyConfigured(max_sim_time=80.0))
+    accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="m2")), PolicyConfigured())
+    worker = FleetWorker(store, LAB, pace=0.0)
+    _until(worker, lambda: _ended(store, "m1", "m2"))
+    records = store.read_all()
+    loaded = [r.event for r in records if r.event_type == "InventoryChanged" and r.event.component == "box_1"]
+    assert [e.location for e in loaded] == ["idmind", "workstation_1"]  # loaded by m1, unloaded by m2
+    assert store.read_stream("mission-m1")[-2].event.reason == "sim time limit 80 s reached"
+    assert store.read_stream("mission-m2")[-2].event_type == "MissionCompleted"
+    (plan,) = [r.event for r in store.read_stream("mission-m2") if r.event_type == "PlanProduced"]
+    names = [a[0] for a in plan.actions]
+    assert "wait_until_loading" not in names and ["wait_until_unload", "workstation_1", "box_1", "idmind"] in [
+        list(a) for a in plan.actions
+    ]
+    assert all(r.identical for r in verify(store))
+    store.close()
