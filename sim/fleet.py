@@ -283,9 +283,11 @@ class Fleet(FleetActions):
             self._tick = self.sched.schedule((k + 1) * DT, CONTROL_TICK, k + 1)
 
     def _release_spots(self, now: float, look: bool) -> None:
-        """Start each held move whose destination is free; with `look`, have a robot standing idle on a
-        wanted spot step aside (once per second: the search is not free)."""
-        for name in sorted(self.held):
+        """Start each held move whose destination is free, the longest held first (a move is held when it
+        starts: by its start, then by name), so no robot waits for ever while others keep taking the spot;
+        with `look`, have a robot standing idle on a wanted spot step aside (once per second: the search is
+        not free)."""
+        for name in sorted(self.held, key=lambda n: (self.held[n].started, n)):
             job = self.held[name]
             destination = job.handle.arg("destination")
             holder = self.spot_holder(destination, name)

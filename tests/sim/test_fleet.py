@@ -208,3 +208,25 @@ def test_two_robots_held_for_each_others_spot_both_go(tmp_path):
     assert adapter.fleet.jobs["a"].phase == "navigate"
     closest_approach(adapter, 200.0, [one, other])
     assert adapter.poll(one).done and adapter.poll(other).done
+
+
+def test_robots_held_for_one_spot_get_it_in_the_order_they_asked_not_by_name(tmp_path):
+    """z asks for east_2 first, b a second later; when a (standing on it) steps aside, z goes first. Taking
+    held moves by name let the last names wait for ever while the others kept coming back (a 10-robot run
+    aborted idmind, amr_09 and amr_10 on their sim time limit, in a move held for 30 minutes)."""
+    adapter = niche_fleet(tmp_path, [("a", "east_2"), ("z", "east"), ("b", "west")])
+    fleet = adapter.fleet
+    first = adapter.start("move_base", {"r": "z", "source": "east", "destination": "east_2"})
+    adapter.advance(1.0)
+    second = adapter.start("move_base", {"r": "b", "source": "west", "destination": "east_2"})
+    assert sorted(fleet.held) == ["b", "z"]
+    while len(fleet.held) == 2:
+        adapter.advance(0.1)
+        assert adapter.now() < 60.0, "nobody was let go"
+    assert list(fleet.held) == ["b"] and fleet.waiting_for("b") == ("robot", "z", "east_2")
+    arrived: list[str] = []
+    while len(arrived) < 2 and adapter.now() < 400.0:
+        adapter.advance(0.1)
+        arrived += [r for r, h in (("z", first), ("b", second)) if r not in arrived and adapter.poll(h).done]
+    assert arrived == ["z", "b"]
+    assert adapter.poll(first).status is ActionStatus.SUCCESS and adapter.poll(second).status is ActionStatus.SUCCESS
