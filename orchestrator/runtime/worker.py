@@ -10,6 +10,9 @@ fast as it goes). A robot does one mission at a time: only the earliest unfinish
 goal of each robot is eligible. A mission taken up is folded from the log
 (`runtime.fold`) and goes on from where its last tick left it; the world taken up
 is re-created where the log ends (`WorldHost.resume`); nothing is written twice.
+What the worker knows of the log (`fleet_index`) starts from the newest index
+checkpoint, which the world's owner writes every `index_checkpoint_every` positions,
+so a worker's start does not grow with the log's age.
 Leases (`world`, `mission:<id>`) are renewed every `heartbeat_every` wall seconds
 without an event; a lease taken is a LeaseTaken event; a worker that lost a lease
 drops what it held without writing to it.
