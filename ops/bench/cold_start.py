@@ -20,6 +20,8 @@ Usage: python ops/bench/cold_start.py [--log PATH] [--hours 8] [--robots 20] [--
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import shutil
 import statistics
 import sys
@@ -132,7 +134,8 @@ def main() -> None:
         else:
             from fleet import run as shift
 
-            shift(args.robots, args.hours, args.orders, 1, keep=log)
+            with contextlib.redirect_stdout(io.StringIO()):  # the shift's own figures are fleet.py's
+                shift(args.robots, args.hours, args.orders, 1, keep=log)
         run(log)
 
 

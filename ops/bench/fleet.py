@@ -145,6 +145,7 @@ def run(robots: int, hours: float, count: int, seed: int, keep: Path | None = No
                 "poses" if r.event_type == "ObservationRecorded" and r.stream_id.startswith("robot-") else r.event_type
             )
             size[key] += n
+        worker.stop_work()  # as a daemon that stops: its leases given back, a snapshot and a checkpoint written
         store.close()
     robot_hours = robots * sim / 3600.0
     print(f"fleet_shift_wall: {wall:.1f} s for {sim / 3600.0:.2f} h of {robots} robots")
