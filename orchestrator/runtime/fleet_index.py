@@ -17,8 +17,9 @@ missions. Finished missions are left out: no decision of either reads them.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import orjson
 
@@ -27,8 +28,19 @@ from orchestrator.dispatch.book import FleetBook, MissionEntry, RobotEntry
 from orchestrator.errors import OrchestratorError
 from orchestrator.events import GoalAccepted
 from orchestrator.knowledge.world import WorldModel
-from orchestrator.store import RecordedEvent
-from orchestrator.vocabulary import DISPATCH_EVENT_TYPES, END_EVENT_TYPES, WORLD_STREAM, mission_of_stream
+from orchestrator.log import get_logger
+from orchestrator.store import EventStore, RecordedEvent
+from orchestrator.store.checkpoints import CheckpointTable
+from orchestrator.vocabulary import (
+    DISPATCH_EVENT_TYPES,
+    END_EVENT_TYPES,
+    WORLD_STREAM,
+    mission_of_stream,
+    world_model_stream,
+)
+
+log = get_logger("runtime.fleet_index")
+T = TypeVar("T")
 
 #: The checkpoint name of a worker's index; `FORMAT` changes whenever what is encoded does.
 CHECKPOINT = "fleet-index"
@@ -187,6 +199,47 @@ def robot_world(data: bytes, robot: str) -> WorldModel:
         raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
 
 
+def fleet_world(data: bytes) -> WorldModel:
+    """The world stream and every robot's reports as a checkpoint holds them (the dispatcher's world)."""
+    payload = _payload(data)
+    try:
+        return _rebuilt(payload["book"]["world"], _lines(payload["base"]["facts"].encode()))
+    except _DAMAGE as exc:
+        raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+
+
+def readable_checkpoints(
+    table: CheckpointTable | None, at_most: int, read: Callable[[bytes], T], **context: Any
+) -> Iterator[tuple[int, T]]:
+    """Each index checkpoint at or before `at_most`, newest first, as its position and what `read` makes
+    of it; the ones it cannot read are logged (`index.checkpoint_refused`, with `context`) and passed over."""
+    for position in table.positions(CHECKPOINT, at_most) if table is not None else ():
+        data = table.get(CHECKPOINT, position) if table is not None else None
+        if data is None:  # pruned meanwhile
+            continue
+        try:
+            value = read(data)
+        except CheckpointUnreadable as exc:
+            log.warning("index.checkpoint_refused", position=position, error=str(exc), **context)
+            continue
+        yield position, value
+
+
+def current_fleet_world(store: EventStore) -> WorldModel | None:
+    """The world stream and every robot's reports as the log says now, from the newest readable index
+    checkpoint and the log after it (what `WorldModel.from_store` gives); None without a checkpoint."""
+    try:
+        table = CheckpointTable(store)
+    except OrchestratorError:
+        return None
+    for at, world in readable_checkpoints(table, store.last_position(), fleet_world):
+        for r in store.read_all(at + 1):
+            if world_model_stream(r.stream_id):
+                world.apply(r.event, r.position)
+        return world
+    return None
+
+
 #: What reading a damaged payload raises (pyoxigraph's parser raises SyntaxError).
 _DAMAGE = (KeyError, IndexError, TypeError, ValueError, AttributeError, SyntaxError)
 
@@ -218,4 +271,14 @@ def _rebuilt(diff: dict[str, Any], base: set[str]) -> WorldModel:
     return WorldModel.from_facts("".join(facts).encode(), int(diff["position"]))
 
 
-__all__ = ["CHECKPOINT", "CheckpointUnreadable", "FleetIndex", "KnownMission", "RobotWorlds", "robot_world"]
+__all__ = [
+    "CHECKPOINT",
+    "CheckpointUnreadable",
+    "FleetIndex",
+    "KnownMission",
+    "RobotWorlds",
+    "current_fleet_world",
+    "fleet_world",
+    "readable_checkpoints",
+    "robot_world",
+]

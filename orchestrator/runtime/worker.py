@@ -50,9 +50,9 @@ from orchestrator.runtime.claims import WORLD_LEASE, Claims, default_claims, mis
 from orchestrator.runtime.driver import MissionDriver
 from orchestrator.runtime.fleet_index import (
     CHECKPOINT,
-    CheckpointUnreadable,
     FleetIndex,
     KnownMission,
+    readable_checkpoints,
     robot_world,
 )
 from orchestrator.runtime.fold import fold_mission, mission_log
@@ -668,19 +668,7 @@ class FleetWorker:
         return WorldModel.from_store(self.store, position, robots=(robot,))
 
     def _checkpoints_at(self, at_most: int, read: Callable[[bytes], T]) -> Iterator[tuple[int, T]]:
-        """Each index checkpoint at or before `at_most`, newest first, as its position and what `read`
-        makes of it; the ones it cannot read are logged and passed over."""
-        table = self._checkpoints
-        for position in table.positions(CHECKPOINT, at_most) if table is not None else ():
-            data = table.get(CHECKPOINT, position) if table is not None else None
-            if data is None:  # pruned meanwhile
-                continue
-            try:
-                value = read(data)
-            except CheckpointUnreadable as exc:
-                log.warning("index.checkpoint_refused", worker=self.worker_id, position=position, error=str(exc))
-                continue
-            yield position, value
+        return readable_checkpoints(self._checkpoints, at_most, read, worker=self.worker_id)
 
     def _retry(self, work: Callable[[], object], stop: threading.Event | None = None):
         """Run `work`, retrying while the database is away (StoreUnavailable), with backoff; never gives up

@@ -155,3 +155,25 @@ def test_the_checkpoint_table_keeps_the_newest_of_each_name(any_url):
     table.put("a", 50, b"again", keep=3)  # the same position again: replaced, not added
     assert table.positions("a") == [50, 40, 30] and table.get("a", 50) == b"again"
     store.close()
+
+
+def test_the_api_catalogue_starts_from_the_newest_checkpoint_and_names_what_the_whole_log_does(tmp_path, monkeypatch):
+    from orchestrator.runtime.fleet_index import current_fleet_world
+    from orchestrator.service.goals import WorldCatalog
+
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    source = _fleet(tmp_path, store)
+    _first_worker(store, source, every=10)
+    whole = WorldModel.from_store(store)
+    slow = WorldCatalog(whole)
+    world = current_fleet_world(store)
+    assert world is not None and _facts(world) == _facts(whole)
+    with monkeypatch.context() as patch:
+        patch.setattr(WorldModel, "from_store", classmethod(lambda *a, **k: pytest.fail("folded from the start")))
+        fast = WorldCatalog.following(store)
+    for name in ("locations", "components", "component_types", "robots", "facts", "location_kinds", "coordinates"):
+        assert getattr(fast, name) == getattr(slow, name), name
+    with store.engine.begin() as conn:
+        conn.execute(sa.text("DELETE FROM checkpoints"))
+    assert current_fleet_world(store) is None  # and the catalogue folds the log from its start
+    store.close()
