@@ -8,7 +8,7 @@ holds no lease and writes nothing itself.
 from __future__ import annotations
 
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from orchestrator.dispatch.assign import DispatchPolicy
@@ -20,10 +20,17 @@ from orchestrator.store import EventStore, RecordedEvent
 class DispatchDesk:
     """See the module docstring."""
 
-    def __init__(self, store: EventStore, policy: DispatchPolicy | None = None) -> None:
+    def __init__(
+        self,
+        store: EventStore,
+        policy: DispatchPolicy | None = None,
+        start: Callable[[DispatchPolicy], FleetBook | None] | None = None,
+    ) -> None:
         self.store = store
         self.book = FleetBook(policy or DispatchPolicy())
         self._lock = threading.Lock()
+        #: Where the first catch-up starts: a book folded to some position (a checkpoint's), else the log's start.
+        self._start = start
 
     def catch_up(self) -> None:
         """Fold what the log gained since the last look."""
@@ -31,6 +38,11 @@ class DispatchDesk:
             self._catch_up()
 
     def _catch_up(self) -> None:
+        if self._start is not None and self.book.position == 0:
+            started = self._start(self.book.policy)
+            self._start = None
+            if started is not None:
+                self.book = started
         new = self.store.read_all(self.book.position + 1)
         if new:
             self.book.fold(new)

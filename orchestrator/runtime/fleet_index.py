@@ -164,18 +164,8 @@ class FleetIndex:
         """
         payload = _payload(data)
         try:
-            saved, base = payload["book"], _lines(payload["base"]["facts"].encode())
-            book = FleetBook(
-                policy or DispatchPolicy(),
-                world=_rebuilt(saved["world"], base),
-                position=int(saved["position"]),
-                robots={r[0]: RobotEntry(r[0], bool(r[1]), float(r[2]), str(r[3])) for r in saved["robots"]},
-                missions={
-                    m[0]: MissionEntry(m[0], int(m[1]), str(m[2]), list(m[3]), bool(m[4]), bool(m[5]))
-                    for m in saved["missions"]
-                },
-            )
-            index = cls(book, int(payload["position"]))
+            base = _lines(payload["base"]["facts"].encode())
+            index = cls(_book(payload["book"], base, policy), int(payload["position"]))
             index.worlds = RobotWorlds(
                 WorldModel.from_facts(payload["base"]["facts"].encode(), int(payload["base"]["position"])),
                 {name: _rebuilt(diff, base) for name, diff in payload["robots"].items()},
@@ -197,6 +187,26 @@ def robot_world(data: bytes, robot: str) -> WorldModel:
         return _rebuilt(diff, _lines(saved["facts"].encode()))
     except _DAMAGE as exc:
         raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+
+
+def book_of(data: bytes, policy: DispatchPolicy | None = None) -> FleetBook:
+    """The dispatcher's book as a checkpoint holds it, deciding by `policy`."""
+    payload = _payload(data)
+    try:
+        return _book(payload["book"], _lines(payload["base"]["facts"].encode()), policy)
+    except _DAMAGE as exc:
+        raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+
+
+def current_book(store: EventStore, policy: DispatchPolicy | None = None) -> FleetBook | None:
+    """The book of the newest readable index checkpoint (folded to its position: fold the log after it);
+    None without one."""
+    try:
+        table = CheckpointTable(store)
+    except OrchestratorError:
+        return None
+    found = next(readable_checkpoints(table, store.last_position(), lambda d: book_of(d, policy)), None)
+    return None if found is None else found[1]
 
 
 def fleet_world(data: bytes) -> WorldModel:
@@ -255,6 +265,19 @@ def _payload(data: bytes) -> dict[str, Any]:
     return payload
 
 
+def _book(saved: dict[str, Any], base: set[str], policy: DispatchPolicy | None) -> FleetBook:
+    return FleetBook(
+        policy or DispatchPolicy(),
+        world=_rebuilt(saved["world"], base),
+        position=int(saved["position"]),
+        robots={r[0]: RobotEntry(r[0], bool(r[1]), float(r[2]), str(r[3])) for r in saved["robots"]},
+        missions={
+            m[0]: MissionEntry(m[0], int(m[1]), str(m[2]), list(m[3]), bool(m[4]), bool(m[5]))
+            for m in saved["missions"]
+        },
+    )
+
+
 def _lines(ntriples: bytes) -> set[str]:
     # One fact a line: N-Triples is line-based, and the models never hold blank nodes (`world_delta`).
     return set(ntriples.decode().splitlines(keepends=True))
@@ -277,6 +300,8 @@ __all__ = [
     "FleetIndex",
     "KnownMission",
     "RobotWorlds",
+    "book_of",
+    "current_book",
     "current_fleet_world",
     "fleet_world",
     "readable_checkpoints",

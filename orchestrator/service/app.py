@@ -43,6 +43,7 @@ from orchestrator.events import (
 from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.mission.state import MissionOrder
 from orchestrator.planning.written import check_written_plan
+from orchestrator.runtime.fleet_index import current_book
 from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
 from orchestrator.service.console import install_console
 from orchestrator.service.fleet_views import FleetViews, live_frames
@@ -245,7 +246,7 @@ def create_app(service: ServiceState) -> FastAPI:
     store, board = service.store, service.board
     guarded = (401,) if service.token else ()
     if service.dispatcher is None:
-        service.dispatcher = DispatchDesk(store)
+        service.dispatcher = DispatchDesk(store, start=lambda policy: current_book(store, policy))
     dispatcher = service.dispatcher
 
     @app.post(

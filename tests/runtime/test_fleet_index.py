@@ -177,3 +177,30 @@ def test_the_api_catalogue_starts_from_the_newest_checkpoint_and_names_what_the_
         conn.execute(sa.text("DELETE FROM checkpoints"))
     assert current_fleet_world(store) is None  # and the catalogue folds the log from its start
     store.close()
+
+
+def test_the_api_dispatcher_starts_from_the_newest_checkpoint_and_decides_as_from_the_whole_log(tmp_path):
+    from orchestrator.dispatch.desk import DispatchDesk
+    from orchestrator.runtime.fleet_index import current_book
+
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    source = _fleet(tmp_path, store)
+    _first_worker(store, source, every=10)
+    started: list[int] = []
+
+    def start(policy):
+        book = current_book(store, policy)
+        started.append(book.position)
+        return book
+
+    fast, slow = DispatchDesk(store, start=start), DispatchDesk(store)
+    fast.catch_up()
+    slow.catch_up()
+    assert started == [CheckpointTable(store).positions(CHECKPOINT)[0]]
+    assert fast.book.position == slow.book.position and fast.book.robots == slow.book.robots
+    assert _facts(fast.book.world) == _facts(slow.book.world)
+    unfinished = {k: v for k, v in slow.book.missions.items() if not v.finished}
+    assert fast.book.missions == unfinished
+    order = [{"order_id": "o1", "component_type": "box", "destination": "workstation_1"}]
+    assert fast.assign("new", order) == slow.assign("new", order)
+    store.close()
