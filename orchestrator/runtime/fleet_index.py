@@ -223,8 +223,10 @@ def readable_checkpoints(
 ) -> Iterator[tuple[int, T]]:
     """Each index checkpoint at or before `at_most`, newest first, as its position and what `read` makes
     of it; the ones it cannot read are logged (`index.checkpoint_refused`, with `context`) and passed over."""
-    for position in table.positions(CHECKPOINT, at_most) if table is not None else ():
-        data = table.get(CHECKPOINT, position) if table is not None else None
+    if table is None:
+        return
+    for position in table.positions(CHECKPOINT, at_most):
+        data = table.get(CHECKPOINT, position)
         if data is None:  # pruned meanwhile
             continue
         try:
