@@ -36,6 +36,7 @@ from orchestrator.vocabulary import (
     END_EVENT_TYPES,
     WORLD_STREAM,
     mission_of_stream,
+    robot_stream,
     world_model_stream,
 )
 
@@ -237,19 +238,26 @@ def readable_checkpoints(
         yield position, value
 
 
-def current_fleet_world(store: EventStore) -> WorldModel | None:
-    """The world stream and every robot's reports as the log says now, from the newest readable index
-    checkpoint and the log after it (what `WorldModel.from_store` gives); None without a checkpoint."""
+def world_at(store: EventStore, position: int | None = None, robot: str | None = None, **context: Any) -> WorldModel:
+    """What `WorldModel.from_store(store, position, robots=(robot,))` gives (every robot's reports when
+    `robot` is None; the newest position when `position` is None), from the newest readable index
+    checkpoint at or before `position` and the log after it; from the log's start without one."""
+    last = store.last_position() if position is None else position
     try:
-        table = CheckpointTable(store)
+        table: CheckpointTable | None = CheckpointTable(store)
     except OrchestratorError:
-        return None
-    for at, world in readable_checkpoints(table, store.last_position(), fleet_world):
-        for r in store.read_all(at + 1):
-            if world_model_stream(r.stream_id):
+        table = None
+    if robot is None:
+        read, folds = fleet_world, world_model_stream
+    else:
+        own = robot_stream(robot)
+        read, folds = (lambda data: robot_world(data, robot)), (lambda stream: stream in (WORLD_STREAM, own))
+    for at, world in readable_checkpoints(table, last, read, **context):
+        for r in store.read_all(at + 1, limit=last - at) if last > at else ():
+            if r.position <= last and folds(r.stream_id):
                 world.apply(r.event, r.position)
         return world
-    return None
+    return WorldModel.from_store(store, last, robots=None if robot is None else (robot,))
 
 
 #: What reading a damaged payload raises (pyoxigraph's parser raises SyntaxError).
@@ -304,8 +312,8 @@ __all__ = [
     "RobotWorlds",
     "book_of",
     "current_book",
-    "current_fleet_world",
     "fleet_world",
     "readable_checkpoints",
     "robot_world",
+    "world_at",
 ]

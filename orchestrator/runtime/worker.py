@@ -40,7 +40,6 @@ from orchestrator.events import (
 from orchestrator.knowledge.bootstrap import ensure_world_loaded
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.scenario_world import world_for_scenario
-from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
 from orchestrator.mission.state import MissionOrder
 from orchestrator.planning import Planner
@@ -53,7 +52,7 @@ from orchestrator.runtime.fleet_index import (
     FleetIndex,
     KnownMission,
     readable_checkpoints,
-    robot_world,
+    world_at,
 )
 from orchestrator.runtime.fold import fold_mission, mission_log
 from orchestrator.runtime.lockstep import Lockstep, LogTail
@@ -66,7 +65,6 @@ from orchestrator.vocabulary import (
     DISPATCH_EVENT_TYPES,
     END_EVENT_TYPES,
     SYSTEM_STREAM,
-    WORLD_STREAM,
     mission_of_stream,
     mission_stream,
     robot_stream,
@@ -539,7 +537,7 @@ class FleetWorker:
         records = self.store.read_all(first_position)
         try:
             mlog = mission_log(records, mission_id)
-            world = self._robot_world_at(mlog.robot, mlog.ticks[0].inputs_through)
+            world = world_at(self.store, mlog.ticks[0].inputs_through, mlog.robot, worker=self.worker_id)
             result = fold_mission(
                 records, mission_id, rules=self.rules, live_planner=self.planner or OptimalFirst(), log=mlog, world=world,
             )  # fmt: skip
@@ -655,17 +653,6 @@ class FleetWorker:
             return
         self._checkpoints.put(CHECKPOINT, self.index.position, self.index.encode(), keep=_CHECKPOINTS_KEPT)
         self._checkpointed = self.index.position
-
-    def _robot_world_at(self, robot: str, position: int) -> WorldModel:
-        """The robot's world model as of `position`: the newest checkpoint at or before it and the log
-        after it, else the robot's streams from the log's start."""
-        for at, model in self._checkpoints_at(position, lambda d: robot_world(d, robot)):
-            streams = (WORLD_STREAM, robot_stream(robot))
-            for r in self.store.read_all(at + 1, limit=position - at) if position > at else ():
-                if r.position <= position and r.stream_id in streams:
-                    model.apply(r.event, r.position)
-            return model
-        return WorldModel.from_store(self.store, position, robots=(robot,))
 
     def _checkpoints_at(self, at_most: int, read: Callable[[bytes], T]) -> Iterator[tuple[int, T]]:
         return readable_checkpoints(self._checkpoints, at_most, read, worker=self.worker_id)

@@ -21,7 +21,7 @@ from orchestrator.events import GoalAccepted, PolicyConfigured
 from orchestrator.knowledge.result_formats import excerpt
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.state import MissionOrder
-from orchestrator.runtime.fleet_index import current_fleet_world
+from orchestrator.runtime.fleet_index import world_at
 from orchestrator.service.inbox import component_facts
 from orchestrator.store import NO_STREAM, EventStore
 from orchestrator.vocabulary import WORLD_STREAM
@@ -213,7 +213,7 @@ class WorldCatalog:
     def following(cls, store: EventStore) -> WorldCatalog:
         """The catalogue of the log's world now, kept up with it by `refresh()`: from the newest index
         checkpoint and the log after it, else the log from its start."""
-        world = current_fleet_world(store) or WorldModel.from_store(store)
+        world = world_at(store)
         catalog = cls(world, store)
         catalog._version = store.stream_version(WORLD_STREAM)
         return catalog

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 from orchestrator.errors import ConcurrencyError, OrchestratorError
 from orchestrator.events import Event, RobotServiceChanged
-from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.planning_world import planning_world
 from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import WorldState
+from orchestrator.runtime.fleet_index import world_at
 from orchestrator.store import ANY_VERSION, EventStore, NewEvent, RecordedEvent
 from orchestrator.vocabulary import END_EVENT_TYPES, WORLD_STREAM, mission_stream
 
@@ -92,7 +92,7 @@ def open_reboot_requests(records: list[RecordedEvent], robot: str, answered: set
 def written_plan_world(store: EventStore, view) -> WorldState:
     """The planning world a written plan must run in: the log's world now, the mission's robot where it
     stands, its orders not yet delivered (`view`: the mission's `MissionView`)."""
-    world = WorldModel.from_store(store, robots=(view.robot,))
+    world = world_at(store, robot=view.robot)
     robot = world.robot(view.robot)
     orders = {o["order_id"]: MissionOrder.from_payload(o) for o in view.orders}
     state = MissionState(
@@ -101,7 +101,7 @@ def written_plan_world(store: EventStore, view) -> WorldState:
         orders=orders,
         delivered=list(view.delivered),
         docked=robot.docked,
-        carrying=list(robot.carrying),
+        carrying=list(world.carried_by(view.robot)),
     )
     return planning_world(world, state)
 

@@ -14,7 +14,7 @@ from orchestrator.events import PolicyConfigured
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.replay import verify
 from orchestrator.runtime.claims import LeasedClaims
-from orchestrator.runtime.fleet_index import CHECKPOINT, CheckpointUnreadable, FleetIndex, robot_world
+from orchestrator.runtime.fleet_index import CHECKPOINT, CheckpointUnreadable, FleetIndex, robot_world, world_at
 from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 from orchestrator.runtime.worker import FleetSource, FleetWorker
 from orchestrator.service.goals import GoalIn, accept_goal
@@ -82,7 +82,7 @@ def test_a_worker_starts_from_the_newest_checkpoint_and_knows_what_the_whole_log
     for robot in fleet_names(3):
         for at in (kept[-1], kept[0], second.index.position):
             expected = WorldModel.from_store(store, at, robots=(robot,))
-            assert _facts(second._robot_world_at(robot, at)) == _facts(expected), (robot, at)
+            assert _facts(world_at(store, at, robot)) == _facts(expected), (robot, at)
     stop = threading.Event()
     while second.drivers or second._to_resume:
         second.step(stop)
@@ -158,7 +158,6 @@ def test_the_checkpoint_table_keeps_the_newest_of_each_name(any_url):
 
 
 def test_the_api_catalogue_starts_from_the_newest_checkpoint_and_names_what_the_whole_log_does(tmp_path, monkeypatch):
-    from orchestrator.runtime.fleet_index import current_fleet_world
     from orchestrator.service.goals import WorldCatalog
 
     store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
@@ -166,16 +165,25 @@ def test_the_api_catalogue_starts_from_the_newest_checkpoint_and_names_what_the_
     _first_worker(store, source, every=10)
     whole = WorldModel.from_store(store)
     slow = WorldCatalog(whole)
-    world = current_fleet_world(store)
-    assert world is not None and _facts(world) == _facts(whole)
+    from_start = WorldModel.from_store
     with monkeypatch.context() as patch:
         patch.setattr(WorldModel, "from_store", classmethod(lambda *a, **k: pytest.fail("folded from the start")))
+        assert _facts(world_at(store)) == _facts(whole)
         fast = WorldCatalog.following(store)
     for name in ("locations", "components", "component_types", "robots", "facts", "location_kinds", "coordinates"):
         assert getattr(fast, name) == getattr(slow, name), name
     with store.engine.begin() as conn:
         conn.execute(sa.text("DELETE FROM checkpoints"))
-    assert current_fleet_world(store) is None  # and the catalogue folds the log from its start
+    folded: list[int | None] = []
+    with monkeypatch.context() as patch:
+        patch.setattr(
+            WorldModel,
+            "from_store",
+            classmethod(lambda cls, s, p=None, robots=None: folded.append(p) or from_start(s, p, robots)),
+        )
+        assert _facts(world_at(store)) == _facts(whole) and folded == [
+            store.last_position()
+        ]  # no checkpoint: from the start
     store.close()
 
 

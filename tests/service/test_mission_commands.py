@@ -76,3 +76,22 @@ def test_returning_a_robot_to_service_answers_its_reboot_requests(store):
     assert "m1-h1" in board.answered and "m2-h1" not in board.answered
     assert board.robot_status["idmind"] == "CandidateForMission"
     assert open_reboot_requests(store.read_all(decode=False), "idmind", board.answered) == ()
+
+
+def test_a_written_plan_is_checked_in_a_world_where_the_robot_carries_what_it_loaded(store):
+    """The simulator records a load as the box's location being the robot (no `carrying` report):
+    the written plan's world must still put box_1 on idmind, not nowhere."""
+    from orchestrator.events import InventoryChanged
+    from orchestrator.knowledge.bootstrap import ensure_world_loaded
+    from orchestrator.service.mission_commands import written_plan_world
+    from orchestrator.service.views import fold_mission
+
+    ensure_world_loaded(store)
+    order = {"order_id": "o1", "component_type": "box", "component": "box_1", "destination": "workstation_1"}
+    store.append("mission-m", [PolicyConfigured(), GoalAccepted("m", "idmind", (order,))], NO_STREAM)
+    store.append("world", [InventoryChanged("box_1", "box", "idmind", "warehouse_1")], ANY_VERSION)
+    view = fold_mission("m", store.read_stream("mission-m"))
+    world = written_plan_world(store, view)
+    (robot,) = world.robots
+    assert robot.carrying == "box_1"
+    assert [c.location for c in world.components if c.name == "box_1"] == [None]
