@@ -30,7 +30,7 @@ from orchestrator.events import GoalAccepted
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import get_logger
 from orchestrator.store import EventStore, RecordedEvent
-from orchestrator.store.checkpoints import CheckpointTable
+from orchestrator.store.checkpoints import CheckpointTable, checkpoint_table
 from orchestrator.vocabulary import (
     DISPATCH_EVENT_TYPES,
     END_EVENT_TYPES,
@@ -163,60 +163,44 @@ class FleetIndex:
 
         Raises CheckpointUnreadable for another format or a damaged payload.
         """
-        payload = _payload(data)
-        try:
-            base = _lines(payload["base"]["facts"].encode())
+
+        def build(payload: dict[str, Any], base: set[str]) -> FleetIndex:
             index = cls(_book(payload["book"], base, policy), int(payload["position"]))
             index.worlds = RobotWorlds(
-                WorldModel.from_facts(payload["base"]["facts"].encode(), int(payload["base"]["position"])),
-                {name: _rebuilt(diff, base) for name, diff in payload["robots"].items()},
+                _base_world(payload), {name: _rebuilt(diff, base) for name, diff in payload["robots"].items()}
             )
             index.known = {k[0]: KnownMission(int(k[1]), str(k[2]), False, bool(k[3])) for k in payload["known"]}
-        except _DAMAGE as exc:
-            raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
-        return index
+            return index
+
+        return _read(data, build)
 
 
 def robot_world(data: bytes, robot: str) -> WorldModel:
     """One robot's world model as a checkpoint holds it (the world stream's for a robot not in it)."""
-    payload = _payload(data)
-    try:
-        saved = payload["base"]
+
+    def build(payload: dict[str, Any], base: set[str]) -> WorldModel:
         diff = payload["robots"].get(robot)
-        if diff is None:
-            return WorldModel.from_facts(saved["facts"].encode(), int(saved["position"]))
-        return _rebuilt(diff, _lines(saved["facts"].encode()))
-    except _DAMAGE as exc:
-        raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+        return _base_world(payload) if diff is None else _rebuilt(diff, base)
+
+    return _read(data, build)
 
 
 def book_of(data: bytes, policy: DispatchPolicy | None = None) -> FleetBook:
     """The dispatcher's book as a checkpoint holds it, deciding by `policy`."""
-    payload = _payload(data)
-    try:
-        return _book(payload["book"], _lines(payload["base"]["facts"].encode()), policy)
-    except _DAMAGE as exc:
-        raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+    return _read(data, lambda payload, base: _book(payload["book"], base, policy))
 
 
 def current_book(store: EventStore, policy: DispatchPolicy | None = None) -> FleetBook | None:
     """The book of the newest readable index checkpoint (folded to its position: fold the log after it);
     None without one."""
-    try:
-        table = CheckpointTable(store)
-    except OrchestratorError:
-        return None
+    table = checkpoint_table(store)
     found = next(readable_checkpoints(table, store.last_position(), lambda d: book_of(d, policy)), None)
     return None if found is None else found[1]
 
 
 def fleet_world(data: bytes) -> WorldModel:
     """The world stream and every robot's reports as a checkpoint holds them (the dispatcher's world)."""
-    payload = _payload(data)
-    try:
-        return _rebuilt(payload["book"]["world"], _lines(payload["base"]["facts"].encode()))
-    except _DAMAGE as exc:
-        raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+    return _read(data, lambda payload, base: _rebuilt(payload["book"]["world"], base))
 
 
 def readable_checkpoints(
@@ -243,10 +227,7 @@ def world_at(store: EventStore, position: int | None = None, robot: str | None =
     `robot` is None; the newest position when `position` is None), from the newest readable index
     checkpoint at or before `position` and the log after it; from the log's start without one."""
     last = store.last_position() if position is None else position
-    try:
-        table: CheckpointTable | None = CheckpointTable(store)
-    except OrchestratorError:
-        table = None
+    table = checkpoint_table(store)
     if robot is None:
         read, folds = fleet_world, world_model_stream
     else:
@@ -264,7 +245,9 @@ def world_at(store: EventStore, position: int | None = None, robot: str | None =
 _DAMAGE = (KeyError, IndexError, TypeError, ValueError, AttributeError, SyntaxError)
 
 
-def _payload(data: bytes) -> dict[str, Any]:
+def _read(data: bytes, build: Callable[[dict[str, Any], set[str]], T]) -> T:
+    """What `build` makes of a checkpoint's payload and its world stream's facts (one a line);
+    CheckpointUnreadable for another format or a damaged payload."""
     try:
         payload = orjson.loads(zlib.decompress(data))
     except (zlib.error, orjson.JSONDecodeError) as exc:
@@ -272,7 +255,14 @@ def _payload(data: bytes) -> dict[str, Any]:
     found = payload.get("format") if isinstance(payload, dict) else None
     if found != FORMAT:
         raise CheckpointUnreadable(f"format {found!r}, this code reads {FORMAT}")
-    return payload
+    try:
+        return build(payload, _lines(payload["base"]["facts"].encode()))
+    except _DAMAGE as exc:
+        raise CheckpointUnreadable(f"damaged: {type(exc).__name__}: {exc}") from None
+
+
+def _base_world(payload: dict[str, Any]) -> WorldModel:
+    return WorldModel.from_facts(payload["base"]["facts"].encode(), int(payload["base"]["position"]))
 
 
 def _book(saved: dict[str, Any], base: set[str], policy: DispatchPolicy | None) -> FleetBook:

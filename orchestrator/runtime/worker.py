@@ -24,9 +24,8 @@ import os
 import socket
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TypeVar
 
 from orchestrator.dispatch.desk import DispatchDesk
 from orchestrator.errors import FencingError, OrchestratorError, StoreUnavailable
@@ -59,7 +58,7 @@ from orchestrator.runtime.lockstep import Lockstep, LogTail
 from orchestrator.runtime.world import World, WorldFactory
 from orchestrator.runtime.world_host import LiveFleet, WorldHost, WorldSettings
 from orchestrator.store import ANY_VERSION, EventStore, Fence, NewEvent, RecordedEvent
-from orchestrator.store.checkpoints import CheckpointTable
+from orchestrator.store.checkpoints import checkpoint_table
 from orchestrator.store.live import LiveTable
 from orchestrator.vocabulary import (
     DISPATCH_EVENT_TYPES,
@@ -71,7 +70,6 @@ from orchestrator.vocabulary import (
 )
 
 log = get_logger("runtime.worker")
-T = TypeVar("T")
 
 #: Wall seconds a paced world may fall behind before it stops trying to catch up (the pace restarts).
 _MAX_LAG = 1.0
@@ -154,7 +152,7 @@ class FleetWorker:
         #: What this worker knows of the log (robots' worlds, the book, the missions): see `fleet_index`.
         self.index = FleetIndex(self.dispatch.book)
         self.index_checkpoint_every = index_checkpoint_every
-        self._checkpoints = _checkpoint_table(store)
+        self._checkpoints = checkpoint_table(store)
         self._checkpointed = 0  # the position of the newest index checkpoint written or restored
         self._restored = False  # whether the index has looked for a checkpoint yet
         self.loop = Lockstep(
@@ -632,7 +630,10 @@ class FleetWorker:
             return
         began = time.perf_counter()
         policy = self.dispatch.book.policy
-        found = next(self._checkpoints_at(self.store.last_position(), lambda d: FleetIndex.decode(d, policy)), None)
+        kept = readable_checkpoints(
+            self._checkpoints, self.store.last_position(), lambda d: FleetIndex.decode(d, policy), worker=self.worker_id
+        )
+        found = next(kept, None)
         self._restored = True
         if found is None:
             return
@@ -653,9 +654,6 @@ class FleetWorker:
             return
         self._checkpoints.put(CHECKPOINT, self.index.position, self.index.encode(), keep=_CHECKPOINTS_KEPT)
         self._checkpointed = self.index.position
-
-    def _checkpoints_at(self, at_most: int, read: Callable[[bytes], T]) -> Iterator[tuple[int, T]]:
-        return readable_checkpoints(self._checkpoints, at_most, read, worker=self.worker_id)
 
     def _retry(self, work: Callable[[], object], stop: threading.Event | None = None):
         """Run `work`, retrying while the database is away (StoreUnavailable), with backoff; never gives up
@@ -689,13 +687,6 @@ class FleetWorker:
 def _live_table(store: EventStore) -> LiveTable | None:
     try:
         return LiveTable(store)
-    except OrchestratorError:
-        return None
-
-
-def _checkpoint_table(store: EventStore) -> CheckpointTable | None:
-    try:
-        return CheckpointTable(store)
     except OrchestratorError:
         return None
 

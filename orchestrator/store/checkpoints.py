@@ -14,6 +14,7 @@ import time
 
 import sqlalchemy as sa
 
+from orchestrator.errors import OrchestratorError
 from orchestrator.store.base import EventStore
 from orchestrator.store.faults import translate
 from orchestrator.store.live import sql_engine
@@ -68,4 +69,12 @@ class CheckpointTable:
         return None if row is None else bytes(row.payload)
 
 
-__all__ = ["CheckpointTable"]
+def checkpoint_table(store: EventStore) -> CheckpointTable | None:
+    """The store's checkpoints table, None for a store without tables (in memory): nothing is kept."""
+    try:
+        return CheckpointTable(store)
+    except OrchestratorError:
+        return None
+
+
+__all__ = ["CheckpointTable", "checkpoint_table"]
