@@ -326,8 +326,7 @@ class TreeNode(PortValues):
         self.path = path
         self.blackboard = blackboard
         self._log = log
-        names = [s.name for s in Status]
-        self._trans = [[Transition(path, a, b) for b in names] for a in names]
+        self._trans = _transitions(path)
 
     def _unbind(self) -> None:
         self.tree = None
@@ -337,6 +336,22 @@ class TreeNode(PortValues):
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.path} {self.status.name}>"
+
+
+#: Each path's table of transitions (before -> after), shared by every node bound at that path: a mission's
+#: trees are built again at each start and plan, with the same paths.
+_TRANSITION_TABLES: dict[str, list[list[Transition]]] = {}
+_TRANSITION_TABLES_KEPT = 65536
+
+
+def _transitions(path: str) -> list[list[Transition]]:
+    table = _TRANSITION_TABLES.get(path)
+    if table is None:
+        if len(_TRANSITION_TABLES) >= _TRANSITION_TABLES_KEPT:
+            _TRANSITION_TABLES.clear()
+        names = [s.name for s in Status]
+        table = _TRANSITION_TABLES[path] = [[Transition(path, a, b) for b in names] for a in names]
+    return table
 
 
 _SCRIPTED: dict[type, type] = {}

@@ -132,6 +132,8 @@ class Registry:
         self._specs: dict[str, NodeSpec] = {}
         self._aliases: dict[str, str] = {}
         self._enums: dict[str, int] = {}
+        #: Bumped by every registration: a document validated against this registry stays valid while it holds.
+        self.revision = 0
         if builtins:
             for cls in _BUILTIN_COMPOSITES:
                 self._add(
@@ -162,6 +164,7 @@ class Registry:
         if isinstance(value, bool) or not isinstance(value, int):
             raise TreeDefinitionError(f"enum {name!r}: value {value!r} is not an integer")
         self._enums[name] = value
+        self.revision += 1
 
     def register_enums(self, values: Mapping[str, int] | type[Enum]) -> None:
         """Register several enums: a mapping, or an Enum class (its members' names and int values)."""
@@ -179,6 +182,7 @@ class Registry:
         if spec.id in self._specs or spec.id in self._aliases:
             raise TreeDefinitionError(f"node id {spec.id!r} is already registered")
         self._specs[spec.id] = spec
+        self.revision += 1
 
     def register(
         self, cls: type[leaves.LeafNode], id: str | None = None, *, btcpp_builtin: bool = False, description: str = ""
@@ -264,6 +268,7 @@ class Registry:
         if old in self._specs:
             raise TreeDefinitionError(f"alias {old!r} is already a node id")
         self._aliases[old] = new
+        self.revision += 1
 
     def get(self, id: str) -> NodeSpec | None:
         """The spec registered under `id` or one of its aliases, or None."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import threading
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -95,19 +96,43 @@ class _Doc:
     instances: int = 0
     #: SubTree port models of the TreeNodesModel: subtree ID -> port -> default (None: none).
     subtree_models: dict[str, dict[str, str | None]] = field(default_factory=dict)
+    #: False once it read an included file (which may change on disk) or warned: it is not kept for reuse.
+    reusable: bool = True
 
     def fail(self, message: str, el: _El) -> TreeXmlError:
         return TreeXmlError(message, source=el.source, line=el.line)
 
 
+#: Validated documents by (text, registry, its revision, source, base): a mission loads the same main tree and
+#: the same plan trees again and again. Building reads a document and never changes it, so one serves every load.
+_DOCUMENTS: dict[tuple[str, Registry, int, str, Path | None], _Doc] = {}
+_DOCUMENTS_KEPT = 256
+_DOCUMENTS_LOCK = threading.Lock()
+
+
 def _document(text: str, registry: Registry, source: str, base: Path | None) -> _Doc:
+    key = (text, registry, registry.revision, source, base)
+    doc = _DOCUMENTS.get(key)
+    if doc is not None:
+        return doc
     doc = _Doc(source, {}, None, registry)
     _read(doc, text, source, base, (), first=True)
     if not doc.trees:
         raise TreeXmlError("document has no <BehaviorTree>", source=source, line=1)
     for tid, el in doc.trees.items():
         _validate(doc, el.children[0], (tid,))
+    if doc.reusable:
+        with _DOCUMENTS_LOCK:
+            if len(_DOCUMENTS) >= _DOCUMENTS_KEPT:
+                del _DOCUMENTS[next(iter(_DOCUMENTS))]
+            _DOCUMENTS[key] = doc
     return doc
+
+
+def _warn(doc: _Doc, message: str, stacklevel: int) -> None:
+    # A document that warns is validated again at each load, so that each load warns.
+    doc.reusable = False
+    warnings.warn(message, TreeXmlWarning, stacklevel=stacklevel + 1)
 
 
 def _read(doc: _Doc, text: str, source: str, base: Path | None, seen: tuple[str, ...], *, first: bool) -> None:
@@ -116,15 +141,9 @@ def _read(doc: _Doc, text: str, source: str, base: Path | None, seen: tuple[str,
         raise TreeXmlError(f"document element is <{root.tag}>, expected <root>", source=source, line=root.line)
     fmt = root.attrs.get("BTCPP_format")
     if fmt is None:
-        warnings.warn(
-            f'{source}:{root.line}: <root> has no BTCPP_format="4"; loading it as version 4',
-            TreeXmlWarning,
-            stacklevel=4,
-        )
+        _warn(doc, f'{source}:{root.line}: <root> has no BTCPP_format="4"; loading it as version 4', stacklevel=4)
     elif fmt != "4":
-        warnings.warn(
-            f'{source}:{root.line}: BTCPP_format="{fmt}"; loading it as version 4', TreeXmlWarning, stacklevel=4
-        )
+        _warn(doc, f'{source}:{root.line}: BTCPP_format="{fmt}"; loading it as version 4', stacklevel=4)
     if first:
         doc.main = root.attrs.get("main_tree_to_execute")
     for el in root.children:
@@ -152,7 +171,7 @@ def _read(doc: _Doc, text: str, source: str, base: Path | None, seen: tuple[str,
         elif el.tag == "TreeNodesModel":
             _check_model(doc, el)
         elif el.tag != "include":
-            warnings.warn(f"{source}:{el.line}: element <{el.tag}> in <root> ignored", TreeXmlWarning, stacklevel=4)
+            _warn(doc, f"{source}:{el.line}: element <{el.tag}> in <root> ignored", stacklevel=4)
 
 
 def _check_model(doc: _Doc, model: _El) -> None:
@@ -191,6 +210,7 @@ def _include(doc: _Doc, el: _El, base: Path | None, seen: tuple[str, ...]) -> No
         path = (base or Path.cwd()) / path
     if str(path) in seen:
         raise doc.fail(f"<include path={path_attr!r}> includes itself: {' -> '.join(seen)}", el)
+    doc.reusable = False
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -267,10 +287,10 @@ def _validate(doc: _Doc, el: _El, stack: tuple[str, ...], prefix: str = "") -> N
     n = len(el.children)
     wanted = spec.tick_child_counts
     if wanted is not None and n not in wanted:
-        warnings.warn(
+        _warn(
+            doc,
             f"{el.source}:{el.line}: {label} needs {' or '.join(map(str, wanted))} children, has {n}; "
             "like BT.CPP it loads, and fails when ticked",
-            TreeXmlWarning,
             stacklevel=5,
         )
     low, high = spec.min_children, spec.max_children

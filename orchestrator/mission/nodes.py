@@ -7,6 +7,8 @@ works on the tree's MissionContext and records what it decides as events.
 
 from __future__ import annotations
 
+import functools
+
 from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Registry, Status, TreeSlot, load_root
 from orchestrator.errors import PlanningError
 from orchestrator.events import (
@@ -94,6 +96,13 @@ def mission_registry() -> Registry:
     register_plan_actions(reg, action_start, action_running, action_halted)
     register_plan_feasible(reg, plan_feasible)
     return reg
+
+
+@functools.cache
+def shared_mission_registry() -> Registry:
+    """One `mission_registry()` for every mission of the process, never registered into after it is built:
+    the main tree and the plans' trees, validated once against it, are reused by every load."""
+    return mission_registry()
 
 
 # -- goal and planning ----------------------------------------------------------------

@@ -34,7 +34,7 @@ from orchestrator.events import (
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.mission.context import MissionContext, PendingEvent
-from orchestrator.mission.nodes import mission_registry, release_reservations
+from orchestrator.mission.nodes import release_reservations, shared_mission_registry
 from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import Planner
 from orchestrator.planning.tiered import OptimalFirst
@@ -113,7 +113,7 @@ class MissionDriver:
             planner=planner or OptimalFirst(),
             rules=rules or RecoveryRules.load(),
             policy=policy,
-            registry=mission_registry(),
+            registry=shared_mission_registry(),
         )
         for order in orders:
             self.ctx.state.orders[order.order_id] = order

@@ -430,3 +430,46 @@ def test_bare_ampersands_and_less_than_in_attributes_load_as_tinyxml2_reads_them
     tree.tick()
     assert tree.status is SUCCESS
     assert tree.node("T/Sequence/ScriptCondition").attributes() == {"code": "a<2 && b>1"}
+
+
+def test_a_document_loaded_again_builds_new_nodes_and_validates_again_when_the_registry_changed(registry):
+    first, second = load_tree(FIG6, registry), load_tree(FIG6, registry)
+    assert not {id(n) for n in first.nodes()} & {id(n) for n in second.nodes()}
+    first.tick()
+    assert first.status is RUNNING and second.status.name == "IDLE"
+    assert [n.path for n in first.nodes()] == [n.path for n in second.nodes()]
+    # A registration after the first load can make the same text invalid: it is checked against the registry as it is.
+    xml = '<root BTCPP_format="4"><BehaviorTree ID="Later"><AlwaysSuccess/></BehaviorTree></root>'
+    load_tree(xml, registry)
+    registry.register_action("Later", lambda node: SUCCESS)
+    with pytest.raises(TreeXmlError, match="must not be the name of a registered node"):
+        load_tree(xml, registry)
+
+
+def test_a_document_that_warns_warns_at_every_load():
+    xml = '<root><BehaviorTree ID="T"><AlwaysSuccess/></BehaviorTree></root>'
+    for _ in range(2):
+        with pytest.warns(TreeXmlWarning, match="BTCPP_format"):
+            load_tree(xml, Registry())
+    reg = Registry()
+    for _ in range(2):
+        with pytest.warns(TreeXmlWarning, match="BTCPP_format"):
+            load_tree(xml, reg)
+
+
+def test_an_included_file_is_read_again_at_every_load(tmp_path):
+    inner = tmp_path / "inner.xml"
+    inner.write_text('<root BTCPP_format="4"><BehaviorTree ID="Inner"><AlwaysSuccess/></BehaviorTree></root>')
+    main = tmp_path / "main.xml"
+    main.write_text(
+        '<root BTCPP_format="4" main_tree_to_execute="Main"><include path="inner.xml"/>'
+        '<BehaviorTree ID="Main"><SubTree ID="Inner"/></BehaviorTree></root>'
+    )
+    reg = Registry()
+    tree = load_tree_file(main, reg)
+    tree.tick()
+    assert tree.status is SUCCESS
+    inner.write_text('<root BTCPP_format="4"><BehaviorTree ID="Inner"><AlwaysFailure/></BehaviorTree></root>')
+    tree = load_tree_file(main, reg)
+    tree.tick()
+    assert tree.status.name == "FAILURE"
