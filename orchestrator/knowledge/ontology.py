@@ -153,7 +153,12 @@ def _failure_classes(graph: rdflib.Graph) -> dict[str, rdflib.URIRef]:
 
 def failure_kinds(paths: PathsArg = None) -> tuple[str, ...]:
     """Local names of fro:TaskFailure and all its subclasses, sorted."""
-    return tuple(sorted(_failure_classes(read_graph(paths))))
+    return _failure_kinds(_files_key(paths))
+
+
+@lru_cache(maxsize=8)
+def _failure_kinds(key: tuple[tuple[str, int, int], ...]) -> tuple[str, ...]:
+    return tuple(sorted(_failure_classes(_union_graph(key))))
 
 
 def _resolve_kind(graph: rdflib.Graph, kind: str) -> rdflib.URIRef:

@@ -62,7 +62,9 @@ def hist(path: str) -> NamedNode:
 
 def local_name(term: object) -> str:
     """The local name of an `on:` or `amr:` IRI; any other term as its plain value."""
-    value = getattr(term, "value", str(term))
+    value = term if type(term) is str else getattr(term, "value", None)
+    if value is None:
+        value = str(term)
     for namespace in (ON, AMR):
         if value.startswith(namespace):
             return unquote(value[len(namespace) :])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -198,6 +198,8 @@ class WorldModel:
         self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
         # Single values read from the graph since the last change (the valid-plan check asks each tick).
         self._values: dict[tuple[NamedNode, NamedNode], Any] = {}
+        # Robots' states read since the last change (a mission asks for its robot at each start and step).
+        self._robots: dict[str, RobotState | None] = {}
         # The reservations answer, until a reservation changes (the plan monitor asks each tick).
         self._reservations: Mapping[str, tuple[str, ...]] | None = None
         #: Reads of the graph (every question but those answered from a kept answer).
@@ -294,6 +296,7 @@ class WorldModel:
         if not (reset or keys or add):
             return
         self._values.clear()
+        self._robots.clear()
         replaces = not reset and bool(keys)
         for t in add if replaces else ():
             if (t.subject, t.predicate) not in keys:
@@ -529,6 +532,13 @@ class WorldModel:
         return state
 
     def _robot_or_none(self, name: str) -> RobotState | None:
+        try:
+            return self._robots[name]
+        except KeyError:
+            state = self._robots[name] = self._read_robot(name)
+            return state
+
+    def _read_robot(self, name: str) -> RobotState | None:
         subject = on(name)
         if not any(True for _ in self._graph().quads_for_pattern(subject, None, None, DefaultGraph())):
             return None
@@ -580,12 +590,24 @@ def _python(term: object) -> object:
     if term is None:
         return None
     if isinstance(term, Literal):
-        dt = term.datatype.value.rsplit("#", 1)[-1]
-        if dt in ("integer", "int", "long", "nonNegativeInteger"):
-            return int(term.value)
-        if dt in ("decimal", "double", "float"):
-            return float(term.value)
-        if dt == "boolean":
-            return term.value == "true"
-        return term.value
+        datatype = term.datatype.value
+        convert = _LITERAL_VALUES.get(datatype)
+        if convert is None:
+            convert = _LITERAL_VALUES[datatype] = _literal_value(datatype)
+        return convert(term.value)
     return _subject_name(term)
+
+
+#: How a literal's text becomes a Python value, by datatype IRI (filled as datatypes are met).
+_LITERAL_VALUES: dict[str, Callable[[str], object]] = {}
+
+
+def _literal_value(datatype: str) -> Callable[[str], object]:
+    name = datatype.rsplit("#", 1)[-1]
+    if name in ("integer", "int", "long", "nonNegativeInteger"):
+        return int
+    if name in ("decimal", "double", "float"):
+        return float
+    if name == "boolean":
+        return "true".__eq__
+    return str

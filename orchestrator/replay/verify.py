@@ -65,9 +65,10 @@ class _RobotWorlds:
     def at(self, robot: str, position: int, skip_mission: set[str]) -> WorldModel:
         """A copy of `robot`'s world model folded through `position` (missions' own decisions excluded
         only for the missions named, whose replay applies them itself)."""
-        model, index, folded = self._models.get(robot, (WorldModel(), 0, 0))
-        if folded > position:
-            model, index, folded = WorldModel(), 0, 0
+        kept = self._models.get(robot)
+        if kept is None or kept[2] > position:
+            kept = (WorldModel(), 0, 0)
+        model, index, _ = kept
         own = robot_stream(robot)
         records = self.records
         while index < len(records) and records[index].position <= position:

@@ -244,24 +244,28 @@ def _compare(log: MissionLog, tick: RecordedTick, out: TickOutput) -> tuple[Dive
     expected = [*tick.decisions, tick.ticked]
     at = tick.ticked.sim_time
     for k, (stream_id, event) in enumerate(made):
-        actual = comparable(event_payload(event))
         if k >= len(expected):
             return Divergence(
-                log.mission_id, None, tick.ticked.position, stream_id, None, event.event_type, None, actual, None, at,
-                "the re-run decided more in this tick than the log records",
+                log.mission_id, None, tick.ticked.position, stream_id, None, event.event_type, None,
+                comparable(event_payload(event)), None, at, "the re-run decided more in this tick than the log records",
             ), k  # fmt: skip
         rec = expected[k]
         same_time = rec.sim_time is not None and at is not None and abs(rec.sim_time - at) <= _EPS
-        if rec.event_type != event.event_type or rec.stream_id != stream_id or comparable(rec.payload) != actual:
+        # Equal events have equal payloads: only a difference is looked at as JSON (without wall-clock fields).
+        if (
+            rec.event_type != event.event_type
+            or rec.stream_id != stream_id
+            or (rec.event != event and comparable(rec.payload) != comparable(event_payload(event)))
+        ):
             return Divergence(
                 log.mission_id, rec.position, rec.position - 1, rec.stream_id, rec.event_type, event.event_type,
-                comparable(rec.payload), actual, rec.sim_time, at,
+                comparable(rec.payload), comparable(event_payload(event)), rec.sim_time, at,
                 "" if rec.stream_id == stream_id else f"the re-run appended to {stream_id}",
             ), k  # fmt: skip
         if not same_time:
             return Divergence(
                 log.mission_id, rec.position, rec.position - 1, rec.stream_id, rec.event_type, event.event_type,
-                comparable(rec.payload), actual, rec.sim_time, at,
+                comparable(rec.payload), comparable(event_payload(event)), rec.sim_time, at,
             ), k  # fmt: skip
     if len(made) < len(expected):
         return _missing(log, tick, len(made), "the re-run decided less in this tick than the log records"), len(made)

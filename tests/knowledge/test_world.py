@@ -298,3 +298,15 @@ def test_of_two_reservations_of_one_component_the_earlier_in_the_log_keeps_it() 
     assert world.reserved_by_others("m2") == {"box_1", "box_2"}
     world.apply(ev.ComponentsReserved("m1", ()), 20)  # m1 ends: the box is m2's
     assert world.reserved_first_by_others("m2") == {} and world.reserved_by_others("m2") == frozenset()
+
+
+def test_a_robot_state_is_kept_until_the_world_changes() -> None:
+    world = WorldModel.lab()
+    first = world.robot("idmind")
+    reads = world.reads
+    assert world.robot("idmind") is first and world.reads == reads
+    world.apply(ev.RobotStatusChanged("idmind", "NonCandidateForMission", "stuck"), 2)
+    assert world.robot("idmind").status == "NonCandidateForMission" and world.reads > reads
+    world.apply(_pose(1.0, 2.0, battery=0.3), 3)  # a pending value replacement, not yet in the graph
+    assert (world.robot("idmind").x, world.robot("idmind").battery) == (1.0, 0.3)
+    assert world.copy().robot("idmind") == world.robot("idmind")
