@@ -46,7 +46,7 @@ def replay_command(
         records = list(store.read_all())
         reports = verify(store, mission, records=records) if jobs == 1 else []
     if jobs > 1:
-        reports = verify_in_processes(resolve_database_url(db), jobs)
+        reports = verify_in_processes(resolve_database_url(db), jobs, records=records)
     for report in reports:
         typer.echo(report.describe())
         if not report.identical:

@@ -1,34 +1,52 @@
 """`replay --all --verify --jobs N`: the missions of a log verified in N processes.
 
 Missions replay independently (each against its robot's world as the log has it), so the log's
-missions are dealt round-robin to N processes, each reads the log itself and verifies its share,
-and the reports come back in the log's order of goals; as a single-process verify does, the
-answer stops at the first mission that diverges.
+missions are dealt round-robin to N processes and the reports come back in the log's order of
+goals; as a single-process verify does, the answer stops at the first mission that diverges.
+The log is read once: where the platform forks and the calling process runs no other thread (the
+CLI), the processes are forked and share the records already read; otherwise each starts a clean
+interpreter (no inherited connections or threads) that reads the log itself.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import threading
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
+from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.replay.verify import ReplayReport, mission_ids, verify
-from orchestrator.store import open_store
+from orchestrator.store import RecordedEvent, open_store
+
+#: What a forked process verifies against: the parent's records and rules (set only while its pool runs).
+_INHERITED: dict[str, tuple[Sequence[RecordedEvent], RecoveryRules]] = {}
 
 
-def verify_in_processes(url: str, jobs: int) -> list[ReplayReport]:
+def verify_in_processes(
+    url: str, jobs: int, *, records: Sequence[RecordedEvent] | None = None, fork: bool | None = None
+) -> list[ReplayReport]:
     """Every mission of the log at `url` verified in `jobs` processes; reports in goal order, up to the
-    first divergence."""
+    first divergence. `records`: the log, when the caller has read it already. `fork`: share the records
+    with forked processes (default: where that is safe, see the module docstring)."""
     if jobs < 1:
         raise ValueError(f"jobs must be at least 1, not {jobs}")
-    with open_store(url) as store:
-        ids = mission_ids(store.read_all())
+    if records is None:
+        with open_store(url) as store:
+            records = store.read_all()
+    ids = mission_ids(records)
     if jobs == 1 or len(ids) < 2:
         with open_store(url) as store:
-            return verify(store)
+            return verify(store, records=records)
     shares = [ids[k::jobs] for k in range(jobs) if ids[k::jobs]]
-    context = multiprocessing.get_context("spawn")  # a clean interpreter: no inherited connections or threads
-    with ProcessPoolExecutor(max_workers=len(shares), mp_context=context) as pool:
-        results = list(pool.map(_verify_share, [url] * len(shares), shares))
+    if fork is None:
+        fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+    if fork:
+        results = _forked(url, records, shares)
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=len(shares), mp_context=context) as pool:
+            results = list(pool.map(_verify_share, [url] * len(shares), shares))
     by_mission = {report.mission_id: report for share in results for report in share}
     reports: list[ReplayReport] = []
     for mid in ids:
@@ -39,6 +57,22 @@ def verify_in_processes(url: str, jobs: int) -> list[ReplayReport]:
         if not report.identical:
             break
     return reports
+
+
+def _forked(url: str, records: Sequence[RecordedEvent], shares: list[list[str]]) -> list[list[ReplayReport]]:
+    _INHERITED["log"] = (records, RecoveryRules.load())
+    try:
+        # A fork pool starts all its processes before its own threads, so none is forked mid-lock.
+        with ProcessPoolExecutor(max_workers=len(shares), mp_context=multiprocessing.get_context("fork")) as pool:
+            return list(pool.map(_verify_inherited_share, [url] * len(shares), shares))
+    finally:
+        _INHERITED.clear()
+
+
+def _verify_inherited_share(url: str, missions: list[str]) -> list[ReplayReport]:
+    records, rules = _INHERITED["log"]  # set before the fork: a share of inherited records runs only there
+    with open_store(url) as store:
+        return verify(store, missions=missions, records=records, rules=rules)
 
 
 def _verify_share(url: str, missions: list[str]) -> list[ReplayReport]:

@@ -200,12 +200,13 @@ def _verify_all(db):
         return verify(store)
 
 
-def test_verify_in_processes_gives_the_reports_of_one_process(case_log):
+@pytest.mark.parametrize("fork", [True, False], ids=["forked, sharing the records", "spawned, each reading"])
+def test_verify_in_processes_gives_the_reports_of_one_process(case_log, fork):
     from orchestrator.replay.parallel import verify_in_processes
 
     with open_store(f"sqlite:///{case_log}") as store:
         alone = verify(store)
-    together = verify_in_processes(f"sqlite:///{case_log}", 2)
+    together = verify_in_processes(f"sqlite:///{case_log}", 2, fork=fork)
     assert [r.mission_id for r in together] == ["m41", "m42"]
     assert together == alone and all(r.identical for r in together)
 
@@ -222,8 +223,9 @@ def test_verify_in_processes_stops_at_the_first_divergence_in_goal_order(case_lo
         data = json.loads(payload)
         data["input_hash"] = "0" * 64
         conn.execute("UPDATE events SET payload = ? WHERE position = ?", (json.dumps(data), position))
-    reports = verify_in_processes(f"sqlite:///{db}", 2)
-    assert [r.mission_id for r in reports] == ["m41"] and not reports[0].identical
+    for fork in (True, False):
+        reports = verify_in_processes(f"sqlite:///{db}", 2, fork=fork)
+        assert [r.mission_id for r in reports] == ["m41"] and not reports[0].identical
 
 
 def test_a_mission_that_ran_out_of_sim_time_verifies_under_the_limit_it_recorded(tmp_path):
