@@ -23,6 +23,9 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from figures import figure
+
 from orchestrator.events import PlanProduced
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.log import configure_logging
@@ -143,7 +146,13 @@ def main() -> None:
         print(f"recovery.{label}.whole_case_4_1.median: {statistics.median(whole[label]):.2f} s")
     speedup = statistics.median(TIMES["driver"][REPLANNING]) / statistics.median(TIMES["resident"][REPLANNING])
     print(f"recovery.resident_vs_driver.replanning: {speedup:.1f} x")
-    print(f"recovery.target.replanning_under_100ms: {int(statistics.median(TIMES['resident'][REPLANNING]) < 0.1)} bool")
+    figure(
+        "recovery.failure_to_new_tree.median",
+        statistics.median(TIMES["resident"][REPLANNING]) * 1000,
+        "ms",
+        note=f"FailureDetected -> new tree, the resident planner; a planner process per call: {speedup:.1f}x longer",
+        at_most=100.0,
+    )
 
 
 if __name__ == "__main__":

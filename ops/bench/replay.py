@@ -5,21 +5,29 @@ between missions by a WorldLoaded event), with the simulator sampling the robot'
 pose every 0.1 s instead of every 1 s so a mission holds several hundred events;
 then times `store.read_all()` and `orchestrator.replay.verify(store)` (which reads
 the log itself, folds it and re-ticks every mission's tree, counting without running
-the ticks that repeat a settled one). Figures are noisy on a shared machine. Usage: python ops/bench/replay.py [EVENTS] [--db PATH]
+the ticks that repeat a settled one), then the same verify in one process per core
+(`verify_in_processes`, as `amrorch replay --all --verify --jobs N`). Figures are noisy on a
+shared machine. Usage: python ops/bench/replay.py [EVENTS] [--db PATH] [--jobs N]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from figures import figure
+
 from orchestrator.knowledge.bootstrap import lab_world_event
 from orchestrator.knowledge.rules import RecoveryRules
 from orchestrator.log import configure_logging
 from orchestrator.replay import verify
+from orchestrator.replay.parallel import verify_in_processes
 from orchestrator.resources import data_path
 from orchestrator.runtime.cases import case_4_1, run_case
 from orchestrator.store import ANY_VERSION, open_store
@@ -44,6 +52,7 @@ def main() -> None:
     parser.add_argument("events", nargs="?", type=int, default=100_000)
     parser.add_argument("--db", help="an existing log to measure (else one is built in a temporary folder)")
     parser.add_argument("--quick", action="store_true", help="a log of about 3,000 events")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="processes of the parallel verify")
     args = parser.parse_args()
     if args.quick:
         args.events = 3000
@@ -64,15 +73,34 @@ def main() -> None:
             started = time.perf_counter()
             reports = verify(store, rules=rules)
             verify_seconds = time.perf_counter() - started
+        started = time.perf_counter()
+        parallel = verify_in_processes(url, args.jobs)
+        jobs_seconds = time.perf_counter() - started
     identical = sum(r.identical for r in reports)
     decisions = sum(r.decisions for r in reports)
     skipped = sum(r.skipped_ticks for r in reports)
     print(f"replay_log_events: {n} events")
     print(f"replay_missions_identical: {identical}/{len(reports)} missions ({decisions} decisions compared)")
     print(f"replay_settled_ticks_skipped: {skipped} ticks")
-    print(f"read_all_speed: {n / read_seconds:.0f} events/s")
-    print(f"replay_verify_speed: {n / verify_seconds:.0f} events/s")
-    print(f"replay_verify_vs_read_all: {read_seconds / verify_seconds:.4f} ratio")
+    assert [r.describe() for r in parallel] == [r.describe() for r in reports], "the parallel verify disagrees"
+    figure("read_all_speed", n / read_seconds, "events/s", note="store.read_all() of the same log")
+    figure(
+        "replay_verify_speed",
+        n / verify_seconds,
+        "events/s",
+        note=f"one process, {len(reports)} missions, {n / len(reports):.0f} events each",
+        at_least=50_000,
+    )
+    figure("replay_verify_vs_read_all", read_seconds / verify_seconds, "ratio", at_least=0.5)
+    figure(
+        f"replay_verify_jobs_{args.jobs}_speed",
+        n / jobs_seconds,
+        "events/s",
+        note=f"{verify_seconds / jobs_seconds:.2f}x one process, {os.cpu_count()} cores",
+        at_least=0.8 * args.jobs,
+        compare=verify_seconds / jobs_seconds,
+        target_unit="x one process",
+    )
 
 
 if __name__ == "__main__":
