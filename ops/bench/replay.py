@@ -83,7 +83,7 @@ def main() -> None:
     print(f"replay_missions_identical: {identical}/{len(reports)} missions ({decisions} decisions compared)")
     print(f"replay_settled_ticks_skipped: {skipped} ticks")
     assert [r.describe() for r in parallel] == [r.describe() for r in reports], "the parallel verify disagrees"
-    figure("read_all_speed", n / read_seconds, "events/s", note="store.read_all() of the same log")
+    figure("read_all_speed", n / read_seconds, "events/s", note="store.read_all of the same log")
     figure(
         "replay_verify_speed",
         n / verify_seconds,
