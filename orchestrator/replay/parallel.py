@@ -10,6 +10,7 @@ interpreter (no inherited connections or threads) that reads the log itself.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import threading
 from collections.abc import Sequence
@@ -61,11 +62,15 @@ def verify_in_processes(
 
 def _forked(url: str, records: Sequence[RecordedEvent], shares: list[list[str]]) -> list[list[ReplayReport]]:
     _INHERITED["log"] = (records, RecoveryRules.load())
+    # The records go to the permanent generation: a child's collections then never write to their
+    # headers, so the pages holding them stay shared instead of being copied (the gc docs' advice).
+    gc.freeze()
     try:
         # A fork pool starts all its processes before its own threads, so none is forked mid-lock.
         with ProcessPoolExecutor(max_workers=len(shares), mp_context=multiprocessing.get_context("fork")) as pool:
             return list(pool.map(_verify_inherited_share, [url] * len(shares), shares))
     finally:
+        gc.unfreeze()
         _INHERITED.clear()
 
 
