@@ -10,10 +10,11 @@ interpreter (no inherited connections or threads) that reads the log itself.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import multiprocessing
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 
 from orchestrator.knowledge.rules import RecoveryRules
@@ -42,12 +43,10 @@ def verify_in_processes(
     shares = [ids[k::jobs] for k in range(jobs) if ids[k::jobs]]
     if fork is None:
         fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-    if fork:
-        results = _forked(url, records, shares)
-    else:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=len(shares), mp_context=context) as pool:
-            results = list(pool.map(_verify_share, [url] * len(shares), shares))
+    context = multiprocessing.get_context("fork" if fork else "spawn")
+    # A fork pool starts all its processes before its own threads, so none is forked mid-lock.
+    with _inherited_by_forks(records if fork else None), ProcessPoolExecutor(len(shares), context) as pool:
+        results = list(pool.map(_verify_share, [url] * len(shares), shares))
     by_mission = {report.mission_id: report for share in results for report in share}
     reports: list[ReplayReport] = []
     for mid in ids:
@@ -60,29 +59,28 @@ def verify_in_processes(
     return reports
 
 
-def _forked(url: str, records: Sequence[RecordedEvent], shares: list[list[str]]) -> list[list[ReplayReport]]:
+@contextlib.contextmanager
+def _inherited_by_forks(records: Sequence[RecordedEvent] | None) -> Iterator[None]:
+    """While it lasts, processes forked from this one verify against `records` (None: nothing inherited)."""
+    if records is None:
+        yield
+        return
     _INHERITED["log"] = (records, RecoveryRules.load())
     # The records go to the permanent generation: a child's collections then never write to their
     # headers, so the pages holding them stay shared instead of being copied (the gc docs' advice).
     gc.freeze()
     try:
-        # A fork pool starts all its processes before its own threads, so none is forked mid-lock.
-        with ProcessPoolExecutor(max_workers=len(shares), mp_context=multiprocessing.get_context("fork")) as pool:
-            return list(pool.map(_verify_inherited_share, [url] * len(shares), shares))
+        yield
     finally:
         gc.unfreeze()
         _INHERITED.clear()
 
 
-def _verify_inherited_share(url: str, missions: list[str]) -> list[ReplayReport]:
-    records, rules = _INHERITED["log"]  # set before the fork: a share of inherited records runs only there
+def _verify_share(url: str, missions: list[str]) -> list[ReplayReport]:
+    # Forked: the parent's records and rules; spawned: nothing inherited, the log is read here.
+    records, rules = _INHERITED.get("log", (None, None))
     with open_store(url) as store:
         return verify(store, missions=missions, records=records, rules=rules)
-
-
-def _verify_share(url: str, missions: list[str]) -> list[ReplayReport]:
-    with open_store(url) as store:
-        return verify(store, missions=missions)
 
 
 __all__ = ["verify_in_processes"]

@@ -62,9 +62,8 @@ class _RobotWorlds:
         self.records = records
         self._models: dict[str, tuple[WorldModel, int, int]] = {}  # robot -> (model, index, position)
 
-    def at(self, robot: str, position: int, skip_mission: set[str]) -> WorldModel:
-        """A copy of `robot`'s world model folded through `position` (missions' own decisions excluded
-        only for the missions named, whose replay applies them itself)."""
+    def at(self, robot: str, position: int) -> WorldModel:
+        """A copy of `robot`'s world model folded through `position` (the world stream and the robot's)."""
         kept = self._models.get(robot)
         if kept is None or kept[2] > position:
             kept = (WorldModel(), 0, 0)
@@ -121,7 +120,7 @@ def _verify_one(
     events = len(log.decisions) + 2
     if not log.ticks:
         return ReplayReport(mid, events, 0, None, False)
-    world = worlds.at(log.robot, log.ticks[0].inputs_through, {mid})
+    world = worlds.at(log.robot, log.ticks[0].inputs_through)
     try:
         result = fold_mission(records, mid, rules=rules, log=log, world=world)
     except OrchestratorError as exc:
