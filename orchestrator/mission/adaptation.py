@@ -76,8 +76,9 @@ def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrd
     _, xy = robot_location(ctx.world, ctx.state)
     task = failure.task
     looked_at = task[1] if len(task) > 2 and task[0] == "wait_until_loading" and task[1] else None
-    # A component another mission reserved first is still where it was: its location may have others.
-    taken = looked_at is not None and task[2] in ctx.world.reserved_first_by_others(ctx.state.mission_id)
+    # A component another mission holds, or another robot carries, was taken, not missed: its location
+    # may have others.
+    taken = looked_at is not None and _taken(ctx, task[2])
     return find_equivalent(
         ctx.world,
         order.component_type,
@@ -88,6 +89,15 @@ def _equivalent(ctx: MissionContext, failure: FailureDetected, order: MissionOrd
         unavailable=ctx.state.unreachable,
         exclude_components=frozenset(ctx.state.missing) | ctx.world.reserved_by_others(ctx.state.mission_id),
     )
+
+
+def _taken(ctx: MissionContext, component: str) -> bool:
+    """Whether another mission holds `component` (reserved first) or a robot other than this one carries it."""
+    if component in ctx.world.reserved_by_others(ctx.state.mission_id):
+        return True
+    known = ctx.world.component_or_none(component)
+    where = known.location if known is not None else None
+    return where is not None and where != ctx.state.robot and where not in {loc.name for loc in ctx.world.locations()}
 
 
 def learn_from(ctx: MissionContext, failure: FailureDetected) -> None:

@@ -8,6 +8,7 @@ works on the tree's MissionContext and records what it decides as events.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 from orchestrator.bt import FAILURE, RUNNING, SUCCESS, Registry, Status, TreeSlot, load_root
 from orchestrator.errors import PlanningError
@@ -132,35 +133,80 @@ def planning(node) -> Status:
     if status == NON_CANDIDATE:
         state.abort_reason = f"robot {state.robot} is {NON_CANDIDATE}: return it to service first"
         return FAILURE
-    lost = _lost_component(ctx)
+    lost = lost_component(ctx)
     if lost is not None:
-        order, component = lost
-        expected = ctx.world.component_or_none(component)
-        where = (expected.expected_location or expected.location or "") if expected else ""
-        failure = ctx.fail(
-            "planning",
-            ("wait_until_loading", where, component, state.robot),
-            f"{component} for {order} is missing (recorded in the log before planning)",
-            adapt.OBJECT_NOT_FOUND,
-            "the goal names a component the world model places nowhere",
-        )
-        return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
+        return recover_lost(ctx, lost)
     if state.written_plan is not None:  # a person wrote the first plan
         return SUCCESS if dispatch_written_plan(ctx) else FAILURE
     return SUCCESS if plan_and_dispatch(ctx, old_plan=None, reason="") else FAILURE
 
 
-def _lost_component(ctx: MissionContext) -> tuple[str, str] | None:
-    """(order id, component) of the first open order naming a component that is nowhere known."""
+@dataclass(frozen=True, slots=True)
+class LostComponent:
+    """An open order's component that no plan of this mission can load: where it was to be, and why not."""
+
+    order_id: str
+    component: str
+    where: str
+    symptom: str
+    detail: str
+
+
+def lost_component(ctx: MissionContext) -> LostComponent | None:
+    """The first open order naming a component out of this mission's reach: missing, nowhere known, on
+    another robot, or held by another mission that reserved it first (another worker's mission may plan
+    for it at the same instant). None when every named component is within reach."""
     state = ctx.state
+    held = ctx.world.reserved_by_others(state.mission_id)
+    places = {loc.name for loc in ctx.world.locations()}
     for order in state.open_orders():
-        component = order.component
-        if component is None or component in state.carrying:
+        name = order.component
+        if name is None or name in state.carrying:
             continue
-        known = ctx.world.component_or_none(component)
-        if component in state.missing or known is None or known.believed_location is None:
-            return order.order_id, component
+        known = ctx.world.component_or_none(name)
+        believed = known.believed_location if known is not None else None
+        if name in state.missing or known is None or believed is None:
+            where = (known.expected_location or known.location or "") if known is not None else ""
+            return LostComponent(
+                order.order_id,
+                name,
+                where,
+                f"{name} for {order.order_id} is missing (recorded in the log before planning)",
+                "the goal names a component the world model places nowhere",
+            )
+        if believed == state.robot:
+            continue
+        if believed not in places:
+            return LostComponent(
+                order.order_id,
+                name,
+                known.expected_location or "",
+                f"{name} for {order.order_id} is on {believed}, out of this robot's reach",
+                "the order names a component another robot carries",
+            )
+        if name in held:
+            holder = ctx.world.reservations()[name][0]
+            return LostComponent(
+                order.order_id,
+                name,
+                believed,
+                f"{name} for {order.order_id} is held by mission {holder}, which reserved it first",
+                "the order names a component another mission's plan loads",
+            )
     return None
+
+
+def recover_lost(ctx: MissionContext, lost: LostComponent) -> Status:
+    """Hand an order's lost component to recovery (an equivalent task), not to the planner, which would
+    not know the world has no such component within reach."""
+    failure = ctx.fail(
+        "planning",
+        ("wait_until_loading", lost.where, lost.component, ctx.state.robot),
+        lost.symptom,
+        adapt.OBJECT_NOT_FOUND,
+        lost.detail,
+    )
+    return _carry_out(ctx, adapt.decide_recovery(ctx, failure), failure.failure_id)
 
 
 def plan_and_dispatch(ctx: MissionContext, old_plan: str | None, reason: str, failure_id: str = "") -> bool:
@@ -344,6 +390,10 @@ def _carry_out(ctx: MissionContext, adaptation: adapt.Adaptation, failure_id: st
     old = state.plan_id
     if adaptation.kind == "resume":
         ok = resume_with(ctx, adaptation.actions, old, adaptation.reason, failure_id)
+    elif (lost := lost_component(ctx)) is not None:
+        # Taken since (another robot loaded it, another worker's mission reserved it first): recover again;
+        # each pass rules one more component out, so this ends.
+        return recover_lost(ctx, lost)
     else:
         ok = plan_and_dispatch(ctx, old, adaptation.reason, failure_id)
     if ok:

@@ -164,7 +164,7 @@ def infeasibility(ctx: MissionContext) -> tuple[PlanStep, str, str] | None:
         location, component = step.action[1], step.action[2]
         if component in ctx.state.missing or believed.get(component) != location:
             return step, f"{component} is not at {location} (world model: {believed.get(component)})", OBJECT_NOT_FOUND
-        if component in lost and not any(o.component == component for o in ctx.state.open_orders()):
+        if component in lost:
             # Another worker's mission planned for it at the same instant, and its reservation came first.
             return step, f"{component} is held by mission {lost[component]}, which reserved it first", OBJECT_NOT_FOUND
     return battery_shortfall(ctx)

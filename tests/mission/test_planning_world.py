@@ -87,3 +87,27 @@ def test_a_return_to_service_makes_an_aborted_missions_robot_a_candidate_again()
     assert world.robot_status("idmind") == "CandidateForMission"
     world.apply(RobotServiceChanged("idmind", False, "ana", "wheel"))
     assert world.robot_status("idmind") == "NonCandidateForMission"
+
+
+def test_an_order_naming_a_box_out_of_reach_is_lost_and_says_why():
+    """What planning hands to recovery rather than to the planner: a named box another robot carries, or
+    another mission reserved first; a box on this robot or free at its place is within reach."""
+    from orchestrator.mission.nodes import lost_component
+
+    world = WorldModel.lab()
+    named = MissionOrder.from_payload(
+        {"order_id": "o1", "component_type": "box", "component": "box_ws2_01", "destination": "workstation_1"}
+    )
+    state = MissionState(mission_id="m2", robot="idmind", orders={"o1": named})
+    ctx = SimpleNamespace(state=state, world=world)
+    assert lost_component(ctx) is None
+    world.apply(ComponentsReserved("m1", ("box_ws2_01",)))
+    held = lost_component(ctx)
+    assert held is not None and (held.order_id, held.where) == ("o1", "workstation_2")
+    assert held.symptom == "box_ws2_01 for o1 is held by mission m1, which reserved it first"
+    world.apply(ComponentsReserved("m1", ()))
+    world.apply(InventoryChanged("box_ws2_01", "box", "amr_02", "workstation_2"))
+    carried = lost_component(ctx)
+    assert carried is not None and carried.symptom == "box_ws2_01 for o1 is on amr_02, out of this robot's reach"
+    world.apply(InventoryChanged("box_ws2_01", "box", "idmind", "amr_02"))
+    assert lost_component(ctx) is None  # on this robot: the plan unloads it

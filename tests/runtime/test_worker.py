@@ -12,7 +12,7 @@ from orchestrator.events import PolicyConfigured, TreeTicked
 from orchestrator.replay import verify
 from orchestrator.runtime.worker import FleetSource, FleetWorker
 from orchestrator.service.goals import GoalIn, accept_goal
-from orchestrator.store import ANY_VERSION, open_store
+from orchestrator.store import ANY_VERSION, EventStore, open_store
 from orchestrator.vocabulary import WORLD_STREAM
 from tests.service.conftest import GOAL
 
@@ -305,10 +305,11 @@ def test_a_new_world_owner_folds_the_missions_it_takes_up_one_a_step_and_its_rob
     assert all(report.identical for report in verify(store)), "every mission re-derives, takeover included"
 
 
-def test_missions_that_plan_in_the_same_step_never_hold_the_same_component(tmp_path):
+def _fleet_taking_a_box_each(tmp_path, count: int) -> tuple[list[str], EventStore, FleetWorker]:
+    """`count` lab robots, each with a goal for "a box" to workstation_1, and a worker at pace max."""
     from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_fleet_scenario
 
-    robots = fleet_names(3)
+    robots = fleet_names(count)
     store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
     load_fleet_world(store, robots)
     scenario = write_fleet_scenario(tmp_path, robots)
@@ -316,7 +317,11 @@ def test_missions_that_plan_in_the_same_step_never_hold_the_same_component(tmp_p
         goal = {"robot": robot, "mission_id": f"m{k}", "orders": [{"order_id": "o1", "component_type": "box",
                 "destination": "workstation_1"}]}  # fmt: skip
         accept_goal(store, GoalIn.model_validate(goal), PolicyConfigured())
-    worker = FleetWorker(store, FleetSource(str(scenario)), pace=0.0)
+    return robots, store, FleetWorker(store, FleetSource(str(scenario)), pace=0.0)
+
+
+def test_missions_that_plan_in_the_same_step_never_hold_the_same_component(tmp_path):
+    robots, store, worker = _fleet_taking_a_box_each(tmp_path, 3)
     worker.heartbeat()
     stop = threading.Event()
     while len(reservations := _first_reservations(store)) < len(robots):
@@ -372,7 +377,8 @@ def test_two_workers_that_plan_for_one_component_at_once_leave_it_to_the_first_r
         r.payload["mission_id"] for r in records
         if r.event_type == "FailureDetected" and "which reserved it first" in r.payload["symptom"]
     ]  # fmt: skip
-    assert sorted(losers) == ["m1", "m2"]  # m0's reservation came first: it keeps the box
+    # m0's reservation came first: it keeps the box; m1 and m2 then race for the next one, and m1 keeps that.
+    assert sorted(losers) == ["m1", "m2", "m2"]
     loaded = [
         r.payload["args"] for r in records
         if r.event_type == "ActionStarted" and r.payload["action"] == "wait_until_loading"
@@ -384,6 +390,38 @@ def test_two_workers_that_plan_for_one_component_at_once_leave_it_to_the_first_r
     places, boxes = {args[0] for args in loaded}, {args[1] for args in loaded}
     assert len(boxes) == 3 and len(places) == 1, loaded
     assert all(report.identical for report in verify(store)), "every mission re-derives, the race included"
+    store.close()
+
+
+def test_five_missions_deciding_at_once_as_on_five_workers_all_get_a_box_of_their_own(tmp_path):
+    """Each of five robots takes "a box" at the same instant, and each mission's tick is written only after
+    every mission of the step ticked (as if each ran on a worker of its own). Every loser of a race learns
+    it at its next tick and plans another box, a box recovery chose for it included. Before, a chosen box
+    was not watched: robots drove to it, found it on the winner, and one aborted ("no feasible plan")
+    when its plan named a box another robot carried."""
+    robots, store, worker = _fleet_taking_a_box_each(tmp_path, 5)
+    write, deferred = worker.loop.writer, []
+    worker.loop.writer = lambda driver, batches, command_id: deferred.append((driver, batches, command_id))
+    stop = threading.Event()
+    worker.heartbeat()
+    while not _ended(store, *(f"m{k}" for k in range(len(robots)))):
+        worker.step(stop)
+        for tick in deferred:
+            write(*tick)
+        deferred.clear()
+        assert worker.stats.sim_time < 1800.0, "the missions did not end in time"
+    records = store.read_all(decode=False)
+    ends = [r.event_type for r in records if r.event_type in ("MissionCompleted", "MissionAborted")]
+    assert ends == ["MissionCompleted"] * len(robots), [r.payload for r in records if r.event_type == "MissionAborted"]
+    symptoms = [r.payload["symptom"] for r in records if r.event_type == "FailureDetected"]
+    assert any("which reserved it first" in s for s in symptoms), symptoms  # the race was run
+    assert not any("(world model: amr_" in s or "(world model: idmind" in s for s in symptoms), symptoms
+    loaded = [
+        r.payload["args"][1] for r in records
+        if r.event_type == "ActionStarted" and r.payload["action"] == "wait_until_loading"
+    ]  # fmt: skip
+    assert len(loaded) == len(set(loaded)) == len(robots), loaded  # no robot drove to a box another took
+    assert all(report.identical for report in verify(store)), "every mission re-derives, the races included"
     store.close()
 
 

@@ -71,3 +71,34 @@ def wait_for(predicate, timeout: float = 60.0, interval: float = 0.05):
             return value
         time.sleep(interval)
     raise AssertionError("condition not met in time")
+
+
+_STORY = (
+    "GoalAccepted",
+    "PlanProduced",
+    "PlanNotFound",
+    "PlannerCrashed",
+    "FailureDetected",
+    "FailureDiagnosed",
+    "RecoveryDecided",
+    "HelpRequested",
+    "MissionCompleted",
+    "MissionAborted",
+)
+
+
+def mission_story(mission: list, records: list) -> str:
+    """A mission's failures and what recovery made of them, with the world's events about its robot."""
+    robot = next(r.payload["robot"] for r in mission if r.event_type == "GoalAccepted")
+    first, last = mission[0].position, mission[-1].position
+    own = {r.position for r in mission}
+    lines = [
+        f"  {r.sim_time} {r.stream_id} {r.event_type} {r.payload}"
+        for r in records
+        if first <= r.position <= last
+        and (
+            (r.position in own and r.event_type in _STORY)
+            or (not r.stream_id.startswith("mission-") and robot in str(r.payload) and "Pose" not in r.event_type)
+        )
+    ]
+    return "\n".join(lines)

@@ -30,7 +30,7 @@ from orchestrator.runtime.lab_fleet import fleet_names, load_fleet_world, write_
 from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.views import fold_mission
 from orchestrator.store import open_store
-from tests.service.conftest import wait_for
+from tests.service.conftest import mission_story, wait_for
 from tests.service.test_shutdown import free_port
 
 AMRORCH = str(Path(sys.executable).parent / "amrorch")
@@ -195,7 +195,7 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
             }
             # None aborted: on an outage's account never, and robots that meet in the lab wait for a spot or
             # step aside rather than stand in each other's way until their sim time limit.
-            stories = "\n".join(_story(by_stream[s], records) for s in sorted(odd))
+            stories = "\n".join(mission_story(by_stream[s], records) for s in sorted(odd))
             assert not odd, (odd, stories, _tails(logs))
             expected = {
                 s.removeprefix("mission-"): fold_mission(s.removeprefix("mission-"), items).state
@@ -222,26 +222,6 @@ def test_missions_ride_out_restarts_and_dropped_connections(tmp_path):
 
 def _tails(logs: Path) -> str:
     return "\n".join(f"== {f.name}\n{f.read_text()[-2000:]}" for f in sorted(logs.glob("*.log")))
-
-
-_STORY = ("GoalAccepted", "PlanProduced", "FailureDetected", "FailureDiagnosed", "RecoveryDecided", "HelpRequested")
-
-
-def _story(mission: list, records: list) -> str:
-    """A mission's failures and what recovery made of them, with the world's events about its robot."""
-    robot = next(r.payload["robot"] for r in mission if r.event_type == "GoalAccepted")
-    first, last = mission[0].position, mission[-1].position
-    own = {r.position for r in mission}
-    lines = [
-        f"  {r.sim_time} {r.stream_id} {r.event_type} {r.payload}"
-        for r in records
-        if first <= r.position <= last
-        and (
-            (r.position in own and r.event_type in _STORY + END_TYPES)
-            or (not r.stream_id.startswith("mission-") and robot in str(r.payload) and "Pose" not in r.event_type)
-        )
-    ]
-    return "\n".join(lines)
 
 
 def _figures(injected: list[tuple[str, int]], records: list, logs: Path) -> str:

@@ -28,7 +28,7 @@ from orchestrator.service.goals import GoalIn, accept_goal
 from orchestrator.service.mission_commands import change_service, open_reboot_requests
 from orchestrator.store import open_store
 from orchestrator.store.leases import LeaseTable
-from tests.service.conftest import wait_for
+from tests.service.conftest import mission_story, wait_for
 
 AMRORCH = str(Path(sys.executable).parent / "amrorch")
 MISSIONS = 40
@@ -167,8 +167,10 @@ def test_three_workers_ten_robots_forty_orders_world_owner_and_a_worker_killed(p
     assert all(reason for reason in aborted.values())
     # Ten robots crowd the lab: a robot blocked by another asks for help, and a mission that waits out two
     # unanswered requests (600 s each) meets its sim time limit. Nothing else may abort one: not the kills.
+    stories = "\n".join(mission_story(by_stream[s], records) for s in sorted(aborted))
     assert set(aborted.values()) <= {"sim time limit 1800 s reached", "contextual and global recoveries exhausted"}, (
         aborted,
+        stories,
         logs,
     )
     assert len(aborted) <= MISSIONS // 4, (aborted, logs)
