@@ -27,6 +27,8 @@ class Figure:
 
 
 def _fmt(value: float) -> str:
+    if isinstance(value, int):
+        return f"{value:,}"
     if value != value or abs(value) == float("inf"):
         return str(value)
     if abs(value) >= 1000:

@@ -29,13 +29,15 @@ def test_a_figure_line_carries_its_target_and_verdict_and_parses_back() -> None:
         ),
         (("listing_1_latency", 0.12, "ms"), {"at_most": 10}),
         (("speedup", 5.0, "x"), {}),
+        (("completed", 1234, "of 1,250"), {}),
     )
-    assert lines[:3] == [
+    assert lines[:4] == [
         "sqlite_read_all_into_events: 123,457 events/s  (44% of raw)  [target >= 0.9 of raw: missed]",
-        "listing_1_latency: 0.12 ms  [target <= 10.0 ms: met]",
+        "listing_1_latency: 0.12 ms  [target <= 10 ms: met]",
         "speedup: 5.00 x",
+        "completed: 1,234 of 1,250",  # a count prints as one
     ]
-    assert lines[3:] == ["False", "True", "None"]
+    assert lines[4:] == ["False", "True", "None", "None"]
     first = parse(lines[0])
     assert (first.name, first.value, first.unit, first.note, first.target, first.status) == (
         "sqlite_read_all_into_events",
