@@ -8,7 +8,7 @@ orjson parsing payload and metadata, rows dropped as they come (streamed) -- the
 ceiling; ours builds every event object and envelope. SQLite runs on files in a temporary
 folder (WAL); PostgreSQL when AMRORCH_TEST_DATABASE_URL (or AMRORCH_BENCH_DATABASE_URL) is set,
 on scratch databases it creates and drops.
-Usage: python ops/bench/eventstore.py [--quick]
+Usage: python ops/bench/eventstore.py [--quick] [--postgresql (its figures only)]
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from orchestrator.log import configure_logging
 from orchestrator.store import ANY_VERSION, open_store
 
 QUICK = "--quick" in sys.argv
+POSTGRESQL_ONLY = "--postgresql" in sys.argv
 ROUNDS = 1 if QUICK else 3
 N_SINGLE_FULL = 200 if QUICK else 500
 N_SINGLE_NORMAL = 1_000 if QUICK else 3_000
@@ -295,6 +296,12 @@ def ratio_figure(name: str, ours: float, raw: float, target: float, peer: str) -
 def main() -> None:
     configure_logging("warning")
     print(f"# event store benchmark ({'quick' if QUICK else 'full'}), best of {ROUNDS} alternating rounds")
+    if not POSTGRESQL_ONLY:
+        sqlite_figures()
+    postgresql_figures()
+
+
+def sqlite_figures() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         counter = iter(range(10**6))
@@ -333,6 +340,8 @@ def main() -> None:
         )
         figure("sqlite_read_all_vs_eventsourcing", ours_r / es_r, "x", note=f"eventsourcing {es_r:,.0f}/s")
 
+
+def postgresql_figures() -> None:
     pg = os.environ.get("AMRORCH_BENCH_DATABASE_URL") or os.environ.get("AMRORCH_TEST_DATABASE_URL")
     if not pg:
         print("# postgresql: set AMRORCH_TEST_DATABASE_URL to include it")

@@ -135,6 +135,8 @@ def open_store(
 
             stage = "lost the connection to"
             upgrade_schema(engine)
+        with engine.connect() as conn:
+            dialect.adapt_to_schema(conn)
     except Exception as exc:
         # Unreachable, or lost while migrating: one line naming the URL, never a traceback.
         engine.dispose()

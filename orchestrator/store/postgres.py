@@ -6,7 +6,9 @@ transaction-level advisory lock before it assigns positions; the lock is held
 until commit, and PostgreSQL makes the commit visible before it releases the
 lock, so the next writer's positions always follow a visible predecessor.
 Live readers LISTEN on a channel each append NOTIFYs; polling is the fallback.
-Each worker's session advisory lock says it is alive (`presence.py`).
+Each worker's session advisory lock says it is alive (`presence.py`). From schema
+revision 0006 an append is one call of `amrorch_append` (lock, checks, rows and
+notification on the server), its rows passed as binary arrays.
 """
 
 from __future__ import annotations
@@ -54,6 +56,27 @@ class PostgresDialect(Dialect):
         def _on_connect(dbapi_conn: psycopg.Connection, _record: object) -> None:
             dbapi_conn.adapters.register_loader("jsonb", TextLoader)
             dbapi_conn.adapters.register_loader("json", TextLoader)
+
+    #: The signature of `amrorch_append` (migration 0006), as `to_regprocedure` takes it.
+    APPEND_FUNCTION = (
+        "amrorch_append(text, bigint, text, text[], bigint[], integer[], integer[], text[], integer[], text[], "
+        "text[], double precision[], boolean[], double precision, text)"
+    )
+    _append_sql = (
+        "SELECT outcome, stream, num, txt FROM amrorch_append(%s::text, %s::bigint, %s::text, %b::text[], "
+        "%b::bigint[], %b::int[], %b::int[], %b::text[], %b::int[], %b::text[], %b::text[], %b::float8[], "
+        "%b::boolean[], %s::float8, %s::text)"
+    )
+
+    def adapt_to_schema(self, connection: sa.Connection) -> None:
+        """One append, one statement, where the schema has `amrorch_append` (a log opened without upgrading
+        may be older): it checks and writes under the write lock as the store's statements would."""
+        found = connection.execute(sa.text("SELECT to_regprocedure(:f) IS NOT NULL"), {"f": self.APPEND_FUNCTION})
+        self.appends_in_one_call = bool(found.scalar())
+
+    def append_call(self, cursor: Any, arguments: tuple) -> list[tuple]:
+        cursor.execute(self._append_sql, (*arguments, NOTIFY_CHANNEL))
+        return cursor.fetchall()
 
     def begin_write(self, cursor: Any) -> None:
         # psycopg opens the transaction implicitly with the first statement.

@@ -10,7 +10,10 @@ a reader never sees position n+1 before n, and positions have no gaps. A batch
 across several streams is the same transaction with more rows. What differs
 between the dialects lives in a small `Dialect` object (`sqlite.py`,
 `postgres.py`), not in `if` branches here; connection handling and error
-translation are `connection.py`, row decoding `decoding.py`.
+translation are `connection.py`, row decoding `decoding.py`. Where the dialect
+appends in one server-side call (PostgreSQL from revision 0006), that call does the
+same steps in the same order and `_write_in_one_call` turns its answer into the
+same positions and errors.
 """
 
 from __future__ import annotations
@@ -50,6 +53,84 @@ Encoded = tuple[str, int, str, str, float | None]
 def _ends_stream(event_type: str | None) -> bool:
     cls = event_class(event_type) if event_type is not None else None
     return cls is not None and cls.ends_stream
+
+
+def _fenced(doing: str, fence: Fence, held: Sequence[Any] | None) -> FencingError:
+    """The refusal of an append whose lease epoch is not current; `held` is the lease's (holder, epoch)."""
+    return FencingError(
+        f"{doing}: lease {fence.lease!r} epoch {fence.epoch} is no longer "
+        + (
+            "held (no such lease)"
+            if held is None
+            else f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"
+        )
+    )
+
+
+def _already_written(seen: Sequence[Sequence[Any]], by_stream: bool) -> Any:
+    """The positions of an append whose command id is already in the log: (stream, position) rows."""
+    if not by_stream:
+        return [row[1] for row in seen]
+    grouped: dict[str, list[int]] = {}
+    for stream, position in seen:
+        grouped.setdefault(stream, []).append(position)
+    return grouped
+
+
+def _begun_by_the_call(cursor: Any) -> None:
+    """The append call takes the write lock itself; the driver opens the transaction with it."""
+
+
+def _write_in_one_call(
+    dialect: Dialect,
+    cursor: Any,
+    items: list[tuple[str, int, list[Encoded]]],
+    fence: Fence | None,
+    command_id: str | None,
+    doing: str,
+    by_stream: bool,
+) -> Any:
+    """`SqlEventStore._write`'s work as one server-side call (`Dialect.append_call`): the same checks in
+    the same order, the same positions, the same errors."""
+    rows = [row for _, _, encoded in items for row in encoded]
+    answer = dialect.append_call(
+        cursor,
+        (
+            None if fence is None else fence.lease,
+            None if fence is None else fence.epoch,
+            command_id,
+            [stream_id for stream_id, _, _ in items],
+            [expected for _, expected, _ in items],
+            [index for index, (_, _, encoded) in enumerate(items, 1) for _ in encoded],
+            [offset for _, _, encoded in items for offset in range(1, len(encoded) + 1)],
+            [row[0] for row in rows],
+            [row[1] for row in rows],
+            [row[2] for row in rows],
+            [row[3] for row in rows],
+            [row[4] for row in rows],
+            [_ends_stream(row[0]) for row in rows],
+            time.time(),  # the envelope's wall clock; never used by decisions
+        ),
+    )
+    outcome, stream_id, number, text = answer[0]
+    if outcome == "ok":
+        out: dict[str, list[int]] = {}
+        start = number
+        for sid, _, encoded in items:
+            out[sid] = list(range(start, start + len(encoded)))
+            start += len(encoded)
+        return out if by_stream else out[items[0][0]]
+    if outcome == "seen":
+        return _already_written([(row[1], row[2]) for row in answer], by_stream)
+    if outcome in ("no_lease", "fenced"):
+        assert fence is not None
+        raise _fenced(doing, fence, None if outcome == "no_lease" else (text, number))
+    expected, encoded = next((e, enc) for sid, e, enc in items if sid == stream_id)
+    if outcome == "ended":
+        raise StreamEnded(stream_id, text, number, encoded[0][0])
+    if outcome == "conflict":
+        raise ConcurrencyError(stream_id, expected, number)
+    raise AssertionError(f"{doing}: the append call answered {outcome!r}")
 
 
 class SqlEventStore(EventStore):
@@ -172,24 +253,12 @@ class SqlEventStore(EventStore):
                 cursor.execute(self._sql_fence, (fence.lease,))
                 held = cursor.fetchone()
                 if held is None or held[1] != fence.epoch:
-                    raise FencingError(
-                        f"{doing}: lease {fence.lease!r} epoch {fence.epoch} is no longer "
-                        + (
-                            "held (no such lease)"
-                            if held is None
-                            else f"current (epoch {held[1]}, holder {held[0]!r}); nothing appended"
-                        )
-                    )
+                    raise _fenced(doing, fence, held)
             if command_id is not None:
                 cursor.execute(self._sql_command, (command_id,))
                 seen = cursor.fetchall()
                 if seen:
-                    if not by_stream:
-                        return [row[1] for row in seen]
-                    grouped: dict[str, list[int]] = {}
-                    for stream, position in seen:
-                        grouped.setdefault(stream, []).append(position)
-                    return grouped
+                    return _already_written(seen, by_stream)
             rows: list[tuple] = []
             out: dict[str, list[int]] = {}
             first = 0
@@ -222,6 +291,15 @@ class SqlEventStore(EventStore):
             dialect.after_append(cursor, first + len(rows) - 1)
             return out if by_stream else out[items[0][0]]
 
+        if dialect.appends_in_one_call:
+            return in_transaction(
+                self._engine,
+                dialect,
+                _begun_by_the_call,
+                lambda cursor: _write_in_one_call(dialect, cursor, items, fence, command_id, doing, by_stream),
+                url=self.url_for_display,
+                doing=doing,
+            )
         return in_transaction(self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing)
 
     @staticmethod

@@ -19,6 +19,40 @@ class TestPostgresStore(SqlStoreContract):
         return open_store(self.url)
 
 
+class TestPostgresStoreOnASchemaWithoutTheAppendFunction(SqlStoreContract):
+    """A log at revision 0005 (opened without upgrading) has no `amrorch_append`: the store appends with its
+    own statements there, under the same contract."""
+
+    @pytest.fixture(autouse=True)
+    def _url(self, pg_url):
+        from orchestrator.store.migrate import upgrade_schema
+
+        self.url = pg_url
+        with open_store(pg_url, upgrade=False) as store:
+            upgrade_schema(store.engine, "0005_checkpoints")
+
+    def make_store(self):
+        store = open_store(self.url, upgrade=False)
+        assert not store.dialect.appends_in_one_call
+        return store
+
+
+def test_an_upgraded_log_appends_in_one_call_and_an_older_one_with_statements(pg_url):
+    from orchestrator.store.migrate import downgrade_schema
+
+    with open_store(pg_url) as store:
+        assert store.dialect.appends_in_one_call
+        store.append("mission-a", [ping(1)], NO_STREAM)
+        downgrade_schema(store.engine, "0005_checkpoints")
+    with open_store(pg_url, upgrade=False) as older:
+        assert not older.dialect.appends_in_one_call
+        assert older.append("mission-a", [ping(2)], 1) == [2]
+    with open_store(pg_url) as upgraded:  # upgrading again brings the function back
+        assert upgraded.dialect.appends_in_one_call
+        assert upgraded.append("mission-a", [ping(3)], 2) == [3]
+        assert [r.event.count for r in upgraded.read_stream("mission-a")] == [1, 2, 3]
+
+
 def test_payload_is_jsonb_queryable(pg_url):
     import sqlalchemy as sa
 
