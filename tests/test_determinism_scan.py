@@ -69,6 +69,7 @@ SHELL = {
     "orchestrator/service/metrics.py": "Prometheus counters, read-model refresh pacing",
     "orchestrator/service/projector.py": "the projector role's lease and forwarding",
     "orchestrator/service/server.py": "process lifecycle: threads, signals, child workers",
+    "orchestrator/service/stop_signals.py": "process lifecycle: signal handlers, a pipe and its watcher thread",
     "orchestrator/service/guards.py": "CORS, bearer token, request-size limit before every route",
     "orchestrator/service/openapi.py": "the OpenAPI document, enums of the world model's names",
     "orchestrator/service/console.py": "serves the console's static pages and the routes only screens need",

@@ -43,6 +43,7 @@ from orchestrator.service.fleet_views import FleetViews
 from orchestrator.service.goals import WorldCatalog
 from orchestrator.service.metrics import TimedStore, append_histogram, follow_log, register_service_metrics
 from orchestrator.service.projector import ProjectorRole
+from orchestrator.service.stop_signals import stop_on_signals
 from orchestrator.service.views import MissionBoard
 from orchestrator.store import EventStore, open_store, retry_unavailable
 
@@ -102,16 +103,14 @@ def run_worker(config: ServiceConfig, worker_id: str | None = None) -> None:
     config = config.check()
     check_scenario(config.fleet.scenario)
     stop = threading.Event()
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    world = world_for_scenario(config.fleet.scenario)
-    store = retry_unavailable(lambda: open_store(config.database.url), what="open the event store", stop=stop)
-    try:
-        retry_unavailable(lambda: ensure_world_loaded(store, world=world), what="load the world", stop=stop)
-        build_worker(store, config, worker_id).run(stop)
-    finally:
-        store.close()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    with stop_on_signals(stop):
+        world = world_for_scenario(config.fleet.scenario)
+        store = retry_unavailable(lambda: open_store(config.database.url), what="open the event store", stop=stop)
+        try:
+            retry_unavailable(lambda: ensure_world_loaded(store, world=world), what="load the world", stop=stop)
+            build_worker(store, config, worker_id).run(stop)
+        finally:
+            store.close()
 
 
 def die_with_parent(parent: int) -> None:
@@ -170,24 +169,13 @@ class _Server(uvicorn.Server):
         super().__init__(config)
         self.stop = stop
 
-    def handle_exit(self, sig: int, frame) -> None:
-        self.stop.set()
-        super().handle_exit(sig, frame)
-
     @contextlib.contextmanager
     def capture_signals(self) -> Iterator[None]:
         # uvicorn re-raises a captured SIGTERM after shutdown, which would end the process
-        # with a signal status; a graceful stop of the daemon is an exit 0.
-        if threading.current_thread() is not threading.main_thread():
+        # with a signal status; a graceful stop of the daemon is an exit 0. Its handle_exit only sets flags;
+        # the daemon's stop is set from a thread (`stop_signals`).
+        with stop_on_signals(self.stop, also=super().handle_exit):
             yield
-            return
-        handled = (signal.SIGINT, signal.SIGTERM)
-        previous = {sig: signal.signal(sig, self.handle_exit) for sig in handled}
-        try:
-            yield
-        finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
 
 
 class Daemon:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import signal
 import threading
 from typing import Annotated
 
 import typer
 
 from orchestrator.errors import ConfigurationError
+from orchestrator.service.stop_signals import stop_on_signals
 
 
 def agv_command(
@@ -36,12 +36,11 @@ def agv_command(
     vehicles = SimVehicles(load_scenario(scenario), url, seed=seed, pace=pace, state_every=state_every)
     vehicles.connect()
     stop = threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
     names = ", ".join(f"{v.vehicle}" for v in vehicles.vehicles.values())
     typer.echo(f"{len(vehicles.vehicles)} vehicles on {url}: {names}", err=True)
     try:
-        vehicles.run(stop, until=until)
+        with stop_on_signals(stop):
+            vehicles.run(stop, until=until)
     finally:
         vehicles.close()
     typer.echo(f"stopped at t={vehicles.fleet.now:.1f}s, {vehicles.published} states published", err=True)
