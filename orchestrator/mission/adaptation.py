@@ -96,7 +96,12 @@ def _taken(ctx: MissionContext, component: str) -> bool:
     if component in ctx.world.reserved_by_others(ctx.state.mission_id):
         return True
     known = ctx.world.component_or_none(component)
-    where = known.location if known is not None else None
+    return out_of_reach(ctx, known.location if known is not None else None)
+
+
+def out_of_reach(ctx: MissionContext, where: str | None) -> bool:
+    """Whether a component at `where` is on something other than a place or this mission's robot (another
+    robot carries it)."""
     return where is not None and where != ctx.state.robot and where not in {loc.name for loc in ctx.world.locations()}
 
 

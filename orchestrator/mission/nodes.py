@@ -158,7 +158,6 @@ def lost_component(ctx: MissionContext) -> LostComponent | None:
     for it at the same instant). None when every named component is within reach."""
     state = ctx.state
     held = ctx.world.reserved_by_others(state.mission_id)
-    places = {loc.name for loc in ctx.world.locations()}
     for order in state.open_orders():
         name = order.component
         if name is None or name in state.carrying:
@@ -176,7 +175,7 @@ def lost_component(ctx: MissionContext) -> LostComponent | None:
             )
         if believed == state.robot:
             continue
-        if believed not in places:
+        if adapt.out_of_reach(ctx, believed):
             return LostComponent(
                 order.order_id,
                 name,

@@ -135,8 +135,7 @@ def open_store(
 
             stage = "lost the connection to"
             upgrade_schema(engine)
-        with engine.connect() as conn:
-            dialect.adapt_to_schema(conn)
+        dialect.adapt_to_schema(engine)
     except Exception as exc:
         # Unreachable, or lost while migrating: one line naming the URL, never a traceback.
         engine.dispose()

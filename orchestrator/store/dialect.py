@@ -32,15 +32,16 @@ class Dialect(abc.ABC):
     #: SQL condition, on a `leases` row, that its holder's session is gone (None: not known here).
     absent_sql: str | None = None
 
-    #: Whether an append is one server-side call (`append_call`) rather than the store's statements.
-    appends_in_one_call: bool = False
+    #: The statement that runs a whole append as one server-side call (`sql._write_in_one_call`), its
+    #: answer rows fetched; None: the store's own statements append.
+    append_call_sql: str | None = None
 
-    def adapt_to_schema(self, connection: Any) -> None:
-        """Called once when the store opens (after any upgrade), with what the log's schema offers."""
+    @property
+    def appends_in_one_call(self) -> bool:
+        return self.append_call_sql is not None
 
-    def append_call(self, cursor: Any, arguments: tuple) -> list[tuple]:
-        """Run a whole append as one call and return its answer rows (`sql._write_in_one_call`)."""
-        raise NotImplementedError(f"{self.name} appends with the store's statements")
+    def adapt_to_schema(self, engine: Any) -> None:
+        """Called once when the store opens (after any upgrade), to use what the log's schema offers."""
 
     @abc.abstractmethod
     def begin_write(self, cursor: Any) -> None:

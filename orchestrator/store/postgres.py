@@ -62,21 +62,18 @@ class PostgresDialect(Dialect):
         "amrorch_append(text, bigint, text, text[], bigint[], integer[], integer[], text[], integer[], text[], "
         "text[], double precision[], boolean[], double precision, text)"
     )
-    _append_sql = (
+    _APPEND_SQL = (
         "SELECT outcome, stream, num, txt FROM amrorch_append(%s::text, %s::bigint, %s::text, %b::text[], "
         "%b::bigint[], %b::int[], %b::int[], %b::text[], %b::int[], %b::text[], %b::text[], %b::float8[], "
-        "%b::boolean[], %s::float8, %s::text)"
+        f"%b::boolean[], %s::float8, '{NOTIFY_CHANNEL}')"
     )
 
-    def adapt_to_schema(self, connection: sa.Connection) -> None:
+    def adapt_to_schema(self, engine: sa.Engine) -> None:
         """One append, one statement, where the schema has `amrorch_append` (a log opened without upgrading
         may be older): it checks and writes under the write lock as the store's statements would."""
-        found = connection.execute(sa.text("SELECT to_regprocedure(:f) IS NOT NULL"), {"f": self.APPEND_FUNCTION})
-        self.appends_in_one_call = bool(found.scalar())
-
-    def append_call(self, cursor: Any, arguments: tuple) -> list[tuple]:
-        cursor.execute(self._append_sql, (*arguments, NOTIFY_CHANNEL))
-        return cursor.fetchall()
+        with engine.connect() as connection:
+            found = connection.execute(sa.text("SELECT to_regprocedure(:f) IS NOT NULL"), {"f": self.APPEND_FUNCTION})
+            self.append_call_sql = self._APPEND_SQL if found.scalar() else None
 
     def begin_write(self, cursor: Any) -> None:
         # psycopg opens the transaction implicitly with the first statement.

@@ -90,11 +90,12 @@ def _write_in_one_call(
     doing: str,
     by_stream: bool,
 ) -> Any:
-    """`SqlEventStore._write`'s work as one server-side call (`Dialect.append_call`): the same checks in
+    """`SqlEventStore._write`'s work as one server-side call (`Dialect.append_call_sql`): the same checks in
     the same order, the same positions, the same errors."""
     rows = [row for _, _, encoded in items for row in encoded]
-    answer = dialect.append_call(
-        cursor,
+    assert dialect.append_call_sql is not None
+    cursor.execute(
+        dialect.append_call_sql,
         (
             None if fence is None else fence.lease,
             None if fence is None else fence.epoch,
@@ -112,6 +113,7 @@ def _write_in_one_call(
             time.time(),  # the envelope's wall clock; never used by decisions
         ),
     )
+    answer = cursor.fetchall()
     outcome, stream_id, number, text = answer[0]
     if outcome == "ok":
         out: dict[str, list[int]] = {}
