@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import sqlalchemy as sa
@@ -160,7 +160,12 @@ class SqlEventStore(EventStore):
             f"payload, metadata, command_id, sim_time, recorded_at) "
             f"VALUES ({p}, {p}, {p}, {p}, {p}, {j}, {j}, {p}, {p}, {p})"
         )
-        self._sql_read_all = f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position LIMIT {p}"
+        # A page is a window of positions (they have no gaps) as well as a LIMIT: with both bounds
+        # PostgreSQL plans an index range scan whatever its statistics say. With the lower bound alone,
+        # a table it has not analysed since it grew gets a full scan and sort for every page.
+        self._sql_read_all = (
+            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} AND position < {p} ORDER BY position LIMIT {p}"
+        )
         self._sql_read_all_unbounded = f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position"
         self._sql_read_stream = (
             f"SELECT {_SELECT_COLUMNS} FROM events WHERE stream_id = {p} "
@@ -353,7 +358,7 @@ class SqlEventStore(EventStore):
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         if limit is None:
             return self._query(self._sql_read_all_unbounded, (from_position,), decode, "read the log")
-        return self._query(self._sql_read_all, (from_position, limit), decode, "read the log")
+        return self._query(self._sql_read_all, (from_position, from_position + limit, limit), decode, "read the log")
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         return self._query(self._sql_read_stream, (stream_id, from_version), decode, f"read {stream_id!r}")
@@ -361,7 +366,7 @@ class SqlEventStore(EventStore):
     def _query(self, sql: str, params: tuple, decode: bool, doing: str) -> list[RecordedEvent]:
         def work(cursor: Any) -> list[RecordedEvent]:
             cursor.execute(sql, params)
-            return rows_to_events(cursor, decode)
+            return rows_to_events(_fetched(cursor), decode)
 
         return reading(self._engine, self._dialect, work, url=self.url_for_display, doing=doing)
 
@@ -416,6 +421,13 @@ class SqlEventStore(EventStore):
     def close(self) -> None:
         self._dialect.close()
         self._engine.dispose()
+
+
+def _fetched(cursor: Any, size: int = 2_000) -> Iterator[Any]:
+    """The cursor's rows, fetched `size` at a time: psycopg builds a chunk's rows in one C call where
+    iterating builds each in a Python-level `__next__`; sqlite3 is as fast either way."""
+    while chunk := cursor.fetchmany(size):
+        yield from chunk
 
 
 def _like_prefix(prefix: str) -> str:

@@ -86,3 +86,28 @@ def test_live_subscriber_is_woken_by_notify(pg_url):
                 stop.set()
         assert seen == [1, 2]
         assert latency < 5.0
+
+
+def test_a_page_of_the_log_reads_its_range_of_the_index_on_a_table_never_analysed(pg_url):
+    """Paging through a log PostgreSQL has no statistics of yet (a fresh import, a busy hour before
+    autovacuum) costs a page, not a full scan and sort of the table per page."""
+    with open_store(pg_url) as store:
+        for b in range(20):
+            store.append("mission-a", [ping(i) for i in range(b * 1_000, (b + 1) * 1_000)], ANY_VERSION)
+        raw = store.engine.raw_connection()
+        try:
+            with raw.driver_connection.cursor() as cursor:
+                cursor.execute(
+                    "SELECT last_analyze, last_autoanalyze FROM pg_stat_user_tables WHERE relname = 'events'"
+                )
+                never_analysed = cursor.fetchone() == (None, None)
+                cursor.execute("EXPLAIN " + store._sql_read_all, (10_001, 20_001, 10_000))
+                plan = "\n".join(row[0] for row in cursor.fetchall())
+        finally:
+            raw.close()
+        assert "Seq Scan" not in plan and "Index Cond" in plan and "events_pkey" in plan, plan
+        page = store.read_all(10_001, 10_000)
+        assert [r.position for r in page] == list(range(10_001, 20_001))
+        assert [r.event.count for r in store.read_all(19_998, 10_000)] == [19_997, 19_998, 19_999]
+    if not never_analysed:
+        pytest.fail("autovacuum analysed the table during the test: it no longer shows the plan without statistics")
