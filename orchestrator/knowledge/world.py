@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 import re
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -113,14 +113,37 @@ class _Answer:
     #: Whether a change of (subject, predicate) may alter the kept answer, by key, until the next keep.
     touches: dict[tuple[NamedNode, NamedNode], bool] = field(default_factory=dict)
 
+    #: Members whose attributes changed since the answer was kept, where it can be mended (`mendable`).
+    stale: set[NamedNode] = field(default_factory=set)
+
     def keep(self, value: tuple, members: Iterable[str]) -> tuple:
-        self.value, self.members, self.touches = value, frozenset(members), {}
+        self.value, self.members, self.touches, self.stale = value, frozenset(members), {}, set()
         return value
 
-    def changed_by(self, keys: Iterable[tuple[NamedNode, NamedNode]]) -> bool:
-        """Whether changing the values of `keys` (subject, predicate) may alter the kept answer."""
+    def mendable(
+        self, keys: Iterable[tuple[NamedNode, NamedNode]], kinds_kept: frozenset[tuple[NamedNode, NamedNode]]
+    ) -> list[NamedNode] | None:
+        """The members whose attributes `keys` change, when they change nothing else the answer depends
+        on (no type or subclass triple but those of `kinds_kept`, which add nothing new); None otherwise."""
+        subjects = []
+        for subject, predicate in keys:
+            if predicate in _KINDS:
+                if (subject, predicate) in kinds_kept:
+                    continue
+                return None
+            if predicate in self.attributes and _subject_name(subject) in self.members:
+                subjects.append(subject)
+        return subjects
+
+    def changed_by(
+        self, keys: Iterable[tuple[NamedNode, NamedNode]], kinds_kept: frozenset[tuple[NamedNode, NamedNode]]
+    ) -> bool:
+        """Whether changing the values of `keys` (subject, predicate) may alter the kept answer; the type
+        and subclass keys of `kinds_kept` add only triples the graph holds, and change nothing."""
         touches = self.touches
         for key in keys:
+            if key in kinds_kept:
+                continue
             hit = touches.get(key)
             if hit is None:
                 subject, predicate = key
@@ -206,6 +229,11 @@ class WorldModel:
         self.reads = 0
         #: Bumped whenever a kept answer (components, locations) is dropped.
         self.answers_dropped = 0
+        #: Bumped whenever the components answer is mended in place (a member's location changed).
+        self.answers_mended = 0
+        # The IRI of each member of the components answer that can be mended in place (one IRI, one row
+        # per type); the others make a change ask the question again.
+        self._component_iris: Mapping[str, NamedNode] = {}
 
     # -- building ---------------------------------------------------------------
 
@@ -306,10 +334,20 @@ class WorldModel:
         touched = () if reset else keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
         if self._reservations is not None and (reset or any(p in _RESERVATION_KEYS for _, p in touched)):
             self._reservations = None
-        for answer in (self._components, self._locations):
-            if answer.value is not None and (reset or answer.changed_by(touched)):
-                answer.value = None
+        kept = self._kinds_kept(delta) if not (reset or replaces) else frozenset()
+        components = self._components
+        if components.value is not None and (reset or components.changed_by(touched, kept)):
+            # A component's location moved: the answer is mended at the next read, not asked again.
+            mended = None if reset else components.mendable(touched, kept)
+            if mended is None:
+                components.value = None
                 self.answers_dropped += 1
+            else:
+                components.stale.update(mended)
+        locations = self._locations
+        if locations.value is not None and (reset or locations.changed_by(touched, kept)):
+            locations.value = None
+            self.answers_dropped += 1
         if replaces:
             # It sets the values of `keys` whatever they were: a later replacement of the same keys
             # overrides it, one of other keys commutes with it, so it can wait for the next read.
@@ -326,6 +364,21 @@ class WorldModel:
             for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                 store.remove(quad)
         store.extend(Quad(t.subject, t.predicate, t.object) for t in delta.add)  # in the default graph
+
+    def _kinds_kept(self, delta: WorldDelta) -> frozenset[tuple[NamedNode, NamedNode]]:
+        """The type and subclass keys `delta` adds only triples to that the graph already holds (an
+        inventory change restates the component's type): they leave every answer's members as they are."""
+        if not any(t.predicate in _KINDS for t in delta.add):
+            return frozenset()
+        removed = set(delta.remove)
+        store = self._flush()
+        added: dict[tuple[NamedNode, NamedNode], bool] = {}
+        for t in delta.add:
+            if t.predicate in _KINDS:
+                key = (t.subject, t.predicate)
+                held = key not in removed and Quad(t.subject, t.predicate, t.object, DefaultGraph()) in store
+                added[key] = added.get(key, True) and held
+        return frozenset(key for key, held in added.items() if held)
 
     def _graph(self) -> Store:
         """The graph to read, every pending value replacement written."""
@@ -346,6 +399,10 @@ class WorldModel:
     def query(self, sparql: str, **bindings: NamedNode) -> list[dict[str, object]]:
         """Rows of a SELECT over the world (the namespaces of `namespaces.py` are predeclared);
         `bindings` substitute variables, e.g. `query("SELECT ?x WHERE { ?r ?p ?x }", r=node)`."""
+        names, solutions = self._solutions(sparql, bindings)
+        return [dict(zip(names, map(_python, row))) for row in solutions]  # a row iterates in variable order
+
+    def _solutions(self, sparql: str, bindings: Mapping[str, NamedNode]) -> tuple[list[str], Any]:
         try:
             solutions = self._graph().query(
                 sparql,
@@ -355,8 +412,7 @@ class WorldModel:
             )
         except SyntaxError as exc:
             raise ConfigurationError(f"world query: {exc}") from None
-        names = [v.value for v in solutions.variables]
-        return [dict(zip(names, map(_python, row))) for row in solutions]  # a row iterates in variable order
+        return [v.value for v in solutions.variables], solutions
 
     def locations(self) -> list[Location]:
         if self._locations.value is None:
@@ -399,22 +455,50 @@ class WorldModel:
     def components(self, type: str | None = None, location: str | None = None) -> list[Component]:
         """Components by type and known location (None: any), ordered by name."""
         answer = self._components.value
+        if answer is not None and self._components.stale:
+            answer = self._mended_components(answer)
         if answer is None:
+            rows = [tuple(row) for row in self._solutions(_COMPONENTS, {})[1]]  # ?c ?type ?loc ?expected
             answer = tuple(
                 Component(
-                    local_name(row["c"]),
-                    local_name(row["type"]),
-                    local_name(row["loc"]) if row["loc"] is not None else None,
-                    local_name(row["expected"]) if row["expected"] is not None else None,
+                    local_name(_python(c)),
+                    local_name(_python(kind)),
+                    local_name(_python(loc)) if loc is not None else None,
+                    local_name(_python(expected)) if expected is not None else None,
                 )
-                for row in self.query(_COMPONENTS)
+                for c, kind, loc, expected in rows
             )
             self._components.keep(answer, (c.name for c in answer))
+            self._component_iris = _mendable_iris(answer, [row[0] for row in rows])
         return [
             item
             for item in answer
             if (type is None or item.type == type) and (location is None or item.location == location)
         ]
+
+    def _mended_components(self, answer: tuple[Component, ...]) -> tuple[Component, ...] | None:
+        """`answer` with the locations of its stale members read again; None when one of them cannot be
+        mended in place (its name has several IRIs or rows, or it now has several locations), so the
+        question is asked again. The same rows as the query, in its order (a member's types are
+        unchanged)."""
+        kept = self._components
+        stale, kept.stale = kept.stale, set()
+        graph = self._graph()
+        fresh: dict[str, tuple[str | None, str | None]] = {}
+        for subject in stale:
+            name = _subject_name(subject)
+            if self._component_iris.get(name) != subject:
+                return None
+            values = []
+            for predicate in (HAS_LOCATION, EXPECTED_LOCATION):
+                objects = [q.object for q in graph.quads_for_pattern(subject, predicate, None, DefaultGraph())]
+                if len(objects) > 1:
+                    return None
+                values.append(local_name(_python(objects[0])) if objects else None)
+            fresh[name] = (values[0], values[1])
+        self.answers_mended += 1
+        kept.value = tuple(Component(c.name, c.type, *fresh[c.name]) if c.name in fresh else c for c in answer)
+        return kept.value
 
     def reservations(self) -> dict[str, tuple[str, ...]]:
         """The missions holding each reserved component (`ComponentsReserved`), by component, the earliest
@@ -562,6 +646,24 @@ class WorldModel:
             (str(q.subject), str(q.predicate), str(q.object))
             for q in self._graph().quads_for_pattern(None, None, None, DefaultGraph())
         }
+
+
+def _mendable_iris(answer: Sequence[Component], iris: Sequence[object]) -> Mapping[str, NamedNode]:
+    """The IRI of each component of `answer` (its rows, with the IRI of each) that has one IRI and one
+    row per type: the members whose rows can be mended in place."""
+    by_name: dict[str, set[object]] = {}
+    rows: set[tuple[str, str]] = set()
+    repeated: set[str] = set()
+    for component, iri in zip(answer, iris, strict=True):
+        by_name.setdefault(component.name, set()).add(iri)
+        if (component.name, component.type) in rows:
+            repeated.add(component.name)
+        rows.add((component.name, component.type))
+    return {
+        name: iri
+        for name, found in by_name.items()
+        if len(found) == 1 and name not in repeated and isinstance(iri := next(iter(found)), NamedNode)
+    }
 
 
 def lab_world_path() -> Path:

@@ -202,7 +202,7 @@ def _pose(x: float, y: float, **extra) -> ev.ObservationRecorded:
     return ev.ObservationRecorded("sim", "pose", {"robot": "idmind", "x": x, "y": y, **extra})
 
 
-def test_pose_reports_keep_the_components_answer_and_a_component_change_drops_it() -> None:
+def test_pose_reports_keep_the_components_answer_a_move_mends_it_and_a_new_component_drops_it() -> None:
     world = WorldModel.lab()
     first = world.components()
     generation = world.answers_dropped
@@ -211,10 +211,45 @@ def test_pose_reports_keep_the_components_answer_and_a_component_change_drops_it
     world.apply(_pose(3.0, 4.0, location="workstation_2"), 7)  # the robot's place is no component's
     assert world.components() == first and world.answers_dropped == generation
     world.apply(ev.ObservationRecorded("idmind", "object_not_found", {"component": "box_1"}), 8)
-    assert world.answers_dropped == generation + 1
+    world.apply(ev.InventoryChanged("box_ws2_01", "box", "idmind", "workstation_2"), 9)
     assert world.component("box_1").believed_location is None
-    world.apply(ev.InventoryChanged("box_9", "box", "workstation_3", None), 9)  # a new component
+    assert world.component("box_ws2_01").location == "idmind"
+    assert (world.answers_dropped, world.answers_mended) == (generation, 1)
+    assert world.components() == world.copy().components()  # what the question asked again answers
+    world.apply(ev.InventoryChanged("box_9", "box", "workstation_3", None), 10)  # a new component
     assert "box_9" in {c.name for c in world.components()}
+    assert world.answers_dropped == generation + 1
+
+
+def test_a_mended_components_answer_is_the_answer_asked_again_after_every_event_of_a_mission(tmp_path) -> None:
+    from orchestrator.runtime.cases import case_4_1, run_case
+    from orchestrator.store import open_store
+
+    with open_store(f"sqlite:///{tmp_path / 'log.db'}") as store:
+        run_case(case_4_1("m1"), store)
+        records = store.read_all()
+    world = WorldModel()
+    for record in records:
+        if record.stream_id == "world" or record.stream_id.startswith("robot-"):
+            world.apply(record.event, record.position)
+            assert world.components() == world.copy().components(), record.position
+    assert world.answers_mended > 0
+
+
+def test_a_component_with_two_locations_is_asked_again_not_mended() -> None:
+    from pyoxigraph import Triple
+
+    from orchestrator.knowledge.terms import on
+    from orchestrator.knowledge.world_delta import HAS_LOCATION, WorldDelta
+
+    world = WorldModel.lab()
+    world.components()
+    box = on("box_1")
+    world._apply_delta(WorldDelta(remove=((box, HAS_LOCATION),), add=(Triple(box, HAS_LOCATION, on("warehouse_1")),)))
+    world._apply_delta(WorldDelta(add=(Triple(box, HAS_LOCATION, on("workstation_3")),)))  # a second one
+    rows = [c for c in world.components() if c.name == "box_1"]
+    assert rows == [c for c in world.copy().components() if c.name == "box_1"]
+    assert sorted(c.location for c in rows) == ["warehouse_1", "workstation_3"]
 
 
 def test_folding_reports_without_reading_in_between_ends_in_the_same_world() -> None:
