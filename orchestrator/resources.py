@@ -6,6 +6,7 @@ the repository; in an installed wheel they live under `orchestrator/data/`.
 
 from __future__ import annotations
 
+import functools
 import importlib.resources
 from pathlib import Path
 
@@ -18,8 +19,14 @@ def data_path(kind: str, *parts: str) -> Path:
     """Path of a shipped data file or folder, e.g. `data_path("domains", "lab", "world.ttl")`."""
     if kind not in _SOURCE_FOLDERS:
         raise ValueError(f"unknown data folder {kind!r}")
+    return _data_folder(kind).joinpath(*parts)
+
+
+@functools.cache
+def _data_folder(kind: str) -> Path:
+    # Where the package's data lives does not change while it runs: looked up once per kind
+    # (planning and diagnosis ask for their files at every plan and failure).
     source = _SOURCE_ROOT / _SOURCE_FOLDERS[kind]
     if (_SOURCE_ROOT / "pyproject.toml").is_file() and source.is_dir():
-        return source.joinpath(*parts)
-    installed = Path(str(importlib.resources.files("orchestrator"))) / "data" / kind
-    return installed.joinpath(*parts)
+        return source
+    return Path(str(importlib.resources.files("orchestrator"))) / "data" / kind

@@ -89,13 +89,25 @@ def _union_graph(key: tuple[tuple[str, int, int], ...]) -> rdflib.Graph:
 
 
 def _files_key(paths: PathsArg) -> tuple[tuple[str, int, int], ...]:
+    return _shipped_files_key() if paths is None else _stat_key(ontology_files(paths))
+
+
+@lru_cache(maxsize=1)
+def _shipped_files_key() -> tuple[tuple[str, int, int], ...]:
+    # The package's own files are looked at once per process (diagnosis asks at every failure), as
+    # the recovery rules read from them are; files named by the caller are looked at on each call.
+    return _stat_key(ontology_files(None))
+
+
+def _stat_key(files: tuple[Path, ...]) -> tuple[tuple[str, int, int], ...]:
     # mtime and size: an edited file is re-read even on a file system with coarse mtimes.
-    stats = ((p, p.stat()) for p in ontology_files(paths))
+    stats = ((p, p.stat()) for p in files)
     return tuple((str(p), st.st_mtime_ns, st.st_size) for p, st in stats)
 
 
 def read_graph(paths: PathsArg = None) -> rdflib.Graph:
-    """All ontology files in one rdflib graph (cached per file set and mtime: do not modify it)."""
+    """All ontology files in one rdflib graph (cached per file set and mtime -- the shipped files' as
+    first seen in the process: do not modify it)."""
     return _union_graph(_files_key(paths))
 
 

@@ -28,6 +28,8 @@ from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local
 from orchestrator.knowledge.world_delta import (
     AGENT_STATUS,
     BATTERY,
+    CARRIES,
+    DOCKED,
     EXPECTED_LOCATION,
     HAS_LOCATION,
     RESERVED_AT,
@@ -85,14 +87,6 @@ _RESERVATION_KEYS = frozenset({RESERVES, RESERVED_AT})
 _RESERVATIONS = """
 SELECT ?c ?m ?at WHERE { ?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at } } ORDER BY ?c ?at ?m"""
 
-_ROBOT = """
-SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
-  OPTIONAL { ?r on:hasLocation ?loc }
-  OPTIONAL { ?r amr:docked ?docked }
-  OPTIONAL { ?r amr:batteryLevel ?battery }
-  OPTIONAL { ?r amr:hasAgentStatus ?status }
-  OPTIONAL { ?r amr:xCoordinate ?x ; amr:yCoordinate ?y }
-}"""
 
 _KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
 
@@ -225,6 +219,10 @@ class WorldModel:
         self._robots: dict[str, RobotState | None] = {}
         # The reservations answer, until a reservation changes (the plan monitor asks each tick).
         self._reservations: Mapping[str, tuple[str, ...]] | None = None
+        # What the reservations answer is made from: each reserving mission's reservedAt values and
+        # components (None: ask the graph); and the missions whose reservations changed since.
+        self._reserving: dict[object, tuple[tuple[object, ...], tuple[object, ...]]] | None = None
+        self._reserving_stale: set[NamedNode] = set()
         #: Reads of the graph (every question but those answered from a kept answer).
         self.reads = 0
         #: Bumped whenever a kept answer (components, locations) is dropped.
@@ -332,8 +330,13 @@ class WorldModel:
                 break
         # A reset drops every kept answer: the keys it touches need not be listed.
         touched = () if reset else keys if replaces else (*keys, *((t.subject, t.predicate) for t in add))
-        if self._reservations is not None and (reset or any(p in _RESERVATION_KEYS for _, p in touched)):
-            self._reservations = None
+        if reset:
+            self._reserving, self._reservations = None, None
+        else:
+            changed = [subject for subject, p in touched if p in _RESERVATION_KEYS]
+            if changed:
+                self._reservations = None
+                self._reserving_stale.update(changed)
         kept = self._kinds_kept(delta) if not (reset or replaces) else frozenset()
         components = self._components
         if components.value is not None and (reset or components.changed_by(touched, kept)):
@@ -508,10 +511,30 @@ class WorldModel:
 
     def _held(self) -> Mapping[str, tuple[str, ...]]:
         if self._reservations is None:
-            held: dict[str, list[str]] = {}
-            for row in self.query(_RESERVATIONS):
-                held.setdefault(local_name(row["c"]), []).append(unquote(str(row["m"]).removeprefix(_MISSION_IRI)))
-            self._reservations = MappingProxyType({c: tuple(ms) for c, ms in held.items()})
+            reserving = self._reserving
+            if reserving is None:
+                reserving = {}
+                for c, m, at in self._solutions(_RESERVATIONS, {})[1]:
+                    ats, components = reserving.get(m, ((), ()))
+                    at_value = _python(at)
+                    reserving[m] = (
+                        ats if at is None or at_value in ats else (*ats, at_value),
+                        components if c in components else (*components, c),
+                    )
+            else:
+                # Only the missions whose reservations changed are read again (two index probes each).
+                graph = self._graph()
+                for m in self._reserving_stale:
+                    components = tuple(q.object for q in graph.quads_for_pattern(m, RESERVES, None, DefaultGraph()))
+                    ats = tuple(
+                        _python(q.object) for q in graph.quads_for_pattern(m, RESERVED_AT, None, DefaultGraph())
+                    )
+                    if components:
+                        reserving[m] = (ats, components)
+                    else:
+                        reserving.pop(m, None)
+            self._reserving, self._reserving_stale = reserving, set()
+            self._reservations = _holders(reserving)
         return self._reservations
 
     def reserved_first_by_others(self, mission_id: str) -> dict[str, str]:
@@ -623,21 +646,32 @@ class WorldModel:
             return state
 
     def _read_robot(self, name: str) -> RobotState | None:
+        # An index probe per property, not a SPARQL query of OPTIONALs (several times the cost): a
+        # mission reads its robot at every start and step. Each property's first value, as the query's first row.
         subject = on(name)
-        if not any(True for _ in self._graph().quads_for_pattern(subject, None, None, DefaultGraph())):
+        graph = self._graph()
+        if not any(True for _ in graph.quads_for_pattern(subject, None, None, DefaultGraph())):
             return None
-        rows = self.query(_ROBOT, r=subject)
-        row = rows[0] if rows else {}
-        carrying = self.query("SELECT ?r ?c WHERE { ?r amr:carries ?c } ORDER BY ?c", r=subject)
+
+        def first(predicate: NamedNode) -> Any:
+            for quad in graph.quads_for_pattern(subject, predicate, None, DefaultGraph()):
+                return _python(quad.object)
+            return None
+
+        x, y = first(X), first(Y)
+        if x is None or y is None:  # one OPTIONAL binds both or neither
+            x = y = None
+        location, status, battery = first(HAS_LOCATION), first(AGENT_STATUS), first(BATTERY)
+        carried = sorted(graph.quads_for_pattern(subject, CARRIES, None, DefaultGraph()), key=_object_order)
         return RobotState(
             name=name,
-            location=local_name(row["loc"]) if row.get("loc") is not None else None,
-            docked=bool(row.get("docked") or False),
-            battery=float(row["battery"]) if row.get("battery") is not None else None,
-            carrying=tuple(local_name(r["c"]) for r in carrying),
-            status=local_name(row["status"]) if row.get("status") is not None else None,
-            x=float(row["x"]) if row.get("x") is not None else None,
-            y=float(row["y"]) if row.get("y") is not None else None,
+            location=local_name(location) if location is not None else None,
+            docked=bool(first(DOCKED) or False),
+            battery=float(battery) if battery is not None else None,
+            carrying=tuple(local_name(_python(q.object)) for q in carried),
+            status=local_name(status) if status is not None else None,
+            x=float(x) if x is not None else None,
+            y=float(y) if y is not None else None,
         )
 
     def triples(self) -> set[tuple[str, str, str]]:
@@ -646,6 +680,34 @@ class WorldModel:
             (str(q.subject), str(q.predicate), str(q.object))
             for q in self._graph().quads_for_pattern(None, None, None, DefaultGraph())
         }
+
+
+def _holders(
+    reserving: Mapping[object, tuple[tuple[object, ...], tuple[object, ...]]],
+) -> Mapping[str, tuple[str, ...]]:
+    """The missions holding each component, as `_RESERVATIONS` orders its rows (ORDER BY ?c ?at ?m: IRIs by
+    their text, an unbound reservedAt first, then numbers by value), one entry per row."""
+    rows = []
+    for m, (ats, components) in reserving.items():
+        mission = unquote(str(_python(m)).removeprefix(_MISSION_IRI))
+        for c in components:
+            for at in ats or (None,):
+                rank = (0, 0) if at is None else (1, at) if isinstance(at, int | float) else (2, str(at))
+                rows.append((_term_text(c), rank, _term_text(m), local_name(_python(c)), mission))
+    rows.sort(key=lambda row: row[:3])
+    held: dict[str, list[str]] = {}
+    for *_, component, mission in rows:
+        held.setdefault(component, []).append(mission)
+    return MappingProxyType({c: tuple(ms) for c, ms in held.items()})
+
+
+def _object_order(quad: Quad) -> tuple[int, str]:
+    # ORDER BY of the objects: IRIs before literals, each by its text.
+    return (0 if isinstance(quad.object, NamedNode) else 1, _term_text(quad.object))
+
+
+def _term_text(term: object) -> str:
+    return term.value if isinstance(term, NamedNode | Literal) else str(term)
 
 
 def _mendable_iris(answer: Sequence[Component], iris: Sequence[object]) -> Mapping[str, NamedNode]:

@@ -8,7 +8,7 @@ import pytest
 
 from orchestrator import events as ev
 from orchestrator.errors import ConfigurationError
-from orchestrator.knowledge.world import LISTING_1, LISTING_2, WorldModel, lab_world_event
+from orchestrator.knowledge.world import LISTING_1, LISTING_2, RobotState, WorldModel, lab_world_event
 from tests.knowledge.histories import append_case_41
 
 TABLE_3 = {"workstation_3": (10, 5), "workstation_2": (15, 10), "workstation_1": (5, 20)}
@@ -221,6 +221,33 @@ def test_pose_reports_keep_the_components_answer_a_move_mends_it_and_a_new_compo
     assert world.answers_dropped == generation + 1
 
 
+_ROBOT = """
+SELECT ?r ?loc ?docked ?battery ?status ?x ?y WHERE {
+  OPTIONAL { ?r on:hasLocation ?loc }
+  OPTIONAL { ?r amr:docked ?docked }
+  OPTIONAL { ?r amr:batteryLevel ?battery }
+  OPTIONAL { ?r amr:hasAgentStatus ?status }
+  OPTIONAL { ?r amr:xCoordinate ?x ; amr:yCoordinate ?y }
+}"""
+
+
+def _robot_asked_of_the_graph(world: WorldModel, name: str) -> RobotState:
+    from orchestrator.knowledge.terms import local_name, on
+
+    (row,) = world.query(_ROBOT, r=on(name))
+    carrying = world.query("SELECT ?r ?c WHERE { ?r amr:carries ?c } ORDER BY ?c", r=on(name))
+    return RobotState(
+        name=name,
+        location=local_name(row["loc"]) if row.get("loc") is not None else None,
+        docked=bool(row.get("docked") or False),
+        battery=float(row["battery"]) if row.get("battery") is not None else None,
+        carrying=tuple(local_name(r["c"]) for r in carrying),
+        status=local_name(row["status"]) if row.get("status") is not None else None,
+        x=float(row["x"]) if row.get("x") is not None else None,
+        y=float(row["y"]) if row.get("y") is not None else None,
+    )
+
+
 def test_a_mended_components_answer_is_the_answer_asked_again_after_every_event_of_a_mission(tmp_path) -> None:
     from orchestrator.runtime.cases import case_4_1, run_case
     from orchestrator.store import open_store
@@ -233,6 +260,8 @@ def test_a_mended_components_answer_is_the_answer_asked_again_after_every_event_
         if record.stream_id == "world" or record.stream_id.startswith("robot-"):
             world.apply(record.event, record.position)
             assert world.components() == world.copy().components(), record.position
+            robot = world._robot_or_none("idmind")
+            assert robot is None or robot == _robot_asked_of_the_graph(world, "idmind"), record.position
     assert world.answers_mended > 0
 
 
@@ -333,6 +362,45 @@ def test_of_two_reservations_of_one_component_the_earlier_in_the_log_keeps_it() 
     assert world.reserved_by_others("m2") == {"box_1", "box_2"}
     world.apply(ev.ComponentsReserved("m1", ()), 20)  # m1 ends: the box is m2's
     assert world.reserved_first_by_others("m2") == {} and world.reserved_by_others("m2") == frozenset()
+
+
+def _reservations_asked_of_the_graph(world: WorldModel) -> dict[str, tuple[str, ...]]:
+    """The reservations as one SPARQL query over the whole graph orders them (what the kept answer mends)."""
+    from urllib.parse import unquote
+
+    from orchestrator.knowledge.terms import local_name
+    from orchestrator.knowledge.world import _MISSION_IRI, _RESERVATIONS
+
+    held: dict[str, list[str]] = {}
+    for row in world.query(_RESERVATIONS):
+        held.setdefault(local_name(row["c"]), []).append(unquote(str(row["m"]).removeprefix(_MISSION_IRI)))
+    return {c: tuple(ms) for c, ms in held.items()}
+
+
+def test_the_reservations_answer_mended_mission_by_mission_is_the_one_the_graph_gives() -> None:
+    world = WorldModel.lab()
+    world.reservations()
+    claims = [
+        ("m2", ("box_1",), 12),
+        ("m1", ("box_1", "box_2"), 10),
+        ("m10", ("box_2", "box_ws2_01"), 11),  # "m10" sorts before "m2" as text, 11 between 10 and 12
+        ("m3", ("box_ws2_01",), 30),
+        ("m2", ("box_ws2_02",), 31),  # m2 replans: its old claim is gone
+        ("m1", (), 40),  # m1 ends
+        ("m4 a", ("box_1",), 41),  # a mission id that is quoted in its IRI
+    ]
+    for mission, components, position in claims:
+        world.apply(ev.ComponentsReserved(mission, components), position)
+        assert world.reservations() == _reservations_asked_of_the_graph(world), (mission, position)
+        assert world.reservations() == world.copy().reservations()
+    assert world.reservations() == {
+        "box_1": ("m4 a",),
+        "box_2": ("m10",),
+        "box_ws2_01": ("m10", "m3"),
+        "box_ws2_02": ("m2",),
+    }
+    world.apply(ev.WorldLoaded("lab", lab_world_event().turtle, lab_world_event().digest), 50)  # a reset
+    assert world.reservations() == {}
 
 
 def test_a_robot_state_is_kept_until_the_world_changes() -> None:
