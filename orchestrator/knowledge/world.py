@@ -24,7 +24,7 @@ from orchestrator.errors import ConfigurationError
 from orchestrator.events import Event, WorldLoaded
 from orchestrator.knowledge.namespaces import HIST, PREFIXES
 from orchestrator.knowledge.tbox import world_vocabulary_triples
-from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, hist, local_name, on
+from orchestrator.knowledge.terms import RDF_TYPE, RDFS_SUBCLASS_OF, amr, hist, local_name, on
 from orchestrator.knowledge.world_delta import (
     AGENT_STATUS,
     BATTERY,
@@ -89,6 +89,7 @@ SELECT ?c ?m ?at WHERE { ?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at } }
 
 
 _KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
+_MINIMUM_KEYS = _KINDS | {on("MinimumNumberComponets"), amr("minimumComponentType")}
 
 
 @dataclass(slots=True)
@@ -215,6 +216,9 @@ class WorldModel:
         self._pending: dict[tuple[NamedNode, NamedNode], list[Triple]] = {}
         # Single values read from the graph since the last change (the valid-plan check asks each tick).
         self._values: dict[tuple[NamedNode, NamedNode], Any] = {}
+        # Listing 2's answers and the component types a location keeps a minimum of, until one of the
+        # properties they read (or a type or subclass) changes: recovery asks for them at every location.
+        self._minima: dict[tuple[str, str], Any] = {}
         # Robots' states read since the last change (a mission asks for its robot at each start and step).
         self._robots: dict[str, RobotState | None] = {}
         # The reservations answer, until a reservation changes (the plan monitor asks each tick).
@@ -338,6 +342,8 @@ class WorldModel:
                 self._reservations = None
                 self._reserving_stale.update(changed)
         kept = self._kinds_kept(delta) if not (reset or replaces) else frozenset()
+        if self._minima and (reset or any(key[1] in _MINIMUM_KEYS and key not in kept for key in touched)):
+            self._minima.clear()
         components = self._components
         if components.value is not None and (reset or components.changed_by(touched, kept)):
             # A component's location moved: the answer is mended at the next read, not asked again.
@@ -618,16 +624,25 @@ class WorldModel:
 
     def minima(self, location_class: str = "workstation") -> dict[str, int]:
         """Listing 2: the minimum number of components of each location of the class."""
-        rows = self.query(LISTING_2.format(location_class=_class_name(location_class)))
-        return {local_name(r["component"]): int(r["usage"]) for r in sorted(rows, key=lambda r: str(r["component"]))}
+        key = ("minima", location_class)
+        answer = self._minima.get(key)
+        if answer is None:
+            rows = self.query(LISTING_2.format(location_class=_class_name(location_class)))
+            answer = self._minima[key] = {
+                local_name(r["component"]): int(r["usage"]) for r in sorted(rows, key=lambda r: str(r["component"]))
+            }
+        return dict(answer)
 
     def minimum(self, location: str, component_type: str = "box") -> int:
         """The minimum `location` keeps of `component_type` (0 when it keeps none)."""
         kind = next((loc.kind for loc in self.locations() if loc.name == location), None)
         if kind is None:
             raise ConfigurationError(f"world model has no location named {location!r}")
-        rows = self.query("SELECT ?loc ?type WHERE { ?loc amr:minimumComponentType ?type }", loc=on(location))
-        applies = {local_name(r["type"]) for r in rows}
+        key = ("types", location)
+        applies = self._minima.get(key)
+        if applies is None:
+            rows = self.query("SELECT ?loc ?type WHERE { ?loc amr:minimumComponentType ?type }", loc=on(location))
+            applies = self._minima[key] = {local_name(r["type"]) for r in rows}
         if applies and component_type not in applies:
             return 0
         return self.minima(kind).get(location, 0)

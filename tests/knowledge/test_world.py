@@ -403,6 +403,26 @@ def test_the_reservations_answer_mended_mission_by_mission_is_the_one_the_graph_
     assert world.reservations() == {}
 
 
+def test_listing_2_is_asked_again_only_when_a_minimum_or_a_type_changes() -> None:
+    from pyoxigraph import Literal, Triple
+
+    from orchestrator.knowledge.terms import XSD_INTEGER, on
+    from orchestrator.knowledge.world_delta import WorldDelta
+
+    world = WorldModel.lab()
+    before = world.minima("workstation")
+    reads = world.reads
+    world.apply(_pose(1.0, 2.0), 2)
+    world.apply(ev.InventoryChanged("box_ws2_01", "box", "idmind", "workstation_2"), 3)  # restates its type
+    assert world.minima("workstation") == before and world.reads == reads  # the kept answer
+    station, usage = on("workstation_2"), on("MinimumNumberComponets")
+    world._apply_delta(
+        WorldDelta(remove=((station, usage),), add=(Triple(station, usage, Literal("7", datatype=XSD_INTEGER)),))
+    )
+    assert world.minima("workstation") == {**before, "workstation_2": 7} == world.copy().minima("workstation")
+    assert world.minimum("workstation_2") == 7
+
+
 def test_a_robot_state_is_kept_until_the_world_changes() -> None:
     world = WorldModel.lab()
     first = world.robot("idmind")
