@@ -10,6 +10,7 @@ StoreUnavailable (`faults.py`). It knows nothing of events or leases.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -113,6 +114,33 @@ def reading(engine: sa.Engine, dialect: Dialect, work: Callable[[Any], T], *, ur
         raw.close()
 
 
+def as_one_transaction(
+    engine: sa.Engine,
+    dialect: Dialect,
+    work: Callable[[Any], T],
+    *,
+    url: str,
+    doing: str,
+) -> T:
+    """`work(cursor)` with the connection in autocommit: each statement is its own transaction. For work
+    that is one statement doing all it does (PostgreSQL's `amrorch_append`), it saves the round trips of
+    BEGIN and COMMIT. The connection goes back to the pool out of autocommit, as it came.
+    """
+
+    def autocommitted(cursor: Any) -> T:
+        connection = cursor.connection
+        connection.autocommit = True
+        try:
+            return work(cursor)
+        finally:
+            # Only a closed or broken connection refuses (it is idle otherwise); the pool's pre-ping
+            # drops it at the next checkout, and the error that broke it is the one the caller sees.
+            with contextlib.suppress(Exception):
+                connection.autocommit = False
+
+    return reading(engine, dialect, autocommitted, url=url, doing=doing)
+
+
 def _rollback_quietly(raw: Any, dialect: Dialect, cursor: Any) -> bool:
     """Roll back; False (and a debug line) when that fails too -- the caller raises the first error."""
     try:
@@ -130,4 +158,4 @@ def _close_quietly(cursor: Any) -> None:
         pass  # a cursor of a lost connection; the connection itself is invalidated or closed
 
 
-__all__ = ["in_transaction", "reading"]
+__all__ = ["as_one_transaction", "in_transaction", "reading"]

@@ -12,8 +12,8 @@ between the dialects lives in a small `Dialect` object (`sqlite.py`,
 `postgres.py`), not in `if` branches here; connection handling and error
 translation are `connection.py`, row decoding `decoding.py`. Where the dialect
 appends in one server-side call (PostgreSQL from revision 0006), that call does the
-same steps in the same order and `_write_in_one_call` turns its answer into the
-same positions and errors.
+same steps in the same order, as a transaction of its own (no BEGIN and COMMIT round
+trips), and `_write_in_one_call` turns its answer into the same positions and errors.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from orchestrator.store.base import (
     StoreStats,
     StreamAppend,
 )
-from orchestrator.store.connection import in_transaction, reading
+from orchestrator.store.connection import as_one_transaction, in_transaction, reading
 from orchestrator.store.decoding import rows_to_events
 from orchestrator.store.dialect import Dialect
 
@@ -75,10 +75,6 @@ def _already_written(seen: Sequence[Sequence[Any]], by_stream: bool) -> Any:
     for stream, position in seen:
         grouped.setdefault(stream, []).append(position)
     return grouped
-
-
-def _begun_by_the_call(cursor: Any) -> None:
-    """The append call takes the write lock itself; the driver opens the transaction with it."""
 
 
 def _write_in_one_call(
@@ -299,10 +295,10 @@ class SqlEventStore(EventStore):
             return out if by_stream else out[items[0][0]]
 
         if dialect.appends_in_one_call:
-            return in_transaction(
+            # The call takes the write lock and does every check and write: it is the whole transaction.
+            return as_one_transaction(
                 self._engine,
                 dialect,
-                _begun_by_the_call,
                 lambda cursor: _write_in_one_call(dialect, cursor, items, fence, command_id, doing, by_stream),
                 url=self.url_for_display,
                 doing=doing,

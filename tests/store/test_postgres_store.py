@@ -111,3 +111,22 @@ def test_a_page_of_the_log_reads_its_range_of_the_index_on_a_table_never_analyse
         assert [r.event.count for r in store.read_all(19_998, 10_000)] == [19_997, 19_998, 19_999]
     if not never_analysed:
         pytest.fail("autovacuum analysed the table during the test: it no longer shows the plan without statistics")
+
+
+def test_an_append_is_its_own_transaction_and_gives_its_connection_back_as_it_came(pg_url):
+    """The append call runs in autocommit (no BEGIN and COMMIT round trips); the pooled connection comes
+    back out of autocommit, after a refused append too, and the pool is not grown by it."""
+    from orchestrator.errors import ConcurrencyError
+
+    with open_store(pg_url, pool_size=1) as store:
+        assert store.append("mission-a", [ping(1)], NO_STREAM) == [1]
+        with pytest.raises(ConcurrencyError):
+            store.append("mission-a", [ping(2)], NO_STREAM)
+        assert store.append("mission-a", [ping(3)], 1) == [2]
+        raw = store.engine.raw_connection()
+        try:
+            assert raw.driver_connection.autocommit is False
+        finally:
+            raw.close()
+        assert store.engine.pool.checkedin() == 1
+        assert [r.event.count for r in store.read_stream("mission-a")] == [1, 3]
