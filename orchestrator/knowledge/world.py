@@ -89,6 +89,12 @@ SELECT ?c ?m ?at WHERE { ?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at } }
 
 
 _KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
+
+#: Removals after which the graph is built again from its quads. pyoxigraph's in-memory store keeps a
+#: removed quad (marked with the version that removed it) in the chains its lookups walk, and never drops
+#: it: a robot whose pose was replaced n times costs every lookup of it about 0.04 us x n (1.7 ms after
+#: 40k). Rebuilding the ~250 quads of a world costs about 0.3 ms.
+_REBUILD_AFTER = 1_000
 _MINIMUM_KEYS = _KINDS | {on("MinimumNumberComponets"), amr("minimumComponentType")}
 
 
@@ -229,6 +235,9 @@ class WorldModel:
         self._reserving_stale: set[NamedNode] = set()
         #: Reads of the graph (every question but those answered from a kept answer).
         self.reads = 0
+        # Quads removed from the graph since it was last built, and how many times it was rebuilt.
+        self._removed = 0
+        self.rebuilds = 0
         #: Bumped whenever a kept answer (components, locations) is dropped.
         self.answers_dropped = 0
         #: Bumped whenever the components answer is mended in place (a member's location changed).
@@ -366,13 +375,18 @@ class WorldModel:
             for t in delta.add:
                 pending[(t.subject, t.predicate)].append(t)
             return
+        if delta.reset:  # a new graph, not a cleared one: the cleared quads would stay in its chains
+            self._pending = {}  # replaced with the rest
+            self._store = self._rebuilt(Quad(t.subject, t.predicate, t.object) for t in delta.add)
+            return
         store = self._flush()
-        if delta.reset:
-            store.clear_graph(DefaultGraph())
         for subject, predicate in delta.remove:
             for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
                 store.remove(quad)
+                self._removed += 1
         store.extend(Quad(t.subject, t.predicate, t.object) for t in delta.add)  # in the default graph
+        if self._removed >= _REBUILD_AFTER:
+            self._store = self._rebuilt(store.quads_for_pattern(None, None, None, DefaultGraph()))
 
     def _kinds_kept(self, delta: WorldDelta) -> frozenset[tuple[NamedNode, NamedNode]]:
         """The type and subclass keys `delta` adds only triples to that the graph already holds (an
@@ -397,11 +411,26 @@ class WorldModel:
     def _flush(self) -> Store:
         if self._pending:
             pending, self._pending = self._pending, {}
+            store = self._store
             for (subject, predicate), triples in pending.items():
-                for quad in list(self._store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
-                    self._store.remove(quad)
-                self._store.extend(Quad(t.subject, t.predicate, t.object) for t in triples)
+                for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                    store.remove(quad)
+                    self._removed += 1
+                store.extend(Quad(t.subject, t.predicate, t.object) for t in triples)
+            if self._removed >= _REBUILD_AFTER:
+                self._store = self._rebuilt(store.quads_for_pattern(None, None, None, DefaultGraph()))
         return self._store
+
+    def _rebuilt(self, default_graph: Iterable[Quad]) -> Store:
+        """A new store holding the named graphs (the vocabulary) and `default_graph`, removed quads left behind."""
+        store = Store()
+        store.extend(
+            q for q in self._store.quads_for_pattern(None, None, None) if not isinstance(q.graph_name, DefaultGraph)
+        )
+        store.extend(default_graph)
+        self._removed = 0
+        self.rebuilds += 1
+        return store
 
     # -- questions ----------------------------------------------------------------
 

@@ -423,6 +423,26 @@ def test_listing_2_is_asked_again_only_when_a_minimum_or_a_type_changes() -> Non
     assert world.minimum("workstation_2") == 7
 
 
+def test_a_world_that_took_thousands_of_pose_reports_is_rebuilt_and_stays_the_same_world() -> None:
+    """Every replaced value leaves a dead quad in pyoxigraph's in-memory chains: the graph is built again
+    every thousand removals, with the same quads and the same answers."""
+    world, reference = WorldModel.lab(), WorldModel.lab()
+    for i in range(3_000):
+        world.apply(_pose(0.001 * i, 2.0, battery=1.0 - 0.0001 * i), 2 + i)
+        assert world.robot("idmind").x == 0.001 * i  # a read writes the replacement (three removals)
+        if i % 500 == 0:
+            world.apply(ev.ComponentsReserved("m1", ("box_1",) if i % 1_000 else ()), 2 + i)
+    reference.apply(_pose(0.001 * 2_999, 2.0, battery=1.0 - 0.0001 * 2_999), 3_001)
+    reference.apply(ev.ComponentsReserved("m1", ("box_1",)), 2_502)  # the last claim, at i = 2,500
+    assert world.rebuilds >= 8
+    assert world.triples() == reference.triples()
+    assert world.robot("idmind") == reference.robot("idmind")
+    assert world.components() == reference.components() and world.reservations() == reference.reservations()
+    world.apply(ev.WorldLoaded("lab", lab_world_event().turtle, lab_world_event().digest), 4_000)  # a reset
+    assert world.triples() == WorldModel.lab().triples()
+    assert world.locations() == WorldModel.lab().locations()  # the vocabulary came along
+
+
 def test_a_robot_state_is_kept_until_the_world_changes() -> None:
     world = WorldModel.lab()
     first = world.robot("idmind")
