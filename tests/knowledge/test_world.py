@@ -279,6 +279,7 @@ def test_a_component_with_two_locations_is_asked_again_not_mended() -> None:
     rows = [c for c in world.components() if c.name == "box_1"]
     assert rows == [c for c in world.copy().components() if c.name == "box_1"]
     assert sorted(c.location for c in rows) == ["warehouse_1", "workstation_3"]
+    assert world.answers_mended == 0
 
 
 def test_folding_reports_without_reading_in_between_ends_in_the_same_world() -> None:
