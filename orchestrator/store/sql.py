@@ -46,6 +46,9 @@ _SELECT_COLUMNS = (
     "position, stream_id, stream_version, event_type, schema_version, payload, metadata, sim_time, recorded_at"
 )
 
+#: The largest position a 64-bit integer column holds (the window of a page ends there at the latest).
+_LAST_POSITION = 2**63 - 1
+
 #: One encoded event: (event_type, schema_version, payload JSON, metadata JSON, sim_time).
 Encoded = tuple[str, int, str, str, float | None]
 
@@ -159,9 +162,7 @@ class SqlEventStore(EventStore):
         # A page is a window of positions (they have no gaps) as well as a LIMIT: with both bounds
         # PostgreSQL plans an index range scan whatever its statistics say. With the lower bound alone,
         # a table it has not analysed since it grew gets a full scan and sort for every page.
-        self._sql_read_all = (
-            f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} AND position < {p} ORDER BY position LIMIT {p}"
-        )
+        self._sql_read_all = f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} AND position <= {p} ORDER BY position LIMIT {p}"
         self._sql_read_all_unbounded = f"SELECT {_SELECT_COLUMNS} FROM events WHERE position >= {p} ORDER BY position"
         self._sql_read_stream = (
             f"SELECT {_SELECT_COLUMNS} FROM events WHERE stream_id = {p} "
@@ -354,7 +355,8 @@ class SqlEventStore(EventStore):
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
         if limit is None:
             return self._query(self._sql_read_all_unbounded, (from_position,), decode, "read the log")
-        return self._query(self._sql_read_all, (from_position, from_position + limit, limit), decode, "read the log")
+        last = min(from_position + limit - 1, _LAST_POSITION)
+        return self._query(self._sql_read_all, (from_position, last, limit), decode, "read the log")
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         return self._query(self._sql_read_stream, (stream_id, from_version), decode, f"read {stream_id!r}")

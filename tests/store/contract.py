@@ -115,6 +115,8 @@ class StoreContract:
         assert [r.position for r in page] == [4, 5, 6]
         assert [r.event.count for r in page] == [3, 4, 5]
         assert store.read_all(11) == []
+        assert [r.position for r in store.read_all(9, limit=1_000)] == [9, 10]  # a page past the end
+        assert store.read_all(2**63 - 1, limit=1_000) == []  # from the last position there can be
 
     def test_read_stream_from_version(self, store):
         store.append("mission-a", [ping(i) for i in range(5)], NO_STREAM)

@@ -101,7 +101,7 @@ def test_a_page_of_the_log_reads_its_range_of_the_index_on_a_table_never_analyse
                     "SELECT last_analyze, last_autoanalyze FROM pg_stat_user_tables WHERE relname = 'events'"
                 )
                 never_analysed = cursor.fetchone() == (None, None)
-                cursor.execute("EXPLAIN " + store._sql_read_all, (10_001, 20_001, 10_000))
+                cursor.execute("EXPLAIN " + store._sql_read_all, (10_001, 20_000, 10_000))
                 plan = "\n".join(row[0] for row in cursor.fetchall())
         finally:
             raw.close()
