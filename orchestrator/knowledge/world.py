@@ -84,8 +84,6 @@ SELECT ?c ?type ?loc ?expected WHERE {
 
 _MISSION_IRI = HIST + "mission/"
 _RESERVATION_KEYS = frozenset({RESERVES, RESERVED_AT})
-_RESERVATIONS = """
-SELECT ?c ?m ?at WHERE { ?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at } } ORDER BY ?c ?at ?m"""
 
 
 _KINDS = frozenset({RDF_TYPE, RDFS_SUBCLASS_OF})
@@ -354,7 +352,7 @@ class WorldModel:
         if self._minima and (reset or any(key[1] in _MINIMUM_KEYS and key not in kept for key in touched)):
             self._minima.clear()
         components = self._components
-        if components.value is not None and (reset or components.changed_by(touched, kept)):
+        if components.value is not None:
             # A component's location moved: the answer is mended at the next read, not asked again.
             mended = None if reset else components.mendable(touched, kept)
             if mended is None:
@@ -385,8 +383,7 @@ class WorldModel:
                 store.remove(quad)
                 self._removed += 1
         store.extend(Quad(t.subject, t.predicate, t.object) for t in delta.add)  # in the default graph
-        if self._removed >= _REBUILD_AFTER:
-            self._store = self._rebuilt(store.quads_for_pattern(None, None, None, DefaultGraph()))
+        self._rebuild_if_worn()
 
     def _kinds_kept(self, delta: WorldDelta) -> frozenset[tuple[NamedNode, NamedNode]]:
         """The type and subclass keys `delta` adds only triples to that the graph already holds (an
@@ -417,9 +414,12 @@ class WorldModel:
                     store.remove(quad)
                     self._removed += 1
                 store.extend(Quad(t.subject, t.predicate, t.object) for t in triples)
-            if self._removed >= _REBUILD_AFTER:
-                self._store = self._rebuilt(store.quads_for_pattern(None, None, None, DefaultGraph()))
+            self._rebuild_if_worn()
         return self._store
+
+    def _rebuild_if_worn(self) -> None:
+        if self._removed >= _REBUILD_AFTER:
+            self._store = self._rebuilt(self._store.quads_for_pattern(None, None, None, DefaultGraph()))
 
     def _rebuilt(self, default_graph: Iterable[Quad]) -> Store:
         """A new store holding the named graphs (the vocabulary) and `default_graph`, removed quads left behind."""
@@ -546,28 +546,21 @@ class WorldModel:
 
     def _held(self) -> Mapping[str, tuple[str, ...]]:
         if self._reservations is None:
+            graph = self._graph()
             reserving = self._reserving
-            if reserving is None:
+            if reserving is None:  # every reserving mission is read
                 reserving = {}
-                for c, m, at in self._solutions(_RESERVATIONS, {})[1]:
-                    ats, components = reserving.get(m, ((), ()))
-                    at_value = _python(at)
-                    reserving[m] = (
-                        ats if at is None or at_value in ats else (*ats, at_value),
-                        components if c in components else (*components, c),
-                    )
-            else:
-                # Only the missions whose reservations changed are read again (two index probes each).
-                graph = self._graph()
-                for m in self._reserving_stale:
-                    components = tuple(q.object for q in graph.quads_for_pattern(m, RESERVES, None, DefaultGraph()))
-                    ats = tuple(
-                        _python(q.object) for q in graph.quads_for_pattern(m, RESERVED_AT, None, DefaultGraph())
-                    )
-                    if components:
-                        reserving[m] = (ats, components)
-                    else:
-                        reserving.pop(m, None)
+                self._reserving_stale = {
+                    q.subject for q in graph.quads_for_pattern(None, RESERVES, None, DefaultGraph())
+                }
+            # Only the missions whose reservations changed are read again (two index probes each).
+            for m in self._reserving_stale:
+                components = tuple(q.object for q in graph.quads_for_pattern(m, RESERVES, None, DefaultGraph()))
+                ats = tuple(_python(q.object) for q in graph.quads_for_pattern(m, RESERVED_AT, None, DefaultGraph()))
+                if components:
+                    reserving[m] = (ats, components)
+                else:
+                    reserving.pop(m, None)
             self._reserving, self._reserving_stale = reserving, set()
             self._reservations = _holders(reserving)
         return self._reservations
@@ -729,8 +722,9 @@ class WorldModel:
 def _holders(
     reserving: Mapping[object, tuple[tuple[object, ...], tuple[object, ...]]],
 ) -> Mapping[str, tuple[str, ...]]:
-    """The missions holding each component, as `_RESERVATIONS` orders its rows (ORDER BY ?c ?at ?m: IRIs by
-    their text, an unbound reservedAt first, then numbers by value), one entry per row."""
+    """The missions holding each component, as SPARQL's `?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at }
+    ORDER BY ?c ?at ?m` orders its rows (IRIs by their text, an unbound reservedAt first, then numbers by
+    value), one entry per row."""
     rows = []
     for m, (ats, components) in reserving.items():
         mission = unquote(str(_python(m)).removeprefix(_MISSION_IRI))

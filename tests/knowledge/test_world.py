@@ -370,10 +370,12 @@ def _reservations_asked_of_the_graph(world: WorldModel) -> dict[str, tuple[str, 
     from urllib.parse import unquote
 
     from orchestrator.knowledge.terms import local_name
-    from orchestrator.knowledge.world import _MISSION_IRI, _RESERVATIONS
+    from orchestrator.knowledge.world import _MISSION_IRI
 
     held: dict[str, list[str]] = {}
-    for row in world.query(_RESERVATIONS):
+    for row in world.query(
+        "SELECT ?c ?m ?at WHERE { ?m amr:reserves ?c OPTIONAL { ?m amr:reservedAt ?at } } ORDER BY ?c ?at ?m"
+    ):
         held.setdefault(local_name(row["c"]), []).append(unquote(str(row["m"]).removeprefix(_MISSION_IRI)))
     return {c: tuple(ms) for c, ms in held.items()}
 
