@@ -34,13 +34,15 @@ def agv_command(
         raise ConfigurationError(f"--state-every {state_every}: must be > 0")
     url = BrokerUrl.parse(broker, "--broker")
     vehicles = SimVehicles(load_scenario(scenario), url, seed=seed, pace=pace, state_every=state_every)
-    vehicles.connect()
     stop = threading.Event()
-    names = ", ".join(f"{v.vehicle}" for v in vehicles.vehicles.values())
-    typer.echo(f"{len(vehicles.vehicles)} vehicles on {url}: {names}", err=True)
-    try:
-        with stop_on_signals(stop):
+    # The handlers go in before the first vehicle says ONLINE: a SIGTERM right after it must still end
+    # in OFFLINE, not in the default action's death and the broker's CONNECTIONBROKEN.
+    with stop_on_signals(stop):
+        try:
+            vehicles.connect()
+            names = ", ".join(f"{v.vehicle}" for v in vehicles.vehicles.values())
+            typer.echo(f"{len(vehicles.vehicles)} vehicles on {url}: {names}", err=True)
             vehicles.run(stop, until=until)
-    finally:
-        vehicles.close()
+        finally:
+            vehicles.close()
     typer.echo(f"stopped at t={vehicles.fleet.now:.1f}s, {vehicles.published} states published", err=True)

@@ -155,9 +155,12 @@ class SimVehicles:
             stop.wait(period)
 
     def close(self, *, clean: bool = True) -> None:
-        """Go OFFLINE (clean) or just drop the links (the broker then sends CONNECTIONBROKEN)."""
+        """Go OFFLINE (clean) or just drop the links (the broker then sends CONNECTIONBROKEN); only the
+        vehicles connected so far, if `connect` failed halfway."""
         for v in self.vehicles.values():
-            link = self.links[v.robot]
+            link = self.links.get(v.robot)
+            if link is None:
+                continue
             if clean:
                 link.publish(v.vehicle.topic("connection"), self._connection(v, "OFFLINE"), retain=True, wait=2.0)
             link.close(clean=clean)
