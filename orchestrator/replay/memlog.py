@@ -155,6 +155,8 @@ class MemoryLog(EventStore):
         return stream[max(from_version, 1) - 1 :]
 
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
+        if limit is not None and limit < 0:
+            raise ConfigurationError(f"read_all: limit {limit} must be >= 0")
         start = max(from_position, 1) - 1
         return self.records[start : None if limit is None else start + limit]
 

@@ -133,10 +133,14 @@ def as_one_transaction(
         try:
             return work(cursor)
         finally:
-            # Only a closed or broken connection refuses (it is idle otherwise); the pool's pre-ping
-            # drops it at the next checkout, and the error that broke it is the one the caller sees.
-            with contextlib.suppress(Exception):
+            try:
                 connection.autocommit = False
+            except Exception:
+                # A connection that stays in autocommit must never be pooled again (a lease's
+                # transaction on it would commit statement by statement): closed, the pool drops it
+                # at check-in; the error that broke it, if any, is the one the caller sees.
+                with contextlib.suppress(Exception):
+                    connection.close()
 
     return reading(engine, dialect, autocommitted, url=url, doing=doing)
 

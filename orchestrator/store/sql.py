@@ -353,10 +353,13 @@ class SqlEventStore(EventStore):
     # -- reading -------------------------------------------------------------
 
     def read_all(self, from_position: int = 1, limit: int | None = None, *, decode: bool = True) -> list[RecordedEvent]:
+        if limit is not None and limit < 0:
+            raise ConfigurationError(f"read_all: limit {limit} must be >= 0")
+        start = max(from_position, 1)  # positions start at 1: a window from below 1 would hold fewer
         if limit is None:
-            return self._query(self._sql_read_all_unbounded, (from_position,), decode, "read the log")
-        last = min(from_position + limit - 1, _LAST_POSITION)
-        return self._query(self._sql_read_all, (from_position, last, limit), decode, "read the log")
+            return self._query(self._sql_read_all_unbounded, (start,), decode, "read the log")
+        last = min(start + limit - 1, _LAST_POSITION)
+        return self._query(self._sql_read_all, (start, last, limit), decode, "read the log")
 
     def read_stream(self, stream_id: str, from_version: int = 1, *, decode: bool = True) -> list[RecordedEvent]:
         return self._query(self._sql_read_stream, (stream_id, from_version), decode, f"read {stream_id!r}")

@@ -117,6 +117,12 @@ class StoreContract:
         assert store.read_all(11) == []
         assert [r.position for r in store.read_all(9, limit=1_000)] == [9, 10]  # a page past the end
         assert store.read_all(2**63 - 1, limit=1_000) == []  # from the last position there can be
+        # Positions start at 1: a read from below holds as many as one from 1 (a window from 0 held one fewer).
+        assert [r.position for r in store.read_all(0, limit=3)] == [1, 2, 3]
+        assert [r.position for r in store.read_all(-5, limit=1)] == [1]
+        assert store.read_all(1, limit=0) == []
+        with pytest.raises(ConfigurationError, match="limit -1"):
+            store.read_all(1, limit=-1)
 
     def test_read_stream_from_version(self, store):
         store.append("mission-a", [ping(i) for i in range(5)], NO_STREAM)
@@ -349,6 +355,21 @@ class SqlStoreContract(StoreContract):
             if len(seen) == 8:
                 stop.set()
         assert seen == list(range(8))
+
+    def test_subscribe_from_below_the_first_position_starts_at_it(self, store):
+        store.append("mission-a", [ping(i) for i in range(3)], NO_STREAM)
+        stop = threading.Event()
+        seen: list[int] = []
+        give_up = threading.Timer(10.0, stop.set)  # a read that never reaches position 1 spins on empty pages
+        give_up.start()
+        try:
+            for recorded in store.subscribe(0, batch_size=1, stop=stop, idle_timeout=0.05):
+                seen.append(recorded.position)
+                if len(seen) == 3:
+                    stop.set()
+        finally:
+            give_up.cancel()
+        assert seen == [1, 2, 3]
 
     def test_payload_text_is_json(self, store):
         store.append("mission-a", [ContractNoted("é ✓", {"k": [1, "two"]})], NO_STREAM)

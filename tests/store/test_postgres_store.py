@@ -130,3 +130,33 @@ def test_an_append_is_its_own_transaction_and_gives_its_connection_back_as_it_ca
             raw.close()
         assert store.engine.pool.checkedin() == 1
         assert [r.event.count for r in store.read_stream("mission-a")] == [1, 3]
+
+
+def test_a_connection_that_cannot_leave_autocommit_is_not_pooled_again(pg_url):
+    """Work that leaves a transaction open (psycopg then refuses to leave autocommit, and the pool's reset
+    would roll it back and pool it in autocommit) gets its connection closed: the next unit of work gets
+    a connection out of autocommit."""
+    from orchestrator.store.connection import as_one_transaction, in_transaction
+
+    with open_store(pg_url) as store:
+        engine = store.engine
+        dialect = store.dialect
+        engine.pool.dispose()
+
+        def leaves_a_transaction_open(cursor):
+            cursor.execute("BEGIN")
+            return "done"
+
+        assert as_one_transaction(engine, dialect, leaves_a_transaction_open, url="test", doing="test") == "done"
+        for _ in range(3):
+            state = in_transaction(
+                engine,
+                dialect,
+                dialect.begin_write,
+                lambda cursor: cursor.connection.autocommit,
+                url="test",
+                doing="test",
+            )
+            assert state is False
+        store.append("mission-a", [ping(1)], NO_STREAM)
+        assert [r.event.count for r in store.read_all()] == [1]
