@@ -10,7 +10,6 @@ StoreUnavailable (`faults.py`). It knows nothing of events or leases.
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -126,23 +125,29 @@ def as_one_transaction(
     that is one statement doing all it does (PostgreSQL's `amrorch_append`), it saves the round trips of
     BEGIN and COMMIT. The connection goes back to the pool out of autocommit, as it came.
     """
-
-    def autocommitted(cursor: Any) -> T:
-        connection = cursor.connection
-        connection.autocommit = True
+    raw = _checkout(engine, url, doing)
+    try:
+        cursor = _cursor(raw, url, doing)
+        connection = raw.driver_connection
         try:
+            connection.autocommit = True
             return work(cursor)
+        except BaseException as exc:
+            if is_infrastructure_error(exc):
+                _discard_if_broken(engine, raw, dialect, exc, cursor)
+                raise unavailable(exc, url, doing) from exc
+            raise
         finally:
+            _close_quietly(cursor)
             try:
                 connection.autocommit = False
             except Exception:
-                # A connection that stays in autocommit must never be pooled again (a lease's
-                # transaction on it would commit statement by statement): closed, the pool drops it
-                # at check-in; the error that broke it, if any, is the one the caller sees.
-                with contextlib.suppress(Exception):
-                    connection.close()
-
-    return reading(engine, dialect, autocommitted, url=url, doing=doing)
+                # Still in autocommit (a transaction left open, or the connection is gone): it must never
+                # be pooled again, where a lease's transaction on it would commit statement by statement.
+                if raw.dbapi_connection is not None:
+                    raw.invalidate()
+    finally:
+        raw.close()
 
 
 def _rollback_quietly(raw: Any, dialect: Dialect, cursor: Any) -> bool:
