@@ -1,8 +1,8 @@
 """One unit of work on a pooled raw DBAPI connection, with the pool kept healthy when it fails.
 
 The store's hot paths (appends, reads, leases) skip SQLAlchemy's Connection and run on the
-driver's cursor of a connection checked out of the engine's pool. This module is the only place
-that does so. On failure the original error is what the caller sees, never a failed rollback's;
+driver's cursor of a connection checked out of the engine's pool, or of one kept checked out for
+a store's appends (`HeldConnection`). This module is the only place that does so. On failure the original error is what the caller sees, never a failed rollback's;
 a connection that failed because the database went away (or whose rollback failed) is
 invalidated, so the pool never hands it out again; and infrastructure errors become
 StoreUnavailable (`faults.py`). It knows nothing of events or leases.
@@ -10,7 +10,9 @@ StoreUnavailable (`faults.py`). It knows nothing of events or leases.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import threading
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 import sqlalchemy as sa
@@ -58,6 +60,48 @@ def _discard_if_broken(engine: sa.Engine, raw: Any, dialect: Dialect, exc: BaseE
         raw.invalidate(exc if isinstance(exc, Exception) else None)
 
 
+class HeldConnection:
+    """One connection of the pool kept checked out for a store's appends, lent to one unit of work at a
+    time. Where the database lets one writer in at a time anyway (SQLite), a process's appending threads
+    then queue on this lock, each woken as soon as it is free, instead of in SQLite's busy handler (which
+    sleeps and polls), and no append pays the pool's checkout and check-in (a fifth of a single-event
+    append's CPU). After any failure the connection goes back to the pool, whose check-in drops it if
+    it is broken, and the next unit of work checks out another; `close` gives it back."""
+
+    def __init__(self, engine: sa.Engine) -> None:
+        self._engine = engine
+        self._lock = threading.Lock()
+        self._raw: Any = None
+
+    @contextlib.contextmanager
+    def lent(self, url: str, doing: str) -> Iterator[Any]:
+        with self._lock:
+            raw = self._raw
+            if raw is None:
+                raw = self._raw = _checkout(self._engine, url, doing)
+            try:
+                yield raw
+            except BaseException:
+                self._raw = None
+                raw.close()
+                raise
+
+    def close(self) -> None:
+        with self._lock:
+            raw, self._raw = self._raw, None
+            if raw is not None:
+                raw.close()
+
+
+@contextlib.contextmanager
+def _pooled(engine: sa.Engine, url: str, doing: str) -> Iterator[Any]:
+    raw = _checkout(engine, url, doing)
+    try:
+        yield raw
+    finally:
+        raw.close()
+
+
 def in_transaction(
     engine: sa.Engine,
     dialect: Dialect,
@@ -66,13 +110,14 @@ def in_transaction(
     *,
     url: str,
     doing: str,
+    held: HeldConnection | None = None,
 ) -> T:
-    """`work(cursor)` between `begin(cursor)` and the dialect's commit; rolled back on any error.
+    """`work(cursor)` between `begin(cursor)` and the dialect's commit; rolled back on any error. On the
+    `held` connection when given, else on one checked out of the pool.
 
     `doing` names the operation in a StoreUnavailable message ("append to 'mission-m1'").
     """
-    raw = _checkout(engine, url, doing)
-    try:
+    with _pooled(engine, url, doing) if held is None else held.lent(url, doing) as raw:
         cursor = _cursor(raw, url, doing)
         try:
             begin(cursor)
@@ -90,8 +135,6 @@ def in_transaction(
             raise
         finally:
             _close_quietly(cursor)
-    finally:
-        raw.close()
 
 
 def reading(engine: sa.Engine, dialect: Dialect, work: Callable[[Any], T], *, url: str, doing: str) -> T:
@@ -167,4 +210,4 @@ def _close_quietly(cursor: Any) -> None:
         pass  # a cursor of a lost connection; the connection itself is invalidated or closed
 
 
-__all__ = ["as_one_transaction", "in_transaction", "reading"]
+__all__ = ["HeldConnection", "as_one_transaction", "in_transaction", "reading"]

@@ -32,6 +32,10 @@ class Dialect(abc.ABC):
     #: SQL condition, on a `leases` row, that its holder's session is gone (None: not known here).
     absent_sql: str | None = None
 
+    #: The database lets one writer in at a time: the store keeps one connection for its appends
+    #: (`connection.HeldConnection`) instead of checking one out for each.
+    single_writer: bool = False
+
     #: The statement that runs a whole append as one server-side call (`sql._write_in_one_call`), its
     #: answer rows fetched; None: the store's own statements append.
     append_call_sql: str | None = None

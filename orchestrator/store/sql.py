@@ -36,7 +36,7 @@ from orchestrator.store.base import (
     StoreStats,
     StreamAppend,
 )
-from orchestrator.store.connection import as_one_transaction, in_transaction, reading
+from orchestrator.store.connection import HeldConnection, as_one_transaction, in_transaction, reading
 from orchestrator.store.decoding import rows_to_events
 from orchestrator.store.dialect import Dialect
 
@@ -141,6 +141,7 @@ class SqlEventStore(EventStore):
         self._engine = engine
         self._dialect = dialect
         self.url_for_display = url_for_display
+        self._writer = HeldConnection(engine) if dialect.single_writer else None
         p, j = dialect.placeholder, dialect.json_placeholder
         # The newest position, the stream's version, and its end if it has ended: three index probes.
         self._sql_state = (
@@ -304,7 +305,9 @@ class SqlEventStore(EventStore):
                 url=self.url_for_display,
                 doing=doing,
             )
-        return in_transaction(self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing)
+        return in_transaction(
+            self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing, held=self._writer
+        )
 
     @staticmethod
     def _encode(
@@ -421,6 +424,8 @@ class SqlEventStore(EventStore):
 
     def close(self) -> None:
         self._dialect.close()
+        if self._writer is not None:
+            self._writer.close()
         self._engine.dispose()
 
 

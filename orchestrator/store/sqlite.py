@@ -25,6 +25,7 @@ class SqliteDialect(Dialect):
     placeholder = "?"
     json_placeholder = "?"
     now_sql = "((julianday('now') - 2440587.5) * 86400.0)"
+    single_writer = True
 
     def __init__(self, poll_interval: float = 0.05) -> None:
         self.poll_interval = poll_interval

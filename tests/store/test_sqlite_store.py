@@ -78,3 +78,35 @@ def test_a_second_writer_waits_for_the_first(sqlite_url):
         conn.close()
         holder.dispose()
         assert store.last_position() == 1
+
+
+def test_appends_share_one_held_connection_and_a_broken_one_is_replaced(sqlite_url):
+    """SQLite has one writer at a time: the store keeps one connection for its appends (threads queue on
+    a lock, not in SQLite's busy handler). A connection that breaks fails its append and is replaced."""
+    import threading
+
+    from orchestrator.store import ANY_VERSION
+    from tests.store.contract import ping
+
+    with open_store(sqlite_url) as store:
+        pool = store.engine.pool
+
+        def append_many(offset: int) -> None:
+            for i in range(50):
+                store.append(f"mission-{offset}", [ping(offset + i)], ANY_VERSION)
+
+        threads = [threading.Thread(target=append_many, args=(k * 100,)) for k in range(4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert [r.position for r in store.read_all()] == list(range(1, 201))
+        assert pool.checkedout() == 1  # the appends' connection, kept
+
+        with store._writer.lent(sqlite_url, "test") as raw:  # break it behind the store's back
+            raw.driver_connection.close()
+        with pytest.raises(Exception, match="closed database"):
+            store.append("mission-x", [ping(1)], ANY_VERSION)
+        assert store.append("mission-x", [ping(2)], ANY_VERSION) == [201]  # on a new connection
+        assert [r.event.count for r in store.read_stream("mission-x")] == [2]
+    assert pool.checkedout() == 0
