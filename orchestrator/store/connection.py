@@ -1,11 +1,12 @@
 """One unit of work on a pooled raw DBAPI connection, with the pool kept healthy when it fails.
 
 The store's hot paths (appends, reads, leases) skip SQLAlchemy's Connection and run on the
-driver's cursor of a connection checked out of the engine's pool, or of one kept checked out for
-a store's appends (`HeldConnection`). This module is the only place that does so. On failure the original error is what the caller sees, never a failed rollback's;
-a connection that failed because the database went away (or whose rollback failed) is
-invalidated, so the pool never hands it out again; and infrastructure errors become
-StoreUnavailable (`faults.py`). It knows nothing of events or leases.
+driver's cursor of a connection checked out of the engine's pool, or of one kept checked out
+for a store's appends (`HeldConnection`). This module is the only place that does so. On
+failure the original error is what the caller sees, never a failed rollback's; a connection
+that failed because the database went away (or whose rollback failed) is invalidated, so the
+pool never hands it out again; and infrastructure errors become StoreUnavailable
+(`faults.py`). It knows nothing of events or leases.
 """
 
 from __future__ import annotations
