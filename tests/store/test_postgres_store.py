@@ -134,8 +134,8 @@ def test_an_append_is_its_own_transaction_and_gives_its_connection_back_as_it_ca
 
 def test_a_connection_that_cannot_leave_autocommit_is_not_pooled_again(pg_url):
     """Work that leaves a transaction open (psycopg then refuses to leave autocommit, and the pool's reset
-    would roll it back and pool it in autocommit) gets its connection closed: the next unit of work gets
-    a connection out of autocommit."""
+    would roll it back and pool it in autocommit) gets its connection invalidated: the next unit of work
+    gets a connection out of autocommit."""
     from orchestrator.store.connection import as_one_transaction, in_transaction
 
     with open_store(pg_url) as store:
