@@ -63,35 +63,68 @@ def _discard_if_broken(engine: sa.Engine, raw: Any, dialect: Dialect, exc: BaseE
 
 class HeldConnection:
     """One connection of the pool kept checked out for a store's appends, lent to one unit of work at a
-    time. Where the database lets one writer in at a time anyway (SQLite), a process's appending threads
-    then queue on this lock, each woken as soon as it is free, instead of in SQLite's busy handler (which
-    sleeps and polls), and no append pays the pool's checkout and check-in (a fifth of a single-event
-    append's CPU). After any failure the connection goes back to the pool, whose check-in drops it if
-    it is broken, and the next unit of work checks out another; `close` gives it back."""
+    time, so that no append pays the pool's checkout and check-in (a fifth of a single-event append's CPU
+    on SQLite) or, on PostgreSQL, its pre-ping round trip (a fifth of an append's wall time). Where the
+    database lets one writer in at a time anyway (SQLite's file lock, PostgreSQL's write lock), a
+    process's appending threads queue on this lock instead of in the database, each woken as soon as it
+    is free. With `autocommit` the connection stays in autocommit while held (an append that is one
+    statement) and leaves it before it goes back to the pool.
 
-    def __init__(self, engine: sa.Engine) -> None:
+    Instead of a ping, a lend asks the dialect whether the idle connection was lost
+    (`Dialect.idle_connection_lost`: a terminated backend or a restarted server leaves its socket
+    readable) and checks out another if so. After any failure the connection goes back to the pool
+    (invalidated where it is broken) and the next unit of work checks out another; `close` gives it back.
+    """
+
+    def __init__(self, engine: sa.Engine, dialect: Dialect, *, autocommit: bool = False) -> None:
         self._engine = engine
+        self._dialect = dialect
+        self._autocommit = autocommit
         self._lock = threading.Lock()
         self._raw: Any = None
+
+    @property
+    def autocommit(self) -> bool:
+        return self._autocommit
 
     @contextlib.contextmanager
     def lent(self, url: str, doing: str) -> Iterator[Any]:
         with self._lock:
             raw = self._raw
+            if raw is not None and self._dialect.idle_connection_lost(raw.driver_connection):
+                self._raw = None
+                raw.invalidate()
+                raw.close()
+                raw = None
             if raw is None:
-                raw = self._raw = _checkout(self._engine, url, doing)
+                raw = _checkout(self._engine, url, doing)
+                if self._autocommit:
+                    try:
+                        raw.driver_connection.autocommit = True
+                    except BaseException:
+                        raw.close()
+                        raise
+                self._raw = raw
             try:
                 yield raw
             except BaseException:
                 self._raw = None
-                raw.close()
+                self._give_back(raw)
                 raise
+
+    def _give_back(self, raw: Any) -> None:
+        if self._autocommit and raw.dbapi_connection is not None:
+            try:
+                raw.driver_connection.autocommit = False
+            except Exception:
+                raw.invalidate()  # still in autocommit: never pooled so (see `as_one_transaction`)
+        raw.close()
 
     def close(self) -> None:
         with self._lock:
             raw, self._raw = self._raw, None
             if raw is not None:
-                raw.close()
+                self._give_back(raw)
 
 
 @contextlib.contextmanager
@@ -118,6 +151,7 @@ def in_transaction(
 
     `doing` names the operation in a StoreUnavailable message ("append to 'mission-m1'").
     """
+    assert held is None or not held.autocommit, "in_transaction needs a connection held out of autocommit"
     with _pooled(engine, url, doing) if held is None else held.lent(url, doing) as raw:
         cursor = _cursor(raw, url, doing)
         try:
@@ -143,16 +177,7 @@ def reading(engine: sa.Engine, dialect: Dialect, work: Callable[[Any], T], *, ur
     reset on return ends the driver's implicit one)."""
     raw = _checkout(engine, url, doing)
     try:
-        cursor = _cursor(raw, url, doing)
-        try:
-            return work(cursor)
-        except BaseException as exc:
-            if is_infrastructure_error(exc):
-                _discard_if_broken(engine, raw, dialect, exc, cursor)
-                raise unavailable(exc, url, doing) from exc
-            raise
-        finally:
-            _close_quietly(cursor)
+        return _on_cursor(engine, dialect, raw, work, url, doing)
     finally:
         raw.close()
 
@@ -164,25 +189,24 @@ def as_one_transaction(
     *,
     url: str,
     doing: str,
+    held: HeldConnection | None = None,
 ) -> T:
     """`work(cursor)` with the connection in autocommit: each statement is its own transaction. For work
     that is one statement doing all it does (PostgreSQL's `amrorch_append`), it saves the round trips of
-    BEGIN and COMMIT. The connection goes back to the pool out of autocommit, as it came.
+    BEGIN and COMMIT. On the `held` connection when given (which must be held in autocommit), else on
+    one of the pool, which goes back to it out of autocommit, as it came.
     """
+    if held is not None:
+        assert held.autocommit, "as_one_transaction needs a connection held in autocommit"
+        with held.lent(url, doing) as raw:
+            return _on_cursor(engine, dialect, raw, work, url, doing)
     raw = _checkout(engine, url, doing)
     try:
-        cursor = _cursor(raw, url, doing)
         connection = raw.driver_connection
+        connection.autocommit = True
         try:
-            connection.autocommit = True
-            return work(cursor)
-        except BaseException as exc:
-            if is_infrastructure_error(exc):
-                _discard_if_broken(engine, raw, dialect, exc, cursor)
-                raise unavailable(exc, url, doing) from exc
-            raise
+            return _on_cursor(engine, dialect, raw, work, url, doing)
         finally:
-            _close_quietly(cursor)
             try:
                 connection.autocommit = False
             except Exception:
@@ -192,6 +216,20 @@ def as_one_transaction(
                     raw.invalidate()
     finally:
         raw.close()
+
+
+def _on_cursor(engine: sa.Engine, dialect: Dialect, raw: Any, work: Callable[[Any], T], url: str, doing: str) -> T:
+    """`work` on a cursor of `raw` with no transaction of its own; an infrastructure error is StoreUnavailable."""
+    cursor = _cursor(raw, url, doing)
+    try:
+        return work(cursor)
+    except BaseException as exc:
+        if is_infrastructure_error(exc):
+            _discard_if_broken(engine, raw, dialect, exc, cursor)
+            raise unavailable(exc, url, doing) from exc
+        raise
+    finally:
+        _close_quietly(cursor)
 
 
 def _rollback_quietly(raw: Any, dialect: Dialect, cursor: Any) -> bool:

@@ -33,12 +33,15 @@ class Dialect(abc.ABC):
     absent_sql: str | None = None
 
     #: The database lets one writer in at a time: the store keeps one connection for its appends
-    #: (`connection.HeldConnection`) instead of checking one out for each.
+    #: (`connection.HeldConnection`) instead of checking one out for each. A dialect whose appends are
+    #: one call (`append_call_sql`) holds one in autocommit for them whatever this says.
     single_writer: bool = False
 
     #: The statement that runs a whole append as one server-side call (`sql._write_in_one_call`), its
     #: answer rows fetched; None: the store's own statements append.
     append_call_sql: str | None = None
+    #: The same call for one event of one stream, its parameters scalars (None: `append_call_sql` does it).
+    append_one_call_sql: str | None = None
 
     @property
     def appends_in_one_call(self) -> bool:
@@ -67,6 +70,11 @@ class Dialect(abc.ABC):
 
     def is_broken(self, connection: Any) -> bool:
         """Whether the driver connection can no longer be used (lost, closed)."""
+        return False
+
+    def idle_connection_lost(self, connection: Any) -> bool:
+        """Whether an idle driver connection held out of the pool was lost meanwhile, without a round trip
+        (the pool's pre-ping costs one); False where connections cannot be lost (a file)."""
         return False
 
     @abc.abstractmethod

@@ -14,6 +14,7 @@ notification on the server), its rows passed as binary arrays.
 from __future__ import annotations
 
 import contextlib
+import select
 import threading
 from typing import TYPE_CHECKING, Any
 
@@ -67,13 +68,22 @@ class PostgresDialect(Dialect):
         "%b::bigint[], %b::int[], %b::int[], %b::text[], %b::int[], %b::text[], %b::text[], %b::float8[], "
         f"%b::boolean[], %s::float8, '{NOTIFY_CHANNEL}')"
     )
+    # The same call for one event of one stream, its arrays built on the server: psycopg dumps a list
+    # parameter in Python (its element type looked up, then each element), eleven of them a call.
+    _APPEND_ONE_SQL = (
+        "SELECT outcome, stream, num, txt FROM amrorch_append(%s::text, %s::bigint, %s::text, ARRAY[%s::text], "
+        "ARRAY[%s::bigint], '{1}'::int[], '{1}'::int[], ARRAY[%s::text], ARRAY[%s::int], ARRAY[%s::text], "
+        f"ARRAY[%s::text], ARRAY[%s::float8], ARRAY[%s::boolean], %s::float8, '{NOTIFY_CHANNEL}')"
+    )
 
     def adapt_to_schema(self, engine: sa.Engine) -> None:
         """One append, one statement, where the schema has `amrorch_append` (a log opened without upgrading
         may be older): it checks and writes under the write lock as the store's statements would."""
         with engine.connect() as connection:
             found = connection.execute(sa.text("SELECT to_regprocedure(:f) IS NOT NULL"), {"f": self.APPEND_FUNCTION})
-            self.append_call_sql = self._APPEND_SQL if found.scalar() else None
+            found_it = bool(found.scalar())
+            self.append_call_sql = self._APPEND_SQL if found_it else None
+            self.append_one_call_sql = self._APPEND_ONE_SQL if found_it else None
 
     def begin_write(self, cursor: Any) -> None:
         # psycopg opens the transaction implicitly with the first statement.
@@ -90,6 +100,18 @@ class PostgresDialect(Dialect):
 
     def is_broken(self, connection: Any) -> bool:
         return bool(connection.closed or connection.broken)
+
+    def idle_connection_lost(self, connection: Any) -> bool:
+        # An idle connection gets nothing from the server unasked (it LISTENs to nothing): a readable
+        # socket is a terminated backend's FATAL message or a closed one. Anything else readable, e.g. a
+        # NOTICE, only costs a checkout of another connection.
+        if connection.closed or connection.broken:
+            return True
+        if connection.info.transaction_status != psycopg.pq.TransactionStatus.IDLE:
+            return True
+        poll = select.poll()
+        poll.register(connection.fileno(), select.POLLIN | select.POLLERR | select.POLLHUP)
+        return bool(poll.poll(0))
 
     def _listener(self) -> tuple[psycopg.Connection, bool]:
         listener = getattr(self._local, "conn", None)

@@ -93,25 +93,41 @@ def _write_in_one_call(
     the same order, the same positions, the same errors."""
     rows = [row for _, _, encoded in items for row in encoded]
     assert dialect.append_call_sql is not None
-    cursor.execute(
-        dialect.append_call_sql,
-        (
-            None if fence is None else fence.lease,
-            None if fence is None else fence.epoch,
-            command_id,
-            [stream_id for stream_id, _, _ in items],
-            [expected for _, expected, _ in items],
-            [index for index, (_, _, encoded) in enumerate(items, 1) for _ in encoded],
-            [offset for _, _, encoded in items for offset in range(1, len(encoded) + 1)],
-            [row[0] for row in rows],
-            [row[1] for row in rows],
-            [row[2] for row in rows],
-            [row[3] for row in rows],
-            [row[4] for row in rows],
-            [_ends_stream(row[0]) for row in rows],
-            time.time(),  # the envelope's wall clock; never used by decisions
-        ),
-    )
+    if len(rows) == 1 and dialect.append_one_call_sql is not None:
+        (stream_id, expected, _), row = items[0], rows[0]
+        cursor.execute(
+            dialect.append_one_call_sql,
+            (
+                None if fence is None else fence.lease,
+                None if fence is None else fence.epoch,
+                command_id,
+                stream_id,
+                expected,
+                *row,
+                _ends_stream(row[0]),
+                time.time(),  # the envelope's wall clock; never used by decisions
+            ),
+        )
+    else:
+        cursor.execute(
+            dialect.append_call_sql,
+            (
+                None if fence is None else fence.lease,
+                None if fence is None else fence.epoch,
+                command_id,
+                [stream_id for stream_id, _, _ in items],
+                [expected for _, expected, _ in items],
+                [index for index, (_, _, encoded) in enumerate(items, 1) for _ in encoded],
+                [offset for _, _, encoded in items for offset in range(1, len(encoded) + 1)],
+                [row[0] for row in rows],
+                [row[1] for row in rows],
+                [row[2] for row in rows],
+                [row[3] for row in rows],
+                [row[4] for row in rows],
+                [_ends_stream(row[0]) for row in rows],
+                time.time(),  # the envelope's wall clock; never used by decisions
+            ),
+        )
     answer = cursor.fetchall()
     outcome, stream_id, number, text = answer[0]
     if outcome == "ok":
@@ -141,7 +157,11 @@ class SqlEventStore(EventStore):
         self._engine = engine
         self._dialect = dialect
         self.url_for_display = url_for_display
-        self._writer = HeldConnection(engine) if dialect.single_writer else None
+        self._writer = (
+            HeldConnection(engine, dialect, autocommit=dialect.appends_in_one_call)
+            if dialect.single_writer or dialect.appends_in_one_call
+            else None
+        )
         p, j = dialect.placeholder, dialect.json_placeholder
         # The newest position, the stream's version, and its end if it has ended: three index probes.
         self._sql_state = (
@@ -304,6 +324,7 @@ class SqlEventStore(EventStore):
                 lambda cursor: _write_in_one_call(dialect, cursor, items, fence, command_id, doing, by_stream),
                 url=self.url_for_display,
                 doing=doing,
+                held=self._writer,
             )
         return in_transaction(
             self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing, held=self._writer

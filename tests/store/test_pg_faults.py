@@ -29,9 +29,9 @@ def _admin(url: str) -> psycopg.Connection:
 
 
 def _terminate_others(admin: psycopg.Connection) -> int:
-    """Terminate every other backend of this database; how many."""
+    """Terminate every other backend of this database, waiting until each has gone; how many."""
     rows = admin.execute(
-        "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
+        "SELECT pg_terminate_backend(pid, 5000) FROM pg_stat_activity "
         "WHERE datname = current_database() AND pid <> pg_backend_pid() AND backend_type = 'client backend'"
     ).fetchall()
     return len(rows)
@@ -48,7 +48,8 @@ def test_connections_the_server_dropped_are_replaced(pg_url) -> None:
         store.append("mission-a", [ping(1)], NO_STREAM)
         for round_ in range(3):
             assert _terminate_others(admin) >= 1
-            # pre-ping finds the dead pooled connection at checkout and makes a new one
+            # the store's held append connection is found lost before it is used (pooled ones by the pool's
+            # pre-ping), and another is checked out
             assert store.append("mission-a", [ping(2 + round_)], 1 + round_) == [2 + round_]
             assert store.last_position() == 2 + round_
             assert len(store.read_all()) == 2 + round_
