@@ -101,8 +101,11 @@ class HeldConnection:
                 if self._autocommit:
                     try:
                         raw.driver_connection.autocommit = True
-                    except BaseException:
+                    except BaseException as exc:
+                        raw.invalidate()  # its state is unknown: never pool it again
                         raw.close()
+                        if is_infrastructure_error(exc):
+                            raise unavailable(exc, url, doing) from exc
                         raise
                 self._raw = raw
             try:
@@ -117,7 +120,9 @@ class HeldConnection:
             try:
                 raw.driver_connection.autocommit = False
             except Exception:
-                raw.invalidate()  # still in autocommit: never pooled so (see `as_one_transaction`)
+                # Still in autocommit (a transaction left open, or the connection is gone): it must never be
+                # pooled again, where a lease's transaction on it would commit statement by statement.
+                raw.invalidate()
         raw.close()
 
     def close(self) -> None:
@@ -189,33 +194,14 @@ def as_one_transaction(
     *,
     url: str,
     doing: str,
-    held: HeldConnection | None = None,
+    held: HeldConnection,
 ) -> T:
-    """`work(cursor)` with the connection in autocommit: each statement is its own transaction. For work
-    that is one statement doing all it does (PostgreSQL's `amrorch_append`), it saves the round trips of
-    BEGIN and COMMIT. On the `held` connection when given (which must be held in autocommit), else on
-    one of the pool, which goes back to it out of autocommit, as it came.
-    """
-    if held is not None:
-        assert held.autocommit, "as_one_transaction needs a connection held in autocommit"
-        with held.lent(url, doing) as raw:
-            return _on_cursor(engine, dialect, raw, work, url, doing)
-    raw = _checkout(engine, url, doing)
-    try:
-        connection = raw.driver_connection
-        connection.autocommit = True
-        try:
-            return _on_cursor(engine, dialect, raw, work, url, doing)
-        finally:
-            try:
-                connection.autocommit = False
-            except Exception:
-                # Still in autocommit (a transaction left open, or the connection is gone): it must never
-                # be pooled again, where a lease's transaction on it would commit statement by statement.
-                if raw.dbapi_connection is not None:
-                    raw.invalidate()
-    finally:
-        raw.close()
+    """`work(cursor)` on the `held` connection, which is held in autocommit: each statement is its own
+    transaction. For work that is one statement doing all it does (PostgreSQL's `amrorch_append`), it
+    saves the round trips of BEGIN and COMMIT."""
+    assert held.autocommit, "as_one_transaction needs a connection held in autocommit"
+    with held.lent(url, doing) as raw:
+        return _on_cursor(engine, dialect, raw, work, url, doing)
 
 
 def _on_cursor(engine: sa.Engine, dialect: Dialect, raw: Any, work: Callable[[Any], T], url: str, doing: str) -> T:

@@ -316,7 +316,8 @@ class SqlEventStore(EventStore):
             dialect.after_append(cursor, first + len(rows) - 1)
             return out if by_stream else out[items[0][0]]
 
-        if dialect.appends_in_one_call:
+        writer = self._writer
+        if dialect.appends_in_one_call and writer is not None:  # held in autocommit for the call
             # The call takes the write lock and does every check and write: it is the whole transaction.
             return as_one_transaction(
                 self._engine,
@@ -324,10 +325,10 @@ class SqlEventStore(EventStore):
                 lambda cursor: _write_in_one_call(dialect, cursor, items, fence, command_id, doing, by_stream),
                 url=self.url_for_display,
                 doing=doing,
-                held=self._writer,
+                held=writer,
             )
         return in_transaction(
-            self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing, held=self._writer
+            self._engine, dialect, dialect.begin_write, work, url=self.url_for_display, doing=doing, held=writer
         )
 
     @staticmethod

@@ -114,8 +114,9 @@ def test_a_page_of_the_log_reads_its_range_of_the_index_on_a_table_never_analyse
 
 
 def test_an_append_is_its_own_transaction_and_gives_its_connection_back_as_it_came(pg_url):
-    """The append call runs in autocommit (no BEGIN and COMMIT round trips); the pooled connection comes
-    back out of autocommit, after a refused append too, and the pool is not grown by it."""
+    """The append call runs in autocommit (no BEGIN and COMMIT round trips) on the connection the store
+    holds for its appends; what the pool hands out is out of autocommit, after a refused append too, and
+    the pool is not grown by it."""
     from orchestrator.errors import ConcurrencyError
 
     with open_store(pg_url, pool_size=1) as store:
@@ -133,10 +134,13 @@ def test_an_append_is_its_own_transaction_and_gives_its_connection_back_as_it_ca
 
 
 def test_a_connection_that_cannot_leave_autocommit_is_not_pooled_again(pg_url):
-    """Work that leaves a transaction open (psycopg then refuses to leave autocommit, and the pool's reset
-    would roll it back and pool it in autocommit) gets its connection invalidated: the next unit of work
-    gets a connection out of autocommit."""
-    from orchestrator.store.connection import as_one_transaction, in_transaction
+    """Work that leaves a transaction open on the held autocommit connection gets it replaced at the next
+    lend (it is no longer idle), and, when it is given back, invalidated rather than pooled in autocommit
+    (psycopg refuses to leave autocommit, and the pool's reset would roll it back and pool it so): every
+    later unit of work gets a connection out of autocommit."""
+    import psycopg
+
+    from orchestrator.store.connection import HeldConnection, as_one_transaction, in_transaction
 
     with open_store(pg_url) as store:
         engine = store.engine
@@ -145,11 +149,19 @@ def test_a_connection_that_cannot_leave_autocommit_is_not_pooled_again(pg_url):
 
         def leaves_a_transaction_open(cursor):
             cursor.execute("BEGIN")
-            return "done"
+            return cursor.connection.info.backend_pid
 
-        assert as_one_transaction(engine, dialect, leaves_a_transaction_open, url="test", doing="test") == "done"
+        def state(cursor):
+            return cursor.connection.info.backend_pid, cursor.connection.info.transaction_status
+
+        held = HeldConnection(engine, dialect, autocommit=True)
+        left_open = as_one_transaction(engine, dialect, leaves_a_transaction_open, url="test", doing="test", held=held)
+        pid, status = as_one_transaction(engine, dialect, state, url="test", doing="test", held=held)
+        assert pid != left_open and status == psycopg.pq.TransactionStatus.IDLE
+        as_one_transaction(engine, dialect, leaves_a_transaction_open, url="test", doing="test", held=held)
+        held.close()
         for _ in range(3):
-            state = in_transaction(
+            in_autocommit = in_transaction(
                 engine,
                 dialect,
                 dialect.begin_write,
@@ -157,6 +169,6 @@ def test_a_connection_that_cannot_leave_autocommit_is_not_pooled_again(pg_url):
                 url="test",
                 doing="test",
             )
-            assert state is False
+            assert in_autocommit is False
         store.append("mission-a", [ping(1)], NO_STREAM)
         assert [r.event.count for r in store.read_all()] == [1]
