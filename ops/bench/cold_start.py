@@ -11,7 +11,7 @@ Figures, one line each, the peer in the same run:
 - the checkpoint: its encode + write time and its size;
 - a mission taken over: its robot's world model at the log's end, folded from the
   log's start (`WorldModel.from_store`, the peer) and from the checkpoint
-  (`FleetWorker._robot_world_at`);
+  (`fleet_index.world_at`, as a mission taken over gets it);
 - the first heartbeat with the world (its snapshot restored too), from the checkpoint,
   and the halt after it (a snapshot and a checkpoint written).
 Usage: python ops/bench/cold_start.py [--log PATH] [--hours 8] [--robots 20] [--orders 480]
@@ -36,7 +36,7 @@ from figures import figure
 
 from orchestrator.knowledge.world import WorldModel
 from orchestrator.log import configure_logging
-from orchestrator.runtime.fleet_index import CHECKPOINT
+from orchestrator.runtime.fleet_index import CHECKPOINT, world_at
 from orchestrator.runtime.worker import FleetSource, FleetWorker
 from orchestrator.store import open_store
 from orchestrator.store.checkpoints import CheckpointTable
@@ -55,6 +55,10 @@ def _timed(work, repeat: int = 3) -> float:
 
 def _worker(store, host_world: bool) -> FleetWorker:
     return FleetWorker(store, FleetSource(SCENARIO, 1), pace=0.0, host_world=host_world, worker_id="bench")
+
+
+def _facts(world: WorldModel) -> list[bytes]:
+    return sorted(world.facts().splitlines())  # the same facts may come out in another order
 
 
 def run(log: Path) -> None:
@@ -96,10 +100,11 @@ def run(log: Path) -> None:
     )  # fmt: skip
     robot = sorted(folded.index.worlds.models)[0]
     peer = _timed(lambda: WorldModel.from_store(store, last, robots=(robot,)))
-    fast = _timed(lambda: folded._robot_world_at(robot, last))
+    fast = _timed(lambda: world_at(store, last, robot))
+    same_world = _facts(world_at(store, last, robot)) == _facts(WorldModel.from_store(store, last, robots=(robot,)))
     figure(
         "cold_start_mission_world_from_checkpoint", fast * 1000, "ms",
-        note=f"peer, from the log's start: {peer * 1000:.0f} ms; {robot} at position {last}",
+        note=f"peer, from the log's start: {peer * 1000:.0f} ms; {robot} at position {last}; the same world: {same_world}",
     )  # fmt: skip
 
     def with_world() -> None:
