@@ -97,23 +97,27 @@ class HeldConnection:
                 raw.close()
                 raw = None
             if raw is None:
-                raw = _checkout(self._engine, url, doing)
-                if self._autocommit:
-                    try:
-                        raw.driver_connection.autocommit = True
-                    except BaseException as exc:
-                        raw.invalidate()  # its state is unknown: never pool it again
-                        raw.close()
-                        if is_infrastructure_error(exc):
-                            raise unavailable(exc, url, doing) from exc
-                        raise
-                self._raw = raw
+                raw = self._raw = self._checkout(url, doing)
             try:
                 yield raw
             except BaseException:
                 self._raw = None
                 self._give_back(raw)
                 raise
+
+    def _checkout(self, url: str, doing: str) -> Any:
+        raw = _checkout(self._engine, url, doing)
+        if not self._autocommit:
+            return raw
+        try:
+            raw.driver_connection.autocommit = True
+        except BaseException as exc:
+            raw.invalidate()  # its state is unknown: never pool it again
+            raw.close()
+            if is_infrastructure_error(exc):
+                raise unavailable(exc, url, doing) from exc
+            raise
+        return raw
 
     def _give_back(self, raw: Any) -> None:
         if self._autocommit and raw.dbapi_connection is not None:
@@ -180,11 +184,8 @@ def in_transaction(
 def reading(engine: sa.Engine, dialect: Dialect, work: Callable[[Any], T], *, url: str, doing: str) -> T:
     """`work(cursor)` on a pooled connection, outside any explicit transaction (the pool's
     reset on return ends the driver's implicit one)."""
-    raw = _checkout(engine, url, doing)
-    try:
+    with _pooled(engine, url, doing) as raw:
         return _on_cursor(engine, dialect, raw, work, url, doing)
-    finally:
-        raw.close()
 
 
 def as_one_transaction(

@@ -93,41 +93,24 @@ def _write_in_one_call(
     the same order, the same positions, the same errors."""
     rows = [row for _, _, encoded in items for row in encoded]
     assert dialect.append_call_sql is not None
+    fenced = (None if fence is None else fence.lease, None if fence is None else fence.epoch, command_id)
+    recorded_at = time.time()  # the envelope's wall clock; never used by decisions
     if len(rows) == 1 and dialect.append_one_call_sql is not None:
         (stream_id, expected, _), row = items[0], rows[0]
-        cursor.execute(
-            dialect.append_one_call_sql,
-            (
-                None if fence is None else fence.lease,
-                None if fence is None else fence.epoch,
-                command_id,
-                stream_id,
-                expected,
-                *row,
-                _ends_stream(row[0]),
-                time.time(),  # the envelope's wall clock; never used by decisions
-            ),
-        )
+        params: tuple = (*fenced, stream_id, expected, *row, _ends_stream(row[0]), recorded_at)
+        cursor.execute(dialect.append_one_call_sql, params)
     else:
-        cursor.execute(
-            dialect.append_call_sql,
-            (
-                None if fence is None else fence.lease,
-                None if fence is None else fence.epoch,
-                command_id,
-                [stream_id for stream_id, _, _ in items],
-                [expected for _, expected, _ in items],
-                [index for index, (_, _, encoded) in enumerate(items, 1) for _ in encoded],
-                [offset for _, _, encoded in items for offset in range(1, len(encoded) + 1)],
-                [row[0] for row in rows],
-                [row[1] for row in rows],
-                [row[2] for row in rows],
-                [row[3] for row in rows],
-                [row[4] for row in rows],
-                [_ends_stream(row[0]) for row in rows],
-                time.time(),  # the envelope's wall clock; never used by decisions
-            ),
+        params = (
+            *fenced,
+            [stream_id for stream_id, _, _ in items],
+            [expected for _, expected, _ in items],
+            [index for index, (_, _, encoded) in enumerate(items, 1) for _ in encoded],
+            [offset for _, _, encoded in items for offset in range(1, len(encoded) + 1)],
+            *([row[k] for row in rows] for k in range(5)),
+            [_ends_stream(row[0]) for row in rows],
+            recorded_at,
         )
+        cursor.execute(dialect.append_call_sql, params)
     answer = cursor.fetchall()
     outcome, stream_id, number, text = answer[0]
     if outcome == "ok":
