@@ -6,13 +6,16 @@ pose every 0.1 s instead of every 1 s so a mission holds several hundred events;
 then times `store.read_all()` and `orchestrator.replay.verify(store)` (which reads
 the log itself, folds it and re-ticks every mission's tree, counting without running
 the ticks that repeat a settled one), then the same verify in one process per core
-(`verify_in_processes`, as `amrorch replay --all --verify --jobs N`). Figures are noisy on a
-shared machine. Usage: python ops/bench/replay.py [EVENTS] [--db PATH] [--jobs N]
+(`verify_in_processes`, as `amrorch replay --all --verify --jobs N`), whose peer is the
+machine's own ceiling: a CPU-bound loop in as many processes (a shared VM's cores rarely give
+N times one). Figures are noisy on a shared machine.
+Usage: python ops/bench/replay.py [EVENTS] [--db PATH] [--jobs N]
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 import tempfile
@@ -47,6 +50,32 @@ def build_log(url: str, events: int, folder: Path) -> int:
     return missions
 
 
+def _spin(n: int) -> int:
+    total = 0
+    for i in range(n):
+        total += i * i
+    return total
+
+
+def machine_speedup(jobs: int, n: int = 3_000_000, rounds: int = 3) -> float:
+    """The machine's own ceiling for `jobs` processes: a CPU-bound loop run `jobs` times in one
+    process against once in each of `jobs` forked ones (best of `rounds`, interleaved)."""
+    if jobs < 2:
+        return 1.0
+    context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    best = 0.0
+    with context.Pool(jobs) as pool:
+        for _ in range(rounds):
+            started = time.perf_counter()
+            for _ in range(jobs):
+                _spin(n)
+            serial = time.perf_counter() - started
+            started = time.perf_counter()
+            pool.map(_spin, [n] * jobs)
+            best = max(best, serial / (time.perf_counter() - started))
+    return best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("events", nargs="?", type=int, default=100_000)
@@ -76,6 +105,7 @@ def main() -> None:
         started = time.perf_counter()
         parallel = verify_in_processes(url, args.jobs)
         jobs_seconds = time.perf_counter() - started
+    ceiling = machine_speedup(args.jobs)
     identical = sum(r.identical for r in reports)
     decisions = sum(r.decisions for r in reports)
     skipped = sum(r.skipped_ticks for r in reports)
@@ -96,7 +126,8 @@ def main() -> None:
         f"replay_verify_jobs_{args.jobs}_speed",
         n / jobs_seconds,
         "events/s",
-        note=f"{verify_seconds / jobs_seconds:.2f}x one process, {os.cpu_count()} cores",
+        note=f"{verify_seconds / jobs_seconds:.2f}x one process, {os.cpu_count()} cores; the machine's own "
+        f"ceiling, a CPU-bound loop in {args.jobs} processes: {ceiling:.2f}x",
         at_least=0.8 * args.jobs,
         compare=verify_seconds / jobs_seconds,
         target_unit="x one process",
