@@ -80,13 +80,17 @@ def takeover(url: str, age: float) -> dict[str, float]:
         first = FleetWorker(store, FleetSource("lab"), worker_id="first", claims=LeasedClaims(store, ttl=TTL), pace=0.0)
         started = time.perf_counter()
         first.heartbeat()
-        while first.stats.sim_time < age:
+        while first.stats.sim_time < age or (not first.drivers and first.stats.sim_time < age + 600):
             first.step(stop)
-            if first.wall() - first._beat >= 0.05:  # renew well within the TTL, take up the next shuttle
+            # Renew well within the TTL; idle, take up the next shuttle at once (at pace max a wall-clock
+            # cadence alone leaves the robot idle for sim minutes, and the age may fall in such a gap).
+            if not first.drivers or first.wall() - first._beat >= 0.05:
                 first.heartbeat()
         ran = time.perf_counter() - started
         if not first.drivers:
-            raise SystemExit(f"no mission was running at sim age {age} s: nothing to take over")
+            raise SystemExit(
+                f"no mission ran from sim age {age} s to {first.stats.sim_time:.0f} s: nothing to take over"
+            )
         time.sleep(TTL + 0.1)  # the first worker "dies": its leases expire unrenewed
         second = FleetWorker(store, FleetSource("lab"), worker_id="second", claims=LeasedClaims(store), pace=0.0)
         started = time.perf_counter()
