@@ -15,7 +15,10 @@ checkpoint, which the world's owner writes every `index_checkpoint_every` positi
 so a worker's start does not grow with the log's age.
 Leases (`world`, `mission:<id>`) are renewed every `heartbeat_every` wall seconds
 without an event; a lease taken is a LeaseTaken event; a worker that lost a lease
-drops what it held without writing to it.
+drops what it held without writing to it. A worker looks for missions to take up at
+every heartbeat, and in the step after it reads a goal, a mission's end or a change of
+a mission's robot or a robot's service, so a goal posted to a running fleet starts
+within a tick period or two (of the world's owner or of a worker driving missions).
 """
 
 from __future__ import annotations
@@ -77,6 +80,11 @@ _MAX_LAG = 1.0
 _PUBLISH_EVERY = 0.1
 #: Index checkpoints kept: a mission taken over folds its world from the newest one before its first tick.
 _CHECKPOINTS_KEPT = 8
+#: Record types after which the eligible missions may differ (a goal, a mission's robot, a robot's service,
+#: a mission's end): a worker that reads one looks for work in the same step, not at its next heartbeat.
+_ELIGIBILITY_TYPES = frozenset(
+    {"GoalAccepted", "RobotStatusChanged", "RobotServiceChanged", *DISPATCH_EVENT_TYPES, *END_EVENT_TYPES}
+)
 #: Wall seconds between retries while the database is away (doubling up to the last).
 _BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 
@@ -168,6 +176,7 @@ class FleetWorker:
         self._lost_names: set[str] = set()
         self._pace_anchor: tuple[float, float] | None = None  # (wall, sim) the pace counts from
         self._published = -1e9
+        self._look_for_work = False  # whether the log gained a record of `_ELIGIBILITY_TYPES` since the last look
         #: Missions leased and not yet looked at (`_take_leased`; the database may go away in between).
         self._untaken: list[str] = []
         #: Missions leased to be folded from the log, one a step (`_resume_next`), oldest goal first.
@@ -228,6 +237,7 @@ class FleetWorker:
             self._reassign(self.stats.sim_time)
             self._publish(self.stats.sim_time)
             self._ended()
+            self._discover_if_due()
             self._resume_next()
             return True
         resumed = self._resume_next()
@@ -242,6 +252,7 @@ class FleetWorker:
             ticked = True
         self.stats.sim_time = loop.now - self.tick_period
         self._ended()
+        self._discover_if_due()
         return ticked
 
     def heartbeat(self) -> None:
@@ -260,6 +271,7 @@ class FleetWorker:
         self._catch_up()
         if self.world is not None:
             self._checkpoint_index()
+        self._look_for_work = False
         self._discover()
         self._resume_next()
 
@@ -467,6 +479,13 @@ class FleetWorker:
                 self._untaken.append(name.removeprefix("mission:"))
         self._take_leased()
 
+    def _discover_if_due(self) -> None:
+        """Look for work now if the log gained a goal, an end or a change of robot since the last look (a
+        goal posted to an idle fleet starts in the next step, not up to a heartbeat later)."""
+        if self._look_for_work and self._restored:
+            self._look_for_work = False
+            self._retry(self._discover)
+
     def _take_leased(self) -> None:
         while self._untaken:
             mission_id = self._untaken[0]
@@ -614,6 +633,8 @@ class FleetWorker:
     def _index(self, new: list[RecordedEvent]) -> None:
         """Fold records the loop read into the index; drop the missions held here that someone else ended."""
         self.index.fold(new)
+        if not self._look_for_work:
+            self._look_for_work = any(r.event_type in _ELIGIBILITY_TYPES for r in new)
         for r in new:
             if r.event_type in END_EVENT_TYPES:
                 mission_id = mission_of_stream(r.stream_id)

@@ -76,6 +76,32 @@ def test_a_goal_the_world_cannot_serve_is_aborted_with_the_reason(tmp_path):
     store.close()
 
 
+def test_a_goal_posted_to_an_idle_fleet_starts_in_the_next_step_not_at_the_next_heartbeat(tmp_path):
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    worker = FleetWorker(store, LAB, pace=0.0)
+    worker.heartbeat()  # the only heartbeat: every later look for work is the log's doing
+    stop = threading.Event()
+    for _ in range(50):
+        worker.step(stop)
+    goal = GoalIn.model_validate(GOAL)
+    back = goal.model_copy(update={"orders": [goal.orders[0].model_copy(update={"destination": "workstation_2"})]})
+    accept_goal(store, goal.model_copy(update={"mission_id": "m_one"}), PolicyConfigured())
+    accept_goal(store, back.model_copy(update={"mission_id": "m_two"}), PolicyConfigured())
+    posted = worker.stats.sim_time
+    worker.step(stop)  # reads the goals, takes up the first of idmind's
+    assert sorted(worker.drivers) == ["m_one"]
+    while not _ended(store, "m_one", "m_two"):
+        worker.step(stop)
+        assert worker.stats.sim_time < posted + 3600, "the missions did not end"
+    one, two = (store.read_stream(f"mission-{m}") for m in ("m_one", "m_two"))
+    first_tick = [next(r.sim_time for r in stream if r.event_type == "TreeTicked") for stream in (one, two)]
+    # each starts within a few tick periods: m_one of its goal, m_two of m_one's end freeing idmind
+    assert first_tick[0] <= posted + 0.25 and first_tick[1] <= one[-1].sim_time + 0.25
+    assert [s[-2].event_type for s in (one, two)] == ["MissionCompleted", "MissionCompleted"]
+    assert all(r.identical for r in verify(store))
+    store.close()
+
+
 def test_a_paced_world_keeps_sim_time_to_pace_times_wall_time(tmp_path):
     store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
     accept_goal(store, GoalIn.model_validate(dict(GOAL, mission_id="paced")), PolicyConfigured())
