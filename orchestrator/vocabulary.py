@@ -29,6 +29,9 @@ HALTED_BY_MISSION = "halted by the mission"
 #: ActionFinished.detail prefixes of a move a robot or a person blocked (`sim/robot.py`): they move on,
 #: so the destination is not cut off.
 BLOCKED_BY_MOVABLE = ("blocked by robot ", "blocked by person ")
+#: The one option of the help request an aborted mission leaves (AbortMission): its robot's return to
+#: service answers it, and it stays open until then.
+REBOOT = "reboot"
 
 END_EVENT_TYPES = end_event_types()
 #: The dispatcher's decisions on a mission stream: they give the mission its robot before it starts and
@@ -72,6 +75,7 @@ __all__ = [
     "HALTED_BY_MISSION",
     "HUMAN_PLANNER",
     "MISSION_PREFIX",
+    "REBOOT",
     "REPAIR_PLANNER",
     "ROBOT_PREFIX",
     "SIMULATION_STREAM",

@@ -52,7 +52,7 @@ from orchestrator.planning import (
 )
 from orchestrator.planning.written import check_written_plan
 from orchestrator.robot import ActionStatus
-from orchestrator.vocabulary import HALTED_BY_MISSION, HUMAN_PLANNER, REPAIR_PLANNER, WORLD_STREAM
+from orchestrator.vocabulary import HALTED_BY_MISSION, HUMAN_PLANNER, REBOOT, REPAIR_PLANNER, WORLD_STREAM
 
 NON_CANDIDATE = "NonCandidateForMission"
 
@@ -469,7 +469,7 @@ def abort_mission(node) -> Status:
     reason = state.abort_reason or (
         "no feasible plan" if state.planning_failed else "contextual and global recoveries exhausted"
     )
-    ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", ("reboot",)))
+    ctx.emit(HelpRequested(state.mission_id, state.next_help_id(), f"mission aborted: {reason}", (REBOOT,)))
     if ctx.world.robot_status(state.robot) != NON_CANDIDATE:
         ctx.emit(RobotStatusChanged(state.robot, NON_CANDIDATE, reason), WORLD_STREAM)
     release_reservations(ctx)

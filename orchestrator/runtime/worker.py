@@ -148,6 +148,7 @@ class FleetWorker:
         self.host_world = host_world
         self.settings = settings or WorldSettings()
         self.live = live or LiveFleet()
+        self.live.pace = pace
         self.planner = planner
         self.rules = rules
         self.wall = wall

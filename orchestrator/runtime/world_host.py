@@ -104,6 +104,8 @@ class LiveFleet:
     def __init__(self) -> None:
         self.sim_time = 0.0
         self.robots: dict[str, RobotView] = {}
+        #: Sim seconds per wall second of the world's owner in this process (0: as fast as it goes).
+        self.pace: float | None = None
         self.version = 0
         self.listeners: list[Callable[[LiveFleet], None]] = []
 

@@ -44,7 +44,7 @@ from orchestrator.knowledge.endpoint import QueryRunner, answer_sparql
 from orchestrator.mission.state import MissionOrder
 from orchestrator.planning.written import check_written_plan
 from orchestrator.runtime.fleet_index import current_book
-from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request
+from orchestrator.service.answers import RequestClosed, RequestNotFound, answer_request, request_state
 from orchestrator.service.console import install_console
 from orchestrator.service.fleet_views import FleetViews, live_frames
 from orchestrator.service.goals import (
@@ -92,6 +92,7 @@ from orchestrator.service.schemas import (
 )
 from orchestrator.service.views import ENDED, MissionBoard, fold_mission
 from orchestrator.store import EventStore, RecordedEvent
+from orchestrator.vocabulary import REBOOT
 
 #: Largest log position or stream version (the store's BIGINT); larger numbers are 422.
 MAX_POSITION = 2**63 - 1
@@ -379,7 +380,7 @@ def create_app(service: ServiceState) -> FastAPI:
         """Help requests across the fleet, newest first (`pending`: not answered, mission still open), each
         with what the robot needs (Fig. 14: component, code, location, shelf, parts per box, quantity)."""
         catalog = service.catalog
-        return [request_card(r, catalog.facts, catalog.locations) for r in board.help_requests(state)]
+        return [request_card(r, catalog.facts, catalog.destinations) for r in board.help_requests(state)]
 
     @app.post(
         "/operator/requests/{request_id}",
@@ -399,8 +400,19 @@ def create_app(service: ServiceState) -> FastAPI:
         if found is None:
             return _error(404, f"no help request {_quoted(request_id)}")
         mission_id, options = found
+        if options == [REBOOT]:
+            robot = board.robot_of(mission_id) or "its robot"
+            return _error(
+                409,
+                f"help request {_quoted(request_id)} is answered by returning {robot} to service "
+                f"(POST /robots/{robot}/service with in_service true)",
+            )
         problems = service.catalog.answer_problems(answer, options)
         if problems:
+            closed = request_state(store.read_stream(f"mission-{mission_id}", decode=False), request_id, mission_id)
+            if closed is not None and (closed.answered or closed.mission_ended):
+                why = "is answered already" if closed.answered else "belongs to a mission that has ended"
+                return _error(409, f"help request {_quoted(request_id)} {why}")
             return _problems(problems)
         event = OperatorResponded(
             request_id, answer.action, answer.operator, answer.quantity, answer.destination, answer.note
@@ -504,6 +516,12 @@ def create_app(service: ServiceState) -> FastAPI:
         retry = mine is not None and any(r.command_id == mine for r in records)
         if any(o.get("order_id") == order.order_id for o in view.orders) and not retry:
             return _error(409, f"mission {_quoted(mission_id)} has an order {_quoted(order.order_id)} already")
+        same = next((o for o in view.orders if order.component and o.get("component") == order.component), None)
+        if same is not None and not retry:
+            return _error(
+                409,
+                f"mission {_quoted(mission_id)} orders {_quoted(order.component)} already (order {same['order_id']!r})",
+            )
         payload = MissionOrder.from_payload(order.model_dump()).payload()
         try:
             recorded = mission_command(store, mission_id, OrderAdded(mission_id, payload), "order", idempotency_key)

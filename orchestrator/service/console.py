@@ -94,8 +94,10 @@ def install_console(app: FastAPI, service: "ServiceState", *, mission_id_length:
 
     @app.get("/world/catalog", response_model=CatalogOut, responses=errors(*guarded))
     def world_catalog() -> dict[str, Any]:
-        """The names a goal may use (robots, locations, component types, components), from the world model."""
+        """The names a goal may use (robots, locations, component types, components), from the world model
+        as the log has it now."""
         catalog = service.catalog
+        catalog.refresh()
         return {
             "robots": sorted(catalog.robots),
             "locations": [{"name": n, "kind": catalog.location_kinds[n]} for n in sorted(catalog.locations)],

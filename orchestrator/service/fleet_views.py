@@ -41,7 +41,7 @@ class FleetViews:
         live = self.live
         if live is not None and live.version:
             robots = {name: _view_json(v) for name, v in live.robots.items()}
-            return live.sim_time, None, robots
+            return live.sim_time, live.pace, robots
         if self._table is not None:
             value = self._table.get("world")
             if value is not None:

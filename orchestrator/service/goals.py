@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 import uuid
+from collections import Counter
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
@@ -20,6 +21,7 @@ from orchestrator.errors import ConcurrencyError
 from orchestrator.events import GoalAccepted, PolicyConfigured
 from orchestrator.knowledge.result_formats import excerpt
 from orchestrator.knowledge.world import WorldModel
+from orchestrator.mission.energy import DOCKING_STATION
 from orchestrator.mission.state import MissionOrder
 from orchestrator.runtime.fleet_index import world_at
 from orchestrator.service.inbox import component_facts
@@ -185,11 +187,15 @@ class WorldCatalog:
         self.locations = frozenset(loc.name for loc in world.locations())
         self.components = {c.name: c.type for c in world.components()}
         self.component_types = frozenset(self.components.values())
+        #: Components of each type the world holds (anywhere: a location, a robot, reserved or not).
+        self.counts = dict(Counter(self.components.values()))
         rows = world.query("SELECT ?r WHERE { ?r a cora:Robot }")
         self.robots = frozenset(str(r["r"]).rsplit("#", 1)[-1] for r in rows)
         #: What the operator's screen shows of each component (Fig. 14), by code.
         self.facts = component_facts(world)
         self.location_kinds = {loc.name: loc.kind for loc in world.locations()}
+        #: Where an order may put a component down: every location but the docking stations.
+        self.destinations = frozenset(n for n, kind in self.location_kinds.items() if kind != DOCKING_STATION)
         self.coordinates = {loc.name: (loc.x, loc.y) for loc in world.locations()}
 
     def refresh(self) -> None:
@@ -230,12 +236,35 @@ class WorldCatalog:
                 )
             )
         seen: set[str] = set()
+        named: dict[str, str] = {}  # component -> the order naming it first
+        wanted: dict[str, int] = {}  # component type -> units the goal's orders want of it
         for i, order in enumerate(goal.orders):
             at = ("body", "orders", i)
             if order.order_id in seen:
                 out.append(FieldProblem((*at, "order_id"), f"order id {order.order_id!r} repeats", order.order_id))
             seen.add(order.order_id)
             out.extend(self.order_problems(order, at))
+            if order.component is not None:
+                first = named.setdefault(order.component, order.order_id)
+                if first != order.order_id:
+                    out.append(
+                        FieldProblem(
+                            (*at, "component"),
+                            f"component {order.component!r} is ordered by order {first!r} already",
+                            order.component,
+                        )
+                    )
+            units = 1 if order.component is not None else order.quantity
+            total = wanted[order.component_type] = wanted.get(order.component_type, 0) + units
+            held = self.counts.get(order.component_type)
+            if held is not None and total > held:
+                out.append(
+                    FieldProblem(
+                        (*at, "quantity"),
+                        f"the goal wants {total} x {order.component_type!r}; the world holds {held}",
+                        order.quantity,
+                    )
+                )
         return out
 
     def order_problems(self, order: OrderIn, at: tuple[str | int, ...] = ("body",)) -> list[FieldProblem]:
@@ -249,6 +278,8 @@ class WorldCatalog:
                     order.destination,
                 )
             )
+        elif order.destination not in self.destinations:
+            out.append(FieldProblem((*at, "destination"), _docking(order.destination), order.destination))
         if order.component_type not in self.component_types:
             out.append(
                 FieldProblem(
@@ -296,7 +327,13 @@ class WorldCatalog:
                         ("body", "destination"), f"unknown location {excerpt(answer.destination)!r}", answer.destination
                     )
                 )
+            elif answer.destination not in self.destinations:
+                out.append(FieldProblem(("body", "destination"), _docking(answer.destination), answer.destination))
         return out
+
+
+def _docking(location: str) -> str:
+    return f"{location!r} is a docking station: components are put down only where someone works"
 
 
 #: Events that give a mission its robot, the last one standing.

@@ -19,12 +19,10 @@ from orchestrator.mission.state import MissionOrder, MissionState
 from orchestrator.planning import WorldState
 from orchestrator.runtime.fleet_index import world_at
 from orchestrator.store import ANY_VERSION, EventStore, NewEvent, RecordedEvent
-from orchestrator.vocabulary import END_EVENT_TYPES, WORLD_STREAM, mission_stream
+from orchestrator.vocabulary import END_EVENT_TYPES, REBOOT, WORLD_STREAM, mission_stream
 
 #: Times a command re-checks its mission when the stream moved under it (its worker ticked).
 _ATTEMPTS = 50
-#: The help request option a robot out of service leaves (`mission/nodes.py`, AbortMission).
-REBOOT = "reboot"
 
 
 class MissionNotFound(OrchestratorError):
@@ -115,7 +113,6 @@ def change_service(store: EventStore, event: RobotServiceChanged, idempotency_ke
 
 
 __all__ = [
-    "REBOOT",
     "CommandReused",
     "MissionNotFound",
     "MissionStateConflict",

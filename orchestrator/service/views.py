@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from orchestrator.dispatch.book import CANDIDATE, NON_CANDIDATE
+from orchestrator.mission.adaptation import EQUIVALENT
 from orchestrator.store import RecordedEvent
-from orchestrator.vocabulary import DISPATCH_EVENT_TYPES
+from orchestrator.vocabulary import DISPATCH_EVENT_TYPES, REBOOT
 
 ACCEPTED, RUNNING, HALTED, COMPLETED, ABORTED = "accepted", "running", "halted", "completed", "aborted"
 CANCELLED = "cancelled"
@@ -82,6 +83,8 @@ class MissionView:
             )
         elif kind == "RecoveryDecided":
             self.recoveries.append({"failure_id": p["failure_id"], "strategy": p["strategy"], "rule": p["rule"]})
+            if p["strategy"] == EQUIVALENT:
+                self._substitute(p["failure_id"], (p.get("details") or {}).get("equivalent") or {})
         elif kind == "HelpRequested":
             failure = self.failures[-1] if self.failures else None
             self.help_requests.append(
@@ -125,6 +128,19 @@ class MissionView:
             self.state = RUNNING  # resumed (the halt's own TreeTicked closes the halt batch)
         if kind not in _GOAL_BATCH and self.state == ACCEPTED:
             self.state = RUNNING
+
+    def _substitute(self, failure_id: str, equivalent: dict[str, Any]) -> None:
+        """The order the failure's task served now names the equivalent component recovery chose (as the
+        mission's own state does), so later failures and help requests show the one being handled."""
+        component = equivalent.get("component")
+        failure = next((f for f in self.failures if f["failure_id"] == failure_id), None)
+        if not component or failure is None:
+            return
+        order = _order_of(self.orders, self.delivered, failure["task"])
+        if order is not None:
+            self.orders = [
+                {**o, "component": component} if o["order_id"] == order["order_id"] else o for o in self.orders
+            ]
 
     def answered(self, request_id: str) -> None:
         for request in self.help_requests:
@@ -221,13 +237,16 @@ class MissionBoard:
             self.missions[mission_id].answered(request_id)
 
     def help_requests(self, state: str = "pending") -> list[dict[str, Any]]:
-        """Help requests of every mission, newest first; `pending`: unanswered in a mission still open."""
+        """Help requests of every mission, newest first. `pending`: unanswered, in a mission still open, or
+        asking for a reboot (an aborted mission's, open until its robot is returned to service);
+        `answered`: answered or timed out; `all`: these and the unanswered ones of ended missions."""
         with self._lock:
             out = []
             for mission_id, view in self.missions.items():
                 for request in view.help_requests:
-                    pending = not request["answered"] and view.state not in ENDED
-                    if state == "all" or (state == "pending") == pending:
+                    answered = request["answered"]
+                    pending = not answered and (view.state not in ENDED or REBOOT in request["options"])
+                    if state == "all" or (pending if state == "pending" else answered):
                         out.append({**request, "mission_id": mission_id, "robot": view.robot, "pending": pending})
             return sorted(out, key=lambda r: r.get("position", 0), reverse=True)
 
@@ -235,6 +254,12 @@ class MissionBoard:
         """Every robot a goal or a status change has named."""
         with self._lock:
             return {v.robot for v in self.missions.values() if v.robot} | set(self.robot_status)
+
+    def robot_of(self, mission_id: str) -> str | None:
+        """The robot the mission is for (its goal's, or the dispatcher's choice), None if unknown."""
+        with self._lock:
+            view = self.missions.get(mission_id)
+            return view.robot if view is not None and view.robot else None
 
     def current_mission(self, robot: str) -> str | None:
         """The mission the robot drives now: its earliest unfinished one."""

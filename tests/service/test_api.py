@@ -14,6 +14,8 @@ from orchestrator.store import ANY_VERSION, open_store
 from tests.service.conftest import GOAL, wait_for
 
 API_ONLY = [{"workers.count": 0}]
+#: An order for cylinders by type: the lab holds 5.
+CYLINDERS = {"order_id": "c", "component_type": "cylinder", "destination": "workstation_3"}
 
 
 def test_goal_is_accepted_and_the_mission_completes_with_its_events_in_the_api(running):
@@ -76,6 +78,20 @@ def test_a_taken_mission_id_is_a_conflict(running):
         ({"orders": [dict(GOAL["orders"][0], quantity=0)]}, ["body", "orders", 0, "quantity"]),
         ({"orders": [dict(GOAL["orders"][0], priority="Urgent")]}, ["body", "orders", 0, "priority"]),
         ({"orders": []}, ["body", "orders"]),
+        # orders no plan can carry out: put down at a dock, one box twice, more cylinders than exist
+        ({"orders": [dict(GOAL["orders"][0], destination="dock")]}, ["body", "orders", 0, "destination"]),
+        (
+            {"orders": [GOAL["orders"][0], dict(GOAL["orders"][0], order_id="o2", destination="workstation_3")]},
+            ["body", "orders", 1, "component"],
+        ),
+        (
+            {"orders": [dict(CYLINDERS, quantity=6)]},
+            ["body", "orders", 0, "quantity"],
+        ),
+        (
+            {"orders": [dict(CYLINDERS, order_id=f"c{i}", quantity=2) for i in range(3)]},
+            ["body", "orders", 2, "quantity"],
+        ),
         ({"mission_id": "no spaces please"}, ["body", "mission_id"]),
         ({"extra": 1}, ["body", "extra"]),
     ],
@@ -201,7 +217,7 @@ def test_the_next_goal_for_a_robot_waits_and_continues_in_the_same_world(running
     assert ["wait_until_loading", "workstation_1", "box_1", "idmind"] in plan
     assert two[2]["position"] > one[-1]["position"] and two[2]["sim_time"] >= one[-1]["sim_time"]
     world = running.client.get("/world").json()
-    assert world["sim_time"] >= two[-1]["sim_time"] and world["owner"]
+    assert world["sim_time"] >= two[-1]["sim_time"] and world["owner"] and world["pace"] == "max"
 
 
 @pytest.mark.slow

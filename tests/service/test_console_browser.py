@@ -273,3 +273,29 @@ def test_mission_commands_and_a_robots_service_from_the_console(running, browser
     panel.get_by_role("button", name="Return to service").click()
     expect(panel.get_by_role("button", name="Take out of service")).to_be_visible()
     assert running.client.get("/robots/idmind").json()["in_service"] is True
+
+
+@pytest.mark.parametrize("running", [{"workers.count": 0}], indirect=True)
+def test_an_aborted_missions_request_is_answered_from_the_inbox_by_returning_its_robot(running, browser):
+    from orchestrator.events import HelpRequested, MissionAborted, RobotStatusChanged
+    from orchestrator.store import ANY_VERSION, open_store
+
+    assert running.client.post("/goals", json={**GOAL, "mission_id": "gone"}).status_code == 201
+    with open_store(running.db_url) as store:
+        store.append(
+            "mission-gone",
+            [
+                HelpRequested("gone", "gone-h1", "mission aborted: no feasible plan", ("reboot",)),
+                RobotStatusChanged("idmind", "NonCandidateForMission", "no feasible plan"),
+                MissionAborted("gone", "no feasible plan"),
+            ],
+            ANY_VERSION,
+        )
+    page = _page(browser, running.url)
+    page.goto("/#/inbox")
+    card = page.locator('[data-request="gone-h1"]')
+    card.get_by_role("button", name="Return to service…").click()
+    card.get_by_role("button", name="Yes, return it").click()
+    expect(page.locator(".requests")).to_contain_text("No robot needs help right now.")
+    answered = running.client.get("/operator/requests?state=answered").json()
+    assert [r["request_id"] for r in answered] == ["gone-h1"]

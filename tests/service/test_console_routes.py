@@ -50,6 +50,15 @@ def test_catalog_lists_the_names_a_goal_may_use(running):
     assert catalog["robots"] == ["idmind"] and "box" in catalog["component_types"]
     assert {"name": "workstation_1", "kind": "workstation"} in catalog["locations"]
     assert {"name": "box_1", "type": "box", "location": "warehouse_1"} in catalog["components"]
+    # it follows the log: a box moved since (by a mission, an operator) is shown where it is now
+    from orchestrator.events import InventoryChanged
+    from orchestrator.store import ANY_VERSION, open_store
+
+    with open_store(running.db_url) as store:
+        moved = InventoryChanged("box_1", "box", "workstation_2", "warehouse_1")
+        store.append("world", [moved], ANY_VERSION, sim_time=1.0)
+    catalog = running.client.get("/world/catalog").json()
+    assert {"name": "box_1", "type": "box", "location": "workstation_2"} in catalog["components"]
 
 
 def test_query_examples_are_those_of_docs_queries(running):

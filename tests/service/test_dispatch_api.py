@@ -88,6 +88,9 @@ def test_an_order_is_added_once_to_an_open_mission_and_refused_once_it_ended(run
     assert first.json()["position"] == again.json()["position"]
     twice = running.client.post(f"/missions/{mission_id}/orders", json=order)
     assert twice.status_code == 409 and "has an order 'o2' already" in twice.json()["detail"]
+    box_1 = dict(order, order_id="o3", component="box_1")  # the goal's order o1 brings box_1 already
+    same_box = running.client.post(f"/missions/{mission_id}/orders", json=box_1)
+    assert same_box.status_code == 409 and "(order 'o1')" in same_box.json()["detail"]
     view = running.client.get(f"/missions/{mission_id}").json()
     assert [o["order_id"] for o in view["orders"]] == ["o1", "o2"]
     from orchestrator.events import MissionAborted

@@ -67,6 +67,9 @@ def test_inbox_lists_pending_requests_newest_first_with_fig14_fields_and_moves_a
     assert (first["parts_per_box"], first["quantity"], first["destination"]) == (10, 1, "workstation_1")
     assert first["failure_kind"] == "ObjectNotFound" and first["task"] == list(LOADING)
     assert first["options"] == list(OPTIONS) and "workstation_2" in first["destinations"]
+    assert "dock" not in first["destinations"]  # nothing is put down at a docking station
+    to_dock = running.client.post("/operator/requests/h1", json={"action": "change_destination", "destination": "dock"})
+    assert to_dock.status_code == 422 and "docking station" in to_dock.text
     assert "box_1 missing" in first["message"] and first["order"]["order_id"] == "o1"
     answer = running.client.post("/operator/requests/h1", json={"action": "partial", "quantity": 3})
     assert answer.status_code == 200, answer.text
@@ -76,3 +79,50 @@ def test_inbox_lists_pending_requests_newest_first_with_fig14_fields_and_moves_a
     assert [r["request_id"] for r in running.client.get("/operator/requests?state=all").json()] == ["h2", "h1"]
     bad = running.client.get("/operator/requests", params={"state": "lost"})
     assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["query", "state"]
+
+
+@pytest.mark.parametrize("running", API_ONLY, indirect=True)
+def test_an_aborted_missions_reboot_request_stays_in_the_inbox_until_its_robot_is_back_in_service(running):
+    from orchestrator.events import MissionAborted, RobotStatusChanged
+
+    mission_id = running.client.post("/goals", json=dict(GOAL, mission_id="m1")).json()["mission_id"]
+    with open_store(running.db_url) as store:
+        store.append(f"mission-{mission_id}", [HelpRequested(mission_id, "h1", "ask", OPTIONS)], ANY_VERSION)
+        store.append(
+            f"mission-{mission_id}",
+            [
+                HelpRequested(mission_id, "h2", "mission aborted: no feasible plan", ("reboot",)),
+                RobotStatusChanged("idmind", "NonCandidateForMission", "no feasible plan"),
+                MissionAborted(mission_id, "no feasible plan"),
+            ],
+            ANY_VERSION,
+        )
+    pending = wait_for(lambda: (r := running.client.get("/operator/requests").json()) and r)
+    assert [(r["request_id"], r["pending"], r["options"]) for r in pending] == [("h2", True, ["reboot"])]
+    assert running.client.get("/operator/requests?state=answered").json() == []  # h1 is closed, not answered
+    # an answer the request does not offer, to a mission that ended: the request is closed (409), not 422
+    closed = running.client.post("/operator/requests/h1", json={"action": "partial", "quantity": 0})
+    assert closed.status_code == 409 and "ended" in closed.json()["detail"]
+    reboot = running.client.post("/operator/requests/h2", json={"action": "confirm"})
+    assert reboot.status_code == 409 and "POST /robots/idmind/service" in reboot.json()["detail"]
+    back = running.client.post("/robots/idmind/service", json={"in_service": True, "operator": "ana"})
+    assert back.status_code in (200, 201), back.text
+    wait_for(lambda: running.client.get("/operator/requests").json() == [])
+    answered = running.client.get("/operator/requests?state=answered").json()
+    assert [(r["request_id"], r["answered"]) for r in answered] == [("h2", True)]
+
+
+def test_after_a_change_for_an_equivalent_task_the_mission_view_names_the_component_being_fetched(tmp_path):
+    from orchestrator.runtime.cases import case_4_1, run_case
+    from orchestrator.service.views import fold_mission
+
+    with open_store(f"sqlite:///{tmp_path / 'log.db'}") as store:
+        run_case(case_4_1("m41"), store)
+        records = store.read_stream("mission-m41", decode=False)
+    decided = next(r for r in records if r.event_type == "RecoveryDecided")
+    assert decided.payload["strategy"] == "ChangeForEquivalentTask"
+    chosen = decided.payload["details"]["equivalent"]["component"]
+    view = fold_mission("m41", records)
+    # the goal named box_1 (missing); recovery fetched `chosen` from workstation_2 instead, and delivered it
+    assert chosen != "box_1" and [o["component"] for o in view.orders] == [chosen]
+    assert view.state == "completed" and view.delivered == [view.orders[0]["order_id"]]

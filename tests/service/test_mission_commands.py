@@ -67,6 +67,9 @@ def test_returning_a_robot_to_service_answers_its_reboot_requests(store):
     board = MissionBoard()
     board.apply(store.read_all(decode=False))
     assert {r["request_id"] for r in board.help_requests("all") if not r["answered"]} == {"m1-h1", "m2-h1"}
+    # m1 ended, but its reboot request waits for a person: it stays in the inbox, and is not "answered"
+    assert {r["request_id"] for r in board.help_requests("pending")} == {"m1-h1", "m2-h1"}
+    assert board.help_requests("answered") == []
     answers = open_reboot_requests(store.read_all(decode=False), "idmind", board.answered)
     assert answers == ("m1-h1",)
     recorded = change_service(store, RobotServiceChanged("idmind", True, "ana", "rebooted", answers), "r1")
@@ -74,6 +77,8 @@ def test_returning_a_robot_to_service_answers_its_reboot_requests(store):
     assert recorded.created and not again.created and recorded.position == again.position
     board.apply(store.read_all(recorded.position, decode=False))
     assert "m1-h1" in board.answered and "m2-h1" not in board.answered
+    assert [r["request_id"] for r in board.help_requests("pending")] == ["m2-h1"]
+    assert [r["request_id"] for r in board.help_requests("answered")] == ["m1-h1"]
     assert board.robot_status["idmind"] == "CandidateForMission"
     assert open_reboot_requests(store.read_all(decode=False), "idmind", board.answered) == ()
 

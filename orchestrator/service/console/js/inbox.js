@@ -1,9 +1,10 @@
-// The operator inbox (Fig. 14): pending help requests, newest first, with the five answers.
+// The operator inbox (Fig. 14): pending help requests, newest first, with the five answers; an aborted
+// mission's request (option "reboot") is answered by returning its robot to service.
 import { api } from "./api.js";
 import { bus } from "./live.js";
 import { fmt, h, toast } from "./dom.js";
 
-const LABELS = { confirm: "Confirm", retry: "Retry", partial: "Partial…", change_destination: "Change destination…", abort: "Abort" };
+const LABELS = { confirm: "Confirm", retry: "Retry", partial: "Partial…", change_destination: "Change destination…", abort: "Abort", reboot: "Return to service…" };
 
 function field(label, value) {
   return [h("dt", {}, label), h("dd", {}, value === null || value === undefined ? "–" : String(value))];
@@ -36,6 +37,21 @@ function card(r, remove) {
     } else if (action === "change_destination") {
       const to = h("select", { name: "destination", "aria-label": "destination" }, (r.destinations || []).map((d) => h("option", { value: d }, d)));
       extra.append(h("label", {}, "Destination ", to), h("button", { class: "primary", onclick: () => send({ action, destination: to.value }) }, "Send"));
+    } else if (action === "reboot") {
+      const back = async () => {
+        problem.textContent = "";
+        try {
+          await api(`/robots/${encodeURIComponent(r.robot)}/service`, { method: "POST", body: { in_service: true, operator: "console" } });
+          toast(`${r.robot} is back in service`);
+          remove(r.request_id);
+        } catch (err) {
+          if (err.status === 409) {
+            toast(`${r.robot} is in service already; the request is answered.`, "warn");
+            remove(r.request_id);
+          } else if (err.status !== 401) problem.textContent = err.message;
+        }
+      };
+      extra.append(h("span", {}, `Return ${r.robot} to service? `), h("button", { class: "primary", onclick: back }, "Yes, return it"));
     } else if (action === "abort") {
       extra.append(h("span", {}, "Abort the mission? "), h("button", { class: "danger", onclick: () => send({ action, note: "aborted from the console" }) }, "Yes, abort"));
     } else send({ action });
