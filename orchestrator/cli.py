@@ -2,7 +2,8 @@
 
 Every command takes `--db URL` (else AMRORCH_DATABASE_URL, else
 sqlite:///./amrorch.db). Errors print one line naming what and where, and exit
-non-zero: 2 for an unreachable database or a bad option, 1 for other failures.
+non-zero: 2 when the command cannot start on what it was given (ConfigurationError,
+StoreUnavailable: a bad option or input, an unreachable database), 1 when the work fails.
 """
 
 from __future__ import annotations
@@ -156,7 +157,7 @@ def events_tail(
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object a line.")] = False,
 ) -> None:
     """Print the newest events, and with --follow every new one as it is committed."""
-    store = open_store(db)
+    store = open_store(db, existing=True)
     try:
         start = max(1, store.last_position() - count + 1)
         if not follow:
@@ -182,7 +183,7 @@ def events_show(
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object a line.")] = False,
 ) -> None:
     """Print every event of one stream."""
-    store = open_store(db)
+    store = open_store(db, existing=True)
     try:
         events = store.read_stream(stream, from_version, decode=False)
         if not events:
@@ -199,7 +200,7 @@ def events_stats(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Counts of events by type and by stream kind."""
-    store = open_store(db)
+    store = open_store(db, existing=True)
     try:
         stats = store.stats()
     finally:
@@ -236,7 +237,7 @@ def events_export(
     """Write the whole log as JSON Lines, one event a line (line n is position n; no recorded_at)."""
     from orchestrator.logfile import export_lines
 
-    with open_store(db) as store:
+    with open_store(db, existing=True) as store:
         lines = list(export_lines(store.read_all(decode=False), zero_wall_clock=zero_wall_clock))
     text = "".join(line + "\n" for line in lines)
     if out is None:

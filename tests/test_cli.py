@@ -62,9 +62,21 @@ def test_events_show_tail_and_stats(sqlite_url):
 
 
 def test_events_show_unknown_stream_is_an_error(sqlite_url):
+    assert runner.invoke(app, ["db", "upgrade", "--db", sqlite_url]).exit_code == 0
     result = runner.invoke(app, ["events", "show", "mission-nope", "--db", sqlite_url])
     assert result.exit_code == 2
     assert "mission-nope" in result.output
+
+
+def test_commands_that_read_a_log_refuse_a_sqlite_path_that_holds_none(tmp_path):
+    missing, garbage = tmp_path / "typo.db", tmp_path / "notes.db"
+    garbage.write_text("not a database\n")
+    for command in (["missions"], ["replay", "--all", "--verify"], ["events", "stats"], ["audit", "m1"]):
+        result = runner.invoke(app, [*command, "--db", f"sqlite:///{missing}"])
+        assert result.exit_code == 2 and "no such database file" in result.output, (command, result.output)
+        result = runner.invoke(app, [*command, "--db", f"sqlite:///{garbage}"])
+        assert result.exit_code == 2 and "file is not a database" in result.output, (command, result.output)
+    assert not missing.exists() and garbage.read_text() == "not a database\n"
 
 
 def test_unreachable_database_is_one_line_naming_the_url_without_password():

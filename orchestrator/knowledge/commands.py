@@ -194,7 +194,7 @@ def projection_status(db: DbOption = None, projection: ProjectionOption = None) 
     from orchestrator.knowledge.projection import Projection, projection_format, projection_path
 
     url = resolve_database_url(db)
-    store = open_store(url)
+    store = open_store(url, existing=True)
     try:
         last = store.last_position()
     finally:

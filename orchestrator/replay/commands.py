@@ -40,7 +40,7 @@ def replay_command(
     from orchestrator.store import resolve_database_url
     from orchestrator.vocabulary import DISPATCH_EVENT_TYPES
 
-    with open_store(db) as store:
+    with open_store(db, existing=True) as store:
         if mission is not None and not store.stream_version(f"mission-{mission}"):
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
         records = list(store.read_all())
@@ -66,7 +66,7 @@ def _what_if(db: str | None, mission: str, policy_file: str, from_position: int 
     from orchestrator.runtime.fold import mission_log
     from orchestrator.store import open_store
 
-    with open_store(db) as store:
+    with open_store(db, existing=True) as store:
         if not store.stream_version(f"mission-{mission}"):
             raise ConfigurationError(f"no mission {mission!r} in {store.url_for_display}")
         records = store.read_all()

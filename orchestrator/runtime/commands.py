@@ -47,7 +47,7 @@ def list_missions(db: DbOption = None) -> None:
     """Missions in the log with their state, sim-time and wall-clock durations, and who drove them last."""
     from orchestrator.store import open_store
 
-    with open_store(db) as store:
+    with open_store(db, existing=True) as store:
         typer.echo(f"{'MISSION':<24} {'STATE':<10} {'SIM':>10} {'WALL':>10}  EVENTS")
         for stream in store.stream_ids("mission-"):
             events = store.read_stream(stream, decode=False)
@@ -83,7 +83,7 @@ def audit(
     if fmt == "btlog":
         if not output or not output.endswith(".btlog"):
             raise ConfigurationError("--format btlog needs -o FILE ending in .btlog (Groot2 opens only those)")
-        with open_store(db) as store:
+        with open_store(db, existing=True) as store:
             try:
                 data = mission_btlog(store, mission)
             except LookupError as exc:
@@ -92,7 +92,7 @@ def audit(
             out.write(data)
         typer.echo(f"{output}: {len(data)} bytes")
         return
-    with open_store(db) as store:
+    with open_store(db, existing=True) as store:
         entries, ticks = mission_timeline(store, mission)
     if not entries:
         raise ConfigurationError(f"no mission {mission!r} in the log")
@@ -117,7 +117,7 @@ def answer(
 
     if action not in HELP_OPTIONS:
         raise ConfigurationError(f"--action must be one of {', '.join(HELP_OPTIONS)}, not {action!r}")
-    with open_store(db) as store:
+    with open_store(db, existing=True) as store:
         mission = next(
             (
                 s.removeprefix("mission-")

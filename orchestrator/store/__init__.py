@@ -8,6 +8,8 @@ are safe to repeat. Leases are `store.leases`.
 from __future__ import annotations
 
 import os
+import sqlite3
+from pathlib import Path
 
 import sqlalchemy as sa
 
@@ -78,12 +80,15 @@ def open_store(
     sqlite_synchronous: str | None = None,
     busy_timeout_ms: int = 30_000,
     pool_size: int = 5,
+    existing: bool = False,
 ) -> EventStore:
     """Open the event store at `url`, migrating the schema to head unless `upgrade=False`.
 
     SQLite URLs may carry `?synchronous=FULL|NORMAL` (default NORMAL, or the
     AMRORCH_SQLITE_SYNCHRONOUS variable). Raises StoreUnavailable naming the URL
-    (without password) when the database cannot be reached.
+    (without password) when the database cannot be reached, ConfigurationError when a
+    SQLite file is not a database, or (with `existing`, for commands that only read a
+    log) does not exist: a mistyped path is then an error, not a new empty log.
     """
     from orchestrator.store.sql import SqlEventStore
 
@@ -104,6 +109,8 @@ def open_store(
         parsed = parsed.set(query=query)
         if parsed.database in (None, "", ":memory:"):
             raise ConfigurationError(f"{shown}: the event store needs a file database (e.g. sqlite:///./amrorch.db)")
+        if existing and not Path(parsed.database).is_file():
+            raise ConfigurationError(f"{shown}: no such database file (`amrorch db upgrade --db URL` creates one)")
         engine = sa.create_engine(parsed, connect_args={"timeout": busy_timeout_ms / 1000, "check_same_thread": False})
         try:
             SqliteDialect.configure(engine, str(synchronous), busy_timeout_ms)
@@ -142,5 +149,7 @@ def open_store(
         if is_infrastructure_error(exc):
             doing = "" if stage == "cannot connect to" else " while upgrading its schema"
             raise StoreUnavailable(f"{stage} {shown}{doing}: {reason(exc)}", exc) from None
+        if backend == "sqlite" and type(getattr(exc, "orig", None)) is sqlite3.DatabaseError:
+            raise ConfigurationError(f"{shown}: {reason(exc)}") from None  # "file is not a database"
         raise
     return SqlEventStore(engine, dialect, shown)

@@ -46,6 +46,7 @@ def test_a_case_study_exports_every_recorded_transition(sqlite_url, tmp_path):
 
 
 def test_btlog_needs_an_output_file_of_that_kind(sqlite_url):
+    assert runner.invoke(app, ["db", "upgrade", "--db", sqlite_url]).exit_code == 0  # a log, without mission nope
     bad = runner.invoke(app, ["audit", "c41", "--db", sqlite_url, "--format", "btlog"])
     assert bad.exit_code != 0 and "needs -o FILE ending in .btlog" in bad.output
     none = runner.invoke(app, ["audit", "nope", "--db", sqlite_url, "--format", "btlog", "-o", "x.btlog"])

@@ -30,6 +30,7 @@ def test_missions_and_audit_of_a_case_study(sqlite_url):
 
 
 def test_audit_names_what_is_wrong(sqlite_url):
+    assert runner.invoke(app, ["db", "upgrade", "--db", sqlite_url]).exit_code == 0  # a log, without mission nope
     unknown = runner.invoke(app, ["audit", "nope", "--db", sqlite_url])
     assert unknown.exit_code != 0 and "no mission 'nope'" in unknown.output
     bad = runner.invoke(app, ["audit", "nope", "--db", sqlite_url, "--format", "yaml"])
