@@ -140,6 +140,7 @@ def _build(path: Path, s: dict[str, Spec]) -> Scenario:
     locations = _locations(need("locations"))
     corridors = _rects(s.get("corridors"))
     walls = _rects(s.get("walls"))
+    _check_poses(need("locations"), map_file, walls)
     obstacles = _rects(s.get("obstacles"))
     robots = _robots(need("robots"), locations)
     operators = _operators(s.get("operators"), locations)
@@ -206,6 +207,37 @@ def _locations(spec: Spec) -> dict[str, Location]:
     return out
 
 
+def _robot_param(key: str, value: Spec) -> float:
+    """One robot parameter, checked as `RobotParams` checks it (a speed of 0 is an error here, at its line)."""
+    from sim.robot import RobotParams  # the controller's imports, only when a scenario sets parameters
+
+    number = value.float(min_value=0.0)
+    try:
+        RobotParams(**{key: number})
+    except ValueError as exc:
+        raise value.error(str(exc).removeprefix(f"RobotParams.{key} ")) from None
+    return number
+
+
+def _check_poses(locations: Spec, map_file: Path, walls: dict[str, Rect]) -> None:
+    """Every location's pose on the map, in a free cell, and in no wall: else an error at its line."""
+    from sim.gridmap import OccupancyGrid
+
+    grid = OccupancyGrid.load(map_file)
+    x0, x1, y0, y1 = grid.extent
+    for name, loc in locations.items():
+        pose = loc.req("pose")
+        x, y = (item.float() for item in pose.seq()[:2])
+        where = f"pose ({x:g}, {y:g}) of {name!r}"
+        if not (x0 <= x < x1 and y0 <= y < y1):
+            raise pose.error(f"{where} is outside the map {map_file.name} (x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m)")
+        if not grid.is_free(x, y):
+            raise pose.error(f"{where} lies in an occupied cell of the map {map_file.name}")
+        inside = sorted(wall for wall, rect in walls.items() if rect.contains(x, y))
+        if inside:
+            raise pose.error(f"{where} lies inside wall {inside[0]!r}")
+
+
 def _rects(spec: Spec | None) -> dict[str, Rect]:
     if spec is None:
         return {}
@@ -231,7 +263,7 @@ def _robots(spec: Spec, locations: dict[str, Location]) -> tuple[RobotSpec, ...]
             for key, value in item.req("params").items():
                 if key not in ROBOT_PARAMS:
                     raise value.error(f"unknown robot parameter (expected one of: {', '.join(ROBOT_PARAMS)})")
-                params.append((key, value.float(min_value=0.0)))
+                params.append((key, _robot_param(key, value)))
         out.append(
             RobotSpec(
                 name=name,

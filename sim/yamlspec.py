@@ -44,6 +44,11 @@ class Spec:
     def _mapping(self) -> list[tuple[yaml.Node, yaml.Node]]:
         if not isinstance(self.node, yaml.MappingNode):
             raise self.error(f"expected a mapping, got {self.describe()}")
+        seen: set[str] = set()
+        for k, _ in self.node.value:  # PyYAML keeps the last of a repeated key: a silent override
+            if k.value in seen:
+                raise Spec(k, self.file, self._child(k.value)).error("duplicate key")
+            seen.add(k.value)
         return self.node.value
 
     def keys(self) -> list[str]:
@@ -66,15 +71,10 @@ class Spec:
 
     def get(self, key: str) -> Spec | None:
         """The value under key, or None when absent."""
-        seen: set[str] = set()
-        found = None
         for k, value in self._mapping():
-            if k.value in seen:
-                raise Spec(k, self.file, self._child(k.value)).error("duplicate key")
-            seen.add(k.value)
             if k.value == key:
-                found = Spec(value, self.file, self._child(key))
-        return found
+                return Spec(value, self.file, self._child(key))
+        return None
 
     def req(self, key: str) -> Spec:
         """The value under key; a missing key is an error naming it."""
@@ -172,7 +172,14 @@ def load_spec(path: Path) -> Spec:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else 0
-        raise ScenarioError(f"{path}:{line}: invalid YAML: {exc.problem or exc}") from None
+        # e.g. a flow mapping left open: the problem is found on a later line than the one to fix
+        context = exc.context_mark
+        started = (
+            f" ({exc.context} on line {context.line + 1})"
+            if exc.context and context is not None and context.line + 1 != line
+            else ""
+        )
+        raise ScenarioError(f"{path}:{line}: invalid YAML: {exc.problem or exc}{started}") from None
     if node is None:
         raise ScenarioError(f"{path}:1: the file is empty")
     return Spec(node, str(path), "")

@@ -238,3 +238,29 @@ def test_an_order_may_carry_its_class_and_deadline(tmp_path):
         "order_class": "urgent",
         "deadline": 300.0,
     }
+
+
+@pytest.mark.parametrize(
+    "text, line, needle",
+    [
+        # a speed of 0 passes "a number >= 0" but no robot can drive it: refused where it is written
+        (
+            MINIMAL.replace("{name: r1, start: dock}", "{name: r1, start: dock, params: {v_max: 0}}"),
+            6,
+            "robots[0].params.v_max: must be a positive number, got 0.0",
+        ),
+        # PyYAML keeps the last of a repeated key: the first would be overridden without a word
+        (MINIMAL.replace("  warehouse_1: {pose: [8, 6, 1.57]}", "  dock: {pose: [8, 6, 1.57]}"), 4, "duplicate key"),
+        (MINIMAL.replace("[8, 6, 1.57]", "[60, 6]"), 4, "pose (60, 6) of 'warehouse_1' is outside the map"),
+        (MINIMAL.replace("[8, 6, 1.57]", "[-2.1, 0]"), 4, "lies in an occupied cell of the map"),  # the lab's wall
+        (MINIMAL + "walls:\n  crate: {rect: [7.5, 5.5, 8.5, 6.5]}\n", 4, "lies inside wall 'crate'"),
+        # a flow mapping left open is found on the next line: both lines are named
+        (MINIMAL.replace("{name: r1, start: dock}", "{name: r1, start: dock") + "orders: []\n", 7, "on line 6"),
+    ],
+)
+def test_a_scenario_no_robot_could_run_is_refused_at_its_line(tmp_path, text, line, needle):
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}:{line}:") and needle in message, message
