@@ -303,12 +303,21 @@ def _append_key(line: LogLine) -> tuple[Any, Any, Any]:
 def read_log_file(path: str) -> list[LogLine]:
     """parse_lines of a file (UTF-8); a missing file is a ConfigurationError naming it."""
     try:
-        with open(path, encoding="utf-8") as handle:
-            return parse_lines((text.rstrip("\n") for text in handle), path)
+        with open(path, "rb") as handle:
+            return parse_lines(_utf8_lines(handle, path), path)
     except FileNotFoundError:
         raise ConfigurationError(f"{path}: no such file") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigurationError(f"{path}: not UTF-8 text ({exc})") from None
+
+
+def _utf8_lines(handle: Iterable[bytes], path: str) -> Iterator[str]:
+    """The file's lines as text, a line that is not UTF-8 named by its number and column."""
+    for n, raw in enumerate(handle, start=1):
+        try:
+            yield raw.decode("utf-8").rstrip("\n")
+        except UnicodeDecodeError as exc:
+            raise ConfigurationError(
+                f"{path}:{n}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at column {exc.start + 1})"
+            ) from None
 
 
 __all__ = [

@@ -217,3 +217,12 @@ def test_a_command_that_writes_a_stream_twice_with_another_between_is_refused(tm
     result = runner.invoke(app, ["events", "import", str(_write(tmp_path, lines)), "--db", sqlite_url])
     assert result.exit_code == 2 and f":{n + 2}: command_id 'c2' appends to" in result.output
     assert _events(sqlite_url) <= 1  # nothing of the file (the lab world of `db upgrade` at most)
+
+
+def test_a_line_that_is_not_utf8_is_named_by_its_number_and_nothing_is_imported(tmp_path, sqlite_url):
+    path = tmp_path / "bytes.jsonl"
+    path.write_bytes("\n".join(golden_lines(GOLDEN)[:5]).encode() + b"\n\xff\xfe\n")
+    result = runner.invoke(app, ["events", "import", str(path), "--db", sqlite_url])
+    assert result.exit_code == 2 and f"{path}:6: not UTF-8 text (byte 0xff at column 1)" in result.output
+    with open_store(sqlite_url) as store:
+        assert store.last_position() <= 1  # at most the lab world an empty log is given

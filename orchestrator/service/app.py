@@ -26,7 +26,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
-from starlette.concurrency import iterate_in_threadpool
+from starlette.concurrency import iterate_in_threadpool, run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from orchestrator.dispatch.desk import DispatchDesk
@@ -330,7 +330,7 @@ def create_app(service: ServiceState) -> FastAPI:
                 "`data` the event as JSON), live until the client or the daemon goes",
                 "content": {"text/event-stream": {"schema": {"type": "string"}}},
             },
-            **errors(*guarded, 422),
+            **errors(*guarded, 404, 422),
         },
     )
     async def event_stream(
@@ -338,7 +338,10 @@ def create_app(service: ServiceState) -> FastAPI:
         mission: Annotated[str | None, Query(min_length=1, max_length=MISSION_ID_LENGTH)] = None,
         last_event_id: Annotated[str | None, Header(max_length=20)] = None,
     ):
-        """Server-Sent Events of the log from position `from` (or after `Last-Event-ID`), live."""
+        """Server-Sent Events of the log from position `from` (or after `Last-Event-ID`), live; with `mission`,
+        that mission's events only (404 for a mission the log does not hold)."""
+        if mission is not None and not await run_in_threadpool(store.stream_version, f"mission-{mission}"):
+            return _error(404, f"no mission {_quoted(mission)}")
         if last_event_id is not None:
             text = last_event_id.strip()
             if not (text.isascii() and text.isdigit()) or int(text) >= MAX_POSITION:

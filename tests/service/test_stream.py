@@ -41,6 +41,8 @@ def test_event_stream_resumes_after_last_event_id(running):
     only = read_events(f"{running.url}/events/stream?from=2&mission=s2", 2)
     assert [e["event"] for e in only] == ["PolicyConfigured", "GoalAccepted"]
     assert all('"stream_id": "mission-s2"' in e["data"] for e in only)
+    unknown = running.client.get("/events/stream", params={"mission": "nope"})
+    assert unknown.status_code == 404 and "nope" in unknown.json()["detail"]
 
 
 @pytest.mark.parametrize("running", [{"workers.count": 0}], indirect=True)
