@@ -410,10 +410,14 @@ class WorldModel:
             pending, self._pending = self._pending, {}
             store = self._store
             for (subject, predicate), triples in pending.items():
+                wanted = [t.object for t in triples]
                 for quad in list(store.quads_for_pattern(subject, predicate, None, DefaultGraph())):
+                    if quad.object in wanted:  # a value replaced by itself (a docked robot's report) stays
+                        wanted.remove(quad.object)
+                        continue
                     store.remove(quad)
                     self._removed += 1
-                store.extend(Quad(t.subject, t.predicate, t.object) for t in triples)
+                store.extend(Quad(subject, predicate, value) for value in wanted)
             self._rebuild_if_worn()
         return self._store
 

@@ -14,7 +14,8 @@ World events and their effect:
 - ComponentsReserved: the mission's reservations (`hist:mission/<id> amr:reserves on:<component>`)
   are replaced by the components named (none: released), with the event's log position
   (`amr:reservedAt`).
-- ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?, battery?},
+- ObservationRecorded, by `kind`: "pose"/"robot_location" {robot, location?, x?, y?, battery?,
+  docked? (a pose report's docked state is taken in too)},
   "battery" {robot, level}, "docked" {robot, docked}, "carrying" {robot, components},
   "object_not_found" {component, location?}; other kinds change nothing.
 """
@@ -145,13 +146,9 @@ def world_delta(event: Event, position: int = 0) -> WorldDelta:
 
 
 @lru_cache(maxsize=1024)
-def _xy_keys(robot: NamedNode) -> tuple[tuple[NamedNode, NamedNode], ...]:
-    return ((robot, X), (robot, Y))
-
-
-@lru_cache(maxsize=1024)
-def _pose_keys(robot: NamedNode) -> tuple[tuple[NamedNode, NamedNode], ...]:
-    return ((robot, X), (robot, Y), (robot, BATTERY))
+def _pose_keys(robot: NamedNode, battery: bool, docked: bool) -> tuple[tuple[NamedNode, NamedNode], ...]:
+    """The keys a simulator's pose report replaces: x, y, and the battery and docked state it carries."""
+    return ((robot, X), (robot, Y), *(((robot, BATTERY),) if battery else ()), *(((robot, DOCKED),) if docked else ()))
 
 
 def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
@@ -164,18 +161,14 @@ def _observation_delta(kind: str, data: dict[str, Any]) -> WorldDelta:
     if kind in ("pose", "robot_location"):
         location, x, y, battery = data.get("location"), data.get("x"), data.get("y"), data.get("battery")
         if location is None and x is not None and y is not None:  # the simulator's pose, several a second
-            if battery is None:
-                return WorldDelta(
-                    remove=_xy_keys(robot), add=(Statement(robot, X, double(x)), Statement(robot, Y, double(y)))
-                )
-            return WorldDelta(
-                remove=_pose_keys(robot),
-                add=(
-                    Statement(robot, X, double(x)),
-                    Statement(robot, Y, double(y)),
-                    Statement(robot, BATTERY, double(battery)),
-                ),
-            )
+            docked = data.get("docked")
+            docked = docked if isinstance(docked, bool) else None
+            add = [Statement(robot, X, double(x)), Statement(robot, Y, double(y))]
+            if battery is not None:
+                add.append(Statement(robot, BATTERY, double(battery)))
+            if docked is not None:
+                add.append(Statement(robot, DOCKED, boolean(docked)))
+            return WorldDelta(remove=_pose_keys(robot, battery is not None, docked is not None), add=tuple(add))
         remove: list[tuple[NamedNode, NamedNode]] = []
         add: list[Statement] = []
         if battery is not None:

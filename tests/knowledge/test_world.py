@@ -330,6 +330,21 @@ def test_a_pose_report_carries_the_battery_into_the_world_model() -> None:
     assert world.robot("idmind").battery == 0.0 and world.robot("idmind").x == 2.0
 
 
+def test_a_pose_report_carries_the_docked_state_so_the_next_mission_starts_from_it() -> None:
+    world = WorldModel.lab()
+    assert world.robot("idmind").docked  # the lab's world file docks it
+    world.apply(_pose(1.0, 2.0, battery=0.9, docked=False), 2)  # it undocked and drove off
+    assert not world.robot("idmind").docked
+    removed = world._removed
+    for position in range(3, 13):  # standing still, undocked: docked is replaced by itself, not removed
+        world.apply(_pose(1.0, 2.0, battery=0.9, docked=False), position)
+        world.robot("idmind")
+    # x and y go out and in again (the store keeps 1.0 as "1", so the values differ as terms); docked stays
+    assert not world.robot("idmind").docked and world._removed - removed <= 2 * 10
+    world.apply(_pose(0.0, 0.0, battery=0.9, docked=True), 13)
+    assert world.robot("idmind").docked
+
+
 def test_robot_xy_and_status_are_read_without_a_query() -> None:
     world = WorldModel.lab()
     assert world.robot_xy("idmind") is None and world.robot_status("idmind") == "CandidateForMission"

@@ -471,3 +471,33 @@ def test_a_robot_left_carrying_a_box_by_an_aborted_mission_delivers_it_in_its_ne
     ]
     assert all(r.identical for r in verify(store))
     store.close()
+
+
+def test_a_robot_that_docked_in_its_last_mission_undocks_first_in_the_next(tmp_path):
+    """The world model takes the docked state from the pose reports, so a mission starts from how the
+    robot stands, not from how the scenario started it (here undocked, then docked by its first mission)."""
+    from orchestrator.resources import data_path
+
+    scenario = tmp_path / "undocked.yaml"
+    scenario.write_text(
+        f"name: undocked\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\n"
+        "robots:\n  - {name: idmind, start: workstation_2, docked: false}\n"
+    )
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    worker = FleetWorker(store, FleetSource(str(scenario), seed=1), pace=0.0)
+    goal = GoalIn.model_validate(GOAL)
+    for mission_id, destination in (("m1", "workstation_1"), ("m2", "workstation_3")):
+        order = goal.orders[0].model_copy(update={"destination": destination})
+        accept_goal(store, goal.model_copy(update={"mission_id": mission_id, "orders": [order]}), PolicyConfigured())
+    _until(worker, lambda: _ended(store, "m1", "m2"))
+    plans = {
+        m: [
+            [a[0] for a in r.event.actions] for r in store.read_stream(f"mission-{m}") if r.event_type == "PlanProduced"
+        ]
+        for m in ("m1", "m2")
+    }
+    assert plans["m1"][0][0] == "move_base" and plans["m1"][0][-1] == "dock"  # it started undocked
+    assert plans["m2"] == [["undock", *plans["m1"][0]]]  # one plan: no "is docked: undock first" failure
+    assert store.read_stream("mission-m2")[-2].event_type == "MissionCompleted"
+    assert all(r.identical for r in verify(store))
+    store.close()
