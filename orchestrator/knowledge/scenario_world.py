@@ -5,7 +5,8 @@ box_1's expected shelf and the Fig. 14 fields); `world_for_scenario` uses it whe
 there. Otherwise the world is written from the scenario itself: every dock, warehouse
 and workstation as an individual of its class at its pose, every robot docked at its
 start with a full battery and a candidate for missions, every component where the
-scenario's inventory puts it, the operators as the fleet's human group. Waypoints are
+scenario's inventory puts it (one its `catalogue` names but no inventory holds: known, at no
+location), the operators as the fleet's human group. Waypoints are
 left out (the planner drives between places where work is done). Deterministic: the
 same scenario gives the same text, so the same WorldLoaded digest.
 """
@@ -78,10 +79,16 @@ def scenario_turtle(scenario: Scenario) -> str:
         )
         out += [f'on:{op.name} a amr:HumanAgent ; rdfs:label "{op.name}" .' for op in scenario.operators]
     out += ["", "# -- components --"]
-    for kind in sorted({item.type for item in scenario.items} - {"box", "cylinder"}):
+    present = {item.id for item in scenario.items}
+    kinds = {item.type for item in scenario.items} | set(scenario.catalogue.values())
+    for kind in sorted(kinds - {"box", "cylinder"}):
         out.append(f"on:{kind} a owl:Class ; rdfs:subClassOf on:component .")
     for item in scenario.items:
         out.append(f'on:{item.id} a on:{item.type} ; rdfs:label "{item.id}" ; on:hasLocation on:{item.location} .')
+    # Catalogued but in no inventory: known, and nowhere (a goal may name it; recovery finds an equivalent).
+    for name, kind in sorted(scenario.catalogue.items()):
+        if name not in present:
+            out.append(f'on:{name} a on:{kind} ; rdfs:label "{name}" .')
     return "\n".join(out) + "\n"
 
 

@@ -501,3 +501,31 @@ def test_a_robot_that_docked_in_its_last_mission_undocks_first_in_the_next(tmp_p
     assert store.read_stream("mission-m2")[-2].event_type == "MissionCompleted"
     assert all(r.identical for r in verify(store))
     store.close()
+
+
+def test_a_component_a_scenario_catalogues_but_holds_nowhere_may_be_ordered_and_is_fetched_elsewhere(tmp_path):
+    """A scenario of one's own (no world.ttl beside it): its catalogue's box_9 is in the world model, at no
+    location, so a goal may name it (the API's catalogue) and recovery fetches an equivalent box."""
+    from orchestrator.knowledge.world import WorldModel
+    from orchestrator.resources import data_path
+    from orchestrator.service.goals import WorldCatalog
+
+    scenario = tmp_path / "catalogued.yaml"
+    scenario.write_text(
+        f"name: catalogued\nbase: {data_path('domains', 'lab', 'scenario.yaml')}\ncatalogue:\n  box_9: box\n"
+    )
+    store = open_store(f"sqlite:///{tmp_path / 'log.db'}")
+    worker = FleetWorker(store, FleetSource(str(scenario), seed=1), pace=0.0)
+    worker.heartbeat()
+    catalog = WorldCatalog(WorldModel.from_store(store))
+    order = {"order_id": "o1", "component_type": "box", "component": "box_9", "destination": "workstation_1"}
+    goal = GoalIn.model_validate({"robot": "idmind", "mission_id": "m9", "orders": [order]})
+    assert catalog.goal_problems(goal) == [] and catalog.facts["box_9"].location is None
+    accept_goal(store, goal, PolicyConfigured())
+    _until(worker, lambda: _ended(store, "m9"))
+    stream = store.read_stream("mission-m9")
+    decided = [r.event for r in stream if r.event_type == "RecoveryDecided"]
+    assert decided and decided[0].strategy == "ChangeForEquivalentTask"
+    assert stream[-2].event_type == "MissionCompleted" and stream[-2].event.delivered == ("o1",)
+    assert all(r.identical for r in verify(store))
+    store.close()
