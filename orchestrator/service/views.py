@@ -238,14 +238,16 @@ class MissionBoard:
 
     def help_requests(self, state: str = "pending") -> list[dict[str, Any]]:
         """Help requests of every mission, newest first. `pending`: unanswered, in a mission still open, or
-        asking for a reboot (an aborted mission's, open until its robot is returned to service);
-        `answered`: answered or timed out; `all`: these and the unanswered ones of ended missions."""
+        asking for a reboot (an aborted mission's) while its robot is out of service; `answered`: answered
+        or timed out; `all`: these and the unanswered ones of ended missions."""
         with self._lock:
             out = []
             for mission_id, view in self.missions.items():
+                out_of_service = self.robot_status.get(view.robot) == NON_CANDIDATE
                 for request in view.help_requests:
                     answered = request["answered"]
-                    pending = not answered and (view.state not in ENDED or REBOOT in request["options"])
+                    waits = view.state not in ENDED or (REBOOT in request["options"] and out_of_service)
+                    pending = not answered and waits
                     if state == "all" or (pending if state == "pending" else answered):
                         out.append({**request, "mission_id": mission_id, "robot": view.robot, "pending": pending})
             return sorted(out, key=lambda r: r.get("position", 0), reverse=True)

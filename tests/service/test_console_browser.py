@@ -282,15 +282,9 @@ def test_an_aborted_missions_request_is_answered_from_the_inbox_by_returning_its
 
     assert running.client.post("/goals", json={**GOAL, "mission_id": "gone"}).status_code == 201
     with open_store(running.db_url) as store:
-        store.append(
-            "mission-gone",
-            [
-                HelpRequested("gone", "gone-h1", "mission aborted: no feasible plan", ("reboot",)),
-                RobotStatusChanged("idmind", "NonCandidateForMission", "no feasible plan"),
-                MissionAborted("gone", "no feasible plan"),
-            ],
-            ANY_VERSION,
-        )
+        store.append("mission-gone", [HelpRequested("gone", "gone-h1", "mission aborted", ("reboot",))], ANY_VERSION)
+        store.append("world", [RobotStatusChanged("idmind", "NonCandidateForMission", "aborted")], ANY_VERSION)
+        store.append("mission-gone", [MissionAborted("gone", "no feasible plan")], ANY_VERSION)
     page = _page(browser, running.url)
     page.goto("/#/inbox")
     card = page.locator('[data-request="gone-h1"]')

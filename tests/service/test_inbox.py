@@ -88,15 +88,10 @@ def test_an_aborted_missions_reboot_request_stays_in_the_inbox_until_its_robot_i
     mission_id = running.client.post("/goals", json=dict(GOAL, mission_id="m1")).json()["mission_id"]
     with open_store(running.db_url) as store:
         store.append(f"mission-{mission_id}", [HelpRequested(mission_id, "h1", "ask", OPTIONS)], ANY_VERSION)
-        store.append(
-            f"mission-{mission_id}",
-            [
-                HelpRequested(mission_id, "h2", "mission aborted: no feasible plan", ("reboot",)),
-                RobotStatusChanged("idmind", "NonCandidateForMission", "no feasible plan"),
-                MissionAborted(mission_id, "no feasible plan"),
-            ],
-            ANY_VERSION,
-        )
+        aborted = HelpRequested(mission_id, "h2", "mission aborted: no feasible plan", ("reboot",))
+        store.append(f"mission-{mission_id}", [aborted], ANY_VERSION)
+        store.append("world", [RobotStatusChanged("idmind", "NonCandidateForMission", "no feasible plan")], ANY_VERSION)
+        store.append(f"mission-{mission_id}", [MissionAborted(mission_id, "no feasible plan")], ANY_VERSION)
     pending = wait_for(lambda: (r := running.client.get("/operator/requests").json()) and r)
     assert [(r["request_id"], r["pending"], r["options"]) for r in pending] == [("h2", True, ["reboot"])]
     assert running.client.get("/operator/requests?state=answered").json() == []  # h1 is closed, not answered

@@ -12,6 +12,7 @@ from orchestrator.events import (
     OrderAdded,
     PolicyConfigured,
     RobotServiceChanged,
+    RobotStatusChanged,
 )
 from orchestrator.service.mission_commands import (
     CommandReused,
@@ -64,6 +65,7 @@ def test_returning_a_robot_to_service_answers_its_reboot_requests(store):
         ANY_VERSION,
     )
     store.append("mission-m2", [HelpRequested("m2", "m2-h1", "mission aborted", ("reboot",))], ANY_VERSION)
+    store.append("world", [RobotStatusChanged("idmind", "NonCandidateForMission", "exhausted")], ANY_VERSION)
     board = MissionBoard()
     board.apply(store.read_all(decode=False))
     assert {r["request_id"] for r in board.help_requests("all") if not r["answered"]} == {"m1-h1", "m2-h1"}
