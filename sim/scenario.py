@@ -140,7 +140,7 @@ def _build(path: Path, s: dict[str, Spec]) -> Scenario:
     locations = _locations(need("locations"))
     corridors = _rects(s.get("corridors"))
     walls = _rects(s.get("walls"))
-    _check_poses(need("locations"), map_file, walls)
+    _check_poses(need("locations"), locations, map_file, walls)
     obstacles = _rects(s.get("obstacles"))
     robots = _robots(need("robots"), locations)
     operators = _operators(s.get("operators"), locations)
@@ -219,15 +219,15 @@ def _robot_param(key: str, value: Spec) -> float:
     return number
 
 
-def _check_poses(locations: Spec, map_file: Path, walls: dict[str, Rect]) -> None:
-    """Every location's pose on the map, in a free cell, and in no wall: else an error at its line."""
+def _check_poses(spec: Spec, locations: dict[str, Location], map_file: Path, walls: dict[str, Rect]) -> None:
+    """Every location's pose on the map, in a free cell, and in no wall: else an error at its line in `spec`."""
     from sim.gridmap import OccupancyGrid
 
     grid = OccupancyGrid.load(map_file)
     x0, x1, y0, y1 = grid.extent
-    for name, loc in locations.items():
+    for name, loc in spec.items():
         pose = loc.req("pose")
-        x, y = (item.float() for item in pose.seq()[:2])
+        x, y = locations[name].pose.x, locations[name].pose.y
         where = f"pose ({x:g}, {y:g}) of {name!r}"
         if not (x0 <= x < x1 and y0 <= y < y1):
             raise pose.error(f"{where} is outside the map {map_file.name} (x {x0:g} to {x1:g} m, y {y0:g} to {y1:g} m)")

@@ -44,11 +44,6 @@ class Spec:
     def _mapping(self) -> list[tuple[yaml.Node, yaml.Node]]:
         if not isinstance(self.node, yaml.MappingNode):
             raise self.error(f"expected a mapping, got {self.describe()}")
-        seen: set[str] = set()
-        for k, _ in self.node.value:  # PyYAML keeps the last of a repeated key: a silent override
-            if k.value in seen:
-                raise Spec(k, self.file, self._child(k.value)).error("duplicate key")
-            seen.add(k.value)
         return self.node.value
 
     def keys(self) -> list[str]:
@@ -182,4 +177,20 @@ def load_spec(path: Path) -> Spec:
         raise ScenarioError(f"{path}:{line}: invalid YAML: {exc.problem or exc}{started}") from None
     if node is None:
         raise ScenarioError(f"{path}:1: the file is empty")
-    return Spec(node, str(path), "")
+    spec = Spec(node, str(path), "")
+    _refuse_repeated_keys(spec)
+    return spec
+
+
+def _refuse_repeated_keys(spec: Spec) -> None:
+    """Every mapping of the file, once: PyYAML keeps the last of a repeated key, a silent override."""
+    if spec.is_mapping():
+        seen: set[str] = set()
+        for key, value in spec.entries():
+            if key.node.value in seen:
+                raise key.error("duplicate key")
+            seen.add(key.node.value)
+            _refuse_repeated_keys(value)
+    elif spec.is_seq():
+        for item in spec.seq():
+            _refuse_repeated_keys(item)

@@ -13,21 +13,24 @@ function field(label, value) {
 function card(r, remove) {
   const extra = h("div", { class: "extra" });
   const problem = h("p", { class: "error", role: "alert" });
-  const send = async (answer) => {
+  // POST `body` to `path`; done, or refused as someone was first (409), the card goes.
+  const post = async (path, body, done, gone) => {
     problem.textContent = "";
     try {
-      await api(`/operator/requests/${encodeURIComponent(r.request_id)}`, { method: "POST", body: { operator: "console", ...answer } });
-      toast(`Answered ${r.request_id}: ${answer.action}`);
+      await api(path, { method: "POST", body });
+      toast(done);
       remove(r.request_id);
     } catch (err) {
       if (err.status === 409) {
-        toast("Someone else answered this request already (or its mission ended); it is gone from the inbox.", "warn");
+        toast(gone, "warn");
         remove(r.request_id);
       } else if (err.status === 422) {
         problem.textContent = Object.values(err.problems()).join("; ") || err.message;
       } else if (err.status !== 401) problem.textContent = err.message;
     }
   };
+  const send = (answer) => post(`/operator/requests/${encodeURIComponent(r.request_id)}`, { operator: "console", ...answer },
+    `Answered ${r.request_id}: ${answer.action}`, "Someone else answered this request already (or its mission ended); it is gone from the inbox.");
   const ask = (action) => {
     extra.replaceChildren();
     if (action === "partial") {
@@ -38,19 +41,8 @@ function card(r, remove) {
       const to = h("select", { name: "destination", "aria-label": "destination" }, (r.destinations || []).map((d) => h("option", { value: d }, d)));
       extra.append(h("label", {}, "Destination ", to), h("button", { class: "primary", onclick: () => send({ action, destination: to.value }) }, "Send"));
     } else if (action === "reboot") {
-      const back = async () => {
-        problem.textContent = "";
-        try {
-          await api(`/robots/${encodeURIComponent(r.robot)}/service`, { method: "POST", body: { in_service: true, operator: "console" } });
-          toast(`${r.robot} is back in service`);
-          remove(r.request_id);
-        } catch (err) {
-          if (err.status === 409) {
-            toast(`${r.robot} is in service already; the request is answered.`, "warn");
-            remove(r.request_id);
-          } else if (err.status !== 401) problem.textContent = err.message;
-        }
-      };
+      const back = () => post(`/robots/${encodeURIComponent(r.robot)}/service`, { in_service: true, operator: "console" },
+        `${r.robot} is back in service`, `${r.robot} is in service already; the request is answered.`);
       extra.append(h("span", {}, `Return ${r.robot} to service? `), h("button", { class: "primary", onclick: back }, "Yes, return it"));
     } else if (action === "abort") {
       extra.append(h("span", {}, "Abort the mission? "), h("button", { class: "danger", onclick: () => send({ action, note: "aborted from the console" }) }, "Yes, abort"));
